@@ -41,7 +41,7 @@ import erfa
 import numpy as np
 
 from .constants import AU_M, DAY_S, MU_SUN_M3_S2
-from .elements import state_from_physical
+from .core.elements import state_from_physical
 
 J2000_JD = 2451545.0
 DAYS_PER_CENTURY = 36525.0
@@ -391,7 +391,7 @@ def departure_state(body, when, vinf_kms=0.0, vinf_angle_deg=0.0, r0_au=None):
     local transverse direction toward the outward radial one. r0_au defaults to the
     projected distance at departure (then u = 1). Everything broadcasts."""
     rho, lon0, vr, vt, jd = _planar_polar(body, when)
-    from .elements import add_excess_velocity
+    from .core.elements import add_excess_velocity
     vr, vt = add_excess_velocity(vr, vt, vinf_kms, np.deg2rad(vinf_angle_deg))
     r0 = rho if r0_au is None else np.asarray(r0_au, dtype=float)
     out = np.broadcast_arrays(*thesis_state(rho, vr, vt, r0), lon0, r0, jd)

@@ -174,7 +174,7 @@ def plot_file(path, output=None, kind=None):
     """Plot a results CSV (scan/optimize with departure dates: porkchop; without: objective
     vs the scanned columns or the row; propagate: trajectory or elements) or a scenario YAML
     (analytic and numeric trajectories overlaid). Returns the PNG path."""
-    from .cli import BadInput
+    from .errors import BadInput
     p = Path(path)
     out = Path(output) if output else p.with_suffix(".png")
     if p.suffix in (".yaml", ".yml"):

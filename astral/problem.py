@@ -68,7 +68,7 @@ class State:
 
 @dataclass(frozen=True)
 class Spacecraft:
-    """Optional variable-mass model for the time-domain reference (astral.spacecraft)."""
+    """Optional variable-mass model for the time-domain reference (astral.propagate.spacecraft)."""
     mass_kg: float
     thrust_n: float            # thrust at r0
     isp_s: float
@@ -102,6 +102,11 @@ class Problem:
 
     def with_(self, **kw):
         return replace(self, **kw)
+
+
+def default_grid(problem, points):
+    """The contract's output grid: linspace(0, phi_end, points), both ends included."""
+    return np.linspace(0.0, problem.phi_end, int(points))
 
 
 def single_arc(alpha, eps, direction, initial, phi_end, **kw):

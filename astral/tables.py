@@ -1,7 +1,14 @@
-"""Rows and trajectories -> pandas DataFrames -> CSV, written atomically.
+"""The only table writer: rows and trajectories -> CSV text, written atomically.
 
-Numbers are written with 15 significant digits (the contract asks for >= 12).
+Every CSV astral writes (propagate, compare, optimize and scan tables) goes through
+`cell`: floats by repr (the shortest text that reads back to the same float; the
+contract asks for >= 12 significant digits), NaN and None as empty cells, dates as ISO
+text, one line per row.
 """
+import csv
+import datetime as _dt
+import io
+import math
 import os
 import sys
 import tempfile
@@ -11,9 +18,8 @@ import numpy as np
 import pandas as pd
 
 from .constants import days_from_t
-from .elements import elements_from_state
+from .core.elements import elements_from_state
 
-FLOAT_FORMAT = "%.15g"
 PROPAGATE_COLUMNS = ["phi", "t", "r", "u", "k", "e", "omega_deg", "f", "psi", "r_au", "t_days"]
 RESULT_COLUMNS = ["case", "status", "objective", "angle_deg", "eta", "zeta", "xi", "epsilon", "alpha",
                   "f0", "e0", "omega0_deg", "phi_end", "revs", "t_end", "t_days", "r_end", "miss",
@@ -43,10 +49,11 @@ def write_csv(df, path=None):
     """Write a DataFrame as CSV: to stdout if path is None or '-', else atomically
     (temporary file in the same directory, fsync, rename), so a reader never sees a
     half-written file."""
+    text = csv_text(df.to_dict("records"), list(df.columns))
     if path is None or str(path) == "-":
-        df.to_csv(sys.stdout, index=False, float_format=FLOAT_FORMAT)
+        sys.stdout.write(text)
         return
-    write_atomic(path, df.to_csv(index=False, float_format=FLOAT_FORMAT))
+    write_atomic(path, text)
 
 
 def _fsync_dir(d):
@@ -83,3 +90,53 @@ def write_atomic(path, text):
         except OSError:
             pass
         raise
+
+
+def iso(d):
+    """ISO text of a date, or of a datetime (date only when at midnight)."""
+    if isinstance(d, _dt.datetime):
+        return d.date().isoformat() if d.time() == _dt.time(0) and d.tzinfo is None else d.isoformat()
+    return d.isoformat()
+
+
+def cell(v):
+    """One CSV cell: floats by repr (exact), NaN and None empty, dates ISO, one line."""
+    if v is None:
+        return ""
+    if hasattr(v, "item") and callable(v.item) and not isinstance(v, (str, bytes)):
+        try:
+            v = v.item()
+        except (ValueError, TypeError):
+            pass
+    if isinstance(v, bool):
+        return str(v)
+    if isinstance(v, float):
+        return "" if math.isnan(v) else repr(v)   # empty like `astral optimize` (pandas: NaN)
+    if isinstance(v, (_dt.date, _dt.datetime)):
+        return iso(v)
+    s = v if isinstance(v, str) else str(v)
+    return s.replace("\r\n", " ").replace("\n", " ").replace("\r", " ")
+
+
+def order_columns(columns, scanned=()):
+    """Column order (contract: scans add the scanned columns first): scanned keys
+    (departure, grid keys), arrival, then the contract's columns from `case` on, extras,
+    message."""
+    cols = list(dict.fromkeys(columns))
+    known = set(RESULT_COLUMNS) | {"message", "arrival"} | set(scanned)
+    head = [c for c in scanned if c in cols and c != "case"]
+    if "arrival" in cols and "arrival" not in head:
+        head.append("arrival")
+    head += [c for c in RESULT_COLUMNS if c in cols and c not in head]
+    extras = [c for c in cols if c not in known and c not in head]
+    return head + extras + (["message"] if "message" in cols else [])
+
+
+def csv_text(rows, columns):
+    """Rows (mappings) -> CSV text with a header line; cells by `cell`."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(columns)
+    for r in rows:
+        w.writerow([cell(r.get(c)) for c in columns])
+    return buf.getvalue()

@@ -9,8 +9,8 @@ import math
 
 import numpy as np
 
-from . import numeric
-from .elements import state_from_elements
+from .propagate import numeric
+from .core.elements import state_from_elements
 from .problem import Direction, State, single_arc
 
 

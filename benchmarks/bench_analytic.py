@@ -18,9 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from astral import numeric
+from astral.propagate import numeric
 from astral.analytic import averaged, linear
-from astral.elements import state_from_elements
+from astral.core.elements import state_from_elements
 from astral.problem import Direction, State, single_arc
 
 PHIT_END = 0.3

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from astral import cartesian, numeric
-from astral.elements import state_from_elements
+from astral.propagate import cartesian, numeric
+from astral.core.elements import state_from_elements
 from astral.problem import Direction, State, single_arc
 
 # the thesis-check §1 cases (alpha, angle, e0, eps, revolutions)

@@ -18,7 +18,7 @@ import numpy as np
 
 from astral import optimize as O
 from astral.constants import days_from_t
-from astral.numeric import propagate
+from astral.propagate.numeric import propagate
 from astral.problem import Direction, State, single_arc
 from astral.scenario import validate_mapping
 
@@ -51,11 +51,12 @@ def main(n_cases=50, n_base=6):
              "(eps log-uniform in [0.004, 0.03], r_f uniform in [1.2, 2.5]); one process, "
              "this machine (2 shared cores).", ""]
     res = {}
+    cache = O.OptimizerCache()
     for method in ("first", "linear", "second"):
         t0 = time.perf_counter()
-        O.optimizer_for(scenario(0.01, 1.5, method))
+        cache.for_scenario(scenario(0.01, 1.5, method))
         build = time.perf_counter() - t0
-        rows = [O.solve_scenario(scenario(e, r, method)) for e, r in zip(eps, rf)]
+        rows = [O.solve_scenario(scenario(e, r, method), cache=cache) for e, r in zip(eps, rf)]
         ok = [r for r in rows if r["status"] == "optimal"]
         res[method] = dict(build_s=build, rows=rows,
                            solve=statistics.median(r["solve_ms"] for r in rows),
@@ -105,7 +106,8 @@ def planet_section(dates=("2030-09-09", "2030-10-09", "2030-11-08", "2030-12-08"
     raw = yaml.safe_load((Path(__file__).resolve().parents[1] / "scenarios" / "sep-mars-2030.yaml").read_text())
     raw.pop("scan")
     t0 = time.perf_counter()
-    O.optimizer_for(validate_mapping(dict(raw, departure=dict(raw["departure"], date=dates[0]))))
+    cache = O.OptimizerCache()
+    cache.for_scenario(validate_mapping(dict(raw, departure=dict(raw["departure"], date=dates[0]))))
     build = time.perf_counter() - t0
     out = ["", "## Planet target: Mars flyby (scenarios/sep-mars-2030.yaml), same run", "",
            f"NLP build once per shape: {build:.1f} s. Per departure date, the analytic optimum and its "
@@ -118,7 +120,7 @@ def planet_section(dates=("2030-09-09", "2030-10-09", "2030-11-08", "2030-12-08"
             sc = copy.deepcopy(raw)
             sc["departure"]["date"] = d
             sc["optimize"]["refine"] = refine
-            rows.append(O.solve_scenario(validate_mapping(sc)))
+            rows.append(O.solve_scenario(validate_mapping(sc), cache=cache))
         a, r = rows
         out.append(f"| {d} | {a['status']} | {a['t_days']:.1f} | {a['solve_ms']:.0f} | {a['miss_numeric']:.3g} | "
                    f"{a.get('valid')} | {r.get('t_days_refined', float('nan')):.1f} | {r.get('miss_numeric_refined', float('nan')):.2g} | "

@@ -8,7 +8,7 @@ astral: the scan engine (astral.scan.run_scan) around astral.optimize.solve_case
 NLP on the analytic second approximation + numeric re-check of every optimum), wall time
 including pool/cluster start-up, CSV streaming and the summary.
 Baseline: per case, scipy.optimize.minimize_scalar (bounded Brent, xatol 1e-6 rad) over
-the same angle interval, each evaluation a DOP853 run (astral.numeric.propagate, rtol =
+the same angle interval, each evaluation a DOP853 run (astral.propagate.numeric.propagate, rtol =
 atol = 1e-12) with a stop_radius event at r_f (the time of arrival is the objective); a
 subset of the same cases (it is slow), one process.
 
@@ -27,8 +27,8 @@ import numpy as np
 import pandas as pd
 
 from astral.constants import days_from_t, t_from_days
-from astral.numeric import propagate
-from astral.optimize import solve_case
+from astral.propagate.numeric import propagate
+from astral.optimize import CaseSolver
 from astral.problem import Direction, State, single_arc
 from astral.scan import expand_cases, run_scan
 
@@ -66,7 +66,7 @@ def timed_scan(cases, out, **kw):
     """run_scan wall time, summary, and the steady rate (cases/s after the first chunk came back)."""
     marks = []
     t0 = time.perf_counter()
-    s = run_scan(cases, solve_case, out, force=True, quiet=True,
+    s = run_scan(cases, CaseSolver(), out, force=True, quiet=True,
                  progress=lambda done, total: marks.append((time.perf_counter(), done)), **kw)
     wall = time.perf_counter() - t0
     (ta, da), (tb, db) = marks[0], marks[-1]
@@ -121,7 +121,7 @@ def main(n_eps=25, n_rf=40, n_base=20):
         "are the comparable numbers.", "",
         f"Cases: {n} min-time radius targets from a circular 1 AU orbit, alpha = {ALPHA}, thrust angle "
         f"free in [{BOUNDS_DEG[0]:g}, {BOUNDS_DEG[1]:g}] deg, max_days = {MAX_DAYS:g}; grid of {n_eps} eps "
-        f"(log-spaced 0.008 .. 0.04) x {n_rf} r_f (1.2 .. 2.0 AU). Solver: `astral.optimize.solve_case` "
+        f"(log-spaced 0.008 .. 0.04) x {n_rf} r_f (1.2 .. 2.0 AU). Solver: `astral.optimize.CaseSolver` "
         "(IPOPT on the analytic second approximation, grid guess, numeric DOP853 re-check of every optimum). "
         "Wall time of `run_scan` including NLP build (once per shape per process), pool / LocalCluster "
         "start-up, CSV streaming and the summary.", "",

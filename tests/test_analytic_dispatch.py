@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from astral import analytic, numeric
+from astral import analytic
+from astral.propagate import numeric
 from astral.cli import main
-from astral.elements import elements_from_state, state_from_elements
+from astral.core.elements import elements_from_state, state_from_elements
 from astral.problem import Arc, Direction, Problem, State, single_arc
 from astral.scenario import load
 

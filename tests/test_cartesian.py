@@ -1,5 +1,5 @@
-"""The phi-domain propagator (astral.numeric, eq. 15/16) against the independent
-time-domain Cartesian integration (astral.cartesian), both DOP853 rtol = atol = 1e-12.
+"""The phi-domain propagator (astral.propagate.numeric, eq. 15/16) against the independent
+time-domain Cartesian integration (astral.propagate.cartesian), both DOP853 rtol = atol = 1e-12.
 
 Cases: the table of thesis-check section 1 (alpha, thrust angle, e0, eps), with shorter
 spans. Measured max |dr|/r over the span (50 points per revolution, start at periapsis):
@@ -20,11 +20,11 @@ of an orbit, time is not at e0 = 0.3)."""
 import numpy as np
 import pytest
 
-from astral.cartesian import (frame, initial_state, polar_at_phi, polar_from_cartesian,
+from astral.propagate.cartesian import (frame, initial_state, polar_at_phi, polar_from_cartesian,
                               power_law_accel, propagate_cartesian, solve, states_at_times,
                               times_at_phi)
-from astral.elements import elements_from_state, state_from_elements
-from astral.numeric import propagate
+from astral.core.elements import elements_from_state, state_from_elements
+from astral.propagate.numeric import propagate
 from astral.problem import Arc, Direction, Problem, State, single_arc
 
 TWO_PI = 2.0 * np.pi

@@ -1,5 +1,4 @@
 """astral compare and astral figures through the CLI."""
-from io import StringIO
 from pathlib import Path
 
 import pandas as pd
@@ -44,7 +43,8 @@ def test_compare_matches_events_not_grid_rows(tmp_path):
     """An inward spiral to stop_radius 0.7: first ends at its own event (earlier phi than the
     numeric one); the time error must be event vs event (reviewer: -5 days reported when the
     events differ by -38 days), and r errors only at the phi both tables share."""
-    from astral import numeric, analytic
+    from astral import analytic
+    from astral.propagate import numeric
     from astral.api import compare_scenario
     p = tmp_path / "inward.yaml"
     p.write_text("name: inward\nmodel: {alpha: 1.4, epsilon: 0.01}\nthrust: {angle_deg: 180}\n"

@@ -3,7 +3,7 @@ import casadi as ca
 import numpy as np
 
 import astral  # noqa: F401  (sets casadi's numpy mode)
-from astral.dynamics import rhs
+from astral.core.dynamics import rhs
 
 
 def test_rhs_numpy_vectorized_equals_scalar_and_casadi():

@@ -1,4 +1,4 @@
-"""Elements <-> state <-> physical round trips (astral.elements), checked on a seeded
+"""Elements <-> state <-> physical round trips (astral.core.elements), checked on a seeded
 random sample (phi anywhere incl. many revolutions, e in [0, 0.95], omega anywhere)
 and against the classical closed forms of the Kepler conic (vis-viva, r v_t = H,
 v_r = sqrt(mu/p) e sin nu). All maps are a few flops, so round-off is the only error:
@@ -6,7 +6,7 @@ tolerances are a few hundred ulps scaled by the condition number of the map."""
 import numpy as np
 import pytest
 
-from astral.elements import (elements_from_state, energy, physical_from_state,
+from astral.core.elements import (elements_from_state, energy, physical_from_state,
                              semi_major_axis, state_from_elements, state_from_physical)
 
 ULP = np.finfo(float).eps

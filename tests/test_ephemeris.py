@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from astral import ephemeris as E
-from astral.elements import elements_from_state, physical_from_state
+from astral.core.elements import elements_from_state, physical_from_state
 
 ARCSEC = np.pi / 648000.0
 PLANETS_EMB = ("mercury", "venus", "emb", "mars", "jupiter", "saturn", "uranus", "neptune")

@@ -6,8 +6,8 @@ from scipy.integrate import solve_ivp
 
 import astral  # noqa: F401
 from astral.analytic import averaged as A, averages as av
-from astral.elements import state_from_elements
-from astral.numeric import propagate
+from astral.core.elements import state_from_elements
+from astral.propagate.numeric import propagate
 from astral.problem import Direction, State, single_arc
 
 EPS = (0.0025, 0.005, 0.01)

@@ -6,8 +6,8 @@ import pytest
 
 from astral.analytic import linear as L
 from astral.analytic.averaged import slow_solution_hk
-from astral.elements import state_from_elements
-from astral.numeric import propagate
+from astral.core.elements import state_from_elements
+from astral.propagate.numeric import propagate
 from astral.problem import Direction, State, single_arc
 
 EPS = (0.005, 0.01, 0.02)

@@ -1,6 +1,6 @@
-"""The numeric propagator (astral.numeric.propagate, eq. 15, DOP853 rtol = atol = 1e-12)
+"""The numeric propagator (astral.propagate.numeric.propagate, eq. 15, DOP853 rtol = atol = 1e-12)
 against exact closed forms and conservation laws, its events, its arc chaining, and its
-psi equation against the exact 3-D Cartesian integration (astral.cartesian).
+psi equation against the exact 3-D Cartesian integration (astral.propagate.cartesian).
 
 Tolerances: the integrator's local tolerance is 1e-12, and the global error of DOP853
 grows ~linearly with the number of revolutions, so over 2-3 revolutions we allow
@@ -8,10 +8,11 @@ grows ~linearly with the number of revolutions, so over 2-3 revolutions we allow
 import numpy as np
 import pytest
 
-from astral.cartesian import propagate_cartesian
-from astral.dynamics import thrust_accel, work_rate
-from astral.elements import elements_from_state, energy, state_from_elements
-from astral.numeric import ESCAPE_U, propagate
+from astral.propagate.cartesian import propagate_cartesian
+from astral.core.dynamics import thrust_accel, work_rate
+from astral.core.elements import elements_from_state, energy, state_from_elements
+from astral.propagate.numeric import propagate
+from astral.settings import DEFAULT
 from astral.problem import Arc, Direction, Problem, State, single_arc
 
 TWO_PI = 2.0 * np.pi
@@ -106,12 +107,12 @@ def test_stop_radius_event_ends_table():
 
 def test_escape_event_alpha0_strong_thrust():
     """alpha = 0, eps = 0.2 transverse: thrust/gravity grows like eps r^2, the orbit
-    opens and the escape event (r = 1/ESCAPE_U, or k -> 0) fires."""
+    opens and the escape event (r = Settings.escape_radius, or k -> 0) fires."""
     pr = single_arc(0.0, 0.2, Direction(1.0, 0.0), State(1.0, 0.0, 1.0), 10 * TWO_PI)
     tr = propagate(pr, points=200)
     assert tr.status == "escape"
     assert tr.phi[-1] < pr.phi_end
-    assert tr.u[-1] == pytest.approx(ESCAPE_U, rel=1e-9) or tr.k[-1] < 1e-13
+    assert tr.u[-1] == pytest.approx(DEFAULT.escape_u, rel=1e-9) or tr.k[-1] < 1e-13
     assert energy(tr.u[-1], tr.du[-1], tr.k[-1]) > 0          # hyperbolic at the end
     assert np.all(np.diff(tr.phi) > 0)
 

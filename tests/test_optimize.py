@@ -8,6 +8,7 @@ import pytest
 from click.testing import CliRunner
 
 from astral import optimize as O
+from astral.optimize import model, options, shape
 from astral.scenario import validate_mapping
 
 BASE = dict(name="t", model=dict(alpha=1.4, epsilon=0.01), thrust=dict(angle_deg=0),
@@ -82,10 +83,10 @@ def test_orbit_target_angle_from_eq90():
 def _numpy_fg(opt, x, val):
     """Objective and constraints on the numpy path of the same model."""
     pv = opt.param_vector(val)
-    q = O._quantities(opt.shape, [np.array(v) for v in x], list(pv))
-    z = O.endpoint(opt.shape, q)
-    g = [c[0] for c in O._constraints(opt.shape, q, z)]
-    return np.array([float(O._objective(opt.shape, q, z))] + [float(v) for v in g])
+    q = model.quantities(opt.shape, [np.array(v) for v in x], list(pv))
+    z = model.endpoint(opt.shape, q)
+    g = [c[0] for c in model.constraints(opt.shape, q, z)]
+    return np.array([float(model.objective(opt.shape, q, z))] + [float(v) for v in g])
 
 
 @pytest.mark.parametrize("method,objective", [("first", "min_time"), ("linear", "min_dv"),
@@ -97,10 +98,10 @@ def test_casadi_derivatives_match_finite_differences(method, objective):
              initial=dict(elements=dict(f=1.0, e=0.03, omega_deg=30.0)),
              optimize=dict(objective=objective, vary=["angle_deg", "e"]))
     scn = validate_mapping(d)
-    opt = O.optimizer_for(scn, method)
+    opt = O.OptimizerCache().for_scenario(scn, method)
     val, bounds = opt.case_values(scn)
     x = np.array([{"beta0": 0.2, "len0": 0.15, "e0": 0.03}[k] for k in opt.shape.free])
-    opt._set_refs(val, x)
+    opt.set_refs(val, x)
     J = np.array(opt.jac_fun(x, opt.param_vector(val)))
     h = 1e-5
     for i in range(len(x)):
@@ -117,12 +118,12 @@ def test_casadi_derivatives_match_finite_differences(method, objective):
 def test_min_dv_matches_numeric_quadrature():
     """dv = eps int u^alpha dt of the optimum, vs the same integral on the numeric trajectory
     (trapezoid on 40 points/rev, error < 1e-6); measured 5.9e-6 relative at eps = 0.01."""
-    from astral.numeric import propagate
+    from astral.propagate.numeric import propagate
     eps = 0.01
     d = case(target=dict(radius=1.524, max_days=2000),
              optimize=dict(objective="min_dv", vary=["angle_deg"]))
     scn = validate_mapping(d)
-    opt = O.optimizer_for(scn, "linear")   # linear: the slow quadrature in closed form (fast build)
+    opt = O.OptimizerCache().for_scenario(scn, "linear")   # linear: the slow quadrature in closed form (fast build)
     row = opt.solve(scn)
     assert row["status"] == "optimal"
     val, _b = opt.case_values(scn)
@@ -159,11 +160,11 @@ def test_fixed_angle_escape_bound_scales_with_eta():
     """The analytic escape phit scales as 1/eta (eq. 80: f^(2-alpha) = f0^(2-alpha) - 2(2-alpha) eta phit),
     so a fixed 60 deg arc (eta = 1/2) may run twice the transverse bound: alpha = 0, eps = 0.01 reaches
     r = 1.524 at phit = 0.27 > the transverse 0.2233 (the trade study's row was 'not reachable').
-    Numeric reference: the first crossing of r = 1.524 by astral.numeric.propagate (DOP853, 1e-12)
+    Numeric reference: the first crossing of r = 1.524 by astral.propagate.numeric.propagate (DOP853, 1e-12)
     on a 5e-4 rad grid (time interpolation error ~1e-6 days). The second approximation's time is
     O(eps^2) relative (ERR_SECOND eps^2 = 30 eps^2; measured 2128.13 vs 2126.49 days = 7.7 eps^2)."""
     from astral.constants import days_from_t
-    from astral.numeric import propagate
+    from astral.propagate.numeric import propagate
     from astral.problem import Direction, State, single_arc
     eps, rf = 0.01, 1.524
     d = case(model=dict(alpha=0.0, epsilon=eps), thrust=dict(angle_deg=60), target=dict(radius=rf, max_days=2500),
@@ -176,19 +177,19 @@ def test_fixed_angle_escape_bound_scales_with_eta():
     j = int(np.argmax(r >= rf))
     ph = np.interp(rf, r[j - 1:j + 1], tr.phi[j - 1:j + 1])
     t_num = float(days_from_t(np.interp(ph, tr.phi, tr.t)))
-    assert abs(row["t_days"] - t_num) < O.ERR_SECOND * eps ** 2 * t_num
+    assert abs(row["t_days"] - t_num) < options.ERR_SECOND * eps ** 2 * t_num
 
 
 def test_escape_bound_floors():
     """min |eta| over angle bounds: a box holding +-90 deg has no finite escape (eta = 0), so the
     floor applies; otherwise the box's farthest angle from transverse."""
-    assert O._abs_cos_min(-math.pi / 2, math.pi / 2) == 0.0
-    assert O._abs_cos_min(math.radians(-60), math.radians(30)) == pytest.approx(0.5, rel=1e-12)
-    assert O._abs_cos_min(math.radians(100), math.radians(120)) == pytest.approx(math.cos(math.radians(100)) * -1)
+    assert shape.abs_cos_min(-math.pi / 2, math.pi / 2) == 0.0
+    assert shape.abs_cos_min(math.radians(-60), math.radians(30)) == pytest.approx(0.5, rel=1e-12)
+    assert shape.abs_cos_min(math.radians(100), math.radians(120)) == pytest.approx(math.cos(math.radians(100)) * -1)
     scn = validate_mapping(case(optimize=dict(objective="min_time", vary=["angle_deg"])))
-    opt = O.optimizer_for(scn, "linear")
+    opt = O.OptimizerCache().for_scenario(scn, "linear")
     val, b = opt.case_values(scn)
-    assert O._eta_min(opt.shape, val, b, 0) == O.ETA_FLOOR_FREE
+    assert shape.eta_min(opt.shape, val, b, 0) == options.ETA_FLOOR_FREE
 
 
 def test_expected_error_of_first_covers_eccentric_arcs():
@@ -196,8 +197,8 @@ def test_expected_error_of_first_covers_eccentric_arcs():
     window f >= 0.7 f0 as in tests/test_first.py) the measured relative error in r is 22.3 eps, twice
     the circular-orbit coefficient 11 the constant used to give; err_first(0.5) = 26.5 covers it."""
     from astral.analytic import averaged as A
-    from astral.elements import state_from_elements
-    from astral.numeric import propagate
+    from astral.core.elements import state_from_elements
+    from astral.propagate.numeric import propagate
     from astral.problem import Direction, State, single_arc
     alpha, eps, e0 = 0.0, 0.0025, 0.5
     d, f0 = Direction.from_angles(45.0), 1 / (1 + e0)
@@ -208,10 +209,10 @@ def test_expected_error_of_first_covers_eccentric_arcs():
     phi = np.linspace(0, pend / eps, int(pend / eps * 16) + 2)
     tr = propagate(single_arc(alpha, eps, d, State(u0, du0, k0), phi[-1]), phi=phi)
     err = float(np.abs(tr.u / A.arc(alpha, eps, d.eta, d.zeta, u0, du0, k0, phi).u - 1).max())
-    assert err > O.ERR_FIRST * eps                 # the old constant was below the measured error
-    opt = O.optimizer_for(validate_mapping(case()), "first")
+    assert err > options.ERR_FIRST * eps                 # the old constant was below the measured error
+    opt = O.OptimizerCache().for_scenario(validate_mapping(case()), "first")
     assert err <= opt.expected_error(eps, e0, 1.0)
-    assert opt.expected_error(eps, 0.0, 1.0) == pytest.approx(O.ERR_FIRST * eps)
+    assert opt.expected_error(eps, 0.0, 1.0) == pytest.approx(options.ERR_FIRST * eps)
 
 
 def test_refine_is_exact():
@@ -236,7 +237,7 @@ def test_brute_force_grid_is_not_better():
     """Brute force over the same variables (angle grid; for each angle the exact phit of
     r = r_f by bisection on the numpy model): the optimizer's time is never worse."""
     scn = validate_mapping(case())
-    opt = O.optimizer_for(scn, "first")
+    opt = O.OptimizerCache().for_scenario(scn, "first")
     row = opt.solve(scn)
     val, bounds = opt.case_values(scn)
     betas = np.radians(np.linspace(-10, 10, 81))
@@ -246,8 +247,8 @@ def test_brute_force_grid_is_not_better():
     def ends(phit):
         X = np.empty((len(betas), 2))
         X[:, ib], X[:, 1 - ib] = betas, phit
-        q = O._quantities(opt.shape, [X[:, 0], X[:, 1]], list(opt.param_vector(val)))
-        return O.endpoint(opt.shape, q)
+        q = model.quantities(opt.shape, [X[:, 0], X[:, 1]], list(opt.param_vector(val)))
+        return model.endpoint(opt.shape, q)
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         far = 1.0 / ends(mid)["u"] > val["rf"]
@@ -274,10 +275,11 @@ def test_unreachable_targets_are_rows(d, status, word):
 
 def test_cache_reuses_the_nlp():
     """One NLP per shape: cases differing only in numbers share the built optimizer."""
-    O.solve_case(case(model=dict(alpha=1.4, epsilon=0.007)))
-    n = len(O._CACHE)
-    row = O.solve_case(case(model=dict(alpha=1.4, epsilon=0.013), target=dict(radius=1.7)))
-    assert len(O._CACHE) == n and row["status"] == "optimal"
+    solve = O.CaseSolver()
+    solve(case(model=dict(alpha=1.4, epsilon=0.007)))
+    n = len(solve.cache)
+    row = solve(case(model=dict(alpha=1.4, epsilon=0.013), target=dict(radius=1.7)))
+    assert len(solve.cache) == n == 1 and row["status"] == "optimal"
 
 
 def test_cli(tmp_path):

@@ -9,7 +9,9 @@ import pytest
 
 from astral import ephemeris
 from astral import optimize as O
-from astral.constants import days_from_t, t_from_days
+from astral.errors import OptimizeInputError
+from astral.optimize import model, options, shape
+from astral.constants import days_from_t
 from astral.scenario import validate_mapping
 
 EPS = 0.03
@@ -29,9 +31,8 @@ def mars(**kw):
 
 @pytest.fixture(scope="module")
 def mars_row():
-    O._WARM.clear()
     scn = validate_mapping(mars())
-    opt = O.optimizer_for(scn)
+    opt = O.OptimizerCache().for_scenario(scn)
     return opt, scn, opt.solve(scn)
 
 
@@ -44,10 +45,10 @@ def test_kepler_on_sx_matches_kepler_of_the_same_elements():
     optimizer re-osculates it at the arrival epoch."""
     import casadi as ca
     scn = validate_mapping(mars())
-    opt = O.optimizer_for(scn)
+    opt = O.OptimizerCache().for_scenario(scn)
     val, _b = opt.case_values(scn)
     t = ca.SX.sym("t")
-    fun = ca.Function("p", [t], [ca.SX(v) for v in O.planet_at(val, t)])
+    fun = ca.Function("p", [t], [ca.SX(v) for v in model.planet_at(val, t)])
     ts = val["pt_ref"] + np.linspace(-4.0, 4.0, 9)            # +-230 days around the epoch
     a, e = val["pa"], val["pe"]
     E = ephemeris.solve_kepler(val["pM"] + val["pn"] * (ts - val["pt_ref"]), np.full_like(ts, e))
@@ -60,7 +61,7 @@ def test_kepler_on_sx_matches_kepler_of_the_same_elements():
     # against the ephemeris: exact at the epoch, O(dt^2) away from it
     def dev(dt):
         tt = val["pt_ref"] + dt
-        r, ph, _vr, _vt = (float(v) for v in O.planet_at(val, tt))
+        r, ph, _vr, _vt = (float(v) for v in model.planet_at(val, tt))
         tp = ephemeris.target_polar("mars", val["jd_dep"] + float(days_from_t(tt)), val["lon0"])
         return math.hypot(r * math.cos(ph) - float(tp.r_au) * math.cos(tp.phi),
                           r * math.sin(ph) - float(tp.r_au) * math.sin(tp.phi))
@@ -78,7 +79,7 @@ def test_flyby_geometric_identity_and_numeric_honesty(mars_row):
     error of the time of flight (measured 1% of t at eps = 0.03, so miss_numeric = 1.3 eps); bound 3 eps."""
     opt, scn, row = mars_row
     assert row["status"] == "optimal", row["message"]
-    assert row["miss"] < O.MISS_TOL
+    assert row["miss"] < options.MISS_TOL
     val, _b = opt.case_values(scn)
     tp = ephemeris.target_polar("mars", row["arrival_jd"], val["lon0"])
     assert row["r_end"] == pytest.approx(float(tp.r_au), abs=1e-8)
@@ -131,8 +132,8 @@ def test_launch_variables_need_a_departure():
     d = dict(name="x", model=dict(alpha=1.4, epsilon=0.01), thrust=dict(angle_deg=0),
              initial=dict(circular=True), target=dict(radius=1.5),
              optimize=dict(objective="min_time", vary=["angle_deg", "vinf_kms"]))
-    with pytest.raises(O.OptimizeInputError, match="departure"):
-        O.shape_of(validate_mapping(d))
+    with pytest.raises(OptimizeInputError, match="departure"):
+        shape.shape_of(validate_mapping(d))
 
 
 def test_mini_scan_rows_have_dates(tmp_path):
@@ -164,7 +165,6 @@ def test_refine_flyby_is_exact(mars_row):
     opt, scn, row0 = mars_row
     d = mars()
     d["optimize"] = dict(d["optimize"], refine=True)
-    O._WARM.clear()
     row = O.solve_case(d)
     assert row["status"] == "optimal", row["message"]
     assert row["miss_numeric"] == pytest.approx(row0["miss_numeric"], rel=1e-6)  # the analytic optimum's ...
@@ -185,17 +185,17 @@ def test_refine_flyby_is_exact(mars_row):
 
 def test_validity_flags():
     """valid/validity: a radius target at Jupiter's distance with eps = 0.05 leaves the domain
-    (local thrust/gravity eps r^(2-alpha) = 0.05 * 5.2^0.6 = 0.13 > LOCAL_EPS_MAX); a small-eps
+    (local thrust/gravity eps r^(2-alpha) = 0.05 * 5.2^0.6 = 0.13 > Settings.local_eps_max_second); a small-eps
     radius case (eps = 0.005, r_f = 1.5) is inside it and its miss_numeric is within the second
     approximation's expected error."""
-    from astral.analytic.validity import LOCAL_EPS_MAX
+    from astral.settings import DEFAULT
     base = dict(name="v", model=dict(alpha=1.4, epsilon=0.05), thrust=dict(angle_deg=0),
                 initial=dict(circular=True), target=dict(radius=5.2),
                 optimize=dict(objective="min_time", vary=["angle_deg"]))
     row = O.solve_case(base)
     assert row["status"] == "optimal", row["message"]
     assert row["eps_local_max"] == pytest.approx(0.05 * 5.2 ** 0.6, rel=0.02)   # at r_end = 5.2
-    assert row["eps_local_max"] > LOCAL_EPS_MAX
+    assert row["eps_local_max"] > DEFAULT.local_eps_max("second")
     assert not row["valid"] and "local thrust/gravity" in row["validity"]
     small = copy.deepcopy(base)
     small["model"]["epsilon"], small["target"]["radius"] = 0.005, 1.5
@@ -212,19 +212,19 @@ def test_large_numeric_miss_is_flagged(mars_row):
     (at eps = 0.03 it is flagged for the time of flight's eps r^(2-alpha) > 0.02 only)."""
     opt, scn, row0 = mars_row
     val, _b = opt.case_values(scn)
-    x = np.array(O._WARM[opt.shape])
+    x = np.array(opt.cache.warm[opt.shape])   # the optimum of mars_row's solve
     row = dict(row0)
-    opt._validity(row, x, dict(val, **_conic_at(opt, val, row0)), scn)
+    opt.validity(row, x, dict(val, **_conic_at(opt, val, row0)), scn)
     assert "miss_numeric" not in row["validity"] and "--refine" not in row["message"], row["validity"]
     big = dict(row0, miss_numeric=10 * row["expected_error"])
-    opt._validity(big, x, dict(val, **_conic_at(opt, val, row0)), scn)
+    opt.validity(big, x, dict(val, **_conic_at(opt, val, row0)), scn)
     assert big["status"] == "optimal" and not big["valid"]
     assert "exceeds" in big["validity"] and "--refine" in big["message"]
 
 
 def _conic_at(opt, val, row):
     v = dict(val)
-    opt._set_conic(v, row["arrival_jd"])
+    opt.set_conic(v, row["arrival_jd"])
     return v
 
 
@@ -236,7 +236,6 @@ def test_bundled_mars_window_first_date_is_reached_and_refined():
     from pathlib import Path
     raw = yaml.safe_load((Path(__file__).resolve().parents[1] / "scenarios" / "sep-mars-2030.yaml").read_text())
     raw.pop("scan")
-    O._WARM.clear()
     row = O.solve_case(raw)
     assert row["status"] == "optimal", row["message"]
     assert row["miss_numeric_refined"] < 1e-8

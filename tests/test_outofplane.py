@@ -6,8 +6,8 @@ import casadi as ca
 import pytest
 
 from astral.analytic import outofplane as O
-from astral.elements import state_from_elements
-from astral.numeric import propagate
+from astral.core.elements import state_from_elements
+from astral.propagate.numeric import propagate
 from astral.problem import Direction, State, single_arc
 
 EPS = (0.005, 0.01, 0.02)

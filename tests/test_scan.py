@@ -255,7 +255,7 @@ def test_existing_output_refused_force_and_lock(tmp_path):
     s = run_scan(cases[:3], dummy.solve_fast, out, quiet=True, resume=True)
     assert s.solved == 0 and s.skipped == 3
     # another scan holding the lock
-    st = scan._Store(out, [])
+    st = scan.ResultStore(out, [])
     st.lock()
     try:
         with pytest.raises(ScanError, match="another scan"):

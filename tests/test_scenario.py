@@ -151,7 +151,7 @@ def test_state_initial_round_trip():
     sc = scenario.validate_mapping(deep_update(GOOD, {"initial": {"elements": None,
                                                                   "state": {"r": 1.2, "vr": 0.1, "vt": 0.9}}}))
     st = sc.to_problem().initial
-    from astral.elements import physical_from_state
+    from astral.core.elements import physical_from_state
     assert physical_from_state(st.u, st.du, st.k) == pytest.approx((1.2, 0.1, 0.9))
 
 

@@ -1,5 +1,5 @@
-"""The variable-mass, general-power-law model (astral.spacecraft, time domain) against
-the phi-domain propagator (astral.numeric, eq. 15) and exact closed forms.
+"""The variable-mass, general-power-law model (astral.propagate.spacecraft, time domain) against
+the phi-domain propagator (astral.propagate.numeric, eq. 15) and exact closed forms.
 
 Both integrators run DOP853 at rtol = atol = 1e-12; their difference over a few
 revolutions is their global error, ~1e-11 (tests/test_cartesian.py), so 1e-9 leaves
@@ -9,10 +9,10 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from astral.constants import G0_M_S2, accel_unit_m_s2, time_unit_s
-from astral.dynamics import rhs_accel
-from astral.numeric import propagate
+from astral.core.dynamics import rhs_accel
+from astral.propagate import propagate
 from astral.problem import Direction, Spacecraft, State, single_arc
-from astral.spacecraft import propagate_spacecraft
+from astral.propagate.spacecraft import propagate_spacecraft
 
 TWO_PI = 2.0 * np.pi
 MASS, THRUST = 1200.0, 0.04           # kg, N: a = 0.033 mm/s^2, eps = 0.0126 at 1.5 AU
@@ -153,7 +153,7 @@ def test_dry_mass_burnout_then_coast():
     coast (not a failed trajectory): constant power (alpha = 0), so the burn-out time is the
     rocket equation's t_b = (m0 - m_dry)/mdot exactly; after it the mass stays at the dry
     mass and the osculating elements stay constant (to the integrator's 1e-12 tolerance)."""
-    from astral.elements import elements_from_state
+    from astral.core.elements import elements_from_state
     m0, dry, F, isp = 1000.0, 900.0, 0.5, 1000.0
     sc = Spacecraft(mass_kg=m0, thrust_n=F, isp_s=isp, power_alpha=0.0, dry_mass_kg=dry)
     prob = single_arc(0.0, 0.0, Direction.from_angles(0), State(1.0, 0.0, 1.0), 6 * np.pi,

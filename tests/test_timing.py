@@ -4,8 +4,8 @@ import pytest
 
 from astral.analytic import averaged as A
 from astral.analytic.timing import time_of_flight, time_of_flight_hk
-from astral.elements import state_from_elements
-from astral.numeric import propagate
+from astral.core.elements import state_from_elements
+from astral.propagate.numeric import propagate
 from astral.problem import Direction, State, single_arc
 
 EPS = (0.0025, 0.005, 0.01)

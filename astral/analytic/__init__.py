@@ -9,8 +9,9 @@ that leaves the method's domain of validity.
 import numpy as np
 from scipy.optimize import brentq
 
-from ..elements import elements_from_state, kepler_coast
+from ..core.elements import elements_from_state, kepler_coast
 from ..problem import Trajectory
+from ..settings import DEFAULT
 from .validity import DomainReport
 
 METHODS = ("first", "linear", "second")
@@ -116,10 +117,10 @@ def _arc_of(arcs, phi, last_end):
     return idx
 
 
-def propagate(problem, phi=None, points=400, method=None):
+def propagate(problem, phi=None, points=400, method=None, settings=DEFAULT):
     """Analytic trajectory of a Problem at `phi` (default: the contract grid). Returns a
     Trajectory whose `valid` marks the points inside the method's domain of validity and
-    whose `warnings` say why the others are not."""
+    whose `warnings` say why the others are not (thresholds from `settings`)."""
     method = method or default_method(problem)
     if method not in METHODS:
         raise ValueError(f"unknown analytic method {method!r}; expected one of {', '.join(METHODS)}")
@@ -130,7 +131,7 @@ def propagate(problem, phi=None, points=400, method=None):
     U, DU, K, T, E, ESC, PSI, DPSI = cols
     ESC = np.zeros(n, bool)
     which = _arc_of(arcs, phi, problem.phi_end)
-    report = DomainReport()
+    report = DomainReport(settings)
     for j, arc in enumerate(arcs):
         sel = np.nonzero(which == j)[0]
         if not len(sel):

@@ -12,23 +12,19 @@
 """
 import numpy as np
 
-LOCAL_EPS_MAX = 0.05          # second approximation: error ~ (10-40) eps^2 -> <~ 10 %
-LOCAL_EPS_MAX_FIRST = 0.02    # first / linear: error ~ (2-11) eps, up to 22 eps at e0 = 0.5 (tests/test_first.py)
-
-
-def local_eps_max(method):
-    """Largest local thrust/gravity ratio eps r^(2-alpha) at which `method` is trusted:
-    chosen so that the measured error (tests/test_first.py, test_second.py) stays near 10 %."""
-    import sys
-    mod = sys.modules[__name__]      # read at call time: astral.config may change them
-    return mod.LOCAL_EPS_MAX if method == "second" else mod.LOCAL_EPS_MAX_FIRST
+from ..settings import DEFAULT
 
 
 class DomainReport:
-    """Collects per-point validity masks and one message per reason."""
+    """Collects per-point validity masks and one message per reason. The thresholds come
+    from `settings` (Settings.local_eps_max: 0.02 for first/linear, 0.05 for second by
+    default, chosen so that the measured error of tests/test_first.py and test_second.py
+    stays near 10 %)."""
 
-    def __init__(self):
+    def __init__(self, settings=DEFAULT):
+        self.settings = settings
         self._bad = []        # (indices, bad mask, reason, phi)
+        self._notes = []
 
     def flag(self, reason, phi, bad):
         bad = np.asarray(bad, bool)
@@ -42,7 +38,7 @@ class DomainReport:
         u = np.asarray(u, float)
         with np.errstate(invalid="ignore", divide="ignore"):
             loc = eps * u ** (alpha - 2.0)
-        lim = local_eps_max(method)
+        lim = self.settings.local_eps_max(method)
         self.flag(f"local thrust/gravity ratio eps*r^(2-alpha) exceeds {lim} for --method {method} "
                   "(column eps_local); the expansion is not accurate there",
                   phi, ~(loc <= lim))
@@ -50,7 +46,7 @@ class DomainReport:
             # r is second order, but the time of flight is only first order (T0/eps + tau1 has
             # an O(eps) absolute error that grows with the slow time: thesis-check §6; Fig. 8
             # at eps = 0.05: 7-11 % in t while r is within 2-4 %)
-            lim_t = local_eps_max("first")
+            lim_t = self.settings.local_eps_max("first")
             self.flag(f"time of flight: eps*r^(2-alpha) exceeds {lim_t}; t is first-order accurate "
                       "(r is second-order up to " + f"{lim})", phi, (loc > lim_t) & (loc <= lim))
         e = np.asarray(e, float)
@@ -69,7 +65,6 @@ class DomainReport:
 
     def note(self, message):
         """A warning that does not invalidate points."""
-        self._notes = getattr(self, "_notes", [])
         if message not in self._notes:
             self._notes.append(message)
 
@@ -86,4 +81,4 @@ class DomainReport:
             m = b if keep is None else b & keep[idx]
             if m.any():
                 first[why] = min(first.get(why, np.inf), float(phi[m][0]))
-        return [f"{why} (from phi = {p:.4g})" for why, p in first.items()] + list(getattr(self, "_notes", []))
+        return [f"{why} (from phi = {p:.4g})" for why, p in first.items()] + list(self._notes)

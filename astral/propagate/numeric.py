@@ -7,20 +7,12 @@ for `stop_radius` and escape, and evaluates the dense output at the requested ph
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .dynamics import rhs
-from .problem import Trajectory
-
-RTOL = 1e-12
-ATOL = 1e-12
-ESCAPE_U = 1e-4   # r > 1e4 r0: the spacecraft has escaped
+from ..core.dynamics import rhs
+from ..problem import Trajectory, default_grid
+from ..settings import DEFAULT
 
 
-def default_grid(problem, points):
-    """The contract's output grid: linspace(0, phi_end, points), both ends included."""
-    return np.linspace(0.0, problem.phi_end, int(points))
-
-
-def _events(problem):
+def _events(problem, escape_u):
     evs = []
     if problem.stop_radius is not None:
         target_u = 1.0 / problem.stop_radius
@@ -33,7 +25,7 @@ def _events(problem):
         evs.append(stop)
 
     def escape(phi, y):
-        return min(y[0] - ESCAPE_U, y[2] - 1e-14)
+        return min(y[0] - escape_u, y[2] - 1e-14)
     escape.terminal = True
     escape.direction = -1
     escape.kind = "escape"
@@ -42,20 +34,21 @@ def _events(problem):
 
 
 
-def propagate(problem, phi=None, points=400, rtol=None, atol=None):
+def propagate(problem, phi=None, points=400, settings=DEFAULT, rtol=None, atol=None):
     """Integrate eq. (15) over the problem's arcs; returns a Trajectory at `phi`
-    (default: the contract grid of `points` values). A terminal event ends the
-    table at the event, whose row is appended. rtol/atol default to RTOL/ATOL
-    (configs/defaults.yaml)."""
-    rtol = RTOL if rtol is None else rtol
-    atol = ATOL if atol is None else atol
+    (default: the contract grid of `points` values). A terminal event (stop_radius,
+    escape at settings.escape_radius) ends the table at the event, whose row is
+    appended. Tolerances: settings.rtol/atol unless rtol/atol are given. The constant-
+    mass power law only: astral.propagate.propagate dispatches a spacecraft model."""
+    rtol = settings.rtol if rtol is None else rtol
+    atol = settings.atol if atol is None else atol
     if problem.spacecraft is not None:
-        from .spacecraft import propagate_spacecraft
-        return propagate_spacecraft(problem, phi=phi, points=points, rtol=rtol, atol=atol)
+        raise ValueError("numeric.propagate integrates eq. (15); a problem with a spacecraft model "
+                         "goes to astral.propagate.propagate")
     phi = default_grid(problem, points) if phi is None else np.asarray(phi, float)
     y = problem.initial.as_array()
     bounds = problem.arc_bounds
-    events = _events(problem)
+    events = _events(problem, settings.escape_u)
     out_phi, out_y = [], []
     status, message = "ok", ""
     nfev = 0
@@ -103,9 +96,3 @@ def propagate(problem, phi=None, points=400, rtol=None, atol=None):
     return Trajectory(phi=P, u=Y[:, 0], du=Y[:, 1], k=Y[:, 2], t=Y[:, 3], psi=Y[:, 4],
                       dpsi=Y[:, 5], method="numeric", status=status, message=message,
                       valid=np.ones(len(P), bool), extra={"nfev": nfev})
-
-
-def end_state(problem, rtol=None, atol=None):
-    """The state at phi_end (or at the terminal event)."""
-    tr = propagate(problem, phi=np.array([problem.phi_end]), rtol=rtol, atol=atol)
-    return tr

@@ -1,41 +1,21 @@
-"""Scenario files: YAML -> validated Scenario -> nondimensional Problem.
+"""The scenario schema: the pydantic models of every section and the constant tables
+(bodies, methods, objectives, exclusive keys) that the rest of astral reads from here.
 
-Every problem in a file is reported at once, each with the file, the key path and
-what is allowed (`ScenarioError`); the CLI turns it into exit status 2. The YAML
-schema is the contract's (shared/spec/contract.md), extended where noted.
+The YAML schema is the contract's (shared/spec/contract.md), extended where noted.
 """
 from __future__ import annotations
 
 import datetime as _dt
 import math
-import re
-from pathlib import Path
-from typing import Annotated, Any, Literal, Optional, Union
+from typing import Annotated, Any, Literal, Optional
 
-import yaml
-from pydantic import (BaseModel, ConfigDict, Field, ValidationError, field_validator,
-                      model_validator)
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from . import constants
-from .problem import Arc, Direction, Problem, Spacecraft, State
+from .. import constants
+from ..ephemeris import BODIES
 
-BODIES = ("mercury", "venus", "earth", "mars", "jupiter", "saturn", "uranus", "neptune")
 METHODS = ("numeric", "first", "linear", "second")
 OBJECTIVES = ("min_time", "min_epsilon", "max_radius", "min_dv", "feasible")
-
-
-class ScenarioError(Exception):
-    """Bad input: a list of (key path, message) problems in one file."""
-
-    def __init__(self, path, problems):
-        self.path = str(path)
-        self.problems = list(problems)
-        super().__init__(self.format())
-
-    def format(self):
-        lines = [f"{self.path}: {key}: {msg}" if key else f"{self.path}: {msg}"
-                 for key, msg in self.problems]
-        return "\n".join(lines)
 
 
 class _M(BaseModel):
@@ -147,7 +127,7 @@ class PropagateSection(_M):
     phi_end: Optional[Annotated[float, Field(gt=0.0, le=1e6, allow_inf_nan=False)]] = None
     points: Annotated[int, Field(ge=2, le=10_000_000)] = 400
     stop_radius: Optional[Annotated[float, Field(gt=0.0, allow_inf_nan=False)]] = None
-    method: Optional[Literal["numeric", "first", "linear", "second"]] = None
+    method: Optional[Literal[METHODS]] = None
 
     @model_validator(mode="after")
     def _check(self):
@@ -411,233 +391,30 @@ def _allowed_keys(loc):
     return list(model.model_fields)
 
 
-def _loc_str(loc):
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        else:
-            out += ("." if out else "") + str(part)
-    return out
-
-
-def _clean_loc(loc):
-    # pydantic adds discriminator/type tags such as 'literal[...]' or 'function-after[...]'
-    return tuple(p for p in loc if not (isinstance(p, str) and ("[" in p and "]" in p)))
-
-
-def _pydantic_problems(exc: ValidationError):
-    out = []
-    for err in exc.errors():
-        loc = _clean_loc(err["loc"])
-        typ = err["type"]
-        ctx = err.get("ctx") or {}
-        cause = ctx.get("error")
-        if isinstance(cause, _Problems):
-            for k, m in cause.problems:
-                out.append((k, m))
-            continue
-        if typ == "extra_forbidden":
-            allowed = _allowed_keys(loc[:-1])
-            msg = "unknown key" + (f"; allowed here: {', '.join(allowed)}" if allowed else "")
-        elif typ == "missing":
-            msg = "required key is missing"
-        elif typ == "value_error":
-            msg = str(cause) if cause is not None else err["msg"]
-        elif typ == "literal_error":
-            msg = f"{err['input']!r} is not allowed; expected {ctx.get('expected')}"
-        elif typ in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
-            msg = f"{err['input']!r} is out of range: {err['msg'].lower()}"
-        elif typ == "string_pattern_mismatch":
-            msg = f"{err['input']!r} is not allowed; use letters, digits, '-', '_' and '.' only"
-        elif typ == "finite_number":
-            msg = "must be a finite number"
-        else:
-            msg = f"{err['msg']} (got {err.get('input')!r})"
-        out.append((_loc_str(loc), msg))
-    return out
-
-
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """A safe loader that refuses duplicate keys (silently keeping the last is a trap)."""
-
-
-def _construct_mapping(loader, node, deep=False):
-    seen = {}
-    for key_node, _ in node.value:
-        key = loader.construct_object(key_node, deep=deep)
-        if key in seen:
-            raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key {key!r} (line {key_node.start_mark.line + 1})",
-                key_node.start_mark)
-        seen[key] = True
-    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
-
-
-_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
-
-
-def read_yaml(path):
-    """The raw mapping of a YAML scenario file (safe loader, duplicate keys refused)."""
-    p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise ScenarioError(path, [("", f"cannot read file: {exc.strerror or exc}")]) from None
-    try:
-        data = yaml.load(text, Loader=_UniqueKeyLoader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        what = getattr(exc, "problem", None) or str(exc)
-        raise ScenarioError(path, [("", f"not valid YAML{where}: {what}")]) from None
-    except ValueError as exc:    # e.g. an impossible date such as 2030-13-01
-        raise ScenarioError(path, [("", f"not valid YAML: {exc}")]) from None
-    if not isinstance(data, dict):
-        raise ScenarioError(path, [("", "a scenario file must be a YAML mapping (key: value)")])
-    return data
-
-
-_EXCLUSIVE = {
+#: Keys of one mapping that exclude each other (section -> names): the loader reports two of
+#: them given together; a scan setting one of them drops the others (exclusive_paths).
+EXCLUSIVE = {
     "model": ("epsilon", "accel_mm_s2"),
     "thrust": ("angle_deg", "components", "arcs"),
     "initial": ("elements", "state", "circular"),
     "propagate": ("revs", "phi_end"),
     "target": ("radius", "orbit", "point", "body"),
 }
+#: Exclusions for scanned keys beyond EXCLUSIVE: dotted key -> keys it drops too.
+_SCAN_EXTRA_EXCLUSIVE = {
+    "thrust.components": ("thrust.elevation_deg",),
+    "target.orbit.p": ("target.orbit.a",),
+    "target.orbit.a": ("target.orbit.p",),
+}
 
 
-def _raw_exclusive_problems(data):
-    """'Give only one of' problems read off the raw mapping, so that they are reported
-    together with field errors (pydantic skips cross-field checks when a field fails)."""
-    out = []
-    for sec, names in _EXCLUSIVE.items():
-        d = data.get(sec)
-        if isinstance(d, dict):
-            present = [n for n in names if d.get(n) is not None]
-            if len(present) > 1:
-                out.append((sec, f"give only one of {', '.join(names)} (found {', '.join(present)})"))
+def exclusive_paths():
+    """Dotted key -> the dotted keys (same parent) that setting it removes, for scans:
+    setting model.epsilon drops model.accel_mm_s2, and so on."""
+    out = {}
+    for sec, names in EXCLUSIVE.items():
+        for n in names:
+            out[f"{sec}.{n}"] = tuple(f"{sec}.{m}" for m in names if m != n)
+    for k, extra in _SCAN_EXTRA_EXCLUSIVE.items():
+        out[k] = out.get(k, ()) + extra
     return out
-
-
-def validate_mapping(data, path="<scenario>"):
-    """Validate a raw mapping; returns a Scenario or raises ScenarioError with all problems."""
-    try:
-        model = ScenarioModel.model_validate(data)
-    except ValidationError as exc:
-        problems = _pydantic_problems(exc)
-        seen = {k for k, _ in problems}
-        problems += [pm for pm in _raw_exclusive_problems(data) if pm[0] not in seen]
-        raise ScenarioError(path, problems) from None
-    except _Problems as exc:
-        raise ScenarioError(path, exc.problems) from None
-    return Scenario(model=model, raw=data, path=str(path))
-
-
-def load(path):
-    """Read and validate a scenario file: Scenario, or ScenarioError (all problems)."""
-    return validate_mapping(read_yaml(path), path)
-
-
-class Scenario:
-    """A validated scenario: `model` (the pydantic tree), `raw` (the mapping), `path`."""
-
-    def __init__(self, model: ScenarioModel, raw: dict, path: str):
-        self.model = model
-        self.raw = raw
-        self.path = path
-
-    @property
-    def name(self):
-        return self.model.name
-
-    @property
-    def epsilon(self):
-        m, sc = self.model.model, self.model.spacecraft
-        if sc is not None:
-            return sc.thrust_n / sc.mass_kg / constants.accel_unit_m_s2(m.r0_au)
-        if m.epsilon is not None:
-            return m.epsilon
-        return constants.epsilon_from_accel_mm_s2(m.accel_mm_s2, m.r0_au)
-
-    def arcs(self, phi_end=None):
-        """The thrust arcs as Arc objects; a single direction spans phi_end."""
-        th = self.model.thrust
-        if th.arcs is None:
-            return (Arc(phi_end if phi_end is not None else math.inf, _direction(th)),)
-        return tuple(Arc(a.phi_len, None if a.coast else _direction(a)) for a in th.arcs)
-
-    @property
-    def phi_end(self):
-        p = self.model.propagate
-        if p.phi_end is not None:
-            return p.phi_end
-        if p.revs is not None:
-            return 2.0 * math.pi * p.revs
-        if self.model.thrust.arcs is not None:
-            return sum(a.phi_len for a in self.model.thrust.arcs)
-        return None
-
-    def initial_state(self):
-        """The nondimensional State at phi = 0 (departure handled by ephemeris)."""
-        m = self.model
-        if m.departure is not None:
-            dep = self.departure_geometry()
-            return State(float(dep.u), float(dep.du), float(dep.k))
-        ini = m.initial
-        from .elements import state_from_elements, state_from_physical
-        if ini is None or ini.circular:
-            return State(1.0, 0.0, 1.0)
-        if ini.elements is not None:
-            el = ini.elements
-            f = el.f if el.f is not None else 1.0 / el.p
-            u, du, k = state_from_elements(f, el.e, math.radians(el.omega_deg))
-            return State(float(u), float(du), float(k))
-        s = ini.state
-        u, du, k = state_from_physical(s.r, s.vr, s.vt)
-        return State(float(u), float(du), float(k))
-
-    def departure_geometry(self):
-        """ephemeris.DepartureState of the departure body at the departure date (planar:
-        the inclination is dropped), in units of model.r0_au; None without departure."""
-        d = self.model.departure
-        if d is None:
-            return None
-        from . import ephemeris
-        return ephemeris.departure_state(d.body, d.date, vinf_kms=d.vinf_kms,
-                                         vinf_angle_deg=d.vinf_angle_deg, r0_au=self.model.model.r0_au)
-
-    def spacecraft(self):
-        sc = self.model.spacecraft
-        if sc is None:
-            return None
-        pw = sc.power
-        kw = {}
-        if pw is None:
-            kw["power_alpha"] = self.model.model.alpha
-        elif pw.alpha is not None:
-            kw["power_alpha"] = pw.alpha
-        elif pw.table is not None:
-            kw["power_r_au"] = tuple(pw.table["r_au"])
-            kw["power_factor"] = tuple(pw.table["factor"])
-        else:
-            kw["power_poly"] = tuple(pw.poly)
-        return Spacecraft(mass_kg=sc.mass_kg, thrust_n=sc.thrust_n, isp_s=sc.isp_s,
-                          dry_mass_kg=sc.dry_mass_kg, **kw)
-
-    def to_problem(self, phi_end=None):
-        """The nondimensional Problem (design: Scenario -> Problem)."""
-        phi_end = phi_end if phi_end is not None else self.phi_end
-        if phi_end is None:
-            raise ScenarioError(self.path, [("propagate", "give revs or phi_end")])
-        return Problem(alpha=self.model.model.alpha, eps=self.epsilon, arcs=self.arcs(phi_end),
-                       initial=self.initial_state(), phi_end=phi_end,
-                       stop_radius=self.model.propagate.stop_radius, r0_au=self.model.model.r0_au,
-                       spacecraft=self.spacecraft(), name=self.name)
-
-
-def _direction(spec):
-    if spec.components is not None:
-        c = spec.components
-        return Direction.from_components(c.eta, c.zeta, c.xi)
-    return Direction.from_angles(spec.angle_deg, spec.elevation_deg or 0.0)

@@ -7,7 +7,7 @@ with P the solar-power factor: a table (piecewise linear in log r - log P, so a 
 sampled from a power law reproduces it exactly; end segments extrapolate), a polynomial
 in r_au (clipped at 0), or a power law (r0/r)^power_alpha (default: problem.alpha).
 
-Choice: integrated in TIME (the Cartesian engine of astral.cartesian, mass as the 8th
+Choice: integrated in TIME (the Cartesian engine of astral.propagate.cartesian, mass as the 8th
 state) and mapped to the phi grid by Newton on the dense output, rather than in phi
 with mass as an extra state of eq. (15). Reasons: the mass flow is a rate per unit time;
 the time-domain equations are exact in 3-D (eq. 15 sets sin psi = psi, cos psi = 1 and
@@ -23,8 +23,8 @@ import math
 import numpy as np
 
 from .cartesian import propagate_time_domain
-from .constants import G0_M_S2, accel_unit_m_s2, time_unit_s
-from .numeric import RTOL, ATOL
+from ..constants import G0_M_S2, accel_unit_m_s2, time_unit_s
+from ..settings import DEFAULT
 
 
 def power_law(spacecraft, problem_alpha):
@@ -87,7 +87,7 @@ def model(problem):
     return accel, mdot, law
 
 
-def propagate_spacecraft(problem, phi=None, points=400, rtol=RTOL, atol=ATOL):
+def propagate_spacecraft(problem, phi=None, points=400, settings=DEFAULT):
     """Variable-mass time-domain propagation of problem (problem.eps is not used: the thrust
     comes from problem.spacecraft); same contract as numeric.propagate, plus
     extra['mass_kg'] (n,) and extra['eps_equivalent'] = thrust_n/(mass_kg g_sun(r0))."""
@@ -95,7 +95,7 @@ def propagate_spacecraft(problem, phi=None, points=400, rtol=RTOL, atol=ATOL):
     accel, mdot, law = model(problem)
     m_dry = None if sc.dry_mass_kg is None else sc.dry_mass_kg / sc.mass_kg
     tr = propagate_time_domain(problem, accel, mdot, phi=phi, points=points, m0=1.0,
-                               rtol=rtol, atol=atol, method="spacecraft", m_dry=m_dry)
+                               settings=settings, method="spacecraft", m_dry=m_dry)
     if tr.extra.get("burnout_phi") is not None:
         tr.warnings.append(f"propellant exhausted (dry mass {sc.dry_mass_kg:g} kg) at phi = "
                            f"{tr.extra['burnout_phi']:.6g}: coasting from there")

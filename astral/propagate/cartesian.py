@@ -16,7 +16,7 @@ cos psi = 1), so for xi != 0 the two models differ at O(psi^2).
 
 The state also carries phi (the quadrature phi' = (x vy - y vx)/(x^2 + y^2), used only
 to unwrap atan2) and the mass ratio m/m0 (constant for the power-law model; the
-variable-mass model of astral.spacecraft uses the same engine). Output at given phi
+variable-mass model of astral.propagate.spacecraft uses the same engine). Output at given phi
 is found by vectorized Newton iteration on the dense output.
 """
 import math
@@ -25,8 +25,8 @@ from typing import NamedTuple
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .numeric import ESCAPE_U, RTOL, ATOL, default_grid
-from .problem import Trajectory
+from ..problem import Trajectory, default_grid
+from ..settings import DEFAULT
 
 T_MAX = 1e8          # per-arc time limit in T1; arcs normally end at their phi event
 R_MIN = 1e-3         # |r| < 1e-3 r0: fell into the sun, integration stopped ('failed')
@@ -123,7 +123,8 @@ def polar_from_cartesian(Y, t):
                       psidot / phidot, m)
 
 
-def solve(accel, direction, y0, t_span, mdot=None, events=(), rtol=RTOL, atol=ATOL, t_eval=None):
+def solve(accel, direction, y0, t_span, mdot=None, events=(), rtol=DEFAULT.rtol, atol=DEFAULT.atol,
+          t_eval=None):
     """DOP853 over t_span from y0 (8,) with thrust accel(r, m) along direction (None: coast).
 
     Returns scipy's OdeResult with dense output (sol.sol(t) -> (8, n))."""
@@ -169,7 +170,7 @@ def power_law_accel(alpha, eps):
     return lambda r, m: eps * r ** (-alpha)
 
 
-def _events(stop_radius, phi_end_arc, m_min=None):
+def _events(stop_radius, phi_end_arc, escape_radius, m_min=None):
     evs = []
     if stop_radius is not None:
         def stop(t, s):
@@ -178,7 +179,7 @@ def _events(stop_radius, phi_end_arc, m_min=None):
         evs.append(stop)
 
     def escape(t, s):
-        return math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]) - 1.0 / ESCAPE_U
+        return math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]) - escape_radius
     escape.terminal, escape.direction, escape.kind = True, 1, "escape"
 
     def fall(t, s):
@@ -198,9 +199,9 @@ def _events(stop_radius, phi_end_arc, m_min=None):
 
 
 def propagate_time_domain(problem, accel, mdot=None, phi=None, points=400, m0=1.0,
-                          rtol=RTOL, atol=ATOL, method="cartesian", m_dry=None):
+                          settings=DEFAULT, method="cartesian", m_dry=None):
     """Integrate problem's arcs in time (Cartesian + mass) with accel(r, m), mdot(r); map to
-    the phi grid. Same contract as astral.numeric.propagate; extra['m'] is the mass ratio.
+    the phi grid. Same contract as astral.propagate.numeric.propagate; extra['m'] is the mass ratio.
     m_dry (mass ratio): when the mass reaches it the engine stops and the rest is a coast
     (extra['burnout_phi']); without it, running out of mass is a failed trajectory."""
     coast_after_burnout = m_dry is not None
@@ -223,9 +224,9 @@ def propagate_time_domain(problem, accel, mdot=None, phi=None, points=400, m0=1.
         stop_all = False
         while True:                            # once more after a burn-out: the rest as a coast
             coast = burned or arc.direction is None
-            evs = _events(problem.stop_radius, b, -1.0 if burned else m_dry)
+            evs = _events(problem.stop_radius, b, settings.escape_radius, -1.0 if burned else m_dry)
             sol = solve(accel, None if coast else arc.direction, y, (t, t + T_MAX), mdot=mdot,
-                        events=evs, rtol=rtol, atol=atol)
+                        events=evs, rtol=settings.rtol, atol=settings.atol)
             nfev += sol.nfev
             nsteps += len(sol.t) - 1
             fired = [(e, te, ye) for e, te, ye in zip(evs, sol.t_events, sol.y_events) if len(te)]
@@ -282,11 +283,11 @@ def polar_at_phi_const(y, t, phi):
     return PolarState(*[np.repeat(c, len(phi)) for c in s])._replace(phi=np.asarray(phi, float))
 
 
-def propagate_cartesian(problem, phi=None, points=400, rtol=RTOL, atol=ATOL, accel=None):
-    """Constant-mass cross-check of astral.numeric.propagate: same Problem, same output contract.
+def propagate_cartesian(problem, phi=None, points=400, settings=DEFAULT, accel=None):
+    """Constant-mass cross-check of astral.propagate.numeric.propagate: same Problem, same output contract.
 
     accel(r, m) overrides the power law eps r^-alpha (units mu/r0^2)."""
     acc = power_law_accel(problem.alpha, problem.eps) if accel is None else accel
-    tr = propagate_time_domain(problem, acc, None, phi=phi, points=points, rtol=rtol, atol=atol)
+    tr = propagate_time_domain(problem, acc, None, phi=phi, points=points, settings=settings)
     tr.extra.pop("m")
     return tr

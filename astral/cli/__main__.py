@@ -1,0 +1,4 @@
+"""`python -m astral.cli ...` runs the command line."""
+from . import main
+
+main()

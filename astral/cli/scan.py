@@ -1,0 +1,38 @@
+"""`astral scan`: cases = departure dates x grid, solved by the optimizer, streamed to CSV."""
+import click
+
+from ..errors import BadInput
+from .app import main, run, scenario_arg, settings
+
+
+@main.command()
+@scenario_arg
+@click.option("-o", "--outdir", default="results", show_default=True, type=click.Path(file_okay=False),
+              help="writes OUTDIR/<scenario name>.csv and a summary")
+@click.option("--workers", type=click.IntRange(min=1), help="local process pool of N workers")
+@click.option("--scheduler", help="Dask scheduler address (tcp://host:port), or 'local' for a LocalCluster")
+@click.option("--resume", is_flag=True, help="continue a scan: skip the cases already in the table")
+@click.option("--force", is_flag=True, help="replace an existing table")
+@click.option("--retry-failed", is_flag=True, help="with --resume: solve the failed cases again")
+@click.option("--chunk-size", type=click.IntRange(min=1), help="cases per task (default: automatic)")
+@click.option("-q", "--quiet", is_flag=True, help="no progress bar")
+@click.option("--parquet", is_flag=True, help="also write OUTDIR/<name>.parquet (needs pyarrow: "
+                                              "pip install 'astral[parquet]')")
+@run
+def scan(scenario, outdir, workers, scheduler, resume, force, retry_failed, chunk_size, quiet, parquet):
+    """Scan SCENARIO over its departure dates and grid; one row per case."""
+    from ..api import scan_scenario
+    if workers and scheduler:
+        raise BadInput("give --workers or --scheduler, not both")
+    if parquet:
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:
+            raise BadInput("--parquet needs pyarrow: pip install 'astral[parquet]'") from None
+    summary = scan_scenario(scenario, outdir, workers=workers, scheduler=scheduler, resume=resume,
+                            force=force, retry_failed=retry_failed, chunk_size=chunk_size,
+                            quiet=quiet, parquet=parquet, settings=settings())
+    click.echo(summary.message, err=True)
+    click.echo(str(summary.out_csv))
+    if summary.interrupted:
+        raise SystemExit(130)

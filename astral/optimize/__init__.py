@@ -1,0 +1,178 @@
+"""The optimizer: a CasADi NLP whose model IS the analytic propagator (design principle 1).
+
+The end state of a (multi-arc) trajectory is computed by one function, `endpoint`, that
+chains the public analytic arc kernels (`analytic.averaged.arc`, `analytic.linear.arc_linear`,
+`arc_second`) and exact Kepler coasts (`elements.kepler_coast`). The same
+function runs on numpy arrays (the vectorized initial-guess grid) and on CasADi SX
+symbols (the NLP, exact first and second derivatives by CasADi, IPOPT or sqpmethod).
+
+Decision variables (internal, per arc i): beta_i, gamma_i (rad), the arc length len_i
+(thrust arcs: the slow angle phit = eps*phi, so the analytic escape is a plain bound
+independent of eps; coasts: phi), the initial elements f0, e0, w0 (rad) and log(eps).
+Every case-dependent number (eps when fixed, the initial elements, fixed angles and
+lengths, the target, max_days, the scales) is an NLP parameter: one NLP per `Shape`,
+reused across cases (`Optimizer`, `solve_case`).
+
+Targets: radius r_f (u r_f = 1), orbit (any of p or a, e, omega_deg of the osculating
+orbit at arrival), point (r, phi_deg [+ t_days]) and max_days (t <= t_max). Objectives:
+min_time, min_epsilon, max_radius, min_dv, feasible. min_dv is the revolution-averaged
+  dv = eps int u^alpha dt = int f^(alpha-3/2) M_(alpha-2)(e) dphit
+(dt/dphi = sqrt(k)/u^2, u = f(1 + e cos theta), k = f, averaged over theta at frozen
+slow variables), by Gauss-Legendre quadrature over the method's slow solution.
+
+Planet targets (target.body, mode flyby | rendezvous) for launch-date scans: the initial
+state is the departure body's planar state plus the launch excess speed (vinf, vang: NLP
+parameters, or decision variables via optimize.vary vinf_kms, vinf_angle_deg). The target
+planet is its planar osculating conic at a reference epoch, propagated on the symbols by
+Kepler's equation (`planet_at`, fixed Newton steps); flyby: r = r_p(t), phi = phi_p(t) + 2 pi N
+(N from the grid, best of N_TRY), rendezvous adds v_r, v_t. After a solve the conic is
+re-osculated at the arrival epoch and the NLP re-solved until the true-ephemeris miss is below
+MISS_TOL. The last optimum per shape warm-starts the next case (OptimizerCache.warm, scans in
+date order).
+
+Every optimum is re-propagated with `astral.propagate.numeric.propagate`: miss_numeric is always the
+numeric miss of the analytic optimum whose numbers are in the row (angle_deg, t_days, ...).
+With refine, shooting on the numeric propagator makes it exact: the refined trajectory is in
+the *_refined columns (miss_numeric_refined < REFINE_TOL, t_days_refined, angle_deg_refined, ...).
+valid / validity judge the analytic numbers of the contract columns (domain checks, miss_numeric
+against expected_error); a converged refine leaves `valid` as it was (those columns are still the
+analytic ones), sets valid_refined = True and validity = "analytic: <reason or ok> ; refined:
+exact (numeric)". A refine that does not converge makes the row failed.
+
+Layout: `options` (tuning constants), `shape` (what one NLP is built for), `model` (endpoint,
+constraints, objective), `optimizer` (the NLP, grid and starts), `planet` (planet targets),
+`report` (row numbers, numeric re-check, validity), `refine` (numeric shooting). Optimizers
+are cached by Shape in an `OptimizerCache` that the caller owns (no module state).
+"""
+from __future__ import annotations
+
+import time
+
+from ..errors import OptimizeInputError, ScenarioError
+from ..settings import DEFAULT
+from .optimizer import Optimizer
+from .report import _row_fail
+from .shape import Shape, shape_of
+
+__all__ = ["CaseSolver", "Optimizer", "OptimizerCache", "Shape", "cases_of", "optimize_table",
+           "result_table", "shape_of", "solve_case", "solve_scenario"]
+
+
+class OptimizerCache:
+    """Optimizers by Shape, built on first use, and the last optimum per shape (warm start of
+    the next case). Owned by the caller: one per `astral optimize` run, one per scan worker."""
+
+    def __init__(self, settings=DEFAULT, ipopt_options=None):
+        self.settings = settings
+        self.ipopt_options = ipopt_options
+        self._by_shape = {}
+        self.warm = {}     # shape -> the last optimal decision vector
+
+    def __len__(self):
+        return len(self._by_shape)
+
+    def get(self, sh):
+        """The Optimizer of a Shape (built on first use)."""
+        opt = self._by_shape.get(sh)
+        if opt is None:
+            opt = self._by_shape[sh] = Optimizer(sh, ipopt_options=self.ipopt_options, cache=self)
+        return opt
+
+    def for_scenario(self, scn, method=None):
+        """The Optimizer for the scenario's shape."""
+        return self.get(shape_of(scn, method))
+
+
+def solve_scenario(scn, method=None, refine=None, case=0, cache=None, settings=DEFAULT):
+    """Optimize a validated Scenario -> row dict (contract columns + message + extras)."""
+    cache = OptimizerCache(settings) if cache is None else cache
+    return cache.for_scenario(scn, method).solve(scn, refine=refine, case=case)
+
+
+class CaseSolver:
+    """The scan's per-case solver: a Scenario (validated once by the scan) or a raw mapping
+    -> row dict. Picklable (workers get a copy with an empty cache of their own)."""
+
+    def __init__(self, method=None, refine=None, settings=DEFAULT):
+        self.method, self.refine, self.settings = method, refine, settings
+        self._cache = None
+
+    def __getstate__(self):
+        return {"method": self.method, "refine": self.refine, "settings": self.settings, "_cache": None}
+
+    @property
+    def cache(self):
+        """This solver's OptimizerCache (built on first use, never pickled)."""
+        if self._cache is None:
+            self._cache = OptimizerCache(self.settings)
+        return self._cache
+
+    def __call__(self, scn):
+        from ..scenario import Scenario, validate_mapping
+        if not isinstance(scn, Scenario):
+            scn = validate_mapping(scn, scn.get("name", "<case>") if isinstance(scn, dict) else "<case>")
+        try:
+            return solve_scenario(scn, method=self.method, refine=self.refine, case=scn.name,
+                                  cache=self.cache)
+        except OptimizeInputError as exc:
+            return _row_fail({"case": scn.name}, "failed", f"{exc.key}: {exc}", time.perf_counter())
+        except Exception as exc:  # noqa: BLE001 -- a failed case is a row (design principle 6)
+            return _row_fail({"case": scn.name}, "failed", f"{type(exc).__name__}: {exc}", time.perf_counter())
+
+
+def solve_case(scn, method=None, refine=None, settings=DEFAULT):
+    """One case (Scenario or raw mapping) -> row dict, with a fresh cache."""
+    return CaseSolver(method, refine, settings)(scn)
+
+
+def cases_of(scn):
+    """(cases, warnings) of a scenario for astral optimize: [(scanned, Scenario)], itself alone
+    (scanned = {}) or its scan.grid x zip product expanded by astral.scenario.expand, the one
+    expansion `astral scan` uses (exclusive keys such as model.epsilon / model.accel_mm_s2
+    included). scan.departure dates are not expanded here (a warning says so: date scans are
+    `astral scan`'s, with streaming output and resume); the scenario's own departure.date is used."""
+    from ..scenario import validate_mapping
+    from ..scenario.expand import expand_cases
+    sc = scn.model.scan
+    warn = ["scan.departure is ignored by astral optimize (use astral scan)"] if sc and sc.departure else []
+    if sc is None or not (sc.grid or sc.zip):
+        return [({}, scn)], warn
+    raw = dict(scn.raw)
+    raw["scan"] = {k: v for k, v in raw["scan"].items() if k in ("grid", "zip")}
+    try:
+        cases = expand_cases(raw)
+    except ValueError as exc:
+        raise ScenarioError(scn.path, [("scan", str(exc))]) from None
+    return [(c.scanned, validate_mapping(c.scenario, scn.path)) for c in cases], warn
+
+
+def result_table(rows, scanned=()):
+    """Rows -> DataFrame in the scan's column order (astral.tables.order_columns: scanned keys
+    first, then the contract's columns, extras, message)."""
+    import pandas as pd
+
+    from ..tables import order_columns
+    df = pd.DataFrame(list(rows))
+    return df[order_columns(df.columns, scanned)]
+
+
+def optimize_table(path, method=None, refine=None, settings=DEFAULT):
+    """astral optimize as a table: (DataFrame with the scanned columns first, warnings). An
+    optimize section that cannot be built is bad input naming its key (ScenarioError)."""
+    from ..scenario import load
+    scn = load(path)
+    if scn.model.target is None or scn.model.optimize is None:
+        raise ScenarioError(path, [("optimize", "astral optimize needs a target and an optimize section")])
+    cases, warnings = cases_of(scn)
+    cache = OptimizerCache(settings)
+    rows = []
+    for i, (scanned, c) in enumerate(cases):
+        try:
+            row = solve_scenario(c, method=method, refine=refine, case=i, cache=cache)
+        except OptimizeInputError as exc:
+            raise ScenarioError(path, [(exc.key, str(exc))]) from None
+        except Exception as exc:  # noqa: BLE001 -- a failed case is a row (design principle 6)
+            row = _row_fail({"case": i}, "failed", f"{type(exc).__name__}: {exc}", time.perf_counter())
+        rows.append(dict(scanned, **row))
+    keys = list(dict.fromkeys(k for sc, _c in cases for k in sc))
+    return result_table(rows, keys), warnings

@@ -1,0 +1,192 @@
+"""The optimizer's model (the "leg"): the end state of a multi-arc trajectory from the analytic
+kernels (numpy arrays or CasADi symbols), the constraints of each target and the objectives."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..analytic import averaged, linear
+from ..analytic import averages as av
+from ..core.elements import (
+    add_excess_velocity,
+    kepler_coast,
+    state_from_elements,
+    state_from_physical,
+)
+from ..errors import OptimizeInputError
+from .options import ETA_FLOOR_FREE, KEPLER_NEWTON, N_FIRST, N_GAUSS
+
+
+def _kernel(sh):
+    if sh.method == "first":
+        return lambda *a: averaged.arc(*a, n_steps=N_FIRST)
+    if sh.method == "linear":
+        return linear.arc_linear
+    if sh.method == "second":
+        return lambda *a: linear.arc_second(*a, hybrid=sh.hybrid)
+    raise OptimizeInputError("method", f"unknown method {sh.method!r}; expected first, linear or second")
+
+
+def _slow_fe(sh, eta, zeta, u0, du0, k0, phit):
+    """(f, e) of the method's slow solution at phit (for the dv quadrature)."""
+    f0, h0, kk0 = linear.osculating(u0, du0, k0)
+    if sh.method == "first" or sh.hybrid:
+        s = averaged.slow_solution_hk(sh.alpha, eta, zeta, f0, h0, kk0, phit, n_steps=N_FIRST)
+        return s.f, np.sqrt(s.h * s.h + s.k * s.k + av.E_SMOOTH2)
+    f, h, k, _I, _esc = linear.slow_linear(sh.alpha, eta, zeta, f0, h0, kk0, phit)
+    return f, np.sqrt(h * h + k * k + av.E_SMOOTH2)
+
+
+def _dv_arc(sh, eta, zeta, u0, du0, k0, phit):
+    """dv = int_0^phit f^(alpha-3/2) M_(alpha-2)(e) dphit' (module doc), Gauss-Legendre."""
+    xg, wg = np.polynomial.legendre.leggauss(N_GAUSS)
+    dv = 0.0
+    for x, w in zip(0.5 * (xg + 1.0), 0.5 * wg):
+        f, e = _slow_fe(sh, eta, zeta, u0, du0, k0, x * phit)
+        dv = dv + w * f ** (sh.alpha - 1.5) * av.M(sh.alpha - 2.0, e)
+    return dv * phit
+
+
+_coast = kepler_coast   # exact Kepler coast, elements.kepler_coast
+
+
+def launch_state(q):
+    """Initial (u, du, k) of a launch: the departure body's planar state (r_d, vr_d, vt_d) plus
+    the excess speed vinf at vang from transverse toward radial (numpy or CasADi)."""
+    vr, vt = add_excess_velocity(q["vr_d"], q["vt_d"], q["vinf"], q["vang"])
+    return state_from_physical(q["r_d"], vr, vt)
+
+
+def planet_at(q, t):
+    """Target planet on its planar osculating conic (q: pa, pe, pw, pM, pn, pmu, pt_ref) at time t
+    since departure (numpy or CasADi): r, phi (unwrapped, from the departure radius), v_r, v_t.
+    Kepler's equation by KEPLER_NEWTON fixed Newton steps from E = M + e sin M."""
+    e = q["pe"]
+    M = q["pM"] + q["pn"] * (t - q["pt_ref"])
+    E = M + e * np.sin(M)
+    for _ in range(KEPLER_NEWTON):
+        E = E - (E - e * np.sin(E) - M) / (1.0 - e * np.cos(E))
+    beta = e / (1.0 + np.sqrt(1.0 - e * e))
+    nu = E + 2.0 * np.arctan2(beta * np.sin(E), 1.0 - beta * np.cos(E))   # unwrapped true anomaly
+    w = np.sqrt(q["pmu"] / (q["pa"] * (1.0 - e * e)))                     # sqrt(mu/p)
+    return q["pa"] * (1.0 - e * np.cos(E)), q["pw"] + nu, w * e * np.sin(nu), w * (1.0 + e * np.cos(nu))
+
+
+def endpoint(sh, q):
+    """End state of the trajectory for quantities q (dict of numpy arrays or CasADi SX):
+    dict u, du, k, t, phi (total flight angle), dv, h, kk (osculating e cos/sin omega)."""
+    eps = q["eps"]
+    if sh.target == "body":
+        u, du, k = launch_state(q)
+    else:
+        u, du, k = state_from_elements(*(sh.start or (q["f0"], q["e0"], q["w0"])))
+    t, phi, dv = 0.0 * eps, 0.0 * eps, 0.0 * eps
+    kern = _kernel(sh)
+    for i, kind in enumerate(sh.arcs):
+        L = q[f"len{i}"]
+        if kind == "coast":
+            u, du, k, dt = _coast(u, du, k, L)
+            t, phi = t + dt, phi + L
+            continue
+        b, g = q[f"beta{i}"], q[f"gamma{i}"]
+        eta, zeta = np.cos(b) * np.cos(g), np.sin(b) * np.cos(g)
+        if sh.objective == "min_dv":
+            dv = dv + _dv_arc(sh, eta, zeta, u, du, k, L)
+        sol = kern(sh.alpha, eps, eta, zeta, u, du, k, L / eps)
+        u, du, k, t, phi = sol.u, sol.du, sol.k, t + sol.t, phi + L / eps
+    C, S = u / k - 1.0, -du / k
+    h = C * np.cos(phi) + S * np.sin(phi)          # e cos(omega) = e cos(phi - theta)
+    kk = C * np.sin(phi) - S * np.cos(phi)         # e sin(omega)
+    return dict(u=u, du=du, k=k, t=t, phi=phi, dv=dv, h=h, kk=kk, e2=C * C + S * S)
+
+
+def constraints(sh, q, z):
+    """Scaled constraints [(g, lo, hi)]: target equalities first, then inequalities."""
+    out = []
+    if sh.target == "radius":
+        out.append((z["u"] * q["rf"] - 1.0, 0.0, 0.0))
+    elif sh.target == "orbit":
+        if "p" in sh.orbit_keys:
+            out.append((z["k"] * q["p_t"] - 1.0, 0.0, 0.0))
+        if "a" in sh.orbit_keys:
+            out.append((z["k"] * (1.0 - z["e2"]) * q["a_t"] - 1.0, 0.0, 0.0))
+        if "e" in sh.orbit_keys:
+            out.append((z["e2"] - q["e_t"] ** 2, 0.0, 0.0))
+        if "omega" in sh.orbit_keys:
+            out.append((z["h"] * np.sin(q["w_t"]) - z["kk"] * np.cos(q["w_t"]), 0.0, 0.0))
+            out.append((z["h"] * np.cos(q["w_t"]) + z["kk"] * np.sin(q["w_t"]), 0.0, np.inf))
+    elif sh.target == "point":
+        out.append((z["u"] * q["rf"] - 1.0, 0.0, 0.0))
+        out.append(((z["phi"] - q["phi_t"]) / (2 * np.pi), 0.0, 0.0))
+        if sh.point_time:
+            out.append((z["t"] / q["t_t"] - 1.0, 0.0, 0.0))
+    elif sh.target == "body":
+        rp, php, vrp, vtp = planet_at(q, z["t"])
+        out.append((z["u"] * rp - 1.0, 0.0, 0.0))                            # r = r_planet
+        out.append(((z["phi"] - php - q["pN"]) / (2 * np.pi), 0.0, 0.0))     # phi = phi_planet + 2 pi N
+        if sh.mode == "rendezvous":
+            sk = np.sqrt(z["k"])
+            vc = np.sqrt(q["pmu"] / rp)
+            out.append(((-z["du"] / sk - vrp) / vc, 0.0, 0.0))               # v_r = v_r,planet
+            out.append(((z["u"] / sk - vtp) / vc, 0.0, 0.0))                 # v_t = v_t,planet
+    if sh.tmax:
+        out.append((z["t"] / q["tmax"] - 1.0, -np.inf, 0.0))
+    for i, kind in enumerate(sh.arcs):          # free angles: the escape margin at the arc's own eta
+        if ETA_FLOOR_FREE < 1.0 and kind == "thrust" and ({f"beta{i}", f"gamma{i}"} & set(sh.free)):
+            eta = np.cos(q[f"beta{i}"]) * np.cos(q[f"gamma{i}"])
+            out.append((eta * q[f"len{i}"] / q["phit_esc"] - 1.0, -np.inf, 0.0))   # eq. (80)
+    return out
+
+
+def _n_escape(sh):
+    """Number of escape constraints (the last ones of constraints): thrust arcs with free angles
+    (none while free angles keep the transverse bound, ETA_FLOOR_FREE = 1: it is then redundant)."""
+    if ETA_FLOOR_FREE >= 1.0:
+        return 0
+    return sum(1 for i, kind in enumerate(sh.arcs)
+               if kind == "thrust" and {f"beta{i}", f"gamma{i}"} & set(sh.free))
+
+
+def objective(sh, q, z):
+    o = sh.objective
+    if o == "min_time":
+        return z["t"] / q["t_ref"]
+    if o == "min_epsilon":
+        return q["logeps"]
+    if o == "max_radius":
+        return -1.0 / (z["u"] * q["r_ref"])
+    if o == "min_dv":
+        return z["dv"] / q["dv_ref"]
+    return 0.0 * z["u"]
+
+
+def _param_keys(sh):
+    qk = ["f0", "e0", "w0", "logeps"]
+    for i, kind in enumerate(sh.arcs):
+        qk += [f"len{i}"] + ([f"beta{i}", f"gamma{i}"] if kind == "thrust" else [])
+    qk = [k if k != "logeps" else "eps" for k in qk]
+    if sh.target == "body":
+        qk = ["r_d", "vr_d", "vt_d", "vinf", "vang"] + qk[3:]
+    fixed = [k for k in qk if k not in sh.free]
+    extra = ["rf", "p_t", "a_t", "e_t", "w_t", "phi_t", "t_t", "tmax", "t_ref", "r_ref", "dv_ref", "phit_esc"]
+    if sh.target == "body":
+        extra += ["pa", "pe", "pw", "pM", "pn", "pmu", "pt_ref", "pN"]
+    return fixed + extra
+
+
+def quantities(sh, x, p):
+    """dict of quantities from the decision vector x and parameters p (same order as Shape.free
+    and _param_keys); eps is log-parametrized when free."""
+    q = {}
+    for i, key in enumerate(sh.free):
+        q[key] = x[i]
+    for j, key in enumerate(_param_keys(sh)):
+        q[key] = p[j]
+    if "eps" in sh.free:
+        q["logeps"] = q["eps"]
+        q["eps"] = np.exp(q["logeps"])
+    else:
+        q["logeps"] = np.log(q["eps"])
+    return q
+
+
+# --------------------------------------------------------------------------- the optimizer

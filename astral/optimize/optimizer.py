@@ -1,0 +1,529 @@
+"""The Optimizer: one CasADi NLP for one Shape, built once and solved for each case
+(grid initial guess, starts, IPOPT or sqpmethod); planet targets, the report and refine
+are its parts in planet.py, report.py and refine.py."""
+from __future__ import annotations
+
+import math
+import time
+
+import casadi as ca
+import numpy as np
+
+from ..analytic import averages as av
+from ..constants import days_from_t, t_from_days
+from ..core.elements import (
+    elements_from_state,
+    physical_from_state,
+    state_from_physical,
+)
+from ..ephemeris import speed_unit_kms
+from ..problem import Direction
+from .model import (
+    constraints,
+    _n_escape,
+    objective,
+    _param_keys,
+    quantities,
+    endpoint,
+    launch_state,
+    planet_at,
+)
+from .options import (
+    ESC_MARGIN,
+    FEAS_TOL,
+    GRID_MAX,
+    PHIT_MAX_A2,
+    POINT_REVS_MAX,
+    PROJ_IT,
+    PROJ_MAX,
+    PROJ_TOL,
+    SCREEN,
+    STALL_IT,
+    STALL_VIOL,
+)
+from .planet import PlanetTargets
+from .refine import Refine
+from .report import Report, _iso_date, _row_fail
+from .shape import eta_min, _vinf_bounds_kms
+
+
+class Optimizer(PlanetTargets, Report, Refine):
+    """One NLP for one Shape, built once; `solve(scenario)` for each case (a row dict)."""
+    def __init__(self, shape, ipopt_options=None, cache=None):
+        """cache: the OptimizerCache that owns this Optimizer (its settings, the screening
+        optimizer of planet shapes, the warm start); a private one if None."""
+        if cache is None:
+            from . import OptimizerCache
+            cache = OptimizerCache()
+        self.cache, self.settings = cache, cache.settings
+        self.shape = sh = shape
+        nx, npar = len(sh.free), len(_param_keys(sh))
+        x = ca.SX.sym("x", nx)
+        p = ca.SX.sym("p", npar)
+        q = quantities(sh, [x[i] for i in range(nx)], [p[j] for j in range(npar)])
+        z = endpoint(sh, q)
+        cons = constraints(sh, q, z)
+        g = ca.vertcat(*[c[0] for c in cons]) if cons else ca.SX(0, 1)
+        f = objective(sh, q, z)
+        ends = ca.vertcat(z["u"], z["du"], z["k"], z["t"], z["phi"], z["dv"], z["h"], z["kk"])
+        self._x, self._p, self._f, self._g, self._jf, self._jg = x, p, f, g, None, None
+        self.lbg = np.array([c[1] for c in cons], float)
+        self.ubg = np.array([c[2] for c in cons], float)
+        self.n_eq = int(np.sum(self.lbg == self.ubg))
+        self.f_fun = ca.Function("obj", [x, p], [f])
+        self.g_fun = ca.Function("cons", [x, p], [g])
+        self.end_fun = ca.Function("ends", [x, p], [ends])
+        nlp = {"x": x, "p": p, "f": f, "g": g}
+        if sh.solver == "sqpmethod":
+            opts = {"print_time": False, "print_header": False, "print_iteration": False,
+                    "print_status": False, "qpsol": "qrqp", "qpsol_options": {"print_iter": False,
+                                                                               "print_header": False,
+                                                                               "error_on_fail": False},
+                    "convexify_strategy": "regularize",   # exact Hessian is indefinite here
+                    "max_iter": 100, "tol_pr": 1e-10, "tol_du": 1e-8, "error_on_fail": False}
+        else:
+            io = {"print_level": 0, "sb": "yes", "tol": 1e-10, "acceptable_tol": 1e-7,
+                  "max_iter": 300, "constr_viol_tol": 1e-10, "bound_relax_factor": 0.0,
+                  "nlp_scaling_method": "gradient-based"}
+            if sh.target == "body":
+                io["max_iter"] = 150          # planet targets: several starts per case, fail fast
+            io.update(ipopt_options or {})
+            opts = {"print_time": False, "error_on_fail": False, "ipopt": io}
+            if sh.target == "body":
+                opts["show_eval_warnings"] = False   # NaN trial points off the analytic domain: IPOPT backs off
+                self._stall, self._cb = False, _StallStop(self, nx, len(cons), npar)
+                opts["iteration_callback"] = self._cb
+        self.solver = ca.nlpsol("astral_nlp", sh.solver, nlp, opts)
+
+    @property
+    def jac_fun(self):
+        """(x, p) -> d(f, g)/dx, built on first use (tests; 0.8 s for the hybrid second kernel)."""
+        if self._jf is None:
+            self._jf = ca.Function("jac_fg", [self._x, self._p], [ca.jacobian(ca.vertcat(self._f, self._g), self._x)])
+        return self._jf
+
+    def _pre(self):
+        """The cheap screening Optimizer (linear method, same variables and parameters) of an
+        expensive planet-target shape, or None."""
+        sh = self.shape
+        if not SCREEN or sh.method == "linear" or sh.target != "body":
+            return None
+        return self.cache.get(sh._replace(method="linear", hybrid=False))
+
+    # -- case values ---------------------------------------------------------------
+
+    def case_values(self, scn):
+        """(fixed quantities dict, bounds dict key -> (lo, hi), guess dict) for a scenario."""
+        sh, m = self.shape, scn.model
+        st = scn.initial_state()
+        f0, e0, w0 = (float(v) for v in elements_from_state(st.u, st.du, st.k))
+        eps = float(scn.epsilon)
+        val = {"f0": f0, "e0": e0, "w0": w0, "eps": eps}
+        th = m.thrust
+        specs = th.arcs if th.arcs is not None else [th]
+        phi_prop = scn.phi_end
+        for i, kind in enumerate(sh.arcs):
+            a = specs[i]
+            if kind == "thrust":
+                d = Direction.from_components(a.components.eta, a.components.zeta, a.components.xi) \
+                    if a.components is not None else Direction.from_angles(a.angle_deg, a.elevation_deg or 0.0)
+                val[f"beta{i}"] = math.atan2(d.zeta, d.eta)
+                val[f"gamma{i}"] = math.asin(max(-1.0, min(1.0, d.xi)))
+            if th.arcs is not None:
+                L = a.phi_len
+            else:
+                L = phi_prop if phi_prop is not None else 2 * math.pi
+            val[f"len{i}"] = L * eps if kind == "thrust" else L
+        tg = m.target
+        r0_au = m.model.r0_au
+        val.update(rf=1.0, p_t=1.0, a_t=1.0, e_t=0.0, w_t=0.0, phi_t=0.0, t_t=1.0, tmax=1.0,
+                   t_ref=1.0, r_ref=1.0, dv_ref=1.0, phit_esc=np.inf)
+        if tg is not None:
+            if tg.radius is not None:
+                val["rf"] = tg.radius
+            if tg.orbit is not None:
+                o = tg.orbit
+                val.update(p_t=o.p or 1.0, a_t=o.a or 1.0, e_t=o.e or 0.0,
+                           w_t=math.radians(o.omega_deg or 0.0))
+            if tg.point is not None:
+                val.update(rf=tg.point.r, phi_t=math.radians(tg.point.phi_deg))
+                if tg.point.t_days is not None:
+                    val["t_t"] = float(t_from_days(tg.point.t_days, r0_au))
+            if tg.max_days is not None:
+                val["tmax"] = float(t_from_days(tg.max_days, r0_au))
+            if sh.target == "body":
+                self._launch_values(scn, val)
+        bounds = self._bounds(scn, val)
+        return val, bounds
+
+    def _launch_values(self, scn, val):
+        """Departure (without vinf), launch, planet conic (at a Hohmann-time guess of the arrival)."""
+        from .. import ephemeris
+        m = scn.model
+        d, r0_au = m.departure, m.model.r0_au
+        dep = ephemeris.departure_state(d.body, d.date, 0.0, 0.0, r0_au)
+        r, vr, vt = (float(v) for v in physical_from_state(dep.u, dep.du, dep.k))
+        V = float(speed_unit_kms(r0_au))
+        val.update(r_d=r, vr_d=vr, vt_d=vt, vinf=d.vinf_kms / V, vang=math.radians(d.vinf_angle_deg),
+                   jd_dep=float(dep.jd), lon0=float(dep.lon0_rad), r0_au=r0_au, body=m.target.body,
+                   V_kms=V, pN=0.0, departure=_iso_date(float(dep.jd)))
+        if "vinf" in self.shape.free:         # the launch's widest orbit: escape bound of the slow angle
+            vmax = _vinf_bounds_kms(scn)[1] / V
+            val["f_lo"] = float(state_from_physical(r, vr, vt + vmax)[2])
+            val["e_hi"] = val["e0"] + 2.0 * vmax / math.sqrt(1.0 / r)
+        el = ephemeris.orbit_elements(m.target.body, dep.jd)
+        a_t = 0.5 * (r + float(el.a_au) / r0_au)
+        days = float(days_from_t(math.pi * a_t ** 1.5, r0_au))
+        if m.target.max_days is not None:
+            days = min(days, m.target.max_days)
+        self.set_conic(val, val["jd_dep"] + days)
+
+    def _bounds(self, scn, val):
+        """Decision-variable bounds (internal units) that keep the expansion in its domain."""
+        sh = self.shape
+        ub = dict(scn.model.optimize.bounds) if scn.model.optimize else {}
+        out = {}
+        two_pi = 2 * math.pi
+        ebounds = ub.get("epsilon", [1e-5, 0.3] if sh.objective == "min_epsilon"
+                         else [val["eps"] / 20, min(0.5, val["eps"] * 20)])
+        out["eps"] = (math.log(max(ebounds[0], 1e-8)), math.log(ebounds[1]))
+        out["e0"] = tuple(ub.get("e", [0.0, 0.9]))
+        out["w0"] = tuple(math.radians(v) for v in ub.get("omega_deg", [-180.0, 180.0]))
+        fb = ub.get("f", [val["f0"] / 2, val["f0"] * 2])
+        out["f0"] = (fb[0], fb[1])
+        # analytic escape of the slow solution: q = f^(2-alpha) reaches 0 at
+        # phit = f0^(2-alpha) / (2 |2-alpha| |eta| M_(alpha-3)(e)) (eq. 80 linearized, eq. 26 all e):
+        # the transverse (eta = 1) value, divided per thrust arc by the smallest |eta| its angle
+        # bounds (or fixed angle) allow, floored at ETA_FLOOR_FIXED / ETA_FLOOR_FREE (eta_min);
+        # free angles also get the exact margin eta*phit <= phit_esc as a constraint (constraints)
+        a = sh.alpha
+        fmin = out["f0"][0] if "f0" in sh.free else val.get("f_lo", val["f0"])
+        emax = out["e0"][1] if "e0" in sh.free else val.get("e_hi", val["e0"])
+        if a == 2.0:
+            phit_esc = PHIT_MAX_A2
+        else:
+            fq = fmin ** (2 - a) if a < 2 else (out["f0"][1] if "f0" in sh.free else val["f0"]) ** (2 - a)
+            phit_esc = ESC_MARGIN * fq / (2 * abs(2 - a) * float(av.M(a - 3.0, min(max(emax, 0.05), 0.9))))
+        for i, kind in enumerate(sh.arcs):
+            if kind == "thrust":
+                bb = ub.get(f"arcs[{i}].angle_deg", ub.get("angle_deg", [-90.0, 90.0]))
+                out[f"beta{i}"] = tuple(math.radians(v) for v in bb)
+                gb = ub.get(f"arcs[{i}].elevation_deg", ub.get("elevation_deg", [-60.0, 60.0]))
+                out[f"gamma{i}"] = tuple(math.radians(v) for v in gb)
+        phit_arc = {i: phit_esc / eta_min(sh, val, out, i) if a != 2.0 else phit_esc
+                    for i, kind in enumerate(sh.arcs) if kind == "thrust"}
+        self.phit_max = max(phit_arc.values()) if phit_arc else phit_esc
+        self.phit_esc = val["phit_esc"] = phit_esc if a != 2.0 else np.inf   # eta*phit bound (constraint)
+        if sh.target == "body":
+            lo, hi = _vinf_bounds_kms(scn)
+            out["vinf"] = (lo / val["V_kms"], hi / val["V_kms"])
+            out["vang"] = tuple(math.radians(v) for v in ub.get("vinf_angle_deg", [-90.0, 90.0]))
+        for i, kind in enumerate(sh.arcs):
+            last = i == len(sh.arcs) - 1
+            rb = None                                     # arc length bounds in radians of phi
+            if f"arcs[{i}].revs" in ub:
+                rb = [v * two_pi for v in ub[f"arcs[{i}].revs"]]
+            elif last and "revs" in ub:
+                rb = [v * two_pi for v in ub["revs"]]
+            elif last and "phi_end" in ub:
+                rb = list(ub["phi_end"])
+            if kind == "thrust":
+                lo, hi = 1e-6, phit_arc[i]
+                if rb is not None and "eps" not in sh.free:
+                    lo, hi = max(lo, rb[0] * val["eps"]), min(hi, rb[1] * val["eps"])
+            else:
+                lo, hi = (0.0, two_pi) if rb is None else (rb[0], rb[1])
+            out[f"len{i}"] = (lo, hi)
+        return out
+
+    # -- grid guess ----------------------------------------------------------------
+
+    def grid(self, val, bounds, n_len=31, with_n=False):
+        """Vectorized grid over the free variables (numpy path of the same model, all points in
+        one call; the last arc's length is the 'points' axis, so the slow solution is integrated
+        once per combination of the other variables): (X (N, nx), objective (N,), violation (N,))."""
+        sh = self.shape
+        last = f"len{len(sh.arcs) - 1}"
+        axes = []
+        for key in sh.free:
+            lo, hi = bounds[key]
+            if key == last:
+                axes.append(lo + (hi - lo) * np.linspace(0.02, 1.0, n_len))
+            else:
+                axes.append(np.linspace(lo, hi, {"eps": 9, "e0": 4, "f0": 5, "w0": 8, "vinf": 4,
+                                                 "vang": 5}.get(key, 9)))
+        while np.prod([len(a) for a in axes]) > GRID_MAX:
+            j = int(np.argmax([len(a) if k != last else 0 for a, k in zip(axes, sh.free)]))
+            if len(axes[j]) <= 3:
+                break
+            axes[j] = axes[j][::2]
+        il = sh.free.index(last)
+        others = [a for k, a in zip(sh.free, axes) if k != last]
+        mesh = np.meshgrid(*others, indexing="ij") if others else []
+        cols = [m.ravel()[:, None] for m in mesh]
+        no = cols[0].shape[0] if cols else 1
+        cols.insert(il, axes[il][None, :])
+        res = self.evaluate(cols, val, (no, len(axes[il])), with_n=with_n)
+        X = np.stack([np.broadcast_to(c, (no, len(axes[il]))).ravel() for c in cols], axis=1)
+        return (X,) + tuple(r.ravel() for r in res)
+
+    def evaluate(self, cols, val, shape=None, with_n=False):
+        """numpy path: objective and scaled constraint violation at decision vectors given as
+        broadcastable columns (one per free variable) or an (N, nx) array. Body targets: the
+        planet's revolution offset N is the nearest one per point (returned with with_n)."""
+        sh = self.shape
+        if isinstance(cols, np.ndarray):
+            shape = (len(cols),)
+            cols = [cols[:, i] for i in range(cols.shape[1])]
+        pv = self.param_vector(val)
+        with np.errstate(all="ignore"):
+            q = quantities(sh, cols, list(pv))
+            z = endpoint(sh, q)
+            if sh.target == "body":
+                N = np.broadcast_to(np.round((z["phi"] - planet_at(q, z["t"])[1]) / (2 * np.pi)), shape)
+                q["pN"] = 2 * np.pi * N
+            cons = constraints(sh, q, z)
+            obj = np.broadcast_to(objective(sh, q, z), shape).astype(float)
+            viol = np.zeros(shape)
+            for g, lo, hi in cons:
+                g = np.broadcast_to(g, shape)
+                viol = np.maximum(viol, np.maximum(lo - g, 0.0) + np.maximum(g - hi, 0.0))
+            # points beyond the analytic escape (free angles: eta*phit > phit_esc) are outside the
+            # model's domain: the kernels return finite nonsense there (t < 0), not a guess
+            n_esc = _n_escape(sh)
+            beyond = np.zeros(shape, bool)
+            for g, _lo, _hi in cons[len(cons) - n_esc:] if n_esc else ():
+                beyond |= np.broadcast_to(g, shape) > 0.0
+        bad = ~np.isfinite(obj) | ~np.isfinite(viol) | beyond
+        out = (np.where(bad, np.inf, obj), np.where(bad, np.inf, viol))
+        if with_n:
+            out += (np.where(bad, 0.0, N) if sh.target == "body" else np.zeros(shape),)
+        return out
+
+    def param_vector(self, val):
+        return np.array([float(val[k]) for k in _param_keys(self.shape)])
+
+    # -- solve ---------------------------------------------------------------------
+
+    def solve(self, scn, refine=None, case=0):
+        """Optimize one case (a validated Scenario of this shape) -> row dict."""
+        t0 = time.perf_counter()
+        sh = self.shape
+        base = {"case": case, "objective_name": sh.objective, "method": sh.method}
+        if sh.objective in ("min_epsilon", "max_radius") and not sh.tmax:
+            return _row_fail(base, "failed", f"{sh.objective} needs target.max_days (a time limit)", t0)
+        val, bounds = self.case_values(scn)
+        refine = scn.model.optimize.refine if refine is None and scn.model.optimize else bool(refine)
+        if sh.target == "body":
+            return self._solve_body(scn, val, bounds, base, t0, refine)
+        X, obj, viol = self.grid(val, bounds)
+        if sh.target == "point":
+            # the target's polar angle is fixed modulo whole revolutions: solve for each
+            # revolution count the grid reaches (fewest first) and keep the best
+            nrev = np.round((self._phi_of(X, val) - val["phi_t"]) / (2 * np.pi))
+            counts = sorted({int(n) for n in nrev[np.isfinite(nrev)] if n >= 0})[:POINT_REVS_MAX] or [0]
+            tries = []
+            for n in counts:
+                vn = dict(val, phi_t=val["phi_t"] + 2 * np.pi * n)
+                on, gn = self.evaluate(X, vn)
+                if np.isfinite(gn).any():
+                    tries.append((vn, on, gn) + self._solve_starts(vn, bounds, X, on, gn, scn))
+            if not tries:
+                return _row_fail(base, "failed", "the analytic model is undefined on the whole grid "
+                                 "(check bounds and the initial orbit)", t0)
+            sign = -1.0 if sh.objective == "max_radius" else 1.0
+            val, obj, viol, best, starts, t_nlp = min(
+                tries, key=lambda tr: (tr[3][0], sign * self._describe(tr[3][3], tr[0], scn)["objective"]))
+        else:
+            if not np.isfinite(viol).any():
+                return _row_fail(base, "failed", "the analytic model is undefined on the whole grid "
+                                 "(check bounds and the initial orbit)", t0)
+            best, starts, t_nlp = self._solve_starts(val, bounds, X, obj, viol, scn)
+        vmin = float(np.min(viol))
+        pv = self.param_vector(val)
+        bad, v, fo, xs, st = best
+        row = dict(base)
+        row.update(self._describe(xs, val, scn))
+        row["iterations"] = int(st.get("iter_count", -1))
+        row["solver_status"] = st.get("return_status", "")
+        row["nlp_solve_ms"] = 1e3 * t_nlp
+        row["starts"] = len(starts)
+        row["t_nlp_eval_ms"] = 1e3 * sum(float(vv) for kk, vv in st.items() if kk.startswith("t_proc_nlp"))
+        gv = np.array(self.g_fun(xs, pv)).ravel()
+        viol_final = float(np.max(np.maximum(self.lbg - gv, 0) + np.maximum(gv - self.ubg, 0))) if len(gv) else 0.0
+        if bad:
+            status = st.get("return_status", "")
+            if status in ("Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility") \
+                    or vmin > 0.05 or viol_final > 1e-3:
+                row["status"] = "infeasible"
+                row["message"] = self._infeasible_reason(scn, val, X, viol, vmin, status)
+            else:
+                row["status"] = "failed"
+                row["message"] = f"{sh.solver}: {status or 'no convergence'} (constraint violation {viol_final:.2e})"
+        else:
+            row["status"] = "optimal"
+            row["message"] = ""
+        self._numeric_check(row, xs, val, scn)
+        if row["status"] == "optimal":
+            self.validity(row, xs, val, scn)
+        else:
+            row.update(valid=False, validity=f"no solution ({row['status']})")
+        if refine and row["status"] == "optimal":
+            self._refine(row, xs, val, scn, pv)
+        row["solve_ms"] = (time.perf_counter() - t0) * 1e3
+        return row
+
+    def _solve_starts(self, val, bounds, X, obj, viol, scn):
+        """IPOPT from the best grid points (multistart) -> (best record, starts, NLP seconds);
+        record = (not converged, violation, scaled objective, x, solver stats). Sets val's scales."""
+        sh = self.shape
+        vmin = float(np.min(viol))
+        cand = np.nonzero(viol <= vmin + 0.05)[0]
+        order = cand[np.argsort(obj[cand])]
+        starts = [X[order[0]]]
+        ms = scn.model.optimize.multistart if scn.model.optimize else 1
+        for j in order[1:]:
+            if len(starts) >= ms:
+                break
+            if all(np.max(np.abs(X[j] - s)) > 1e-9 for s in starts):
+                starts.append(X[j])
+        self.set_refs(val, X[order[0]])
+        lbx = np.array([bounds[k][0] for k in sh.free])
+        ubx = np.array([bounds[k][1] for k in sh.free])
+        best = None
+        t_nlp = 0.0
+        for x0 in starts:
+            xs, ok, v, fo, st, ms = self._nlp(x0, val, lbx, ubx)
+            t_nlp += ms / 1e3
+            rec = (not ok, 0.0 if ok else v, fo, xs, st)
+            if best is None or rec[:3] < best[:3]:
+                best = rec
+        return best, starts, t_nlp
+
+    # -- planet targets ------------------------------------------------------------
+
+    def _nlp(self, x0, val, lbx, ubx):
+        """One IPOPT/sqpmethod solve -> (x, ok, violation, objective, stats, ms)."""
+        pv = self.param_vector(val)
+        ts = time.perf_counter()
+        if getattr(self, "_cb", None) is not None:
+            self._cb.it = 0
+        r = self.solver(x0=np.clip(x0, lbx, ubx), p=pv, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
+        ms = 1e3 * (time.perf_counter() - ts)
+        st = self.solver.stats()
+        gv = np.array(r["g"]).ravel()
+        v = float(np.max(np.maximum(self.lbg - gv, 0) + np.maximum(gv - self.ubg, 0))) if len(gv) else 0.0
+        ok = st.get("success", False) or st.get("return_status") in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+        return np.array(r["x"]).ravel(), bool(ok and v < FEAS_TOL), v, float(r["f"]), st, ms
+
+    def _jac_g(self):
+        """(x, p) -> (g, dg/dx): IPOPT's own constraint Jacobian function (no second build)."""
+        if self._jg is None:
+            self._jg = self.solver.get_function("nlp_jac_g") if self.solver.has_function("nlp_jac_g") \
+                else ca.Function("jg", [self._x, self._p], [self._g, ca.jacobian(self._g, self._x)])
+        return self._jg
+
+    def _project(self, x, v, lbx, ubx):
+        """Newton projection of an optimum onto the constraints after a small change of the target
+        (the planet's re-osculated conic): minimum-norm steps over the variables off their bounds on
+        the equalities and active inequalities. The objective moves by the first-order amount a
+        re-solve gives (-lambda . dg, sensitivity), so the point is optimal to O(|dg|^2).
+        None when the change is not small (> PROJ_MAX) or Newton does not converge."""
+        pv = self.param_vector(v)
+        jg = self._jac_g()
+        g, J = (np.array(a, float) for a in jg(x, pv))
+        g = g.ravel()
+        act = (self.lbg == self.ubg) | (np.abs(g - self.ubg) < 1e-7) | (np.abs(g - self.lbg) < 1e-7)
+        res = lambda gg: np.where(self.lbg == self.ubg, gg - self.lbg, np.where(
+            np.abs(gg - self.ubg) < np.abs(gg - self.lbg), gg - self.ubg, gg - self.lbg))[act]
+        if not act.any() or np.max(np.abs(res(g))) > PROJ_MAX:
+            return None
+        span = np.maximum(ubx - lbx, 1e-12)
+        free = (x > lbx + 1e-7 * span) & (x < ubx - 1e-7 * span)
+        for _ in range(PROJ_IT):
+            r = res(g)
+            if np.max(np.abs(r)) < PROJ_TOL:
+                break
+            dx = np.zeros_like(x)
+            dx[free] = -np.linalg.lstsq(J[np.ix_(act, free)], r, rcond=None)[0]
+            x = np.clip(x + dx, lbx, ubx)
+            g, J = (np.array(a, float) for a in jg(x, pv))
+            g = g.ravel()
+        viol = np.maximum(self.lbg - g, 0) + np.maximum(g - self.ubg, 0)
+        if not np.all(np.isfinite(g)) or np.max(np.abs(res(g))) >= PROJ_TOL or np.max(viol) > FEAS_TOL:
+            return None
+        return x
+
+    def _phi_of(self, X, val):
+        sh = self.shape
+        q = quantities(sh, [X[:, i] for i in range(X.shape[1])],
+                        [np.full(len(X), v) for v in self.param_vector(val)])
+        phi = 0.0
+        for i, kind in enumerate(sh.arcs):
+            phi = phi + (q[f"len{i}"] / q["eps"] if kind == "thrust" else q[f"len{i}"])
+        return np.broadcast_to(phi, (len(X),))
+
+    def set_refs(self, val, x0):
+        """Objective scales from the guess (parameters, so one NLP serves every case)."""
+        sh = self.shape
+        vv = dict(val, t_ref=1.0, r_ref=1.0, dv_ref=1.0)
+        e = self.end_values(x0, vv)
+        val["t_ref"] = max(abs(e["t"]), 1e-3) if np.isfinite(e["t"]) else 1.0
+        val["r_ref"] = max(1.0 / abs(e["u"]), 1e-3) if np.isfinite(e["u"]) else 1.0
+        val["dv_ref"] = max(abs(e["dv"]), 1e-6) if np.isfinite(e["dv"]) else 1.0
+
+    def end_values(self, x, val):
+        v = np.array(self.end_fun(x, self.param_vector(val))).ravel()
+        return dict(zip(("u", "du", "k", "t", "phi", "dv", "h", "kk"), v))
+
+    def values(self, x, val):
+        """All quantities (numbers) at the decision vector x."""
+        q = dict(val)
+        for i, key in enumerate(self.shape.free):
+            q[key] = float(x[i])
+        if "eps" in self.shape.free:
+            q["eps"] = math.exp(q["eps"])
+        if self.shape.target == "body":
+            u, du, k = (float(v) for v in launch_state(q))
+            f0, e0, w0 = (float(v) for v in elements_from_state(u, du, k))
+            q.update(u0=u, du0=du, k0=k, f0=f0, e0=e0, w0=w0)
+        return q
+
+
+class _StallStop(ca.Callback if ca is not None else object):
+    """IPOPT iteration callback: an exploratory start (Optimizer._stall) is stopped once it has
+    run STALL_IT iterations with the scaled constraint violation still above STALL_VIOL (such
+    starts end Infeasible_Problem_Detected after 60-150 iterations; converging ones are below
+    1e-3 by then)."""
+
+    def __init__(self, opt, nx, ng, npar):
+        ca.Callback.__init__(self)
+        self.opt, self.nx, self.ng, self.npar, self.it = opt, nx, ng, npar, 0
+        self.construct("astral_stall", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        n = ca.nlpsol_out(i)
+        size = {"f": 1, "lam_p": self.npar, "g": self.ng, "lam_g": self.ng}.get(n, self.nx)
+        return ca.Sparsity.dense(size, 1)
+
+    def eval(self, arg):
+        self.it += 1
+        opt = self.opt
+        if opt._stall and self.it >= STALL_IT:
+            g = np.array(arg[ca.nlpsol_out().index("g")]).ravel()
+            v = float(np.max(np.maximum(opt.lbg - g, 0) + np.maximum(g - opt.ubg, 0))) if len(g) else 0.0
+            if not v <= STALL_VIOL:
+                return [1]
+        return [0]

@@ -1,0 +1,51 @@
+"""Tuning constants of the optimizer (immutable; each states where its value comes from)."""
+
+N_FIRST = 24          # RK6 steps of the `first` slow solution inside the NLP (numpy path too)
+N_GAUSS = 12          # Gauss-Legendre nodes of the min_dv slow quadrature
+ESC_MARGIN = 0.9      # fraction of the analytic escape phit allowed as the upper bound
+PHIT_MAX_A2 = 3.0     # alpha = 2 (no finite escape): f/f0 >= exp(-6)
+# the escape phit scales as 1/|eta| (eq. 80): the transverse bound is divided by the smallest |eta|
+# the angles allow, floored so that a (near-)radial direction (no escape at first order) keeps a
+# finite bound: fixed angles up to 87 deg are exact (cos 87 deg = 0.052). Free angles keep the
+# transverse bound (floor 1): it is inside the domain for every angle, and a wider box coarsened
+# the grid guess and lost optimal rows of the Mars window scan (1 infeasible, 2 refine failures
+# and a 16 % slower optimum out of 19 dates with the floor at 0.5)
+ETA_FLOOR_FIXED = 0.05
+ETA_FLOOR_FREE = 1.0
+FEAS_TOL = 1e-7       # scaled constraint violation accepted as "reached"
+GRID_MAX = 3000       # initial-guess grid points (all evaluated at once, numpy)
+POINT_REVS_MAX = 4    # point targets: revolution counts tried (fewest first)
+VARY_HELP = ("angle_deg, elevation_deg, revs (or phi_end), e, omega_deg, f, epsilon, "
+             "arcs[i].angle_deg, arcs[i].elevation_deg, arcs[i].revs, "
+             "vinf_kms, vinf_angle_deg (launches: a departure section)")
+# planet targets (flyby / rendezvous)
+KEPLER_NEWTON = 8     # Newton steps on Kepler's equation inside the NLP (from E = M + e sin M: e^(2^n))
+VINF_MAX_KMS = 3.0    # default upper bound of a free launch excess speed without departure.vinf_kms
+OUTER_MAX = 3         # re-solves with the planet's conic re-osculated at the arrival epoch
+MISS_TOL = 1e-8       # analytic miss from the true planet position (r0) that ends the outer iteration
+N_TRY = 3             # revolution counts N tried (best by the grid's objective first)
+BODY_EQ = {"flyby": 2, "rendezvous": 4}
+SCREEN = True         # expensive shapes (first, second) screen each start with the cheap `linear` NLP
+SCREEN_MARGIN = 0.15  # a screened start is solved only if its linear objective is within 15 % of the best
+                      # (linear vs second time of flight differ by O(eps) .. O(e): measured 7 % for Mars)
+HOPELESS_VIOL = 0.3   # grid's best scaled miss above which a start the screen cannot solve is not tried
+PROJ_MAX = 1e-4       # largest scaled target change projected (re-osculation) instead of re-solved
+PROJ_TOL = 1e-12      # projection converged (scaled constraint residual)
+PROJ_IT = 8
+STALL_IT = 20         # exploratory planet-target starts: stopped after this many iterations ...
+STALL_VIOL = 0.02     # ... while the scaled constraint violation is still above this
+# honesty: expected numeric error of an optimum, relative to the distance scale (validity column)
+# first approximation: error/eps in r grows with e. Measured max |u_num/u - 1|/eps at eps = 0.0025
+# on the cases of tests/test_first.py::test_convergence_order_one (alpha 0, 0.7, 1.4, 2.6, 3;
+# 0 and 45 deg; window f >= f0/2): 3.97 (e0 = 0), 5.99 (0.1), 11.27 (0.3), 22.29 (0.5, alpha 0,
+# 45 deg). Bound: max(ERR_FIRST, ERR_FIRST_FIT(e)) with the fit 4 + 20 e + 50 e^2 above every
+# measured point (6.5, 14.5, 26.5 at e = 0.1, 0.3, 0.5); see err_first
+ERR_FIRST = 11.0      # floor: (2-11) eps relative in r at small e (thesis-check section 4)
+ERR_FIRST_FIT = (4.0, 20.0, 50.0)
+ERR_LIN_E2 = 14.0     # linearized e: O(e0^2) floor, 1.3-14 % at e0 = 0.1 (thesis-check section 4)
+ERR_SECOND = 30.0     # second, e0 = O(eps): 1.7e-4 at eps = 0.0025 (alpha 1.4, 0 deg) = 27 eps^2 (section 5.2)
+ERR_SECOND_E2 = 2.5   # second, linearized U0 at finite e: 2.3e-2 at e0 = 0.1 (section 5.2)
+ERR_HYBRID_EPS_E = 8.0  # hybrid U0: O(eps e), 1.8e-3 at eps = 0.0025, e0 = 0.1 = 7.2 eps e (section 5.2)
+VALIDITY_POINTS = 64  # points of the analytic re-propagation that checks the domain of an optimum
+REFINE_TOL = 1e-8     # refined numeric miss [r0] accepted as exact
+REFINE_MAXITER = 40

@@ -1,0 +1,333 @@
+"""Planet targets (flyby, rendezvous): the planet's conic on the symbols, the outer
+re-osculation loop and shooting against the real ephemeris."""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ..constants import days_from_t, t_from_days
+from ..core.elements import physical_from_state
+from .model import planet_at
+from .options import (
+    BODY_EQ,
+    HOPELESS_VIOL,
+    MISS_TOL,
+    N_TRY,
+    OUTER_MAX,
+    REFINE_MAXITER,
+    REFINE_TOL,
+    SCREEN_MARGIN,
+)
+from .report import _iso_date, _row_fail
+
+
+class PlanetTargets:
+    """Optimizer methods: Planet targets (flyby, rendezvous): the planet's conic on the symbols, the outer"""
+
+    def set_conic(self, val, jd_ref, keep=None):
+        """Planet conic osculating at jd_ref into val; phi unwrapped so that phi_planet(t=0) is in
+        [0, 2 pi) (keep=None) or continuous at keep = (t, phi_planet(t)) of the previous conic."""
+        from .. import ephemeris
+        name, r0_au = val["body"], val["r0_au"]
+        r = ephemeris.state(name, jd_ref)[0]
+        # velocity: central difference of the ephemeris positions (h = 0.25 d, error ~ v (n h)^2/6, cm/s),
+        # not plan94's own velocity, which is off its positions' derivative by up to 3.6 m/s (Mars)
+        h = 0.25
+        v = (ephemeris.state(name, jd_ref + h)[0] - ephemeris.state(name, jd_ref - h)[0]) / (2 * h)
+        V = val["V_kms"]
+        x, y = r[0] / r0_au, r[1] / r0_au                       # ecliptic projection (z dropped)
+        vx, vy = v[0] * ephemeris.AU_PER_DAY_KMS / V, v[1] * ephemeris.AU_PER_DAY_KMS / V
+        mu = 1.0 + 1.0 / ephemeris.SUN_MASS_RATIO[name]
+        # the planar conic (nondimensional; incl = 0: node = 0, so node + peri is the longitude
+        # of perihelion) by the one elements-from-vectors of ephemeris
+        el = ephemeris.elements_from_vectors([x, y, 0.0], [vx, vy, 0.0], mu)
+        a, e = float(el.a_au), float(el.e)
+        varpi = float(el.node_rad + el.peri_rad)
+        val.update(pa=a, pe=e, pw=varpi - val["lon0"], pM=float(el.M_rad), pn=math.sqrt(mu / a ** 3),
+                   pmu=mu, pt_ref=float(t_from_days(jd_ref - val["jd_dep"], r0_au)), jd_ref=jd_ref)
+        if keep is None:
+            ph = float(planet_at(val, 0.0)[1])
+            val["pw"] -= 2 * math.pi * math.floor(ph / (2 * math.pi))
+        else:
+            ph = float(planet_at(val, keep[0])[1])
+            val["pw"] += 2 * math.pi * round((keep[1] - ph) / (2 * math.pi))
+
+    def body_miss(self, u, du, k, t, phi, val):
+        """(position miss [r0], velocity miss [km/s], arrival JD) of the state (u, du, k) at flight
+        angle phi and time t from the true (ephemeris, ecliptic-projected) planet at the arrival epoch."""
+        from .. import ephemeris
+        jd = val["jd_dep"] + float(days_from_t(t, val["r0_au"]))
+        tp = ephemeris.target_polar(val["body"], jd, val["lon0"])
+        r, rp = 1.0 / u, float(tp.r_au) / val["r0_au"]
+        d2 = (r - rp) ** 2 + 4.0 * r * rp * math.sin(0.5 * (phi - float(tp.phi))) ** 2   # no cancellation
+        _r, vr, vt = physical_from_state(u, du, k)
+        dv = math.hypot(vr * val["V_kms"] - float(tp.vr_kms), vt * val["V_kms"] - float(tp.vt_kms))
+        return math.sqrt(max(d2, 0.0)), dv, jd
+
+    def _solve_body(self, scn, val, bounds, base, t0, refine):
+        """Flyby / rendezvous of a planet at the arrival epoch (module doc): grid -> revolution
+        counts N -> per N, a screening solve of the cheap `linear` NLP, then the method's NLP from
+        the screened point (or the warm start) -> the planet's conic re-osculated at the arrival
+        epoch, the optimum projected onto the new target (or re-solved when the change is large)."""
+        sh = self.shape
+        name, need = val["body"], BODY_EQ[sh.mode]
+        base.update(departure=val["departure"], target_body=name, mode=sh.mode,
+                    frame="planar: planets projected onto the ecliptic (inclinations dropped)")
+        what = {"flyby": "position (r, phi)", "rendezvous": "position and velocity (r, phi, v_r, v_t)"}[sh.mode]
+        if len(sh.free) < need:
+            hint = ("angle_deg, vinf_kms, vinf_angle_deg" if sh.mode == "flyby" else
+                    "vinf_kms, vinf_angle_deg and thrust arcs with their own angles and lengths "
+                    "(thrust.arcs thrust-coast-thrust; vary arcs[i].angle_deg, arcs[i].revs)")
+            return _row_fail(base, "infeasible", f"a {sh.mode} of {name} matches {need} conditions ({what}) "
+                             f"but only {len(sh.free)} variable(s) are free ({', '.join(sh.free)}); "
+                             f"free more in optimize.vary, e.g. {hint}", t0)
+        pre = self._pre()
+        X, obj, viol, Ns = self.grid(val, bounds, with_n=True)
+        if not np.isfinite(viol).any():
+            return _row_fail(base, "failed", "the analytic model is undefined on the whole grid "
+                             "(check bounds and the departure)", t0)
+        vmin = float(np.min(viol))
+        near = viol <= vmin + 0.05
+        cands = []                                   # per N: its best-objective and its closest grid point
+        for N in np.unique(Ns[near]):
+            j = np.nonzero(near & (Ns == N))[0]
+            jo, jv = j[np.argmin(obj[j])], j[np.argmin(viol[j])]
+            cands.append((float(obj[jo]), float(N), [X[jo]] + ([X[jv]] if jv != jo else [])))
+        cands.sort(key=lambda c: c[0])
+        ms = scn.model.optimize.multistart if scn.model.optimize else 1
+        cands = cands[:max(N_TRY, ms)]
+        lbx = np.array([bounds[kk][0] for kk in sh.free])
+        ubx = np.array([bounds[kk][1] for kk in sh.free])
+        unscaled = lambda v: {"min_time": v["t_ref"], "min_dv": v["dv_ref"]}.get(sh.objective, 1.0)
+        ranked = sh.objective in ("min_time", "min_dv")
+        best, t_nlp, n_solves, n_screen, solved_n = None, 0.0, 0, 0, set()
+
+        def solve_from(x0, v, N):
+            nonlocal best, t_nlp, n_solves
+            e0 = self.end_values(x0, v)              # the conic osculating at this start's arrival epoch
+            if np.isfinite(e0["t"]) and 0.0 < e0["t"]:
+                v = dict(v)
+                self.set_conic(v, v["jd_dep"] + float(days_from_t(e0["t"], v["r0_au"])),
+                                keep=(e0["t"], float(planet_at(v, e0["t"])[1])))
+            x, ok, viol_x, fo, st, dt = self._nlp(x0, v, lbx, ubx)
+            t_nlp, n_solves = t_nlp + dt, n_solves + 1
+            rec = (not ok, viol_x if not ok else 0.0, fo * unscaled(v), x, st, v, N)
+            if best is None or rec[:3] < best[:3]:
+                best = rec
+            if ok:
+                solved_n.add(N)
+
+        warm = self.cache.warm.get(sh)
+        if warm is not None:                         # the previous date's optimum (scans: warm start)
+            _o, vw, n = self.evaluate(warm[None, :], val, with_n=True)
+            if np.isfinite(vw[0]):
+                v = dict(val, pN=2 * np.pi * float(n[0]))
+                self.set_refs(v, warm)
+                solve_from(warm.copy(), v, float(n[0]))
+        for o_grid, N, starts in cands:
+            have = best is not None and not best[0]
+            if have and ranked and o_grid > 1.5 * best[2]:
+                continue                             # this N's grid best is clearly worse than an optimum found
+            v = dict(val, pN=2 * np.pi * N)
+            self.set_refs(v, starts[0])
+            for x0 in starts:
+                if pre is not None:                  # screen with the cheap model (ms), then the method's NLP
+                    xl, okl, _vl, fl, _stl, dl = pre._nlp(x0, v, lbx, ubx)
+                    t_nlp, n_screen = t_nlp + dl, n_screen + 1
+                    have = best is not None and not best[0]
+                    if okl:
+                        if have and ranked and fl * unscaled(v) > (1.0 + SCREEN_MARGIN) * best[2]:
+                            continue
+                        x0 = xl                      # (the linear model fails where second succeeds: no skip otherwise)
+                    elif not have and vmin > HOPELESS_VIOL:
+                        continue                     # far from the target on the whole grid and unreachable by the screen
+                self._stall = True                   # exploratory start: stop early when it stalls off the target
+                solve_from(x0, v, N)
+                self._stall = False
+        if best is None:                             # every start screened out: the grid's closest point, once
+            o_grid, N, starts = min(cands, key=lambda c: c[0]) if cands else (0.0, 0.0, [X[int(np.argmin(viol))]])
+            v = dict(val, pN=2 * np.pi * N)
+            self.set_refs(v, starts[-1])
+            solve_from(starts[-1], v, N)
+        # the winner: re-osculate the planet's conic at the arrival epoch, project (or re-solve)
+        bad, _v, fo, x, st, v, N = best
+        outer = projections = 0
+        ok = not bad
+        v = dict(v)
+        while ok and outer < OUTER_MAX:
+            e = self.end_values(x, v)
+            miss, _dv, jd = self.body_miss(e["u"], e["du"], e["k"], e["t"], e["phi"], v)
+            if miss < MISS_TOL:
+                break
+            self.set_conic(v, jd, keep=(e["t"], float(planet_at(v, e["t"])[1])))
+            outer += 1
+            xp = self._project(x, v, lbx, ubx)
+            if xp is not None:
+                x, projections = xp, projections + 1
+                continue
+            x1, ok1, viol1, fo1, st1, dt = self._nlp(x, v, lbx, ubx)
+            t_nlp, n_solves = t_nlp + dt, n_solves + 1
+            if not ok1:
+                break
+            x, fo, st = x1, fo1, st1
+        bad, xs = not ok, x
+        if bad:          # a failed solve's last iterate may lie off the analytic domain (t < 0, before 1900):
+            e = self.end_values(xs, v)       # describe the grid's closest point instead
+            try:
+                ok_end = bool(np.isfinite(e["t"]) and e["t"] > 0) and np.isfinite(
+                    self.body_miss(e["u"], e["du"], e["k"], e["t"], e["phi"], v)[0])
+            except ValueError:
+                ok_end = False
+            if not ok_end:
+                xs = X[int(np.argmin(viol))]
+        row = dict(base)
+        row.update(self._describe(xs, v, scn))
+        q = self.values(xs, v)
+        e = self.end_values(xs, v)
+        miss, dv_kms, jd = self.body_miss(e["u"], e["du"], e["k"], e["t"], e["phi"], v)
+        row.update(arrival=_iso_date(jd), arrival_jd=jd, vinf_kms=q["vinf"] * v["V_kms"],
+                   vinf_angle_deg=math.degrees(q["vang"]), planet_revs=N, conic_updates=outer,
+                   projections=projections, iterations=int(st.get("iter_count", -1)),
+                   solver_status=st.get("return_status", ""), nlp_solve_ms=t_nlp, starts=n_solves,
+                   screens=n_screen, grid_points=len(X))
+        if sh.mode == "rendezvous":
+            row["miss_v_kms"] = dv_kms
+        if bad:
+            status = st.get("return_status", "")
+            gv = np.array(self.g_fun(xs, self.param_vector(v))).ravel()
+            viol_final = float(np.max(np.maximum(self.lbg - gv, 0) + np.maximum(gv - self.ubg, 0)))
+            if status in ("Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility") \
+                    or vmin > 0.05 or viol_final > 1e-3:
+                lim = [f"the free variables' bounds ({', '.join(sh.free)})",
+                       f"the analytic domain (eta*phit <= {self.phit_esc:.4g}, phit <= {self.phit_max:.4g})"]
+                if sh.tmax:
+                    lim.append(f"max_days = {scn.model.target.max_days:g}")
+                row["status"] = "infeasible"
+                row["message"] = (f"{sh.mode} of {name} ({what}) not reachable within {', '.join(lim)}: the "
+                                  f"closest grid point misses by {vmin:.3g} (scaled), the best solve by "
+                                  f"{viol_final:.3g}; {sh.solver}: {status or 'no feasible point'}")
+            else:
+                row["status"] = "failed"
+                row["message"] = f"{sh.solver}: {status or 'no convergence'} (constraint violation {viol_final:.2e})"
+        else:
+            row["status"], row["message"] = "optimal", ""
+            self.cache.warm[sh] = xs.copy()
+        row.update(valid=False, validity=f"no solution ({row['status']})")
+        self._numeric_check(row, xs, v, scn)
+        if sh.mode == "rendezvous" and np.isfinite(row["miss_numeric"]):
+            end, _m = self._numeric_end(xs, v, scn)
+            row["miss_v_kms_numeric"] = self.body_miss(*end, v)[1]
+        if row["status"] == "optimal":
+            self.validity(row, xs, v, scn)
+            if refine:
+                self._refine_body(row, xs, v, scn, lbx, ubx)
+        row["solve_ms"] = (time.perf_counter() - t0) * 1e3
+        return row
+
+    # -- honesty: domain of validity, expected error, refine for planet targets -----------
+
+    def _shoot(self, xx, val, scn):
+        """Numeric end of the decision vector xx and its planet-match residuals (Cartesian
+        position [r0] and, for rendezvous, velocity [speed unit]) against the real ephemeris at
+        departure + t_numeric: (residuals, end) or (None, message)."""
+        from .. import ephemeris
+        end, msg = self._numeric_end(np.asarray(xx, float), val, scn)
+        if end is None:
+            return None, msg
+        u, du, k, t, phi = end
+        jd = val["jd_dep"] + float(days_from_t(t, val["r0_au"]))
+        tp = ephemeris.target_polar(val["body"], jd, val["lon0"])
+        r, rp, php = 1.0 / u, float(tp.r_au) / val["r0_au"], float(tp.phi)
+        res = [r * math.cos(phi) - rp * math.cos(php), r * math.sin(phi) - rp * math.sin(php)]
+        if self.shape.mode == "rendezvous":
+            _r, vr, vt = physical_from_state(u, du, k)
+            res += [float(vr) - float(tp.vr_kms) / val["V_kms"], float(vt) - float(tp.vt_kms) / val["V_kms"]]
+        return np.array(res), end
+
+    def _refine_body(self, row, x0, val, scn, lbx, ubx):
+        """--refine for flyby / rendezvous: shooting with the numeric propagator from the analytic
+        optimum x0. min_time with more free variables than equations: SLSQP on the numeric time
+        subject to the numeric planet match (finite differences, shared propagations); then
+        least-squares (trf) polish of the match. Converged when the numeric miss from the real
+        ephemeris is below REFINE_TOL; otherwise the row is failed with the reason."""
+        from scipy.optimize import least_squares, minimize
+        sh = self.shape
+        t_start = time.perf_counter()
+        s = np.maximum(np.abs(x0), 1e-2)                   # work in z = x / s
+        memo, n_prop = {}, [0]
+
+        def shoot(z):
+            key = tuple(np.asarray(z, float))
+            if key not in memo:
+                n_prop[0] += 1
+                memo[key] = self._shoot(np.asarray(z) * s, val, scn)
+            return memo[key]
+
+        def res(z):
+            r, _e = shoot(z)
+            return r if r is not None else np.full(BODY_EQ[sh.mode], 1e3)
+
+        z0, zl, zu = x0 / s, lbx / s, ubx / s
+        note, z = "", z0
+        if shoot(z0)[0] is None:
+            self._refine_failed(row, f"numeric propagation of the analytic optimum: {shoot(z0)[1]}")
+            return
+        t_ref = max(float(shoot(z0)[1][3]), 1e-3)
+        tmax = val["tmax"] if sh.tmax else np.inf
+        if sh.objective == "min_time" and len(sh.free) > BODY_EQ[sh.mode]:
+            cons = [{"type": "eq", "fun": res}]
+            if np.isfinite(tmax):
+                cons.append({"type": "ineq", "fun": lambda zz: np.array([
+                    (tmax - shoot(zz)[1][3]) / t_ref if shoot(zz)[0] is not None else -1.0])})
+            try:
+                sol = minimize(lambda zz: shoot(zz)[1][3] / t_ref if shoot(zz)[0] is not None else 1e3,
+                               z0, method="SLSQP", bounds=list(zip(zl, zu)), constraints=cons,
+                               options={"ftol": 1e-12, "maxiter": REFINE_MAXITER})
+                if np.all(np.isfinite(sol.x)) and shoot(sol.x)[0] is not None:
+                    z = sol.x
+                note = f"SLSQP: {sol.message} ({sol.nit} iterations)"
+            except Exception as exc:  # noqa: BLE001 -- reported in the row
+                note = f"SLSQP: {type(exc).__name__}: {exc}"
+        try:
+            ls = least_squares(res, z, bounds=(zl, zu), method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                               max_nfev=REFINE_MAXITER)
+            z = ls.x
+            note = (note + "; " if note else "") + f"least squares: {ls.message}"
+        except Exception as exc:  # noqa: BLE001
+            note = (note + "; " if note else "") + f"least squares: {type(exc).__name__}: {exc}"
+        r, end = shoot(z)
+        row["refine_ms"] = 1e3 * (time.perf_counter() - t_start)
+        row["refine_propagations"] = n_prop[0]
+        if r is None:
+            self._refine_failed(row, f"numeric propagation: {end}; {note}")
+            return
+        xr = z * s
+        u, du, k, t, phi = end
+        miss, dv_kms, jd = self.body_miss(u, du, k, t, phi, val)
+        q = self.values(xr, val)
+        r0_au = scn.model.model.r0_au
+        row["miss_numeric_refined"] = miss
+        if sh.mode == "rendezvous":
+            row["miss_v_kms_numeric_refined"] = dv_kms
+        first = next(i for i, kk in enumerate(sh.arcs) if kk == "thrust")
+        row["angle_deg_refined"] = math.degrees(q[f"beta{first}"])
+        for i, kind in enumerate(sh.arcs):
+            L = q[f"len{i}"] / q["eps"] if kind == "thrust" else q[f"len{i}"]
+            row[f"arc{i}_revs_refined"] = L / (2 * math.pi)
+            if kind == "thrust":
+                row[f"arc{i}_angle_deg_refined"] = math.degrees(q[f"beta{i}"])
+        row.update(vinf_kms_refined=q["vinf"] * val["V_kms"], vinf_angle_deg_refined=math.degrees(q["vang"]),
+                   phi_end_refined=phi, t_days_refined=float(days_from_t(t, r0_au)), r_end_refined=1.0 / u,
+                   arrival_refined=_iso_date(jd), arrival_jd_refined=jd)
+        if sh.objective == "min_time":
+            row["objective_refined"] = row["t_days_refined"]
+        ok = miss < REFINE_TOL and t <= tmax * (1 + 1e-9)
+        if not ok:
+            why = f"numeric miss {miss:.3g} r0 after shooting (tolerance {REFINE_TOL:g})" if miss >= REFINE_TOL \
+                else f"the refined flight time exceeds max_days"
+            self._refine_failed(row, f"{why}; {note}")
+            return
+        row["refine_message"] = note
+        self._refine_done(row)

@@ -1,0 +1,203 @@
+"""The report step: a solved decision vector -> the row's numbers, the numeric re-check
+(miss_numeric), the domain of validity and the expected error."""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ..constants import days_from_t
+from ..core.elements import elements_from_state, state_from_elements
+from ..problem import Arc, Direction, Problem, State
+from .options import (
+    ERR_HYBRID_EPS_E,
+    ERR_LIN_E2,
+    ERR_SECOND,
+    ERR_SECOND_E2,
+    VALIDITY_POINTS,
+)
+from .shape import err_first
+
+
+class Report:
+    """Optimizer methods: The report step: a solved decision vector -> the row's numbers, the numeric re-check"""
+
+    def expected_error(self, eps, e_max, scale):
+        """The method's expected numeric miss [target units] at eps with eccentricity up to e_max on
+        the arc, at distance scale `scale` (module constants ERR_*; thesis-check sections 4, 5.2)."""
+        m = self.shape.method
+        if m == "first":
+            rel = err_first(e_max) * eps
+        elif m == "linear":
+            rel = err_first(e_max) * eps + ERR_LIN_E2 * e_max ** 2
+        elif self.shape.hybrid:
+            rel = ERR_SECOND * eps ** 2 + ERR_HYBRID_EPS_E * eps * e_max
+        else:
+            rel = ERR_SECOND * eps ** 2 + ERR_SECOND_E2 * e_max ** 2
+        return rel * scale
+
+    def validity(self, row, x, val, scn):
+        """Columns valid (bool) and validity (text) of an optimal row: the method's domain checks on
+        the optimum (astral.analytic.propagate: local thrust/gravity ratio above Settings.local_eps_max,
+        e^2 > eps for the linearized methods, analytic escape) and miss_numeric against the
+        method's expected error (expected_error). The status stays optimal (the NLP converged)."""
+        from .. import analytic
+        sh = self.shape
+        reasons, e_max = [], 0.0
+        try:
+            pr = self.problem_at(x, val, scn)
+            tr = analytic.propagate(pr, points=VALIDITY_POINTS, method=sh.method, settings=self.settings)
+            reasons += list(tr.warnings)
+            if tr.status == "escape":
+                reasons.append(tr.message)
+            if len(tr.u):
+                e_max = float(np.nanmax(elements_from_state(tr.u, tr.du, tr.k, tr.phi)[1]))
+                row["eps_local_max"] = float(np.nanmax(tr.extra["eps_local"]))
+            if sh.method == "second" and not sh.hybrid and e_max ** 2 > pr.eps:
+                reasons.append(f"eccentricity too large for the linearized U0 of the second approximation: "
+                               f"e^2 > eps (e up to {e_max:.3g}, eps = {pr.eps:.3g}); use --method first")
+        except Exception as exc:  # noqa: BLE001 -- a failed check is reported, not raised
+            reasons.append(f"domain check failed: {type(exc).__name__}: {exc}")
+        scale = row.get("r_end", 1.0) if sh.target in ("radius", "point", "body") else 1.0
+        scale = max(float(scale), 1.0) if np.isfinite(scale) else 1.0
+        exp = self.expected_error(float(row["epsilon"]), e_max, scale)
+        row["expected_error"] = exp
+        mn = row.get("miss_numeric", np.inf)
+        big = not (mn <= exp)
+        if big:
+            reasons.append(f"miss_numeric {mn:.3g} exceeds the {sh.method} method's expected error "
+                           f"{exp:.3g} at eps = {row['epsilon']:.3g}, e up to {e_max:.2g}")
+        row["valid"] = not reasons
+        row["validity"] = "; ".join(reasons) if reasons else "ok"
+        if big:
+            row["message"] = (row.get("message", "") + "; the analytic optimum is off the real trajectory "
+                              "by more than the method's error: use --refine (numeric shooting)").lstrip("; ")
+
+    def _infeasible_reason(self, scn, val, X, viol, vmin, status):
+        """A user-readable reason why the target is out of reach."""
+        sh = self.shape
+        what = {"radius": f"radius {val['rf']:g}", "point": f"point r = {val['rf']:g}",
+                "orbit": "orbit " + ", ".join(sh.orbit_keys)}.get(sh.target, "target")
+        lim = [f"the free variables' bounds ({', '.join(sh.free)})",
+               "the analytic domain (slow angle eps*phi below the analytic escape, "
+               f"eta*phit <= {self.phit_esc:.4g}, phit <= {self.phit_max:.4g})"]
+        if sh.tmax:
+            lim.append(f"max_days = {scn.model.target.max_days:g}")
+        return (f"{what} not reachable within {', '.join(lim)}: the closest grid point misses the "
+                f"scaled target by {vmin:.3g}; {sh.solver}: {status or 'no feasible point'}")
+
+    def problem_at(self, x, val, scn):
+        """The Problem (numeric propagator input) at the decision vector x."""
+        sh = self.shape
+        q = self.values(x, val)
+        arcs = []
+        for i, kind in enumerate(sh.arcs):
+            if kind == "coast":
+                arcs.append(Arc(q[f"len{i}"], None))
+            else:
+                b, g = q[f"beta{i}"], q[f"gamma{i}"]
+                d = Direction(math.cos(b) * math.cos(g), math.sin(b) * math.cos(g), math.sin(g))
+                arcs.append(Arc(q[f"len{i}"] / q["eps"], d))
+        if sh.target == "body":
+            u, du, k = q["u0"], q["du0"], q["k0"]
+        else:
+            u, du, k = (float(v) for v in state_from_elements(q["f0"], q["e0"], q["w0"]))
+        phi_end = sum(a.phi_len for a in arcs)
+        return Problem(alpha=sh.alpha, eps=q["eps"], arcs=tuple(arcs), initial=State(u, du, k),
+                       phi_end=phi_end, r0_au=scn.model.model.r0_au, name=scn.name)
+
+    def _miss(self, u, du, k, t, phi, val):
+        """Distance from the target (r0 units for radius/point, elements for orbits)."""
+        sh = self.shape
+        if sh.target == "body":
+            return self.body_miss(u, du, k, t, phi, val)[0]
+        if sh.target == "radius":
+            return abs(1.0 / u - val["rf"])
+        if sh.target == "point":
+            r = 1.0 / u
+            d = (r - val["rf"]) ** 2 + 4 * r * val["rf"] * math.sin(0.5 * (phi - val["phi_t"])) ** 2
+            return math.sqrt(max(d, 0.0))
+        if sh.target == "orbit":
+            f, e, om = (float(v) for v in elements_from_state(u, du, k, phi))
+            res = []
+            if "p" in sh.orbit_keys:
+                res.append(1.0 / f - val["p_t"])
+            if "a" in sh.orbit_keys:
+                res.append(1.0 / (f * (1 - e * e)) - val["a_t"])
+            if "e" in sh.orbit_keys:
+                res.append(e - val["e_t"])
+            if "omega" in sh.orbit_keys:
+                res.append(e * math.sin(om - val["w_t"]) if abs(math.cos(om - val["w_t"])) > 0
+                           else e)
+                if math.cos(om - val["w_t"]) < 0:
+                    res[-1] = e
+            return float(np.sqrt(np.sum(np.square(res))))
+        return 0.0
+
+    def _describe(self, x, val, scn):
+        sh = self.shape
+        q = self.values(x, val)
+        e = self.end_values(x, val)
+        r0_au = scn.model.model.r0_au
+        first = next(i for i, k in enumerate(sh.arcs) if k == "thrust") if "thrust" in sh.arcs else None
+        b = q.get(f"beta{first}", 0.0)
+        g = q.get(f"gamma{first}", 0.0)
+        f_end, e_end, w_end = (float(v) for v in elements_from_state(e["u"], e["du"], e["k"], e["phi"]))
+        obj = {"min_time": float(days_from_t(e["t"], r0_au)), "min_epsilon": q["eps"],
+               "max_radius": 1.0 / e["u"], "min_dv": e["dv"], "feasible": 0.0}[sh.objective]
+        row = {"objective": obj, "angle_deg": math.degrees(b), "eta": math.cos(b) * math.cos(g),
+               "zeta": math.sin(b) * math.cos(g), "xi": math.sin(g), "epsilon": q["eps"],
+               "alpha": sh.alpha, "f0": q["f0"], "e0": q["e0"], "omega0_deg": math.degrees(q["w0"]),
+               "phi_end": e["phi"], "revs": e["phi"] / (2 * math.pi), "t_end": e["t"],
+               "t_days": float(days_from_t(e["t"], r0_au)), "r_end": 1.0 / e["u"],
+               "miss": self._miss(e["u"], e["du"], e["k"], e["t"], e["phi"], val),
+               "elevation_deg": math.degrees(g), "p_end": 1.0 / f_end, "e_end": e_end,
+               "omega_end_deg": math.degrees(w_end),
+               # the thrust's delta-v is part of the model only for min_dv; otherwise not computed
+               "dv": e["dv"] if sh.objective == "min_dv" else float("nan")}
+        if len(sh.arcs) > 1:
+            for i, kind in enumerate(sh.arcs):
+                L = q[f"len{i}"] / q["eps"] if kind == "thrust" else q[f"len{i}"]
+                row[f"arc{i}_revs"] = L / (2 * math.pi)
+                if kind == "thrust":
+                    row[f"arc{i}_angle_deg"] = math.degrees(q[f"beta{i}"])
+        return row
+
+    def _numeric_end(self, x, val, scn):
+        from ..propagate import propagate
+        pr = self.problem_at(x, val, scn)
+        tr = propagate(pr, phi=np.array([pr.phi_end]), settings=self.settings)
+        if len(tr.phi) == 0 or tr.status != "ok":
+            return None, tr.message or tr.status
+        return (float(tr.u[-1]), float(tr.du[-1]), float(tr.k[-1]), float(tr.t[-1]), float(tr.phi[-1])), ""
+
+    def _numeric_check(self, row, x, val, scn):
+        try:
+            end, msg = self._numeric_end(x, val, scn)
+        except Exception as exc:  # noqa: BLE001 -- a failed check is reported, not raised
+            end, msg = None, f"{type(exc).__name__}: {exc}"
+        if end is None:
+            row["miss_numeric"] = np.inf
+            row["message"] = (row.get("message", "") + f"; numeric re-propagation: {msg}").lstrip("; ")
+            return
+        u, du, k, t, phi = end
+        row["miss_numeric"] = self._miss(u, du, k, t, phi, val)
+        row["r_end_numeric"] = 1.0 / u
+        row["t_days_numeric"] = float(days_from_t(t, scn.model.model.r0_au))
+
+
+def _iso_date(jd):
+    """TDB Julian date -> ISO calendar date (nearest day)."""
+    import erfa
+    y, mo, d, _f = erfa.jd2cal(round(jd - 0.5) + 0.5, 0.0)
+    return f"{int(y):04d}-{int(mo):02d}-{int(d):02d}"
+
+
+def _row_fail(base, status, msg, t0):
+    row = dict(base, status=status, message=msg, valid=False, validity=f"no solution ({status})")
+    for k in ("objective", "angle_deg", "eta", "zeta", "xi", "epsilon", "alpha", "f0", "e0", "omega0_deg",
+              "phi_end", "revs", "t_end", "t_days", "r_end", "miss", "miss_numeric"):
+        row.setdefault(k, np.nan)
+    row["solve_ms"] = (time.perf_counter() - t0) * 1e3
+    return row

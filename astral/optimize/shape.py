@@ -1,0 +1,163 @@
+"""The Shape of an NLP (target kind, objective, free variables, arcs, method): what one NLP
+is built for and reused across cases, and the per-case checks of what may vary."""
+from __future__ import annotations
+
+import math
+import re
+from typing import NamedTuple
+
+from ..core.elements import elements_from_state
+from ..ephemeris import speed_unit_kms
+from ..errors import OptimizeInputError
+from .options import (
+    ERR_FIRST,
+    ERR_FIRST_FIT,
+    ETA_FLOOR_FIXED,
+    ETA_FLOOR_FREE,
+    VARY_HELP,
+    VINF_MAX_KMS,
+)
+
+
+def err_first(e):
+    """Coefficient c of the first approximation's expected error c*eps (relative in r) at
+    eccentricity up to e: max(ERR_FIRST, c0 + c1 e + c2 e^2) (ERR_FIRST_FIT, measured)."""
+    c0, c1, c2 = ERR_FIRST_FIT
+    return max(ERR_FIRST, c0 + c1 * e + c2 * e * e)
+
+
+# --------------------------------------------------------------------------- shape
+
+class Shape(NamedTuple):
+    """What fixes the NLP's structure: everything else is a parameter."""
+    alpha: float
+    method: str                 # first | linear | second
+    hybrid: bool                # second: all-e U0
+    arcs: tuple                 # ('thrust' | 'coast', ...)
+    free: tuple                 # free quantity keys, e.g. ('beta0', 'len0')
+    objective: str
+    target: str                 # radius | orbit | point | body | none
+    orbit_keys: tuple           # subset of ('p', 'a', 'e', 'omega')
+    point_time: bool
+    tmax: bool
+    solver: str
+    start: tuple = ()           # circular fixed start (f0, 0, 0): numbers, so CasADi folds the e = 0 averages
+    mode: str = ""              # body targets: flyby | rendezvous
+
+
+def _arc_kinds(m):
+    th = m.thrust
+    if th.arcs is None:
+        return ("thrust",)
+    return tuple("coast" if a.coast else "thrust" for a in th.arcs)
+
+
+def _free_keys(m, kinds):
+    """Map optimize.vary names to internal quantity keys (the last arc's length is always free)."""
+    opt = m.optimize
+    thrust = [i for i, k in enumerate(kinds) if k == "thrust"]
+    out = {f"len{len(kinds) - 1}"}
+    for name in (opt.vary if opt else ["angle_deg"]):
+        mm = re.fullmatch(r"arcs\[(\d+)\]\.(angle_deg|elevation_deg|revs|phi)", name)
+        if mm:
+            i, what = int(mm.group(1)), mm.group(2)
+            if i >= len(kinds) or (what != "revs" and what != "phi" and kinds[i] == "coast"):
+                raise OptimizeInputError(f"optimize.vary", f"{name!r}: no such thrust arc")
+            out.add({"angle_deg": "beta", "elevation_deg": "gamma"}.get(what, "len") + str(i))
+        elif name == "angle_deg":
+            out.update(f"beta{i}" for i in thrust)
+        elif name == "elevation_deg":
+            out.update(f"gamma{i}" for i in thrust)
+        elif name in ("revs", "phi_end"):
+            pass
+        elif name in ("e", "omega_deg", "f", "epsilon"):
+            if name != "epsilon" and m.departure is not None:
+                raise OptimizeInputError("optimize.vary", f"{name!r}: the initial orbit is the departure "
+                                         "body's; vary the launch (vinf_kms, vinf_angle_deg) instead")
+            out.add({"e": "e0", "omega_deg": "w0", "f": "f0", "epsilon": "eps"}[name])
+        elif name in ("vinf_kms", "vinf_angle_deg"):
+            if m.departure is None:
+                raise OptimizeInputError("optimize.vary", f"{name!r} needs a departure section (a launch)")
+            out.add({"vinf_kms": "vinf", "vinf_angle_deg": "vang"}[name])
+        else:
+            raise OptimizeInputError("optimize.vary", f"{name!r} is not a decision variable; "
+                                     f"allowed: {VARY_HELP}")
+    if opt is not None and opt.objective == "min_epsilon":
+        out.add("eps")
+    order = lambda k: (re.sub(r"\d+$", "", k), int(re.sub(r"^\D+", "", k) or 0))
+    return tuple(sorted(out, key=order))
+
+
+def shape_of(scn, method=None):
+    """The Shape of a validated Scenario (method overrides optimize.method)."""
+    m = scn.model
+    opt = m.optimize
+    kinds = _arc_kinds(m)
+    tg = m.target
+    method = method or (opt.method if opt and opt.method else None) or "second"
+    target = "none"
+    orbit_keys = ()
+    if tg is not None:
+        target = next(k for k in ("radius", "orbit", "point", "body") if getattr(tg, k) is not None)
+        if tg.orbit is not None:
+            orbit_keys = tuple(k for k, a in (("p", "p"), ("a", "a"), ("e", "e"), ("omega", "omega_deg"))
+                               if getattr(tg.orbit, a) is not None)
+    objective = opt.objective if opt else "feasible"
+    if objective == "max_radius":
+        target = "none"
+    hybrid = False
+    free = _free_keys(m, kinds)
+    mode = ""
+    if target == "body":
+        mode = tg.mode or "flyby"
+        if m.departure is None:
+            raise OptimizeInputError("departure", "a planet target needs departure.date (or a scan over dates)")
+        st = scn.initial_state()
+        e0 = float(elements_from_state(st.u, st.du, st.k)[1])
+        if "vinf" in free:             # a free launch speed: e up to e0 + 2 vinf_max / v_circ
+            e0 += 2.0 * _vinf_bounds_kms(scn)[1] / float(speed_unit_kms(m.model.r0_au))
+        hybrid = method == "second" and bool(e0 * e0 > 0.1 * scn.epsilon)
+    else:
+        st = scn.initial_state()
+        e0 = float(elements_from_state(st.u, st.du, st.k)[1])
+        hybrid = method == "second" and bool(e0 * e0 > 0.1 * scn.epsilon)
+    start = ()
+    if target != "body" and not {"f0", "e0", "w0"} & set(free):
+        f0_, e0_, _w = (float(v) for v in elements_from_state(st.u, st.du, st.k))
+        if e0_ == 0.0:
+            start = (f0_, 0.0, 0.0)
+    return Shape(alpha=float(m.model.alpha), method=method, hybrid=hybrid, arcs=kinds,
+                 free=free, start=start, objective=objective, target=target,
+                 orbit_keys=orbit_keys, point_time=bool(tg is not None and tg.point is not None
+                                                        and tg.point.t_days is not None),
+                 tmax=bool(tg is not None and tg.max_days is not None), solver=opt.solver if opt else "ipopt",
+                 mode=mode)
+
+
+def abs_cos_min(lo, hi):
+    """min |cos x| over x in [lo, hi] (rad): 0 when the interval holds an odd multiple of pi/2."""
+    if math.floor((hi - math.pi / 2) / math.pi) >= math.ceil((lo - math.pi / 2) / math.pi):
+        return 0.0
+    return min(abs(math.cos(lo)), abs(math.cos(hi)))
+
+
+def eta_min(sh, val, bounds, i):
+    """Smallest |eta| = |cos(beta) cos(gamma)| thrust arc i can have: the fixed angles' value,
+    or the minimum over the free angles' bounds; floored (ETA_FLOOR_FIXED, ETA_FLOOR_FREE)."""
+    cb = abs_cos_min(*bounds[f"beta{i}"]) if f"beta{i}" in sh.free else abs(math.cos(val[f"beta{i}"]))
+    cg = abs_cos_min(*bounds[f"gamma{i}"]) if f"gamma{i}" in sh.free else abs(math.cos(val[f"gamma{i}"]))
+    free = f"beta{i}" in sh.free or f"gamma{i}" in sh.free
+    return max(cb * cg, ETA_FLOOR_FREE if free else ETA_FLOOR_FIXED)
+
+
+def _vinf_bounds_kms(scn):
+    """Bounds of a free launch excess speed [km/s]: optimize.bounds.vinf_kms, else
+    [0, departure.vinf_kms] (or [0, VINF_MAX_KMS] when that is 0)."""
+    ub = scn.model.optimize.bounds if scn.model.optimize else {}
+    if "vinf_kms" in ub:
+        return tuple(float(v) for v in ub["vinf_kms"])
+    d = scn.model.departure
+    return (0.0, float(d.vinf_kms) if d is not None and d.vinf_kms > 0 else VINF_MAX_KMS)
+
+
+# --------------------------------------------------------------------------- the model

@@ -1,0 +1,182 @@
+"""run_scan: cases -> chunks -> executor -> rows streamed atomically (astral.scan)."""
+from __future__ import annotations
+
+import os
+import sys
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+from typing import Any
+
+from ..errors import ScanError
+from ..scenario.expand import Case
+from .executors import _Dask, _Pool, _solve_chunk, _solve_one, default_chunk_size
+from .store import ScanSummary, _best_and_counts, ResultStore, read_rows, write_summary
+
+
+def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str | os.PathLike, *,
+             workers: int | None = None, scheduler: str | None = None, resume: bool = False,
+             force: bool = False, retry_failed: bool = False, chunk_size: int | None = None,
+             progress: bool | Callable[[int, int], Any] | None = None, quiet: bool = False,
+             summary: bool = True, parquet: bool = False) -> ScanSummary:
+    """Solve all cases (skipping those already in out_csv on resume), streaming rows -> ScanSummary.
+
+    Executor: in-process (default); ``workers=N`` -> spawn ProcessPoolExecutor;
+    ``scheduler='local'`` -> Dask LocalCluster (``workers`` or 2 processes, 1 thread
+    each); ``scheduler='tcp://host:port'`` -> that Dask scheduler (unreachable for
+    ``DASK_CONNECT_TIMEOUT_S`` -> ScanError, nothing written).  ``progress``:
+    None = tqdm on stderr when it is a TTY and not ``quiet``; True/False force it;
+    a callable ``progress(done, total)`` is called after each chunk instead.
+    Ctrl-C stops submitting, keeps finished rows and returns with
+    ``interrupted=True`` (message printed on stderr).  Output exists and neither
+    ``resume`` nor ``force`` -> ScanError (nothing is touched).
+    """
+    t_start = time.perf_counter()
+    out_csv = Path(out_csv)
+    cases = list(cases)
+    by_id = {c.id: c for c in cases}
+    if len(by_id) != len(cases):
+        raise ValueError("run_scan: duplicate case ids")
+    scanned_cols = list(dict.fromkeys(k for c in cases for k in c.scanned))
+    if workers is not None and (isinstance(workers, bool) or int(workers) < 1):
+        raise ValueError(f"workers: expected an integer >= 1, got {workers!r}")
+
+    # a remote scheduler is connected to first: if it is unreachable nothing is written
+    # (ScanError after DASK_CONNECT_TIMEOUT_S)
+    ex = _Dask(scheduler, workers) if scheduler not in (None, "local") else None
+    store = ResultStore(out_csv, scanned_cols, {c.id: c.index for c in cases})
+    interrupted, error = False, None
+    solved = 0
+    bar = None
+    try:
+        store.lock()
+        if store.exists() and not resume:
+            if not force:
+                raise ScanError(f"{out_csv} exists; use --resume to continue it or --force to replace it")
+            store.remove()
+        if resume and store.exists():
+            # before load() (which folds leftover parts): a refusal leaves the files untouched
+            foreign = {r["case"] for r in read_rows(out_csv)} - set(by_id)
+            if foreign:
+                raise ScanError(
+                    f"{out_csv} holds {len(foreign)} row(s) of cases that are not in this scan "
+                    f"(another scenario, or other scan ranges?); refusing to merge them: use --force "
+                    f"to replace the table or another -o directory")
+        store.load()
+        if retry_failed:
+            done = {cid for cid, r in store.rows.items() if r.get("status") != "failed"}
+        else:
+            done = set(store.rows)
+        todo = [c for c in cases if c.id not in done]
+        skipped = len(cases) - len(todo)
+        cs = int(chunk_size) if chunk_size else default_chunk_size(
+            len(todo), workers if (workers or scheduler) else None)
+        chunks = [todo[i:i + cs] for i in range(0, len(todo), cs)]
+
+        callback = progress if callable(progress) else None
+        show = (not quiet and sys.stderr.isatty()) if progress is None else (progress is True)
+        if show and todo:
+            from tqdm import tqdm
+            bar = tqdm(total=len(todo), file=sys.stderr, unit="case", dynamic_ncols=True,
+                       desc=out_csv.stem, smoothing=0.1)
+
+        def finish(chunk_rows: list[tuple[str, dict]]) -> None:
+            nonlocal solved
+            rows = []
+            for cid, r in chunk_rows:
+                c = by_id[cid]
+                row = {"case": cid, **c.scanned}
+                row.update({k: v for k, v in r.items() if k not in row})
+                rows.append(row)
+            store.add(rows)
+            solved += len(rows)
+            if bar is not None:
+                bar.update(len(rows))
+            if callback is not None:
+                callback(solved, len(todo))
+
+        def items(chunk):
+            return [(c.id, c.payload) for c in chunk]
+
+        try:
+            if scheduler is None and workers is None:
+                for chunk in chunks:
+                    if getattr(solve, "solve_many", None) is not None:
+                        finish(_solve_chunk(solve, items(chunk)))
+                        continue
+                    got: list[tuple[str, dict]] = []
+                    try:
+                        for c in chunk:
+                            got.append((c.id, _solve_one(solve, c.payload)))
+                    finally:   # on Ctrl-C keep the cases of this chunk already solved
+                        finish(got)
+            else:
+                if ex is None:
+                    ex = _Dask(scheduler, workers) if scheduler is not None else _Pool(int(workers))
+                n_exec = workers or 2
+                window = max(2, 2 * n_exec)
+                queue = list(reversed(chunks))
+                inflight: dict[Any, list[Case]] = {}
+                try:
+                    while queue or inflight:
+                        while queue and len(inflight) < window:
+                            ch = queue.pop()
+                            inflight[ex.submit(_solve_chunk, solve, items(ch))] = ch
+                        for f in ex.wait_any(set(inflight)):
+                            ch = inflight.pop(f)
+                            try:
+                                res = f.result()
+                            except BrokenProcessPool:
+                                raise
+                            except Exception as exc:  # noqa: BLE001 -- task-level failure
+                                msg = f"task failed: {type(exc).__name__}: {exc}"
+                                res = [(c.id, {"status": "failed", "message": msg}) for c in ch]
+                            finish(res)
+                except KeyboardInterrupt:
+                    for f in [f for f in inflight if f.done() and not f.cancelled()]:
+                        ch = inflight.pop(f)
+                        try:
+                            finish(f.result())
+                        except Exception:  # noqa: BLE001
+                            pass
+                    ex.cancel(set(inflight))
+                    ex = None
+                    raise
+        except KeyboardInterrupt:
+            interrupted = True
+        except BrokenProcessPool as exc:
+            error = exc
+    finally:
+        if bar is not None:
+            bar.close()
+        if ex is not None:
+            try:
+                ex.close()
+            except Exception:  # noqa: BLE001
+                pass
+        try:
+            if store.header or store.rows:
+                store.fold(force=True)
+        finally:
+            store.unlock()
+
+    file_rows = list(store.rows.values())
+    counts, best = _best_and_counts(file_rows)
+    n_done = sum(1 for c in cases if c.id in store.rows)
+    if interrupted or error is not None:
+        why = "interrupted" if interrupted else f"stopped ({type(error).__name__}: {error})"
+        message = (f"scan {why}: {n_done} of {len(cases)} cases done, saved in {out_csv}; "
+                   f"run again with --resume to continue")
+        print(message, file=sys.stderr)
+    else:
+        message = f"scan complete: {n_done} of {len(cases)} cases in {out_csv} ({solved} solved now)"
+    js = None
+    if summary and out_csv.exists():
+        js = write_summary(out_csv, parquet=parquet)["path"]
+    res = ScanSummary(str(out_csv), len(cases), skipped, solved, counts,
+                      None if best is None else dict(best), interrupted,
+                      time.perf_counter() - t_start, message, js)
+    if error is not None:
+        raise ScanError(message) from error
+    return res

@@ -1,0 +1,173 @@
+"""Executors of scan chunks: in-process helpers, a spawn process pool, Dask."""
+from __future__ import annotations
+
+import contextlib
+import math
+import multiprocessing
+import re
+import signal
+import time
+from collections.abc import Callable, Mapping
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor
+from concurrent.futures import wait as _cf_wait
+
+from ..errors import ScanError
+
+DASK_CONNECT_TIMEOUT_S = 10.0   # give up on an unreachable Dask scheduler after this (s)
+
+
+def _solve_one(solve: Callable, scenario: dict) -> dict:
+    """Call solve on one scenario; exception -> failed row; fills solve_ms."""
+    t0 = time.perf_counter()
+    try:
+        row = solve(scenario)
+        if not isinstance(row, Mapping):
+            raise TypeError(f"solver returned {type(row).__name__}, not a mapping")
+        row = dict(row)
+    except Exception as exc:  # noqa: BLE001 -- a failed case is a row, the scan goes on
+        row = {"status": "failed", "message": f"{type(exc).__name__}: {exc}"}
+    row.setdefault("solve_ms", (time.perf_counter() - t0) * 1e3)
+    return _checked(row)
+
+
+def _checked(row: dict) -> dict:
+    """Never a silent number: a row without status becomes 'failed'."""
+    if not row.get("status"):
+        row["status"] = "failed"
+        row["message"] = ((row.get("message") or "") + " solver returned no status").strip()
+    return row
+
+
+def _solve_chunk(solve: Callable, items: list[tuple[str, dict]]) -> list[tuple[str, dict]]:
+    """Worker task: solve a chunk's cases in order -> [(case id, row)]."""
+    many = getattr(solve, "solve_many", None)
+    if many is not None and len(items) > 1:
+        t0 = time.perf_counter()
+        try:
+            rows = list(many([sc for _, sc in items]))
+            if len(rows) != len(items):
+                raise ValueError(f"solve_many returned {len(rows)} rows for {len(items)} cases")
+        except Exception:  # noqa: BLE001 -- fall back to one case at a time
+            rows = None
+        if rows is not None:
+            ms = (time.perf_counter() - t0) * 1e3 / len(items)
+            out = []
+            for (cid, _), r in zip(items, rows):
+                if isinstance(r, BaseException):
+                    r = {"status": "failed", "message": f"{type(r).__name__}: {r}"}
+                elif not isinstance(r, Mapping):
+                    r = {"status": "failed", "message": f"solve_many returned {type(r).__name__}"}
+                r = dict(r)
+                r.setdefault("solve_ms", ms)
+                out.append((cid, _checked(r)))
+            return out
+    return [(cid, _solve_one(solve, sc)) for cid, sc in items]
+
+
+def _worker_init() -> None:
+    """Pool workers ignore SIGINT: the parent alone handles Ctrl-C."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def default_chunk_size(n: int, workers: int | None) -> int:
+    """Cases per task: ~n/(4*workers) (in-process: ~n/20), capped at 500, >= 1."""
+    w = workers or 5
+    return max(1, min(500, math.ceil(n / (4 * w))))
+
+
+@contextlib.contextmanager
+def _sigint_ignored():
+    """Ignore SIGINT while child processes are spawned (they inherit SIG_IGN, and
+    Python does not install its KeyboardInterrupt handler over an ignored SIGINT),
+    so a terminal Ctrl-C reaches only this process, which then stops the workers."""
+    try:
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:   # not the main thread: nothing to protect
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+class _Pool:
+    """concurrent.futures spawn process pool."""
+
+    def __init__(self, workers: int):
+        ctx = multiprocessing.get_context("spawn")
+        self.ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
+
+    def submit(self, fn, *args):
+        with _sigint_ignored():   # submit may spawn a worker process
+            return self.ex.submit(fn, *args)
+
+    def wait_any(self, futs):
+        done, _ = _cf_wait(futs, timeout=0.5, return_when=FIRST_COMPLETED)
+        return done
+
+    def cancel(self, futs):
+        for f in futs:
+            f.cancel()
+        procs = list(getattr(self.ex, "_processes", {}).values())
+        self.ex.shutdown(wait=False, cancel_futures=True)
+        for p in procs:   # a long chunk must not delay Ctrl-C
+            try:
+                p.terminate()
+            except Exception:  # noqa: BLE001
+                pass
+
+    def close(self):
+        self.ex.shutdown(wait=True, cancel_futures=True)
+
+
+class _Dask:
+    """dask.distributed: 'local' -> LocalCluster, otherwise Client(address)."""
+
+    def __init__(self, scheduler: str, workers: int | None):
+        import logging
+
+        from distributed import Client, LocalCluster
+        self.cluster = None
+        if scheduler == "local":
+            with _sigint_ignored():
+                self.cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True,
+                                            dashboard_address=None, silence_logs=logging.ERROR)
+            self.client = Client(self.cluster)
+        else:
+            try:
+                self.client = Client(scheduler, timeout=DASK_CONNECT_TIMEOUT_S)
+            except OSError as exc:   # refused / timed out / unresolvable (TimeoutError is an OSError)
+                why = " ".join(str(exc).split()) or type(exc).__name__
+                cause = exc.__cause__ or exc.__context__
+                if cause is not None and str(cause) and str(cause) not in why:
+                    c = re.sub(r"in <[^>]*>:\s*", "", " ".join(str(cause).split()))   # no object reprs
+                    why += f" ({c})" if re.match(r"\w+Error: ", c) else f" ({type(cause).__name__}: {c})"
+                raise ScanError(f"cannot connect to the Dask scheduler at {scheduler}: {why}") from None
+
+    def submit(self, fn, *args):
+        return self.client.submit(fn, *args, pure=False)
+
+    def wait_any(self, futs):
+        from distributed import wait
+        from distributed.client import TimeoutError as _TE  # noqa: N814
+        try:
+            wait(list(futs), timeout=0.5, return_when="FIRST_COMPLETED")
+        except (_TE, TimeoutError):
+            pass
+        return {f for f in futs if f.done()}
+
+    def cancel(self, futs):
+        try:
+            self.client.cancel(list(futs))
+        except Exception:  # noqa: BLE001
+            pass
+        self.close()
+
+    def close(self):
+        try:
+            self.client.close()
+        finally:
+            if self.cluster is not None:
+                self.cluster.close()
+                self.cluster = None

@@ -1,0 +1,93 @@
+"""Tunable settings as a value: numeric tolerances, the escape radius and the validity
+thresholds (configs/defaults.yaml documents every key).
+
+A `Settings` is frozen and passed down explicitly to whatever needs a tolerance or a
+threshold (propagators, the analytic domain checks, the optimizer, the scan engine,
+which ships it to its workers with the cases). Nothing here is read at import time and
+no module global is ever patched: `astral --config FILE` or ASTRAL_CONFIG=FILE build one
+Settings with `Settings.from_file` / `from_environment`, and the CLI passes it on.
+"""
+import os
+from dataclasses import asdict, dataclass, replace
+
+from .errors import ScenarioError
+
+#: valid ranges of the config keys (section, key) -> (lo, hi)
+RANGES = {("numeric", "rtol"): (1e-15, 1e-3), ("numeric", "atol"): (1e-16, 1e-3),
+          ("numeric", "escape_radius"): (2.0, 1e12),
+          ("validity", "local_eps_max_first"): (0.0, 1.0),
+          ("validity", "local_eps_max_second"): (0.0, 1.0)}
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Numeric tolerances (DOP853 / Taylor judge), escape radius (r0 units) and the
+    largest local thrust/gravity ratio eps r^(2-alpha) at which the first-order
+    (first, linear) and second-order methods are trusted."""
+    rtol: float = 1e-12
+    atol: float = 1e-12
+    escape_radius: float = 1e4
+    local_eps_max_first: float = 0.02    # first/linear: error ~ (2-11) eps, 22 eps at e0 = 0.5
+    local_eps_max_second: float = 0.05   # second: error ~ (10-40) eps^2
+
+    @property
+    def escape_u(self):
+        """u = r0/r below which a trajectory has escaped."""
+        return 1.0 / self.escape_radius
+
+    def local_eps_max(self, method):
+        """Largest local thrust/gravity ratio at which `method` is trusted."""
+        return self.local_eps_max_second if method in ("second", "semi") else self.local_eps_max_first
+
+    def sections(self):
+        """The settings as the nested mapping of configs/defaults.yaml."""
+        d = asdict(self)
+        return {"numeric": {k: d[k] for k in ("rtol", "atol", "escape_radius")},
+                "validity": {k: d[k] for k in ("local_eps_max_first", "local_eps_max_second")}}
+
+    @classmethod
+    def from_mapping(cls, data, path="<config>"):
+        """Settings from a nested mapping like configs/defaults.yaml; every bad key or value
+        is reported at once as a ScenarioError naming the file and the key path."""
+        sections = cls().sections()
+        problems, values = [], {}
+        if not isinstance(data, dict):
+            raise ScenarioError(path, [("", "a config file must be a mapping of sections")])
+        for sec, vals in data.items():
+            if sec not in sections:
+                problems.append((str(sec), f"unknown section; allowed: {', '.join(sections)}"))
+                continue
+            if not isinstance(vals, dict):
+                problems.append((sec, "must be a mapping"))
+                continue
+            for key, v in vals.items():
+                if key not in sections[sec]:
+                    problems.append((f"{sec}.{key}", f"unknown key; allowed here: {', '.join(sections[sec])}"))
+                    continue
+                lo, hi = RANGES[(sec, key)]
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi:
+                    problems.append((f"{sec}.{key}", f"{v!r} is not allowed; a number in [{lo:g}, {hi:g}]"))
+                    continue
+                values[key] = float(v)
+        if problems:
+            raise ScenarioError(path, problems)
+        return cls(**values)
+
+    @classmethod
+    def from_file(cls, path):
+        """Read and validate a config file (YAML)."""
+        from .scenario.loader import read_yaml
+        return cls.from_mapping(read_yaml(path), path)
+
+    def with_(self, **kw):
+        return replace(self, **kw)
+
+
+DEFAULT = Settings()
+
+
+def from_environment(environ=None):
+    """Settings of ASTRAL_CONFIG=FILE if set, else the defaults (ScenarioError if the file
+    is bad). Only the CLI calls this; the library never reads the environment."""
+    path = (os.environ if environ is None else environ).get("ASTRAL_CONFIG")
+    return Settings.from_file(path) if path else DEFAULT
