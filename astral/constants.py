@@ -44,6 +44,11 @@ def epsilon_from_accel_mm_s2(accel_mm_s2, r0_au=1.0):
     return accel_mm_s2 * 1e-3 / accel_unit_m_s2(r0_au)
 
 
+def epsilon_from_thrust(thrust_n, mass_kg, r0_au=1.0):
+    """epsilon of an engine of thrust_n on mass_kg: (thrust/mass) / solar gravity at r0."""
+    return thrust_n / mass_kg / accel_unit_m_s2(r0_au)
+
+
 def accel_mm_s2_from_epsilon(eps, r0_au=1.0):
     return eps * accel_unit_m_s2(r0_au) * 1e3
 

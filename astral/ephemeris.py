@@ -42,6 +42,7 @@ import numpy as np
 
 from .constants import AU_M, DAY_S, MU_SUN_M3_S2
 from .core.elements import state_from_physical
+from .core.kepler import solve_kepler
 
 J2000_JD = 2451545.0
 DAYS_PER_CENTURY = 36525.0
@@ -184,26 +185,6 @@ class Elements(NamedTuple):
     node_rad: np.ndarray
     peri_rad: np.ndarray
     M_rad: np.ndarray
-
-
-def solve_kepler(M, e, tol=1e-15, maxiter=30):
-    """Elliptic Kepler equation E - e sin E = M for E (broadcast arrays, radians, 0 <= e < 1).
-
-    Newton from Danby's start E0 = M + 0.85 e sign(sin M) on M reduced to [-pi, pi),
-    which converges for every e < 1; the 2 pi multiple of M is restored."""
-    M = np.asarray(M, dtype=float)
-    e = np.asarray(e, dtype=float)
-    if np.any((e < 0.0) | (e >= 1.0)):
-        raise ValueError("solve_kepler needs 0 <= e < 1")
-    turns = np.floor((M + np.pi) / (2.0 * np.pi))
-    m = M - 2.0 * np.pi * turns                       # in [-pi, pi)
-    E = m + 0.85 * e * np.sign(np.sin(m))
-    for _ in range(maxiter):
-        dE = (E - e * np.sin(E) - m) / (1.0 - e * np.cos(E))
-        E = E - dE
-        if np.all(np.abs(dE) <= tol * (1.0 + np.abs(E))):
-            break
-    return E + 2.0 * np.pi * turns
 
 
 def _perifocal_to_ecliptic(node, incl, peri):

@@ -21,8 +21,8 @@ class Direction:
     @classmethod
     def from_angles(cls, angle_deg, elevation_deg=0.0):
         """beta from transverse toward radial, gamma out of plane (contract)."""
-        b, g = math.radians(angle_deg), math.radians(elevation_deg)
-        return cls(math.cos(b) * math.cos(g), math.sin(b) * math.cos(g), math.sin(g))
+        from .core.elements import direction_cosines
+        return cls(*(float(c) for c in direction_cosines(math.radians(angle_deg), math.radians(elevation_deg))))
 
     @classmethod
     def from_components(cls, eta, zeta, xi=0.0):

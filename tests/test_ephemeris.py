@@ -10,6 +10,8 @@ import datetime as dt
 
 import erfa
 import numpy as np
+
+from astral.core.kepler import solve_kepler
 import pytest
 
 from astral import ephemeris as E
@@ -186,11 +188,11 @@ def test_solve_kepler():
     # rounding bound: a few ulp of |M| <= 20 -> 1e-13
     M = np.linspace(-20.0, 20.0, 2001)[:, None]
     e = np.array([0.0, 1e-3, 0.1, 0.5, 0.9, 0.99, 0.999])[None, :]
-    Ek = E.solve_kepler(M, e)
+    Ek = solve_kepler(M, e)
     assert Ek.shape == (2001, 7)
     assert np.abs(Ek - e * np.sin(Ek) - M).max() < 1e-13
     with pytest.raises(ValueError):
-        E.solve_kepler(1.0, 1.0)
+        solve_kepler(1.0, 1.0)
 
 
 def test_mean_elements_round_trip():

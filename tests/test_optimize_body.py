@@ -5,6 +5,8 @@ import copy
 import math
 
 import numpy as np
+
+from astral.core.kepler import solve_kepler
 import pytest
 
 from astral import ephemeris
@@ -38,7 +40,7 @@ def mars_row():
 
 def test_kepler_on_sx_matches_kepler_of_the_same_elements():
     """planet_at on CasADi SX (KEPLER_NEWTON fixed Newton steps) = the same osculating planar
-    elements propagated with ephemeris.solve_kepler (iterated to 1e-15) to 1e-10; at the
+    elements propagated with core.kepler.solve_kepler (iterated to 1e-15) to 1e-10; at the
     reference epoch the conic is the ephemeris itself (to rounding), and its departure from
     plan94 grows like dt^2 (perturbations; the conic's velocity is the central difference of
     plan94's positions: plan94's own velocity made it grow like dt, 1 m/s), which is why the
@@ -51,7 +53,7 @@ def test_kepler_on_sx_matches_kepler_of_the_same_elements():
     fun = ca.Function("p", [t], [ca.SX(v) for v in model.planet_at(val, t)])
     ts = val["pt_ref"] + np.linspace(-4.0, 4.0, 9)            # +-230 days around the epoch
     a, e = val["pa"], val["pe"]
-    E = ephemeris.solve_kepler(val["pM"] + val["pn"] * (ts - val["pt_ref"]), np.full_like(ts, e))
+    E = solve_kepler(val["pM"] + val["pn"] * (ts - val["pt_ref"]), np.full_like(ts, e))
     x, y = a * (np.cos(E) - e), a * math.sqrt(1 - e * e) * np.sin(E)
     r_ref, lon_ref = np.hypot(x, y), np.arctan2(y, x) + val["pw"]
     r_sx = np.array([float(fun(tt)[0]) for tt in ts])

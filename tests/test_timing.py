@@ -4,7 +4,7 @@ import pytest
 
 from astral.analytic import averaged as A
 from astral.analytic.timing import time_of_flight, time_of_flight_hk
-from astral.core.elements import state_from_elements
+from astral.core.elements import ecc_vector, state_from_elements
 from astral.propagate.numeric import propagate
 from astral.problem import Direction, State, single_arc
 
@@ -17,7 +17,7 @@ def _dt(alpha, ang, e0, eps, pend=0.25, tau1=True):
     u0, du0, k0 = state_from_elements(f0, e0, 0.0)
     phi = np.linspace(0, pend / eps, int(pend / eps * 4) + 2)
     tr = propagate(single_arc(alpha, eps, d, State(u0, du0, k0), phi[-1]), phi=phi)
-    m = A.mean_elements(u0, du0, k0)
+    m = ecc_vector(u0, du0, k0)
     s = A.slow_solution_hk(alpha, d.eta, d.zeta, *m, eps * phi)
     return np.abs(tr.t - time_of_flight_hk(eps, phi, s, *m, tau1=tau1)).max()
 

@@ -9,7 +9,8 @@ that leaves the method's domain of validity.
 import numpy as np
 from scipy.optimize import brentq
 
-from ..core.elements import elements_from_state, kepler_coast
+from ..core.elements import elements_from_state
+from ..core.kepler import kepler_coast
 from ..problem import Trajectory
 from ..settings import DEFAULT
 from .validity import DomainReport

@@ -25,6 +25,7 @@ from typing import NamedTuple, Any
 import numpy as np
 
 from . import averages as av
+from ..core.elements import ecc_vector
 from .common import ArcSolution
 
 F_STOP = 1e-2      # escape flag once f < F_STOP * f0 (the averaged f reaches 0 at finite phit)
@@ -197,7 +198,6 @@ def _integrate(alpha, eta, zeta, f0, h0, k0, phit, n, e_max=None):
     H = phit / n
     sym = _is_sym(eta, zeta, f0, h0, k0, phit)
     qmin = _qmin(alpha, f0)
-    esc = False
     with np.errstate(all="ignore"):
         return _loop(alpha, eta, zeta, y, H, qmin, n, f0, sym, e_max)
 
@@ -314,18 +314,13 @@ def _pack(alpha, y, esc, f0):
     return SlowSolution(*(av.unwrap(v) for v in (f, e, omega, T0, tau1, h, k, f1)), esc)
 
 
-def mean_elements(u0, du0, k0):
-    """Initial mean elements (f0, h0, k0_) = osculating (f, e cos omega, e sin omega) at phi = 0."""
-    return k0, u0 / k0 - 1.0, du0 / k0
-
-
 def arc(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, e_max=None):
     """First approximation on one arc (contract of docs/architecture.md), -> ArcSolution.
 
     u = f(1 + e cos(phi - omega)), du = -f e sin(phi - omega), k = f; t from timing.py.
     e_max: see slow_solution_hk (CasADi series averages)."""
     from .timing import time_of_flight_hk
-    f0, h0, kk0 = mean_elements(u0, du0, k0)
+    f0, h0, kk0 = ecc_vector(u0, du0, k0)
     s = slow_solution_hk(alpha, eta, zeta, f0, h0, kk0, eps * phi, n_steps, e_max)
     C = s.h * np.cos(phi) + s.k * np.sin(phi)     # e cos(phi - omega)
     S = s.h * np.sin(phi) - s.k * np.cos(phi)     # e sin(phi - omega)

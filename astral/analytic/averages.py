@@ -35,10 +35,7 @@ import functools
 
 import numpy as np
 
-try:
-    import casadi as _ca
-except ImportError:  # pragma: no cover
-    _ca = None
+import casadi as _ca
 
 N_HALF = 64            # half-circle trapezoid intervals (N = 128 nodes on the circle)
 E_SMOOTH2 = 1e-30      # e = sqrt(h^2 + k^2 + E_SMOOTH2): finite derivatives at e = 0
@@ -47,13 +44,13 @@ SERIES_TOL = 1e-16     # neglected series tail / sum of |terms| (tests/test_aver
 _K_TAB = 400           # coefficients kept per series (tail estimate reaches far beyond the degree used)
 
 
-_AI = getattr(_ca, "ArrayInterface", ()) if _ca is not None else ()
-_SYM = (_ca.SX, _ca.MX) + ((_AI,) if _AI else ()) if _ca is not None else ()
+_AI = getattr(_ca, "ArrayInterface", ())
+_SYM = (_ca.SX, _ca.MX) + ((_AI,) if _AI else ())
 
 
 def _is_symbolic(x):
     """CasADi SX/MX, or the wrapper numpy ufuncs return on them in numpy mode."""
-    return bool(_SYM) and isinstance(x, _SYM)
+    return isinstance(x, _SYM)
 
 
 def unwrap(x):
@@ -61,22 +58,21 @@ def unwrap(x):
     return x._v if _AI and isinstance(x, _AI) else x
 
 
+@functools.lru_cache(maxsize=8)
 def _nodes(n_half):
+    """Half-circle trapezoid nodes (cos th, sin^2 th, weights) for n_half intervals."""
     th = np.pi * np.arange(n_half + 1) / n_half
     w = np.full(n_half + 1, 1.0 / n_half)
     w[0] = w[-1] = 0.5 / n_half
-    return np.cos(th), np.sin(th) ** 2, w
-
-
-_NODE_CACHE = {}
+    c, s2 = np.cos(th), np.sin(th) ** 2
+    for a in (c, s2, w):
+        a.flags.writeable = False
+    return c, s2, w
 
 
 def _mean(fun, e, n_half=None):
     """<fun(1 + e cos th, cos th, sin^2 th)> by the trapezoid rule; e: array (...) or CasADi 1x1."""
-    n_half = N_HALF if n_half is None else int(n_half)
-    if n_half not in _NODE_CACHE:
-        _NODE_CACHE[n_half] = _nodes(n_half)
-    c, s2, w = _NODE_CACHE[n_half]
+    c, s2, w = _nodes(N_HALF if n_half is None else int(n_half))
     if _is_symbolic(e):
         e = unwrap(e)
         if e.numel() != 1:
@@ -208,16 +204,14 @@ def M(nu, e, n_half=None):
 
 def Ge(alpha, e, n_half=None):
     """Ge = (de/dphit) / (eta e f^(alpha-2)), finite and even in e; Ge(0) = alpha - 3/2."""
-    a3, a4 = alpha - 3.0, alpha - 4.0
-    return _series_or_quad(float(alpha), 1, e, n_half, lambda x: _mean(
-        lambda X, c, s2: X ** a3 * (1.0 + c * c) + 2.0 * a3 * X ** a4 * s2, x, n_half))
+    return _series_or_quad(float(alpha), 1, e, n_half,
+                           lambda x: averages3(alpha, x, n_half, series=False)[1])
 
 
 def Gw(alpha, e, n_half=None):
     """Gw = -(domega/dphit) / (zeta f^(alpha-2)), finite and even in e; Gw(0) = (alpha-2)/2."""
-    a3 = alpha - 3.0
-    return _series_or_quad(float(alpha), 2, e, n_half, lambda x: _mean(
-        lambda X, c, s2: (alpha - 2.0) * X ** a3 * s2, x, n_half))
+    return _series_or_quad(float(alpha), 2, e, n_half,
+                           lambda x: averages3(alpha, x, n_half, series=False)[2])
 
 
 def averages3(alpha, e, n_half=None, series=None, e_max=None):
@@ -228,10 +222,7 @@ def averages3(alpha, e, n_half=None, series=None, e_max=None):
     if series:
         e = unwrap(e)
         return averages3_z(alpha, e * e, e_max)
-    n_half = N_HALF if n_half is None else int(n_half)
-    if n_half not in _NODE_CACHE:
-        _NODE_CACHE[n_half] = _nodes(n_half)
-    c, s2, w = _NODE_CACHE[n_half]
+    c, s2, w = _nodes(N_HALF if n_half is None else int(n_half))
     a3 = alpha - 3.0
     if _is_symbolic(e):                       # one formula; only the weighted sum differs
         e = unwrap(e)
@@ -283,11 +274,8 @@ def rates_fhk(alpha, eta, zeta, f, h, k, n_half=None, e_max=None):
 # --- small-e series (from the hypergeometric series of M_nu) ------------------------
 
 def _a(nu, n):
-    """Coefficient of e^(2n) in M_nu = 2F1(-nu/2, (1-nu)/2; 1; e^2)."""
-    a, b, out = -nu / 2.0, (1.0 - nu) / 2.0, 1.0
-    for j in range(n):
-        out *= (a + j) * (b + j) / float((j + 1) ** 2)
-    return out
+    """Coefficient of e^(2n) in M_nu = 2F1(-nu/2, (1-nu)/2; 1; e^2) (0 for n < 0)."""
+    return _M_coefs(nu, n + 1)[n] if n >= 0 else 0.0
 
 
 def M_series(nu, e, order=4):

@@ -33,12 +33,10 @@ import math
 import numpy as np
 
 from . import averages as av
+from ..core.elements import ecc_vector
 from .common import ArcSolution
 
-try:
-    import casadi as _ca
-except ImportError:  # pragma: no cover
-    _ca = None
+import casadi as _ca
 
 X_SERIES = 1e-3     # |x| below which g(x) = -log1p(-x)/x is summed as a series (error < x^6)
 Z_SERIES2 = 1.0     # |z|^2 below which E1, E2 are summed as Taylor series (error < 1/20!)
@@ -95,11 +93,6 @@ def linear_rates(alpha, eta, zeta, f, h, k):
     fa2 = f ** (alpha - 2.0)
     ge, gw = (alpha - 1.5) * eta, 0.5 * (alpha - 2.0) * zeta
     return -2.0 * eta * f * fa2, fa2 * (ge * h + gw * k), fa2 * (ge * k - gw * h)
-
-
-def osculating(u0, du0, k0):
-    """(f0, h0, k0_) = (k0, u0/k0 - 1, du0/k0): osculating elements of the state (thesis-check 1)."""
-    return k0, u0 / k0 - 1.0, du0 / k0
 
 
 # --- complex helpers on (re, im) pairs, so that one formula also runs on CasADi ---------
@@ -188,28 +181,18 @@ def _u1(P, Zr, Zi, dw, phi):
 
 # --- time ----------------------------------------------------------------------------
 
-E1_SERIES = 1e-5     # |z| below which E1(z) = expm1(z)/z is summed as 1 + z/2 + z^2/6 (error < z^3/24)
-E2_SERIES = 0.5      # |z| below which E2(z) is summed as a Taylor series (N_E2 terms: error < 1e-16)
-N_E2 = 16
 W_DIVDIFF = 1e-4     # |v - u| below which (E1(v) - E1(u))/(v - u) is E2((u+v)/2) (error < w^2/24 relative)
 TIME_MODES = ("closed", "all-e")
 
 
 def _E1(z):
-    """E1(z) = (e^z - 1)/z = int_0^1 e^(z t) dt, smooth through z = 0 (real, numpy or CasADi)."""
-    small = np.abs(z) < E1_SERIES
-    zs = _where(small, 1.0, z)
-    return _where(small, 1.0 + z * (0.5 + z / 6.0), np.expm1(zs) / zs)
+    """E1(z) = (e^z - 1)/z = int_0^1 e^(z t) dt for real z (numpy or CasADi): _E12's real part."""
+    return _E12((z, 0.0 * z))[0][0]
 
 
 def _E2(z):
-    """E2(z) = (e^z (z-1) + 1)/z^2 = int_0^1 t e^(z t) dt = E1'(z), smooth through z = 0."""
-    small = np.abs(z) < E2_SERIES
-    ser = 1.0 / (math.factorial(N_E2) * (N_E2 + 2)) + 0.0 * z
-    for n in range(N_E2 - 1, -1, -1):
-        ser = ser * z + 1.0 / (math.factorial(n) * (n + 2))
-    zs = _where(small, 1.0, z)
-    return _where(small, ser, (np.exp(zs) * (zs - 1.0) + 1.0) / (zs * zs))
+    """E2(z) = (e^z (z-1) + 1)/z^2 = int_0^1 t e^(z t) dt = E1'(z) for real z: _E12's real part."""
+    return _E12((z, 0.0 * z))[1][0]
 
 
 def _divdiff_E1(u, v):
@@ -275,7 +258,7 @@ def arc_linear(alpha, eps, eta, zeta, u0, du0, k0, phi, time=True):
     time: True (= 'closed': T0, tau1 in closed form along the linearized elements, O(1) flops),
     'all-e' (T0, tau1 from the all-e slow ODE), or False (t = NaN)."""
     alpha = float(alpha)
-    f0, h0, kk0 = osculating(u0, du0, k0)
+    f0, h0, kk0 = ecc_vector(u0, du0, k0)
     f, h, k, I, esc = slow_linear(alpha, eta, zeta, f0, h0, kk0, eps * phi)
     c, s = np.cos(phi), np.sin(phi)
     u = f * (1.0 + h * c + k * s)                 # eq. (74)
@@ -294,7 +277,7 @@ def arc_second(alpha, eps, eta, zeta, u0, du0, k0, phi, hybrid=False, printed=Fa
     time: True (= 'all-e' if hybrid else 'closed', see arc_linear), 'closed', 'all-e' or False.
     du = U0_phi + eps (U0_phit + U1_phi) (error O(eps^2)); f, e, omega are the mean U0 elements."""
     alpha = float(alpha)
-    f0, h0, kk0 = osculating(u0, du0, k0)
+    f0, h0, kk0 = ecc_vector(u0, du0, k0)
     phit = eps * phi
     fL, hL, kL, I, esc = slow_linear(alpha, eta, zeta, f0, h0, kk0, phit)
     if hybrid:

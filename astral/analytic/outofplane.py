@@ -25,6 +25,7 @@ from typing import NamedTuple, Any
 
 import numpy as np
 
+from ..core.elements import ecc_vector
 from . import linear as L
 
 N_GAUSS = 20
@@ -60,7 +61,7 @@ def psi(alpha, eps, eta, zeta, xi, u0, du0, k0, psi0, dpsi0, phi, u1_forcing=Tru
     numpy arrays broadcast (cases x points); CasADi symbols allowed (alpha a float).
     u1_forcing=False: the thesis's (116) with the U0 harmonics only (to test the addition)."""
     alpha = float(alpha)
-    f0, h0, kk0 = L.osculating(u0, du0, k0)
+    f0, h0, kk0 = ecc_vector(u0, du0, k0)
     D0 = L.D0_linear(alpha, eta, zeta, f0, h0, kk0)
     I, _x = L.slow_clock(alpha, eta, f0, eps * phi)
     fa2 = f0 ** (alpha - 2.0) * np.exp(-2.0 * (alpha - 2.0) * eta * I)     # f^(alpha-2)
@@ -92,7 +93,7 @@ def psi_domain(alpha, eps, eta, zeta, xi, u0, du0, k0, psi0, dpsi0, phi_end):
     (|xi| <= eps), and psi stays small enough that the neglected (dpsi/dphi)^2 coupling of
     eq. (15a) is below the first approximation's O(eps): amplitude^2 <= eps. Scalars."""
     alpha = float(alpha)
-    f0, h0, kk0 = L.osculating(u0, du0, k0)
+    f0, h0, kk0 = ecc_vector(u0, du0, k0)
     phit = eps * phi_end
     f, h, k, I, esc = L.slow_linear(alpha, eta, zeta, f0, h0, kk0, phit)
     e_max = max(float(np.hypot(h0, kk0)), float(np.hypot(h, k)))       # e is monotone in phit

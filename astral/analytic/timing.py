@@ -14,7 +14,7 @@ written in C = e cos theta, S = e sin theta so it is smooth at e = 0 (CasADi-saf
 """
 import numpy as np
 
-from ..core.elements import kepler_periodic  # noqa: F401  (P lives with the other conic formulas)
+from ..core.kepler import kepler_periodic
 
 
 def time_of_flight_hk(eps, phi, slow, f0, h0, k0, tau1=True):

@@ -16,15 +16,35 @@ def state_from_elements(f, e, omega, phi=0.0):
     return u, du, f
 
 
+def direction_cosines(beta, gamma=0.0):
+    """Thrust direction (eta, zeta, xi) = (cos b cos g, sin b cos g, sin g) in the local frame from
+    the angle beta (transverse toward radial) and the elevation gamma, radians (contract; thesis
+    eq. 12); numpy or CasADi."""
+    cg = np.cos(gamma)
+    return np.cos(beta) * cg, np.sin(beta) * cg, np.sin(gamma)
+
+
+def anomaly_vector(u, du, k):
+    """(e cos theta, e sin theta) of the state, theta = phi - omega the true anomaly; eq. (23)."""
+    return u / k - 1.0, -du / k
+
+
+def ecc_vector(u, du, k, phi=0.0):
+    """(f, e cos omega, e sin omega) of the state at polar angle phi: the osculating elements in
+    the pair (ec, es) = e (cos omega, sin omega) that is smooth at e = 0 (numpy or CasADi)."""
+    C, S = anomaly_vector(u, du, k)
+    c, s = np.cos(phi), np.sin(phi)
+    return k, C * c + S * s, C * s - S * c
+
+
 def elements_from_state(u, du, k, phi=0.0):
     """(u, du/dphi, k) at phi -> osculating (f, e, omega); inverse of eq. (23).
 
     omega is returned in (-pi, pi] relative to the unwrapped phi; e = 0 gives omega = 0
     modulo phi (any omega describes a circle)."""
-    ec = u / k - 1.0          # e cos(phi - omega)
-    es = -du / k              # e sin(phi - omega)
-    e = np.hypot(ec, es)
-    theta = np.arctan2(es, ec)
+    C, S = anomaly_vector(u, du, k)      # e cos, e sin of theta = phi - omega
+    e = np.hypot(C, S)
+    theta = np.arctan2(S, C)
     omega = np.mod(phi - theta + np.pi, 2.0 * np.pi) - np.pi
     return k, e, omega
 
@@ -60,26 +80,3 @@ def energy(u, du, k):
     """Specific orbital energy v^2/2 - 1/r in units of mu/r0."""
     r, vr, vt = physical_from_state(u, du, k)
     return 0.5 * (vr * vr + vt * vt) - u
-
-
-def kepler_periodic(f, C, S):
-    """Bounded part of Kepler's time law P(theta) = [E - e sin E - theta]/n at (f, e), from
-    C = e cos(theta), S = e sin(theta) (smooth at e = 0, CasADi-safe): odd in theta, zero mean.
-    n = f^(3/2) (1-e^2)^(3/2); E - theta = -2 atan[b S / (1 + b C)], b = 1/(1 + sqrt(1-e^2))."""
-    e2 = C * C + S * S
-    r = np.sqrt(1.0 - e2)
-    b = 1.0 / (1.0 + r)
-    X = -2.0 * np.arctan(b * S / (1.0 + b * C))          # E - theta (eccentric minus true anomaly)
-    n = f ** 1.5 * r ** 3                                # mean motion
-    return (X - (S * np.cos(X) + C * np.sin(X))) / n     # [E - e sin E - theta]/n
-
-
-def kepler_coast(u, du, k, dphi):
-    """Exact Kepler arc (no thrust) over dphi from the state (u, du, k): (u, du, k, dt).
-    Numpy style, broadcasts, smooth at e = 0, evaluates on CasADi symbols; ellipses (e < 1)."""
-    C0, S0 = u / k - 1.0, -du / k                 # e cos theta, e sin theta at the start
-    c, s = np.cos(dphi), np.sin(dphi)
-    C1, S1 = C0 * c - S0 * s, S0 * c + C0 * s
-    n = k ** 1.5 * (1.0 - C0 * C0 - S0 * S0) ** 1.5
-    dt = dphi / n + kepler_periodic(k, C1, S1) - kepler_periodic(k, C0, S0)
-    return k * (1.0 + C1), -k * S1, k + 0.0 * dphi, dt

@@ -6,14 +6,11 @@ import numpy as np
 
 from ..analytic import averaged, linear
 from ..analytic import averages as av
-from ..core.elements import (
-    add_excess_velocity,
-    kepler_coast,
-    state_from_elements,
-    state_from_physical,
-)
+from ..core.elements import (add_excess_velocity, anomaly_vector, direction_cosines, ecc_vector, state_from_elements,
+                             state_from_physical)
+from ..core.kepler import eccentric_anomaly, kepler_coast, true_anomaly
 from ..errors import OptimizeInputError
-from .options import ETA_FLOOR_FREE, KEPLER_NEWTON, N_FIRST, N_GAUSS
+from .options import N_FIRST, N_GAUSS
 
 
 def _kernel(sh):
@@ -28,7 +25,7 @@ def _kernel(sh):
 
 def _slow_fe(sh, eta, zeta, u0, du0, k0, phit):
     """(f, e) of the method's slow solution at phit (for the dv quadrature)."""
-    f0, h0, kk0 = linear.osculating(u0, du0, k0)
+    f0, h0, kk0 = ecc_vector(u0, du0, k0)
     if sh.method == "first" or sh.hybrid:
         s = averaged.slow_solution_hk(sh.alpha, eta, zeta, f0, h0, kk0, phit, n_steps=N_FIRST)
         return s.f, np.sqrt(s.h * s.h + s.k * s.k + av.E_SMOOTH2)
@@ -46,7 +43,6 @@ def _dv_arc(sh, eta, zeta, u0, du0, k0, phit):
     return dv * phit
 
 
-_coast = kepler_coast   # exact Kepler coast, elements.kepler_coast
 
 
 def launch_state(q):
@@ -59,14 +55,10 @@ def launch_state(q):
 def planet_at(q, t):
     """Target planet on its planar osculating conic (q: pa, pe, pw, pM, pn, pmu, pt_ref) at time t
     since departure (numpy or CasADi): r, phi (unwrapped, from the departure radius), v_r, v_t.
-    Kepler's equation by KEPLER_NEWTON fixed Newton steps from E = M + e sin M."""
+    Kepler's equation by core.kepler.eccentric_anomaly (fixed Newton steps, smooth)."""
     e = q["pe"]
-    M = q["pM"] + q["pn"] * (t - q["pt_ref"])
-    E = M + e * np.sin(M)
-    for _ in range(KEPLER_NEWTON):
-        E = E - (E - e * np.sin(E) - M) / (1.0 - e * np.cos(E))
-    beta = e / (1.0 + np.sqrt(1.0 - e * e))
-    nu = E + 2.0 * np.arctan2(beta * np.sin(E), 1.0 - beta * np.cos(E))   # unwrapped true anomaly
+    E = eccentric_anomaly(q["pM"] + q["pn"] * (t - q["pt_ref"]), e)
+    nu = true_anomaly(E, e)                                               # unwrapped
     w = np.sqrt(q["pmu"] / (q["pa"] * (1.0 - e * e)))                     # sqrt(mu/p)
     return q["pa"] * (1.0 - e * np.cos(E)), q["pw"] + nu, w * e * np.sin(nu), w * (1.0 + e * np.cos(nu))
 
@@ -84,18 +76,23 @@ def endpoint(sh, q):
     for i, kind in enumerate(sh.arcs):
         L = q[f"len{i}"]
         if kind == "coast":
-            u, du, k, dt = _coast(u, du, k, L)
+            u, du, k, dt = kepler_coast(u, du, k, L)
             t, phi = t + dt, phi + L
             continue
         b, g = q[f"beta{i}"], q[f"gamma{i}"]
-        eta, zeta = np.cos(b) * np.cos(g), np.sin(b) * np.cos(g)
+        eta, zeta, _xi = direction_cosines(b, g)
         if sh.objective == "min_dv":
             dv = dv + _dv_arc(sh, eta, zeta, u, du, k, L)
         sol = kern(sh.alpha, eps, eta, zeta, u, du, k, L / eps)
         u, du, k, t, phi = sol.u, sol.du, sol.k, t + sol.t, phi + L / eps
-    C, S = u / k - 1.0, -du / k
-    h = C * np.cos(phi) + S * np.sin(phi)          # e cos(omega) = e cos(phi - theta)
-    kk = C * np.sin(phi) - S * np.cos(phi)         # e sin(omega)
+    return end_values(u, du, k, t, phi, dv)
+
+
+def end_values(u, du, k, t, phi, dv):
+    """The end-state dict the constraints read: the state, t, the total flight angle phi, dv,
+    the osculating h, kk = e (cos omega, sin omega) and e2 = e^2 (numpy or CasADi)."""
+    C, S = anomaly_vector(u, du, k)
+    _f, h, kk = ecc_vector(u, du, k, phi)
     return dict(u=u, du=du, k=k, t=t, phi=phi, dv=dv, h=h, kk=kk, e2=C * C + S * S)
 
 
@@ -130,20 +127,9 @@ def constraints(sh, q, z):
             out.append(((z["u"] / sk - vtp) / vc, 0.0, 0.0))                 # v_t = v_t,planet
     if sh.tmax:
         out.append((z["t"] / q["tmax"] - 1.0, -np.inf, 0.0))
-    for i, kind in enumerate(sh.arcs):          # free angles: the escape margin at the arc's own eta
-        if ETA_FLOOR_FREE < 1.0 and kind == "thrust" and ({f"beta{i}", f"gamma{i}"} & set(sh.free)):
-            eta = np.cos(q[f"beta{i}"]) * np.cos(q[f"gamma{i}"])
-            out.append((eta * q[f"len{i}"] / q["phit_esc"] - 1.0, -np.inf, 0.0))   # eq. (80)
+    # free angles keep the transverse escape bound on the slow angle (options.ETA_FLOOR_FREE = 1),
+    # which is inside the domain for every angle: no per-angle escape constraint is needed
     return out
-
-
-def _n_escape(sh):
-    """Number of escape constraints (the last ones of constraints): thrust arcs with free angles
-    (none while free angles keep the transverse bound, ETA_FLOOR_FREE = 1: it is then redundant)."""
-    if ETA_FLOOR_FREE >= 1.0:
-        return 0
-    return sum(1 for i, kind in enumerate(sh.arcs)
-               if kind == "thrust" and {f"beta{i}", f"gamma{i}"} & set(sh.free))
 
 
 def objective(sh, q, z):

@@ -20,7 +20,6 @@ from ..ephemeris import speed_unit_kms
 from ..problem import Direction
 from .model import (
     constraints,
-    _n_escape,
     objective,
     _param_keys,
     quantities,
@@ -288,13 +287,7 @@ class Optimizer(PlanetTargets, Report, Refine):
             for g, lo, hi in cons:
                 g = np.broadcast_to(g, shape)
                 viol = np.maximum(viol, np.maximum(lo - g, 0.0) + np.maximum(g - hi, 0.0))
-            # points beyond the analytic escape (free angles: eta*phit > phit_esc) are outside the
-            # model's domain: the kernels return finite nonsense there (t < 0), not a guess
-            n_esc = _n_escape(sh)
-            beyond = np.zeros(shape, bool)
-            for g, _lo, _hi in cons[len(cons) - n_esc:] if n_esc else ():
-                beyond |= np.broadcast_to(g, shape) > 0.0
-        bad = ~np.isfinite(obj) | ~np.isfinite(viol) | beyond
+        bad = ~np.isfinite(obj) | ~np.isfinite(viol)
         out = (np.where(bad, np.inf, obj), np.where(bad, np.inf, viol))
         if with_n:
             out += (np.where(bad, 0.0, N) if sh.target == "body" else np.zeros(shape),)
@@ -465,7 +458,6 @@ class Optimizer(PlanetTargets, Report, Refine):
 
     def set_refs(self, val, x0):
         """Objective scales from the guess (parameters, so one NLP serves every case)."""
-        sh = self.shape
         vv = dict(val, t_ref=1.0, r_ref=1.0, dv_ref=1.0)
         e = self.end_values(x0, vv)
         val["t_ref"] = max(abs(e["t"]), 1e-3) if np.isfinite(e["t"]) else 1.0

@@ -19,7 +19,6 @@ VARY_HELP = ("angle_deg, elevation_deg, revs (or phi_end), e, omega_deg, f, epsi
              "arcs[i].angle_deg, arcs[i].elevation_deg, arcs[i].revs, "
              "vinf_kms, vinf_angle_deg (launches: a departure section)")
 # planet targets (flyby / rendezvous)
-KEPLER_NEWTON = 8     # Newton steps on Kepler's equation inside the NLP (from E = M + e sin M: e^(2^n))
 VINF_MAX_KMS = 3.0    # default upper bound of a free launch excess speed without departure.vinf_kms
 OUTER_MAX = 3         # re-solves with the planet's conic re-osculated at the arrival epoch
 MISS_TOL = 1e-8       # analytic miss from the true planet position (r0) that ends the outer iteration

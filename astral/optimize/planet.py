@@ -326,7 +326,7 @@ class PlanetTargets:
         ok = miss < REFINE_TOL and t <= tmax * (1 + 1e-9)
         if not ok:
             why = f"numeric miss {miss:.3g} r0 after shooting (tolerance {REFINE_TOL:g})" if miss >= REFINE_TOL \
-                else f"the refined flight time exceeds max_days"
+                else "the refined flight time exceeds max_days"
             self._refine_failed(row, f"{why}; {note}")
             return
         row["refine_message"] = note

@@ -6,8 +6,7 @@ import math
 import numpy as np
 
 from ..constants import days_from_t
-from ..core.elements import elements_from_state
-from .model import constraints, quantities
+from .model import constraints, end_values, quantities
 from .options import REFINE_TOL
 
 
@@ -44,10 +43,7 @@ class Refine:
             if end is None:
                 return np.full(len(active), 1e3)
             u, du, k, t, phi = end
-            f_e, e_e, w_e = elements_from_state(u, du, k, phi)
-            C, S = u / k - 1.0, -du / k
-            z = {"u": u, "du": du, "k": k, "t": t, "phi": phi, "dv": 0.0, "e2": C * C + S * S,
-                 "h": C * math.cos(phi) + S * math.sin(phi), "kk": C * math.sin(phi) - S * math.cos(phi)}
+            z = end_values(u, du, k, t, phi, 0.0)
             q = quantities(sh, list(xx), list(pv))
             g = np.array([c[0] for c in constraints(sh, q, z)], float)
             return g[active]

@@ -8,7 +8,7 @@ import time
 import numpy as np
 
 from ..constants import days_from_t
-from ..core.elements import elements_from_state, state_from_elements
+from ..core.elements import direction_cosines, elements_from_state, state_from_elements
 from ..problem import Arc, Direction, Problem, State
 from .options import (
     ERR_HYBRID_EPS_E,
@@ -97,7 +97,7 @@ class Report:
                 arcs.append(Arc(q[f"len{i}"], None))
             else:
                 b, g = q[f"beta{i}"], q[f"gamma{i}"]
-                d = Direction(math.cos(b) * math.cos(g), math.sin(b) * math.cos(g), math.sin(g))
+                d = Direction(*(float(c) for c in direction_cosines(b, g)))
                 arcs.append(Arc(q[f"len{i}"] / q["eps"], d))
         if sh.target == "body":
             u, du, k = q["u0"], q["du0"], q["k0"]
@@ -146,8 +146,9 @@ class Report:
         f_end, e_end, w_end = (float(v) for v in elements_from_state(e["u"], e["du"], e["k"], e["phi"]))
         obj = {"min_time": float(days_from_t(e["t"], r0_au)), "min_epsilon": q["eps"],
                "max_radius": 1.0 / e["u"], "min_dv": e["dv"], "feasible": 0.0}[sh.objective]
-        row = {"objective": obj, "angle_deg": math.degrees(b), "eta": math.cos(b) * math.cos(g),
-               "zeta": math.sin(b) * math.cos(g), "xi": math.sin(g), "epsilon": q["eps"],
+        eta, zeta, xi = (float(c) for c in direction_cosines(b, g))
+        row = {"objective": obj, "angle_deg": math.degrees(b), "eta": eta, "zeta": zeta, "xi": xi,
+               "epsilon": q["eps"],
                "alpha": sh.alpha, "f0": q["f0"], "e0": q["e0"], "omega0_deg": math.degrees(q["w0"]),
                "phi_end": e["phi"], "revs": e["phi"] / (2 * math.pi), "t_end": e["t"],
                "t_days": float(days_from_t(e["t"], r0_au)), "r_end": 1.0 / e["u"],

@@ -62,7 +62,7 @@ def _free_keys(m, kinds):
         if mm:
             i, what = int(mm.group(1)), mm.group(2)
             if i >= len(kinds) or (what != "revs" and what != "phi" and kinds[i] == "coast"):
-                raise OptimizeInputError(f"optimize.vary", f"{name!r}: no such thrust arc")
+                raise OptimizeInputError("optimize.vary", f"{name!r}: no such thrust arc")
             out.add({"angle_deg": "beta", "elevation_deg": "gamma"}.get(what, "len") + str(i))
         elif name == "angle_deg":
             out.update(f"beta{i}" for i in thrust)

@@ -23,7 +23,7 @@ import math
 import numpy as np
 
 from .cartesian import propagate_time_domain
-from ..constants import G0_M_S2, accel_unit_m_s2, time_unit_s
+from ..constants import G0_M_S2, epsilon_from_thrust, time_unit_s
 from ..settings import DEFAULT
 
 
@@ -76,7 +76,7 @@ def model(problem):
         raise ValueError("spacecraft: need mass_kg > 0, thrust_n >= 0, isp_s > 0")
     r0_au = problem.r0_au
     factor, law = power_law(sc, problem.alpha)
-    a0 = sc.thrust_n / sc.mass_kg / accel_unit_m_s2(r0_au)             # thrust/(m0 g_sun(r0))
+    a0 = epsilon_from_thrust(sc.thrust_n, sc.mass_kg, r0_au)           # thrust/(m0 g_sun(r0))
     mdot0 = sc.thrust_n / (G0_M_S2 * sc.isp_s) * time_unit_s(r0_au) / sc.mass_kg
 
     def accel(r, m):
@@ -101,7 +101,7 @@ def propagate_spacecraft(problem, phi=None, points=400, settings=DEFAULT):
                            f"{tr.extra['burnout_phi']:.6g}: coasting from there")
     m = tr.extra.pop("m")
     tr.extra["mass_kg"] = m * sc.mass_kg
-    tr.extra["eps_equivalent"] = sc.thrust_n / sc.mass_kg / accel_unit_m_s2(problem.r0_au)
+    tr.extra["eps_equivalent"] = epsilon_from_thrust(sc.thrust_n, sc.mass_kg, problem.r0_au)
     tr.extra["power_law"] = law
     if law[0] == "table" and len(tr.u):
         r_au = tr.r * problem.r0_au

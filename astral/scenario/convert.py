@@ -26,7 +26,7 @@ class Scenario:
     def epsilon(self):
         m, sc = self.model.model, self.model.spacecraft
         if sc is not None:
-            return sc.thrust_n / sc.mass_kg / constants.accel_unit_m_s2(m.r0_au)
+            return constants.epsilon_from_thrust(sc.thrust_n, sc.mass_kg, m.r0_au)
         if m.epsilon is not None:
             return m.epsilon
         return constants.epsilon_from_accel_mm_s2(m.accel_mm_s2, m.r0_au)

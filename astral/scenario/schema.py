@@ -306,7 +306,7 @@ class ScenarioModel(_M):
                                      f"{constants.accel_mm_s2_from_epsilon(1.0, m.r0_au):.4g} mm/s^2)"))
         else:
             sc = self.spacecraft
-            eps = sc.thrust_n / sc.mass_kg / constants.accel_unit_m_s2(m.r0_au)
+            eps = constants.epsilon_from_thrust(sc.thrust_n, sc.mass_kg, m.r0_au)
             if eps > 1.0:
                 problems.append(("spacecraft.thrust_n", f"thrust/mass is {eps:.3g} times the Sun's gravity at "
                                  "r0 (at most 1)"))
@@ -329,10 +329,7 @@ class ScenarioModel(_M):
                              "over departure dates"))
         if self.optimize is not None and self.target is None:
             problems.append(("target", "optimize needs a target (radius, orbit, point or body)"))
-        if self.scan is not None:
-            if self.scan.departure is not None and self.departure is None:
-                # a scan over dates needs a departure body; default earth
-                pass
+        if self.scan is not None:      # (a scan over dates without departure departs from earth)
             for key in list(self.scan.grid) + list(self.scan.zip):
                 if not _known_path(key):
                     problems.append((f"scan.grid.{key}" if key in self.scan.grid else f"scan.zip.{key}",
