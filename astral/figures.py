@@ -52,7 +52,7 @@ def fig_elements(num, angle_deg, linearized, e0=0.1):
         ax.set_ylabel(lab)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
-    kind = "linearized eccentricity (eqs. 79-91)" if linearized else "all eccentricities (general-alpha averaged equations)"
+    kind = "linearized eccentricity (eqs. (79)-(91))" if linearized else "all eccentricities (general-alpha averaged equations)"
     thrust = "transverse thrust" if angle_deg == 0 else f"{angle_deg:g} deg thrust"
     fig.suptitle(f"Fig. {num}. Variations of e, omega, f - {thrust}, {kind}")
     _caption(fig, f"astral figures: first approximation, f0 = 1, e0 = {e0}, omega0 = 0; curves end at the "
@@ -96,7 +96,7 @@ def fig_trajectories(num, scenarios, method, title):
         prob = sc.to_problem()
         num_tr = propagate_problem(prob, "numeric", points=sc.model.propagate.points)
         ana = propagate_problem(prob, method, phi=num_tr.phi)
-        ax.plot(*_xy(num_tr), "k-", lw=1.2, label="numeric (eq. 15)")
+        ax.plot(*_xy(num_tr), "k-", lw=1.2, label="numeric (eq. (15))")
         ax.plot(*_xy(ana), "r--", lw=1.0, label=f"analytic: {method}")
         n = min(len(ana.phi), len(num_tr.phi))
         err = np.max(np.abs(ana.r[:n] - num_tr.r[:n]) / num_tr.r[:n])

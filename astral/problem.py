@@ -13,7 +13,7 @@ import numpy as np
 @dataclass(frozen=True)
 class Direction:
     """Thrust direction in the local frame: eta transverse, zeta radial, xi normal
-    (thesis eq. 12), unit length."""
+    (thesis eq. (12)), unit length."""
     eta: float
     zeta: float
     xi: float = 0.0

@@ -27,7 +27,7 @@ def test_fig8_first_flagged_second_trusted():
     first = analytic.propagate(prob, points=100, method="first")
     second = analytic.propagate(prob, points=100, method="second")
     # eps r^(2-alpha) = 0.05 at alpha = 2: above the first approximation's 0.02 (its error
-    # here is 25 %, thesis-check §7.1); within the second's 0.05 for r (error 4 %), but its
+    # here is 25 %, docs/notes/thesis-check.md §7.1); within the second's 0.05 for r (error 4 %), but its
     # time of flight is first order (11 % off here): flagged for the time, not for r
     assert not first.valid.any() and any("exceeds 0.02" in w for w in first.warnings)
     assert not second.valid.any()
@@ -44,7 +44,7 @@ def test_linear_flags_large_eccentricity():
 
 
 def test_escape_is_reported_and_table_ends():
-    # alpha = 0, transverse: the averaged f reaches 0 at phit = 0.25 (thesis-check §2.3)
+    # alpha = 0, transverse: the averaged f reaches 0 at phit = 0.25 (docs/notes/thesis-check.md §2.3)
     prob = circ(0.0, 0.01, 0, 0.4 / 0.01)
     tr = analytic.propagate(prob, points=400, method="first")
     assert tr.status == "escape"

@@ -1,4 +1,4 @@
-"""Revolution averages and general-alpha rates (thesis section V, thesis-check section 2)."""
+"""Revolution averages and general-alpha rates (thesis section V, docs/notes/thesis-check.md §2)."""
 import casadi as ca
 import mpmath as mp
 import numpy as np
@@ -38,7 +38,7 @@ def test_M_vs_mpmath_quadrature_and_legendre(nu):
 @pytest.mark.parametrize("alpha", ALPHAS)
 def test_Ge_Gw_closed_forms(alpha):
     # Ge e^2 = M_(alpha-1) - (1-e^2) M_(alpha-3); Gw = ((alpha-2)/2) 2F1((3-alpha)/2, (4-alpha)/2; 2; e^2)
-    # (thesis-check 2.2). Ge is tested where e^2 cancellation is mild (e >= 0.1): 1e-12.
+    # (docs/notes/thesis-check.md §2.2). Ge is tested where e^2 cancellation is mild (e >= 0.1): 1e-12.
     e = E[2:]
     ge_ref = (hyp2f1(-(alpha - 1) / 2, (2 - alpha) / 2, 1, e * e)
               - (1 - e * e) * hyp2f1(-(alpha - 3) / 2, (4 - alpha) / 2, 1, e * e)) / (e * e)
@@ -75,7 +75,7 @@ def test_alpha_15_de_zero_and_alpha_2_dw_zero():
 
 @pytest.mark.parametrize("alpha", [0.0, 0.7, 1.0, 1.4, 1.6, 2.0, 2.6, 3.0, 4.0])
 def test_signs(alpha):
-    # thesis section V remarks (thesis-check 2.3): de < 0 for alpha < 1.5, > 0 above;
+    # thesis section V remarks (docs/notes/thesis-check.md §2.3): de < 0 for alpha < 1.5, > 0 above;
     # domega > 0 (zeta > 0) for alpha < 2, = 0 at 2, < 0 above.
     e = np.linspace(0.01, 0.95, 30)
     _, de, dw = av.rates(alpha, 1.0, 1.0, 0.9, e)
@@ -95,7 +95,7 @@ def test_alpha3_equals_linearized():
 
 @pytest.mark.parametrize("alpha", ALPHAS)
 def test_small_e_series(alpha):
-    # thesis-check 2.2: M_(alpha-3) = 1 + (alpha-3)(alpha-4)e^2/4, Ge = alpha - 3/2 + O(e^2),
+    # docs/notes/thesis-check.md §2.2: M_(alpha-3) = 1 + (alpha-3)(alpha-4)e^2/4, Ge = alpha - 3/2 + O(e^2),
     # Gw = (alpha-2)/2 + O(e^2); the order-6 series truncates at O(e^14), coefficient <~ 100
     # (measured: order 4 leaves 1.6e-9 at e = 0.1 for alpha = 0), so 1e-11 at e <= 0.1.
     e = np.array([0.0, 1e-3, 0.05, 0.1])

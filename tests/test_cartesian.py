@@ -1,7 +1,7 @@
 """The phi-domain propagator (astral.propagate.numeric, eq. 15/16) against the independent
 time-domain Cartesian integration (astral.propagate.cartesian), both DOP853 rtol = atol = 1e-12.
 
-Cases: the table of thesis-check section 1 (alpha, thrust angle, e0, eps), with shorter
+Cases: the table of docs/notes/thesis-check.md §1 (alpha, thrust angle, e0, eps), with shorter
 spans. Measured max |dr|/r over the span (50 points per revolution, start at periapsis):
 
     alpha angle e0   eps     rev  |dr|/r    |dk|/k    |dt|      nfev/rev phi  time  ratio
@@ -28,7 +28,7 @@ from astral.propagate.numeric import propagate
 from astral.problem import Arc, Direction, Problem, State, single_arc
 
 TWO_PI = 2.0 * np.pi
-CASES = [  # alpha, angle_deg, e0, eps, revolutions (thesis-check section 1, shorter spans)
+CASES = [  # alpha, angle_deg, e0, eps, revolutions (docs/notes/thesis-check.md §1, shorter spans)
     (0.0, 0.0, 0.0, 0.01, 4.0),
     (1.4, 45.0, 0.3, 0.05, 1.5),
     (2.0, 45.0, 0.1, 0.05, 2.6),

@@ -16,12 +16,12 @@ def test_compare_fig8_reproduces_thesis_check_errors(tmp_path):
     assert res.exit_code == 0, res.output
     df = pd.read_csv(out).set_index("method")
     assert list(df.index) == ["numeric", "first", "linear", "second"]
-    # thesis-check §7.1 (independent check, phi <= 8 pi): first 25.1 %, linearized 26.1 %,
+    # docs/notes/thesis-check.md §7.1 (independent check, phi <= 8 pi): first 25.1 %, linearized 26.1 %,
     # corrected second / hybrid 5.7 % / 4.3 %. Same case, same window: agree to 1 % abs.
     assert abs(df.loc["first", "max_rel_err_r"] - 0.251) < 0.01
     assert abs(df.loc["linear", "max_rel_err_r"] - 0.261) < 0.01
     assert df.loc["second", "max_rel_err_r"] < 0.06
-    assert df.loc["numeric", "r_end"] > 5.6   # r_true(8 pi) = 5.628 (thesis-check §7.1)
+    assert df.loc["numeric", "r_end"] > 5.6   # r_true(8 pi) = 5.628 (docs/notes/thesis-check.md §7.1)
 
 
 def test_compare_prints_table_to_terminal():

@@ -95,3 +95,21 @@ def test_semi_major_axis_limits():
 
 def test_semi_major_axis_parabola_python_float():
     assert semi_major_axis(1.0, 1.0) == np.inf
+
+
+def test_direction_cosines_follow_the_contract():
+    """Contract: angle_deg beta from transverse toward radial, elevation gamma out of plane:
+    eta = cos b cos g, zeta = sin b cos g, xi = sin g (unit length); the thesis's '45 degree'
+    case is eta = zeta = 1/sqrt 2. One formula for Direction.from_angles and the optimizer."""
+    import math
+    from astral.core.elements import direction_cosines
+    from astral.problem import Direction
+    eta, zeta, xi = direction_cosines(math.radians(45.0), 0.0)
+    assert eta == pytest.approx(2 ** -0.5, rel=1e-15) and zeta == pytest.approx(2 ** -0.5, rel=1e-15) and xi == 0.0
+    b, g = np.radians([-170.0, -30.0, 0.0, 60.0, 120.0]), np.radians([-80.0, -10.0, 0.0, 20.0, 85.0])
+    eta, zeta, xi = direction_cosines(b, g)
+    np.testing.assert_allclose(eta * eta + zeta * zeta + xi * xi, 1.0, rtol=1e-15)
+    np.testing.assert_allclose(np.arctan2(zeta, eta), b, rtol=1e-14)
+    np.testing.assert_allclose(np.arcsin(xi), g, rtol=1e-14)
+    d = Direction.from_angles(60.0, 20.0)
+    assert (d.angle_deg, d.elevation_deg) == (pytest.approx(60.0, rel=1e-14), pytest.approx(20.0, rel=1e-14))

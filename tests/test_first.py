@@ -35,7 +35,7 @@ def _errors(alpha, ang, e0, eps, pend, w0=0.0):
 
 @pytest.mark.parametrize("alpha,ang", [(a, g) for a in (0.0, 0.7, 1.4, 2.6, 3.0) for g in (0, 45)])
 def test_convergence_order_one(alpha, ang):
-    # thesis-check section 4: the first approximation's error is O(eps) at fixed slow time.
+    # docs/notes/thesis-check.md §4: the first approximation's error is O(eps) at fixed slow time.
     # Window: f >= f0/2 (alpha = 0: f >= 0.7 f0, because there the local parameter
     # eps f^(alpha-2) reaches 4 eps at f0/2 and the fitted order is 0.74-1.31 (measured, and
     # section 4 reports the same spread); at f >= 0.7 f0 it is 0.81-1.10). Fitted orders

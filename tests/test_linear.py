@@ -33,7 +33,7 @@ def order(errs, eps=EPS):
 def test_linear_first_order(alpha, e0_over_eps):
     # first approximation: error O(eps) at fixed slow time (phit = 0.25) when e0 = O(eps)
     # (e0^2 << eps, eq. 72). Measured (eps = 0.005, 0.01, 0.02): orders 0.90-1.02, errors
-    # (1.25-1.95)e-2 = 2.5-3.9 eps at eps = 0.005 (largest at alpha = 0.7; thesis-check 4:
+    # (1.25-1.95)e-2 = 2.5-3.9 eps at eps = 0.005 (largest at alpha = 0.7; docs/notes/thesis-check.md §4:
     # coefficient 2-11). The band 0.8-1.25 tolerates the O(eps^2) curvature; the bound 5 eps
     # leaves 28 % over the measured worst coefficient 3.9.
     errs = [rel_err_r(L.arc_linear, alpha, eps, 45.0, e0_over_eps * eps, np.pi / 3, 0.25) for eps in EPS]
@@ -42,7 +42,7 @@ def test_linear_first_order(alpha, e0_over_eps):
 
 
 def test_linear_alpha3_equals_all_e():
-    # thesis-check 2.3: at alpha = 3 the linearized rates (79), (88), (89) are the all-e rates
+    # docs/notes/thesis-check.md §2.3: at alpha = 3 the linearized rates (79), (88), (89) are the all-e rates
     # exactly, for any e; the all-e RK6 slow solution is accurate to < 1e-9 (averaged.py).
     f0, h0, k0 = 0.9, 0.3 * np.cos(1.0), 0.3 * np.sin(1.0)
     eta, zeta = np.cos(0.6), np.sin(0.6)
@@ -108,7 +108,7 @@ def test_closed_slow_times_vs_all_e(alpha, angle):
     # linear.slow_times_closed: T0 and tau1 in closed form in the clock I. At e0 = 0 the linearized
     # f is the all-e f, so T0 and tau1 equal the all-e RK6 integrals (n_steps = 200: 1e-14) exactly:
     # measured 6e-14; tolerance 1e-11. At e0 > 0 the e0^2 terms leave O(e0^4): halving e0 divides the
-    # T0 difference by 16 (measured 16.2-16.4), while the e^0 T0 (e2_terms=False, thesis-check 6.2's
+    # T0 difference by 16 (measured 16.2-16.4), while the e^0 T0 (e2_terms=False, docs/notes/thesis-check.md §6.2's
     # "linearized T0") leaves O(e0^2) (ratio 4.05-4.08) and is 37-64x larger at e0 = 0.1.
     # alpha = 1.75 is the removable 0/0 of the divided difference (4 alpha - 7 = 0).
     eta, zeta = np.cos(np.radians(angle)), np.sin(np.radians(angle))
@@ -142,7 +142,7 @@ def test_closed_time_vs_numeric():
     # time='closed' (the default of linear and non-hybrid second) against the numeric propagator:
     # at e0 = 2 eps it equals the all-e time up to the O(e0^4/eps) = O(eps^3) remainder (measured
     # difference 1.2e-6 on an error of 0.0156; bound 3e-4 of it); at e0 = 0.1, eps = 0.0025 (100 revs) it is within 1.5x of
-    # the all-e time (measured 0.167 vs 0.123 T1; the e^0 T0 gives 2.6 T1, thesis-check 6.2),
+    # the all-e time (measured 0.167 vs 0.123 T1; the e^0 T0 gives 2.6 T1, docs/notes/thesis-check.md §6.2),
     # because the O(e) terms of the first-order time dominate both.
     eps = 0.0025
     a = _t_err(1.4, 45.0, 2 * eps, eps)

@@ -141,9 +141,9 @@ def test_min_dv_matches_numeric_quadrature():
 @pytest.mark.parametrize("method", ["first", "second"])
 def test_optimal_rows_within_measured_error(method):
     """Every optimal row's miss_numeric is within the method's measured error: first, (2-11) eps
-    relative in r (thesis-check section 4; measured here 0.36-2.2 eps); second, O(eps^2)
+    relative in r (docs/notes/thesis-check.md §4; measured here 0.36-2.2 eps); second, O(eps^2)
     (measured 0.7-12.8 eps^2, at most 0.26 eps, at eps = 0.005, 0.02 and r_f = 1.3, 2.0):
-    bound 30 eps^2 (ERR_SECOND, thesis-check section 5.2)."""
+    bound 30 eps^2 (ERR_SECOND, docs/notes/thesis-check.md §5.2)."""
     for eps in (0.005, 0.02):
         for rf in (1.3, 2.0):
             d = case(model=dict(alpha=1.4, epsilon=eps), target=dict(radius=rf))

@@ -162,7 +162,7 @@ def test_refine_flyby_is_exact(mars_row):
     """--refine on the Mars flyby: numeric shooting from the analytic optimum lands on the real
     ephemeris position at the numeric arrival epoch to < 1e-8 r0 (checked here against
     ephemeris.target_polar at departure + t_days_refined); the refined time is within the method's
-    time error of the analytic one: O(eps) relative (thesis-check section 6.2; measured 2.8 % =
+    time error of the analytic one: O(eps) relative (docs/notes/thesis-check.md §6.2; measured 2.8 % =
     0.9 eps at eps = 0.03), bound 3 eps."""
     opt, scn, row0 = mars_row
     d = mars()

@@ -1,4 +1,4 @@
-"""--method second (thesis VI.c, corrected per thesis-check 5) against the numeric propagator:
+"""--method second (thesis VI.c, corrected per docs/notes/thesis-check.md §5) against the numeric propagator:
 second order for e0 = O(eps), the printed lambda only first order (the erratum), hybrid at
 e0 = 0.1 versus the all-e first approximation, and the initial state."""
 import numpy as np
@@ -29,7 +29,7 @@ def order(eps, errs):
 
 
 # alpha = 0 on the window f >= f0/2 (r <= 2: linearized f(0.18) = 0.53 for eta = 1), where
-# the local ratio eps r^2 stays small; thesis-check 5.2 uses the same window and eps <= 0.0025
+# the local ratio eps r^2 stays small; docs/notes/thesis-check.md §5.2 uses the same window and eps <= 0.0025
 # (at eps = 0.01 alpha = 0 is not yet asymptotic: order 1.7 over 0.0025..0.01).
 CASES = [(0.0, 0.18, (0.000625, 0.00125, 0.0025)), (1.4, 0.25, (0.005, 0.01, 0.02)),
          (2.0, 0.25, (0.005, 0.01, 0.02)), (2.6, 0.25, (0.005, 0.01, 0.02)),
@@ -41,7 +41,7 @@ CASES = [(0.0, 0.18, (0.000625, 0.00125, 0.0025)), (1.4, 0.25, (0.005, 0.01, 0.0
 @pytest.mark.parametrize("e0_over_eps", [0.0, 2.0])
 def test_second_order(alpha, phit_end, eps_list, angle, e0_over_eps):
     # corrected second approximation: error O(eps^2) when e0 = O(eps) (neglected terms O(eps e),
-    # O(e^2) = O(eps^2)). Measured orders 1.88-2.22 (thesis-check 5.2: 1.82-2.20); >= 1.8.
+    # O(e^2) = O(eps^2)). Measured orders 1.88-2.22 (docs/notes/thesis-check.md §5.2: 1.82-2.20); >= 1.8.
     errs = []
     for eps in eps_list:
         d, (u0, du0, k0), phi, tr = run(alpha, eps, angle, e0_over_eps * eps, np.pi / 3, phit_end)
@@ -74,7 +74,7 @@ def test_printed_equals_corrected_at_alpha3():
 @pytest.mark.parametrize("angle", [0.0, 45.0])
 def test_hybrid_beats_first_at_e01(alpha, angle):
     # e0 = 0.1 fixed: the linearized U0 has an O(e0^2) floor; hybrid (all-e U0 + corrected e^0
-    # U1) leaves O(eps e). thesis-check 5.2: ~10x below the linearized first approximation;
+    # U1) leaves O(eps e). docs/notes/thesis-check.md §5.2: ~10x below the linearized first approximation;
     # measured at eps = 0.0025: 8.4-14.5x below `linear`, 3.8-11.5x below the all-e `first`
     # (averaged.arc; 1.5e-3 vs 5.7e-3 at alpha = 1.4, 0 deg). Asserted: 5x and 3x.
     eps = 0.0025
@@ -108,7 +108,7 @@ def test_du_second_order():
 
 def test_time_of_flight():
     # t from timing.py (all-e T0/eps + Kepler periodic part + tau1): at e0 = 0 the absolute
-    # error is O(eps) (thesis-check 6.2: order 1.03-1.10 with tau1) while t_end ~ 1/eps.
+    # error is O(eps) (docs/notes/thesis-check.md §6.2: order 1.03-1.10 with tau1) while t_end ~ 1/eps.
     eps_list = (0.005, 0.01, 0.02)
     errs = []
     for eps in eps_list:

@@ -39,7 +39,7 @@ def test_kepler_limit_exact(e):
 
 @pytest.mark.parametrize("alpha,e0", [(1.4, 0.0), (1.4, 0.3), (2.6, 0.0), (2.6, 0.3)])
 def test_transverse_from_periapsis_order_one(alpha, e0):
-    # thesis-check 6.2: transverse thrust from periapsis, |dt| = O(eps). Measured orders
+    # docs/notes/thesis-check.md §6.2: transverse thrust from periapsis, |dt| = O(eps). Measured orders
     # 0.92-1.06 for these cases (0.024-0.086 T1 at eps = 0.0025, t_end ~ 60-100); band 0.8-1.25.
     err = np.array([_dt(alpha, 0, e0, eps) for eps in EPS])
     order = np.polyfit(np.log(EPS), np.log(err), 1)[0]
@@ -48,7 +48,7 @@ def test_transverse_from_periapsis_order_one(alpha, e0):
 
 @pytest.mark.parametrize("alpha", [0.7, 2.0])
 def test_tau1_makes_45deg_circular_order_one(alpha):
-    # thesis-check 6.2/6.3: at 45 deg, e0 = 0, without tau1 the error is O(1) (measured order
+    # docs/notes/thesis-check.md §6.2/6.3: at 45 deg, e0 = 0, without tau1 the error is O(1) (measured order
     # 0.01-0.05, 0.55-1.0 T1); tau1 enters as an O(1) time, t = T0/eps + P - P0 + tau1, and makes
     # it O(eps) (measured order 1.00-1.04, 0.017-0.021 T1 at eps = 0.0025). At finite e the
     # O(e) terms remain (alpha 1.4, 45 deg, e0 = 0.1: 0.16 T1, order 0.19; not tested).

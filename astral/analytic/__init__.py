@@ -19,7 +19,7 @@ METHODS = ("first", "linear", "second")
 
 
 def use_hybrid(e0, eps):
-    """Second approximation: the all-e U0 (hybrid) unless e0^2 << eps (thesis eq. 72);
+    """Second approximation: the all-e U0 (hybrid) unless e0^2 << eps (thesis eq. (72));
     'much smaller' is taken as e0^2 <= eps/10."""
     return bool(e0 * e0 > 0.1 * eps)
 
@@ -67,7 +67,7 @@ class _Arc:
             u, du, k, dt = kepler_coast(u0, du0, k0, loc)
             t = t0 + dt
             esc = np.zeros(loc.shape, bool) | (e >= 1.0)
-            # psi'' + psi = 0 when no thrust (eq. 15c, small psi)
+            # psi'' + psi = 0 when no thrust (eq. (15c), small psi)
             psi = psi0 * np.cos(loc) + dpsi0 * np.sin(loc)
             dpsi = -psi0 * np.sin(loc) + dpsi0 * np.cos(loc)
             return u, du, k, t, np.broadcast_to(e, loc.shape), esc, psi, dpsi

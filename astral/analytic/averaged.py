@@ -6,18 +6,18 @@ Runge-Kutta (Butcher 1964, 7 stages), written numpy style so that the same code
 runs vectorized over cases and on CasADi symbols:
 
     q = f^(2-alpha)  (alpha != 2),  q = log f  (alpha = 2)
-        dq/dphit = -2 eta (2-alpha) M_(alpha-3)(e)   [or -2 eta M_(-1)]   (eq. 26, 35, 41, 47, 53)
-    h = e cos omega, k = e sin omega                                     (eq. 30, 31 generalized)
-    dT0/dphit  = f^(-3/2) (1-e^2)^(-3/2)                                 (thesis-check 6.1)
-    df1/dphit  = -2(alpha-1) eta f^(alpha-2) f1 + 2(alpha-3) zeta eta f^(2alpha-3), f1(0) = 0  (eq. 102)
-    dtau1/dphit = f^(-5/2) (2 zeta f^(alpha-1) - (3/2) f1)              (thesis-check 6.3)
+        dq/dphit = -2 eta (2-alpha) M_(alpha-3)(e)   [or -2 eta M_(-1)]   (eq. (26), (35), (41), (47), (53))
+    h = e cos omega, k = e sin omega                                     (eq. (30), (31) generalized)
+    dT0/dphit  = f^(-3/2) (1-e^2)^(-3/2)                                 (docs/notes/thesis-check.md §6.1)
+    df1/dphit  = -2(alpha-1) eta f^(alpha-2) f1 + 2(alpha-3) zeta eta f^(2alpha-3), f1(0) = 0  (eq. (102))
+    dtau1/dphit = f^(-5/2) (2 zeta f^(alpha-1) - (3/2) f1)              (docs/notes/thesis-check.md §6.3)
 
 q makes the f equation regular up to the analytic escape f -> 0 (alpha < 2), which is
 q -> 0 at finite phit. The integration stops (per case) once f < F_STOP * f0 and flags
 escape; inside a step q is bounded below so no NaN appears.
 
 Mean initial elements are the osculating elements of the state: f0 = k0,
-h0 = u0/k0 - 1, k0_ = du0/k0 (thesis-check section 1).
+h0 = u0/k0 - 1, k0_ = du0/k0 (docs/notes/thesis-check.md §1).
 """
 import math
 from typing import NamedTuple, Any

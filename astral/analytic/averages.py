@@ -1,10 +1,10 @@
 """Revolution averages and the general-alpha averaged rates of the first approximation.
 
-Thesis section V (eqs. 25-31 generalized to any alpha, all e < 1), as re-derived in
-thesis-check.md section 2. With theta = phi - omega and <.> the mean over theta:
+Thesis section V (eqs. (25)-(31) generalized to any alpha, all e < 1), as re-derived in
+docs/notes/thesis-check.md §2. With theta = phi - omega and <.> the mean over theta:
 
-    M_nu(e)   = <(1 + e cos th)^nu> = 2F1(-nu/2, (1-nu)/2; 1; e^2)          (eq. 25, any nu)
-    df/dphit  = -2 eta f^(alpha-1) M_(alpha-3)                              (eq. 26, 35, 41, 47, 53)
+    M_nu(e)   = <(1 + e cos th)^nu> = 2F1(-nu/2, (1-nu)/2; 1; e^2)          (eq. (25), any nu)
+    df/dphit  = -2 eta f^(alpha-1) M_(alpha-3)                              (eq. (26), (35), (41), (47), (53))
     de/dphit  =  eta f^(alpha-2) e Ge(e),  domega/dphit = -zeta f^(alpha-2) Gw(e)
     Ge = <(1+ec)^(alpha-3) (1 + c^2)> + 2 (alpha-3) <(1+ec)^(alpha-4) s^2>
     Gw = (alpha-2) <(1+ec)^(alpha-3) s^2>
@@ -243,7 +243,7 @@ def averages3(alpha, e, n_half=None, series=None, e_max=None):
 
 
 def rates(alpha, eta, zeta, f, e, n_half=None):
-    """(df, de, domega)/dphit of the first approximation for all e < 1; thesis-check eq. 2.2."""
+    """(df, de, domega)/dphit of the first approximation for all e < 1; docs/notes/thesis-check.md eq. 2.2."""
     fa2 = f ** (alpha - 2.0)
     df = -2.0 * eta * f * fa2 * M(alpha - 3.0, e, n_half)       # eq. (25)-(26) generalized
     de = eta * fa2 * e * Ge(alpha, e, n_half)                   # eq. (31) generalized

@@ -1,4 +1,4 @@
-"""The thesis's closed-form first approximations for alpha in {0, 1, 1.5, 2, 3} (eqs. 32-58).
+"""The thesis's closed-form first approximations for alpha in {0, 1, 1.5, 2, 3} (eqs. (32)-(58)).
 
 Corrected where the thesis is wrong (tests/test_closed.py proves each against the
 general averaged path): (34) integration limits (sign), (40) the bracket is

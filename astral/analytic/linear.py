@@ -3,19 +3,19 @@ approximation (VI.c), --method linear / second (hybrid: all-e U0 + corrected U1)
 
 Everything is written in the slow "clock" I(phit) = int_0^phit f^(alpha-2) dphit', for
 which the linearized slow equations (79), (88), (89), (102) and the corrected A, B
-equations (thesis-check 5.1) are linear with constant coefficients:
+equations (docs/notes/thesis-check.md §5.1) are linear with constant coefficients:
 
-    f  = f0 exp(-2 eta I)                    (eq. 79: d ln f/dI = -2 eta)
-    e  = e0 exp((alpha - 3/2) eta I)         (eq. 89)
-    omega = omega0 - ((alpha-2)/2) zeta I    (eq. 88)
-    f1 = 2(alpha-3) zeta eta f^(alpha-1) I   (eq. 102 with f1(0) = 0; = corrected (109), (110))
+    f  = f0 exp(-2 eta I)                    (eq. (79): d ln f/dI = -2 eta)
+    e  = e0 exp((alpha - 3/2) eta I)         (eq. (89))
+    omega = omega0 - ((alpha-2)/2) zeta I    (eq. (88))
+    f1 = 2(alpha-3) zeta eta f^(alpha-1) I   (eq. (102) with f1(0) = 0; = corrected (109), (110))
     I  = f0^(alpha-2) phit g(x),  x = 2(2-alpha) eta f0^(alpha-2) phit,  g(x) = -log1p(-x)/x
 
 so eqs. (80), (81), (90), (91), (109) and the corrected alpha = 2 forms are one formula
 (g(0) = 1 is the alpha = 2 / eta = 0 limit, no cancellation near alpha = 2). The
 analytic escape (alpha < 2) is x -> 1.
 
-Second approximation, U = U0 + eps U1, K = f + eps f1 (thesis-check 5.1, corrected):
+Second approximation, U = U0 + eps U1, K = f + eps f1 (docs/notes/thesis-check.md §5.1, corrected):
     U1 = (1 - cos phi) P + A sin(phi-omega) + B cos(phi-omega),  P = f1 - zeta f^(alpha-1)
     dA/dphit = lam A + mu P cos w + W sin w,  dB/dphit = lam B + mu P sin w - W cos w
     lam = ((2alpha-7)/2) eta f^(alpha-2)   [printed (100)-(101): -((2alpha-5)/2) eta f^(alpha-2)]
@@ -65,7 +65,7 @@ def _g(x):
 
 
 def slow_clock(alpha, eta, f0, phit):
-    """(I, x): I = int_0^phit f^(alpha-2) (linearized f, eq. 79), x = 2(2-alpha) eta f0^(alpha-2) phit.
+    """(I, x): I = int_0^phit f^(alpha-2) (linearized f, eq. (79)), x = 2(2-alpha) eta f0^(alpha-2) phit.
 
     The analytic solution exists for x < 1 (x -> 1: f -> 0 for alpha < 2, f -> inf for alpha > 2)."""
     fa = f0 ** (alpha - 2.0)
@@ -89,7 +89,7 @@ def slow_linear(alpha, eta, zeta, f0, h0, k0, phit):
 
 
 def linear_rates(alpha, eta, zeta, f, h, k):
-    """(df, dh, dk)/dphit of the linearized first approximation (eqs. 79, 88, 89)."""
+    """(df, dh, dk)/dphit of the linearized first approximation (eqs. (79), (88), (89))."""
     fa2 = f ** (alpha - 2.0)
     ge, gw = (alpha - 1.5) * eta, 0.5 * (alpha - 2.0) * zeta
     return -2.0 * eta * f * fa2, fa2 * (ge * h + gw * k), fa2 * (ge * k - gw * h)
@@ -211,10 +211,10 @@ def slow_times_closed(alpha, eta, zeta, f0, h0, k0, I, e2_terms=True):
     e^2 = e0^2 exp((2alpha-3) eta I); so dT0/dI = f_L^(1/2-alpha) (1 - 3 delta/2 + 3 e^2/2) + O(e0^4):
         T0 = f0^(1/2-alpha) [I E1((2a-1) eta I) + (3/2) e0^2 I E1((4a-4) eta I)
                              + 3 m1 eta e0^2 I^2 (E1((4a-4) eta I) - E1(3 eta I)) / ((4a-7) eta I)].
-    tau1 (e^0 level, f1 of eq. 102 along f_L): dtau1/dI = zeta f_L^(-3/2) (2 - 3(alpha-3) eta I),
+    tau1 (e^0 level, f1 of eq. (102) along f_L): dtau1/dI = zeta f_L^(-3/2) (2 - 3(alpha-3) eta I),
         tau1 = zeta f0^(-3/2) [2 I E1(3 eta I) - 3(alpha-3) eta I^2 E2(3 eta I)].
     The neglected terms are O(e0^4) relative in T0 (time error O(e0^4/eps)) and O(e0^2) in tau1.
-    e2_terms=False: the e^0 T0 alone (error O(e0^2/eps), thesis-check 6.2; for comparison)."""
+    e2_terms=False: the e^0 T0 alone (error O(e0^2/eps), docs/notes/thesis-check.md §6.2; for comparison)."""
     a = float(alpha)
     z0 = h0 * h0 + k0 * k0
     eI = eta * I
@@ -230,7 +230,7 @@ def slow_times_closed(alpha, eta, zeta, f0, h0, k0, I, e2_terms=True):
 
 def _time(alpha, eps, eta, zeta, f0, h0, k0, phi, slow=None, mode="all-e", lin=None):
     """t from the arc start by timing.time_of_flight_hk: T0/eps + Kepler periodic part + tau1
-    (thesis-check 6.1, 6.3). mode 'all-e': T0, tau1 (and f, e, omega in the periodic part) from the
+    (docs/notes/thesis-check.md §6.1, 6.3). mode 'all-e': T0, tau1 (and f, e, omega in the periodic part) from the
     all-e slow solution (RK6); 'closed': slow_times_closed along the linearized elements lin = (f, h, k, I)."""
     from .timing import time_of_flight_hk
     if mode == "closed":

@@ -1,12 +1,12 @@
 """The out-of-plane angle psi (thesis section VII), linearized eccentricity.
 
-psi'' + psi = eps u^(alpha-3) k (xi - eta psi')   (eq. 15c).  Two-variable expansion:
+psi'' + psi = eps u^(alpha-3) k (xi - eta psi')   (eq. (15c)).  Two-variable expansion:
 
-    Psi0 = A1(phit) cos phi + A2(phit) sin phi                          (eq. 112)
-    2 A1' + eta a0 A1 + xi a1 = 0,   2 A2' + eta a0 A2 - xi b1 = 0      (eq. 116)
+    Psi0 = A1(phit) cos phi + A2(phit) sin phi                          (eq. (112))
+    2 A1' + eta a0 A1 + xi a1 = 0,   2 A2' + eta a0 A2 - xi b1 = 0      (eq. (116))
     Psi1 = xi a0 (the displaced orbit: constant normal thrust tilts the plane by eps xi f^(alpha-2))
 
-with f^(alpha-2)(1 + e cos(phi-omega))^(alpha-3) = a0 + a1 sin phi + b1 cos phi + ... (eq. 114),
+with f^(alpha-2)(1 + e cos(phi-omega))^(alpha-3) = a0 + a1 sin phi + b1 cos phi + ... (eq. (114)),
 a0 = f^(alpha-2), a1 = (alpha-3) f^(alpha-2) e sin omega, b1 = (alpha-3) f^(alpha-2) e cos omega.
 
 Added here (not in the thesis): the first harmonic of eps U1 (second approximation,
@@ -19,7 +19,7 @@ In the slow clock I (linear.slow_clock) eq. (116) reads dY/dI = -(eta/2) Y + F(I
 Y = A2 - i A1, F = (xi/2)(alpha-3)(h_eff + i k_eff); it is solved by Duhamel's integral
 with a fixed Gauss-Legendre rule on [0, I] (cost per point independent of phi).
 Initial conditions: psi(0) = A1(0) + eps xi f0^(alpha-2), dpsi(0) = A2(0) + eps A1'(0).
-Neglected: O(eps e A) terms of Psi1 and O(e^2) couplings (a2, b2 of eq. 114).
+Neglected: O(eps e A) terms of Psi1 and O(e^2) couplings (a2, b2 of eq. (114)).
 """
 from typing import NamedTuple, Any
 
@@ -89,7 +89,7 @@ def psi(alpha, eps, eta, zeta, xi, u0, du0, k0, psi0, dpsi0, phi, u1_forcing=Tru
 
 
 def psi_domain(alpha, eps, eta, zeta, xi, u0, du0, k0, psi0, dpsi0, phi_end):
-    """(ok, reason): section VII holds when e is small (e^2 <= eps, eq. 72) or xi = O(eps)
+    """(ok, reason): section VII holds when e is small (e^2 <= eps, eq. (72)) or xi = O(eps)
     (|xi| <= eps), and psi stays small enough that the neglected (dpsi/dphi)^2 coupling of
     eq. (15a) is below the first approximation's O(eps): amplitude^2 <= eps. Scalars."""
     alpha = float(alpha)

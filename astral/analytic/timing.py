@@ -1,4 +1,4 @@
-"""Time of flight of the first approximation at O(1) cost per point (thesis-check 6.1, 6.3).
+"""Time of flight of the first approximation at O(1) cost per point (docs/notes/thesis-check.md §6.1, 6.3).
 
     t(phi) = T0(phit)/eps + P(theta; f, e) - P(-omega0; f0, e0) + tau1(phit)
 

@@ -1,11 +1,11 @@
 """Domain of validity of the analytic methods, checked per point and reported.
 
 * the local thrust-to-gravity ratio eps * u^(alpha-2) = eps r^(2-alpha) must be small
-  (the expansion parameter near r; thesis-check §4, §8): above local_eps_max(method)
+  (the expansion parameter near r; docs/notes/thesis-check.md §4, §8): above local_eps_max(method)
   (0.02 for first/linear, 0.05 for second) a point is flagged; for second, points above
   0.02 are flagged too because its time of flight is only first-order accurate;
 * the linearized methods (linear, and second with the linearized U0) need e^2 << eps
-  (thesis eq. 72): flagged when e^2 > eps;
+  (thesis eq. (72)): flagged when e^2 > eps;
 * out of the ecliptic (section VII) needs small e or xi of higher order, and psi small
   enough that the (dpsi/dphi)^2 coupling stays negligible (outofplane.psi_domain);
 * the analytic escape (f -> 0) ends the domain.
@@ -44,7 +44,7 @@ class DomainReport:
                   phi, ~(loc <= lim))
         if method == "second":
             # r is second order, but the time of flight is only first order (T0/eps + tau1 has
-            # an O(eps) absolute error that grows with the slow time: thesis-check §6; Fig. 8
+            # an O(eps) absolute error that grows with the slow time: docs/notes/thesis-check.md §6; Fig. 8
             # at eps = 0.05: 7-11 % in t while r is within 2-4 %)
             lim_t = self.settings.local_eps_max("first")
             self.flag(f"time of flight: eps*r^(2-alpha) exceeds {lim_t}; t is first-order accurate "
@@ -52,13 +52,13 @@ class DomainReport:
         e = np.asarray(e, float)
         if method == "linear":
             self.flag(f"eccentricity too large for the linearized method: e^2 > eps "
-                      f"(e up to {np.nanmax(e):.3g}, eps = {eps:.3g}; thesis eq. 72 needs e^2 << eps); "
+                      f"(e up to {np.nanmax(e):.3g}, eps = {eps:.3g}; thesis eq. (72) needs e^2 << eps); "
                       "use --method first", phi, e * e > eps)
         if psi_check is not None and not psi_check[0]:
             self.flag(f"out of the ecliptic (section VII): {psi_check[1]}", phi, np.ones(len(phi), bool))
         self.flag("analytic escape (f -> 0) before this point", phi, np.asarray(escape, bool))
         if e0 * e0 > eps:
-            # thesis-check §6.2: at finite e the time carries an O(e) absolute error (a few
+            # docs/notes/thesis-check.md §6.2: at finite e the time carries an O(e) absolute error (a few
             # T1 at e0 ~ 0.1-0.3, i.e. O(eps) relative); r is unaffected: a note, not a flag
             self.note(f"e0^2 > eps: the time of flight carries an O(e) absolute error "
                       f"(about {e0:.2g} x a few T1; relative O(eps)); r is not affected")

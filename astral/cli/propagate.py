@@ -8,7 +8,7 @@ from .app import main, output_opt, points_opt, run, scenario_arg, settings, warn
 @main.command()
 @scenario_arg
 @click.option("--method", type=click.Choice(METHODS),
-              help="numeric (exact eq. 15) or an analytic method: first (all e), linear (VI.b), "
+              help="numeric (exact eq. (15)) or an analytic method: first (all e), linear (VI.b), "
                    "second (VI.c); default: the scenario's propagate.method, else the most accurate "
                    "analytic method")
 @output_opt

@@ -8,14 +8,14 @@ Thesis eq. (15), re-derived from (10) with u = 1/r, k = 1/H^2, H = r^2 dphi/dt:
     t'    = sqrt(k) / u^2
 
 where a is the thrust acceleration in units of mu/r0^2; for the power law of the
-thesis a = eps u^alpha (eq. 12-15). Written once, numpy style, so the same function
+thesis a = eps u^alpha (eq. (12)-(15)). Written once, numpy style, so the same function
 evaluates on floats, arrays and CasADi symbols (design principle 1).
 """
 import numpy as np
 
 
 def thrust_accel(u, alpha, eps):
-    """Thrust acceleration eps * u^alpha (thesis eq. 12-15), units mu_sun/r0^2."""
+    """Thrust acceleration eps * u^alpha (thesis eq. (12)-(15)), units mu_sun/r0^2."""
     return eps * u ** alpha
 
 

@@ -19,7 +19,7 @@ def state_from_elements(f, e, omega, phi=0.0):
 def direction_cosines(beta, gamma=0.0):
     """Thrust direction (eta, zeta, xi) = (cos b cos g, sin b cos g, sin g) in the local frame from
     the angle beta (transverse toward radial) and the elevation gamma, radians (contract; thesis
-    eq. 12); numpy or CasADi."""
+    eq. (12)); numpy or CasADi."""
     cg = np.cos(gamma)
     return np.cos(beta) * cg, np.sin(beta) * cg, np.sin(gamma)
 

@@ -1,6 +1,6 @@
 """Kepler's problem, once: the eccentric anomaly from the mean anomaly (Newton steps that run
 on numpy arrays and CasADi symbols alike), the true anomaly from it, and the exact Kepler
-coast in the thesis's state (u, du/dphi, k) with its time law (thesis eq. 23 conic)."""
+coast in the thesis's state (u, du/dphi, k) with its time law (thesis eq. (23) conic)."""
 import numpy as np
 
 from .elements import anomaly_vector

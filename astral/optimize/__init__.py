@@ -75,7 +75,7 @@ class OptimizerCache:
         """The Optimizer of a Shape (built on first use)."""
         opt = self._by_shape.get(sh)
         if opt is None:
-            opt = self._by_shape[sh] = Optimizer(sh, ipopt_options=self.ipopt_options, cache=self)
+            opt = self._by_shape[sh] = Optimizer(sh, self, ipopt_options=self.ipopt_options)
         return opt
 
     def for_scenario(self, scn, method=None):

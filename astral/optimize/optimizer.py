@@ -48,12 +48,9 @@ from .shape import eta_min, _vinf_bounds_kms
 
 class Optimizer(PlanetTargets, Report, Refine):
     """One NLP for one Shape, built once; `solve(scenario)` for each case (a row dict)."""
-    def __init__(self, shape, ipopt_options=None, cache=None):
+    def __init__(self, shape, cache, ipopt_options=None):
         """cache: the OptimizerCache that owns this Optimizer (its settings, the screening
-        optimizer of planet shapes, the warm start); a private one if None."""
-        if cache is None:
-            from . import OptimizerCache
-            cache = OptimizerCache()
+        optimizer of planet shapes, the warm start); build Optimizers through it."""
         self.cache, self.settings = cache, cache.settings
         self.shape = sh = shape
         nx, npar = len(sh.free), len(_param_keys(sh))
@@ -191,7 +188,7 @@ class Optimizer(PlanetTargets, Report, Refine):
         fb = ub.get("f", [val["f0"] / 2, val["f0"] * 2])
         out["f0"] = (fb[0], fb[1])
         # analytic escape of the slow solution: q = f^(2-alpha) reaches 0 at
-        # phit = f0^(2-alpha) / (2 |2-alpha| |eta| M_(alpha-3)(e)) (eq. 80 linearized, eq. 26 all e):
+        # phit = f0^(2-alpha) / (2 |2-alpha| |eta| M_(alpha-3)(e)) (eq. (80) linearized, eq. (26) all e):
         # the transverse (eta = 1) value, divided per thrust arc by the smallest |eta| its angle
         # bounds (or fixed angle) allow, floored at ETA_FLOOR_FIXED / ETA_FLOOR_FREE (eta_min);
         # free angles also get the exact margin eta*phit <= phit_esc as a constraint (constraints)

@@ -4,7 +4,7 @@ N_FIRST = 24          # RK6 steps of the `first` slow solution inside the NLP (n
 N_GAUSS = 12          # Gauss-Legendre nodes of the min_dv slow quadrature
 ESC_MARGIN = 0.9      # fraction of the analytic escape phit allowed as the upper bound
 PHIT_MAX_A2 = 3.0     # alpha = 2 (no finite escape): f/f0 >= exp(-6)
-# the escape phit scales as 1/|eta| (eq. 80): the transverse bound is divided by the smallest |eta|
+# the escape phit scales as 1/|eta| (eq. (80)): the transverse bound is divided by the smallest |eta|
 # the angles allow, floored so that a (near-)radial direction (no escape at first order) keeps a
 # finite bound: fixed angles up to 87 deg are exact (cos 87 deg = 0.052). Free angles keep the
 # transverse bound (floor 1): it is inside the domain for every angle, and a wider box coarsened
@@ -39,9 +39,9 @@ STALL_VIOL = 0.02     # ... while the scaled constraint violation is still above
 # 0 and 45 deg; window f >= f0/2): 3.97 (e0 = 0), 5.99 (0.1), 11.27 (0.3), 22.29 (0.5, alpha 0,
 # 45 deg). Bound: max(ERR_FIRST, ERR_FIRST_FIT(e)) with the fit 4 + 20 e + 50 e^2 above every
 # measured point (6.5, 14.5, 26.5 at e = 0.1, 0.3, 0.5); see err_first
-ERR_FIRST = 11.0      # floor: (2-11) eps relative in r at small e (thesis-check section 4)
+ERR_FIRST = 11.0      # floor: (2-11) eps relative in r at small e (docs/notes/thesis-check.md §4)
 ERR_FIRST_FIT = (4.0, 20.0, 50.0)
-ERR_LIN_E2 = 14.0     # linearized e: O(e0^2) floor, 1.3-14 % at e0 = 0.1 (thesis-check section 4)
+ERR_LIN_E2 = 14.0     # linearized e: O(e0^2) floor, 1.3-14 % at e0 = 0.1 (docs/notes/thesis-check.md §4)
 ERR_SECOND = 30.0     # second, e0 = O(eps): 1.7e-4 at eps = 0.0025 (alpha 1.4, 0 deg) = 27 eps^2 (section 5.2)
 ERR_SECOND_E2 = 2.5   # second, linearized U0 at finite e: 2.3e-2 at e0 = 0.1 (section 5.2)
 ERR_HYBRID_EPS_E = 8.0  # hybrid U0: O(eps e), 1.8e-3 at eps = 0.0025, e0 = 0.1 = 7.2 eps e (section 5.2)

@@ -25,7 +25,7 @@ class Report:
 
     def expected_error(self, eps, e_max, scale):
         """The method's expected numeric miss [target units] at eps with eccentricity up to e_max on
-        the arc, at distance scale `scale` (module constants ERR_*; thesis-check sections 4, 5.2)."""
+        the arc, at distance scale `scale` (module constants ERR_*; docs/notes/thesis-check.md §4, 5.2)."""
         m = self.shape.method
         if m == "first":
             rel = err_first(e_max) * eps

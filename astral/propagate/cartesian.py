@@ -11,7 +11,7 @@ eq. (2)-(3), x = r cos psi cos phi, y = r cos psi sin phi, z = r sin psi:
     psi_hat = (-sin psi cos phi, -sin psi sin phi, cos psi)    (d r_hat/d psi)
 
 and the thrust components (zeta, eta, xi) are F_r, F_phi, F_psi of eq. (7)-(12). No
-small-psi approximation is made here (eq. 10 and hence eq. 15 set sin psi = psi,
+small-psi approximation is made here (eq. (10) and hence eq. (15) set sin psi = psi,
 cos psi = 1), so for xi != 0 the two models differ at O(psi^2).
 
 The state also carries phi (the quadrature phi' = (x vy - y vx)/(x^2 + y^2), used only
@@ -60,7 +60,7 @@ def frame(x, y, z):
 def initial_state(u0, du0, k0, psi0=0.0, dpsi0=0.0, phi0=0.0, m0=1.0):
     """(u, du/dphi, k, psi, dpsi/dphi) at phi0 -> y0 = (x, y, z, vx, vy, vz, phi, m), shape (8,).
 
-    dphi/dt = u^2/sqrt(k) (k = 1/H^2, H = r^2 dphi/dt, eq. 11), dr/dt = -du/sqrt(k),
+    dphi/dt = u^2/sqrt(k) (k = 1/H^2, H = r^2 dphi/dt, eq. (11)), dr/dt = -du/sqrt(k),
     dpsi/dt = dpsi u^2/sqrt(k); in the plane: x = 1/u0, vx = -du0/sqrt(k0), vy = u0/sqrt(k0)."""
     r = 1.0 / u0
     sk = math.sqrt(k0)
@@ -117,7 +117,7 @@ def polar_from_cartesian(Y, t):
     psi = np.arcsin(z / r)
     psidot = (vz * r - z * rdot) / (r * np.sqrt(rho2))   # z = r sin psi
     u = 1.0 / r
-    k = 1.0 / (r * r * phidot) ** 2                       # k = 1/H^2, H = r^2 dphi/dt (eq. 11)
+    k = 1.0 / (r * r * phidot) ** 2                       # k = 1/H^2, H = r^2 dphi/dt (eq. (11))
     du = -rdot * u * u / phidot                           # du/dphi = -(dr/dt)/(r^2 dphi/dt)
     return PolarState(_unwrapped_phi(x, y, phi_q), u, du, k, np.asarray(t, float), psi,
                       psidot / phidot, m)
@@ -166,7 +166,7 @@ def polar_at_phi(sol, phi):
 
 
 def power_law_accel(alpha, eps):
-    """a(r, m) = eps u^alpha (eq. 12-15), constant mass."""
+    """a(r, m) = eps u^alpha (eq. (12)-(15)), constant mass."""
     return lambda r, m: eps * r ** (-alpha)
 
 

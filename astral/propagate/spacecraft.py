@@ -10,8 +10,8 @@ in r_au (clipped at 0), or a power law (r0/r)^power_alpha (default: problem.alph
 Choice: integrated in TIME (the Cartesian engine of astral.propagate.cartesian, mass as the 8th
 state) and mapped to the phi grid by Newton on the dense output, rather than in phi
 with mass as an extra state of eq. (15). Reasons: the mass flow is a rate per unit time;
-the time-domain equations are exact in 3-D (eq. 15 sets sin psi = psi, cos psi = 1 and
-assumes constant mass in eq. 9), so this model is an independent check of numeric.py
+the time-domain equations are exact in 3-D (eq. (15) sets sin psi = psi, cos psi = 1 and
+assumes constant mass in eq. (9)), so this model is an independent check of numeric.py
 rather than a copy of it; and it stays regular where phi stops being a good
 independent variable (escape, H -> 0). Cost: ~2x the function evaluations per
 revolution of the phi-domain propagator (tests/test_cartesian.py measures it).
