@@ -13,9 +13,9 @@ from ..core.elements import elements_from_state
 from ..core.kepler import kepler_coast
 from ..problem import Trajectory
 from ..settings import DEFAULT
+from .methods import METHODS
 from .validity import DomainReport
 
-METHODS = ("first", "linear", "second")
 
 
 def use_hybrid(e0, eps):

@@ -9,6 +9,7 @@ from ..analytic import averages as av
 from ..core.elements import (add_excess_velocity, anomaly_vector, direction_cosines, ecc_vector, state_from_elements,
                              state_from_physical)
 from ..core.kepler import eccentric_anomaly, kepler_coast, true_anomaly
+from ..analytic.methods import METHODS
 from ..errors import OptimizeInputError
 from .options import N_FIRST, N_GAUSS
 
@@ -20,7 +21,7 @@ def _kernel(sh):
         return linear.arc_linear
     if sh.method == "second":
         return lambda *a: linear.arc_second(*a, hybrid=sh.hybrid)
-    raise OptimizeInputError("method", f"unknown method {sh.method!r}; expected first, linear or second")
+    raise OptimizeInputError("method", f"unknown method {sh.method!r}; expected one of {', '.join(METHODS)}")
 
 
 def _slow_fe(sh, eta, zeta, u0, du0, k0, phit):

@@ -12,9 +12,10 @@ from typing import Annotated, Any, Literal, Optional
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from .. import constants
+from ..analytic.methods import METHODS as ANALYTIC_METHODS
 from ..ephemeris import BODIES
 
-METHODS = ("numeric", "first", "linear", "second")
+METHODS = ("numeric",) + ANALYTIC_METHODS
 OBJECTIVES = ("min_time", "min_epsilon", "max_radius", "min_dv", "feasible")
 
 
@@ -196,7 +197,7 @@ class OptimizeSection(_M):
     objective: Literal[OBJECTIVES] = "min_time"
     vary: list[str] = Field(default_factory=lambda: ["angle_deg"])
     bounds: dict[str, Annotated[list[Finite], Field(min_length=2, max_length=2)]] = Field(default_factory=dict)
-    method: Optional[Literal["first", "linear", "second"]] = None
+    method: Optional[Literal[ANALYTIC_METHODS]] = None
     solver: Literal["ipopt", "sqpmethod"] = "ipopt"
     multistart: Annotated[int, Field(ge=1, le=100)] = 1
     refine: bool = False

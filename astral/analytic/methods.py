@@ -1,0 +1,5 @@
+"""The analytic methods' names, in one place (the scenario schema, the CLI choices and the
+dispatcher read them from here)."""
+
+#: first (section V, all e), linear (VI.b), second (VI.c, corrected)
+METHODS = ("first", "linear", "second")
