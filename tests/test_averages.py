@@ -115,23 +115,23 @@ def test_small_e_series(alpha):
 
 
 def test_casadi_matches_numpy_and_jacobian_vs_fd():
-    # One formula, two backends: rates_fhk on SX equals numpy to 1e-12, and the CasADi
+    # One formula, two backends: rates_fecc on SX equals numpy to 1e-12, and the CasADi
     # jacobian agrees with central differences (step 1e-6: truncation ~1e-12, rounding
     # ~1e-10 relative), tolerance 1e-7.
     f, h, k = ca.SX.sym("f"), ca.SX.sym("h"), ca.SX.sym("k")
     for alpha in (0.0, 1.4, 2.6):
-        out = ca.vertcat(*av.rates_fhk(alpha, 0.6, 0.8, f, h, k))
+        out = ca.vertcat(*av.rates_fecc(alpha, 0.6, 0.8, f, h, k))
         F = ca.Function("F", [f, h, k], [out, ca.jacobian(out, ca.vertcat(f, h, k))])
         for x in ((0.9, 0.1, -0.2), (1.2, 0.5, 0.3), (0.8, 0.0, 0.0)):
             val, jac = (np.array(v) for v in F(*x))
-            ref = np.array(av.rates_fhk(alpha, 0.6, 0.8, *x))
+            ref = np.array(av.rates_fecc(alpha, 0.6, 0.8, *x))
             np.testing.assert_allclose(val.ravel(), ref, rtol=1e-12, atol=1e-14)
             fd = np.zeros((3, 3))
             for j in range(3):
                 dx = np.zeros(3)
                 dx[j] = 1e-6
-                fd[:, j] = (np.array(av.rates_fhk(alpha, 0.6, 0.8, *(np.array(x) + dx)))
-                            - np.array(av.rates_fhk(alpha, 0.6, 0.8, *(np.array(x) - dx)))) / 2e-6
+                fd[:, j] = (np.array(av.rates_fecc(alpha, 0.6, 0.8, *(np.array(x) + dx)))
+                            - np.array(av.rates_fecc(alpha, 0.6, 0.8, *(np.array(x) - dx)))) / 2e-6
             assert np.all(np.isfinite(jac))          # finite at e = 0 too (smoothed e)
             np.testing.assert_allclose(jac, fd, rtol=1e-7, atol=1e-8)
 
@@ -139,7 +139,7 @@ def test_casadi_matches_numpy_and_jacobian_vs_fd():
 def test_broadcast_shapes():
     e = np.linspace(0, 0.5, 6).reshape(2, 3)
     assert av.M(-1.6, e).shape == (2, 3)
-    df, dh, dk = av.rates_fhk(1.4, 1.0, 0.0, np.ones((2, 1)), e, 0.0)
+    df, dh, dk = av.rates_fecc(1.4, 1.0, 0.0, np.ones((2, 1)), e, 0.0)
     assert df.shape == dh.shape == (2, 3)
 
 
@@ -197,13 +197,13 @@ def test_series_on_casadi_with_bound():
     f, h, k = ca.SX.sym("f"), ca.SX.sym("h"), ca.SX.sym("k")
     for alpha in (0.7, 2.6):
         for e_max in (None, 0.6):
-            out = ca.vertcat(*av.rates_fhk(alpha, 0.6, 0.8, f, h, k, e_max=e_max))
+            out = ca.vertcat(*av.rates_fecc(alpha, 0.6, 0.8, f, h, k, e_max=e_max))
             F = ca.Function("F", [f, h, k], [out, ca.jacobian(out, ca.vertcat(f, h, k))])
             for x in ((0.9, 0.1, -0.2), (0.8, 0.0, 0.0), (1.1, 0.4, 0.3)):
                 val, jac = (np.array(v) for v in F(*x))
-                np.testing.assert_allclose(val.ravel(), np.array(av.rates_fhk(alpha, 0.6, 0.8, *x)),
+                np.testing.assert_allclose(val.ravel(), np.array(av.rates_fecc(alpha, 0.6, 0.8, *x)),
                                            rtol=1e-12, atol=1e-14)
-                fd = np.column_stack([(np.array(av.rates_fhk(alpha, 0.6, 0.8, *(np.array(x) + d)))
-                                       - np.array(av.rates_fhk(alpha, 0.6, 0.8, *(np.array(x) - d)))) / 2e-6
+                fd = np.column_stack([(np.array(av.rates_fecc(alpha, 0.6, 0.8, *(np.array(x) + d)))
+                                       - np.array(av.rates_fecc(alpha, 0.6, 0.8, *(np.array(x) - d)))) / 2e-6
                                       for d in np.eye(3) * 1e-6])
                 np.testing.assert_allclose(jac, fd, rtol=1e-7, atol=1e-8)

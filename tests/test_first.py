@@ -54,7 +54,7 @@ def _ref_slow(alpha, eta, zeta, f0, e0, w0, pts):
     """DOP853 (rtol 1e-12) on the unregularized (f, h, k, T0, f1, tau1) system, up to f = f0/2."""
     def fun(p, y):
         f, h, k, T0, f1, tau1 = y
-        df, dh, dk = av.rates_fhk(alpha, eta, zeta, f, h, k)
+        df, dh, dk = av.rates_fecc(alpha, eta, zeta, f, h, k)
         return [df, dh, dk, f ** -1.5 * (1 - h * h - k * k) ** -1.5,
                 -2 * (alpha - 1) * eta * f ** (alpha - 2) * f1 + 2 * (alpha - 3) * zeta * eta * f ** (2 * alpha - 3),
                 f ** -2.5 * (2 * zeta * f ** (alpha - 1) - 1.5 * f1)]
@@ -67,7 +67,7 @@ def _ref_slow(alpha, eta, zeta, f0, e0, w0, pts):
 
 
 def _slow_err(s, R):
-    return max(np.abs(s.f / R[0] - 1).max(), np.abs(s.h - R[1]).max(), np.abs(s.k - R[2]).max(),
+    return max(np.abs(s.f / R[0] - 1).max(), np.abs(s.ec - R[1]).max(), np.abs(s.es - R[2]).max(),
                np.abs(s.T0 / R[3] - 1).max(), np.abs(s.tau1 - R[5]).max() / max(1, np.abs(R[5]).max()))
 
 

@@ -5,7 +5,7 @@ import casadi as ca
 import pytest
 
 from astral.analytic import linear as L
-from astral.analytic.averaged import slow_solution_hk
+from astral.analytic.averaged import slow_solution_ecc
 from astral.core.elements import state_from_elements
 from astral.propagate.numeric import propagate
 from astral.problem import Direction, State, single_arc
@@ -48,8 +48,8 @@ def test_linear_alpha3_equals_all_e():
     eta, zeta = np.cos(0.6), np.sin(0.6)
     phit = np.linspace(0.0, 0.4, 9)
     f, h, k, _I, _esc = L.slow_linear(3.0, eta, zeta, f0, h0, k0, phit)
-    s = slow_solution_hk(3.0, eta, zeta, f0, h0, k0, phit)
-    for a, b in ((f, s.f), (h, s.h), (k, s.k)):
+    s = slow_solution_ecc(3.0, eta, zeta, f0, h0, k0, phit)
+    for a, b in ((f, s.f), (h, s.ec), (k, s.es)):
         assert np.max(np.abs(a - b)) < 1e-8
 
 
@@ -119,7 +119,7 @@ def test_closed_slow_times_vs_all_e(alpha, angle):
         I, _x = L.slow_clock(alpha, eta, f0, phit)
         T0, tau1 = L.slow_times_closed(alpha, eta, zeta, f0, h0, k0, I)
         T00, _ = L.slow_times_closed(alpha, eta, zeta, f0, h0, k0, I, e2_terms=False)
-        s = slow_solution_hk(alpha, eta, zeta, f0, h0, k0, phit, n_steps=200)
+        s = slow_solution_ecc(alpha, eta, zeta, f0, h0, k0, phit, n_steps=200)
         d[e0], d0[e0] = np.abs(T0 - s.T0).max(), np.abs(T00 - s.T0).max()
         if e0 == 0.0:
             assert d[e0] < 1e-11 and np.abs(tau1 - s.tau1).max() < 1e-11

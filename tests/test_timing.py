@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from astral.analytic import averaged as A
-from astral.analytic.timing import time_of_flight, time_of_flight_hk
+from astral.analytic.timing import time_of_flight, time_of_flight_ecc
 from astral.core.elements import ecc_vector, state_from_elements
 from astral.propagate.numeric import propagate
 from astral.problem import Direction, State, single_arc
@@ -18,8 +18,8 @@ def _dt(alpha, ang, e0, eps, pend=0.25, tau1=True):
     phi = np.linspace(0, pend / eps, int(pend / eps * 4) + 2)
     tr = propagate(single_arc(alpha, eps, d, State(u0, du0, k0), phi[-1]), phi=phi)
     m = ecc_vector(u0, du0, k0)
-    s = A.slow_solution_hk(alpha, d.eta, d.zeta, *m, eps * phi)
-    return np.abs(tr.t - time_of_flight_hk(eps, phi, s, *m, tau1=tau1)).max()
+    s = A.slow_solution_ecc(alpha, d.eta, d.zeta, *m, eps * phi)
+    return np.abs(tr.t - time_of_flight_ecc(eps, phi, s, *m, tau1=tau1)).max()
 
 
 @pytest.mark.parametrize("e", [0.0, 0.3, 0.7])

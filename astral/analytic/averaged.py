@@ -1,13 +1,13 @@
 """First approximation for all eccentricities and any alpha (thesis section V, --method first).
 
-The slow solution integrates the averaged equations (averages.rates_fhk) in
-y = (q, h, k, T0, f1, tau1) over phitilde = eps*phi with a fixed-step sixth-order
+The slow solution integrates the averaged equations (averages.rates_fecc) in
+y = (q, ec, es, T0, f1, tau1) over phitilde = eps*phi with a fixed-step sixth-order
 Runge-Kutta (Butcher 1964, 7 stages), written numpy style so that the same code
 runs vectorized over cases and on CasADi symbols:
 
     q = f^(2-alpha)  (alpha != 2),  q = log f  (alpha = 2)
         dq/dphit = -2 eta (2-alpha) M_(alpha-3)(e)   [or -2 eta M_(-1)]   (eq. (26), (35), (41), (47), (53))
-    h = e cos omega, k = e sin omega                                     (eq. (30), (31) generalized)
+    ec = e cos omega, es = e sin omega                                   (eq. (30), (31) generalized)
     dT0/dphit  = f^(-3/2) (1-e^2)^(-3/2)                                 (docs/notes/thesis-check.md §6.1)
     df1/dphit  = -2(alpha-1) eta f^(alpha-2) f1 + 2(alpha-3) zeta eta f^(2alpha-3), f1(0) = 0  (eq. (102))
     dtau1/dphit = f^(-5/2) (2 zeta f^(alpha-1) - (3/2) f1)              (docs/notes/thesis-check.md §6.3)
@@ -17,7 +17,7 @@ q -> 0 at finite phit. The integration stops (per case) once f < F_STOP * f0 and
 escape; inside a step q is bounded below so no NaN appears.
 
 Mean initial elements are the osculating elements of the state: f0 = k0,
-h0 = u0/k0 - 1, k0_ = du0/k0 (docs/notes/thesis-check.md §1).
+ec0 = u0/k0 - 1, es0 = du0/k0 (core.elements.ecc_vector; docs/notes/thesis-check.md §1).
 """
 import math
 from typing import NamedTuple, Any
@@ -44,14 +44,14 @@ _B = (11 / 120, 0.0, 27 / 40, 27 / 40, -4 / 15, -4 / 15, 11 / 120)
 class SlowSolution(NamedTuple):
     """Slow variables at phit (arrays broadcast over cases x points). f, e, omega: mean
     elements; T0: secular time (t ~ T0/eps); tau1: second-order slow time drift;
-    h, k = e cos omega, e sin omega; f1: eq. (102); escape: f fell below F_STOP*f0."""
+    ec, es = e cos omega, e sin omega; f1: eq. (102); escape: f fell below F_STOP*f0."""
     f: Any
     e: Any
     omega: Any
     T0: Any
     tau1: Any
-    h: Any = None
-    k: Any = None
+    ec: Any = None
+    es: Any = None
     f1: Any = None
     escape: Any = False
 
@@ -74,11 +74,11 @@ def q_from_f(alpha, f):
 
 
 def slow_rhs(alpha, eta, zeta, y, qmin=0.0, e_max=None):
-    """d/dphit of y = (q, h, k, T0, f1, tau1); tuple of 6 arrays (or CasADi scalars).
+    """d/dphit of y = (q, ec, es, T0, f1, tau1); tuple of 6 arrays (or CasADi scalars).
 
     One power per evaluation (f from q; f^(alpha-2) = 1/q, the other powers are products),
-    the averages as series in e^2 = h^2 + k^2 (averages.averages3_z; e_max: CasADi bound)."""
-    q, h, k, _T0, f1, _tau1 = y
+    the averages as series in e^2 = ec^2 + es^2 (averages.averages3_z; e_max: CasADi bound)."""
+    q, ec, es, _T0, f1, _tau1 = y
     if alpha == 2.0:
         lf = q
         f, fa2 = np.exp(q), 1.0
@@ -87,22 +87,22 @@ def slow_rhs(alpha, eta, zeta, y, qmin=0.0, e_max=None):
             q = np.maximum(q, qmin)
         lf = np.log(q) * (1.0 / (2.0 - alpha))                     # log f
         f, fa2 = np.exp(lf), 1.0 / q                                # f^(alpha-2) = 1/q
-    e2 = h * h + k * k
+    e2 = ec * ec + es * es
     m3, ge, gw = av.averages3_z(alpha, e2, e_max, tol=SERIES_TOL_ODE)
     dq = (m3 * eta) * (-2.0 if alpha == 2.0 else -2.0 * (2.0 - alpha))             # eq. (26) gen.
     A, B = (fa2 * eta) * ge, (fa2 * zeta) * gw
-    dh = A * h + B * k                                                             # eq. (30)-(31) gen.
-    dk = A * k - B * h
+    dec = A * ec + B * es                                                             # eq. (30)-(31) gen.
+    des = A * es - B * ec
     w = 1.0 - e2
     f15 = np.exp(lf * -1.5)                                                        # f^(-3/2)
     dT0 = f15 / (w * np.sqrt(w))
     fa1 = f * fa2                                                                  # f^(alpha-1)
     df1 = (fa2 * eta) * (f1 * (-2.0 * (alpha - 1.0)) + (zeta * fa1) * (2.0 * (alpha - 3.0)))  # eq. (102)
     dtau1 = np.exp(lf * -2.5) * ((zeta * fa1) * 2.0 - f1 * 1.5)
-    return dq, dh, dk, dT0, df1, dtau1
+    return dq, dec, des, dT0, df1, dtau1
 
 
-_COUPLED = (0, 1, 2, 4)   # q, h, k, f1 feed the rates; T0 and tau1 are quadratures
+_COUPLED = (0, 1, 2, 4)   # q, ec, es, f1 feed the rates; T0 and tau1 are quadratures
 
 
 def _rk6_step(alpha, eta, zeta, y, H, qmin, e_max=None):
@@ -170,9 +170,9 @@ def default_steps(alpha, eta, zeta, f0, phit_max, h=None, e0=0.0, n_max=N_MAX):
     return int(min(n_max, max(N_MIN, math.ceil(abs(phit_max) / (h * ts)))))
 
 
-def _initial(alpha, f0, h0, k0):
-    z = 0.0 * f0 * h0 * k0
-    return (q_from_f(alpha, f0) + z, h0 + z, k0 + z, z, z, z)
+def _initial(alpha, f0, ec0, es0):
+    z = 0.0 * f0 * ec0 * es0
+    return (q_from_f(alpha, f0) + z, ec0 + z, es0 + z, z, z, z)
 
 
 def _qmin(alpha, f0):
@@ -183,8 +183,8 @@ def _qmin(alpha, f0):
 def _escaped(alpha, y, f0):
     """Left the domain: f < F_STOP f0 (alpha < 2), f -> infinity (alpha > 2, braking),
     e >= 1, or a non-finite value."""
-    q, h, k = y[0], y[1], y[2]
-    ok = np.isfinite(sum(y)) & (h * h + k * k < 1.0)
+    q, ec, es = y[0], y[1], y[2]
+    ok = np.isfinite(sum(y)) & (ec * ec + es * es < 1.0)
     if alpha < 2.0:
         ok &= q >= (F_STOP * f0) ** (2.0 - alpha)
     elif alpha > 2.0:
@@ -192,11 +192,11 @@ def _escaped(alpha, y, f0):
     return ~ok
 
 
-def _integrate(alpha, eta, zeta, f0, h0, k0, phit, n, e_max=None):
+def _integrate(alpha, eta, zeta, f0, ec0, es0, phit, n, e_max=None):
     """y(phit) by n RK6 steps of size phit/n per element (direct path)."""
-    y = _initial(alpha, f0, h0, k0)
+    y = _initial(alpha, f0, ec0, es0)
     H = phit / n
-    sym = _is_sym(eta, zeta, f0, h0, k0, phit)
+    sym = _is_sym(eta, zeta, f0, ec0, es0, phit)
     qmin = _qmin(alpha, f0)
     with np.errstate(all="ignore"):
         return _loop(alpha, eta, zeta, y, H, qmin, n, f0, sym, e_max)
@@ -214,9 +214,9 @@ def _loop(alpha, eta, zeta, y, H, qmin, n, f0, sym, e_max=None):
     return y, esc
 
 
-def _integrate_grid(alpha, eta, zeta, f0, h0, k0, pmax, n):
+def _integrate_grid(alpha, eta, zeta, f0, ec0, es0, pmax, n):
     """Nodes and rates on a uniform grid 0..pmax: arrays (n+1, 6, *cases), escape (n+1, *cases)."""
-    y = tuple(np.asarray(v, float) for v in _initial(alpha, f0, h0, k0))
+    y = tuple(np.asarray(v, float) for v in _initial(alpha, f0, ec0, es0))
     H = pmax / n
     qmin = _qmin(alpha, f0)
     Y, D, E = [], [], []
@@ -267,65 +267,65 @@ def slow_solution(alpha, eta, zeta, f0, e0, omega0, phit, n_steps=None):
     numpy with several points per case: one integration on a grid of n_steps nodes, then one
     RK6 step from the nearest node below each point (cost per point independent of phit and
     of the number of revolutions)."""
-    return slow_solution_hk(alpha, eta, zeta, f0, e0 * np.cos(omega0), e0 * np.sin(omega0),
+    return slow_solution_ecc(alpha, eta, zeta, f0, e0 * np.cos(omega0), e0 * np.sin(omega0),
                             phit, n_steps)
 
 
-def slow_solution_hk(alpha, eta, zeta, f0, h0, k0, phit, n_steps=None, e_max=None):
-    """slow_solution with the initial (h0, k0) = e0 (cos omega0, sin omega0): smooth at e0 = 0.
+def slow_solution_ecc(alpha, eta, zeta, f0, ec0, es0, phit, n_steps=None, e_max=None):
+    """slow_solution with the initial (ec0, es0) = e0 (cos omega0, sin omega0): smooth at e0 = 0.
     e_max: CasADi path only, a Python bound on e along the arc: the averages as series in e^2
     (a polynomial, no quadrature; valid only while e <= e_max); numpy picks the series itself."""
     alpha = float(alpha)
-    sym = _is_sym(eta, zeta, f0, h0, k0, phit)
+    sym = _is_sym(eta, zeta, f0, ec0, es0, phit)
     if sym:
         n = 40 if n_steps is None else int(n_steps)
-        y, esc = _integrate(alpha, eta, zeta, f0, h0, k0, phit, n, e_max)
+        y, esc = _integrate(alpha, eta, zeta, f0, ec0, es0, phit, n, e_max)
         return _pack(alpha, y, False, f0)
-    eta, zeta, f0, h0, k0, phit = (np.asarray(v, float) for v in (eta, zeta, f0, h0, k0, phit))
-    cases = np.broadcast_shapes(eta.shape, zeta.shape, f0.shape, h0.shape, k0.shape)
+    eta, zeta, f0, ec0, es0, phit = (np.asarray(v, float) for v in (eta, zeta, f0, ec0, es0, phit))
+    cases = np.broadcast_shapes(eta.shape, zeta.shape, f0.shape, ec0.shape, es0.shape)
     full = np.broadcast_shapes(cases, phit.shape)
     pmax = float(np.max(np.abs(phit))) if phit.size else 0.0
     many = int(np.prod(full)) > int(np.prod(cases)) and np.min(phit) >= 0.0 and pmax > 0.0
     if many:
-        n = n_steps or default_steps(alpha, eta, zeta, f0, pmax, None, np.sqrt(h0 * h0 + k0 * k0))
-        Y, D, E = _integrate_grid(alpha, eta, zeta, f0, h0, k0, pmax, n)
+        n = n_steps or default_steps(alpha, eta, zeta, f0, pmax, None, np.sqrt(ec0 * ec0 + es0 * es0))
+        Y, D, E = _integrate_grid(alpha, eta, zeta, f0, ec0, es0, pmax, n)
         y, esc = _from_nodes(alpha, eta, zeta, f0, Y, E, pmax / n, phit)
         return _pack(alpha, y, esc, f0)
-    n = n_steps or default_steps(alpha, eta, zeta, f0, pmax, None, np.sqrt(h0 * h0 + k0 * k0))
+    n = n_steps or default_steps(alpha, eta, zeta, f0, pmax, None, np.sqrt(ec0 * ec0 + es0 * es0))
     size = int(np.prod(full))
     if size > CHUNK:
         # cache-sized blocks of cases (same n for every block): ~1.5x faster on 1e5 cases
-        args = [np.broadcast_to(v, full).ravel() for v in (eta, zeta, f0, h0, k0, phit)]
+        args = [np.broadcast_to(v, full).ravel() for v in (eta, zeta, f0, ec0, es0, phit)]
         parts = [_integrate(alpha, *(a[i:i + CHUNK] for a in args), n) for i in range(0, size, CHUNK)]
         y = tuple(np.concatenate([np.broadcast_to(pt[0][j], (min(CHUNK, size - i),))
                                   for pt, i in zip(parts, range(0, size, CHUNK))]).reshape(full) for j in range(6))
         esc = np.concatenate([np.broadcast_to(pt[1], (min(CHUNK, size - i),))
                               for pt, i in zip(parts, range(0, size, CHUNK))]).reshape(full)
         return _pack(alpha, y, esc, np.broadcast_to(f0, full))
-    y, esc = _integrate(alpha, eta, zeta, f0, h0, k0, np.broadcast_to(phit, full), n)
+    y, esc = _integrate(alpha, eta, zeta, f0, ec0, es0, np.broadcast_to(phit, full), n)
     return _pack(alpha, tuple(np.broadcast_to(v, full) for v in y), np.broadcast_to(esc, full), f0)
 
 
 def _pack(alpha, y, esc, f0):
-    q, h, k, T0, f1, tau1 = y
+    q, ec, es, T0, f1, tau1 = y
     f = f_from_q(alpha, q, _qmin(alpha, f0) if not _is_sym(q) else 0.0)
-    e = np.sqrt(h * h + k * k)
-    omega = np.arctan2(k, h)
-    return SlowSolution(*(av.unwrap(v) for v in (f, e, omega, T0, tau1, h, k, f1)), esc)
+    e = np.sqrt(ec * ec + es * es)
+    omega = np.arctan2(es, ec)
+    return SlowSolution(*(av.unwrap(v) for v in (f, e, omega, T0, tau1, ec, es, f1)), esc)
 
 
 def arc(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, e_max=None):
     """First approximation on one arc (contract of docs/architecture.md), -> ArcSolution.
 
     u = f(1 + e cos(phi - omega)), du = -f e sin(phi - omega), k = f; t from timing.py.
-    e_max: see slow_solution_hk (CasADi series averages)."""
-    from .timing import time_of_flight_hk
-    f0, h0, kk0 = ecc_vector(u0, du0, k0)
-    s = slow_solution_hk(alpha, eta, zeta, f0, h0, kk0, eps * phi, n_steps, e_max)
-    C = s.h * np.cos(phi) + s.k * np.sin(phi)     # e cos(phi - omega)
-    S = s.h * np.sin(phi) - s.k * np.cos(phi)     # e sin(phi - omega)
+    e_max: see slow_solution_ecc (CasADi series averages)."""
+    from .timing import time_of_flight_ecc
+    f0, ec0, es0 = ecc_vector(u0, du0, k0)
+    s = slow_solution_ecc(alpha, eta, zeta, f0, ec0, es0, eps * phi, n_steps, e_max)
+    C = s.ec * np.cos(phi) + s.es * np.sin(phi)     # e cos(phi - omega)
+    S = s.ec * np.sin(phi) - s.es * np.cos(phi)     # e sin(phi - omega)
     u = s.f * (1.0 + C)                           # eq. (23)
     du = -s.f * S
-    t = time_of_flight_hk(eps, phi, s, f0, h0, kk0)
+    t = time_of_flight_ecc(eps, phi, s, f0, ec0, es0)
     u, du, t = (av.unwrap(v) for v in (u, du, t))
     return ArcSolution(u=u, du=du, k=s.f, t=t, f=s.f, e=s.e, omega=s.omega, escape=s.escape)

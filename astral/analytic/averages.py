@@ -25,7 +25,7 @@ the sum of the moduli of the terms. On numpy the degree comes from the largest e
 present in the array (so there is nothing to "check" afterwards); e > E_SERIES_MAX
 (where the series would need > ~100 terms) falls back to the quadrature, element by
 element. On CasADi the series is used only when a Python bound e_max is given (else the
-quadrature): a polynomial in z = h^2 + k^2, no sqrt, no pow.
+quadrature): a polynomial in z = ec^2 + es^2, no sqrt, no pow.
 
 Every function broadcasts over numpy arrays of e (cases) and evaluates on CasADi
 SX/MX scalars (1x1 symbols): one formula, two backends.
@@ -38,7 +38,7 @@ import numpy as np
 import casadi as _ca
 
 N_HALF = 64            # half-circle trapezoid intervals (N = 128 nodes on the circle)
-E_SMOOTH2 = 1e-30      # e = sqrt(h^2 + k^2 + E_SMOOTH2): finite derivatives at e = 0
+E_SMOOTH2 = 1e-30      # e = sqrt(ec^2 + es^2 + E_SMOOTH2): finite derivatives at e = 0
 E_SERIES_MAX = 0.8     # series in e^2 up to this e (<= ~100 terms at alpha = 0), quadrature beyond
 SERIES_TOL = 1e-16     # neglected series tail / sum of |terms| (tests/test_averages.py)
 _K_TAB = 400           # coefficients kept per series (tail estimate reaches far beyond the degree used)
@@ -251,24 +251,24 @@ def rates(alpha, eta, zeta, f, e, n_half=None):
     return df, de, dw
 
 
-def ecc(h, k):
-    """e = |(h, k)|, smoothed by E_SMOOTH2 so derivatives stay finite at e = 0 (the averages
+def ecc(ec, es):
+    """e = |(ec, es)|, smoothed by E_SMOOTH2 so derivatives stay finite at e = 0 (the averages
     are even in e, so the smoothing changes them by O(E_SMOOTH2))."""
-    return np.sqrt(h * h + k * k + E_SMOOTH2)
+    return np.sqrt(ec * ec + es * es + E_SMOOTH2)
 
 
-def rates_fhk(alpha, eta, zeta, f, h, k, n_half=None, e_max=None):
-    """(df, dh, dk)/dphit for h = e cos omega, k = e sin omega: singularity-free at e = 0.
+def rates_fecc(alpha, eta, zeta, f, ec, es, n_half=None, e_max=None):
+    """(df, dec, des)/dphit for ec = e cos omega, es = e sin omega: singularity-free at e = 0.
     e_max: Python bound on e for the series on CasADi (numpy picks the series degree itself)."""
     fa2 = f ** (alpha - 2.0)
-    if n_half is None and (e_max is not None or not _is_symbolic(h * h + k * k)):
-        m3, ge, gw = averages3_z(alpha, h * h + k * k, e_max)
+    if n_half is None and (e_max is not None or not _is_symbolic(ec * ec + es * es)):
+        m3, ge, gw = averages3_z(alpha, ec * ec + es * es, e_max)
     else:
-        m3, ge, gw = averages3(alpha, ecc(h, k), n_half, series=False)
+        m3, ge, gw = averages3(alpha, ecc(ec, es), n_half, series=False)
     df = -2.0 * eta * f * fa2 * m3
-    dh = fa2 * (eta * ge * h + zeta * gw * k)
-    dk = fa2 * (eta * ge * k - zeta * gw * h)
-    return df, dh, dk
+    dec = fa2 * (eta * ge * ec + zeta * gw * es)
+    des = fa2 * (eta * ge * es - zeta * gw * ec)
+    return df, dec, des
 
 
 # --- small-e series (from the hypergeometric series of M_nu) ------------------------

@@ -75,24 +75,24 @@ def slow_clock(alpha, eta, f0, phit):
     return fa * phit * _g(x), x
 
 
-def slow_linear(alpha, eta, zeta, f0, h0, k0, phit):
-    """Linearized mean elements at phit: (f, h, k, I, escape), h + ik = e e^(i omega); eqs. (80), (81), (90), (91)."""
+def slow_linear(alpha, eta, zeta, f0, ec0, es0, phit):
+    """Linearized mean elements at phit: (f, ec, es, I, escape), ec + i es = e e^(i omega); eqs. (80), (81), (90), (91)."""
     alpha = float(alpha)
     I, x = slow_clock(alpha, eta, f0, phit)
     f = f0 * np.exp(-2.0 * eta * I)                       # eq. (80), (81)
     E = np.exp((alpha - 1.5) * eta * I)                   # eq. (91): e/e0
     dw = -0.5 * (alpha - 2.0) * zeta * I                  # eq. (90): omega - omega0
     c, s = np.cos(dw), np.sin(dw)
-    h, k = E * (h0 * c - k0 * s), E * (k0 * c + h0 * s)
+    ec, es = E * (ec0 * c - es0 * s), E * (es0 * c + ec0 * s)
     esc = False if _sym(x) else ~(x < 1.0)
-    return f, h, k, I, esc
+    return f, ec, es, I, esc
 
 
-def linear_rates(alpha, eta, zeta, f, h, k):
+def linear_rates(alpha, eta, zeta, f, ec, es):
     """(df, dh, dk)/dphit of the linearized first approximation (eqs. (79), (88), (89))."""
     fa2 = f ** (alpha - 2.0)
     ge, gw = (alpha - 1.5) * eta, 0.5 * (alpha - 2.0) * zeta
-    return -2.0 * eta * f * fa2, fa2 * (ge * h + gw * k), fa2 * (ge * k - gw * h)
+    return -2.0 * eta * f * fa2, fa2 * (ge * ec + gw * es), fa2 * (ge * es - gw * ec)
 
 
 # --- complex helpers on (re, im) pairs, so that one formula also runs on CasADi ---------
@@ -141,11 +141,11 @@ def lam_coef(alpha, eta, printed=False):
     return (-(2.0 * alpha - 5.0) if printed else (2.0 * alpha - 7.0)) * 0.5 * eta
 
 
-def D0_linear(alpha, eta, zeta, f0, h0, k0, printed=False):
+def D0_linear(alpha, eta, zeta, f0, ec0, es0, printed=False):
     """D0 = U0_phit at phi = 0 (linearized rates); printed: the thesis's sign of the omega' term."""
     fa1 = f0 ** (alpha - 1.0)
     sw = -1.0 if printed else 1.0
-    return fa1 * (-2.0 * eta * (1.0 + h0) + (alpha - 1.5) * eta * h0 + sw * 0.5 * (alpha - 2.0) * zeta * k0)
+    return fa1 * (-2.0 * eta * (1.0 + ec0) + (alpha - 1.5) * eta * ec0 + sw * 0.5 * (alpha - 2.0) * zeta * es0)
 
 
 def f1_AB(alpha, eta, zeta, f0, I, D0, printed=False):
@@ -203,7 +203,7 @@ def _divdiff_E1(u, v):
     return _where(small, _E2(0.5 * (u + v)), (_E1(v) - _E1(u)) / ws)
 
 
-def slow_times_closed(alpha, eta, zeta, f0, h0, k0, I, e2_terms=True):
+def slow_times_closed(alpha, eta, zeta, f0, ec0, es0, I, e2_terms=True):
     """(T0, tau1) in closed form along the linearized solution, in the clock I (module doc).
 
     T0 = int f^(-3/2) (1-e^2)^(-3/2) dphit with the all-e f to O(e0^2): ln f = ln f_L + delta,
@@ -216,7 +216,7 @@ def slow_times_closed(alpha, eta, zeta, f0, h0, k0, I, e2_terms=True):
     The neglected terms are O(e0^4) relative in T0 (time error O(e0^4/eps)) and O(e0^2) in tau1.
     e2_terms=False: the e^0 T0 alone (error O(e0^2/eps), docs/notes/thesis-check.md §6.2; for comparison)."""
     a = float(alpha)
-    z0 = h0 * h0 + k0 * k0
+    z0 = ec0 * ec0 + es0 * es0
     eI = eta * I
     T0 = I * _E1((2.0 * a - 1.0) * eI)
     if e2_terms:
@@ -228,22 +228,22 @@ def slow_times_closed(alpha, eta, zeta, f0, h0, k0, I, e2_terms=True):
     return T0, tau1
 
 
-def _time(alpha, eps, eta, zeta, f0, h0, k0, phi, slow=None, mode="all-e", lin=None):
-    """t from the arc start by timing.time_of_flight_hk: T0/eps + Kepler periodic part + tau1
+def _time(alpha, eps, eta, zeta, f0, ec0, es0, phi, slow=None, mode="all-e", lin=None):
+    """t from the arc start by timing.time_of_flight_ecc: T0/eps + Kepler periodic part + tau1
     (docs/notes/thesis-check.md §6.1, 6.3). mode 'all-e': T0, tau1 (and f, e, omega in the periodic part) from the
-    all-e slow solution (RK6); 'closed': slow_times_closed along the linearized elements lin = (f, h, k, I)."""
-    from .timing import time_of_flight_hk
+    all-e slow solution (RK6); 'closed': slow_times_closed along the linearized elements lin = (f, ec, es, I)."""
+    from .timing import time_of_flight_ecc
     if mode == "closed":
         from .averaged import SlowSolution
-        f, h, k, I = lin
-        T0, tau1 = slow_times_closed(alpha, eta, zeta, f0, h0, k0, I)
-        s = SlowSolution(f, None, None, T0, tau1, h, k)
-        return time_of_flight_hk(eps, phi, s, f0, h0, k0)
+        f, ec, es, I = lin
+        T0, tau1 = slow_times_closed(alpha, eta, zeta, f0, ec0, es0, I)
+        s = SlowSolution(f, None, None, T0, tau1, ec, es)
+        return time_of_flight_ecc(eps, phi, s, f0, ec0, es0)
     if mode != "all-e":
         raise ValueError(f"time must be True, False or one of {TIME_MODES}, not {mode!r}")
-    from .averaged import slow_solution_hk
-    s = slow_solution_hk(alpha, eta, zeta, f0, h0, k0, eps * phi) if slow is None else slow
-    return time_of_flight_hk(eps, phi, s, f0, h0, k0)
+    from .averaged import slow_solution_ecc
+    s = slow_solution_ecc(alpha, eta, zeta, f0, ec0, es0, eps * phi) if slow is None else slow
+    return time_of_flight_ecc(eps, phi, s, f0, ec0, es0)
 
 
 # --- kernels -------------------------------------------------------------------------
@@ -258,14 +258,14 @@ def arc_linear(alpha, eps, eta, zeta, u0, du0, k0, phi, time=True):
     time: True (= 'closed': T0, tau1 in closed form along the linearized elements, O(1) flops),
     'all-e' (T0, tau1 from the all-e slow ODE), or False (t = NaN)."""
     alpha = float(alpha)
-    f0, h0, kk0 = ecc_vector(u0, du0, k0)
-    f, h, k, I, esc = slow_linear(alpha, eta, zeta, f0, h0, kk0, eps * phi)
+    f0, ec0, es0 = ecc_vector(u0, du0, k0)
+    f, ec, es, I, esc = slow_linear(alpha, eta, zeta, f0, ec0, es0, eps * phi)
     c, s = np.cos(phi), np.sin(phi)
-    u = f * (1.0 + h * c + k * s)                 # eq. (74)
-    du = f * (k * c - h * s)                      # U0_phi = -f e sin(phi - omega)
-    t = (_time(alpha, eps, eta, zeta, f0, h0, kk0, phi, mode=_time_mode(time, "closed"), lin=(f, h, k, I))
+    u = f * (1.0 + ec * c + es * s)                 # eq. (74)
+    du = f * (es * c - ec * s)                      # U0_phi = -f e sin(phi - omega)
+    t = (_time(alpha, eps, eta, zeta, f0, ec0, es0, phi, mode=_time_mode(time, "closed"), lin=(f, ec, es, I))
          if time is not False else np.nan * phi)
-    return ArcSolution(u=u, du=du, k=f, t=t, f=f, e=np.sqrt(h * h + k * k), omega=np.arctan2(k, h),
+    return ArcSolution(u=u, du=du, k=f, t=t, f=f, e=np.sqrt(ec * ec + es * es), omega=np.arctan2(es, ec),
                        escape=esc)
 
 
@@ -277,32 +277,32 @@ def arc_second(alpha, eps, eta, zeta, u0, du0, k0, phi, hybrid=False, printed=Fa
     time: True (= 'all-e' if hybrid else 'closed', see arc_linear), 'closed', 'all-e' or False.
     du = U0_phi + eps (U0_phit + U1_phi) (error O(eps^2)); f, e, omega are the mean U0 elements."""
     alpha = float(alpha)
-    f0, h0, kk0 = ecc_vector(u0, du0, k0)
+    f0, ec0, es0 = ecc_vector(u0, du0, k0)
     phit = eps * phi
-    fL, hL, kL, I, esc = slow_linear(alpha, eta, zeta, f0, h0, kk0, phit)
+    fL, ecL, esL, I, esc = slow_linear(alpha, eta, zeta, f0, ec0, es0, phit)
     if hybrid:
-        from .averaged import slow_solution_hk
-        sl = slow_solution_hk(alpha, eta, zeta, f0, h0, kk0, phit)
-        f, h, k = sl.f, sl.h, sl.k
+        from .averaged import slow_solution_ecc
+        sl = slow_solution_ecc(alpha, eta, zeta, f0, ec0, es0, phit)
+        f, ec, es = sl.f, sl.ec, sl.es
         esc = esc | sl.escape
-        df, dh, dk = av.rates_fhk(alpha, eta, zeta, f, h, k)
-        df0, dh0, _dk0 = av.rates_fhk(alpha, eta, zeta, f0, h0, kk0)
-        D0 = df0 * (1.0 + h0) + f0 * dh0                            # U0_phit(0), all-e rates
+        df, dec, des = av.rates_fecc(alpha, eta, zeta, f, ec, es)
+        df0, dec0, _des0 = av.rates_fecc(alpha, eta, zeta, f0, ec0, es0)
+        D0 = df0 * (1.0 + ec0) + f0 * dec0                            # U0_phit(0), all-e rates
     else:
-        f, h, k = fL, hL, kL
-        df, dh, dk = linear_rates(alpha, eta, zeta, f, h, k)
-        D0 = D0_linear(alpha, eta, zeta, f0, h0, kk0, printed)
+        f, ec, es = fL, ecL, esL
+        df, dec, des = linear_rates(alpha, eta, zeta, f, ec, es)
+        D0 = D0_linear(alpha, eta, zeta, f0, ec0, es0, printed)
     f1, P, Zr, Zi = f1_AB(alpha, eta, zeta, f0, I, D0, printed)
     dw = -0.5 * (alpha - 2.0) * zeta * I                            # omega - omega0 (e^0-level U1)
     U1, U1p = _u1(P, Zr, Zi, dw, phi)
     c, s = np.cos(phi), np.sin(phi)
-    U0 = f * (1.0 + h * c + k * s)
-    U0p = f * (k * c - h * s)
-    U0t = df * (1.0 + h * c + k * s) + f * (dh * c + dk * s)        # U0_phit
+    U0 = f * (1.0 + ec * c + es * s)
+    U0p = f * (es * c - ec * s)
+    U0t = df * (1.0 + ec * c + es * s) + f * (dec * c + des * s)        # U0_phit
     u = U0 + eps * U1
     du = U0p + eps * (U0t + U1p)
     mode = _time_mode(time, "all-e" if hybrid else "closed")
-    t = (_time(alpha, eps, eta, zeta, f0, h0, kk0, phi, sl if hybrid else None, mode, (fL, hL, kL, I))
+    t = (_time(alpha, eps, eta, zeta, f0, ec0, es0, phi, sl if hybrid else None, mode, (fL, ecL, esL, I))
          if time is not False else np.nan * phi)
-    return ArcSolution(u=u, du=du, k=f + eps * f1, t=t, f=f, e=np.sqrt(h * h + k * k),
-                       omega=np.arctan2(k, h), escape=esc)
+    return ArcSolution(u=u, du=du, k=f + eps * f1, t=t, f=f, e=np.sqrt(ec * ec + es * es),
+                       omega=np.arctan2(es, ec), escape=esc)

@@ -41,18 +41,18 @@ class PsiSolution(NamedTuple):
     A2: Any
 
 
-def _forcing(alpha, eps, eta, zeta, xi, f0, h0, k0, D0, I, u1=True):
+def _forcing(alpha, eps, eta, zeta, xi, f0, ec0, es0, D0, I, u1=True):
     """F(I) = (xi/2)(alpha-3)(h_eff + i k_eff) as (re, im): U0 and eps*U1 first harmonics over f."""
     fa = f0 * np.exp(-2.0 * eta * I)
     E = np.exp((alpha - 1.5) * eta * I)
     dw = -0.5 * (alpha - 2.0) * zeta * I
     c, s = np.cos(dw), np.sin(dw)
-    h, k = E * (h0 * c - k0 * s), E * (k0 * c + h0 * s)            # eqs. (90), (91)
+    ec, es = E * (ec0 * c - es0 * s), E * (es0 * c + ec0 * s)            # eqs. (90), (91)
     _f1, P, Zr, Zi = L.f1_AB(alpha, eta, zeta, f0, I, D0)
     Wr, Wi = Zr * c + Zi * s, Zi * c - Zr * s                       # Z e^(-i dw)
     g = 0.5 * xi * (alpha - 3.0)
     eps = eps if u1 else 0.0
-    return g * (h + eps * (Wi - P) / fa), g * (k + eps * Wr / fa)
+    return g * (ec + eps * (Wi - P) / fa), g * (es + eps * Wr / fa)
 
 
 def psi(alpha, eps, eta, zeta, xi, u0, du0, k0, psi0, dpsi0, phi, u1_forcing=True):
@@ -61,25 +61,25 @@ def psi(alpha, eps, eta, zeta, xi, u0, du0, k0, psi0, dpsi0, phi, u1_forcing=Tru
     numpy arrays broadcast (cases x points); CasADi symbols allowed (alpha a float).
     u1_forcing=False: the thesis's (116) with the U0 harmonics only (to test the addition)."""
     alpha = float(alpha)
-    f0, h0, kk0 = ecc_vector(u0, du0, k0)
-    D0 = L.D0_linear(alpha, eta, zeta, f0, h0, kk0)
+    f0, ec0, es0 = ecc_vector(u0, du0, k0)
+    D0 = L.D0_linear(alpha, eta, zeta, f0, ec0, es0)
     I, _x = L.slow_clock(alpha, eta, f0, eps * phi)
     fa2 = f0 ** (alpha - 2.0) * np.exp(-2.0 * (alpha - 2.0) * eta * I)     # f^(alpha-2)
     # initial amplitudes from psi(0), dpsi(0)
-    F0r, F0i = _forcing(alpha, eps, eta, zeta, xi, f0, h0, kk0, D0, 0.0 * I, u1_forcing)
+    F0r, F0i = _forcing(alpha, eps, eta, zeta, xi, f0, ec0, es0, D0, 0.0 * I, u1_forcing)
     A1_0 = psi0 - eps * xi * f0 ** (alpha - 2.0)
     dA1_0 = f0 ** (alpha - 2.0) * (-0.5 * eta * A1_0 - F0i)               # eq. (116), A1' at 0
     A2_0 = dpsi0 - eps * dA1_0
     # Duhamel: Y(I) = e^(-eta I/2) Y0 + I sum_j w_j e^(-eta I (1 - s_j)/2) F(s_j I)
     Yr, Yi = 0.0, 0.0
     for sj, wj in zip(_SG, _WG):
-        Fr, Fi = _forcing(alpha, eps, eta, zeta, xi, f0, h0, kk0, D0, sj * I, u1_forcing)
+        Fr, Fi = _forcing(alpha, eps, eta, zeta, xi, f0, ec0, es0, D0, sj * I, u1_forcing)
         m = wj * np.exp(-0.5 * eta * I * (1.0 - sj))
         Yr, Yi = Yr + m * Fr, Yi + m * Fi
     d = np.exp(-0.5 * eta * I)
     Yr, Yi = d * A2_0 + I * Yr, -d * A1_0 + I * Yi
     A2, A1 = Yr, -Yi
-    Fr, Fi = _forcing(alpha, eps, eta, zeta, xi, f0, h0, kk0, D0, I, u1_forcing)
+    Fr, Fi = _forcing(alpha, eps, eta, zeta, xi, f0, ec0, es0, D0, I, u1_forcing)
     dA1 = fa2 * (-0.5 * eta * A1 - Fi)                                     # eq. (116)
     dA2 = fa2 * (-0.5 * eta * A2 + Fr)
     c, s = np.cos(phi), np.sin(phi)
@@ -93,10 +93,10 @@ def psi_domain(alpha, eps, eta, zeta, xi, u0, du0, k0, psi0, dpsi0, phi_end):
     (|xi| <= eps), and psi stays small enough that the neglected (dpsi/dphi)^2 coupling of
     eq. (15a) is below the first approximation's O(eps): amplitude^2 <= eps. Scalars."""
     alpha = float(alpha)
-    f0, h0, kk0 = ecc_vector(u0, du0, k0)
+    f0, ec0, es0 = ecc_vector(u0, du0, k0)
     phit = eps * phi_end
-    f, h, k, I, esc = L.slow_linear(alpha, eta, zeta, f0, h0, kk0, phit)
-    e_max = max(float(np.hypot(h0, kk0)), float(np.hypot(h, k)))       # e is monotone in phit
+    f, ec, es, I, esc = L.slow_linear(alpha, eta, zeta, f0, ec0, es0, phit)
+    e_max = max(float(np.hypot(ec0, es0)), float(np.hypot(ec, es)))       # e is monotone in phit
     growth = abs(0.5 * xi * (alpha - 3.0)) * e_max * float(I)          # secular |A| from eq. (116)
     amp = abs(psi0) + abs(dpsi0) + growth + eps * abs(xi) * max(f0 ** (alpha - 2.0), float(f) ** (alpha - 2.0))
     why = []

@@ -17,15 +17,15 @@ import numpy as np
 from ..core.kepler import kepler_periodic
 
 
-def time_of_flight_hk(eps, phi, slow, f0, h0, k0, tau1=True):
-    """t(phi) from the arc start; slow: averaged.SlowSolution at eps*phi, (f0, h0, k0) the initial
-    mean elements with h0 = e0 cos omega0, k0 = e0 sin omega0. Broadcasts like slow."""
-    C = slow.h * np.cos(phi) + slow.k * np.sin(phi)       # e cos(phi - omega)
-    S = slow.h * np.sin(phi) - slow.k * np.cos(phi)       # e sin(phi - omega)
-    t = slow.T0 / eps + kepler_periodic(slow.f, C, S) - kepler_periodic(f0, h0, -k0)
+def time_of_flight_ecc(eps, phi, slow, f0, ec0, es0, tau1=True):
+    """t(phi) from the arc start; slow: averaged.SlowSolution at eps*phi, (f0, ec0, es0) the initial
+    mean elements with ec0 = e0 cos omega0, es0 = e0 sin omega0. Broadcasts like slow."""
+    C = slow.ec * np.cos(phi) + slow.es * np.sin(phi)       # e cos(phi - omega)
+    S = slow.ec * np.sin(phi) - slow.es * np.cos(phi)       # e sin(phi - omega)
+    t = slow.T0 / eps + kepler_periodic(slow.f, C, S) - kepler_periodic(f0, ec0, -es0)
     return t + slow.tau1 if tau1 else t
 
 
 def time_of_flight(eps, phi, slow, f0, e0, omega0, tau1=True):
     """t(phi) = T0/eps + P(phi - omega; f, e) - P(-omega0; f0, e0) + tau1; see module doc."""
-    return time_of_flight_hk(eps, phi, slow, f0, e0 * np.cos(omega0), e0 * np.sin(omega0), tau1)
+    return time_of_flight_ecc(eps, phi, slow, f0, e0 * np.cos(omega0), e0 * np.sin(omega0), tau1)

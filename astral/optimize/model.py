@@ -26,12 +26,12 @@ def _kernel(sh):
 
 def _slow_fe(sh, eta, zeta, u0, du0, k0, phit):
     """(f, e) of the method's slow solution at phit (for the dv quadrature)."""
-    f0, h0, kk0 = ecc_vector(u0, du0, k0)
+    f0, ec0, es0 = ecc_vector(u0, du0, k0)
     if sh.method == "first" or sh.hybrid:
-        s = averaged.slow_solution_hk(sh.alpha, eta, zeta, f0, h0, kk0, phit, n_steps=N_FIRST)
-        return s.f, np.sqrt(s.h * s.h + s.k * s.k + av.E_SMOOTH2)
-    f, h, k, _I, _esc = linear.slow_linear(sh.alpha, eta, zeta, f0, h0, kk0, phit)
-    return f, np.sqrt(h * h + k * k + av.E_SMOOTH2)
+        s = averaged.slow_solution_ecc(sh.alpha, eta, zeta, f0, ec0, es0, phit, n_steps=N_FIRST)
+        return s.f, np.sqrt(s.ec * s.ec + s.es * s.es + av.E_SMOOTH2)
+    f, ec, es, _I, _esc = linear.slow_linear(sh.alpha, eta, zeta, f0, ec0, es0, phit)
+    return f, np.sqrt(ec * ec + es * es + av.E_SMOOTH2)
 
 
 def _dv_arc(sh, eta, zeta, u0, du0, k0, phit):
@@ -66,7 +66,7 @@ def planet_at(q, t):
 
 def endpoint(sh, q):
     """End state of the trajectory for quantities q (dict of numpy arrays or CasADi SX):
-    dict u, du, k, t, phi (total flight angle), dv, h, kk (osculating e cos/sin omega)."""
+    dict u, du, k, t, phi (total flight angle), dv, ec, es (osculating e cos/sin omega), e2."""
     eps = q["eps"]
     if sh.target == "body":
         u, du, k = launch_state(q)
@@ -91,10 +91,10 @@ def endpoint(sh, q):
 
 def end_values(u, du, k, t, phi, dv):
     """The end-state dict the constraints read: the state, t, the total flight angle phi, dv,
-    the osculating h, kk = e (cos omega, sin omega) and e2 = e^2 (numpy or CasADi)."""
+    the osculating ec, es = e (cos omega, sin omega) and e2 = e^2 (numpy or CasADi)."""
     C, S = anomaly_vector(u, du, k)
-    _f, h, kk = ecc_vector(u, du, k, phi)
-    return dict(u=u, du=du, k=k, t=t, phi=phi, dv=dv, h=h, kk=kk, e2=C * C + S * S)
+    _f, ec, es = ecc_vector(u, du, k, phi)
+    return dict(u=u, du=du, k=k, t=t, phi=phi, dv=dv, ec=ec, es=es, e2=C * C + S * S)
 
 
 def constraints(sh, q, z):
@@ -110,8 +110,8 @@ def constraints(sh, q, z):
         if "e" in sh.orbit_keys:
             out.append((z["e2"] - q["e_t"] ** 2, 0.0, 0.0))
         if "omega" in sh.orbit_keys:
-            out.append((z["h"] * np.sin(q["w_t"]) - z["kk"] * np.cos(q["w_t"]), 0.0, 0.0))
-            out.append((z["h"] * np.cos(q["w_t"]) + z["kk"] * np.sin(q["w_t"]), 0.0, np.inf))
+            out.append((z["ec"] * np.sin(q["w_t"]) - z["es"] * np.cos(q["w_t"]), 0.0, 0.0))
+            out.append((z["ec"] * np.cos(q["w_t"]) + z["es"] * np.sin(q["w_t"]), 0.0, np.inf))
     elif sh.target == "point":
         out.append((z["u"] * q["rf"] - 1.0, 0.0, 0.0))
         out.append(((z["phi"] - q["phi_t"]) / (2 * np.pi), 0.0, 0.0))

@@ -61,7 +61,7 @@ class Optimizer(PlanetTargets, Report, Refine):
         cons = constraints(sh, q, z)
         g = ca.vertcat(*[c[0] for c in cons]) if cons else ca.SX(0, 1)
         f = objective(sh, q, z)
-        ends = ca.vertcat(z["u"], z["du"], z["k"], z["t"], z["phi"], z["dv"], z["h"], z["kk"])
+        ends = ca.vertcat(z["u"], z["du"], z["k"], z["t"], z["phi"], z["dv"], z["ec"], z["es"])
         self._x, self._p, self._f, self._g, self._jf, self._jg = x, p, f, g, None, None
         self.lbg = np.array([c[1] for c in cons], float)
         self.ubg = np.array([c[2] for c in cons], float)
@@ -463,7 +463,7 @@ class Optimizer(PlanetTargets, Report, Refine):
 
     def end_values(self, x, val):
         v = np.array(self.end_fun(x, self.param_vector(val))).ravel()
-        return dict(zip(("u", "du", "k", "t", "phi", "dv", "h", "kk"), v))
+        return dict(zip(("u", "du", "k", "t", "phi", "dv", "ec", "es"), v))
 
     def values(self, x, val):
         """All quantities (numbers) at the decision vector x."""
