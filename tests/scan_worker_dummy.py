@@ -47,6 +47,38 @@ def solve_interrupt(sc):
     return solve_fast(sc)
 
 
+def solve_swallowing_interrupt(sc):
+    """Like a solver whose library swallows KeyboardInterrupt (CasADi inside IPOPT callbacks): on
+    2030-01-10 a Ctrl-C arrives during the solve, the 'library' catches it and returns a row."""
+    if _date(sc) == dt.date(2030, 1, 10):
+        import signal
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1.0)                      # the handler runs here and raises
+        except KeyboardInterrupt:
+            return {"status": "failed", "message": "NonIpopt_Exception_Thrown"}
+    return solve_fast(sc)
+
+
+def solve_killing_worker(sc):
+    """solve_fast, but the worker process kills itself (SIGKILL): once in all (the first case of
+    2030-01-05 to arrive, marker file SCAN_DUMMY_KILL_ONCE), and every time on the date
+    SCAN_DUMMY_KILL_ALWAYS."""
+    import signal
+    d = _date(sc).isoformat()
+    if d == os.environ.get("SCAN_DUMMY_KILL_ALWAYS"):
+        os.kill(os.getpid(), signal.SIGKILL)
+    marker = os.environ.get("SCAN_DUMMY_KILL_ONCE")
+    if d == "2030-01-05" and marker:
+        try:
+            fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except FileExistsError:
+            return solve_fast(sc)
+        os.close(fd)
+        os.kill(os.getpid(), signal.SIGKILL)
+    return solve_fast(sc)
+
+
 def solve_trivial(sc):
     """The cheapest possible row (overhead benchmark)."""
     return {"status": "optimal", "objective": 0.0}

@@ -346,8 +346,9 @@ sys.path.insert(0, {here!r})
 import scan_worker_dummy as dummy
 from astral.scan import expand_cases, run_scan
 sc = {sc!r}
-run_scan(expand_cases(sc), dummy.solve_slow, {out!r}, quiet=True, resume=True, chunk_size=3,
-         workers={workers!r})
+s = run_scan(expand_cases(sc), dummy.solve_slow, {out!r}, quiet=True, resume=True, chunk_size=3,
+             workers={workers!r})
+print(s.message, file=sys.stderr)
 """
 
 
@@ -431,3 +432,66 @@ def test_bad_solver_rows_are_failed_not_silent(tmp_path):
         assert len(pd.read_parquet(pq)) == 3
     else:   # no Parquet engine installed: the summary says why
         assert pq.startswith("not written") and not (tmp_path / "c.parquet").exists()
+
+
+def test_interrupt_swallowed_by_the_solver_stops_the_scan(tmp_path):
+    """CasADi swallows a KeyboardInterrupt raised inside an IPOPT callback and returns a failed
+    solve; the engine still stops at that first press and the interrupted case is not a row."""
+    cases = expand_cases(scenario(departure={**DEP, "step_days": 1}, grid={"model.alpha": [2]}))
+    out = tmp_path / "s.csv"
+    s = run_scan(cases, dummy.solve_swallowing_interrupt, out, quiet=True, chunk_size=4)
+    assert s.interrupted and "interrupted" in s.message
+    rows = read(out)
+    dates = sorted(r["departure"] for r in rows)
+    assert dates == [f"2030-01-{d:02d}" for d in range(1, 10)], dates    # 2030-01-10 not written
+    assert {r["status"] for r in rows} == {"optimal"}
+
+
+def test_dead_pool_worker_is_survived(tmp_path):
+    """A pool worker killed mid-scan (SIGKILL, as the OOM killer does): its chunk is retried on a
+    fresh pool, the scan ends normally with every case present; a case that kills its worker every
+    time becomes a failed row saying so, after bounded retries."""
+    cases = expand_cases(scenario(departure={**DEP, "stop": dt.date(2030, 1, 24), "step_days": 1},
+                                  grid={"model.alpha": [2]}))
+    marker = tmp_path / "killed-once"
+    env = {"SCAN_DUMMY_KILL_ONCE": str(marker), "SCAN_DUMMY_KILL_ALWAYS": "2030-01-20"}
+    old = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)
+    try:
+        out = tmp_path / "w.csv"
+        s = run_scan(cases, dummy.solve_killing_worker, out, quiet=True, workers=2, chunk_size=3)
+    finally:
+        for k, v in old.items():
+            os.environ.pop(k) if v is None else os.environ.__setitem__(k, v)
+    assert marker.exists()                           # a worker really was killed once
+    assert not s.interrupted and s.done == len(cases)
+    rows = {(r["departure"], r["model.alpha"]): r for r in read(out)}
+    assert len(rows) == len(cases)
+    dead = [r for r in rows.values() if r["status"] == "failed"]
+    assert {r["departure"] for r in dead} == {"2030-01-20"} and len(dead) == 1
+    assert all("worker process died 2 time(s)" in r["message"] for r in dead), dead
+    assert all(r["status"] == "optimal" for r in rows.values() if r["departure"] != "2030-01-20")
+
+
+def test_sigkill_of_a_pool_scan_leaves_no_process(tmp_path):
+    """kill -9 of a --workers scan: the pool workers die with it (PR_SET_PDEATHSIG), no orphans."""
+    psutil = pytest.importorskip("psutil")
+    sc = scenario(departure={**DEP, "step_days": 1}, grid={"model.alpha": [1.4, 2]})
+    out = tmp_path / "o.csv"
+    code = KILL_SCRIPT.format(here=str(HERE), sc=sc, out=str(out), workers=2)
+    p = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, start_new_session=True,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                         env={**os.environ, "SCAN_DUMMY_SLEEP": "0.2"})
+    parent = psutil.Process(p.pid)
+    t0 = time.monotonic()
+    kids = []
+    while time.monotonic() - t0 < 60 and p.poll() is None:
+        kids = parent.children(recursive=True)
+        if len(kids) >= 2 and len(scan.read_rows(out)) >= 1:
+            break
+        time.sleep(0.05)
+    assert len(kids) >= 2, "the pool never started"
+    os.kill(p.pid, signal.SIGKILL)                     # the parent only, not its process group
+    p.wait()
+    _gone, alive = psutil.wait_procs(kids, timeout=10)
+    assert not alive, [(k.pid, k.cmdline()[:3]) for k in alive]

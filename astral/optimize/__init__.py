@@ -27,7 +27,8 @@ planet is its planar osculating conic at a reference epoch, propagated on the sy
 Kepler's equation (`planet_at`, fixed Newton steps); flyby: r = r_p(t), phi = phi_p(t) + 2 pi N
 (N from the grid, best of N_TRY), rendezvous adds v_r, v_t. After a solve the conic is
 re-osculated at the arrival epoch and the NLP re-solved until the true-ephemeris miss is below
-MISS_TOL. No case is warm-started from another (rows do not depend on the order of cases).
+MISS_TOL. The last optimum per shape warm-starts the next case (OptimizerCache.warm, scans in
+date order).
 
 Every optimum is re-propagated with `astral.propagate.numeric.propagate`: miss_numeric is always the
 numeric miss of the analytic optimum whose numbers are in the row (angle_deg, t_days, ...).
@@ -58,16 +59,17 @@ __all__ = ["CaseSolver", "Optimizer", "OptimizerCache", "Shape", "cases_of", "op
 
 
 class OptimizerCache:
-    """Optimizers by Shape, built on first use. Owned by the caller: one per `astral optimize`
-    run, one per scan worker. `last_optimum[shape]` keeps the last planet-target optimum for
-    inspection only: no case starts from another case's answer (a row never depends on its
-    neighbours, the chunking or the executor)."""
+    """Optimizers by Shape, built on first use, and the last planet-target optimum per shape, the
+    warm start of the next case. Owned by the caller: one per `astral optimize` run, one per scan
+    worker. The warm start makes a planet row depend on the case before it in the same worker
+    (measured: without it 6 of the 19 Mars-2030 dates end 'infeasible', which says the per-case
+    search is not thorough enough; issue 12 replaces it by a search that needs no neighbour)."""
 
     def __init__(self, settings=DEFAULT, ipopt_options=None):
         self.settings = settings
         self.ipopt_options = ipopt_options
         self._by_shape = {}
-        self.last_optimum = {}     # shape -> the last planet-target optimum (inspection only)
+        self.warm = {}     # shape -> the last optimal decision vector
 
     def __len__(self):
         return len(self._by_shape)

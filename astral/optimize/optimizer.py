@@ -50,7 +50,7 @@ class Optimizer(PlanetTargets, Report, Refine):
     """One NLP for one Shape, built once; `solve(scenario)` for each case (a row dict)."""
     def __init__(self, shape, cache, ipopt_options=None):
         """cache: the OptimizerCache that owns this Optimizer (its settings, the screening
-        optimizer of planet shapes); build Optimizers through it."""
+        optimizer of planet shapes, the warm start); build Optimizers through it."""
         self.cache, self.settings = cache, cache.settings
         self.shape = sh = shape
         nx, npar = len(sh.free), len(_param_keys(sh))
@@ -396,9 +396,14 @@ class Optimizer(PlanetTargets, Report, Refine):
         """One IPOPT/sqpmethod solve -> (x, ok, violation, objective, stats, ms)."""
         pv = self.param_vector(val)
         ts = time.perf_counter()
-        if getattr(self, "_cb", None) is not None:
-            self._cb.it = 0
+        cb = getattr(self, "_cb", None)
+        if cb is not None:
+            cb.it, cb.interrupted = 0, False
         r = self.solver(x0=np.clip(x0, lbx, ubx), p=pv, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
+        if cb is not None and cb.interrupted:
+            # Ctrl-C inside the iteration callback: CasADi swallows the KeyboardInterrupt (the
+            # callback asked IPOPT to stop); re-raise it here so the case is not a row
+            raise KeyboardInterrupt
         ms = 1e3 * (time.perf_counter() - ts)
         st = self.solver.stats()
         gv = np.array(r["g"]).ravel()
@@ -488,6 +493,7 @@ class _StallStop(ca.Callback if ca is not None else object):
     def __init__(self, opt, nx, ng, npar):
         ca.Callback.__init__(self)
         self.opt, self.nx, self.ng, self.npar, self.it = opt, nx, ng, npar, 0
+        self.interrupted = False
         self.construct("astral_stall", {})
 
     def get_n_in(self):
@@ -508,11 +514,15 @@ class _StallStop(ca.Callback if ca is not None else object):
         return ca.Sparsity.dense(size, 1)
 
     def eval(self, arg):
-        self.it += 1
-        opt = self.opt
-        if opt._stall and self.it >= STALL_IT:
-            g = np.array(arg[ca.nlpsol_out().index("g")]).ravel()
-            v = float(np.max(np.maximum(opt.lbg - g, 0) + np.maximum(g - opt.ubg, 0))) if len(g) else 0.0
-            if not v <= STALL_VIOL:
-                return [1]
-        return [0]
+        try:
+            self.it += 1
+            opt = self.opt
+            if opt._stall and self.it >= STALL_IT:
+                g = np.array(arg[ca.nlpsol_out().index("g")]).ravel()
+                v = float(np.max(np.maximum(opt.lbg - g, 0) + np.maximum(g - opt.ubg, 0))) if len(g) else 0.0
+                if not v <= STALL_VIOL:
+                    return [1]
+            return [0]
+        except KeyboardInterrupt:       # Ctrl-C during the solve: stop IPOPT now, _nlp re-raises
+            self.interrupted = True
+            return [1]

@@ -11,7 +11,7 @@ exception in ``message`` and the scan goes on.  For process pools and Dask,
 ``solve`` must be picklable (a top-level function, or an instance of a top-level
 class).  It may expose ``solve.solve_many(list_of_scenarios) -> list`` (one row,
 or one Exception instance, per scenario): the engine then calls it once per chunk
-so a solver can build its NLP once and solve the chunk as a batch (if it raises,
+so a solver can build its NLP once and warm-start along the chunk (if it raises,
 the chunk is re-solved one case at a time with ``solve``).  With ``workers`` the
 pool uses the *spawn* start method: a user's script that calls ``run_scan`` must
 keep it under ``if __name__ == "__main__":`` (the CLI does).  The CSV always has
@@ -31,7 +31,7 @@ Case expansion (``scan:`` section)
   zipped tuples are one more factor of the product.
 * Iteration order: grid points (first key slowest) x zip tuples, then dates
   innermost, so consecutive cases (one chunk) share a model and differ only in
-  the departure date -- the order that suits NLP reuse (rows never depend on it).
+  the departure date -- the order that suits NLP reuse and warm starts.
 * Dotted keys are applied into the nested mapping (``model.alpha`` ->
   ``scenario['model']['alpha']``; an integer segment indexes a list, e.g.
   ``thrust.arcs.0.angle_deg``).  Setting one of a mutually exclusive pair

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -13,6 +14,57 @@ from ..errors import ScanError
 from ..scenario.expand import Case
 from .executors import _Dask, _Pool, _solve_chunk, _solve_one, default_chunk_size
 from .store import ScanSummary, _best_and_counts, ResultStore, read_rows, write_summary
+
+
+WORKER_TRIES = 2    # a chunk lost with a dead worker is tried this often, then case by case
+
+
+class _InterruptWatch:
+    """Records a Ctrl-C press even where a library swallows the KeyboardInterrupt (CasADi inside
+    an IPOPT callback): the engine calls check() after each case, which raises it again, so an
+    interrupted case never becomes a row."""
+
+    def __init__(self):
+        self.pressed, self._old = False, None
+
+    def _handler(self, signum, frame):
+        self.pressed = True
+        raise KeyboardInterrupt
+
+    def __enter__(self):
+        try:
+            self._old = signal.signal(signal.SIGINT, self._handler)
+        except ValueError:           # not the main thread: nothing to watch
+            self._old = None
+        return self
+
+    def __exit__(self, *exc):
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+
+    def check(self):
+        if self.pressed:
+            raise KeyboardInterrupt
+
+
+def _retry(lost, queue, attempts, exc, split_now=False):
+    """Re-queue chunks lost with a dead worker (bounded): a chunk is tried WORKER_TRIES times, then
+    its cases one by one (so the case that kills workers is isolated), then that case is a failed
+    row saying why. Returns the failed rows."""
+    failed = []
+    for ch in lost:
+        key = tuple(c.id for c in ch)
+        attempts[key] = n = attempts.get(key, 0) + 1
+        if n < WORKER_TRIES and not split_now:
+            queue.append(ch)
+        elif len(ch) > 1:
+            queue.extend([c] for c in ch)
+        else:
+            why = " ".join(str(exc).split())[:200] or type(exc).__name__
+            failed.append((ch[0].id, {"status": "failed", "message":
+                                      f"worker process died {n} time(s) while solving this case "
+                                      f"({type(exc).__name__}: {why})"}))
+    return failed
 
 
 def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str | os.PathLike, *,
@@ -100,49 +152,74 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
             return [(c.id, c.payload) for c in chunk]
 
         try:
-            if scheduler is None and workers is None:
-                for chunk in chunks:
-                    if getattr(solve, "solve_many", None) is not None:
-                        finish(_solve_chunk(solve, items(chunk)))
-                        continue
-                    got: list[tuple[str, dict]] = []
+            with _InterruptWatch() as watch:
+                if scheduler is None and workers is None:
+                    for chunk in chunks:
+                        if getattr(solve, "solve_many", None) is not None:
+                            res = _solve_chunk(solve, items(chunk))
+                            watch.check()          # a press swallowed inside the solver: no rows
+                            finish(res)
+                            continue
+                        got: list[tuple[str, dict]] = []
+                        try:
+                            for c in chunk:
+                                row = _solve_one(solve, c.payload)
+                                watch.check()      # a press swallowed inside the solver: not an answer
+                                got.append((c.id, row))
+                        finally:   # on Ctrl-C keep the cases of this chunk already solved
+                            finish(got)
+                else:
+                    if ex is None:
+                        ex = _Dask(scheduler, workers) if scheduler is not None else _Pool(int(workers))
+                    n_exec = workers or 2
+                    window = max(2, 2 * n_exec)
+                    queue = list(reversed(chunks))
+                    inflight: dict[Any, list[Case]] = {}
+                    attempts: dict[tuple, int] = {}
                     try:
-                        for c in chunk:
-                            got.append((c.id, _solve_one(solve, c.payload)))
-                    finally:   # on Ctrl-C keep the cases of this chunk already solved
-                        finish(got)
-            else:
-                if ex is None:
-                    ex = _Dask(scheduler, workers) if scheduler is not None else _Pool(int(workers))
-                n_exec = workers or 2
-                window = max(2, 2 * n_exec)
-                queue = list(reversed(chunks))
-                inflight: dict[Any, list[Case]] = {}
-                try:
-                    while queue or inflight:
-                        while queue and len(inflight) < window:
-                            ch = queue.pop()
-                            inflight[ex.submit(_solve_chunk, solve, items(ch))] = ch
-                        for f in ex.wait_any(set(inflight)):
+                        while queue or inflight:
+                            while queue and len(inflight) < window:
+                                ch = queue.pop()
+                                try:
+                                    inflight[ex.submit(_solve_chunk, solve, items(ch))] = ch
+                                except ex.broken as exc:     # the pool broke before we noticed
+                                    lost = [ch] + [inflight.pop(g) for g in list(inflight)]
+                                    ex = ex.rebuilt()
+                                    failed = _retry(lost, queue, attempts, exc)
+                                    if failed:
+                                        finish(failed)
+                            for f in ex.wait_any(set(inflight)):
+                                ch = inflight.pop(f)
+                                try:
+                                    res = f.result()
+                                except ex.broken as exc:
+                                    # a worker process died (killed, out of memory): every chunk in
+                                    # flight is lost with the pool; rebuild it and retry them
+                                    lost = [ch] + [inflight.pop(g) for g in list(inflight)]
+                                    ex = ex.rebuilt()
+                                    failed = _retry(lost, queue, attempts, exc)
+                                    if failed:
+                                        finish(failed)
+                                    break
+                                except Exception as exc:  # noqa: BLE001 -- task-level failure
+                                    if type(exc).__name__ == "KilledWorker":   # Dask gave up on a worker
+                                        failed = _retry([ch], queue, attempts, exc, split_now=True)
+                                        if failed:
+                                            finish(failed)
+                                        continue
+                                    msg = f"task failed: {type(exc).__name__}: {exc}"
+                                    res = [(c.id, {"status": "failed", "message": msg}) for c in ch]
+                                finish(res)
+                    except KeyboardInterrupt:
+                        for f in [f for f in inflight if f.done() and not f.cancelled()]:
                             ch = inflight.pop(f)
                             try:
-                                res = f.result()
-                            except BrokenProcessPool:
-                                raise
-                            except Exception as exc:  # noqa: BLE001 -- task-level failure
-                                msg = f"task failed: {type(exc).__name__}: {exc}"
-                                res = [(c.id, {"status": "failed", "message": msg}) for c in ch]
-                            finish(res)
-                except KeyboardInterrupt:
-                    for f in [f for f in inflight if f.done() and not f.cancelled()]:
-                        ch = inflight.pop(f)
-                        try:
-                            finish(f.result())
-                        except Exception:  # noqa: BLE001
-                            pass
-                    ex.cancel(set(inflight))
-                    ex = None
-                    raise
+                                finish(f.result())
+                            except Exception:  # noqa: BLE001
+                                pass
+                        ex.cancel(set(inflight))
+                        ex = None
+                        raise
         except KeyboardInterrupt:
             interrupted = True
         except BrokenProcessPool as exc:
@@ -168,7 +245,6 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
         why = "interrupted" if interrupted else f"stopped ({type(error).__name__}: {error})"
         message = (f"scan {why}: {n_done} of {len(cases)} cases done, saved in {out_csv}; "
                    f"run again with --resume to continue")
-        print(message, file=sys.stderr)
     else:
         message = f"scan complete: {n_done} of {len(cases)} cases in {out_csv} ({solved} solved now)"
     js = None

@@ -4,12 +4,15 @@ from __future__ import annotations
 import contextlib
 import math
 import multiprocessing
+import os
 import re
 import signal
+import sys
 import time
 from collections.abc import Callable, Mapping
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor
 from concurrent.futures import wait as _cf_wait
+from concurrent.futures.process import BrokenProcessPool
 
 from ..errors import ScanError
 
@@ -65,8 +68,17 @@ def _solve_chunk(solve: Callable, items: list[tuple[str, dict]]) -> list[tuple[s
 
 
 def _worker_init() -> None:
-    """Pool workers ignore SIGINT: the parent alone handles Ctrl-C."""
+    """Pool workers ignore SIGINT (the parent alone handles Ctrl-C) and, on Linux, die with the
+    parent (prctl PR_SET_PDEATHSIG): a `kill -9` of the scan leaves no orphaned worker."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGKILL))   # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):   # pragma: no cover -- no libc: best effort
+            pass
+    if os.getppid() == 1:                    # the parent died before prctl took effect
+        os._exit(1)
 
 
 def default_chunk_size(n: int, workers: int | None) -> int:
@@ -93,10 +105,20 @@ def _sigint_ignored():
 
 class _Pool:
     """concurrent.futures spawn process pool."""
+    broken = (BrokenProcessPool,)    # a worker process died: the pool must be rebuilt
 
     def __init__(self, workers: int):
         ctx = multiprocessing.get_context("spawn")
+        self.workers = workers
         self.ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
+
+    def rebuilt(self):
+        """A fresh pool of the same size after a worker died (the broken one is shut down)."""
+        try:
+            self.ex.shutdown(wait=False, cancel_futures=True)
+        except Exception:  # noqa: BLE001
+            pass
+        return _Pool(self.workers)
 
     def submit(self, fn, *args):
         with _sigint_ignored():   # submit may spawn a worker process
@@ -123,6 +145,7 @@ class _Pool:
 
 class _Dask:
     """dask.distributed: 'local' -> LocalCluster, otherwise Client(address)."""
+    broken = ()                      # Dask replaces dead workers itself (KilledWorker after retries)
 
     def __init__(self, scheduler: str, workers: int | None):
         import logging
