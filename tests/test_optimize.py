@@ -391,3 +391,32 @@ def test_max_radius_within_max_days_beats_an_angle_grid():
         best = max(best, float(np.interp(t_max, tr.t, tr.r)))
     assert row["r_end"] >= best * (1 - 1e-6)
     assert row["r_end"] <= best * (1 + 1e-3)   # a 1-degree grid is within 1e-3 of a smooth optimum
+
+
+@pytest.mark.parametrize("model,initial", [
+    (dict(alpha=1.4, epsilon=1.0), dict(circular=True)),                          # t_days was -4607 .. -5367
+    (dict(alpha=1.4, epsilon=0.01), dict(elements=dict(f=1.0, e=0.95, omega_deg=0.0))),  # was -1712 .. -2015
+])
+def test_impossible_optimum_is_outside_domain_not_optimal(model, initial):
+    """The analytic formulas continue smoothly past their domain and IPOPT converges there: such
+    a row is outside_domain with the reason (contract), never optimal with a negative time."""
+    row = solve(case(model=model, initial=initial,
+                     optimize=dict(objective="min_time", vary=["angle_deg"], bounds={"angle_deg": [-60, 60]})))
+    if row["status"] == "optimal":                 # a genuine optimum is physical
+        assert row["t_days"] > 0 and row["e_end"] < 1
+    else:
+        assert row["status"] in ("outside_domain", "infeasible", "failed"), row
+        assert row["valid"] is False
+    if row["status"] == "outside_domain":
+        assert "outside the model's domain" in row["message"] and row["t_days"] <= 0 or row["e_end"] >= 1
+
+
+def test_scan_summary_best_is_a_trusted_row(tmp_path):
+    """The summary's best row is optimal and valid (or refined exact), never an invalid optimum."""
+    from astral.scan import best_and_counts
+    rows = [{"case": "a", "status": "optimal", "objective": "-2015.0", "valid": "False", "valid_refined": ""},
+            {"case": "b", "status": "optimal", "objective": "700.0", "valid": "True"},
+            {"case": "c", "status": "optimal", "objective": "650.0", "valid": "False", "valid_refined": "True"},
+            {"case": "d", "status": "outside_domain", "objective": "-5000.0", "valid": "False"}]
+    counts, best = best_and_counts(rows)
+    assert best["case"] == "c" and counts == {"optimal": 3, "outside_domain": 1}

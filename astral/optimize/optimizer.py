@@ -42,7 +42,7 @@ from .options import (
 )
 from .planet import PlanetTargets
 from .refine import Refine
-from .report import Report, _iso_date, _row_fail
+from .report import Report, _iso_date, _row_fail, mark_outside_domain
 from .shape import eta_min, _vinf_bounds_kms
 
 
@@ -353,6 +353,7 @@ class Optimizer(PlanetTargets, Report, Refine):
         else:
             row["status"] = "optimal"
             row["message"] = ""
+        mark_outside_domain(row)
         self._numeric_check(row, xs, val, scn)
         if row["status"] == "optimal":
             self.validity(row, xs, val, scn)

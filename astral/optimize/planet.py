@@ -20,7 +20,7 @@ from .options import (
     REFINE_TOL,
     SCREEN_MARGIN,
 )
-from .report import _iso_date, _row_fail
+from .report import _iso_date, _row_fail, mark_outside_domain
 
 
 class PlanetTargets:
@@ -215,6 +215,8 @@ class PlanetTargets:
             row["status"], row["message"] = "optimal", ""
             self.cache.warm[sh] = xs.copy()
         row.update(valid=False, validity=f"no solution ({row['status']})")
+        if mark_outside_domain(row):
+            self.cache.warm.pop(sh, None)            # not an answer: never a start for the next case
         self._numeric_check(row, xs, v, scn)
         if sh.mode == "rendezvous" and np.isfinite(row["miss_numeric"]):
             end, _m = self._numeric_end(xs, v, scn)

@@ -202,3 +202,31 @@ def _row_fail(base, status, msg, t0):
         row.setdefault(k, np.nan)
     row["solve_ms"] = (time.perf_counter() - t0) * 1e3
     return row
+
+
+def outside_domain(row):
+    """Why an optimum the NLP reports is not a physical answer of the model, or "" (contract:
+    status outside_domain, never optimal): a flight time that is not positive and finite, an
+    end orbit that is not an ellipse, a radius that is not positive. The analytic formulas are
+    smooth continuations beyond their domain, so IPOPT can converge there (epsilon near 1 or
+    e0 near 1 gave 'optimal' rows with t_days -4607 and -2015)."""
+    t, e, r = row.get("t_end", np.nan), row.get("e_end", 0.0), row.get("r_end", np.nan)
+    why = []
+    if not (np.isfinite(t) and t > 0.0):
+        why.append(f"the flight time is not positive (t_days = {row.get('t_days', np.nan):.4g})")
+    if np.isfinite(e) and e >= 1.0:
+        why.append(f"the end orbit is not an ellipse (e = {e:.4g})")
+    if not (np.isfinite(r) and r > 0.0):
+        why.append(f"the end radius is not positive (r = {r:.4g})")
+    if not why:
+        return ""
+    return ("outside the model's domain: " + "; ".join(why) + " (the analytic solution was continued "
+            "past its domain; check epsilon, e0 and the bounds)")
+
+
+def mark_outside_domain(row):
+    """An 'optimal' row whose answer is outside the model's domain becomes outside_domain."""
+    why = outside_domain(row) if row.get("status") == "optimal" else ""
+    if why:
+        row.update(status="outside_domain", message=why, valid=False, validity=why)
+    return bool(why)

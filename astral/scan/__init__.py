@@ -80,10 +80,10 @@ from ..scenario.expand import (
 from ..tables import RESULT_COLUMNS, order_columns
 from .engine import run_scan
 from .executors import DASK_CONNECT_TIMEOUT_S, default_chunk_size
-from .store import ResultStore, ScanSummary, done_ids, read_rows, write_summary
+from .store import ResultStore, ScanSummary, best_and_counts, done_ids, read_rows, write_summary
 
 __all__ = [
-    "Case", "ResultStore", "ScanSummary", "ScanError", "expand_cases", "case_id", "canonical_json",
+    "Case", "ResultStore", "ScanSummary", "ScanError", "best_and_counts", "expand_cases", "case_id", "canonical_json",
     "departure_dates", "run_scan", "read_rows", "done_ids", "write_summary", "order_columns",
     "default_chunk_size", "RESULT_COLUMNS", "EXCLUSIVE", "DASK_CONNECT_TIMEOUT_S",
 ]

@@ -13,7 +13,7 @@ from typing import Any
 from ..errors import ScanError
 from ..scenario.expand import Case
 from .executors import _Dask, _Pool, _solve_chunk, _solve_one, default_chunk_size
-from .store import ScanSummary, _best_and_counts, ResultStore, read_rows, write_summary
+from .store import ScanSummary, best_and_counts, ResultStore, read_rows, write_summary
 
 
 WORKER_TRIES = 2    # a chunk lost with a dead worker is tried this often, then case by case
@@ -239,7 +239,7 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
             store.unlock()
 
     file_rows = list(store.rows.values())
-    counts, best = _best_and_counts(file_rows)
+    counts, best = best_and_counts(file_rows)
     n_done = sum(1 for c in cases if c.id in store.rows)
     if interrupted or error is not None:
         why = "interrupted" if interrupted else f"stopped ({type(error).__name__}: {error})"

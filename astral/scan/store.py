@@ -206,14 +206,16 @@ def _jsonable(v: Any) -> Any:
     return v
 
 
-def _best_and_counts(rows: Sequence[Mapping]) -> tuple[dict, dict | None]:
-    """(status counts, best optimal row by lowest objective) of string rows."""
+def best_and_counts(rows: Sequence[Mapping]) -> tuple[dict, dict | None]:
+    """(status counts, best trusted row by lowest objective) of string rows: status optimal and
+    valid (or valid_refined: refined to an exact numeric answer) when the table has those columns."""
     counts: dict[str, int] = {}
     best, best_obj = None, math.inf
     for r in rows:
         s = r.get("status") or ""
         counts[s] = counts.get(s, 0) + 1
-        if s == "optimal":
+        trusted = "valid" not in r or "True" in (str(r.get("valid")), str(r.get("valid_refined")))
+        if s == "optimal" and trusted:
             try:
                 obj = float(r.get("objective") or "nan")
             except ValueError:
@@ -235,7 +237,7 @@ def write_summary(csv_path: str | os.PathLike, *, parquet: bool = False) -> dict
     df = pd.read_csv(csv_path, dtype={"case": str})
     str_rows = [{k: ("" if (isinstance(v, float) and math.isnan(v)) else v) for k, v in r.items()}
                 for r in df.to_dict("records")]
-    counts, best = _best_and_counts([{k: str(v) for k, v in r.items()} for r in str_rows])
+    counts, best = best_and_counts([{k: str(v) for k, v in r.items()} for r in str_rows])
     out = {
         "csv": str(csv_path),
         "rows": int(len(df)),
