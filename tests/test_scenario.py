@@ -176,7 +176,7 @@ def test_impossible_date_is_bad_input_not_a_crash(tmp_path):
     p = tmp_path / "d.yaml"
     p.write_text("name: x\nmodel: {alpha: 1, epsilon: 0.01}\nthrust: {angle_deg: 0}\n"
                  "departure: {body: earth, date: 2030-13-01}\npropagate: {revs: 1}\n")
-    with pytest.raises(ScenarioError, match="not valid YAML"):
+    with pytest.raises(ScenarioError, match=r"departure\.date: '2030-13-01' at line 4.*not a valid date"):
         scenario.load(p)
 
 

@@ -2,14 +2,13 @@
 every problem reported at once with the file, the key path and what is allowed."""
 from __future__ import annotations
 
-from pathlib import Path
-
 import yaml
 from pydantic import ValidationError
 
 from ..errors import ScenarioError
 from .convert import Scenario
 from .schema import EXCLUSIVE, ScenarioModel, _allowed_keys, _Problems
+from .yamlread import YamlProblem, excerpt, load_text, read_text, yaml_error_text
 
 
 def _loc_str(loc):
@@ -25,6 +24,41 @@ def _loc_str(loc):
 def _clean_loc(loc):
     # pydantic adds discriminator/type tags such as 'literal[...]' or 'function-after[...]'
     return tuple(p for p in loc if not (isinstance(p, str) and ("[" in p and "]" in p)))
+
+
+_TYPE_WANTED = {"float_type": "a number", "int_type": "a whole number (a valid integer)",
+                "int_from_float": "a whole number (a valid integer)",
+                "bool_type": "true or false", "string_type": "text", "list_type": "a list [...]",
+                "dict_type": "a mapping {key: value}", "model_type": "a mapping {key: value}",
+                "date_type": "a date YYYY-MM-DD"}
+
+
+def _what(v):
+    """A short description of a YAML value for a type message."""
+    if isinstance(v, bool):
+        return f"{str(v).lower()} (a boolean)"
+    if v is None:
+        return "null (nothing)"
+    if isinstance(v, str):
+        return f"the text {excerpt(v)}"
+    if isinstance(v, dict):
+        return "a mapping"
+    if isinstance(v, list):
+        return "a list"
+    return excerpt(v)
+
+
+def _type_message(typ, value):
+    msg = f"expected {_TYPE_WANTED[typ]}, got {_what(value)}"
+    if typ in ("float_type", "int_type") and isinstance(value, str):
+        try:
+            float(value)
+        except ValueError:
+            pass
+        else:
+            msg += ("; quoted or written without a decimal point (YAML 1.1 reads 1e-9 as text): "
+                    "write 1.0e-9, 100, 0.5")
+    return msg
 
 
 def _pydantic_problems(exc: ValidationError):
@@ -45,55 +79,41 @@ def _pydantic_problems(exc: ValidationError):
             msg = "required key is missing"
         elif typ == "value_error":
             msg = str(cause) if cause is not None else err["msg"]
+        elif typ in _TYPE_WANTED:
+            msg = _type_message(typ, err.get("input"))
         elif typ == "literal_error":
-            msg = f"{err['input']!r} is not allowed; expected {ctx.get('expected')}"
+            msg = f"{excerpt(err['input'])} is not allowed; expected {ctx.get('expected')}"
         elif typ in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
-            msg = f"{err['input']!r} is out of range: {err['msg'].lower()}"
+            msg = f"{excerpt(err['input'])} is out of range: {err['msg'].lower()}"
         elif typ == "string_pattern_mismatch":
-            msg = f"{err['input']!r} is not allowed; use letters, digits, '-', '_' and '.' only"
+            msg = (f"{excerpt(err['input'])} is not allowed; use letters, digits, '-', '_' and '.' "
+                   "(not first)")
         elif typ == "finite_number":
             msg = "must be a finite number"
+        elif typ in ("string_too_long", "too_long", "string_too_short", "too_short"):
+            msg = f"{err['msg']} (got {excerpt(err.get('input'))})"
         else:
-            msg = f"{err['msg']} (got {err.get('input')!r})"
+            msg = f"{err['msg']} (got {excerpt(err.get('input'))})"
         out.append((_loc_str(loc), msg))
     return out
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """A safe loader that refuses duplicate keys (silently keeping the last is a trap)."""
-
-
-def _construct_mapping(loader, node, deep=False):
-    seen = {}
-    for key_node, _ in node.value:
-        key = loader.construct_object(key_node, deep=deep)
-        if key in seen:
-            raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key {key!r} (line {key_node.start_mark.line + 1})",
-                key_node.start_mark)
-        seen[key] = True
-    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
-
-
-_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
-
-
 def read_yaml(path):
-    """The raw mapping of a YAML scenario file (safe loader, duplicate keys refused)."""
-    p = Path(path)
+    """The raw mapping of a YAML scenario file, read under the limits of
+    astral.scenario.yamlread (UTF-8, size, depth, strings, aliases, keys, dates): anything
+    else is a ScenarioError naming the file and the key path or line."""
     try:
-        text = p.read_text()
+        text = read_text(path)
+        data = load_text(text)
     except OSError as exc:
         raise ScenarioError(path, [("", f"cannot read file: {exc.strerror or exc}")]) from None
-    try:
-        data = yaml.load(text, Loader=_UniqueKeyLoader)
+    except YamlProblem as exc:
+        raise ScenarioError(path, [(exc.key, exc.msg)]) from None
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        what = getattr(exc, "problem", None) or str(exc)
-        raise ScenarioError(path, [("", f"not valid YAML{where}: {what}")]) from None
-    except ValueError as exc:    # e.g. an impossible date such as 2030-13-01
-        raise ScenarioError(path, [("", f"not valid YAML: {exc}")]) from None
+        raise ScenarioError(path, [("", yaml_error_text(exc))]) from None
+    except (ValueError, TypeError, RecursionError, MemoryError) as exc:   # last resort, no traceback
+        raise ScenarioError(path, [("", f"not valid YAML: {type(exc).__name__}: "
+                                        f"{excerpt(str(exc), 200)}")]) from None
     if not isinstance(data, dict):
         raise ScenarioError(path, [("", "a scenario file must be a YAML mapping (key: value)")])
     return data

@@ -9,7 +9,7 @@ import datetime as _dt
 import math
 from typing import Annotated, Any, Literal, Optional
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator, model_validator
 
 from .. import constants
 from ..ephemeris import BODIES
@@ -19,7 +19,30 @@ OBJECTIVES = ("min_time", "min_epsilon", "max_radius", "min_dv", "feasible")
 
 
 class _M(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
+    # strict: no boolean or text where a number goes (epsilon: true is not 1.0), no float
+    # where a whole number goes; dates are checked by _date (Date)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
+def _date(v):
+    """A date from YAML: a date, a datetime at midnight or ISO text YYYY-MM-DD."""
+    if isinstance(v, _dt.datetime):
+        if v.time() != _dt.time(0) or v.tzinfo is not None:
+            raise ValueError(f"{v.isoformat()} has a time of day; give a date YYYY-MM-DD")
+        return v.date()
+    if isinstance(v, _dt.date):
+        return v
+    if isinstance(v, str):
+        try:
+            return _dt.date.fromisoformat(v.strip())
+        except ValueError:
+            raise ValueError(f"{v[:60]!r} is not a date; give YYYY-MM-DD") from None
+    raise ValueError(f"expected a date YYYY-MM-DD, got {str(v)[:60]!r}")
+
+
+Date = Annotated[_dt.date, BeforeValidator(_date)]
+#: names the output files: letters, digits, -, _ and . but not first (no '.', '..', hidden files)
+NAME_PATTERN = r"^[A-Za-z0-9_\-][A-Za-z0-9_\-.]*$"
 
 
 def _one_of(obj, names, where, required=True):
@@ -146,7 +169,7 @@ def _in_ephemeris(d):
 
 class DepartureSection(_M):
     body: Literal[BODIES] = "earth"
-    date: _dt.date
+    date: Date
 
     @field_validator("date")
     @classmethod
@@ -211,14 +234,23 @@ class OptimizeSection(_M):
 
 
 class ScanDeparture(_M):
-    start: _dt.date
-    stop: _dt.date
-    step_days: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+    start: Date
+    stop: Date
+    # departure.date is a date: a step is a whole number of days (1 day at least; at most
+    # 73 000 dates in the ephemeris' span)
+    step_days: Annotated[float, Field(ge=1.0, le=73_000.0, allow_inf_nan=False)]
 
     @field_validator("start", "stop")
     @classmethod
     def _span(cls, v):
         return _in_ephemeris(v)
+
+    @field_validator("step_days")
+    @classmethod
+    def _whole(cls, v):
+        if v != int(v):
+            raise ValueError(f"{v!r} is not a whole number of days (departure dates are dates)")
+        return v
 
     @model_validator(mode="after")
     def _check(self):
@@ -247,7 +279,7 @@ class ScanSection(_M):
 
 class PowerSpec(_M):
     alpha: Optional[Annotated[float, Field(ge=0.0, le=4.0)]] = None
-    table: Optional[dict[Literal["r_au", "factor"], list[Annotated[float, Field(ge=0.0)]]]] = None
+    table: Optional[dict[Literal["r_au", "factor"], list[Annotated[float, Field(ge=0.0, allow_inf_nan=False)]]]] = None
     poly: Optional[list[Finite]] = None
 
     @model_validator(mode="after")
@@ -277,7 +309,7 @@ class SpacecraftSection(_M):
 
 
 class ScenarioModel(_M):
-    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_\-.]+$", min_length=1, max_length=120)]
+    name: Annotated[str, Field(pattern=NAME_PATTERN, min_length=1, max_length=120)]
     description: Optional[str] = None
     model: ModelSection
     thrust: ThrustSection
