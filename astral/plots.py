@@ -155,10 +155,9 @@ def elements(df, title=""):
 def save(fig, path):
     """Save a figure atomically (temporary file + rename)."""
     import os
-    import tempfile
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+    from .tables import temp_beside
+    fd, tmp = temp_beside(path, suffix=path.suffix)     # mode honours the umask
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=110)

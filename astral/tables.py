@@ -12,6 +12,7 @@ import math
 import os
 import sys
 import tempfile
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -70,13 +71,39 @@ def _fsync_dir(d):
         os.close(fd)
 
 
+_UMASK_LOCK = threading.Lock()
+
+
+def _umask():
+    """The process umask (read without changing it for more than an instant)."""
+    with _UMASK_LOCK:
+        mask = os.umask(0o022)
+        os.umask(mask)
+    return mask
+
+
+def temp_beside(path, suffix=".tmp"):
+    """(fd, name) of a new temporary file in the folder of `path` (created if needed) whose
+    mode honours the umask (0o666 & ~umask, as open() would give; mkstemp alone gives
+    0o600), for a write-and-rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
+    try:
+        os.fchmod(fd, 0o666 & ~_umask())
+    except BaseException:
+        os.close(fd)
+        os.unlink(tmp)
+        raise
+    return fd, tmp
+
+
 def write_atomic(path, text):
     """Replace `path` with `text` atomically: a temporary file in the same directory,
     fsync, os.replace, fsync of the directory. A reader (or a SIGKILL at any instant)
     sees the old or the new complete file, never a torn one."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = temp_beside(path)
     try:
         with os.fdopen(fd, "w", newline="") as fh:
             fh.write(text)

@@ -62,6 +62,9 @@ def _config(ctx, param, value):
 scenario_arg = click.argument("scenario", type=click.Path(dir_okay=False))
 output_opt = click.option("-o", "--output", type=click.Path(dir_okay=False),
                           help="write the CSV table here (atomically) instead of standard output")
+max_cases_opt = click.option("--max-cases", type=click.IntRange(min=1), default=None,
+                             help="allow scans of up to N cases (default: 1000000; the count is "
+                                  "dates x grid x zip)")
 points_opt = click.option("--points", type=click.IntRange(min=2), help="override propagate.points (>= 2)")
 
 

@@ -2,7 +2,7 @@
 import click
 
 from ..analytic import METHODS
-from .app import main, output_opt, run, scenario_arg, settings, warn
+from .app import main, max_cases_opt, output_opt, run, scenario_arg, settings, warn
 
 
 @main.command()
@@ -12,11 +12,13 @@ from .app import main, output_opt, run, scenario_arg, settings, warn
               help="polish the analytic optimum by shooting with the numeric propagator")
 @click.option("--method", type=click.Choice(METHODS),
               help="analytic model inside the NLP (default: optimize.method, else the most accurate)")
+@max_cases_opt
 @run
-def optimize(scenario, output, refine, method):
+def optimize(scenario, output, refine, method, max_cases):
     """Optimize SCENARIO's target and objective; one row per case (scan.grid expands cases)."""
     from ..optimize import optimize_table
+    from ..scenario import MAX_CASES, load
     from ..tables import write_csv
-    df, warnings = optimize_table(scenario, method=method, refine=refine, settings=settings())
+    df, warnings = optimize_table(load(scenario, max_cases=max_cases or MAX_CASES), method=method, refine=refine, settings=settings())
     warn(warnings)
     write_csv(df, output)

@@ -2,7 +2,7 @@
 import click
 
 from ..errors import BadInput
-from .app import main, run, scenario_arg, settings
+from .app import main, max_cases_opt, run, scenario_arg, settings
 
 
 @main.command()
@@ -18,10 +18,13 @@ from .app import main, run, scenario_arg, settings
 @click.option("-q", "--quiet", is_flag=True, help="no progress bar")
 @click.option("--parquet", is_flag=True, help="also write OUTDIR/<name>.parquet (needs pyarrow: "
                                               "pip install 'astral[parquet]')")
+@max_cases_opt
 @run
-def scan(scenario, outdir, workers, scheduler, resume, force, retry_failed, chunk_size, quiet, parquet):
+def scan(scenario, outdir, workers, scheduler, resume, force, retry_failed, chunk_size, quiet, parquet,
+         max_cases):
     """Scan SCENARIO over its departure dates and grid; one row per case."""
     from ..api import scan_scenario
+    from ..scenario import MAX_CASES, load
     if workers and scheduler:
         raise BadInput("give --workers or --scheduler, not both")
     if parquet:
@@ -29,7 +32,10 @@ def scan(scenario, outdir, workers, scheduler, resume, force, retry_failed, chun
             import pyarrow  # noqa: F401
         except ImportError:
             raise BadInput("--parquet needs pyarrow: pip install 'astral[parquet]'") from None
-    summary = scan_scenario(scenario, outdir, workers=workers, scheduler=scheduler, resume=resume,
+    sc = load(scenario, max_cases=max_cases or MAX_CASES)
+    if (sc.n_cases or 0) > 100_000 and not quiet:
+        click.echo(f"astral: preparing {sc.n_cases} cases ...", err=True)
+    summary = scan_scenario(sc, outdir, workers=workers, scheduler=scheduler, resume=resume,
                             force=force, retry_failed=retry_failed, chunk_size=chunk_size,
                             quiet=quiet, parquet=parquet, settings=settings())
     click.echo(summary.message, err=True)

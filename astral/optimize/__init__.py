@@ -159,8 +159,9 @@ def result_table(rows, scanned=()):
 def optimize_table(path, method=None, refine=None, settings=DEFAULT):
     """astral optimize as a table: (DataFrame with the scanned columns first, warnings). An
     optimize section that cannot be built is bad input naming its key (ScenarioError)."""
-    from ..scenario import load
-    scn = load(path)
+    from ..scenario import Scenario, load
+    scn = path if isinstance(path, Scenario) else load(path)
+    path = scn.path
     if scn.model.target is None or scn.model.optimize is None:
         raise ScenarioError(path, [("optimize", "astral optimize needs a target and an optimize section")])
     cases, warnings = cases_of(scn)

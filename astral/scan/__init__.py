@@ -56,7 +56,8 @@ For ``out_csv = D/name.csv``:
   (and always at the end, on error and on Ctrl-C).  The rewrite cost stays
   amortised O(rows).  Folding de-duplicates by ``case`` (the newest row wins),
   so a kill between the rename and the deletion of the parts is harmless.
-* ``D/.name.csv.lock`` (flock) keeps two scans from writing the same file.
+* ``D/.name.csv.lock`` (flock) keeps two scans from writing the same file; it and an empty
+  parts folder are removed when the scan ends (while the lock is held).
 * Without ``resume`` an existing output is refused (``ScanError``) unless
   ``force=True``, which deletes it first.  With ``resume`` the file and any
   leftover parts are folded, and cases whose id is present are skipped

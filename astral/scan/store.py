@@ -57,19 +57,43 @@ class ResultStore:
         self.fold_cost = 0.0
 
     def lock(self) -> None:
-        """Take the output's exclusive lock or raise ScanError."""
+        """Take the output's exclusive lock or raise ScanError. The lock file is removed when
+        the scan ends (unlock), so a lock taken on a file that was just unlinked by the scan
+        before us is taken again on the new file (same inode check)."""
         self.csv.parent.mkdir(parents=True, exist_ok=True)
-        fh = open(self.lockfile, "a+")
-        try:
-            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            fh.close()
-            raise ScanError(f"{self.csv}: another scan is writing this file (lock {self.lockfile})")
-        self._lock_fh = fh
+        for _attempt in range(100):
+            fh = open(self.lockfile, "a+")
+            try:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                fh.close()
+                raise ScanError(f"{self.csv}: another scan is writing this file (lock {self.lockfile})")
+            try:
+                same = os.stat(self.lockfile).st_ino == os.fstat(fh.fileno()).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                self._lock_fh = fh
+                return
+            fh.close()          # the previous owner removed it: lock the new one
+        raise ScanError(f"{self.csv}: could not take the lock {self.lockfile}")
 
     def unlock(self) -> None:
-        """Release the lock."""
-        if self._lock_fh is not None:
+        """Remove the empty parts folder and the lock file while still holding the lock, then
+        release it: a finished scan leaves only its results (leftover parts stay for
+        --resume)."""
+        if self._lock_fh is None:
+            return
+        try:
+            try:
+                self.parts.rmdir()          # only when empty
+            except OSError:
+                pass
+            try:
+                os.unlink(self.lockfile)
+            except OSError:
+                pass
+        finally:
             self._lock_fh.close()
             self._lock_fh = None
 

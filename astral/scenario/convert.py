@@ -17,6 +17,7 @@ class Scenario:
         self.model = model
         self.raw = raw
         self.path = path
+        self.n_cases = None     # a loaded scan's case count (astral.scenario.load)
 
     @property
     def name(self):

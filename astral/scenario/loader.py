@@ -6,6 +6,7 @@ import yaml
 from pydantic import ValidationError
 
 from ..errors import ScenarioError
+from .checks import MAX_CASES, check_scenario
 from .convert import Scenario
 from .schema import EXCLUSIVE, ScenarioModel, _allowed_keys, _Problems
 from .yamlread import YamlProblem, excerpt, load_text, read_text, yaml_error_text
@@ -146,6 +147,11 @@ def validate_mapping(data, path="<scenario>"):
     return Scenario(model=model, raw=data, path=str(path))
 
 
-def load(path):
-    """Read and validate a scenario file: Scenario, or ScenarioError (all problems)."""
-    return validate_mapping(read_yaml(path), path)
+def load(path, max_cases=MAX_CASES):
+    """Read and validate a scenario file: Scenario, or ScenarioError (all problems). Beyond
+    the schema it checks what a run would refuse (astral.scenario.checks: the scan's cases,
+    at most `max_cases` of them (None: no cap), and the optimize section); the scan's case
+    count is `Scenario.n_cases` (None without a scan)."""
+    sc = validate_mapping(read_yaml(path), path)
+    sc.n_cases = check_scenario(sc, max_cases)
+    return sc
