@@ -1,0 +1,12 @@
+name: bad-opt
+model: {alpha: 1.4, epsilon: 0.01}
+thrust: {angle_deg: 0}
+initial: {circular: true}
+target: {radius: 1.524, max_days: 2500}
+optimize:
+  objective: min_time
+  vary: [angle_deg]
+  bounds: {angle_deg: [-60, 60]}
+scan:
+  departure: {start: 2030-01-01, stop: 2030-02-01, step_days: 10}
+  grid: {model.alpha: [0, 1.4, 2]}
