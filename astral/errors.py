@@ -11,12 +11,18 @@ class BadInput(AstralError):
     """Bad command-line or library input that is not a scenario-file problem."""
 
 
+def _cut(text, n):
+    return text if len(text) <= n else f"{text[:n]}... ({len(text)} characters)"
+
+
 class ScenarioError(BadInput):
     """Bad input: a list of (key path, message) problems in one file."""
 
     def __init__(self, path, problems):
         self.path = str(path)
-        self.problems = list(problems)
+        # bounded messages whatever the input: key paths and messages are cut (a 10k-character
+        # key is quoted, not echoed)
+        self.problems = [(_cut(str(k), 160), _cut(str(m), 800)) for k, m in problems]
         super().__init__(self.format())
 
     def format(self):
