@@ -6,8 +6,8 @@ import stat
 from pathlib import Path
 
 import pytest
-
 import scan_worker_dummy as dummy
+
 from astral.scan import ResultStore, ScanError, expand_cases, run_scan
 from astral.scenario import ScenarioError, validate_mapping
 from astral.tables import write_atomic

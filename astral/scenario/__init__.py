@@ -14,5 +14,5 @@ from .convert import Scenario
 from .loader import load, read_yaml, validate_mapping
 from .schema import BODIES, METHODS, OBJECTIVES
 
-__all__ = ["BODIES", "MAX_CASES", "METHODS", "OBJECTIVES", "Scenario", "case_count", "ScenarioError", "load", "read_yaml",
-           "validate_mapping"]
+__all__ = ["BODIES", "MAX_CASES", "METHODS", "OBJECTIVES", "Scenario", "ScenarioError", "case_count",
+           "load", "read_yaml", "validate_mapping"]

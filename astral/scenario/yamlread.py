@@ -95,7 +95,8 @@ def read_text(path) -> str:
         raw = fh.read(MAX_FILE_BYTES + 1)
     if len(raw) > MAX_FILE_BYTES:
         size = p.stat().st_size
-        raise YamlProblem("", f"the file is {size / 2 ** 20:.1f} MiB; a scenario file is at most "
+        what = f"{size / 2 ** 20:.1f} MiB" if size > MAX_FILE_BYTES else f"more than {MAX_FILE_BYTES // 2 ** 20} MiB"
+        raise YamlProblem("", f"the file is {what}; a scenario file is at most "
                               f"{MAX_FILE_BYTES // 2 ** 20} MiB")
     return decode(raw)
 
@@ -267,4 +268,6 @@ def yaml_error_text(exc):
     if ctx and "constructor" in ctx:
         ctx = None
     text = f"{ctx}: {what}" if ctx else str(what)
+    if "nesting depth" in text:
+        text += f" (a scenario file is nested at most {MAX_DEPTH} levels)"
     return f"not valid YAML{where}: {text[:200]}"
