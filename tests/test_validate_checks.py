@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from astral.cli import main
-from astral.scan import expand_cases
+from astral.scan import case_id, expand_cases
 from astral.scenario import MAX_CASES, case_count, validate_mapping
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -88,7 +88,11 @@ def test_case_count_is_the_expansion_length(sizes, zip_len, days, step):
     raw = {"name": "n", "model": {"alpha": 1.4, "epsilon": 0.01}, "thrust": {"angle_deg": 0},
            "departure": {"body": "earth", "date": "2030-01-01"}, "target": {"radius": 1.5}, "scan": scan}
     sc = validate_mapping(raw)
-    assert case_count(sc.model)[0] == len(expand_cases(raw))
+    cases = expand_cases(raw)
+    assert case_count(sc.model)[0] == len(cases)
+    # ids as case_id of each case's own mapping (the expansion builds them from one text per point)
+    assert all(c.id == case_id(c.scenario) for c in cases)
+    assert len({id(c.scenario["departure"]) for c in cases}) == len(cases)
 
 
 def test_cap_boundary():

@@ -173,6 +173,50 @@ def expand_cases(scenario: Mapping) -> list[Case]:
             raise ValueError("scan: departure.date is scanned twice (scan.departure and grid/zip)")
     dates = departure_dates(scan["departure"]) if "departure" in scan else [None]
     keys = gkeys + zkeys
+    if "departure" in keys:           # a whole departure mapping scanned: the plain way
+        return _expand_plain(base, keys, gvals, zvals, dates)
+    cases: list[Case] = []
+    seen: dict[str, int] = {}
+    for g, z in itertools.product(gvals, zvals):
+        # one grid x zip point: its mapping and id text built once, the dates put in per case
+        # (cases of one point share their sections but for `departure`; ids as case_id)
+        combo = copy.deepcopy(base)
+        scanned0: dict[str, Any] = {}
+        for k, v in zip(keys, g + z):
+            _set_dotted(combo, k, copy.deepcopy(v))
+            scanned0[k] = v
+        body = {k: v for k, v in combo.items() if k not in ("name", "description", "scan")}
+        if dates[0] is not None:
+            dep = body.get("departure")
+            body["departure"] = dict(dep if isinstance(dep, dict) else {}, date=_DATE_SLOT)
+        template = canonical_json(body)
+        if template in seen:
+            raise ValueError(f"scan: cases {seen[template]} and {len(cases)} are identical "
+                             f"(repeated values in scan.grid/zip/departure?)")
+        seen[template] = len(cases)
+        if dates[0] is not None and template.count(_DATE_JSON) != 1:
+            return _expand_plain(base, keys, gvals, zvals, dates)
+        for d in dates:
+            if d is None:
+                sc, scanned = combo, dict(scanned0)
+                text = template
+            else:
+                sc = dict(combo)
+                dep = combo.get("departure")
+                sc["departure"] = dict(dep if isinstance(dep, dict) else {}, date=d)
+                scanned = {"departure": _iso(d), **scanned0}
+                text = template.replace(_DATE_JSON, json.dumps(_iso(d)))
+            cid = hashlib.sha1(text.encode("utf-8")).hexdigest()[:16]
+            cases.append(Case(cid, len(cases), scanned, sc))
+    return cases
+
+
+_DATE_SLOT = "\x00astral: the departure date of each case\x00"
+_DATE_JSON = json.dumps(_DATE_SLOT)
+
+
+def _expand_plain(base, keys, gvals, zvals, dates):
+    """expand_cases one full copy per case (when `departure` itself is a scanned key)."""
     cases: list[Case] = []
     seen: dict[str, int] = {}
     for g, z in itertools.product(gvals, zvals):
@@ -213,10 +257,23 @@ def scan_cases(sc, max_problems=20):
     except ValueError as exc:   # e.g. repeated grid values -> identical cases: bad input, exit 2
         raise ScenarioError(sc.path, [("scan", str(exc))]) from None
     problems, out = [], []
+    point, last = None, None      # the grid x zip point of the last case validated in full
     for c in cases:
+        here = tuple((k, _canon(v)) for k, v in c.scanned.items() if k != "departure")
+        if last is not None and here == point and "departure" in c.scanned:
+            # the same point on another date: only departure.date differs, and every date is
+            # inside scan.departure's validated start .. stop
+            m = last.model
+            model = m.model_copy(update={"departure": m.departure.model_copy(
+                update={"date": _to_datetime(c.scenario["departure"]["date"], "date").date()})})
+            out.append(dataclasses.replace(c, validated=type(last)(model, c.scenario, sc.path)))
+            continue
         try:
-            out.append(dataclasses.replace(c, validated=validate_mapping(c.scenario, sc.path)))
+            last = validate_mapping(c.scenario, sc.path)
+            point = here
+            out.append(dataclasses.replace(c, validated=last))
         except ScenarioError as exc:
+            last = None
             where = ", ".join(f"{k}={v}" for k, v in c.scanned.items())
             problems += [(k, f"{m} (in the case {where})") for k, m in exc.problems]
             if len(problems) > max_problems:
