@@ -71,7 +71,7 @@ def decode(raw: bytes) -> str:
     """Bytes of a scenario file -> text; UTF-8 only (YamlProblem otherwise)."""
     for bom, name in ((codecs.BOM_UTF32_LE, "UTF-32"), (codecs.BOM_UTF32_BE, "UTF-32"),
                       (codecs.BOM_UTF16_LE, "UTF-16"), (codecs.BOM_UTF16_BE, "UTF-16")):
-        if raw.startswith(bom) and not (name == "UTF-16" and raw.startswith(codecs.BOM_UTF32_LE)):
+        if raw.startswith(bom):     # UTF-32 LE first: its mark starts with UTF-16 LE's
             raise YamlProblem("", f"the file is {name} (it starts with a {name} byte-order mark); "
                                   "scenario files are UTF-8: save it as UTF-8")
     if raw.startswith(codecs.BOM_UTF8):
@@ -112,7 +112,8 @@ def _scan_events(text, loader_cls):
     for ev in yaml.parse(text, Loader=loader_cls):
         if isinstance(ev, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
             stack.pop()
-            path.pop() if path else None
+            if stack:           # a nested collection ends: back to its parent's path
+                path.pop()
             _after_value(stack, path)
             continue
         if not isinstance(ev, (yaml.ScalarEvent, yaml.AliasEvent, yaml.MappingStartEvent,
