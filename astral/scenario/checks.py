@@ -85,7 +85,7 @@ def _with(base, items):
 def check_scenario(sc, max_cases=MAX_CASES):
     """Raise ScenarioError with every problem the run would meet; returns the case count
     (None without a scan)."""
-    from .loader import validate_mapping
+    from .validate import validate_mapping
     problems = []
     n_cases = None
     setups = {_opt_key(sc): sc} if sc.model.optimize is not None else {}

@@ -246,7 +246,7 @@ def scan_cases(sc, max_problems=20):
     value out of range is bad input naming the scanned key and the case (ScenarioError),
     before anything runs."""
     from ..errors import ScenarioError
-    from .loader import validate_mapping
+    from .validate import validate_mapping
     if sc.model.scan is None:
         raise ScenarioError(sc.path, [("scan", "a scan needs a scan section (departure dates and/or grid)")])
     raw = dict(sc.raw)
