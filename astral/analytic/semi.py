@@ -1,0 +1,260 @@
+"""Second-order averaging in phi for osculating elements, all e < 1 (--method semi, issue 10).
+
+Scheme (/work/shared/notes/second-order-averaging.md §2, "the notes"; derivation re-checked):
+
+    x = (f, he, ge) = y + eps w1(y, phi),        dy/dphi = eps G1(y) + eps^2 G2(y)
+    t = T + v0(y, phi) + eps v1(y, phi),         dT/dphi = H0(y) + eps H1(y)
+    y0: two fixed-point iterations y <- x0 - eps w1(y, 0);   T(0) = -v0(y0, 0) - eps v1(y0, 0)
+
+with he = e cos w, ge = e sin w (not the thesis k = 1/H^2). The slow system
+Z = (f, he, ge, T), dZ/dtau = (G1 + eps G2, H0/eps + H1), tau = eps phi, is integrated with a
+FIXED number of DOP853 steps (8th order, scipy's tableau) from 0 to eps*phi for every output
+point: the cost per endpoint is independent of the number of revolutions and the result is a
+smooth function of phi (no dense-output seams). r is O(eps^2) and the absolute time O(eps) over
+tau = O(1) for every e <= E_TABLE (measured in tests/test_semi.py).
+
+The rates, w1 and v1 come from per-alpha tables (semi_tables.tables: notes §6, written in
+z = rho exp(i theta), smooth at e = 0); v0 is Kepler's periodic time term in closed form
+(elements.kepler_periodic; it is A[G] exactly). The same code runs on numpy arrays (cases x
+points, in cache-sized chunks) and on CasADi SX/MX 1x1 symbols (only the matrix product of
+the table lookup branches on the backend); alpha is a Python float.
+"""
+import numpy as np
+from scipy.integrate._ivp import dop853_coefficients as _dop
+
+from . import averages as av
+from .common import ArcSolution
+from .semi_tables import E_TABLE, W_MAX, rho_of_e2, tables
+from ..elements import kepler_periodic
+
+N_STEPS = 4          # DOP853 steps in the slow variable (measured: 4 steps change r by < 1e-3 of
+                     # the method error and t by < 1 %, tests/test_semi.py::test_steps_converged)
+F_STOP = 1e-2        # escape flag once f < F_STOP f0 (the averaged f reaches 0 at finite tau)
+CHUNK = 8192         # cases x points per block on the numpy path
+_NS = _dop.N_STAGES
+_A = [[float(a) for a in _dop.A[i, :i]] for i in range(_NS)]
+_B = [float(b) for b in _dop.B]
+
+
+def _is_sym(*xs):
+    return any(av._is_symbolic(x) for x in xs)
+
+
+# ----------------------------------------------------------------------------- table lookup
+def _cheb(W, degree):
+    """Chebyshev basis T_0..T_degree at x = 2 W/W_MAX - 1 (list; numpy or SX)."""
+    x = W * (2.0 / W_MAX) - 1.0
+    T = [1.0 + 0.0 * x, x]
+    x2 = 2.0 * x
+    for _ in range(degree - 1):
+        T.append(x2 * T[-1] - T[-2])
+    return T[:degree + 1]
+
+
+def _combine(mat, basis):
+    """Rows of mat (constant) times the basis functions: the one backend-dependent primitive."""
+    if _is_sym(*basis):
+        import casadi as ca
+        v = ca.mtimes(ca.DM(mat), ca.vertcat(*[av.unwrap(b) for b in basis]))
+        return [v[i] for i in range(mat.shape[0])]
+    B = np.stack(np.broadcast_arrays(*[np.asarray(b, float) for b in basis]))
+    out = np.tensordot(mat, B, axes=1)
+    return list(out)
+
+
+def _mono(eta, zeta):
+    return {"e": eta, "z": zeta, "ee": eta * eta, "zz": zeta * zeta, "ez": eta * zeta}
+
+
+class _Elements:
+    """Powers of f and the e-functions shared by the rates and the periodic parts."""
+
+    def __init__(self, alpha, f, he, ge, degree, clip):
+        if clip:                                            # numpy: stay inside the domain
+            f = np.maximum(f, 1e-300)
+        e2 = he * he + ge * ge
+        if clip:
+            e2 = np.minimum(e2, E_TABLE ** 2)
+        lf = np.log(f)
+        self.f, self.he, self.ge, self.e2 = f, he, ge, e2
+        self.fa2 = np.exp(lf * (alpha - 2.0))               # f^(alpha-2)
+        self.f15 = np.exp(lf * -1.5)                        # f^(-3/2)
+        self.W, self.b = rho_of_e2(e2)
+        self.s2 = 1.0 - e2
+        self.T = _cheb(self.W, degree)
+
+
+def rates(tab, eps, eta, zeta, el):
+    """dZ/dtau = (G1 + eps G2, H0/eps + H1) from the tables (notes §6):
+    G1_f = f^(a-1) eta a1, G1_E = f^(a-2) E (eta b1 + i zeta c1),
+    G2_f = f^(2a-3) eta zeta a2, G2_E = f^(2a-4) E (eta zeta b2 + i (eta^2 c2 + zeta^2 d2)),
+    H0 = f^(-3/2) (1-e^2)^(-3/2), H1 = f^(a-7/2) zeta h1 (a = alpha, E = he + i ge)."""
+    vals = _combine(tab.rates, el.T)
+    mono = _mono(eta, zeta)
+    acc = {}
+    for (name, mon), v in zip(tab.rate_rows, vals):
+        term = mono[mon] * v
+        acc[name] = term if name not in acc else acc[name] + term
+    g = lambda n: acc.get(n, 0.0)
+    fa2, f, he, ge = el.fa2, el.f, el.he, el.ge
+    p1, p2 = fa2, fa2 * fa2
+    R1, I1 = p1 * g("G1Er") + (eps * p2) * g("G2Er"), p1 * g("G1Ei") + (eps * p2) * g("G2Ei")
+    df = f * (p1 * g("G1f") + (eps * p2) * g("G2f"))
+    dhe = he * R1 - ge * I1
+    dge = ge * R1 + he * I1
+    dT = el.f15 * (1.0 / (eps * el.s2 * np.sqrt(el.s2)) + fa2 * g("H1"))
+    return df, dhe, dge, dT
+
+
+def _zpowers(z, M):
+    """[(Re z^m, Im z^m)] for m = 0..M."""
+    zr, zi = z
+    P = [(1.0 + 0.0 * zr, 0.0 * zr), (zr, zi)]
+    for _ in range(M - 1):
+        a, c = P[-1]
+        P.append((a * zr - c * zi, a * zi + c * zr))
+    return P
+
+
+def _series(tab, name, mono, el, Z):
+    """sum over the rows of one periodic table: (Re, Im) of sum D_m z^m (+ conj(z)^|m|, m < 0)."""
+    mat, rows = tab.periodic_table(name)
+    vals = _combine(mat, el.T)
+    re = im = 0.0
+    for (mon, m, part), v in zip(rows, vals):
+        c = mono[mon] * v
+        zr, zi = Z[abs(m)]
+        if m < 0:
+            zi = -zi
+        if part == 0:                   # real coefficient c: c z^m
+            re, im = re + c * zr, im + c * zi
+        else:                           # imaginary coefficient i c: i c z^m
+            re, im = re - c * zi, im + c * zr
+    return re, im
+
+
+def periodic(tab, eps, eta, zeta, el, phi, time=True):
+    """w1 (and v0, v1 when time) at the mean elements el and phi (notes §6):
+    w1_f = f^(a-1) Re P_f, w1_E = f^(a-2) exp(i phi) P_E, v1 = f^(a-7/2) Re P_1, each P a series
+    in z = rho exp(i theta) = b (C + i S); v0 = kepler_periodic (closed form of A[G])."""
+    c, s = np.cos(phi), np.sin(phi)
+    C = el.he * c + el.ge * s                  # e cos(theta)
+    S = el.he * s - el.ge * c                  # e sin(theta)
+    Z = _zpowers((el.b * C, el.b * S), max(abs(m) for _, _, rows in tab.periodic for _, m, _ in rows))
+    mono = _mono(eta, zeta)
+    fa2 = el.fa2
+    wf = (el.f * fa2) * _series(tab, "w1f", mono, el, Z)[0]
+    Pr, Pi = _series(tab, "w1E", mono, el, Z)
+    wh, wg = fa2 * (c * Pr - s * Pi), fa2 * (s * Pr + c * Pi)
+    if not time:
+        return (wf, wh, wg), None, None
+    v0 = kepler_periodic(el.f, C, S)
+    v1 = (fa2 * el.f15) * _series(tab, "v1", mono, el, Z)[0]
+    return (wf, wh, wg), v0, v1
+
+
+class TableProvider:
+    """The shipped provider: tables(alpha) and the lookups above (numpy and CasADi)."""
+
+    def __init__(self, alpha, harmonics=None, clip=True):
+        from .semi_tables import HARMONICS
+        self.alpha = float(alpha)
+        self.tab = tables(self.alpha, HARMONICS if harmonics is None else int(harmonics))
+        self.degree = self.tab.rates.shape[1] - 1
+        self.clip = clip
+
+    def _el(self, f, he, ge):
+        return _Elements(self.alpha, f, he, ge, self.degree, self.clip)
+
+    def rates(self, eps, eta, zeta, f, he, ge):
+        return rates(self.tab, eps, eta, zeta, self._el(f, he, ge))
+
+    def periodic(self, eps, eta, zeta, f, he, ge, phi, time=True):
+        return periodic(self.tab, eps, eta, zeta, self._el(f, he, ge), phi, time)
+
+
+# ----------------------------------------------------------------------------- the scheme
+def _step(prov, eps, eta, zeta, Z, H):
+    """One DOP853 step (8th order, 12 stages) of dZ/dtau; T enters no rate."""
+    K = []
+    for i in range(_NS):
+        if i:
+            ys = [Z[j] + H * sum(a * k[j] for a, k in zip(_A[i], K) if a != 0.0) for j in range(3)]
+        else:
+            ys = Z[:3]
+        K.append(prov.rates(eps, eta, zeta, *ys))
+    return [Z[j] + H * sum(b * k[j] for b, k in zip(_B, K) if b != 0.0) for j in range(4)]
+
+
+def _escaped(Z, f0):
+    f, he, ge, T = Z
+    ok = np.isfinite(f + he + ge + T) & (f > F_STOP * f0) & (he * he + ge * ge <= E_TABLE ** 2)
+    return ~ok
+
+
+def mean_initial(prov, eps, eta, zeta, f0, he0, ge0, iterations=2):
+    """y0 from x0 = y0 + eps w1(y0, 0) by fixed-point iteration (notes §2: two are converged)."""
+    y = (f0, he0, ge0)
+    for _ in range(iterations):
+        w, _, _ = prov.periodic(eps, eta, zeta, *y, 0.0, time=False)
+        y = (f0 - eps * w[0], he0 - eps * w[1], ge0 - eps * w[2])
+    return y
+
+
+def _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n_steps, iterations, sym):
+    f0, he0, ge0 = k0, u0 / k0 - 1.0, du0 / k0          # osculating elements at phi = 0
+    y0 = mean_initial(prov, eps, eta, zeta, f0, he0, ge0, iterations)
+    _, v00, v10 = prov.periodic(eps, eta, zeta, *y0, 0.0)
+    Z = [y0[0], y0[1], y0[2], -v00 - eps * v10]          # T(0) = t0 - v0(y0, 0) - eps v1(y0, 0)
+    H = eps * phi / n_steps
+    esc = False
+    for _ in range(n_steps):
+        Zn = _step(prov, eps, eta, zeta, Z, H)
+        if sym:
+            Z = Zn
+        else:
+            esc = esc | _escaped(Zn, f0)
+            Z = [np.where(esc, zo, zn) for zo, zn in zip(Z, Zn)]
+    f, he, ge, T = Z
+    w, v0, v1 = prov.periodic(eps, eta, zeta, f, he, ge, phi)
+    fx, hx, gx = f + eps * w[0], he + eps * w[1], ge + eps * w[2]     # osculating elements at phi
+    c, s = np.cos(phi), np.sin(phi)
+    u = fx * (1.0 + hx * c + gx * s)                   # u = f q (notes §1)
+    du = fx * (gx * c - hx * s)                        # u' = f qp
+    t = T + v0 + eps * v1
+    e = np.sqrt(he * he + ge * ge)
+    return u, du, fx, t, f, e, np.arctan2(ge, he), esc
+
+
+def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=None,
+             iterations=2, provider=None):
+    """Second-order averaging on one arc (contract of docs/architecture.md) -> ArcSolution.
+
+    u, du, k (= osculating f) and t at phi (from the arc start); f, e, omega are the MEAN
+    elements y at phi (omega from the arc-start radius vector); escape: the mean flow reached
+    f < F_STOP f0 or e > E_TABLE (0.9, the table domain) before phi (values frozen there).
+    n_steps: DOP853 steps over [0, eps phi] (default N_STEPS); harmonics: table harmonics
+    (default semi_tables.HARMONICS); provider: semi_tables.Spectral(alpha) for the slow
+    spectral reference. eps, eta, zeta, u0, du0, k0, phi may be CasADi 1x1 symbols."""
+    alpha = float(alpha)
+    n = N_STEPS if n_steps is None else int(n_steps)
+    sym = _is_sym(eps, eta, zeta, u0, du0, k0, phi)
+    if sym:
+        prov = provider or TableProvider(alpha, harmonics, clip=False)
+        out = _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n, iterations, True)
+        u, du, k, t, f, e, om, _ = (av.unwrap(v) for v in out)
+        return ArcSolution(u=u, du=du, k=k, t=t, f=f, e=e, omega=om, escape=False)
+    prov = provider or TableProvider(alpha, harmonics)
+    args = [np.asarray(v, float) for v in (eps, eta, zeta, u0, du0, k0, phi)]
+    full = np.broadcast_shapes(*[a.shape for a in args])
+    flat = [np.broadcast_to(a, full).ravel() for a in args]
+    size = int(np.prod(full))
+    parts = []
+    with np.errstate(all="ignore"):
+        for i in range(0, max(size, 1), CHUNK):
+            sl = [a[i:i + CHUNK] for a in flat]
+            parts.append([np.broadcast_to(np.asarray(v), sl[0].shape)
+                          for v in _solve(prov, *sl, n, iterations, False)])
+    cols = [np.concatenate([p[j] for p in parts]).reshape(full) for j in range(8)]
+    u, du, k, t, f, e, om, esc = cols
+    return ArcSolution(u=u, du=du, k=k, t=t, f=f, e=e, omega=om, escape=esc.astype(bool))
