@@ -5,7 +5,7 @@ from .tables import trajectory_frame
 
 
 def propagate_problem(problem, method="numeric", points=400, phi=None):
-    """Trajectory of a Problem by `method` (numeric | first | linear | second | None = default)."""
+    """Trajectory of a Problem by `method` (numeric | first | linear | second | semi | None = default)."""
     if method == "numeric":
         return numeric.propagate(problem, phi=phi, points=points)
     from . import analytic
@@ -38,7 +38,7 @@ def propagate_scenario(path_or_scenario, method=None, points=None):
     return df, warnings
 
 
-def compare_problem(problem, methods=("first", "linear", "second"), points=400):
+def compare_problem(problem, methods=("first", "linear", "second", "semi"), points=400):
     """Error of each analytic method against the numeric propagator on the same grid
     (thesis section VIII made reproducible). Returns a list of row dicts."""
     import numpy as np
@@ -75,7 +75,7 @@ def compare_problem(problem, methods=("first", "linear", "second"), points=400):
     return rows
 
 
-def compare_scenario(path_or_scenario, methods=("first", "linear", "second"), points=None):
+def compare_scenario(path_or_scenario, methods=("first", "linear", "second", "semi"), points=None):
     """compare_problem for a scenario file: a DataFrame, one row per method."""
     import pandas as pd
     sc = load(path_or_scenario) if isinstance(path_or_scenario, str) else path_or_scenario

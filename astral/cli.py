@@ -67,8 +67,9 @@ def main():
 
 @main.command()
 @scenario_arg
-@click.option("--method", type=click.Choice(["numeric", "first", "linear", "second"]),
-              help="numeric (exact eq. 15), first (all e), linear (VI.b), second (VI.c); "
+@click.option("--method", type=click.Choice(["numeric", "first", "linear", "second", "semi"]),
+              help="numeric (exact eq. 15), first (all e), linear (VI.b), second (VI.c), "
+                   "semi (second-order averaging, all e); "
                    "default: the scenario's propagate.method, else the most accurate analytic method")
 @output_opt
 @click.option("--points", type=click.IntRange(min=2), help="override propagate.points (>= 2)")

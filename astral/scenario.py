@@ -20,7 +20,7 @@ from . import constants
 from .problem import Arc, Direction, Problem, Spacecraft, State
 
 BODIES = ("mercury", "venus", "earth", "mars", "jupiter", "saturn", "uranus", "neptune")
-METHODS = ("numeric", "first", "linear", "second")
+METHODS = ("numeric", "first", "linear", "second", "semi")
 OBJECTIVES = ("min_time", "min_epsilon", "max_radius", "min_dv", "feasible")
 
 
@@ -147,7 +147,7 @@ class PropagateSection(_M):
     phi_end: Optional[Annotated[float, Field(gt=0.0, le=1e6, allow_inf_nan=False)]] = None
     points: Annotated[int, Field(ge=2, le=10_000_000)] = 400
     stop_radius: Optional[Annotated[float, Field(gt=0.0, allow_inf_nan=False)]] = None
-    method: Optional[Literal["numeric", "first", "linear", "second"]] = None
+    method: Optional[Literal["numeric", "first", "linear", "second", "semi"]] = None
 
     @model_validator(mode="after")
     def _check(self):

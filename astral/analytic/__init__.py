@@ -1,5 +1,7 @@
 """Analytic propagators: `first` (all e, section V), `linear` (VI.b), `second` (VI.c,
-corrected; hybrid all-e U0 when e0^2 is not small against eps).
+corrected; hybrid all-e U0 when e0^2 is not small against eps), `semi` (second-order
+averaging of the osculating elements, all e < 0.9, O(eps^2) in r and O(eps) in absolute t:
+semi.py, issue 10).
 
 `propagate(problem, ...)` chains the arcs of a Problem through the single-arc kernels
 (docs/architecture.md), treats coasts as exact Kepler arcs, adds psi (section VII) for
@@ -13,7 +15,7 @@ from ..elements import elements_from_state, kepler_coast
 from ..problem import Trajectory
 from .validity import DomainReport
 
-METHODS = ("first", "linear", "second")
+METHODS = ("first", "linear", "second", "semi")
 
 
 def use_hybrid(e0, eps):
@@ -34,6 +36,9 @@ def kernel(method, e0=0.0, eps=0.0):
         from .linear import arc_second
         hybrid = use_hybrid(e0, eps)
         return lambda *a, **kw: arc_second(*a, hybrid=hybrid, **kw)
+    if method == "semi":
+        from .semi import arc_semi
+        return arc_semi
     raise ValueError(f"unknown analytic method {method!r}; expected one of {', '.join(METHODS)}")
 
 

@@ -119,8 +119,10 @@ def _zpowers(z, M):
 def _series(tab, name, mono, el, Z):
     """sum over the rows of one periodic table: (Re, Im) of sum D_m z^m (+ conj(z)^|m|, m < 0)."""
     mat, rows = tab.periodic_table(name)
-    vals = _combine(mat, el.T)
     re = im = 0.0
+    if not rows:                        # vanishes identically (w1_f at alpha = 3: F_f = -2 eta f^2)
+        return re, im
+    vals = _combine(mat, el.T)
     for (mon, m, part), v in zip(rows, vals):
         c = mono[mon] * v
         zr, zi = Z[abs(m)]

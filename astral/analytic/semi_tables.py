@@ -215,7 +215,7 @@ def tables(alpha, harmonics=HARMONICS, degree=DEGREE, N=N_SPECTRAL):
                     cc, r = _fit(x, rho, abs(m), vals, degree)
                     prow.append((mon, m, part)), pmat.append(cc)
                     err[name] = max(err.get(name, 0.0), r)
-        mat = np.array(pmat)
+        mat = np.array(pmat).reshape(len(pmat), degree + 1)
         mat.flags.writeable = False
         periodic.append((name, mat, tuple(prow)))
     R = np.array(mats)
