@@ -8,10 +8,11 @@ import os
 
 DEFAULTS = {
     "numeric": {"rtol": 1e-12, "atol": 1e-12, "escape_radius": 1e4},
-    "validity": {"local_eps_max_first": 0.02, "local_eps_max_second": 0.05},
+    "validity": {"local_eps_max_first": 0.02, "local_eps_max_second": 0.05, "local_eps_max_semi": 0.05},
 }
 _RANGES = {"rtol": (1e-15, 1e-3), "atol": (1e-16, 1e-3), "escape_radius": (2.0, 1e12),
-           "local_eps_max_first": (0.0, 1.0), "local_eps_max_second": (0.0, 1.0)}
+           "local_eps_max_first": (0.0, 1.0), "local_eps_max_second": (0.0, 1.0),
+           "local_eps_max_semi": (0.0, 1.0)}
 
 
 def _apply(cfg):
@@ -21,6 +22,7 @@ def _apply(cfg):
     numeric.ESCAPE_U = 1.0 / cfg["numeric"]["escape_radius"]
     validity.LOCAL_EPS_MAX_FIRST = cfg["validity"]["local_eps_max_first"]
     validity.LOCAL_EPS_MAX = cfg["validity"]["local_eps_max_second"]
+    validity.LOCAL_EPS_MAX_SEMI = cfg["validity"]["local_eps_max_semi"]
 
 
 def load(path, apply=True):

@@ -8,3 +8,4 @@ numeric:
 validity:
   local_eps_max_first: 0.02    # trust first/linear while eps r^(2-alpha) <= this (error ~ (2-11) eps)
   local_eps_max_second: 0.05   # trust second while eps r^(2-alpha) <= this (error ~ (10-40) eps^2)
+  local_eps_max_semi: 0.05     # trust semi (r and t) while eps r^(2-alpha) <= this (<= 4 % measured)

@@ -43,9 +43,22 @@ def kernel(method, e0=0.0, eps=0.0):
 
 
 def default_method(problem):
-    """The most accurate analytic method: the corrected second approximation (with the
-    all-e U0 where e0^2 is not small against eps), measured best in tests/test_second.py."""
-    return "second"
+    """The most accurate analytic method: `semi` (second-order averaging) wherever its table
+    domain holds (e0 < 0.9), else the corrected second approximation (all-e U0 hybrid).
+
+    Measured against the numeric propagator (max over the arc; tau = 0.25, alpha 1.4/2/2.6/3,
+    eps 0.005 and 0.02; alpha 0: tau = 0.18, eps 0.00125/0.0025; 0 and 45 deg; e0 = 0, 2 eps,
+    0.1, 0.3; 80 rows: scripts/semi_measure.py vs-second): the absolute time error of semi is
+    1.6-208x smaller than second's in every row (second's time is first order); in r semi is
+    1.0-167x better in 66 rows (equal at alpha 3) and worse in 14, all at alpha 2-2.6 with small
+    e0 where both are O(eps^2): 1.1-1.3x at alpha 2, e0 = 0; 1.5-2.8x at alpha 2.6, e0 <= 2 eps
+    (e.g. 2.2e-4 vs 9.4e-5 at eps = 0.005); 1.4x and 6.6x at alpha 2.6, e0 = 0.1, eps = 0.02,
+    where second (hybrid) is 7-11x worse in t. The time of flight being what missions
+    optimize, semi is the default everywhere in its table domain.
+    """
+    from .semi_tables import E_TABLE
+    e0 = float(elements_from_state(problem.initial.u, problem.initial.du, problem.initial.k)[1])
+    return "semi" if e0 < E_TABLE else "second"
 
 
 class _Arc:

@@ -27,8 +27,12 @@ from .common import ArcSolution
 from .semi_tables import E_TABLE, W_MAX, rho_of_e2, tables
 from ..elements import kepler_periodic
 
-N_STEPS = 4          # DOP853 steps in the slow variable (measured: 4 steps change r by < 1e-3 of
-                     # the method error and t by < 1 %, tests/test_semi.py::test_steps_converged)
+H_TAU = 0.1          # DOP853 step in tau = eps phi (numpy default: ceil(max|tau|/H_TAU) steps, >= 2).
+                     # Measured at tau = 0.3 (3 steps) against 16 steps: the change is <= 2e-6 of the
+                     # method error in r and <= 4.4e-5 in t (alpha 0.7-2.6, e0 0-0.5, eps 1.25e-3..1e-2;
+                     # the step error goes like (tau/n)^8/eps); tests/test_semi.py::test_slow_steps_converged
+N_MIN = 2
+N_STEPS_SYM = 4      # CasADi default (tau is symbolic): enough for tau <= 0.4; pass n_steps for longer arcs
 F_STOP = 1e-2        # escape flag once f < F_STOP f0 (the averaged f reaches 0 at finite tau)
 CHUNK = 8192         # cases x points per block on the numpy path
 _NS = _dop.N_STAGES
@@ -235,12 +239,19 @@ def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=No
     u, du, k (= osculating f) and t at phi (from the arc start); f, e, omega are the MEAN
     elements y at phi (omega from the arc-start radius vector); escape: the mean flow reached
     f < F_STOP f0 or e > E_TABLE (0.9, the table domain) before phi (values frozen there).
-    n_steps: DOP853 steps over [0, eps phi] (default N_STEPS); harmonics: table harmonics
+    n_steps: DOP853 steps over [0, eps phi] (default: ceil(max|eps phi|/H_TAU), at least N_MIN;
+    N_STEPS_SYM on symbols -- pass n_steps >= tau_max/H_TAU there); harmonics: table harmonics
     (default semi_tables.HARMONICS); provider: semi_tables.Spectral(alpha) for the slow
     spectral reference. eps, eta, zeta, u0, du0, k0, phi may be CasADi 1x1 symbols."""
     alpha = float(alpha)
-    n = N_STEPS if n_steps is None else int(n_steps)
     sym = _is_sym(eps, eta, zeta, u0, du0, k0, phi)
+    if n_steps is not None:
+        n = int(n_steps)
+    elif sym:
+        n = N_STEPS_SYM
+    else:
+        tau = np.max(np.abs(np.asarray(eps, float) * np.asarray(phi, float)), initial=0.0)
+        n = max(N_MIN, int(np.ceil(tau / H_TAU)))
     if sym:
         prov = provider or TableProvider(alpha, harmonics, clip=False)
         out = _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n, iterations, True)

@@ -2,8 +2,9 @@
 
 * the local thrust-to-gravity ratio eps * u^(alpha-2) = eps r^(2-alpha) must be small
   (the expansion parameter near r; thesis-check §4, §8): above local_eps_max(method)
-  (0.02 for first/linear, 0.05 for second) a point is flagged; for second, points above
-  0.02 are flagged too because its time of flight is only first-order accurate;
+  (0.02 for first/linear, 0.05 for second and semi) a point is flagged; for second, points
+  above 0.02 are flagged too because its time of flight is only first-order accurate (semi's
+  is second order in the relative sense: one threshold);
 * the linearized methods (linear, and second with the linearized U0) need e^2 << eps
   (thesis eq. 72): flagged when e^2 > eps;
 * out of the ecliptic (section VII) needs small e or xi of higher order, and psi small
@@ -14,13 +15,21 @@ import numpy as np
 
 LOCAL_EPS_MAX = 0.05          # second approximation: error ~ (10-40) eps^2 -> <~ 10 %
 LOCAL_EPS_MAX_FIRST = 0.02    # first / linear: error ~ (2-11) eps, up to 22 eps at e0 = 0.5 (tests/test_first.py)
+# semi: r and t both second order in the relative sense (t absolute O(eps) on t ~ tau/eps).
+# Measured, alpha 2 (local ratio = eps everywhere), tau = 0.6, e0 0 and 0.3, 0 and 30 deg:
+# max |dr|/r and max |dt|/t_end = 1.3-3.5 % and 1.6-3.8 % at 0.05; 3.0-7.3 % and 3.4-10.5 % at 0.08;
+# 5.6-13.5 % and 7.3-16 % at 0.1 -> trusted up to 0.05 for r AND t (second: t only up to 0.02)
+LOCAL_EPS_MAX_SEMI = 0.05
 
 
 def local_eps_max(method):
     """Largest local thrust/gravity ratio eps r^(2-alpha) at which `method` is trusted:
-    chosen so that the measured error (tests/test_first.py, test_second.py) stays near 10 %."""
+    chosen so that the measured error (tests/test_first.py, test_second.py; semi: the
+    numbers above) stays near 10 % (semi: <= 4 % in r and t)."""
     import sys
     mod = sys.modules[__name__]      # read at call time: astral.config may change them
+    if method == "semi":
+        return mod.LOCAL_EPS_MAX_SEMI
     return mod.LOCAL_EPS_MAX if method == "second" else mod.LOCAL_EPS_MAX_FIRST
 
 
@@ -61,7 +70,7 @@ class DomainReport:
         if psi_check is not None and not psi_check[0]:
             self.flag(f"out of the ecliptic (section VII): {psi_check[1]}", phi, np.ones(len(phi), bool))
         self.flag("analytic escape (f -> 0) before this point", phi, np.asarray(escape, bool))
-        if e0 * e0 > eps:
+        if e0 * e0 > eps and method != "semi":
             # thesis-check §6.2: at finite e the time carries an O(e) absolute error (a few
             # T1 at e0 ~ 0.1-0.3, i.e. O(eps) relative); r is unaffected: a note, not a flag
             self.note(f"e0^2 > eps: the time of flight carries an O(e) absolute error "

@@ -1,0 +1,214 @@
+"""--method semi (second-order averaging for all e, issue 10) against the numeric propagator:
+orders in r (2) and in absolute time (1) at finite e0, the tables against the spectral
+reference, e0 = 0 exactly, agreement with the corrected second approximation at e0 = O(eps),
+the CasADi path (values, jacobian, hessian), escape flags and multi-arc propagation."""
+import casadi as ca
+import numpy as np
+import pytest
+
+from astral import analytic
+from astral.analytic import linear as L
+from astral.analytic import semi as S
+from astral.analytic import semi_tables as ST
+from astral.elements import state_from_elements
+from astral.numeric import propagate
+from astral.problem import Arc, Direction, Problem, State, single_arc
+
+EPS = np.array((0.00125, 0.0025, 0.005, 0.01))
+
+
+def run(alpha, eps, angle, e0, tau, w0=np.pi / 3, per_rad=8):
+    u0, du0, k0 = state_from_elements(1.0, e0, w0)
+    d = Direction.from_angles(angle)
+    pe = tau / eps
+    phi = np.linspace(0.0, pe, int(per_rad * pe) + 2)
+    tr = propagate(single_arc(alpha, eps, d, State(u0, du0, k0), pe), phi=phi)
+    return d, (u0, du0, k0), phi, tr
+
+
+def errors(s, tr):
+    """max over the arc of |dr|/r and of |dt| (pitfall 3 of the notes: never the end point)."""
+    return float(np.max(np.abs(1.0 / s.u - tr.r) * tr.u)), float(np.max(np.abs(s.t - tr.t)))
+
+
+def order(eps, errs):
+    return np.polyfit(np.log(eps), np.log(errs), 1)[0]
+
+
+# Measured (fit over eps = 0.00125..0.01, max over the arc, 8 points per radian):
+# (alpha, e0, angle): r order, max err_r/eps^2, t order, max err_t/eps
+#   alpha 0.7 (tau = 0.15: prograde thrust at alpha < 1 nears the analytic escape, r -> 3.3 at
+#   e0 = 0.5; notes §3 cap arcs below the escape too): r 1.89-2.05, C_r 11.9-84.7; t 0.86-1.17, C_t 1.3-15
+#   alpha 1.4 (tau = 0.3): r 1.97-2.03, C_r 2.2-15.9; t 0.99-1.39, C_t 0.5-14.2
+#   alpha 2.6 (tau = 0.3): r 2.00-2.01, C_r 6.0-23.3; t 1.04-1.10, C_t 2.6-25.7
+# Asserted: 1.8 <= r order <= 2.3, 0.8 <= t order <= 1.5, coefficients <= 1.5x the measured maximum
+# per alpha (the order is the claim; the coefficient keeps a constant-factor regression visible).
+C_MAX = {0.7: (130.0, 23.0), 1.4: (25.0, 22.0), 2.6: (35.0, 40.0)}
+
+
+@pytest.mark.parametrize("alpha", [0.7, 1.4, 2.6])
+@pytest.mark.parametrize("e0", [0.1, 0.3, 0.5])
+@pytest.mark.parametrize("angle", [0.0, 35.0])
+def test_orders_in_r_and_time(alpha, e0, angle):
+    tau = 0.15 if alpha < 1.0 else 0.3
+    er, et = [], []
+    for eps in EPS:
+        d, st, phi, tr = run(alpha, eps, angle, e0, tau)
+        r_err, t_err = errors(S.arc_semi(alpha, eps, d.eta, d.zeta, *st, phi), tr)
+        er.append(r_err), et.append(t_err)
+    o_r, o_t = order(EPS, er), order(EPS, et)
+    assert 1.8 <= o_r <= 2.3, (o_r, er)
+    assert 0.8 <= o_t <= 1.5, (o_t, et)
+    cr, ct = C_MAX[alpha]
+    assert max(np.array(er) / EPS ** 2) <= cr, er
+    assert max(np.array(et) / EPS) <= ct, et
+
+
+def test_e0_zero_exactly():
+    # e0 = 0: exp(i w) is undefined but the tables are series in z = rho exp(i theta) (smooth);
+    # same orders as above (measured r 1.98, t 0.94 at alpha 1.4, 35 deg) and continuous in e0:
+    # e0 = 1e-9 moves u and t by O(1e-9) (measured 1.0e-9 and 4.4e-9).
+    er, et = [], []
+    for eps in EPS:
+        d, st, phi, tr = run(1.4, eps, 35.0, 0.0, 0.3)
+        s = S.arc_semi(1.4, eps, d.eta, d.zeta, *st, phi)
+        assert np.all(np.isfinite(s.u)) and np.all(np.isfinite(s.t))
+        r_err, t_err = errors(s, tr)
+        er.append(r_err), et.append(t_err)
+    assert 1.8 <= order(EPS, er) <= 2.3 and 0.8 <= order(EPS, et) <= 1.5, (er, et)
+    d = Direction.from_angles(35.0)
+    phi = np.linspace(0.0, 30.0, 50)
+    a = S.arc_semi(1.4, 0.01, d.eta, d.zeta, 1.0, 0.0, 1.0, phi)
+    b = S.arc_semi(1.4, 0.01, d.eta, d.zeta, *state_from_elements(1.0, 1e-9, 0.7), phi)
+    assert np.max(np.abs(a.u - b.u)) < 1e-8 and np.max(np.abs(a.t - b.t)) < 1e-8
+
+
+@pytest.mark.parametrize("alpha", [0.7, 2.6])
+def test_tables_equal_the_spectral_scheme(alpha):
+    # notes §6: the tables reproduce the spectral averages and periodic parts. At random mean
+    # elements (e <= 0.85), rates to 1e-9 relative, w1 and v1 to 1e-7 of their scale (measured
+    # fit residuals 1e-12 .. 2e-12 at the nodes; 32 harmonics truncate w1 at ~1e-7 near e = 0.9).
+    rng = np.random.default_rng(7)
+    n = 40
+    f = rng.uniform(0.3, 2.0, n)
+    e = rng.uniform(0.0, 0.85, n)
+    w = rng.uniform(-np.pi, np.pi, n)
+    he, ge = e * np.cos(w), e * np.sin(w)
+    b = np.radians(rng.uniform(-60, 60, n))
+    eta, zeta = np.cos(b), np.sin(b)
+    phi = rng.uniform(0, 50, n)
+    eps = 0.01
+    tab, spec = S.TableProvider(alpha), ST.Spectral(alpha, 256)
+    for x, y in zip(tab.rates(eps, eta, zeta, f, he, ge), spec.rates(eps, eta, zeta, f, he, ge)):
+        np.testing.assert_allclose(x, y, rtol=1e-9, atol=1e-9 * np.max(np.abs(y)))
+    (w1, v0, v1), (w1s, v0s, v1s) = (p.periodic(eps, eta, zeta, f, he, ge, phi) for p in (tab, spec))
+    for x, y in list(zip(w1, w1s)) + [(v0, v0s), (v1, v1s)]:
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-7 * max(1.0, np.max(np.abs(y))))
+
+
+def test_error_ratio_tables_over_spectral():
+    # The shipped form and the slow spectral reference (N = 128) have the same errors
+    # (notes §6: ratio 1.000 in r, 0.99-1.01 in t); asserted 0.97..1.03 (measured 1.00).
+    d, st, phi, tr = run(1.4, 0.005, 35.0, 0.5, 0.3, per_rad=1)
+    a = errors(S.arc_semi(1.4, 0.005, d.eta, d.zeta, *st, phi), tr)
+    b = errors(S.arc_semi(1.4, 0.005, d.eta, d.zeta, *st, phi, provider=ST.Spectral(1.4, 128)), tr)
+    assert 0.97 <= a[0] / b[0] <= 1.03 and 0.97 <= a[1] / b[1] <= 1.03, (a, b)
+
+
+def test_slow_steps_converged():
+    # default steps (3 at tau = 0.3) against 16: the change is < 1 % of the method error in r
+    # and in t (measured 1.0e-7 and 2.4e-6 of it at alpha 2.6, e0 = 0.5, eps = 0.0025).
+    d, st, phi, tr = run(2.6, 0.0025, 0.0, 0.5, 0.3, per_rad=2)
+    s4 = S.arc_semi(2.6, 0.0025, d.eta, d.zeta, *st, phi)     # 3 steps
+    s16 = S.arc_semi(2.6, 0.0025, d.eta, d.zeta, *st, phi, n_steps=16)
+    er, et = errors(s16, tr)
+    assert np.max(np.abs(s4.u - s16.u) / s16.u) < 0.01 * er
+    assert np.max(np.abs(s4.t - s16.t)) < 0.01 * et
+
+
+@pytest.mark.parametrize("alpha,angle", [(1.4, 0.0), (2.6, 45.0)])
+def test_agrees_with_second_at_small_e(alpha, angle):
+    # e0 = 2 eps: the corrected second approximation is O(eps^2) in r there (tests/test_second.py),
+    # so semi - second = O(eps^2): fitted order of max |d r|/r measured 1.98-1.99, coefficient
+    # 23.7 (alpha 1.4) and 3.5 (alpha 2.6); asserted order >= 1.8 and difference <= 40 eps^2.
+    eps_list = np.array((0.005, 0.01, 0.02))
+    diff = []
+    for eps in eps_list:
+        d = Direction.from_angles(angle)
+        u0, du0, k0 = state_from_elements(1.0, 2 * eps, np.pi / 3)
+        phi = np.linspace(0.0, 0.25 / eps, 200)
+        a = S.arc_semi(alpha, eps, d.eta, d.zeta, u0, du0, k0, phi)
+        b = L.arc_second(alpha, eps, d.eta, d.zeta, u0, du0, k0, phi, hybrid=analytic.use_hybrid(2 * eps, eps))
+        diff.append(float(np.max(np.abs(a.u - b.u) / a.u)))
+    assert order(eps_list, diff) >= 1.8, diff
+    assert max(np.array(diff) / eps_list ** 2) <= 40.0, diff
+
+
+def _casadi_endpoint(alpha):
+    x = ca.SX.sym("x", 7)   # eps, eta, zeta, u0, du0, k0, phi
+    s = S.arc_semi(alpha, *(x[i] for i in range(7)), n_steps=3)
+    out = ca.vertcat(s.u, s.du, s.k, s.t)
+    return x, s, out
+
+
+@pytest.mark.parametrize("alpha", [1.4, 2.6])
+def test_casadi_matches_numpy_and_fd(alpha):
+    # Values equal numpy to 1e-12 (measured 2e-15); the jacobian equals central differences of
+    # numpy (step 1e-6: truncation ~1e-10, rounding ~1e-9 relative; measured 3e-8), also at e0 = 0
+    # exactly (the z-series are polynomials in (he, ge): no 0/0); the hessian of k is finite there
+    # and equals differences of the jacobian. Graph size with 3 slow steps (measured at alpha 1.4 and
+    # 2.6: 34.2k instructions for k, 48.4k for (u, du, k, t), 565k for the hessian of k) bounded by 1.5x.
+    x, s, out = _casadi_endpoint(alpha)
+    F = ca.Function("F", [x], [out, ca.jacobian(out, x)])
+    Hk = ca.Function("H", [x], [ca.hessian(s.k, x)[0]])
+    Jk = ca.Function("J", [x], [ca.jacobian(s.k, x)])
+    assert ca.Function("k", [x], [s.k]).n_instructions() < 52000
+    assert ca.Function("a", [x], [out]).n_instructions() < 73000
+
+    def num(v):
+        r = S.arc_semi(alpha, *v, n_steps=3)
+        return np.array([r.u, r.du, r.k, r.t], float).ravel()
+    for v in (np.array([0.01, 0.8, 0.6, 1.3, 0.2, 1.0, 20.0]), np.array([0.01, 0.8, 0.6, 1.0, 0.0, 1.0, 20.0])):
+        val, jac = (np.array(w) for w in F(v))
+        np.testing.assert_allclose(val.ravel(), num(v), rtol=1e-12, atol=1e-12)
+        fd = np.array([(num(v + dv) - num(v - dv)) / 2e-6 for dv in np.eye(7) * 1e-6]).T
+        np.testing.assert_allclose(jac, fd, rtol=1e-6, atol=1e-6)
+        H = np.array(Hk(v))
+        fdH = np.array([(np.array(Jk(v + dv)) - np.array(Jk(v - dv))).ravel() / 2e-6 for dv in np.eye(7) * 1e-6])
+        assert np.all(np.isfinite(H))
+        np.testing.assert_allclose(H, fdH, rtol=1e-5, atol=1e-5 * np.max(np.abs(H)))
+
+
+def test_escape_flags():
+    # alpha = 0 prograde from a circle: the averaged f reaches 0 near tau = 0.25 (thesis-check
+    # 2.3): flagged after, never well before (f < F_STOP f0 is reached slightly earlier);
+    # e0 = 0.95 is outside the table domain (e <= 0.9): flagged at once, no extrapolation.
+    eps = 0.01
+    phi = np.linspace(0.0, 0.4 / eps, 81)
+    s = S.arc_semi(0.0, eps, 1.0, 0.0, 1.0, 0.0, 1.0, phi)
+    assert not s.escape[phi * eps < 0.2].any() and s.escape[phi * eps > 0.26].all()
+    u0, du0, k0 = state_from_elements(1.0, 0.95, 0.0)
+    assert S.arc_semi(1.4, eps, 1.0, 0.0, u0, du0, k0, np.array([0.0, 10.0])).escape.all()
+
+
+def test_multi_arc_with_coast_through_the_dispatcher():
+    # thrust (30 deg) - coast - thrust (-20 deg), e0 = 0.2, alpha 1.4, eps = 0.005, via
+    # analytic.propagate: every arc restarts from the previous end state (phi, omega shifted).
+    # Measured max |dr|/r = 6.8e-5, |dt| = 8.2e-4 (first: 2.0e-2, 0.25; second: 1.2e-2, 0.36);
+    # asserted 2x.
+    u0, du0, k0 = state_from_elements(1.0, 0.2, 0.5)
+    arcs = (Arc(20.0, Direction.from_angles(30.0)), Arc(5.0, None), Arc(25.0, Direction.from_angles(-20.0)))
+    prob = Problem(alpha=1.4, eps=0.005, arcs=arcs, initial=State(u0, du0, k0), phi_end=50.0)
+    phi = np.linspace(0.0, 50.0, 401)
+    num = propagate(prob, phi=phi)
+    tr = analytic.propagate(prob, phi=phi, method="semi")
+    assert tr.method == "semi" and tr.status == "ok" and tr.valid.all()
+    assert np.max(np.abs(tr.r - num.r) / num.r) < 1.4e-4
+    assert np.max(np.abs(tr.t - num.t)) < 1.7e-3
+
+
+def test_default_method_is_semi():
+    u0, du0, k0 = state_from_elements(1.0, 0.1, 0.0)
+    prob = single_arc(1.4, 0.01, Direction.from_angles(0.0), State(u0, du0, k0), 10.0)
+    assert analytic.default_method(prob) == "semi"
+    assert "semi" in analytic.METHODS
