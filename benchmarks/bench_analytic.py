@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from astral import numeric
-from astral.analytic import averaged, linear
+from astral.analytic import averaged, linear, semi
 from astral.elements import state_from_elements
 from astral.problem import Direction, State, single_arc
 
@@ -61,6 +61,8 @@ def run(n_cases=100_000, out="benchmarks/reports/analytic.md", alpha=1.4):
                                                                                     phi, hybrid=True),
         "linear + all-e time (time='all-e')": lambda eps, phi: linear.arc_linear(alpha, eps, eta, zeta, u0, du0, k0, phi,
                                                                                  time="all-e"),
+        "semi (2nd-order averaging, tables, 3 DOP853 steps)": lambda eps, phi: semi.arc_semi(alpha, eps, eta, zeta, u0,
+                                                                                             du0, k0, phi),
     }
     rows = []
     for N in REVS:
@@ -100,7 +102,8 @@ def run(n_cases=100_000, out="benchmarks/reports/analytic.md", alpha=1.4):
         lines.append(f"| {N} | {name} | {us:.3g} | {ratio:.3g} | {err:.2e} | {tcol} |")
     lines += ["", "Per-case costs are from this one run on a shared machine; compare ratios, not seconds.",
               "Targets (issue 3): flat with revolutions, <= 1 us per case for the closed forms with time, "
-              "<= 5 us for `first`.",
+              "<= 5 us for `first`; issue 10: <= 20 us for `semi` (O(eps^2) in r and O(eps) in absolute t "
+              "for every e; its tables are built once per alpha before the timing).",
               "The closed time (T0 to O(e0^2) and tau1 in closed form along the linearized elements) has an "
               "extra O(e0^4/eps) error: negligible inside the linearized methods' domain e0^2 << eps, visible "
               "here at 1000 revs where e0 <= 0.1 gives e0^4/eps up to 2 (outside that domain; time='all-e' "
