@@ -157,13 +157,13 @@ def test_casadi_matches_numpy_and_fd(alpha):
     # numpy (step 1e-6: truncation ~1e-10, rounding ~1e-9 relative; measured 3e-8), also at e0 = 0
     # exactly (the z-series are polynomials in (he, ge): no 0/0); the hessian of k is finite there
     # and equals differences of the jacobian. Graph size with 3 slow steps (measured at alpha 1.4 and
-    # 2.6: 34.2k instructions for k, 48.4k for (u, du, k, t), 565k for the hessian of k) bounded by 1.5x.
+    # 2.6: 29.0k instructions for k, 39.7k for (u, du, k, t), 510k for the hessian of k) bounded by 1.5x.
     x, s, out = _casadi_endpoint(alpha)
     F = ca.Function("F", [x], [out, ca.jacobian(out, x)])
     Hk = ca.Function("H", [x], [ca.hessian(s.k, x)[0]])
     Jk = ca.Function("J", [x], [ca.jacobian(s.k, x)])
-    assert ca.Function("k", [x], [s.k]).n_instructions() < 52000
-    assert ca.Function("a", [x], [out]).n_instructions() < 73000
+    assert ca.Function("k", [x], [s.k]).n_instructions() < 44000
+    assert ca.Function("a", [x], [out]).n_instructions() < 60000
 
     def num(v):
         r = S.arc_semi(alpha, *v, n_steps=3)

@@ -56,7 +56,9 @@ def _cheb(W, degree):
 
 
 def _combine(mat, basis):
-    """Rows of mat (constant) times the basis functions: the one backend-dependent primitive."""
+    """Rows of mat (constant) times the first mat.shape[1] basis functions: the one
+    backend-dependent primitive."""
+    basis = basis[:mat.shape[1]]
     if _is_sym(*basis):
         import casadi as ca
         v = ca.mtimes(ca.DM(mat), ca.vertcat(*[av.unwrap(b) for b in basis]))

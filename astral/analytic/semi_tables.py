@@ -26,7 +26,11 @@ import numpy as np
 E_TABLE = 0.9                  # table domain e <= 0.9 (notes §6); the kernel flags escape beyond
 N_SPECTRAL = 256               # samples per revolution for the tables (notes §6: N = 256)
 N_NODES = 48                   # Chebyshev nodes in W for the fits
-DEGREE = 20                    # Chebyshev degree in W (fit errors measured in tests/test_semi.py)
+DEGREE = 20                    # Chebyshev degree in W of the rates: 1e-12 relative (alpha 0.7; a rate
+                               # error d moves t by ~d tau/eps, so the rates must be the most accurate)
+DEGREE_PERIODIC = 14           # of the periodic parts: at 14 the fit error (< 1e-9 for e <= 0.6) stays below
+                               # the 32-harmonic truncation near e = 0.9 (w1 1.4e-6, v1 3.4e-6 of max(1, |.|),
+                               # alpha 0.7; the same as degree 20); 12 would lose a factor 10 in v1
 HARMONICS = 32                 # harmonics of the periodic parts (notes §6: 32 for e <= 0.9)
 _H_CS = 1e-30                  # complex step
 
@@ -134,7 +138,7 @@ class Spectral:
 class Tables(NamedTuple):
     """Per-alpha tables (read-only arrays). rates: matrix (rows x DEGREE+1) of Chebyshev
     coefficients in x = 2 W/W_MAX - 1, rate_rows[i] = (quantity, monomial); periodic[name] =
-    (matrix, rows) with rows (monomial, m, part): part 0/1 = real/imaginary coefficient of z^m
+    (matrix (rows x DEGREE_PERIODIC+1), rows) with rows (monomial, m, part): part 0/1 = real/imaginary coefficient of z^m
     (m < 0: of conj(z)^|m|, the E functions only). Monomials: 'e' eta, 'z' zeta, 'ee', 'zz', 'ez'."""
     alpha: float
     rates: np.ndarray
@@ -177,8 +181,8 @@ def _monomials(runs, get, bilinear):
 
 
 @functools.lru_cache(maxsize=16)
-def tables(alpha, harmonics=HARMONICS, degree=DEGREE, N=N_SPECTRAL):
-    """Build the tables of notes §6 for one alpha (cached per (alpha, harmonics, degree, N))."""
+def tables(alpha, harmonics=HARMONICS, degree=DEGREE, degree_periodic=DEGREE_PERIODIC, N=N_SPECTRAL):
+    """Build the tables of notes §6 for one alpha (cached per argument tuple)."""
     alpha = float(alpha)
     x, W, rho, e = _nodes()
     runs = _basis_runs(alpha, e, N)
@@ -212,10 +216,10 @@ def tables(alpha, harmonics=HARMONICS, degree=DEGREE, N=N_SPECTRAL):
                 for part, vals in ((0, cm.real), (1, cm.imag)):
                     if np.max(np.abs(vals)) < zero:
                         continue
-                    cc, r = _fit(x, rho, abs(m), vals, degree)
+                    cc, r = _fit(x, rho, abs(m), vals, degree_periodic)
                     prow.append((mon, m, part)), pmat.append(cc)
                     err[name] = max(err.get(name, 0.0), r)
-        mat = np.array(pmat).reshape(len(pmat), degree + 1)
+        mat = np.array(pmat).reshape(len(pmat), degree_periodic + 1)
         mat.flags.writeable = False
         periodic.append((name, mat, tuple(prow)))
     R = np.array(mats)
