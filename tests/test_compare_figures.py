@@ -16,13 +16,16 @@ def test_compare_fig8_reproduces_thesis_check_errors(tmp_path):
     res = CliRunner().invoke(main, ["compare", str(ROOT / "scenarios" / "thesis-fig8.yaml"), "-o", str(out)])
     assert res.exit_code == 0, res.output
     df = pd.read_csv(out).set_index("method")
-    assert list(df.index) == ["numeric", "first", "linear", "second"]
+    assert list(df.index) == ["numeric", "first", "linear", "second", "semi"]
     # thesis-check §7.1 (independent check, phi <= 8 pi): first 25.1 %, linearized 26.1 %,
     # corrected second / hybrid 5.7 % / 4.3 %. Same case, same window: agree to 1 % abs.
     assert abs(df.loc["first", "max_rel_err_r"] - 0.251) < 0.01
     assert abs(df.loc["linear", "max_rel_err_r"] - 0.261) < 0.01
     assert df.loc["second", "max_rel_err_r"] < 0.06
     assert df.loc["numeric", "r_end"] > 5.6   # r_true(8 pi) = 5.628 (thesis-check §7.1)
+    # semi (second-order averaging, issue 10), eps = 0.05: measured 1.79 % in r and 2.22 % in the
+    # end time (second: 4.2 % and 10.8 %); asserted with 1.4x margin
+    assert df.loc["semi", "max_rel_err_r"] < 0.025 and df.loc["semi", "rel_err_t_end"] < 0.031
 
 
 def test_compare_prints_table_to_terminal():
