@@ -82,11 +82,35 @@ def _jvp(fun, y, v):
     return tuple(np.imag(o) / _H_CS for o in out) if isinstance(out, tuple) else np.imag(out) / _H_CS
 
 
-def spectral_terms(alpha, f, he, ge, eta, zeta, N=N_SPECTRAL):
+_W45 = np.exp(0.25j * np.pi)
+
+
+def _d2(fun, y, a, b=None, h=1e-4):
+    """Second directional derivative D2 fun(y)[a, b] by the 45-degree complex step
+    Im[g(y + h w v) + g(y - h w v)]/h^2, w = exp(i pi/4) (error O(h^4), no cancellation of the
+    h^2 term); mixed by polarization (D2[a+b] - D2[a-b])/4. h is scaled by the size of v."""
+    if b is not None:
+        p = _d2(fun, y, tuple(x + z for x, z in zip(a, b)), None, h)
+        m = _d2(fun, y, tuple(x - z for x, z in zip(a, b)), None, h)
+        return tuple((x - z) / 4.0 for x, z in zip(p, m)) if isinstance(p, tuple) else (p - m) / 4.0
+    sc = 1.0 + sum(np.abs(v) for v in a)
+    hh = h / sc
+    up = fun(*(yi + _W45 * hh * vi for yi, vi in zip(y, a)))
+    dn = fun(*(yi - _W45 * hh * vi for yi, vi in zip(y, a)))
+    if isinstance(up, tuple):
+        return tuple(np.imag(p + q) / hh ** 2 for p, q in zip(up, dn))
+    return np.imag(up + dn) / hh ** 2
+
+
+def spectral_terms(alpha, f, he, ge, eta, zeta, N=N_SPECTRAL, order=2):
     """Every term of the scheme at mean elements y = (f, he, ge) (arrays; a trailing axis of N
     samples phi_j = 2 pi j/N is added), notes §2:
         G1 = <F>, w1 = A[F], G2 = <DF.w1>, H0 = <G>, H1 = <DG.w1>, v0 = A[G],
-        v1 = A[DG.w1 - A[DG.G1]].
+        v1 = A[DG.w1 - A[DG.G1]];
+    order 3 adds (the next order of the same near-identity transformation; issue-10 report):
+        w2 = A[DF.w1 - Dw1.G1],  Dw1.G1 = A[DF.G1],  G3 = <DF.w2 + D2F[w1, w1]/2>,
+        H2 = <DG.w2 + D2G[w1, w1]/2>,  v2 = A[DG.w2 + D2G[w1, w1]/2 - A[DG.G2] - Dv1.G1],
+        Dv1.G1 = A[D2G[w1, G1] + DG.A[DF.G1] - A[D2G[G1, G1] + DG.<DF.G1>]].
     Returns a dict of averages (shape of y) and samples (shape of y + (N,))."""
     phi = 2.0 * np.pi * np.arange(N) / N
     y = tuple(np.asarray(v, float)[..., None] for v in (f, he, ge))
@@ -99,9 +123,23 @@ def spectral_terms(alpha, f, he, ge, eta, zeta, N=N_SPECTRAL):
     G2 = tuple(np.mean(v, axis=-1) for v in _jvp(F, y, w1))
     Gj = Gc(*y)
     DGw1 = _jvp(Gc, y, w1)
-    DGG1 = _jvp(Gc, y, tuple(v[..., None] for v in G1))
-    return dict(G1=G1, G2=G2, H0=np.mean(Gj, axis=-1), H1=np.mean(DGw1, axis=-1),
-                w1=w1, v0=antiderivative(Gj), v1=antiderivative(DGw1 - antiderivative(DGG1)))
+    G1b = tuple(v[..., None] for v in G1)
+    DGG1 = _jvp(Gc, y, G1b)
+    A = antiderivative
+    out = dict(G1=G1, G2=G2, H0=np.mean(Gj, axis=-1), H1=np.mean(DGw1, axis=-1),
+               w1=w1, v0=A(Gj), v1=A(DGw1 - A(DGG1)))
+    if order < 3:
+        return out
+    DFG1 = _jvp(F, y, G1b)
+    Dw1G1 = tuple(A(v) for v in DFG1)
+    w2 = tuple(A(a - b) for a, b in zip(_jvp(F, y, w1), Dw1G1))
+    G3 = tuple(np.mean(a + 0.5 * b, axis=-1) for a, b in zip(_jvp(F, y, w2), _d2(F, y, w1)))
+    q = _jvp(Gc, y, w2) + 0.5 * _d2(Gc, y, w1)
+    DG1G1 = tuple(np.mean(v, axis=-1)[..., None] for v in DFG1)        # D<F>.G1 = <DF.G1>
+    Dv1G1 = A(_d2(Gc, y, w1, G1b) + _jvp(Gc, y, Dw1G1) - A(_d2(Gc, y, G1b) + _jvp(Gc, y, DG1G1)))
+    G2b = tuple(v[..., None] for v in G2)
+    out.update(w2=w2, G3=G3, H2=np.mean(q, axis=-1), v2=A(q - A(_jvp(Gc, y, G2b)) - Dv1G1))
+    return out
 
 
 def fourier_eval(samples, phi):
@@ -116,22 +154,33 @@ def fourier_eval(samples, phi):
 
 class Spectral:
     """Slow reference provider: every average and periodic part by FFTs at each call (notes §2;
-    ~1-2 ms per case). Same interface as Tables; numpy only."""
+    ~1-2 ms per case). Same interface as semi.TableProvider; numpy only. order 3: the next
+    order (spectral_terms), returned as rates G1 + eps G2 + eps^2 G3, H0/eps + H1 + eps H2 and
+    periodic parts w1 + eps w2, v1 + eps v2 (so the scheme is unchanged)."""
 
-    def __init__(self, alpha, N=64):
-        self.alpha, self.N = float(alpha), int(N)
+    def __init__(self, alpha, N=64, order=2):
+        self.alpha, self.N, self.order = float(alpha), int(N), int(order)
 
     def rates(self, eps, eta, zeta, f, he, ge):
-        s = spectral_terms(self.alpha, f, he, ge, eta, zeta, self.N)
+        s = spectral_terms(self.alpha, f, he, ge, eta, zeta, self.N, self.order)
         G1, G2 = s["G1"], s["G2"]
-        return (G1[0] + eps * G2[0], G1[1] + eps * G2[1], G1[2] + eps * G2[2], s["H0"] / eps + s["H1"])
+        G = [G1[i] + eps * G2[i] for i in range(3)]
+        T = s["H0"] / eps + s["H1"]
+        if self.order >= 3:
+            G = [g + (eps * eps) * g3 for g, g3 in zip(G, s["G3"])]
+            T = T + eps * s["H2"]
+        return (*G, T)
 
     def periodic(self, eps, eta, zeta, f, he, ge, phi, time=True):
-        s = spectral_terms(self.alpha, f, he, ge, eta, zeta, self.N)
-        w1 = tuple(fourier_eval(v, phi) for v in s["w1"])
+        s = spectral_terms(self.alpha, f, he, ge, eta, zeta, self.N, self.order)
+        ev = lambda v: fourier_eval(v, phi)
+        w = tuple(ev(v) for v in s["w1"])
+        if self.order >= 3:
+            w = tuple(a + eps * ev(b) for a, b in zip(w, s["w2"]))
         if not time:
-            return w1, None, None
-        return w1, fourier_eval(s["v0"], phi), fourier_eval(s["v1"], phi)
+            return w, None, None
+        v1 = ev(s["v1"]) + (eps * ev(s["v2"]) if self.order >= 3 else 0.0)
+        return w, ev(s["v0"]), v1
 
 
 # ----------------------------------------------------------------------------- tables
