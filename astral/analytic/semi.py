@@ -68,8 +68,11 @@ def _combine(mat, basis):
     return list(out)
 
 
-def _mono(eta, zeta):
-    return {"e": eta, "z": zeta, "ee": eta * eta, "zz": zeta * zeta, "ez": eta * zeta}
+def _mono(eta, zeta, order=2):
+    m = {"e": eta, "z": zeta, "ee": eta * eta, "zz": zeta * zeta, "ez": eta * zeta}
+    if order >= 3:
+        m.update(eee=m["ee"] * eta, eez=m["ee"] * zeta, ezz=m["zz"] * eta, zzz=m["zz"] * zeta)
+    return m
 
 
 class _Elements:
@@ -96,19 +99,24 @@ def rates(tab, eps, eta, zeta, el):
     G2_f = f^(2a-3) eta zeta a2, G2_E = f^(2a-4) E (eta zeta b2 + i (eta^2 c2 + zeta^2 d2)),
     H0 = f^(-3/2) (1-e^2)^(-3/2), H1 = f^(a-7/2) zeta h1 (a = alpha, E = he + i ge)."""
     vals = _combine(tab.rates, el.T)
-    mono = _mono(eta, zeta)
+    mono = _mono(eta, zeta, tab.order)
     acc = {}
     for (name, mon), v in zip(tab.rate_rows, vals):
         term = mono[mon] * v
         acc[name] = term if name not in acc else acc[name] + term
     g = lambda n: acc.get(n, 0.0)
     fa2, f, he, ge = el.fa2, el.f, el.he, el.ge
-    p1, p2 = fa2, fa2 * fa2
-    R1, I1 = p1 * g("G1Er") + (eps * p2) * g("G2Er"), p1 * g("G1Ei") + (eps * p2) * g("G2Ei")
-    df = f * (p1 * g("G1f") + (eps * p2) * g("G2f"))
+    p1, p2 = fa2, (eps * fa2) * fa2                      # f^(a-2), eps f^(2a-4)
+    Rf, R1, I1 = (p1 * g(q + "1" + c) + p2 * g(q + "2" + c) for q, c in (("G", "f"), ("G", "Er"), ("G", "Ei")))
+    H = fa2 * g("H1")
+    if tab.order >= 3:                                   # eps^2 G3 ~ eps^2 f^(3a-6); eps H2 ~ eps f^(2a-11/2)
+        p3 = (eps * fa2) * p2
+        Rf, R1, I1 = Rf + p3 * g("G3f"), R1 + p3 * g("G3Er"), I1 + p3 * g("G3Ei")
+        H = H + p2 * g("H2")
+    df = f * Rf
     dhe = he * R1 - ge * I1
     dge = ge * R1 + he * I1
-    dT = el.f15 * (1.0 / (eps * el.s2 * np.sqrt(el.s2)) + fa2 * g("H1"))
+    dT = el.f15 * (1.0 / (eps * el.s2 * np.sqrt(el.s2)) + H)
     return df, dhe, dge, dT
 
 
@@ -149,25 +157,32 @@ def periodic(tab, eps, eta, zeta, el, phi, time=True):
     C = el.he * c + el.ge * s                  # e cos(theta)
     S = el.he * s - el.ge * c                  # e sin(theta)
     Z = _zpowers((el.b * C, el.b * S), max(abs(m) for _, _, rows in tab.periodic for _, m, _ in rows))
-    mono = _mono(eta, zeta)
+    mono = _mono(eta, zeta, tab.order)
     fa2 = el.fa2
     wf = (el.f * fa2) * _series(tab, "w1f", mono, el, Z)[0]
     Pr, Pi = _series(tab, "w1E", mono, el, Z)
+    if tab.order >= 3:                  # w1 + eps w2: w2_f ~ f^(2a-3), w2_E ~ f^(2a-4) exp(i phi) P2
+        p = eps * fa2
+        wf = wf + (p * el.f * fa2) * _series(tab, "w2f", mono, el, Z)[0]
+        P2r, P2i = _series(tab, "w2E", mono, el, Z)
+        Pr, Pi = Pr + p * P2r, Pi + p * P2i
     wh, wg = fa2 * (c * Pr - s * Pi), fa2 * (s * Pr + c * Pi)
     if not time:
         return (wf, wh, wg), None, None
     v0 = kepler_periodic(el.f, C, S)
-    v1 = (fa2 * el.f15) * _series(tab, "v1", mono, el, Z)[0]
-    return (wf, wh, wg), v0, v1
+    v1 = _series(tab, "v1", mono, el, Z)[0]
+    if tab.order >= 3:                  # v1 + eps v2, v2 ~ f^(2a-11/2)
+        v1 = v1 + (eps * fa2) * _series(tab, "v2", mono, el, Z)[0]
+    return (wf, wh, wg), v0, (fa2 * el.f15) * v1
 
 
 class TableProvider:
     """The shipped provider: tables(alpha) and the lookups above (numpy and CasADi)."""
 
-    def __init__(self, alpha, harmonics=None, clip=True):
+    def __init__(self, alpha, harmonics=None, clip=True, order=2):
         from .semi_tables import HARMONICS
         self.alpha = float(alpha)
-        self.tab = tables(self.alpha, HARMONICS if harmonics is None else int(harmonics))
+        self.tab = tables(self.alpha, HARMONICS if harmonics is None else int(harmonics), order=int(order))
         self.degree = self.tab.rates.shape[1] - 1
         self.clip = clip
 
@@ -235,7 +250,7 @@ def _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n_steps, iterations, sym):
 
 
 def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=None,
-             iterations=2, provider=None):
+             iterations=None, provider=None, order=2):
     """Second-order averaging on one arc (contract of docs/architecture.md) -> ArcSolution.
 
     u, du, k (= osculating f) and t at phi (from the arc start); f, e, omega are the MEAN
@@ -243,9 +258,15 @@ def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=No
     f < F_STOP f0 or e > E_TABLE (0.9, the table domain) before phi (values frozen there).
     n_steps: DOP853 steps over [0, eps phi] (default: ceil(max|eps phi|/H_TAU), at least N_MIN;
     N_STEPS_SYM on symbols -- pass n_steps >= tau_max/H_TAU there); harmonics: table harmonics
-    (default semi_tables.HARMONICS); provider: semi_tables.Spectral(alpha) for the slow
-    spectral reference. eps, eta, zeta, u0, du0, k0, phi may be CasADi 1x1 symbols."""
+    (default semi_tables.HARMONICS); provider: semi_tables.Spectral(alpha, N, order) for the slow
+    spectral reference. order 3: third-order averaging (x = y + eps w1 + eps^2 w2, rates to
+    eps^3 G3, time to eps^2 v2, H2; r O(eps^3), absolute t O(eps^2)); iterations of the initial
+    fixed point default to the order. eps, eta, zeta, u0, du0, k0, phi may be CasADi 1x1 symbols."""
     alpha = float(alpha)
+    order = int(order)
+    if order not in (2, 3):
+        raise ValueError(f"semi: order must be 2 or 3, not {order}")
+    iterations = order if iterations is None else int(iterations)
     sym = _is_sym(eps, eta, zeta, u0, du0, k0, phi)
     if n_steps is not None:
         n = int(n_steps)
@@ -255,11 +276,11 @@ def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=No
         tau = np.max(np.abs(np.asarray(eps, float) * np.asarray(phi, float)), initial=0.0)
         n = max(N_MIN, int(np.ceil(tau / H_TAU)))
     if sym:
-        prov = provider or TableProvider(alpha, harmonics, clip=False)
+        prov = provider or TableProvider(alpha, harmonics, clip=False, order=order)
         out = _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n, iterations, True)
         u, du, k, t, f, e, om, _ = (av.unwrap(v) for v in out)
         return ArcSolution(u=u, du=du, k=k, t=t, f=f, e=e, omega=om, escape=False)
-    prov = provider or TableProvider(alpha, harmonics)
+    prov = provider or TableProvider(alpha, harmonics, order=order)
     args = [np.asarray(v, float) for v in (eps, eta, zeta, u0, du0, k0, phi)]
     full = np.broadcast_shapes(*[a.shape for a in args])
     flat = [np.broadcast_to(a, full).ravel() for a in args]

@@ -188,12 +188,14 @@ class Tables(NamedTuple):
     """Per-alpha tables (read-only arrays). rates: matrix (rows x DEGREE+1) of Chebyshev
     coefficients in x = 2 W/W_MAX - 1, rate_rows[i] = (quantity, monomial); periodic[name] =
     (matrix (rows x DEGREE_PERIODIC+1), rows) with rows (monomial, m, part): part 0/1 = real/imaginary coefficient of z^m
-    (m < 0: of conj(z)^|m|, the E functions only). Monomials: 'e' eta, 'z' zeta, 'ee', 'zz', 'ez'."""
+    (m < 0: of conj(z)^|m|, the E functions only). Monomials: 'e' eta, 'z' zeta, 'ee', 'zz', 'ez'
+    (order 3 also 'eee', 'eez', 'ezz', 'zzz')."""
     alpha: float
     rates: np.ndarray
     rate_rows: tuple
     periodic: tuple             # ((name, matrix, rows), ...)
     fit_error: dict             # max abs fit residual per quantity at the nodes (diagnostic)
+    order: int = 2
 
     def periodic_table(self, name):
         for n, mat, rows in self.periodic:
@@ -217,53 +219,81 @@ def _fit(x, rho, m, vals, degree):
     return c, float(np.max(np.abs(V @ c - vals)))
 
 
-def _basis_runs(alpha, e, N):
-    """spectral_terms at f = 1, w = 0 for the (eta, zeta) bases (1,0), (0,1), (1,1)."""
-    return [spectral_terms(alpha, 1.0, e, 0.0, np.full_like(e, a), np.full_like(e, b), N)
-            for a, b in ((1.0, 0.0), (0.0, 1.0), (1.0, 1.0))]
+_BASES = ((1.0, 0.0), (0.0, 1.0), (1.0, 1.0), (1.0, -1.0))
 
 
-def _monomials(runs, get, bilinear):
-    """Coefficients of the (eta, zeta) monomials of a linear or bilinear quantity."""
-    a, b, c = (get(r) for r in runs)
-    return {"ee": a, "zz": b, "ez": c - a - b} if bilinear else {"e": a, "z": b}
+def _basis_runs(alpha, e, N, order):
+    """spectral_terms at f = 1, w = 0 for the (eta, zeta) bases (1,0), (0,1), (1,1) (and (1,-1)
+    for the cubic rates of order 3)."""
+    return [spectral_terms(alpha, 1.0, e, 0.0, np.full_like(e, a), np.full_like(e, b), N, order)
+            for a, b in _BASES[:4 if order >= 3 else 3]]
+
+
+def _monomials(runs, get, kind):
+    """Coefficients of the (eta, zeta) monomials of a linear, bilinear or cubic quantity."""
+    if kind == "lin":
+        return {"e": get(runs[0]), "z": get(runs[1])}
+    a, b, c = (get(r) for r in runs[:3])
+    if kind == "bil":
+        return {"ee": a, "zz": b, "ez": c - a - b}
+    d = get(runs[3])                          # p(1,0) = eee, p(0,1) = zzz, p(1,+-1) = eee +- eez + ezz +- zzz
+    ezz = 0.5 * (c + d) - a
+    return {"eee": a, "zzz": b, "ezz": ezz, "eez": c - a - b - ezz}
+
+
+_RATES2 = (("G1f", 0, 0, "lin"), ("G1Er", 1, 0, "lin"), ("G1Ei", 2, 0, "lin"), ("G2f", 0, 1, "bil"),
+           ("G2Er", 1, 1, "bil"), ("G2Ei", 2, 1, "bil"))
+_RATES3 = (("G3f", 0, 2, "cub"), ("G3Er", 1, 2, "cub"), ("G3Ei", 2, 2, "cub"))
+_THETA = lambda N: np.exp(-2j * np.pi * np.arange(N) / N)
 
 
 @functools.lru_cache(maxsize=16)
-def tables(alpha, harmonics=HARMONICS, degree=DEGREE, degree_periodic=DEGREE_PERIODIC, N=N_SPECTRAL):
-    """Build the tables of notes §6 for one alpha (cached per argument tuple)."""
+def tables(alpha, harmonics=HARMONICS, degree=DEGREE, degree_periodic=DEGREE_PERIODIC, N=N_SPECTRAL, order=2):
+    """Build the tables of notes §6 for one alpha (cached per argument tuple); order 3 adds
+    G3 (cubic in eta, zeta), H2, w2, v2 (bilinear)."""
     alpha = float(alpha)
     x, W, rho, e = _nodes()
-    runs = _basis_runs(alpha, e, N)
-    zero = 1e-13
+    runs = _basis_runs(alpha, e, N, order)
+    # rows below `zero` x the quantity's scale vanish identically (notes §6: parity); the
+    # third-order terms carry the 45-degree complex step's rounding (~1e-12 relative)
+    rel = lambda name: 1e-9 if name[-1] == "2" or name[:2] in ("G3", "w2") else 1e-12
     rows, mats, err = [], [], {}
-    rate_defs = [("G1f", lambda r: r["G1"][0], False), ("G1Er", lambda r: r["G1"][1] / e, False),
-                 ("G1Ei", lambda r: r["G1"][2] / e, False), ("G2f", lambda r: r["G2"][0], True),
-                 ("G2Er", lambda r: r["G2"][1] / e, True), ("G2Ei", lambda r: r["G2"][2] / e, True),
-                 ("H1", lambda r: r["H1"], False)]
-    for name, get, bil in rate_defs:
-        for mon, vals in _monomials(runs, get, bil).items():
-            if np.max(np.abs(vals)) < zero:
-                continue                      # vanishes identically (notes §6)
+    G = ("G1", "G2", "G3")
+    rate_defs = [(nm, (lambda r, g=G[o], i=i: r[g][i] if i == 0 else r[g][i] / e), k) for nm, i, o, k in _RATES2]
+    rate_defs.append(("H1", lambda r: r["H1"], "lin"))
+    if order >= 3:
+        rate_defs += [(nm, (lambda r, g=G[o], i=i: r[g][i] if i == 0 else r[g][i] / e), k) for nm, i, o, k in _RATES3]
+        rate_defs.append(("H2", lambda r: r["H2"], "bil"))
+    for name, get, kind in rate_defs:
+        mons = _monomials(runs, get, kind)
+        scale = max(1.0, max(np.max(np.abs(v)) for v in mons.values()))
+        for mon, vals in mons.items():
+            if np.max(np.abs(vals)) < rel(name) * scale:
+                continue
             c, r = _fit(x, rho, 0, vals, degree)
             rows.append((name, mon)), mats.append(c)
             err[name] = max(err.get(name, 0.0), r)
     periodic = []
     M = int(harmonics)
-    for name, get in (("w1f", lambda r: r["w1"][0]), ("v1", lambda r: r["v1"]),
-                      ("w1E", lambda r: (r["w1"][1] + 1j * r["w1"][2]) * np.exp(-2j * np.pi * np.arange(N) / N))):
+    pdefs = [("w1f", lambda r: r["w1"][0], "lin"), ("v1", lambda r: r["v1"], "lin"),
+             ("w1E", lambda r: (r["w1"][1] + 1j * r["w1"][2]) * _THETA(N), "lin")]
+    if order >= 3:
+        pdefs += [("w2f", lambda r: r["w2"][0], "bil"), ("v2", lambda r: r["v2"], "bil"),
+                  ("w2E", lambda r: (r["w2"][1] + 1j * r["w2"][2]) * _THETA(N), "bil")]
+    for name, get, kind in pdefs:
         prow, pmat = [], []
-        for mon, samp in _monomials(runs, get, False).items():
-            if name == "w1E":
+        mons = _monomials(runs, get, kind)
+        scale = max(1.0, max(np.max(np.abs(v)) for v in mons.values()))
+        for mon, samp in mons.items():
+            if name.endswith("E"):
                 c = np.fft.fft(samp, axis=-1) / N                 # Q = exp(-i theta) P_E = sum q_m e^{im theta}
-                ms = list(range(-M, M + 1))
-                coef = {m: c[:, m % N] for m in ms}
+                coef = {m: c[:, m % N] for m in range(-M, M + 1)}
             else:
                 c = 2.0 * np.fft.rfft(samp, axis=-1) / N          # g = Re sum_k c_k e^{ik theta}
                 coef = {m: c[:, m] for m in range(1, M + 1)}
             for m, cm in coef.items():
                 for part, vals in ((0, cm.real), (1, cm.imag)):
-                    if np.max(np.abs(vals)) < zero:
+                    if np.max(np.abs(vals)) < rel(name) * scale:
                         continue
                     cc, r = _fit(x, rho, abs(m), vals, degree_periodic)
                     prow.append((mon, m, part)), pmat.append(cc)
@@ -273,4 +303,4 @@ def tables(alpha, harmonics=HARMONICS, degree=DEGREE, degree_periodic=DEGREE_PER
         periodic.append((name, mat, tuple(prow)))
     R = np.array(mats)
     R.flags.writeable = False
-    return Tables(alpha, R, tuple(rows), tuple(periodic), err)
+    return Tables(alpha, R, tuple(rows), tuple(periodic), err, int(order))
