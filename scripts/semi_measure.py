@@ -95,16 +95,18 @@ def casadi(alpha=1.4, n_steps=3):
         print(f"alpha {alpha}, {n_steps} steps: {name}: {ca.Function('f', [x], [expr]).n_instructions()} instructions")
 
 
-def cost(n=100_000):
+def cost(order=2, n=100_000):
+    order = int(order)
+    n = int(n)
     """Seconds per endpoint over n vectorized cases (e0 0..0.5, beta -45..45 deg), tau = 0.3."""
     rng = np.random.default_rng(1)
     e0, w0, b = rng.uniform(0, 0.5, n), rng.uniform(-3, 3, n), np.radians(rng.uniform(-45, 45, n))
     u0, du0, _ = state_from_elements(1.0, e0, w0)
     k0 = np.ones(n)
-    arc_semi(1.4, 0.01, np.cos(b[:8]), np.sin(b[:8]), u0[:8], du0[:8], k0[:8], 30.0)
+    arc_semi(1.4, 0.01, np.cos(b[:8]), np.sin(b[:8]), u0[:8], du0[:8], k0[:8], 30.0, order=order)
     for eps, phi in ((0.01, 30.0), (0.001, 300.0)):
         t = time.perf_counter()
-        arc_semi(1.4, eps, np.cos(b), np.sin(b), u0, du0, k0, phi)
+        arc_semi(1.4, eps, np.cos(b), np.sin(b), u0, du0, k0, phi, order=order)
         print(f"{phi / (2 * np.pi):.0f} revolutions: {(time.perf_counter() - t) / n * 1e6:.1f} us per endpoint")
 
 

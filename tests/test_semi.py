@@ -212,3 +212,65 @@ def test_default_method_is_semi():
     prob = single_arc(1.4, 0.01, Direction.from_angles(0.0), State(u0, du0, k0), 10.0)
     assert analytic.default_method(prob) == "semi"
     assert "semi" in analytic.METHODS
+
+
+# Third order (order=3: w2, G3, H2, v2), eps = 0.00625, 0.0125, 0.025, 4 points per radian.
+# Measured: (alpha, e0, angle, tau): r order, max err_r/eps^3, t order, max err_t/eps^2
+#   (1.4, 0.1, 30, 0.5): 3.05, 40.9, 1.99, 30.0      (2.6, 0.5, 0, 0.3): 3.14, 76.2, 2.56, 126
+#   (0.7, 0.3, 35, 0.15): 2.94, 111, 2.00, 25.3      (1.4, 0.5, 35, 0.3): 2.89, 80.3, 2.47, 108
+#   (alpha 2, e0 = 0, 0 deg: r 4.0, t 2.9 -- better than the order, not used as a bound)
+# Asserted: 2.7 <= r order <= 3.5, 1.8 <= t order <= 2.8, coefficients <= 1.5x measured.
+ORDER3 = [(1.4, 0.1, 30.0, 0.5, 61.0, 45.0), (2.6, 0.5, 0.0, 0.3, 115.0, 190.0),
+          (0.7, 0.3, 35.0, 0.15, 166.0, 38.0), (1.4, 0.5, 35.0, 0.3, 120.0, 162.0)]
+
+
+@pytest.mark.parametrize("alpha,e0,angle,tau,cr,ct", ORDER3)
+def test_third_order_orders(alpha, e0, angle, tau, cr, ct):
+    E3 = np.array((0.00625, 0.0125, 0.025))
+    er, et = [], []
+    for eps in E3:
+        d, st, phi, tr = run(alpha, eps, angle, e0, tau, per_rad=4)
+        r_err, t_err = errors(S.arc_semi(alpha, eps, d.eta, d.zeta, *st, phi, order=3), tr)
+        er.append(r_err), et.append(t_err)
+    assert 2.7 <= order(E3, er) <= 3.5, er
+    assert 1.8 <= order(E3, et) <= 2.8, et
+    assert max(np.array(er) / E3 ** 3) <= cr and max(np.array(et) / E3 ** 2) <= ct, (er, et)
+
+
+def test_third_order_tables_equal_spectral():
+    # order-3 tables against the order-3 spectral provider at random mean elements (e <= 0.85):
+    # rates to 1e-8 relative (the 45-degree complex step of D2F carries ~1e-12; fits 6e-9
+    # absolute for G3), periodic parts to 1e-6 of max(1, |.|) (v2 fit 2.7e-5 absolute near
+    # e = 0.9, multiplied by eps there).
+    rng = np.random.default_rng(3)
+    n = 30
+    f, e, w = rng.uniform(0.5, 1.5, n), rng.uniform(0.0, 0.85, n), rng.uniform(-np.pi, np.pi, n)
+    he, ge = e * np.cos(w), e * np.sin(w)
+    b = np.radians(rng.uniform(-60, 60, n))
+    eta, zeta, phi, eps = np.cos(b), np.sin(b), rng.uniform(0, 50, n), 0.02
+    tab, spec = S.TableProvider(1.4, order=3), ST.Spectral(1.4, 256, order=3)
+    for x, y in zip(tab.rates(eps, eta, zeta, f, he, ge), spec.rates(eps, eta, zeta, f, he, ge)):
+        np.testing.assert_allclose(x, y, rtol=1e-8, atol=1e-8 * np.max(np.abs(y)))
+    (w1, v0, v1), (w1s, v0s, v1s) = (p.periodic(eps, eta, zeta, f, he, ge, phi) for p in (tab, spec))
+    for x, y in list(zip(w1, w1s)) + [(v1, v1s)]:
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-6 * max(1.0, np.max(np.abs(y))))
+
+
+def test_third_order_casadi():
+    # order 3 on CasADi symbols: values equal numpy to 1e-12, jacobian equals central differences
+    # (as in the order-2 test), also at e0 = 0. Graph (measured, alpha 1.4, 3 steps): 74.6k
+    # instructions for k, 101k for (u, du, k, t), 1.22M for the hessian of k: bounded by 1.5x.
+    x = ca.SX.sym("x", 7)
+    s = S.arc_semi(1.4, *(x[i] for i in range(7)), n_steps=3, order=3)
+    out = ca.vertcat(s.u, s.du, s.k, s.t)
+    assert ca.Function("a", [x], [out]).n_instructions() < 152000
+    F = ca.Function("F", [x], [out, ca.jacobian(out, x)])
+
+    def num(v):
+        r = S.arc_semi(1.4, *v, n_steps=3, order=3)
+        return np.array([r.u, r.du, r.k, r.t], float).ravel()
+    for v in (np.array([0.01, 0.8, 0.6, 1.3, 0.2, 1.0, 20.0]), np.array([0.01, 0.8, 0.6, 1.0, 0.0, 1.0, 20.0])):
+        val, jac = (np.array(w) for w in F(v))
+        np.testing.assert_allclose(val.ravel(), num(v), rtol=1e-12, atol=1e-12)
+        fd = np.array([(num(v + dv) - num(v - dv)) / 2e-6 for dv in np.eye(7) * 1e-6]).T
+        np.testing.assert_allclose(jac, fd, rtol=1e-6, atol=1e-6)
