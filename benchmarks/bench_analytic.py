@@ -63,6 +63,8 @@ def run(n_cases=100_000, out="benchmarks/reports/analytic.md", alpha=1.4):
                                                                                  time="all-e"),
         "semi (2nd-order averaging, tables, 3 DOP853 steps)": lambda eps, phi: semi.arc_semi(alpha, eps, eta, zeta, u0,
                                                                                              du0, k0, phi),
+        "semi order=3 (3rd-order averaging)": lambda eps, phi: semi.arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi,
+                                                                             order=3),
     }
     rows = []
     for N in REVS:

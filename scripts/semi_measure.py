@@ -62,11 +62,17 @@ def eps05(eps=0.05, r_stop=5.0):
         prob = single_arc(alpha, eps, Direction.from_angles(ang), State(u0, du0, k0), 2000.0, stop_radius=r_stop)
         num = numeric.propagate(prob, points=4000)
         line = f"alpha {alpha} e0 {e0} beta {ang}: phi_end {num.phi[-1]:.1f} t_end {num.t[-1]:.2f} |"
-        for m in ("first", "second", "semi"):
-            tr = analytic.propagate(prob, phi=num.phi[:-1], method=m)
-            n = min(len(tr.phi), len(num.phi) - 1)
-            rel = np.abs(tr.r[:n] - num.r[:n]) / num.r[:n]
-            dt = np.abs(tr.t[:n] - num.t[:n]) / num.t[-1]
+        for m in ("first", "second", "semi", "semi order 3"):
+            if m == "semi order 3":       # one arc: the kernel directly
+                d = prob.arcs[0].direction
+                tr = arc_semi(alpha, eps, d.eta, d.zeta, u0, du0, k0, num.phi[:-1], order=3)
+                r_a, t_a = 1.0 / tr.u, tr.t
+            else:
+                tr = analytic.propagate(prob, phi=num.phi[:-1], method=m)
+                r_a, t_a = tr.r, tr.t
+            n = min(len(r_a), len(num.phi) - 1)
+            rel = np.abs(r_a[:n] - num.r[:n]) / num.r[:n]
+            dt = np.abs(t_a[:n] - num.t[:n]) / num.t[-1]
             line += f" {m}: r {rel.max():.2e} t {dt.max():.2e} |"
         print(line, flush=True)
 

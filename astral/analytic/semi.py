@@ -13,6 +13,9 @@ point: the cost per endpoint is independent of the number of revolutions and the
 smooth function of phi (no dense-output seams). r is O(eps^2) and the absolute time O(eps) over
 tau = O(1) for every e <= E_TABLE (measured in tests/test_semi.py).
 
+order=3 adds the next order of the same transformation (w2, G3, H2, v2; semi_tables.spectral_terms,
+docs/errata.md): r O(eps^3), absolute t O(eps^2), at about 2x the cost and 2.5x the CasADi graph.
+
 The rates, w1 and v1 come from per-alpha tables (semi_tables.tables: notes §6, written in
 z = rho exp(i theta), smooth at e = 0); v0 is Kepler's periodic time term in closed form
 (elements.kepler_periodic; it is A[G] exactly). The same code runs on numpy arrays (cases x
