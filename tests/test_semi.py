@@ -179,6 +179,14 @@ def test_casadi_matches_numpy_and_fd(alpha):
         np.testing.assert_allclose(H, fdH, rtol=1e-5, atol=1e-5 * np.max(np.abs(H)))
 
 
+def test_endpoint_function():
+    # the ready-made casadi.Function for the optimizer equals the numpy kernel (1e-12)
+    F = S.endpoint_function(1.4, n_steps=3)
+    v = (0.01, 0.8, 0.6, 1.3, 0.2, 1.0, 20.0)
+    r = S.arc_semi(1.4, *v, n_steps=3)
+    np.testing.assert_allclose([float(o) for o in F(*v)], [r.u, r.du, r.k, r.t], rtol=1e-12)
+
+
 def test_escape_flags():
     # alpha = 0 prograde from a circle: the averaged f reaches 0 near tau = 0.25 (thesis-check
     # 2.3): flagged after, never well before (f < F_STOP f0 is reached slightly earlier);

@@ -297,3 +297,14 @@ def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=No
     cols = [np.concatenate([p[j] for p in parts]).reshape(full) for j in range(8)]
     u, du, k, t, f, e, om, esc = cols
     return ArcSolution(u=u, du=du, k=k, t=t, f=f, e=e, omega=om, escape=esc.astype(bool))
+
+
+def endpoint_function(alpha, n_steps=N_STEPS_SYM, order=2, name="semi_endpoint"):
+    """casadi.Function (eps, eta, zeta, u0, du0, k0, phi) -> (u, du, k, t) at the arc end, built
+    once from SX symbols (for the optimizer: map it over arcs, or call it on MX). n_steps must
+    cover the longest slow time: n_steps >= max|eps phi|/H_TAU."""
+    import casadi as ca
+    x = [ca.SX.sym(n) for n in ("eps", "eta", "zeta", "u0", "du0", "k0", "phi")]
+    s = arc_semi(alpha, *x, n_steps=n_steps, order=order)
+    return ca.Function(name, x, [s.u, s.du, s.k, s.t], ["eps", "eta", "zeta", "u0", "du0", "k0", "phi"],
+                       ["u", "du", "k", "t"])

@@ -17,6 +17,7 @@ Two providers of the same quantities, used by the one scheme in semi.py:
   e = 0 (no exp(i w) = E/e; CasADi-safe, Hessian included). D_m are fitted by least squares in
   the absolute sense (basis rho^m T_n(x(W))) from spectral passes at Chebyshev nodes in W.
   Built once per alpha (functools.lru_cache), domain e <= E_TABLE (callers flag beyond).
+  order=3 adds the third-order terms (G3, H2, w2, v2; see spectral_terms) in the same forms.
 """
 import functools
 from typing import NamedTuple
@@ -194,7 +195,7 @@ class Tables(NamedTuple):
     rates: np.ndarray
     rate_rows: tuple
     periodic: tuple             # ((name, matrix, rows), ...)
-    fit_error: dict             # max abs fit residual per quantity at the nodes (diagnostic)
+    fit_error: tuple            # ((quantity, max abs fit residual at the nodes), ...) (diagnostic)
     order: int = 2
 
     def periodic_table(self, name):
@@ -303,4 +304,4 @@ def tables(alpha, harmonics=HARMONICS, degree=DEGREE, degree_periodic=DEGREE_PER
         periodic.append((name, mat, tuple(prow)))
     R = np.array(mats)
     R.flags.writeable = False
-    return Tables(alpha, R, tuple(rows), tuple(periodic), err, int(order))
+    return Tables(alpha, R, tuple(rows), tuple(periodic), tuple(err.items()), int(order))
