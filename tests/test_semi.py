@@ -282,3 +282,14 @@ def test_third_order_casadi():
         np.testing.assert_allclose(val.ravel(), num(v), rtol=1e-12, atol=1e-12)
         fd = np.array([(num(v + dv) - num(v - dv)) / 2e-6 for dv in np.eye(7) * 1e-6]).T
         np.testing.assert_allclose(jac, fd, rtol=1e-6, atol=1e-6)
+
+
+def test_validity_threshold():
+    # semi is trusted (r and t) up to eps r^(2-alpha) = 0.05 (analytic/validity.py: measured
+    # <= 3.5 % in r and 3.8 % in t there); alpha = 2 makes the local ratio eps everywhere
+    for eps, valid in ((0.05, True), (0.06, False)):
+        prob = single_arc(2.0, eps, Direction.from_angles(0.0), State(1.0, 0.0, 1.0), 0.3 / eps)
+        tr = analytic.propagate(prob, points=50, method="semi")
+        assert tr.valid.all() == valid and not [w for w in tr.warnings if "time of flight" in w]
+        if not valid:
+            assert any("exceeds 0.05 for --method semi" in w for w in tr.warnings)
