@@ -21,6 +21,12 @@ z = rho exp(i theta), smooth at e = 0); v0 is Kepler's periodic time term in clo
 (elements.kepler_periodic; it is A[G] exactly). The same code runs on numpy arrays (cases x
 points, in cache-sized chunks) and on CasADi SX/MX 1x1 symbols (only the matrix product of
 the table lookup branches on the backend); alpha is a Python float.
+
+Cost (numpy, 1e5 vectorized endpoints, OMP_NUM_THREADS=1): 8.4-10 us per endpoint, flat in
+revolutions (scripts/semi_measure.py cost). The table lookup is a small matrix product (BLAS):
+on an oversubscribed machine multithreaded OpenBLAS makes it ~5x slower (measured 180 vs 35 us
+per endpoint at load 9 on 2 cores), so run process pools and shared machines with
+OPENBLAS_NUM_THREADS=1 (or OMP_NUM_THREADS=1).
 """
 import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
