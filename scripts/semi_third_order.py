@@ -22,6 +22,7 @@ from astral.analytic.semi import arc_semi
 from astral.elements import state_from_elements
 from astral.problem import Direction, State, single_arc
 
+
 def main():
     for alpha, e0, ang, tau in ((2.0, 0.0, 0.0, 0.6), (2.0, 0.3, 30.0, 0.6), (1.4, 0.1, 30.0, 0.5), (2.6, 0.5, 0.0, 0.3)):
         print(f"alpha {alpha} e0 {e0} beta {ang} tau {tau}")

@@ -259,7 +259,7 @@ def test_third_order_tables_equal_spectral():
     tab, spec = S.TableProvider(1.4, order=3), ST.Spectral(1.4, 256, order=3)
     for x, y in zip(tab.rates(eps, eta, zeta, f, he, ge), spec.rates(eps, eta, zeta, f, he, ge)):
         np.testing.assert_allclose(x, y, rtol=1e-8, atol=1e-8 * np.max(np.abs(y)))
-    (w1, v0, v1), (w1s, v0s, v1s) = (p.periodic(eps, eta, zeta, f, he, ge, phi) for p in (tab, spec))
+    (w1, _v0, v1), (w1s, _v0s, v1s) = (p.periodic(eps, eta, zeta, f, he, ge, phi) for p in (tab, spec))
     for x, y in list(zip(w1, w1s)) + [(v1, v1s)]:
         np.testing.assert_allclose(x, y, rtol=0, atol=1e-6 * max(1.0, np.max(np.abs(y))))
 

@@ -31,10 +31,10 @@ OPENBLAS_NUM_THREADS=1 (or OMP_NUM_THREADS=1).
 import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
+from ..elements import kepler_periodic
 from . import averages as av
 from .common import ArcSolution
 from .semi_tables import E_TABLE, W_MAX, rho_of_e2, tables
-from ..elements import kepler_periodic
 
 H_TAU = 0.1          # DOP853 step in tau = eps phi (numpy default: ceil(max|tau|/H_TAU) steps, >= 2).
                      # Measured at tau = 0.3 (3 steps) against 16 steps: the change is <= 2e-6 of the

@@ -253,7 +253,7 @@ def tables(alpha, harmonics=HARMONICS, degree=DEGREE, degree_periodic=DEGREE_PER
     """Build the tables of notes §6 for one alpha (cached per argument tuple); order 3 adds
     G3 (cubic in eta, zeta), H2, w2, v2 (bilinear)."""
     alpha = float(alpha)
-    x, W, rho, e = _nodes()
+    x, _W, rho, e = _nodes()
     runs = _basis_runs(alpha, e, N, order)
     # rows below `zero` x the quantity's scale vanish identically (notes §6: parity); the
     # third-order terms carry the 45-degree complex step's rounding (~1e-12 relative)
