@@ -13,7 +13,7 @@ import numpy as np
 @dataclass(frozen=True)
 class Direction:
     """Thrust direction in the local frame: eta transverse, zeta radial, xi normal
-    (thesis eq. 12), unit length."""
+    (thesis eq. (12)), unit length."""
     eta: float
     zeta: float
     xi: float = 0.0
@@ -21,8 +21,8 @@ class Direction:
     @classmethod
     def from_angles(cls, angle_deg, elevation_deg=0.0):
         """beta from transverse toward radial, gamma out of plane (contract)."""
-        b, g = math.radians(angle_deg), math.radians(elevation_deg)
-        return cls(math.cos(b) * math.cos(g), math.sin(b) * math.cos(g), math.sin(g))
+        from .core.elements import direction_cosines
+        return cls(*(float(c) for c in direction_cosines(math.radians(angle_deg), math.radians(elevation_deg))))
 
     @classmethod
     def from_components(cls, eta, zeta, xi=0.0):
@@ -68,7 +68,7 @@ class State:
 
 @dataclass(frozen=True)
 class Spacecraft:
-    """Optional variable-mass model for the time-domain reference (astral.spacecraft)."""
+    """Optional variable-mass model for the time-domain reference (astral.propagate.spacecraft)."""
     mass_kg: float
     thrust_n: float            # thrust at r0
     isp_s: float
@@ -102,6 +102,11 @@ class Problem:
 
     def with_(self, **kw):
         return replace(self, **kw)
+
+
+def default_grid(problem, points):
+    """The contract's output grid: linspace(0, phi_end, points), both ends included."""
+    return np.linspace(0.0, problem.phi_end, int(points))
 
 
 def single_arc(alpha, eps, direction, initial, phi_end, **kw):

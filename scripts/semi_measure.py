@@ -9,10 +9,11 @@ import time
 
 import numpy as np
 
-from astral import analytic, numeric
+from astral import analytic
+from astral.propagate import numeric
 from astral.analytic import kernel
 from astral.analytic.semi import arc_semi
-from astral.elements import state_from_elements
+from astral.core.elements import state_from_elements
 from astral.problem import Direction, State, single_arc
 
 

@@ -10,8 +10,8 @@ from astral import analytic
 from astral.analytic import linear as L
 from astral.analytic import semi as S
 from astral.analytic import semi_tables as ST
-from astral.elements import state_from_elements
-from astral.numeric import propagate
+from astral.core.elements import state_from_elements
+from astral.propagate.numeric import propagate
 from astral.problem import Arc, Direction, Problem, State, single_arc
 
 EPS = np.array((0.00125, 0.0025, 0.005, 0.01))

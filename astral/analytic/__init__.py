@@ -11,15 +11,17 @@ that leaves the method's domain of validity.
 import numpy as np
 from scipy.optimize import brentq
 
-from ..elements import elements_from_state, kepler_coast
+from ..core.elements import elements_from_state
+from ..core.kepler import kepler_coast
 from ..problem import Trajectory
+from ..settings import DEFAULT
+from .methods import METHODS
 from .validity import DomainReport
 
-METHODS = ("first", "linear", "second", "semi")
 
 
 def use_hybrid(e0, eps):
-    """Second approximation: the all-e U0 (hybrid) unless e0^2 << eps (thesis eq. 72);
+    """Second approximation: the all-e U0 (hybrid) unless e0^2 << eps (thesis eq. (72));
     'much smaller' is taken as e0^2 <= eps/10."""
     return bool(e0 * e0 > 0.1 * eps)
 
@@ -83,7 +85,7 @@ class _Arc:
             u, du, k, dt = kepler_coast(u0, du0, k0, loc)
             t = t0 + dt
             esc = np.zeros(loc.shape, bool) | (e >= 1.0)
-            # psi'' + psi = 0 when no thrust (eq. 15c, small psi)
+            # psi'' + psi = 0 when no thrust (eq. (15c), small psi)
             psi = psi0 * np.cos(loc) + dpsi0 * np.sin(loc)
             dpsi = -psi0 * np.sin(loc) + dpsi0 * np.cos(loc)
             return u, du, k, t, np.broadcast_to(e, loc.shape), esc, psi, dpsi
@@ -134,10 +136,10 @@ def _arc_of(arcs, phi, last_end):
     return idx
 
 
-def propagate(problem, phi=None, points=400, method=None):
+def propagate(problem, phi=None, points=400, method=None, settings=DEFAULT):
     """Analytic trajectory of a Problem at `phi` (default: the contract grid). Returns a
     Trajectory whose `valid` marks the points inside the method's domain of validity and
-    whose `warnings` say why the others are not."""
+    whose `warnings` say why the others are not (thresholds from `settings`)."""
     method = method or default_method(problem)
     if method not in METHODS:
         raise ValueError(f"unknown analytic method {method!r}; expected one of {', '.join(METHODS)}")
@@ -148,7 +150,7 @@ def propagate(problem, phi=None, points=400, method=None):
     U, DU, K, T, E, ESC, PSI, DPSI = cols
     ESC = np.zeros(n, bool)
     which = _arc_of(arcs, phi, problem.phi_end)
-    report = DomainReport()
+    report = DomainReport(settings)
     for j, arc in enumerate(arcs):
         sel = np.nonzero(which == j)[0]
         if not len(sel):

@@ -1,6 +1,6 @@
 """Second-order averaging in phi for osculating elements, all e < 1 (--method semi, issue 10).
 
-Scheme (/work/shared/notes/second-order-averaging.md §2, "the notes"; derivation re-checked):
+Scheme (docs/notes/second-order-averaging.md §2, "the notes"; derivation re-checked):
 
     x = (f, he, ge) = y + eps w1(y, phi),        dy/dphi = eps G1(y) + eps^2 G2(y)
     t = T + v0(y, phi) + eps v1(y, phi),         dT/dphi = H0(y) + eps H1(y)
@@ -31,7 +31,7 @@ OPENBLAS_NUM_THREADS=1 (or OMP_NUM_THREADS=1).
 import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
-from ..elements import kepler_periodic
+from ..core.kepler import kepler_periodic
 from . import averages as av
 from .common import ArcSolution
 from .semi_tables import E_TABLE, W_MAX, rho_of_e2, tables
@@ -45,8 +45,8 @@ N_STEPS_SYM = 4      # CasADi default (tau is symbolic): enough for tau <= 0.4; 
 F_STOP = 1e-2        # escape flag once f < F_STOP f0 (the averaged f reaches 0 at finite tau)
 CHUNK = 8192         # cases x points per block on the numpy path
 _NS = _dop.N_STAGES
-_A = [[float(a) for a in _dop.A[i, :i]] for i in range(_NS)]
-_B = [float(b) for b in _dop.B]
+_A = tuple(tuple(float(a) for a in _dop.A[i, :i]) for i in range(_NS))
+_B = tuple(float(b) for b in _dop.B)
 
 
 def _is_sym(*xs):

@@ -1,6 +1,6 @@
 """Second-order averaging for all e (--method semi): the spectral scheme and its tables.
 
-Notation of /work/shared/notes/second-order-averaging.md (the notes): elements x = (f, he, ge),
+Notation of docs/notes/second-order-averaging.md (the notes): elements x = (f, he, ge),
 he = e cos w, ge = e sin w (ge is NOT the thesis k = 1/H^2), u = f q, q = 1 + he cos(phi) + ge sin(phi).
 The exact osculating equations are dx/dphi = eps F(x, phi), dt/dphi = G(x, phi) (notes §1).
 
