@@ -10,11 +10,11 @@ import time
 import numpy as np
 
 from astral import analytic
-from astral.propagate import numeric
 from astral.analytic import kernel
 from astral.analytic.semi import arc_semi
 from astral.core.elements import state_from_elements
 from astral.problem import Direction, State, single_arc
+from astral.propagate import numeric
 
 
 def _run(alpha, eps, angle, e0, tau, per_rad=8, w0=np.pi / 3):

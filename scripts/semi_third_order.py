@@ -16,11 +16,11 @@ central difference. Expected: r O(eps^3), absolute t O(eps^2).
 """
 import numpy as np
 
-from astral.propagate import numeric
 from astral.analytic import semi_tables as ST
 from astral.analytic.semi import arc_semi
 from astral.core.elements import state_from_elements
 from astral.problem import Direction, State, single_arc
+from astral.propagate import numeric
 
 
 def main():

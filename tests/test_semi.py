@@ -11,8 +11,8 @@ from astral.analytic import linear as L
 from astral.analytic import semi as S
 from astral.analytic import semi_tables as ST
 from astral.core.elements import state_from_elements
-from astral.propagate.numeric import propagate
 from astral.problem import Arc, Direction, Problem, State, single_arc
+from astral.propagate.numeric import propagate
 
 EPS = np.array((0.00125, 0.0025, 0.005, 0.01))
 
@@ -93,15 +93,15 @@ def test_tables_equal_the_spectral_scheme(alpha):
     f = rng.uniform(0.3, 2.0, n)
     e = rng.uniform(0.0, 0.85, n)
     w = rng.uniform(-np.pi, np.pi, n)
-    he, ge = e * np.cos(w), e * np.sin(w)
+    ec, es = e * np.cos(w), e * np.sin(w)
     b = np.radians(rng.uniform(-60, 60, n))
     eta, zeta = np.cos(b), np.sin(b)
     phi = rng.uniform(0, 50, n)
     eps = 0.01
     tab, spec = S.TableProvider(alpha), ST.Spectral(alpha, 256)
-    for x, y in zip(tab.rates(eps, eta, zeta, f, he, ge), spec.rates(eps, eta, zeta, f, he, ge)):
+    for x, y in zip(tab.rates(eps, eta, zeta, f, ec, es), spec.rates(eps, eta, zeta, f, ec, es)):
         np.testing.assert_allclose(x, y, rtol=1e-9, atol=1e-9 * np.max(np.abs(y)))
-    (w1, v0, v1), (w1s, v0s, v1s) = (p.periodic(eps, eta, zeta, f, he, ge, phi) for p in (tab, spec))
+    (w1, v0, v1), (w1s, v0s, v1s) = (p.periodic(eps, eta, zeta, f, ec, es, phi) for p in (tab, spec))
     for x, y in list(zip(w1, w1s)) + [(v0, v0s), (v1, v1s)]:
         np.testing.assert_allclose(x, y, rtol=0, atol=1e-7 * max(1.0, np.max(np.abs(y))))
 
@@ -155,7 +155,7 @@ def _casadi_endpoint(alpha):
 def test_casadi_matches_numpy_and_fd(alpha):
     # Values equal numpy to 1e-12 (measured 2e-15); the jacobian equals central differences of
     # numpy (step 1e-6: truncation ~1e-10, rounding ~1e-9 relative; measured 3e-8), also at e0 = 0
-    # exactly (the z-series are polynomials in (he, ge): no 0/0); the hessian of k is finite there
+    # exactly (the z-series are polynomials in (ec, es): no 0/0); the hessian of k is finite there
     # and equals differences of the jacobian. Graph size with 3 slow steps (measured at alpha 1.4 and
     # 2.6: 29.0k instructions for k, 39.7k for (u, du, k, t), 510k for the hessian of k) bounded by 1.5x.
     x, s, out = _casadi_endpoint(alpha)
@@ -253,13 +253,13 @@ def test_third_order_tables_equal_spectral():
     rng = np.random.default_rng(3)
     n = 30
     f, e, w = rng.uniform(0.5, 1.5, n), rng.uniform(0.0, 0.85, n), rng.uniform(-np.pi, np.pi, n)
-    he, ge = e * np.cos(w), e * np.sin(w)
+    ec, es = e * np.cos(w), e * np.sin(w)
     b = np.radians(rng.uniform(-60, 60, n))
     eta, zeta, phi, eps = np.cos(b), np.sin(b), rng.uniform(0, 50, n), 0.02
     tab, spec = S.TableProvider(1.4, order=3), ST.Spectral(1.4, 256, order=3)
-    for x, y in zip(tab.rates(eps, eta, zeta, f, he, ge), spec.rates(eps, eta, zeta, f, he, ge)):
+    for x, y in zip(tab.rates(eps, eta, zeta, f, ec, es), spec.rates(eps, eta, zeta, f, ec, es)):
         np.testing.assert_allclose(x, y, rtol=1e-8, atol=1e-8 * np.max(np.abs(y)))
-    (w1, _v0, v1), (w1s, _v0s, v1s) = (p.periodic(eps, eta, zeta, f, he, ge, phi) for p in (tab, spec))
+    (w1, _v0, v1), (w1s, _v0s, v1s) = (p.periodic(eps, eta, zeta, f, ec, es, phi) for p in (tab, spec))
     for x, y in list(zip(w1, w1s)) + [(v1, v1s)]:
         np.testing.assert_allclose(x, y, rtol=0, atol=1e-6 * max(1.0, np.max(np.abs(y))))
 

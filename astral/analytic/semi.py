@@ -2,12 +2,12 @@
 
 Scheme (docs/notes/second-order-averaging.md §2, "the notes"; derivation re-checked):
 
-    x = (f, he, ge) = y + eps w1(y, phi),        dy/dphi = eps G1(y) + eps^2 G2(y)
+    x = (f, ec, es) = y + eps w1(y, phi),        dy/dphi = eps G1(y) + eps^2 G2(y)
     t = T + v0(y, phi) + eps v1(y, phi),         dT/dphi = H0(y) + eps H1(y)
     y0: two fixed-point iterations y <- x0 - eps w1(y, 0);   T(0) = -v0(y0, 0) - eps v1(y0, 0)
 
-with he = e cos w, ge = e sin w (not the thesis k = 1/H^2). The slow system
-Z = (f, he, ge, T), dZ/dtau = (G1 + eps G2, H0/eps + H1), tau = eps phi, is integrated with a
+with ec = e cos w, es = e sin w (the names main uses; the notes call them he, ge; not the thesis k = 1/H^2). The slow system
+Z = (f, ec, es, T), dZ/dtau = (G1 + eps G2, H0/eps + H1), tau = eps phi, is integrated with a
 FIXED number of DOP853 steps (8th order, scipy's tableau) from 0 to eps*phi for every output
 point: the cost per endpoint is independent of the number of revolutions and the result is a
 smooth function of phi (no dense-output seams). r is O(eps^2) and the absolute time O(eps) over
@@ -87,14 +87,14 @@ def _mono(eta, zeta, order=2):
 class _Elements:
     """Powers of f and the e-functions shared by the rates and the periodic parts."""
 
-    def __init__(self, alpha, f, he, ge, degree, clip):
+    def __init__(self, alpha, f, ec, es, degree, clip):
         if clip:                                            # numpy: stay inside the domain
             f = np.maximum(f, 1e-300)
-        e2 = he * he + ge * ge
+        e2 = ec * ec + es * es
         if clip:
             e2 = np.minimum(e2, E_TABLE ** 2)
         lf = np.log(f)
-        self.f, self.he, self.ge, self.e2 = f, he, ge, e2
+        self.f, self.ec, self.es, self.e2 = f, ec, es, e2
         self.fa2 = np.exp(lf * (alpha - 2.0))               # f^(alpha-2)
         self.f15 = np.exp(lf * -1.5)                        # f^(-3/2)
         self.W, self.b = rho_of_e2(e2)
@@ -106,7 +106,7 @@ def rates(tab, eps, eta, zeta, el):
     """dZ/dtau = (G1 + eps G2, H0/eps + H1) from the tables (notes §6):
     G1_f = f^(a-1) eta a1, G1_E = f^(a-2) E (eta b1 + i zeta c1),
     G2_f = f^(2a-3) eta zeta a2, G2_E = f^(2a-4) E (eta zeta b2 + i (eta^2 c2 + zeta^2 d2)),
-    H0 = f^(-3/2) (1-e^2)^(-3/2), H1 = f^(a-7/2) zeta h1 (a = alpha, E = he + i ge)."""
+    H0 = f^(-3/2) (1-e^2)^(-3/2), H1 = f^(a-7/2) zeta h1 (a = alpha, E = ec + i es)."""
     vals = _combine(tab.rates, el.T)
     mono = _mono(eta, zeta, tab.order)
     acc = {}
@@ -114,7 +114,7 @@ def rates(tab, eps, eta, zeta, el):
         term = mono[mon] * v
         acc[name] = term if name not in acc else acc[name] + term
     g = lambda n: acc.get(n, 0.0)
-    fa2, f, he, ge = el.fa2, el.f, el.he, el.ge
+    fa2, f, ec, es = el.fa2, el.f, el.ec, el.es
     p1, p2 = fa2, (eps * fa2) * fa2                      # f^(a-2), eps f^(2a-4)
     Rf, R1, I1 = (p1 * g(q + "1" + c) + p2 * g(q + "2" + c) for q, c in (("G", "f"), ("G", "Er"), ("G", "Ei")))
     H = fa2 * g("H1")
@@ -123,10 +123,10 @@ def rates(tab, eps, eta, zeta, el):
         Rf, R1, I1 = Rf + p3 * g("G3f"), R1 + p3 * g("G3Er"), I1 + p3 * g("G3Ei")
         H = H + p2 * g("H2")
     df = f * Rf
-    dhe = he * R1 - ge * I1
-    dge = ge * R1 + he * I1
+    dec = ec * R1 - es * I1
+    des = es * R1 + ec * I1
     dT = el.f15 * (1.0 / (eps * el.s2 * np.sqrt(el.s2)) + H)
-    return df, dhe, dge, dT
+    return df, dec, des, dT
 
 
 def _zpowers(z, M):
@@ -163,8 +163,8 @@ def periodic(tab, eps, eta, zeta, el, phi, time=True):
     w1_f = f^(a-1) Re P_f, w1_E = f^(a-2) exp(i phi) P_E, v1 = f^(a-7/2) Re P_1, each P a series
     in z = rho exp(i theta) = b (C + i S); v0 = kepler_periodic (closed form of A[G])."""
     c, s = np.cos(phi), np.sin(phi)
-    C = el.he * c + el.ge * s                  # e cos(theta)
-    S = el.he * s - el.ge * c                  # e sin(theta)
+    C = el.ec * c + el.es * s                  # e cos(theta)
+    S = el.ec * s - el.es * c                  # e sin(theta)
     Z = _zpowers((el.b * C, el.b * S), max(abs(m) for _, _, rows in tab.periodic for _, m, _ in rows))
     mono = _mono(eta, zeta, tab.order)
     fa2 = el.fa2
@@ -195,14 +195,14 @@ class TableProvider:
         self.degree = self.tab.rates.shape[1] - 1
         self.clip = clip
 
-    def _el(self, f, he, ge):
-        return _Elements(self.alpha, f, he, ge, self.degree, self.clip)
+    def _el(self, f, ec, es):
+        return _Elements(self.alpha, f, ec, es, self.degree, self.clip)
 
-    def rates(self, eps, eta, zeta, f, he, ge):
-        return rates(self.tab, eps, eta, zeta, self._el(f, he, ge))
+    def rates(self, eps, eta, zeta, f, ec, es):
+        return rates(self.tab, eps, eta, zeta, self._el(f, ec, es))
 
-    def periodic(self, eps, eta, zeta, f, he, ge, phi, time=True):
-        return periodic(self.tab, eps, eta, zeta, self._el(f, he, ge), phi, time)
+    def periodic(self, eps, eta, zeta, f, ec, es, phi, time=True):
+        return periodic(self.tab, eps, eta, zeta, self._el(f, ec, es), phi, time)
 
 
 # ----------------------------------------------------------------------------- the scheme
@@ -219,23 +219,23 @@ def _step(prov, eps, eta, zeta, Z, H):
 
 
 def _escaped(Z, f0):
-    f, he, ge, T = Z
-    ok = np.isfinite(f + he + ge + T) & (f > F_STOP * f0) & (he * he + ge * ge <= E_TABLE ** 2)
+    f, ec, es, T = Z
+    ok = np.isfinite(f + ec + es + T) & (f > F_STOP * f0) & (ec * ec + es * es <= E_TABLE ** 2)
     return ~ok
 
 
-def mean_initial(prov, eps, eta, zeta, f0, he0, ge0, iterations=2):
+def mean_initial(prov, eps, eta, zeta, f0, ec0, es0, iterations=2):
     """y0 from x0 = y0 + eps w1(y0, 0) by fixed-point iteration (notes §2: two are converged)."""
-    y = (f0, he0, ge0)
+    y = (f0, ec0, es0)
     for _ in range(iterations):
         w, _, _ = prov.periodic(eps, eta, zeta, *y, 0.0, time=False)
-        y = (f0 - eps * w[0], he0 - eps * w[1], ge0 - eps * w[2])
+        y = (f0 - eps * w[0], ec0 - eps * w[1], es0 - eps * w[2])
     return y
 
 
 def _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n_steps, iterations, sym):
-    f0, he0, ge0 = k0, u0 / k0 - 1.0, du0 / k0          # osculating elements at phi = 0
-    y0 = mean_initial(prov, eps, eta, zeta, f0, he0, ge0, iterations)
+    f0, ec0, es0 = k0, u0 / k0 - 1.0, du0 / k0          # osculating elements at phi = 0
+    y0 = mean_initial(prov, eps, eta, zeta, f0, ec0, es0, iterations)
     _, v00, v10 = prov.periodic(eps, eta, zeta, *y0, 0.0)
     Z = [y0[0], y0[1], y0[2], -v00 - eps * v10]          # T(0) = t0 - v0(y0, 0) - eps v1(y0, 0)
     H = eps * phi / n_steps
@@ -247,15 +247,15 @@ def _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n_steps, iterations, sym):
         else:
             esc = esc | _escaped(Zn, f0)
             Z = [np.where(esc, zo, zn) for zo, zn in zip(Z, Zn)]
-    f, he, ge, T = Z
-    w, v0, v1 = prov.periodic(eps, eta, zeta, f, he, ge, phi)
-    fx, hx, gx = f + eps * w[0], he + eps * w[1], ge + eps * w[2]     # osculating elements at phi
+    f, ec, es, T = Z
+    w, v0, v1 = prov.periodic(eps, eta, zeta, f, ec, es, phi)
+    fx, ecx, esx = f + eps * w[0], ec + eps * w[1], es + eps * w[2]     # osculating elements at phi
     c, s = np.cos(phi), np.sin(phi)
-    u = fx * (1.0 + hx * c + gx * s)                   # u = f q (notes §1)
-    du = fx * (gx * c - hx * s)                        # u' = f qp
+    u = fx * (1.0 + ecx * c + esx * s)                   # u = f q (notes §1)
+    du = fx * (esx * c - ecx * s)                        # u' = f qp
     t = T + v0 + eps * v1
-    e = np.sqrt(he * he + ge * ge)
-    return u, du, fx, t, f, e, np.arctan2(ge, he), esc
+    e = np.sqrt(ec * ec + es * es)
+    return u, du, fx, t, f, e, np.arctan2(es, ec), esc
 
 
 def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=None,

@@ -1,7 +1,7 @@
 """Second-order averaging for all e (--method semi): the spectral scheme and its tables.
 
-Notation of docs/notes/second-order-averaging.md (the notes): elements x = (f, he, ge),
-he = e cos w, ge = e sin w (ge is NOT the thesis k = 1/H^2), u = f q, q = 1 + he cos(phi) + ge sin(phi).
+Notation of docs/notes/second-order-averaging.md (the notes): elements x = (f, ec, es),
+ec = e cos w, es = e sin w (es is NOT the thesis k = 1/H^2), u = f q, q = 1 + ec cos(phi) + es sin(phi).
 The exact osculating equations are dx/dphi = eps F(x, phi), dt/dphi = G(x, phi) (notes §1).
 
 Two providers of the same quantities, used by the one scheme in semi.py:
@@ -13,7 +13,7 @@ Two providers of the same quantities, used by the one scheme in semi.py:
   parts are harmonics in theta = phi - w. Every harmonic is written as
       D_m(W) z^m,   z = rho exp(i theta) = b (C + i S),   b = 1/(1 + sqrt(1 - e^2)),
   C = e cos(theta), S = e sin(theta): the factor rho^m of the m-th coefficient is taken out
-  analytically, so the tables are polynomials in W and the whole form is smooth in (he, ge) at
+  analytically, so the tables are polynomials in W and the whole form is smooth in (ec, es) at
   e = 0 (no exp(i w) = E/e; CasADi-safe, Hessian included). D_m are fitted by least squares in
   the absolute sense (basis rho^m T_n(x(W))) from spectral passes at Chebyshev nodes in W.
   Built once per alpha (functools.lru_cache), domain e <= E_TABLE (callers flag beyond).
@@ -46,22 +46,22 @@ W_MAX = float(rho_of_e2(E_TABLE ** 2)[0])   # 0.3929
 
 
 # ----------------------------------------------------------------------------- exact forcing
-def forcing(alpha, f, he, ge, eta, zeta, phi):
+def forcing(alpha, f, ec, es, eta, zeta, phi):
     """eps^-1 dx/dphi = (Ff, Fh, Fg) of the osculating elements (notes §1; checked there against a
-    Cartesian integration). Real-analytic: also evaluates at complex (f, he, ge) (complex step)."""
+    Cartesian integration). Real-analytic: also evaluates at complex (f, ec, es) (complex step)."""
     c, s = np.cos(phi), np.sin(phi)
-    q = 1.0 + he * c + ge * s
-    qp = -he * s + ge * c                     # u'/f
+    q = 1.0 + ec * c + es * s
+    qp = -ec * s + es * c                     # u'/f
     W = f ** (alpha - 2.0) * q ** (alpha - 3.0)
     S = zeta * q + eta * qp
     return (-2.0 * eta * f * W,
-            W * (2.0 * eta * (c + he) + S * s),
-            W * (2.0 * eta * (s + ge) - S * c))
+            W * (2.0 * eta * (c + ec) + S * s),
+            W * (2.0 * eta * (s + es) - S * c))
 
 
-def clock(f, he, ge, phi):
+def clock(f, ec, es, phi):
     """G = dt/dphi = f^(-3/2) q^(-2) (notes §1)."""
-    q = 1.0 + he * np.cos(phi) + ge * np.sin(phi)
+    q = 1.0 + ec * np.cos(phi) + es * np.sin(phi)
     return f ** -1.5 / (q * q)
 
 
@@ -103,8 +103,8 @@ def _d2(fun, y, a, b=None, h=1e-4):
     return np.imag(up + dn) / hh ** 2
 
 
-def spectral_terms(alpha, f, he, ge, eta, zeta, N=N_SPECTRAL, order=2):
-    """Every term of the scheme at mean elements y = (f, he, ge) (arrays; a trailing axis of N
+def spectral_terms(alpha, f, ec, es, eta, zeta, N=N_SPECTRAL, order=2):
+    """Every term of the scheme at mean elements y = (f, ec, es) (arrays; a trailing axis of N
     samples phi_j = 2 pi j/N is added), notes §2:
         G1 = <F>, w1 = A[F], G2 = <DF.w1>, H0 = <G>, H1 = <DG.w1>, v0 = A[G],
         v1 = A[DG.w1 - A[DG.G1]];
@@ -114,7 +114,7 @@ def spectral_terms(alpha, f, he, ge, eta, zeta, N=N_SPECTRAL, order=2):
         Dv1.G1 = A[D2G[w1, G1] + DG.A[DF.G1] - A[D2G[G1, G1] + DG.<DF.G1>]].
     Returns a dict of averages (shape of y) and samples (shape of y + (N,))."""
     phi = 2.0 * np.pi * np.arange(N) / N
-    y = tuple(np.asarray(v, float)[..., None] for v in (f, he, ge))
+    y = tuple(np.asarray(v, float)[..., None] for v in (f, ec, es))
     eta, zeta = (np.asarray(v, float)[..., None] for v in (eta, zeta))
     F = lambda a, b, c: forcing(alpha, a, b, c, eta, zeta, phi)
     Gc = lambda a, b, c: clock(a, b, c, phi)
@@ -162,8 +162,8 @@ class Spectral:
     def __init__(self, alpha, N=64, order=2):
         self.alpha, self.N, self.order = float(alpha), int(N), int(order)
 
-    def rates(self, eps, eta, zeta, f, he, ge):
-        s = spectral_terms(self.alpha, f, he, ge, eta, zeta, self.N, self.order)
+    def rates(self, eps, eta, zeta, f, ec, es):
+        s = spectral_terms(self.alpha, f, ec, es, eta, zeta, self.N, self.order)
         G1, G2 = s["G1"], s["G2"]
         G = [G1[i] + eps * G2[i] for i in range(3)]
         T = s["H0"] / eps + s["H1"]
@@ -172,8 +172,8 @@ class Spectral:
             T = T + eps * s["H2"]
         return (*G, T)
 
-    def periodic(self, eps, eta, zeta, f, he, ge, phi, time=True):
-        s = spectral_terms(self.alpha, f, he, ge, eta, zeta, self.N, self.order)
+    def periodic(self, eps, eta, zeta, f, ec, es, phi, time=True):
+        s = spectral_terms(self.alpha, f, ec, es, eta, zeta, self.N, self.order)
         ev = lambda v: fourier_eval(v, phi)
         w = tuple(ev(v) for v in s["w1"])
         if self.order >= 3:
