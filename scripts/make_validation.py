@@ -28,6 +28,10 @@ CASES = [
     ("second", 2.6, 0, None, 2.0, 60, 0.25), ("second", 3.0, 45, 0.0, None, 0, 0.25),
     ("second", 0.0, 45, 0.0, None, 0, 0.15),
     ("second", 1.4, 45, 0.1, None, 60, 0.25),   # hybrid at fixed e0 = 0.1: no eps^2 claim
+    # semi: second-order averaging, every e (r ~2, absolute t ~1; tests/test_semi.py)
+    ("semi", 1.4, 45, 0.1, None, 60, 0.25), ("semi", 2.6, 0, 0.3, None, 60, 0.25),
+    ("semi", 1.4, 30, 0.5, None, 0, 0.25), ("semi", 0.7, 35, 0.3, None, 60, 0.15),
+    ("semi", 2.0, 45, 0.0, None, 0, 0.25),
 ]
 
 
@@ -40,7 +44,8 @@ def main():
              "## Convergence at fixed slow time", "",
              "Max relative error in r over phi in [0, phit_end/eps], for eps = " + ", ".join(map(str, EPS)) +
              "; order = least-squares slope of log(error) vs log(eps). Expected: first and linear ~1 "
-             "(linear only for e0 = O(eps)), second ~2 for e0 = O(eps).", "",
+             "(linear only for e0 = O(eps)), second ~2 for e0 = O(eps), semi ~2 for every e0 (and ~1 in the "
+             "absolute time, measured here at the end point only: tests/test_semi.py takes the max over the arc).", "",
              "| method | alpha | angle | e0 | omega0 | phit_end | err_r at eps = 0.0025 | order (r) | "
              "err_t [T1] at 0.0025 | order (t) |", "|---|---|---|---|---|---|---|---|---|---|"]
     for method, alpha, ang, e0, e0e, om, pe in CASES:
