@@ -38,8 +38,8 @@ def order(eps, errs):
 # Measured (fit over eps = 0.00125..0.01, max over the arc, 8 points per radian):
 # (alpha, e0, angle): r order, max err_r/eps^2, t order, max err_t/eps
 #   alpha 0.7 (tau = 0.15: prograde thrust at alpha < 1 nears the analytic escape, r -> 3.3 at
-#   e0 = 0.5; notes §3 cap arcs below the escape too): r 1.89-2.05, C_r 11.9-84.7; t 0.86-1.17, C_t 1.3-15
-#   alpha 1.4 (tau = 0.3): r 1.97-2.03, C_r 2.2-15.9; t 0.99-1.39, C_t 0.5-14.2
+#   e0 = 0.5; notes §3 cap arcs below the escape too): r 1.90-2.05, C_r 12.0-85.0; t 0.86-1.17, C_t 1.3-15
+#   alpha 1.4 (tau = 0.3): r 1.97-2.03, C_r 2.2-16.1; t 0.99-1.39, C_t 0.5-14.2
 #   alpha 2.6 (tau = 0.3): r 2.00-2.01, C_r 6.0-23.3; t 1.04-1.10, C_t 2.6-25.7
 # Asserted: 1.8 <= r order <= 2.3, 0.8 <= t order <= 1.5, coefficients <= 1.5x the measured maximum
 # per alpha (the order is the claim; the coefficient keeps a constant-factor regression visible).
@@ -62,6 +62,15 @@ def test_orders_in_r_and_time(alpha, e0, angle):
     cr, ct = C_MAX[alpha]
     assert max(np.array(er) / EPS ** 2) <= cr, er
     assert max(np.array(et) / EPS) <= ct, et
+
+
+@pytest.mark.parametrize("order", [2, 3])
+def test_arc_starts_exactly_at_the_state(order):
+    # contract: u, du, k at phi = 0 are the arc-start state (the fixed point's residual, measured
+    # 5e-4..1.3e-3 in u at eps = 0.05 after two iterations, is carried as an offset); t(0) = 0
+    u0, du0, k0 = state_from_elements(1.1, 0.6, 0.7)
+    s = S.arc_semi(1.4, 0.05, np.cos(0.6), np.sin(0.6), u0, du0, k0, 0.0, order=order)
+    np.testing.assert_allclose([s.u, s.du, s.k, s.t], [u0, du0, k0, 0.0], rtol=0, atol=1e-14)
 
 
 def test_e0_zero_exactly():
@@ -157,7 +166,7 @@ def test_casadi_matches_numpy_and_fd(alpha):
     # numpy (step 1e-6: truncation ~1e-10, rounding ~1e-9 relative; measured 3e-8), also at e0 = 0
     # exactly (the z-series are polynomials in (ec, es): no 0/0); the hessian of k is finite there
     # and equals differences of the jacobian. Graph size with 3 slow steps (measured at alpha 1.4 and
-    # 2.6: 29.0k instructions for k, 39.7k for (u, du, k, t), 510k for the hessian of k) bounded by 1.5x.
+    # 2.6: 30.1k instructions for k, 44.9k for (u, du, k, t), 534k for the hessian of k) bounded by 1.5x.
     x, s, out = _casadi_endpoint(alpha)
     F = ca.Function("F", [x], [out, ca.jacobian(out, x)])
     Hk = ca.Function("H", [x], [ca.hessian(s.k, x)[0]])
@@ -266,12 +275,12 @@ def test_third_order_tables_equal_spectral():
 
 def test_third_order_casadi():
     # order 3 on CasADi symbols: values equal numpy to 1e-12, jacobian equals central differences
-    # (as in the order-2 test), also at e0 = 0. Graph (measured, alpha 1.4, 3 steps): 74.6k
-    # instructions for k, 101k for (u, du, k, t), 1.22M for the hessian of k: bounded by 1.5x.
+    # (as in the order-2 test), also at e0 = 0. Graph (measured, alpha 1.4, 3 steps): 77.9k
+    # instructions for k, 115k for (u, du, k, t), 1.27M for the hessian of k: bounded by 1.5x.
     x = ca.SX.sym("x", 7)
     s = S.arc_semi(1.4, *(x[i] for i in range(7)), n_steps=3, order=3)
     out = ca.vertcat(s.u, s.du, s.k, s.t)
-    assert ca.Function("a", [x], [out]).n_instructions() < 152000
+    assert ca.Function("a", [x], [out]).n_instructions() < 172000
     F = ca.Function("F", [x], [out, ca.jacobian(out, x)])
 
     def num(v):
