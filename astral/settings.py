@@ -16,7 +16,8 @@ from .errors import ScenarioError
 RANGES = {("numeric", "rtol"): (1e-15, 1e-3), ("numeric", "atol"): (1e-16, 1e-3),
           ("numeric", "escape_radius"): (2.0, 1e12),
           ("validity", "local_eps_max_first"): (0.0, 1.0),
-          ("validity", "local_eps_max_second"): (0.0, 1.0)}
+          ("validity", "local_eps_max_second"): (0.0, 1.0),
+          ("validity", "local_eps_max_semi"): (0.0, 1.0)}
 
 
 @dataclass(frozen=True)
@@ -29,6 +30,12 @@ class Settings:
     escape_radius: float = 1e4
     local_eps_max_first: float = 0.02    # first/linear: error ~ (2-11) eps, 22 eps at e0 = 0.5
     local_eps_max_second: float = 0.05   # second: error ~ (10-40) eps^2
+    # semi: r and t both second order in the relative sense (t absolute O(eps) on t ~ tau/eps).
+    # Measured (scripts/semi_measure.py local), alpha 2 (local ratio = eps everywhere), tau = 0.6,
+    # e0 0 and 0.3, 0 and 30 deg: max |dr|/r and max |dt|/t_end = 1.3-3.5 % and 1.6-3.8 % at 0.05;
+    # 3.0-7.3 % and 3.4-10.5 % at 0.08; 5.6-13.5 % and 7.3-16 % at 0.1 -> trusted up to 0.05 for r
+    # AND t (second: t only up to 0.02)
+    local_eps_max_semi: float = 0.05
 
     @property
     def escape_u(self):
@@ -37,13 +44,16 @@ class Settings:
 
     def local_eps_max(self, method):
         """Largest local thrust/gravity ratio at which `method` is trusted."""
-        return self.local_eps_max_second if method in ("second", "semi") else self.local_eps_max_first
+        if method == "semi":
+            return self.local_eps_max_semi
+        return self.local_eps_max_second if method == "second" else self.local_eps_max_first
 
     def sections(self):
         """The settings as the nested mapping of configs/defaults.yaml."""
         d = asdict(self)
         return {"numeric": {k: d[k] for k in ("rtol", "atol", "escape_radius")},
-                "validity": {k: d[k] for k in ("local_eps_max_first", "local_eps_max_second")}}
+                "validity": {k: d[k] for k in ("local_eps_max_first", "local_eps_max_second",
+                                               "local_eps_max_semi")}}
 
     @classmethod
     def from_mapping(cls, data, path="<config>"):

@@ -1,5 +1,6 @@
 """The analytic methods' names, in one place (the scenario schema, the CLI choices and the
 dispatcher read them from here)."""
 
-#: first (section V, all e), linear (VI.b), second (VI.c, corrected)
-METHODS = ("first", "linear", "second")
+#: first (section V, all e), linear (VI.b), second (VI.c, corrected), semi (second-order
+#: averaging, all e: analytic/semi.py)
+METHODS = ("first", "linear", "second", "semi")

@@ -2,8 +2,9 @@
 
 * the local thrust-to-gravity ratio eps * u^(alpha-2) = eps r^(2-alpha) must be small
   (the expansion parameter near r; docs/notes/thesis-check.md §4, §8): above local_eps_max(method)
-  (0.02 for first/linear, 0.05 for second) a point is flagged; for second, points above
-  0.02 are flagged too because its time of flight is only first-order accurate;
+  (0.02 for first/linear, 0.05 for second and semi) a point is flagged; for second, points
+  above 0.02 are flagged too because its time of flight is only first-order accurate (semi's
+  is second order in the relative sense: one threshold, Settings.local_eps_max_semi);
 * the linearized methods (linear, and second with the linearized U0) need e^2 << eps
   (thesis eq. (72)): flagged when e^2 > eps;
 * out of the ecliptic (section VII) needs small e or xi of higher order, and psi small
@@ -57,7 +58,7 @@ class DomainReport:
         if psi_check is not None and not psi_check[0]:
             self.flag(f"out of the ecliptic (section VII): {psi_check[1]}", phi, np.ones(len(phi), bool))
         self.flag("analytic escape (f -> 0) before this point", phi, np.asarray(escape, bool))
-        if e0 * e0 > eps:
+        if e0 * e0 > eps and method != "semi":     # semi's time is right at every e (analytic/semi.py)
             # docs/notes/thesis-check.md §6.2: at finite e the time carries an O(e) absolute error (a few
             # T1 at e0 ~ 0.1-0.3, i.e. O(eps) relative); r is unaffected: a note, not a flag
             self.note(f"e0^2 > eps: the time of flight carries an O(e) absolute error "
