@@ -302,7 +302,8 @@ def test_keyboard_interrupt_keeps_rows_and_resume_finishes(tmp_path, capsys):
     s = run_scan(cases, dummy.solve_interrupt, out, quiet=True, chunk_size=2)
     # dates 1, 6, 11 of the first grid point are done before Ctrl-C on 16 Jan
     assert s.interrupted and s.done == 3
-    assert "3 of 14 cases done" in capsys.readouterr().err and "--resume" in s.message
+    assert "3 of 14 cases done" in s.message and "--resume" in s.message
+    assert capsys.readouterr().err == ""          # the library prints nothing: the CLI prints the message once
     assert [r["departure"] for r in read(out)] == ["2030-01-01", "2030-01-06", "2030-01-11"]
     s = run_scan(cases, dummy.solve_fast, out, quiet=True, resume=True)
     assert (s.skipped, s.solved, s.interrupted) == (3, 11, False)

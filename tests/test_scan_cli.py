@@ -120,8 +120,9 @@ def test_trade_table_layout_statuses_and_summary(inproc, cases):
     pq = pd.read_parquet(out / f"{NAME}.parquet")
     assert list(pq.columns) == list(df.columns) and list(pq["case"].astype(str)) == list(df["case"])
     assert js["parquet"] == str(out / f"{NAME}.parquet")
-    best = df[ok].sort_values("objective").iloc[0]
-    assert js["best"]["case"] == best["case"]
+    trusted = ok & (df["valid"].astype(str) == "True")     # the best row is an optimal, valid one
+    best = df[trusted].sort_values("objective").iloc[0]
+    assert js["best"]["case"] == best["case"] and js["best"]["valid"] in (True, "True")
 
 
 @pytest.mark.parametrize("executor", [["--workers", "2"], ["--scheduler", "local"]],
