@@ -58,8 +58,13 @@ def default_method(problem):
     where second (hybrid) is 7-11x worse in t. The time of flight being what missions
     optimize, semi is the default everywhere in its table domain.
     """
+    return method_for(float(elements_from_state(problem.initial.u, problem.initial.du, problem.initial.k)[1]))
+
+
+def method_for(e0):
+    """The default analytic method for an arc starting at eccentricity e0 (default_method's rule;
+    the optimizer uses it too): semi inside its table domain, else second."""
     from .semi_tables import E_TABLE
-    e0 = float(elements_from_state(problem.initial.u, problem.initial.du, problem.initial.k)[1])
     return "semi" if e0 < E_TABLE else "second"
 
 

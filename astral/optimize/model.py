@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..analytic import averaged, linear
+from ..analytic import averaged, linear, semi
 from ..analytic import averages as av
 from ..core.elements import (add_excess_velocity, anomaly_vector, direction_cosines, ecc_vector, state_from_elements,
                              state_from_physical)
 from ..core.kepler import eccentric_anomaly, kepler_coast, true_anomaly
 from ..analytic.methods import METHODS
 from ..errors import OptimizeInputError
-from .options import N_FIRST, N_GAUSS
+from .options import N_FIRST, N_GAUSS, N_SEMI
 
 
 def _kernel(sh):
@@ -21,13 +21,15 @@ def _kernel(sh):
         return linear.arc_linear
     if sh.method == "second":
         return lambda *a: linear.arc_second(*a, hybrid=sh.hybrid)
+    if sh.method == "semi":
+        return lambda *a: semi.arc_semi(*a, n_steps=N_SEMI)
     raise OptimizeInputError("method", f"unknown method {sh.method!r}; expected one of {', '.join(METHODS)}")
 
 
 def _slow_fe(sh, eta, zeta, u0, du0, k0, phit):
     """(f, e) of the method's slow solution at phit (for the dv quadrature)."""
     f0, ec0, es0 = ecc_vector(u0, du0, k0)
-    if sh.method == "first" or sh.hybrid:
+    if sh.method in ("first", "semi") or sh.hybrid:     # the all-e mean elements
         s = averaged.slow_solution_ecc(sh.alpha, eta, zeta, f0, ec0, es0, phit, n_steps=N_FIRST)
         return s.f, np.sqrt(s.ec * s.ec + s.es * s.es + av.E_SMOOTH2)
     f, ec, es, _I, _esc = linear.slow_linear(sh.alpha, eta, zeta, f0, ec0, es0, phit)

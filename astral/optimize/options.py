@@ -1,6 +1,8 @@
 """Tuning constants of the optimizer (immutable; each states where its value comes from)."""
 
 N_FIRST = 24          # RK6 steps of the `first` slow solution inside the NLP (numpy path too)
+N_SEMI = 6           # DOP853 steps of the `semi` slow solution inside the NLP: tau <= 0.6 at its
+                     # 0.1 step (analytic.semi.H_TAU); the grid uses the same count (one model)
 N_GAUSS = 12          # Gauss-Legendre nodes of the min_dv slow quadrature
 ESC_MARGIN = 0.9      # fraction of the analytic escape phit allowed as the upper bound
 PHIT_MAX_A2 = 3.0     # alpha = 2 (no finite escape): f/f0 >= exp(-6)
@@ -45,6 +47,13 @@ ERR_LIN_E2 = 14.0     # linearized e: O(e0^2) floor, 1.3-14 % at e0 = 0.1 (docs/
 ERR_SECOND = 30.0     # second, e0 = O(eps): 1.7e-4 at eps = 0.0025 (alpha 1.4, 0 deg) = 27 eps^2 (section 5.2)
 ERR_SECOND_E2 = 2.5   # second, linearized U0 at finite e: 2.3e-2 at e0 = 0.1 (section 5.2)
 ERR_HYBRID_EPS_E = 8.0  # hybrid U0: O(eps e), 1.8e-3 at eps = 0.0025, e0 = 0.1 = 7.2 eps e (section 5.2)
+# semi (second-order averaging, all e): r error O(eps^2), absolute time error O(eps) -> a position
+# miss of about (ERR_SEMI_R eps^2 + ERR_SEMI_T eps) r. ERR_SEMI_R: max r error / eps^2 measured by
+# tests/test_semi.py at alpha 1.4-2.6 (16-23; alpha 0.7 near the escape reaches 85, flagged by the
+# local-ratio check); ERR_SEMI_T: the Mars-2030 window's largest analytic miss_numeric / (eps r) is
+# 0.78 (eps = 0.03; scripts in the issue-10 note), rounded up to 1
+ERR_SEMI_R = 25.0
+ERR_SEMI_T = 1.0
 VALIDITY_POINTS = 64  # points of the analytic re-propagation that checks the domain of an optimum
 REFINE_TOL = 1e-8     # refined numeric miss [r0] accepted as exact
 REFINE_MAXITER = 40

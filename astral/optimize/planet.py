@@ -143,7 +143,9 @@ class PlanetTargets:
                         x0 = xl                      # (the linear model fails where second succeeds: no skip otherwise)
                     elif not have and vmin > HOPELESS_VIOL:
                         continue                     # far from the target on the whole grid and unreachable by the screen
-                self._stall = True                   # exploratory start: stop early when it stalls off the target
+                # exploratory start: stop early when it stalls off the target (the expensive methods;
+                # semi's NLP is cheap, and stopping its slow starts lost the 770-817-day family)
+                self._stall = sh.method != "semi"
                 solve_from(x0, v, N)
                 self._stall = False
         if best is None:                             # every start screened out: the grid's closest point, once

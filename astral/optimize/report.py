@@ -11,6 +11,8 @@ from ..constants import days_from_t
 from ..core.elements import direction_cosines, elements_from_state, state_from_elements
 from ..problem import Arc, Direction, Problem, State
 from .options import (
+    ERR_SEMI_R,
+    ERR_SEMI_T,
     ERR_HYBRID_EPS_E,
     ERR_LIN_E2,
     ERR_SECOND,
@@ -31,6 +33,8 @@ class Report:
             rel = err_first(e_max) * eps
         elif m == "linear":
             rel = err_first(e_max) * eps + ERR_LIN_E2 * e_max ** 2
+        elif m == "semi":
+            rel = ERR_SEMI_R * eps ** 2 + ERR_SEMI_T * eps
         elif self.shape.hybrid:
             rel = ERR_SECOND * eps ** 2 + ERR_HYBRID_EPS_E * eps * e_max
         else:

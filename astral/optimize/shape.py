@@ -8,6 +8,7 @@ from typing import NamedTuple
 
 from ..core.elements import elements_from_state
 from ..ephemeris import speed_unit_kms
+from ..analytic import method_for
 from ..errors import OptimizeInputError
 from .options import (
     ERR_FIRST,
@@ -31,7 +32,7 @@ def err_first(e):
 class Shape(NamedTuple):
     """What fixes the NLP's structure: everything else is a parameter."""
     alpha: float
-    method: str                 # first | linear | second
+    method: str                 # an analytic method (analytic.methods.METHODS)
     hybrid: bool                # second: all-e U0
     arcs: tuple                 # ('thrust' | 'coast', ...)
     free: tuple                 # free quantity keys, e.g. ('beta0', 'len0')
@@ -94,7 +95,7 @@ def shape_of(scn, method=None):
     opt = m.optimize
     kinds = _arc_kinds(m)
     tg = m.target
-    method = method or (opt.method if opt and opt.method else None) or "second"
+    method = method or (opt.method if opt and opt.method else None)
     target = "none"
     orbit_keys = ()
     if tg is not None:
@@ -116,11 +117,11 @@ def shape_of(scn, method=None):
         e0 = float(elements_from_state(st.u, st.du, st.k)[1])
         if "vinf" in free:             # a free launch speed: e up to e0 + 2 vinf_max / v_circ
             e0 += 2.0 * _vinf_bounds_kms(scn)[1] / float(speed_unit_kms(m.model.r0_au))
-        hybrid = method == "second" and bool(e0 * e0 > 0.1 * scn.epsilon)
     else:
         st = scn.initial_state()
         e0 = float(elements_from_state(st.u, st.du, st.k)[1])
-        hybrid = method == "second" and bool(e0 * e0 > 0.1 * scn.epsilon)
+    method = method or method_for(e0)        # the most accurate analytic method for the start
+    hybrid = method == "second" and bool(e0 * e0 > 0.1 * scn.epsilon)
     start = ()
     if target != "body" and not {"f0", "e0", "w0"} & set(free):
         f0_, e0_, _w = (float(v) for v in elements_from_state(st.u, st.du, st.k))
