@@ -1,4 +1,4 @@
-"""`astral plot`: porkchop maps, trajectories and element histories as PNG."""
+"""`astral plot`: launch windows, trade studies, trajectories and element histories as PNG."""
 import click
 
 
@@ -6,18 +6,26 @@ def register(main, _run, _warn):
     @main.command()
     @click.argument("source", type=click.Path(dir_okay=False))
     @click.option("-o", "--output", type=click.Path(dir_okay=False), help="PNG path (default: SOURCE with .png)")
-    @click.option("--kind", type=click.Choice(["porkchop", "objective", "trajectory", "elements"]),
-                  help="default: porkchop for scan/optimize tables with a departure column; objective "
-                       "(objective or t_days vs the first scanned column, a series per value of the "
-                       "second, or vs the row) for those without; trajectory for propagate tables")
+    @click.option("--kind", type=click.Choice(["window", "porkchop", "objective", "trajectory", "elements"]),
+                  help="window: flight time per departure date (default for tables with a departure "
+                       "column); porkchop: for now the same as window (a later release makes it a "
+                       "departure x arrival contour map); objective: trade study over the scanned keys "
+                       "(default for tables without dates); trajectory (default for propagate tables), "
+                       "elements")
+    @click.option("--x", "x_key", metavar="KEY", help="objective plots: scanned key on the x axis "
+                  "(default: the numeric key with the most values)")
+    @click.option("--color", "color_key", metavar="KEY", help="objective plots: scanned key shown by colour "
+                  "(numeric: ordered colour scale; categorical: colours and markers); 'none' for one colour")
+    @click.option("--facet", "facet_key", metavar="KEY", help="objective plots: one panel per value of this "
+                  "scanned key (default: a categorical or few-valued key); 'none' for one panel")
     @_run
-    def plot(source, output, kind):
-        """Plot a results CSV (scan/optimize: porkchop over departure dates, or the objective
-        against the scanned values; propagate: trajectory/elements) or a scenario YAML
-        (analytic and numeric trajectories overlaid, planets' orbits)."""
+    def plot(source, output, kind, x_key, color_key, facet_key):
+        """Plot a results CSV (scan with dates: launch window; scan/optimize without: the
+        objective over the scanned keys in panels) or a propagate table (trajectory,
+        elements), or a scenario YAML (analytic and numeric trajectories, planets)."""
         from .cli import BadInput
         from pathlib import Path
         if not Path(source).exists():
             raise BadInput(f"{source}: no such file")
         from .plots import plot_file
-        click.echo(str(plot_file(source, output, kind)))
+        click.echo(str(plot_file(source, output, kind, x=x_key, color=color_key, facet=facet_key)))

@@ -1,159 +1,177 @@
-"""Plots (matplotlib, Agg): porkchop-style scan maps, trajectories, element histories."""
+"""Plots (matplotlib, Agg; style from astral.plotstyle): launch windows over departure
+dates, trade studies over the scanned keys (astral.tradeplot), trajectories with the
+planets' orbits and positions, element histories."""
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from . import plotstyle as ps
+from .tradeplot import LayoutError, choose_layout, scanned_columns, trade_study, valid_mask  # noqa: F401
+
 # mean orbital radii in AU (semi-major axes, J2000; for drawing reference circles only)
 PLANET_A_AU = {"mercury": 0.387, "venus": 0.723, "earth": 1.0, "mars": 1.524, "jupiter": 5.203,
                "saturn": 9.537, "uranus": 19.19, "neptune": 30.07}
+PLANET_COLORS = {"mercury": "#8c8c8c", "venus": "#E69F00", "earth": "#0072B2", "mars": "#D55E00",
+                 "jupiter": "#A0522D", "saturn": "#C9A227", "uranus": "#56B4E9", "neptune": "#3F51B5"}
+KINDS = ("window", "porkchop", "objective", "trajectory", "elements")
 
 
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+def _top_band(ax, n):
+    """y positions (axes fraction) of n no-solution markers in the top band."""
+    return np.full(n, 0.5 * (ps.BAND[0] + ps.BAND[1]))
 
 
-def porkchop(df, title=""):
-    """Departure date vs flight time, coloured by the objective; non-optimal cases marked x."""
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(9, 5.5))
-    dep = pd.to_datetime(df["departure"])
-    ok = df["status"] == "optimal"
-    y = df["t_days"] if "t_days" in df else df["objective"]
-    sc = ax.scatter(dep[ok], y[ok], c=df.loc[ok, "objective"], cmap="viridis", s=28)
-    if ok.any():
-        fig.colorbar(sc, ax=ax, label="objective")
-    if "t_days_refined" in df and df.loc[ok, "t_days_refined"].notna().any():
-        ax.scatter(dep[ok], df.loc[ok, "t_days_refined"], facecolors="none", edgecolors="k", s=40,
-                   label="refined (exact, numeric shooting)")
-    if "valid" in df:
-        inval = ok & ~df["valid"].astype(str).str.lower().isin(["true", "1"])
-        if inval.any():
-            ax.scatter(dep[inval], y[inval], marker="s", facecolors="none", edgecolors="orange", s=70,
-                       label="outside the analytic domain (valid = False)")
-    bad = ~ok
-    if bad.any():
-        yb = np.where(np.isfinite(y[bad]), y[bad], np.nanmax(y[ok]) if ok.any() else 0.0)
-        ax.scatter(dep[bad], yb, marker="x", color="red", s=22, label="infeasible / failed")
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="best", fontsize=8)
-    ax.set_xlabel("departure date")
-    ax.set_ylabel("flight time [days]" if "t_days" in df else "objective")
-    ax.grid(alpha=0.3)
-    ax.set_title(title or "launch opportunities")
-    fig.autofmt_xdate()
-    fig.tight_layout()
-    return fig
+def window(df, title=""):
+    """Launch window: flight time against the departure date, one point per date; kinds of
+    rows as in every astral plot (valid / outside the domain / refined / no solution)."""
+    with ps.style():
+        return _window(df, title)
 
 
-def scanned_columns(df):
-    """A results table's scanned columns (those before `case`, dotted grid keys), without
-    departure/arrival -> list (empty for an optimize table)."""
-    cols = list(df.columns)
-    head = cols[:cols.index("case")] if "case" in cols else []
-    return [c for c in head if c not in ("departure", "arrival")]
+porkchop = window   # `--kind porkchop` is today's per-date window plot (a contour map comes later)
 
 
-def _positions(values):
-    """Column values -> (x positions, tick labels or None): numbers as they are, anything
-    else as categories 0, 1, ... in order of first appearance."""
-    num = pd.to_numeric(values, errors="coerce")
-    if num.notna().all():
-        return num.to_numpy(float), None
-    cats = list(dict.fromkeys(values.astype(str)))
-    return values.astype(str).map({c: i for i, c in enumerate(cats)}).to_numpy(float), cats
-
-
-def results(df, title=""):
-    """Objective (or t_days) against the first scanned column, one series per value of
-    the second (else against the row index); infeasible / failed rows marked x."""
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(9, 5.5))
+def _window(df, title):
+    from matplotlib.dates import AutoDateLocator, ConciseDateFormatter
+    from matplotlib.lines import Line2D
+    fig = ps.figure(ps.SIZE_SINGLE)
+    ax = fig.subplots()
+    dep = pd.to_datetime(df["departure"]).to_numpy()
     ok = (df["status"] == "optimal").to_numpy()
-    use_obj = "objective" in df and pd.to_numeric(df["objective"], errors="coerce")[ok].notna().any()
-    ycol = "objective" if use_obj or "t_days" not in df else "t_days"
-    y = pd.to_numeric(df[ycol], errors="coerce").to_numpy(float) if ycol in df else np.full(len(df), np.nan)
-    scanned = scanned_columns(df)
-    if scanned:
-        x, ticks = _positions(df[scanned[0]])
-        xlabel = scanned[0]
-    else:
-        x, ticks, xlabel = np.arange(len(df), dtype=float), None, "case (row of the table)"
-    groups = ([(None, np.ones(len(df), bool))] if len(scanned) < 2 else
-              [(v, (df[scanned[1]].astype(str) == v).to_numpy())
-               for v in dict.fromkeys(df[scanned[1]].astype(str))])
-    for v, sel in groups:
-        m = sel & ok
-        if not m.any() and v is not None:   # a series with no optimal row: only its x markers
-            continue
-        order = np.argsort(x[m], kind="stable")
-        xs, ys = x[m][order], y[m][order]
-        line = "-" if len(np.unique(xs)) == len(xs) else "none"   # repeated x (zip, more keys): points
-        ax.plot(xs, ys, marker="o", linestyle=line, ms=5,
-                label="optimal" if v is None else f"{scanned[1]} = {v}")
-    bad = ~ok
-    if bad.any():
-        top = np.nanmax(y[ok]) if np.isfinite(y[ok]).any() else 0.0
-        ax.scatter(x[bad], np.where(np.isfinite(y[bad]), y[bad], top), marker="x", color="red", s=30,
-                   zorder=3, label="infeasible / failed (no value: drawn at the top)")
-    pos = x[np.isfinite(x)]
-    if ticks is None and len(pos) and pos.min() > 0 and pos.max() >= 20 * pos.min():
-        ax.set_xscale("log")
-    if ticks is not None:
-        ax.set_xticks(range(len(ticks)), ticks)
-    ax.legend(loc="best", fontsize=8)
-    ax.set_xlabel(xlabel)
-    name = df["objective_name"].dropna().iloc[0] if ycol == "objective" and "objective_name" in df \
-        and df["objective_name"].notna().any() else None
-    ax.set_ylabel("flight time [days]" if ycol == "t_days" else f"objective ({name})" if name else "objective")
-    ax.grid(alpha=0.3)
-    ax.set_title(title or "results")
-    fig.tight_layout()
+    has_t = "t_days" in df
+    y = pd.to_numeric(df["t_days"] if has_t else df["objective"], errors="coerce").to_numpy(float)
+    ok = ok & np.isfinite(y)
+    nosol = ~(df["status"] == "optimal").to_numpy()
+    valid = valid_mask(df)
+    name = (str(df["objective_name"].dropna().iloc[0]) if "objective_name" in df
+            and df["objective_name"].notna().any() else None)
+    obj = pd.to_numeric(df["objective"], errors="coerce").to_numpy(float) if "objective" in df else y
+    # colour by the objective only when it is not the flight time already on the y axis
+    colour_by = has_t and ok.any() and not np.allclose(obj[ok], y[ok], equal_nan=True)
+    handles = []
+    kw = dict(c=obj[ok], cmap=ps.SEQUENTIAL_CMAP) if colour_by else dict(color=ps.CATEGORICAL[0])
+    okv, oki = ok & valid, ok & ~valid
+    sc = None
+    if ok.sum() > 1:
+        order = np.argsort(dep[ok])
+        ax.plot(dep[ok][order], y[ok][order], "-", color="0.6", lw=0.8, zorder=1)
+    if okv.any():
+        kv = dict(c=obj[okv], cmap=ps.SEQUENTIAL_CMAP) if colour_by else dict(color=ps.CATEGORICAL[0])
+        sc = ax.scatter(dep[okv], y[okv], marker="o", s=ps.VALID_STYLE["s"], zorder=3, **kv)
+        handles.append(Line2D([], [], ls="none", marker="o", color=ps.CATEGORICAL[0], label=ps.VALID_LABEL))
+    if oki.any():
+        col = ps.CATEGORICAL[0]
+        sc2 = ax.scatter(dep[oki], y[oki], marker="o", s=ps.INVALID_STYLE["s"], zorder=3,
+                         facecolors="none", linewidths=1.2,
+                         **(dict(c=obj[oki], cmap=ps.SEQUENTIAL_CMAP) if colour_by else dict(edgecolors=col)))
+        if colour_by:
+            sc2.set_facecolors("none")
+        sc = sc if sc is not None else sc2
+        handles.append(Line2D([], [], ls="none", marker="o", mfc="none", mec=col, label=ps.INVALID_LABEL))
+    if "t_days_refined" in df:
+        tr = pd.to_numeric(df["t_days_refined"], errors="coerce").to_numpy(float)
+        mr = ok & np.isfinite(tr)
+        if mr.any():
+            ax.scatter(dep[mr], tr[mr], zorder=4, **ps.REFINED_STYLE)
+            handles.append(Line2D([], [], ls="none", marker="D", mfc="none", mec="k", label=ps.REFINED_LABEL))
+    lo, hi = (float(np.nanmin(y[ok])), float(np.nanmax(y[ok]))) if ok.any() else (0.0, 1.0)
+    if "t_days_refined" in df and ok.any():
+        tr = pd.to_numeric(df["t_days_refined"], errors="coerce")[ok].dropna()
+        if len(tr):
+            lo, hi = min(lo, float(tr.min())), max(hi, float(tr.max()))
+    pad = 0.05 * (hi - lo if hi > lo else max(abs(hi), 1.0))
+    lo, hi = lo - pad, hi + pad
+    top = lo + (hi - lo) / (ps.BAND[0] - 0.02) if nosol.any() else hi
+    if nosol.any():
+        ax.axhspan(lo + (top - lo) * ps.BAND[0], top, color="0.92", zorder=0, lw=0)
+        ax.scatter(dep[nosol], _top_band(ax, nosol.sum()), transform=ax.get_xaxis_transform(), zorder=3,
+                   marker="x", color=ps.NOSOLUTION_COLOR, s=ps.NOSOLUTION_STYLE["s"],
+                   linewidths=ps.NOSOLUTION_STYLE["linewidths"])
+        handles.append(Line2D([], [], ls="none", marker="x", color=ps.NOSOLUTION_COLOR, label=ps.NOSOLUTION_LABEL))
+    ax.set_ylim(lo, top)
+    if colour_by and sc is not None:
+        fig.colorbar(sc, ax=ax, label=ps.label("objective", name))
+    loc = AutoDateLocator()
+    ax.xaxis.set_major_locator(loc)
+    ax.xaxis.set_major_formatter(ConciseDateFormatter(loc))
+    ax.set_xlabel(ps.label("departure") + " [UTC]")
+    ax.set_ylabel(ps.label("t_days") if has_t else ps.label("objective", name))
+    if handles:
+        fig.legend(handles=handles, loc="outside lower center", ncols=2)
+    from .tradeplot import counts_line
+    body = (f" to {df['target_body'].dropna().iloc[0].capitalize()}" if "target_body" in df
+            and df["target_body"].notna().any() else "")
+    fig.suptitle(f"{title + ': ' if title else ''}launch window{body}, flight time per departure date\n"
+                 f"{counts_line(df)}")
     return fig
 
 
-def trajectory(trajs, r0_au=1.0, planets=(), title=""):
-    """x-y plot of trajectories (list of (label, Trajectory)) with planets' circular orbits."""
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(6.5, 6.5))
-    for name in planets:
-        a = PLANET_A_AU[name] / r0_au
+def trade(df, title="", x=None, color=None, facet=None):
+    """The objective over the scanned keys (astral.tradeplot.trade_study with choose_layout);
+    an optimize table without scanned keys: the objective against the row."""
+    return trade_study(df, choose_layout(df, x=x, color=color, facet=facet), title=title)
+
+
+results = trade
+
+
+def _xy_au(tr, r0_au):
+    return r0_au * np.cos(tr.phi) / tr.u, r0_au * np.sin(tr.phi) / tr.u
+
+
+def trajectory(trajs, r0_au=1.0, planets=(), title="", bodies=()):
+    """x-y plot [AU] of trajectories (list of (label, Trajectory); x along the initial radius
+    vector) with the planets' mean circular orbits (legend entries, no labels on the drawing)
+    and bodies: (label, x_au, y_au, planet name) markers such as the departure and arrival
+    planets at their epochs."""
+    with ps.style():
+        fig = ps.figure((10.0, 6.2))
+        ax = fig.subplots()
+        extent = 0.0
         th = np.linspace(0, 2 * np.pi, 361)
-        ax.plot(a * np.cos(th), a * np.sin(th), ":", color="0.6", lw=0.8)
-        ax.annotate(name, (a, 0), fontsize=7, color="0.4")
-    styles = ["k-", "r--", "b-.", "g:"]
-    for (label, tr), st in zip(trajs, styles * 4):
-        ax.plot(np.cos(tr.phi) / tr.u, np.sin(tr.phi) / tr.u, st, lw=1.1, label=label)
-    ax.plot([0], [0], "o", color="orange")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [r0]")
-    ax.set_ylabel("y [r0]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title(title)
-    fig.tight_layout()
+        for name in planets:
+            a = PLANET_A_AU[name]
+            ax.plot(a * np.cos(th), a * np.sin(th), ":", color=PLANET_COLORS[name], lw=1.0,
+                    label=f"{name.capitalize()} orbit ({a:g} AU)")
+            extent = max(extent, a)
+        styles = ["-", "--", "-.", ":"]
+        colors = ["k", "#CC79A7", "#009E73", "#56B4E9"]
+        for i, (label, tr) in enumerate(trajs):
+            x, y = _xy_au(tr, r0_au)
+            ax.plot(x, y, styles[i % 4], color=colors[i % 4], lw=1.3 if i == 0 else 1.1, label=label)
+            extent = max(extent, float(np.nanmax(np.hypot(x, y))))
+        for label, bx, by, body in bodies:
+            ax.plot([bx], [by], "o", ms=8, mec="k", mew=0.8, color=PLANET_COLORS.get(body, "0.5"), label=label,
+                    zorder=5)
+            extent = max(extent, float(np.hypot(bx, by)))
+        ax.plot([0], [0], "o", color="#F0C000", mec="#B08000", ms=9, label="Sun", zorder=5)
+        lim = 1.08 * (extent or 1.0)
+        ax.set_xlim(-lim, lim)
+        ax.set_ylim(-lim, lim)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [AU] (along the initial radius vector)")
+        ax.set_ylabel("y [AU]")
+        fig.legend(loc="outside right center")
+        fig.suptitle(title)
     return fig
 
 
 def elements(df, title=""):
     """Osculating e, omega, f vs phi from a propagate table."""
-    plt = _plt()
-    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
-    for ax, col in zip(axes, ("e", "omega_deg", "f")):
-        ax.plot(df["phi"], df[col], lw=1)
-        ax.set_ylabel(col)
-        ax.grid(alpha=0.3)
-    axes[-1].set_xlabel("phi [rad]")
-    axes[0].set_title(title or "osculating elements")
-    fig.tight_layout()
+    with ps.style():
+        fig = ps.figure((8.0, 7.5))
+        axes = fig.subplots(3, 1, sharex=True)
+        for ax, col in zip(axes, ("e", "omega_deg", "f")):
+            ax.plot(df["phi"], df[col], lw=1.1)
+            ax.set_ylabel(ps.label(col))
+        axes[-1].set_xlabel(ps.label("phi"))
+        fig.suptitle(f"{title + ': ' if title else ''}osculating elements along the trajectory")
     return fig
 
 
 def save(fig, path):
-    """Save a figure atomically (temporary file + rename)."""
+    """Save a figure atomically (temporary file + rename) in astral's style."""
     import os
     import tempfile
     path = Path(path)
@@ -161,50 +179,93 @@ def save(fig, path):
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
     os.close(fd)
     try:
-        fig.savefig(tmp, dpi=110)
+        ps.save(fig, tmp)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
-        _plt().close(fig)
     return path
 
 
-def plot_file(path, output=None, kind=None):
-    """Plot a results CSV (scan/optimize with departure dates: porkchop; without: objective
-    vs the scanned columns or the row; propagate: trajectory or elements) or a scenario YAML
-    (analytic and numeric trajectories overlaid). Returns the PNG path."""
+def _planets_for(rmax_au, rmin_au=0.0):
+    """Planets whose orbits fall in the drawing: out to 1.3 x the trajectory's reach, and not
+    far inside it (an orbit under 1/12 of the drawing is a smudge at the Sun)."""
+    return [n for n, a in PLANET_A_AU.items() if a <= 1.3 * rmax_au and (a >= rmax_au / 12 or a >= rmin_au)]
+
+
+def scenario_figure(path):
+    """A scenario's numeric and analytic trajectories overlaid, the planets' orbits, and the
+    departure planet at the departure date and the target planet at the trajectory's end."""
+    import datetime as dt
+    from .api import propagate_problem
+    from .scenario import load
+    sc = load(str(path))
+    prob = sc.to_problem()
+    num = propagate_problem(prob, "numeric", points=sc.model.propagate.points)
+    ana = propagate_problem(prob, None, phi=num.phi)
+    r_au = prob.r0_au / num.u
+    bodies = []
+    dep = sc.model.departure
+    if dep is not None:
+        from . import ephemeris
+        geo = sc.departure_geometry()
+        lon0 = float(geo.lon0_rad)
+        p0 = ephemeris.target_polar(dep.body, dep.date, lon0)
+        bodies.append((f"{dep.body.capitalize()} at departure {dep.date.isoformat()}",
+                       float(p0.r_au * np.cos(p0.phi)), float(p0.r_au * np.sin(p0.phi)), dep.body))
+        tgt = sc.model.target.body if sc.model.target is not None else None
+        if tgt:
+            end = dep.date + dt.timedelta(days=_days(num.t[-1], prob.r0_au))
+            p1 = ephemeris.target_polar(tgt, end, lon0)
+            bodies.append((f"{tgt.capitalize()} at {end.isoformat()} (end of the numeric trajectory)",
+                           float(p1.r_au * np.cos(p1.phi)), float(p1.r_au * np.sin(p1.phi)), tgt))
+    planets = _planets_for(float(np.max(r_au)), float(np.min(r_au)))
+    for _l, _x, _y, b in bodies:
+        if b in PLANET_A_AU and b not in planets:
+            planets.append(b)
+    planets.sort(key=PLANET_A_AU.get)
+    what = (f"alpha = {prob.alpha:g}, thrust {ps.format_value('epsilon', prob.eps)}, "
+            f"{len(num.phi)} points to phi = {num.phi[-1]:.3g} rad")
+    return trajectory([("numeric (exact equations)", num), (f"analytic ({ana.method})", ana)], prob.r0_au,
+                      planets, title=f"{sc.name}: trajectory\n{what}", bodies=bodies)
+
+
+def _days(t, r0_au):
+    from .constants import days_from_t
+    return float(days_from_t(t, r0_au))
+
+
+def plot_file(path, output=None, kind=None, x=None, color=None, facet=None):
+    """Plot a results CSV (scan with departure dates: launch window; scan/optimize without:
+    trade study over the scanned keys; propagate: trajectory or elements) or a scenario YAML
+    (analytic and numeric trajectories overlaid). x, color, facet choose the trade-study
+    layout (kind objective). Returns the PNG path."""
     from .cli import BadInput
     p = Path(path)
     out = Path(output) if output else p.with_suffix(".png")
     if p.suffix in (".yaml", ".yml"):
-        from .api import propagate_problem
-        from .scenario import load
-        sc = load(str(p))
-        prob = sc.to_problem()
-        num = propagate_problem(prob, "numeric", points=sc.model.propagate.points)
-        ana = propagate_problem(prob, None, phi=num.phi)
-        rmax = float(np.max(num.r)) * prob.r0_au
-        planets = [n for n, a in PLANET_A_AU.items() if a <= 1.3 * rmax]
-        fig = trajectory([("numeric", num), (f"analytic ({ana.method})", ana)], prob.r0_au, planets,
-                         title=sc.name)
-        return save(fig, out)
+        return save(scenario_figure(p), out)
     try:
         df = pd.read_csv(p)
     except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
         raise BadInput(f"{p}: cannot read a CSV table: {exc}") from None
     is_results = "status" in df.columns and ("objective" in df.columns or "t_days" in df.columns)
     if kind is None:
-        kind = ("porkchop" if "departure" in df.columns else "objective" if is_results
+        kind = ("window" if "departure" in df.columns and is_results else "objective" if is_results
                 else "trajectory" if "phi" in df.columns else None)
-    if kind == "porkchop":
-        if "departure" not in df.columns or "status" not in df.columns:
-            raise BadInput(f"{p}: a porkchop plot needs the scan columns departure, status, objective")
-        fig = porkchop(df, title=p.stem)
+    if (x or color or facet) and kind != "objective":
+        raise BadInput("--x, --color and --facet apply to --kind objective (a trade-study plot)")
+    if kind in ("window", "porkchop"):
+        if "departure" not in df.columns or not is_results:
+            raise BadInput(f"{p}: a launch-window plot needs the scan columns departure, status, objective")
+        fig = window(df, title=p.stem)
     elif kind == "objective":
         if not is_results:
             raise BadInput(f"{p}: an objective plot needs a scan/optimize table (status, objective or t_days)")
-        fig = results(df, title=p.stem)
+        try:
+            fig = trade(df, title=p.stem, x=x, color=color, facet=facet)
+        except LayoutError as exc:
+            raise BadInput(f"{p}: {exc}") from None
     elif kind in ("trajectory", "elements"):
         if "phi" not in df.columns:
             raise BadInput(f"{p}: a trajectory plot needs a propagate table (phi, r, ...)")
@@ -215,7 +276,10 @@ def plot_file(path, output=None, kind=None):
             z = np.zeros(len(df))
             tr = Trajectory(phi=df.phi.values, u=df.u.values, du=z, k=df.k.values, t=df.t.values,
                             psi=z, dpsi=z, method="table")
-            fig = trajectory([(p.stem, tr)], title=p.stem)
+            r0 = float(np.median(df["r_au"] / df["r"])) if "r_au" in df else 1.0
+            r_au = r0 / df.u.values
+            fig = trajectory([(p.stem, tr)], r0, _planets_for(float(np.max(r_au)), float(np.min(r_au))),
+                             title=f"{p.stem}: trajectory ({len(df)} points)")
     else:
         raise BadInput(f"{p}: not a scan/optimize or propagate table (no departure or phi column)")
     return save(fig, out)

@@ -1,0 +1,185 @@
+"""One plotting style for astral's plots and the thesis figures: sizes, fonts, grid,
+colour maps, marker kinds and the axis label (quantity [unit]) of every table column.
+
+Nothing here changes matplotlib's global state: ``figure()`` creates a figure inside
+``matplotlib.rc_context(RC)`` (the Agg canvas, no pyplot window manager), so a user's
+own rcParams are untouched and two figures never share state.
+"""
+import contextlib
+
+import numpy as np
+
+#: matplotlib rcParams of every astral figure (applied per figure by ``style()``).
+RC = {
+    "font.size": 9.0,
+    "axes.titlesize": 9.5,
+    "axes.labelsize": 9.0,
+    "xtick.labelsize": 8.0,
+    "ytick.labelsize": 8.0,
+    "legend.fontsize": 8.0,
+    "figure.titlesize": 11.0,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "grid.linewidth": 0.6,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "lines.linewidth": 1.3,
+    "lines.markersize": 5.0,
+    "legend.frameon": False,
+    "savefig.dpi": 110,
+    "image.cmap": "viridis",
+}
+
+#: sizes in inches
+SIZE_SINGLE = (8.0, 5.0)
+SIZE_SQUARE = (7.6, 6.4)
+PANEL = (3.6, 3.0)          # one facet of a trade-study plot
+
+#: perceptually ordered (sequential) map for a numeric colour key
+SEQUENTIAL_CMAP = "viridis"
+#: distinct colours and markers for a categorical key (colour-blind safe, Okabe-Ito)
+CATEGORICAL = ("#0072B2", "#E69F00", "#009E73", "#CC79A7", "#56B4E9", "#D55E00", "#F0E442", "#000000")
+CATEGORY_MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+
+#: how each kind of row is drawn (matplotlib marker keywords; colour comes from the colour key)
+VALID_STYLE = {"marker": "o", "s": 30}
+INVALID_STYLE = {"marker": "o", "s": 34, "facecolors": "none", "linewidths": 1.2}
+NOSOLUTION_STYLE = {"marker": "x", "s": 30, "linewidths": 1.3}
+REFINED_STYLE = {"marker": "D", "s": 26, "facecolors": "none", "edgecolors": "k", "linewidths": 0.9}
+NOSOLUTION_COLOR = "#D55E00"
+
+VALID_LABEL = "optimum (analytic, valid)"
+INVALID_LABEL = "optimum outside the analytic domain (valid = False)"
+NOSOLUTION_LABEL = "infeasible / failed: no solution (top band, at its x)"
+REFINED_LABEL = "refined optimum (exact, numeric shooting)"
+BAND = (0.90, 1.0)          # axes fraction of the top band holding the no-solution markers
+
+#: column -> (quantity, unit); unit "" for a pure number
+COLUMNS = {
+    "model.alpha": ("power law alpha (thrust ~ r^-alpha)", ""),
+    "alpha": ("power law alpha (thrust ~ r^-alpha)", ""),
+    "model.epsilon": ("thrust acceleration at 1 AU", "mm/s^2"),
+    "epsilon": ("thrust acceleration at 1 AU", "mm/s^2"),
+    "model.accel_mm_s2": ("thrust acceleration at r0", "mm/s^2"),
+    "model.r0_au": ("reference radius r0", "AU"),
+    "target.radius": ("target radius", "AU"),
+    "target.days": ("time of flight (fixed)", "days"),
+    "target.max_days": ("flight-time limit", "days"),
+    "target.body": ("target body", ""),
+    "thrust.angle_deg": ("thrust angle from transverse", "deg"),
+    "angle_deg": ("thrust angle from transverse", "deg"),
+    "thrust.elevation_deg": ("thrust elevation", "deg"),
+    "departure.vinf_kms": ("launch excess speed", "km/s"),
+    "vinf_kms": ("launch excess speed", "km/s"),
+    "initial.elements.e": ("initial eccentricity e0", ""),
+    "initial.elements.omega_deg": ("initial periapsis omega0", "deg"),
+    "optimize.vary": ("free variables (optimize.vary)", ""),
+    "optimize.objective": ("objective", ""),
+    "departure": ("departure date", ""),
+    "arrival": ("arrival date", ""),
+    "t_days": ("flight time", "days"),
+    "t_days_refined": ("flight time (refined)", "days"),
+    "r_end": ("final radius", "r0"),
+    "miss_numeric": ("numeric miss of the analytic optimum", "r0"),
+    "dv": ("delta-v", "km/s"),
+    "phi": ("polar angle phi", "rad"),
+    "e": ("eccentricity e", ""),
+    "omega_deg": ("argument of periapsis omega", "deg"),
+    "f": ("inverse semi-latus rectum f", "1/r0"),
+}
+
+#: objective_name -> (quantity, unit) of the objective column
+OBJECTIVES = {
+    "min_time": ("flight time", "days"),
+    "min_epsilon": ("thrust acceleration at 1 AU", "mm/s^2"),
+    "max_radius": ("final radius", "r0"),
+    "min_dv": ("delta-v", "km/s"),
+    "feasible": ("flight time", "days"),
+}
+
+#: columns shown converted: value -> displayed value (the label's unit)
+_MM_S2_PER_EPS = 5.930083            # solar gravity at 1 AU [mm/s^2] (constants.accel_mm_s2_from_epsilon(1))
+
+
+def display_values(column, values):
+    """Values of a column as drawn (its label's unit): epsilon -> mm/s^2 at 1 AU; others as they are."""
+    if column in ("model.epsilon", "epsilon", "min_epsilon"):
+        from .constants import accel_mm_s2_from_epsilon
+        return np.asarray(values, float) * accel_mm_s2_from_epsilon(1.0)
+    return values
+
+
+def label(column, objective_name=None):
+    """Axis label 'quantity [unit]' of a table column (the objective by objective_name);
+    an unknown column is its own name."""
+    if column == "objective":
+        q, u = OBJECTIVES.get(objective_name or "", (f"objective ({objective_name})" if objective_name
+                                                     else "objective", ""))
+    else:
+        q, u = COLUMNS.get(column, (column, ""))
+    return f"{q} [{u}]" if u else q
+
+
+#: short names for facet titles and legends
+SHORT = {"model.alpha": "alpha", "alpha": "alpha", "model.epsilon": "thrust", "epsilon": "thrust",
+         "thrust.angle_deg": "angle", "optimize.vary": "optimized", "target.radius": "target r",
+         "departure.vinf_kms": "v_inf", "target.days": "flight time"}
+
+
+def short_label(column):
+    """Facet / legend name of a column: a short name, else its quantity without the parenthesis."""
+    return SHORT.get(column) or COLUMNS.get(column, (column, ""))[0].split(" (")[0]
+
+
+def format_value(column, value):
+    """One value for a facet title or legend: numbers with %g and the unit (epsilon also as eps)."""
+    if column == "optimize.vary":
+        free = str(value).strip("[] ").replace("'", "").replace('"', "")
+        return free or "none"
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return str(value)
+    if column in ("model.epsilon", "epsilon"):
+        return f"{float(display_values(column, [v])[0]):.3g} mm/s^2 (eps = {v:g})"
+    u = COLUMNS.get(column, ("", ""))[1]
+    return f"{v:g} {u}".strip() if u and u != "r0" else f"{v:g}"
+
+
+@contextlib.contextmanager
+def style():
+    """Context in which astral's rcParams apply (matplotlib.rc_context; nothing global)."""
+    import matplotlib
+    with matplotlib.rc_context(RC):
+        yield
+
+
+def figure(figsize=SIZE_SINGLE, layout="constrained"):
+    """A new matplotlib Figure in astral's style on the Agg canvas (not registered with pyplot)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    with style():
+        fig = Figure(figsize=figsize, layout=layout)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def subplots(nrows=1, ncols=1, figsize=SIZE_SINGLE, **kw):
+    """(Figure, axes) like pyplot.subplots, in astral's style; axes created inside the style."""
+    fig = figure(figsize)
+    with style():
+        axes = fig.subplots(nrows, ncols, **kw)
+    return fig, axes
+
+
+def sequential_colors(n):
+    """n colours along the sequential map (ordered light-to-dark by value rank)."""
+    import matplotlib
+    cmap = matplotlib.colormaps[SEQUENTIAL_CMAP]
+    return [cmap(x) for x in (np.linspace(0.0, 0.9, n) if n > 1 else [0.45])]
+
+
+def save(fig, path, dpi=None):
+    """Write a figure (format by suffix) inside the style (so savefig uses its dpi)."""
+    with style():
+        fig.savefig(path, dpi=dpi or RC["savefig.dpi"])
