@@ -18,8 +18,10 @@ def register(main, _run, _warn):
             with __import__("pandas").option_context("display.width", 200, "display.max_columns", 20):
                 click.echo(df.drop(columns=["message"]).to_string(index=False,
                                                                 float_format=lambda v: f"{v:.4g}"))
-            for _, row in df.iterrows():
-                if row["message"]:
-                    click.echo(f"{row['method']}: {row['message']}")
+            notes = [(row["method"], row["message"]) for _, row in df.iterrows() if row["message"]]
+            if notes:
+                click.echo("\nwarnings:")
+                for method, msg in notes:
+                    click.echo(f"  {method}: {msg}")
         else:
             write_csv(df, output)

@@ -11,7 +11,7 @@ def register(main, _run, _warn):
                   help="folder with the thesis-fig8/9 scenarios (default: the bundled ones)")
     @_run
     def figures(outdir, scenarios_dir):
-        """Recompute the thesis's Figs. 2-9 (element histories, trajectories vs numeric)."""
+        """Recompute the thesis's figures 2-9 (element histories, trajectories vs numeric) as PNG."""
         from .figures import make_all
         from .resources import scenarios_dir as bundled
         for p in make_all(outdir, scenarios_dir or bundled()):

@@ -39,6 +39,15 @@ def register(main, _run, _warn):
             click.echo(f"astral: {exc}", err=True)
             raise SystemExit(1)
         click.echo(summary.message, err=True)
+        if Path(summary.out_csv).exists():
+            import pandas as pd
+            from .findings import summarize, summary_lines
+            found = summarize(pd.read_csv(summary.out_csv, dtype={"case": str}))
+            for line in summary_lines(found):
+                if found.invalid and line.startswith("outside the analytic domain"):
+                    _warn([line])
+                else:
+                    click.echo(line, err=True)
         click.echo(str(summary.out_csv))
         if summary.interrupted:
             raise SystemExit(130)

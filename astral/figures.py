@@ -10,15 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
+from . import plotstyle as ps
+
 ALPHAS = (0.0, 1.0, 1.5, 2.0, 3.0)
 PHIT = np.linspace(0.0, 0.5, 401)
-
-
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
 
 
 def slow_histories(alpha, angle_deg, e0, linearized, f0=1.0, omega0=0.0, phit=PHIT):
@@ -36,49 +31,67 @@ def slow_histories(alpha, angle_deg, e0, linearized, f0=1.0, omega0=0.0, phit=PH
     return f, e, np.degrees(np.unwrap(np.nan_to_num(om)) + 0 * om)
 
 
-def _caption(fig, text):
-    fig.text(0.01, 0.005, text, fontsize=7, ha="left", va="bottom", wrap=True)
+PHIT_LABEL = "slow angle phitilde = eps phi [rad]"
+ELEMENT_LABELS = {"e": "eccentricity e", "omega": "argument of periapsis omega [deg]",
+                  "f": "f = 1/p, inverse semi-latus rectum [1/r0]"}
+
+
+def _omega_note(angle_deg):
+    """Why the omega panel is flat where theory makes it so (None where it is not)."""
+    if angle_deg == 0:
+        return ("omega = omega0 = 0 on every curve: with transverse thrust (zeta = 0)\n"
+                "the averaged d omega / d phitilde vanishes for every alpha")
+    return "alpha = 2: omega constant by theory\n(the averaged d omega / d phitilde is 0 at alpha = 2)"
 
 
 def fig_elements(num, angle_deg, linearized, e0=0.1):
-    plt = _plt()
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2))
-    for alpha in ALPHAS:
-        f, e, om = slow_histories(alpha, angle_deg, e0, linearized)
-        for ax, y in zip(axes, (e, om, f)):
-            ax.plot(PHIT, y, label=f"alpha = {alpha:g}")
-    for ax, lab in zip(axes, ("e", "omega [deg]", "f")):
-        ax.set_xlabel("phitilde = eps phi")
-        ax.set_ylabel(lab)
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
-    kind = "linearized eccentricity (eqs. 79-91)" if linearized else "all eccentricities (general-alpha averaged equations)"
-    thrust = "transverse thrust" if angle_deg == 0 else f"{angle_deg:g} deg thrust"
-    fig.suptitle(f"Fig. {num}. Variations of e, omega, f - {thrust}, {kind}")
-    _caption(fig, f"astral figures: first approximation, f0 = 1, e0 = {e0}, omega0 = 0; curves end at the "
-                  "analytic escape (f -> 0).")
-    fig.tight_layout(rect=(0, 0.04, 1, 0.95))
+    """Figs. 2-5: e, omega, f vs phitilde for each alpha (first approximation)."""
+    with ps.style():
+        fig = ps.figure((13.0, 4.8))
+        axes = fig.subplots(1, 3)
+        for i, alpha in enumerate(ALPHAS):
+            f, e, om = slow_histories(alpha, angle_deg, e0, linearized)
+            for ax, y in zip(axes, (e, om, f)):
+                ax.plot(PHIT, y, color=ps.sequential_colors(len(ALPHAS))[i], label=f"alpha = {alpha:g}")
+        for ax, key in zip(axes, ("e", "omega", "f")):
+            ax.set_xlabel(PHIT_LABEL)
+            ax.set_ylabel(ELEMENT_LABELS[key])
+        axes[1].text(0.5, 0.62, _omega_note(angle_deg), transform=axes[1].transAxes, ha="center", va="center",
+                     fontsize=7.5, bbox=dict(boxstyle="round", fc="white", ec="0.7"))
+        h, lab = axes[0].get_legend_handles_labels()
+        fig.legend(h, lab, loc="outside lower center", ncols=len(ALPHAS), title="power law (thrust ~ r^-alpha)")
+        kind = ("linearized eccentricity (eqs. 79-91)" if linearized
+                else "all eccentricities (general-alpha averaged equations)")
+        thrust = "transverse thrust" if angle_deg == 0 else f"thrust at {angle_deg:g} deg from transverse"
+        fig.suptitle(f"Fig. {num}. Variations of e, omega, f: {thrust}, {kind}\n"
+                     f"case: first approximation, f0 = 1, e0 = {e0}, omega0 = 0; curves end at the analytic "
+                     "escape (f -> 0)")
     return fig
 
 
 def fig_difference(num, e0):
-    plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    for ax, angle in zip(axes, (0.0, 45.0)):
-        for alpha in ALPHAS:
-            _, e_all, _ = slow_histories(alpha, angle, e0, False)
-            _, e_lin, _ = slow_histories(alpha, angle, e0, True)
-            line, = ax.plot(PHIT, e_all, label=f"alpha = {alpha:g}, all e")
-            ax.plot(PHIT, e_lin, "--", color=line.get_color())
-        ax.set_title("transverse" if angle == 0 else "45 deg")
-        ax.set_xlabel("phitilde")
-        ax.set_ylabel("e")
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7)
-    fig.suptitle(f"Fig. {num}. Linearized (dashed) vs all-eccentricity (solid), e0 = {e0}")
-    _caption(fig, "astral figures: solid = general-alpha averaged equations, dashed = linearized closed forms "
-                  "(79)-(91); alpha = 1.5 and 3 coincide (de = 0 / identical rates).")
-    fig.tight_layout(rect=(0, 0.04, 1, 0.95))
+    """Figs. 6-7: e from the all-eccentricity and the linearized first approximation."""
+    from matplotlib.lines import Line2D
+    with ps.style():
+        fig = ps.figure((11.0, 4.8))
+        axes = fig.subplots(1, 2, sharey=True)
+        cols = ps.sequential_colors(len(ALPHAS))
+        for ax, angle in zip(axes, (0.0, 45.0)):
+            for i, alpha in enumerate(ALPHAS):
+                _, e_all, _ = slow_histories(alpha, angle, e0, False)
+                _, e_lin, _ = slow_histories(alpha, angle, e0, True)
+                ax.plot(PHIT, e_all, color=cols[i])
+                ax.plot(PHIT, e_lin, "--", color=cols[i])
+            ax.set_title("transverse thrust" if angle == 0 else "thrust at 45 deg from transverse")
+            ax.set_xlabel(PHIT_LABEL)
+        axes[0].set_ylabel(ELEMENT_LABELS["e"])
+        handles = [Line2D([], [], color=c, label=f"alpha = {a:g}") for c, a in zip(cols, ALPHAS)]
+        handles += [Line2D([], [], color="0.3", label="all eccentricities"),
+                    Line2D([], [], color="0.3", ls="--", label="linearized (79)-(91)")]
+        fig.legend(handles=handles, loc="outside lower center", ncols=len(handles))
+        fig.suptitle(f"Fig. {num}. Eccentricity: linearized (dashed) vs all-eccentricity (solid) first "
+                     f"approximation\ncase: f0 = 1, e0 = {e0}, omega0 = 0 (alpha = 1.5 and 3: de = 0 or "
+                     "identical rates, the curves coincide)")
     return fig
 
 
@@ -87,28 +100,30 @@ def _xy(tr):
 
 
 def fig_trajectories(num, scenarios, method, title):
+    """Figs. 8-9: analytic (method) vs numeric trajectories of the scenarios, one panel each."""
     from .api import propagate_problem
     from .scenario import load
-    plt = _plt()
-    fig, axes = plt.subplots(1, len(scenarios), figsize=(5.2 * len(scenarios), 5.2), squeeze=False)
-    for ax, path in zip(axes[0], scenarios):
-        sc = load(path)
-        prob = sc.to_problem()
-        num_tr = propagate_problem(prob, "numeric", points=sc.model.propagate.points)
-        ana = propagate_problem(prob, method, phi=num_tr.phi)
-        ax.plot(*_xy(num_tr), "k-", lw=1.2, label="numeric (eq. 15)")
-        ax.plot(*_xy(ana), "r--", lw=1.0, label=f"analytic: {method}")
-        n = min(len(ana.phi), len(num_tr.phi))
-        err = np.max(np.abs(ana.r[:n] - num_tr.r[:n]) / num_tr.r[:n])
-        ax.set_title(f"alpha = {prob.alpha:g}, eps = {prob.eps:g}\nmax |dr|/r = {err:.3g}", fontsize=9)
-        ax.set_aspect("equal")
-        ax.grid(alpha=0.3)
-        ax.plot([0], [0], "yo")
-    axes[0][0].legend(fontsize=8)
-    fig.suptitle(f"Fig. {num}. {title}")
-    _caption(fig, "astral figures: x = r cos phi, y = r sin phi in units of r0; numeric = DOP853 at "
-                  "rtol 1e-12 on the exact equations.")
-    fig.tight_layout(rect=(0, 0.04, 1, 0.93))
+    with ps.style():
+        fig = ps.figure((4.6 * len(scenarios) + 0.6, 5.6))
+        axes = np.atleast_1d(fig.subplots(1, len(scenarios)))
+        for ax, path in zip(axes, scenarios):
+            sc = load(str(path))
+            prob = sc.to_problem()
+            num_tr = propagate_problem(prob, "numeric", points=sc.model.propagate.points)
+            ana = propagate_problem(prob, method, phi=num_tr.phi)
+            ax.plot(*_xy(num_tr), "k-", lw=1.3, label="numeric (exact eq. 15, DOP853 rtol 1e-12)")
+            ax.plot(*_xy(ana), "--", color="#D55E00", lw=1.1, label=f"analytic: {method} approximation")
+            n = min(len(ana.phi), len(num_tr.phi))
+            err = np.max(np.abs(ana.r[:n] - num_tr.r[:n]) / num_tr.r[:n])
+            ax.plot([0], [0], "o", color="#F0C000", mec="#B08000", ms=7, label="Sun")
+            ax.set_title(f"{sc.name}: alpha = {prob.alpha:g}, eps = {prob.eps:g}\n"
+                         f"max |dr|/r = {err:.3g}")
+            ax.set_aspect("equal", adjustable="datalim")
+            ax.set_xlabel("x = r cos phi [r0]")
+            ax.set_ylabel("y = r sin phi [r0]")
+        h, lab = axes[0].get_legend_handles_labels()
+        fig.legend(h, lab, loc="outside lower center", ncols=3)
+        fig.suptitle(f"Fig. {num}. {title}\nlengths in units of r0; phi from the initial radius vector")
     return fig
 
 
@@ -130,12 +145,9 @@ def make_all(outdir, scenarios_dir):
                                          "second", "Second approximation vs numerical integration "
                                                    "(Melbourne-Sauer initial orbit)"),
     }
-    plt = _plt()
     paths = []
     for name, make in figs.items():
-        fig = make()
         p = out / f"{name}.png"
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
+        ps.save(make(), p)
         paths.append(p)
     return paths
