@@ -88,7 +88,8 @@ def fig_difference(num, e0):
         handles = [Line2D([], [], color=c, label=f"alpha = {a:g}") for c, a in zip(cols, ALPHAS)]
         handles += [Line2D([], [], color="0.3", label="all eccentricities"),
                     Line2D([], [], color="0.3", ls="--", label="linearized (79)-(91)")]
-        fig.legend(handles=handles, loc="outside lower center", ncols=len(handles))
+        fig.legend(handles=handles, loc="outside lower center",
+                   ncols=ps.legend_columns(fig, [h.get_label() for h in handles]))
         fig.suptitle(f"Fig. {num}. Eccentricity: linearized (dashed) vs all-eccentricity (solid) first "
                      f"approximation\ncase: f0 = 1, e0 = {e0}, omega0 = 0 (alpha = 1.5 and 3: de = 0 or "
                      "identical rates, the curves coincide)")
@@ -122,7 +123,7 @@ def fig_trajectories(num, scenarios, method, title):
             ax.set_xlabel("x = r cos phi [r0]")
             ax.set_ylabel("y = r sin phi [r0]")
         h, lab = axes[0].get_legend_handles_labels()
-        fig.legend(h, lab, loc="outside lower center", ncols=3)
+        fig.legend(h, lab, loc="outside lower center", ncols=ps.legend_columns(fig, lab))
         fig.suptitle(f"Fig. {num}. {title}\nlengths in units of r0; phi from the initial radius vector")
     return fig
 

@@ -50,24 +50,24 @@ def _window(df, title):
     # colour by the objective only when it is not the flight time already on the y axis
     colour_by = has_t and ok.any() and not np.allclose(obj[ok], y[ok], equal_nan=True)
     handles = []
-    kw = dict(c=obj[ok], cmap=ps.SEQUENTIAL_CMAP) if colour_by else dict(color=ps.CATEGORICAL[0])
     okv, oki = ok & valid, ok & ~valid
-    sc = None
+    col = ps.CATEGORICAL[0]
+    norm = cmap = None
+    if colour_by:
+        import matplotlib
+        from matplotlib.colors import Normalize
+        norm, cmap = Normalize(np.nanmin(obj[ok]), np.nanmax(obj[ok])), matplotlib.colormaps[ps.SEQUENTIAL_CMAP]
     if ok.sum() > 1:
         order = np.argsort(dep[ok])
         ax.plot(dep[ok][order], y[ok][order], "-", color="0.6", lw=0.8, zorder=1)
     if okv.any():
-        kv = dict(c=obj[okv], cmap=ps.SEQUENTIAL_CMAP) if colour_by else dict(color=ps.CATEGORICAL[0])
-        sc = ax.scatter(dep[okv], y[okv], marker="o", s=ps.VALID_STYLE["s"], zorder=3, **kv)
-        handles.append(Line2D([], [], ls="none", marker="o", color=ps.CATEGORICAL[0], label=ps.VALID_LABEL))
+        kv = dict(c=obj[okv], cmap=cmap, norm=norm) if colour_by else dict(color=col)
+        ax.scatter(dep[okv], y[okv], marker="o", s=ps.VALID_STYLE["s"], zorder=3, **kv)
+        handles.append(Line2D([], [], ls="none", marker="o", color=col, label=ps.VALID_LABEL))
     if oki.any():
-        col = ps.CATEGORICAL[0]
-        sc2 = ax.scatter(dep[oki], y[oki], marker="o", s=ps.INVALID_STYLE["s"], zorder=3,
-                         facecolors="none", linewidths=1.2,
-                         **(dict(c=obj[oki], cmap=ps.SEQUENTIAL_CMAP) if colour_by else dict(edgecolors=col)))
-        if colour_by:
-            sc2.set_facecolors("none")
-        sc = sc if sc is not None else sc2
+        ec = cmap(norm(obj[oki])) if colour_by else col
+        ax.scatter(dep[oki], y[oki], marker="o", s=ps.INVALID_STYLE["s"], zorder=3, facecolors="none",
+                   edgecolors=ec, linewidths=1.2)
         handles.append(Line2D([], [], ls="none", marker="o", mfc="none", mec=col, label=ps.INVALID_LABEL))
     if "t_days_refined" in df:
         tr = pd.to_numeric(df["t_days_refined"], errors="coerce").to_numpy(float)
@@ -90,15 +90,17 @@ def _window(df, title):
                    linewidths=ps.NOSOLUTION_STYLE["linewidths"])
         handles.append(Line2D([], [], ls="none", marker="x", color=ps.NOSOLUTION_COLOR, label=ps.NOSOLUTION_LABEL))
     ax.set_ylim(lo, top)
-    if colour_by and sc is not None:
-        fig.colorbar(sc, ax=ax, label=ps.label("objective", name))
+    if colour_by:
+        from matplotlib.cm import ScalarMappable
+        fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, label=ps.label("objective", name))
     loc = AutoDateLocator()
     ax.xaxis.set_major_locator(loc)
     ax.xaxis.set_major_formatter(ConciseDateFormatter(loc))
     ax.set_xlabel(ps.label("departure") + " [UTC]")
     ax.set_ylabel(ps.label("t_days") if has_t else ps.label("objective", name))
     if handles:
-        fig.legend(handles=handles, loc="outside lower center", ncols=2)
+        fig.legend(handles=handles, loc="outside lower center",
+                   ncols=ps.legend_columns(fig, [h.get_label() for h in handles]))
     from .tradeplot import counts_line
     body = (f" to {df['target_body'].dropna().iloc[0].capitalize()}" if "target_body" in df
             and df["target_body"].notna().any() else "")

@@ -179,6 +179,12 @@ def sequential_colors(n):
     return [cmap(x) for x in (np.linspace(0.0, 0.9, n) if n > 1 else [0.45])]
 
 
+def legend_columns(fig, labels, char_in=0.062):
+    """How many columns of a figure legend of these labels fit the figure's width (>= 1)."""
+    width = max((len(str(lab)) for lab in labels), default=1) * char_in + 0.5
+    return max(1, min(len(labels), int(fig.get_figwidth() * 0.95 // width)))
+
+
 def save(fig, path, dpi=None):
     """Write a figure (format by suffix) inside the style (so savefig uses its dpi)."""
     with style():

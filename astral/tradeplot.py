@@ -122,7 +122,7 @@ def choose_layout(df, x=None, color=None, facet=None):
     Defaults: x = the numeric dimension with the most values (ties: ``X_PREFERENCE``);
     facet = a categorical dimension, else the numeric one with the fewest values (only when
     two or more dimensions remain besides x); colour = what is left (further dimensions are
-    folded into the facets). x, color, facet: a scanned column name (any column of a zip
+    folded into the facets; overlaid with ``facet="none"``). x, color, facet: a scanned column name (any column of a zip
     selects the zip) or "none" to leave that role empty."""
     dims = dimensions(df)
     by_key = {k: d for d in dims for k in d.keys}
@@ -167,8 +167,9 @@ def choose_layout(df, x=None, color=None, facet=None):
             free = [d for d in free if d is not want["color"]]
         else:
             want["color"] = "none"
+    facet_off = want["facet"] == "none"
     got = {k: (None if v == "none" else v) for k, v in want.items()}
-    if free:   # further dimensions: one panel per combination
+    if free and not facet_off:   # further dimensions: one panel per combination (else overlaid)
         got["facet"] = _merge([got["facet"], *free], df)
     return TradeLayout(**got)
 
@@ -354,8 +355,8 @@ def _draw(df, layout, title):
         handles += [Line2D([], [], ls="-", lw=0.9, marker=markers[j], color=colors[j],
                            label=cdim.value_label(v)) for j, v in enumerate(cdim.values)]
     if handles:
-        fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 3 if len(handles) > 4
-                                                                          else len(handles)),
+        fig.legend(handles=handles, loc="outside lower center",
+                   ncols=ps.legend_columns(fig, [h.get_label() for h in handles]),
                    title=(cdim.name if cdim is not None and not cdim.numeric else None))
     if cdim is not None and cdim.numeric:
         from matplotlib.cm import ScalarMappable

@@ -1,6 +1,10 @@
-"""`astral plot`: porkchop maps from scan tables, trajectories / element histories from
-propagate tables, the analytic-vs-numeric overlay from a scenario; bad input is exit 2."""
+"""`astral plot`: launch windows from scan tables with dates, faceted trade studies from
+scan tables without, trajectories / element histories from propagate tables, the
+analytic-vs-numeric overlay from a scenario; bad input is exit 2.  Every figure is checked
+for readability on the drawn matplotlib objects: labels with units, one legend entry per
+marker kind, no text overlapping another text or leaving the figure, legends off the data."""
 import datetime as dt
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -9,7 +13,7 @@ import yaml
 from click.testing import CliRunner
 from matplotlib.image import imread
 
-from astral import plots
+from astral import plots, tradeplot
 from astral.cli import main
 from astral.scan import expand_cases, run_scan
 
@@ -50,10 +54,12 @@ def captured(monkeypatch):
     real = plots.save
 
     def save(fig, path):
+        readable(fig)
         figs.append([{"lines": [(ln.get_label(), ln.get_xdata(), ln.get_ydata()) for ln in ax.get_lines()],
                       "offsets": [c.get_offsets() for c in ax.collections],
                       "colors": [c.get_array() for c in ax.collections],
-                      "ylabel": ax.get_ylabel(), "xlabel": ax.get_xlabel()} for ax in fig.axes])
+                      "ylabel": ax.get_ylabel(), "xlabel": ax.get_xlabel(), "title": ax.get_title(),
+                      "visible": ax.get_visible(), "legend": legend_labels(fig)} for ax in fig.axes])
         return real(fig, path)
     monkeypatch.setattr(plots, "save", save)
     return figs
@@ -68,8 +74,78 @@ def assert_png(path):
     assert (rgb < 0.5).any() and rgb.std() > 0.01   # something is drawn on the white canvas
 
 
-def test_porkchop_from_scan_table(scan_csv, tmp_path, captured):
-    png = tmp_path / "porkchop.png"
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def texts(fig):
+    """The visible, non-empty text artists of a drawn figure (labels, titles, legends, and the
+    tick labels matplotlib draws: those of ticks inside the axis' view interval)."""
+    from matplotlib.text import Text
+    ticks, drawn = set(), []
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            lo, hi = sorted(axis.get_view_interval())
+            tol = 1e-9 * max(abs(lo), abs(hi), 1.0)
+            for tick in axis.get_major_ticks() + axis.get_minor_ticks():
+                ticks.update({id(tick.label1), id(tick.label2)})
+                if ax.get_visible() and lo - tol <= tick.get_loc() <= hi + tol:
+                    drawn += [lab for lab in (tick.label1, tick.label2) if lab.get_visible()]
+    out = [t for t in drawn if t.get_text().strip()]
+    for t in fig.findobj(Text):
+        if id(t) in ticks or not t.get_visible() or not t.get_text().strip():
+            continue
+        if t.axes is not None and not t.axes.get_visible():
+            continue
+        out.append(t)
+    return out
+
+
+def legend_labels(fig):
+    return [t.get_text() for lg in fig.legends + [a.get_legend() for a in fig.axes if a.get_legend()]
+            for t in lg.get_texts()]
+
+
+def readable(fig):
+    """After drawing: no two texts overlap, every text is inside the figure, and no figure
+    legend covers an axes (legends sit outside the data). Returns the texts."""
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    fb = fig.bbox
+    boxes = [(t, t.get_window_extent(r)) for t in texts(fig)]
+    for t, b in boxes:
+        assert b.x0 >= fb.x0 - 1 and b.y0 >= fb.y0 - 1 and b.x1 <= fb.x1 + 1 and b.y1 <= fb.y1 + 1, \
+            f"text {t.get_text()!r} leaves the figure"
+    for i, (t1, b1) in enumerate(boxes):
+        for t2, b2 in boxes[i + 1:]:
+            ov = min(b1.x1, b2.x1) - max(b1.x0, b2.x0), min(b1.y1, b2.y1) - max(b1.y0, b2.y0)
+            assert not (ov[0] > 1 and ov[1] > 1), f"texts overlap: {t1.get_text()!r} and {t2.get_text()!r}"
+    for lg in fig.legends:
+        lb = lg.get_window_extent(r)
+        for ax in fig.axes:
+            if ax.get_visible():
+                assert not lb.overlaps(ax.bbox), "a figure legend covers an axes"
+    return [t for t, _ in boxes]
+
+
+def assert_units(label):
+    assert "[" in label and label.endswith("]"), f"no unit in {label!r}"
+
+
+MARKER_KINDS = {"optimum (analytic, valid)", "optimum outside the analytic domain (valid = False)",
+                "infeasible / failed: no solution (top band, at its x)",
+                "refined optimum (exact, numeric shooting)"}
+
+
+def kinds(legend):
+    got = [t for t in legend if t in MARKER_KINDS]
+    assert len(got) == len(set(got)), "a marker kind appears twice in the legend"
+    return set(got)
+
+
+# ------------------------------------------------------------------ launch window (per date)
+
+def test_window_plot_from_scan_table(scan_csv, tmp_path, captured):
+    png = tmp_path / "window.png"
     res = cli("plot", scan_csv, "-o", png)
     assert res.exit_code == 0, res.output
     assert res.stdout.strip() == str(png)
@@ -77,13 +153,177 @@ def test_porkchop_from_scan_table(scan_csv, tmp_path, captured):
     df = pd.read_csv(scan_csv)
     ok = df["status"] == "optimal"
     ax = captured[0][0]
-    assert ax["ylabel"] == "flight time [days]"
+    assert ax["ylabel"] == "flight time [days]" and ax["xlabel"].startswith("departure date")
     good, bad = ax["offsets"][0], ax["offsets"][1]
-    # every optimal case is a point coloured by its objective; every infeasible one a marker
+    # every optimal case is a point at its flight time; every infeasible one an x in the top band
     assert len(good) == ok.sum() == 27 and len(bad) == (~ok).sum() == 6
-    np.testing.assert_array_equal(np.asarray(ax["colors"][0]), df.loc[ok, "objective"].to_numpy())
     np.testing.assert_array_equal(good[:, 1], df.loc[ok, "t_days"].to_numpy())
+    assert np.all((bad[:, 1] > 0.9) & (bad[:, 1] < 1.0))   # axes fraction: the band, not a fake time
+    # the objective is the flight time already on the y axis: no colour bar repeating it
+    assert len(captured[0]) == 1
+    assert kinds(ax["legend"]) == {"optimum (analytic, valid)", "infeasible / failed: no solution (top band, at its x)"}
+    # --kind porkchop is (for now) the same plot
+    res = cli("plot", scan_csv, "--kind", "porkchop", "-o", tmp_path / "p.png")
+    assert res.exit_code == 0, res.output
+    assert captured[1][0]["ylabel"] == ax["ylabel"] and [len(o) for o in captured[1][0]["offsets"]] == [27, 6]
 
+
+def test_window_shows_refined_times_invalid_rows_and_colours_other_objectives(scan_csv, tmp_path, captured):
+    df = pd.read_csv(scan_csv)
+    ok = df["status"] == "optimal"
+    df["t_days_refined"] = np.where(ok, df["t_days"] * 0.97, np.nan)
+    df["valid"] = np.where(np.arange(len(df)) % 3 == 0, False, True)
+    df["objective_name"] = "min_dv"
+    df["objective"] = np.where(ok, 2.0 + 0.01 * np.arange(len(df)), np.nan)   # km/s, not the y axis
+    p = tmp_path / "refined.csv"
+    df.to_csv(p, index=False)
+    res = cli("plot", p, "-o", tmp_path / "r.png")
+    assert res.exit_code == 0, res.output
+    ax, cbar = captured[0]
+    valid = ok & df["valid"]
+    # valid points, invalid open points, refined diamonds (one per optimal row), no-solution x
+    assert [len(o) for o in ax["offsets"]] == [valid.sum(), (ok & ~df["valid"]).sum(), ok.sum(), (~ok).sum()]
+    np.testing.assert_allclose(ax["offsets"][2][:, 1], df.loc[ok, "t_days_refined"])
+    np.testing.assert_allclose(np.asarray(ax["colors"][0]), df.loc[valid, "objective"])
+    assert kinds(ax["legend"]) == MARKER_KINDS
+    assert cbar["ylabel"] == "delta-v [km/s]"
+
+
+# ------------------------------------------------------------------ trade studies (facets)
+
+def synthetic_table(scenario, seed=0):
+    """A results table with the columns of a scan of `scenario` (its scan.grid / scan.zip
+    in the scan's order): flight time falling with eps, rising with the target radius;
+    weak thrust to far targets 'infeasible'; every third optimal row outside the domain."""
+    sc = yaml.safe_load(Path(scenario).read_text())
+    from astral.scan import expand_cases
+    rows = []
+    for i, c in enumerate(expand_cases(sc)):
+        s = c.scenario
+        eps, alpha, r = s["model"]["epsilon"], s["model"]["alpha"], s["target"]["radius"]
+        t = 60.0 * (r - 0.9) / eps ** 0.8 * (1 + 0.1 * alpha)
+        row = dict({k: (str(v) if isinstance(v, list) else v) for k, v in c.scanned.items()},
+                   case=c.id, objective_name="min_time", r_end=r)
+        if t > 3000:
+            row.update(status="infeasible", objective=3000.0, t_days=3000.0, valid=False,
+                       validity="no solution (infeasible)")
+        else:
+            bad = i % 3 == 0
+            row.update(status="optimal", objective=t, t_days=t, valid=not bad,
+                       validity=("time of flight: eps*r^(2-alpha) exceeds 0.02; t is first-order accurate "
+                                 f"(r is second-order up to 0.05) (from phi = {i / 7:.4g})") if bad else "ok")
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def test_big_study_layout_facets_colour_scale_and_band(tmp_path, captured):
+    # source of truth for the structure: scenarios/big-study.yaml's grid (4 alpha x 12 eps x 12 radii)
+    big = ROOT / "scenarios" / "big-study.yaml"
+    grid = yaml.safe_load(big.read_text())["scan"]["grid"]
+    df = synthetic_table(big)
+    assert len(df) == 576 and 0 < (df["status"] != "optimal").sum() < 576
+    lay = tradeplot.choose_layout(df)
+    assert (lay.x.keys, lay.color.keys, lay.facet.keys) == (("target.radius",), ("model.epsilon",),
+                                                            ("model.alpha",))
+    csv = tmp_path / "big-study.csv"
+    df.to_csv(csv, index=False)
+    res = cli("plot", csv, "-o", tmp_path / "big.png")
+    assert res.exit_code == 0, res.output
+    assert_png(tmp_path / "big.png")
+    *panels, cbar = captured[0]
+    assert len(panels) == len(grid["model.alpha"]) == 4   # one facet per alpha
+    assert [p["title"] for p in panels] == [f"alpha = {a:g}" for a in grid["model.alpha"]]
+    for p in panels:
+        assert p["xlabel"] in ("", "target radius [AU]") and p["ylabel"] in ("", "flight time [days]")
+    assert panels[-1]["xlabel"] == "target radius [AU]" and panels[0]["ylabel"] == "flight time [days]"
+    assert cbar["ylabel"] == "thrust acceleration at 1 AU [mm/s^2]"
+    assert kinds(panels[0]["legend"]) == MARKER_KINDS - {"refined optimum (exact, numeric shooting)"}
+    # every no-solution row is an x in its panel's top band (axes fraction), at its radius
+    ok = df["status"] == "optimal"
+    for p, a in zip(panels, grid["model.alpha"]):
+        n_bad = (~ok & (df["model.alpha"] == a)).sum()
+        bands = [o for o in p["offsets"] if len(o) and np.all((o[:, 1] > 0.9) & (o[:, 1] < 1.0))]
+        assert sum(len(o) for o in bands) == n_bad
+        drawn = sum(len(o) for o in p["offsets"]) - n_bad
+        assert drawn == (ok & (df["model.alpha"] == a)).sum()
+
+
+def test_trade_study_zip_is_one_categorical_dimension(tmp_path, captured):
+    # scenarios/trade-alpha-eps.yaml: grid alpha x eps, zip (thrust.angle_deg, optimize.vary) = steering
+    trade = ROOT / "scenarios" / "trade-alpha-eps.yaml"
+    zipped = yaml.safe_load(trade.read_text())["scan"]["zip"]
+    res = cli("scan", trade, "-o", tmp_path, "-q")
+    assert res.exit_code == 0, res.output
+    csv = tmp_path / "trade-alpha-eps.csv"
+    df = pd.read_csv(csv)
+    dims = tradeplot.dimensions(df)
+    assert [d.keys for d in dims] == [("model.alpha",), ("model.epsilon",), ("thrust.angle_deg", "optimize.vary")]
+    res = cli("plot", csv, "-o", tmp_path / "trade.png")
+    assert res.exit_code == 0, res.output
+    *panels, cbar = captured[0]
+    assert len(panels) == len(zipped["thrust.angle_deg"]) == 3   # a panel per steering strategy
+    assert [p["title"] for p in panels] == ["angle 0 deg, optimized angle_deg", "angle 30 deg, optimized none",
+                                            "angle 60 deg, optimized none"]
+    assert panels[0]["xlabel"] == "thrust acceleration at 1 AU [mm/s^2]"
+    assert cbar["ylabel"] == "power law alpha (thrust ~ r^-alpha)"
+    ok = (df["status"] == "optimal").to_numpy()
+    # x positions are the accelerations of the rows (eps x 5.93 mm/s^2 at 1 AU)
+    xs = np.concatenate([o[:, 0] for p in panels for o in p["offsets"] if len(o)])
+    from astral.constants import accel_mm_s2_from_epsilon
+    np.testing.assert_allclose(np.sort(xs), np.sort(accel_mm_s2_from_epsilon(df["model.epsilon"].to_numpy())))
+    assert sum(len(o) for p in panels for o in p["offsets"]) == len(df) and (~ok).sum() > 0
+
+
+def test_layout_options_and_their_errors(tmp_path, captured):
+    df = synthetic_table(ROOT / "scenarios" / "big-study.yaml")
+    csv = tmp_path / "big.csv"
+    df.to_csv(csv, index=False)
+    res = cli("plot", csv, "--x", "model.epsilon", "--color", "target.radius", "--facet", "none",
+              "-o", tmp_path / "a.png")
+    assert res.exit_code == 0, res.output
+    panel, cbar = captured[0]
+    # one panel (facets refused): the remaining key, alpha, is overlaid
+    assert panel["xlabel"] == "thrust acceleration at 1 AU [mm/s^2]" and cbar["ylabel"] == "target radius [AU]"
+    res = cli("plot", csv, "--x", "model.alpha", "--facet", "target.radius", "-o", tmp_path / "b.png")
+    assert res.exit_code == 0, res.output
+    assert sum(p["visible"] for p in captured[1][:-1]) == 12   # a panel per target radius
+    res = cli("plot", csv, "--x", "nope", "-o", tmp_path / "c.png")
+    assert res.exit_code == 2 and "not a scanned column" in res.stderr and "model.alpha" in res.stderr
+    res = cli("plot", csv, "--x", "model.alpha", "--color", "model.alpha", "-o", tmp_path / "c.png")
+    assert res.exit_code == 2 and "different" in res.stderr
+    res = cli("plot", csv, "--kind", "window", "--x", "model.alpha", "-o", tmp_path / "c.png")
+    assert res.exit_code == 2
+    assert not (tmp_path / "c.png").exists()
+
+
+def test_objective_plot_from_optimize_table(tmp_path, captured):
+    # an `astral optimize` table: no scanned column, so the objective against the row
+    sc = {"name": "opt", "model": {"alpha": 1.4, "epsilon": 0.05}, "thrust": {"angle_deg": 0},
+          "initial": {"circular": True}, "target": {"radius": 1.524, "max_days": 2500},
+          "optimize": {"objective": "min_time", "vary": ["angle_deg"], "bounds": {"angle_deg": [-60, 60]}}}
+    y = tmp_path / "opt.yaml"
+    y.write_text(yaml.safe_dump(sc))
+    csv = tmp_path / "opt.csv"
+    res = cli("optimize", y, "-o", csv)
+    assert res.exit_code == 0, res.output
+    df = pd.read_csv(csv)
+    assert "departure" not in df and df["status"].eq("optimal").all()
+    bad = pd.concat([df, df.assign(status="failed", objective=np.nan, t_days=np.nan)], ignore_index=True)
+    bad.to_csv(tmp_path / "bad.csv", index=False)
+    res = cli("plot", tmp_path / "bad.csv", "-o", tmp_path / "bad.png")
+    assert res.exit_code == 0, res.output
+    assert_png(tmp_path / "bad.png")
+    (ax,) = captured[0]
+    assert ax["xlabel"].startswith("case") and ax["ylabel"] == "flight time [days]"
+    pts = np.concatenate([o for o in ax["offsets"]])
+    # the optimum at row 0 (its objective); the failed row an x in the top band at row 1
+    assert sorted(map(tuple, pts[:, :1])) == [(0.0,), (1.0,)]
+    assert pts[pts[:, 0] == 0.0][0, 1] == df["objective"].iloc[0] and 0.9 < pts[pts[:, 0] == 1.0][0, 1] < 1.0
+    res = cli("plot", csv, "--kind", "porkchop", "-o", tmp_path / "p.png")
+    assert res.exit_code == 2 and "departure" in res.stderr
+
+
+# ------------------------------------------------------------------ trajectories, elements
 
 def propagate_scenario(tmp_path):
     sc = {"name": "spiral", "model": {"alpha": 1.4, "epsilon": 0.005}, "thrust": {"angle_deg": 0},
@@ -101,15 +341,19 @@ def test_trajectory_and_elements_from_propagate_table(tmp_path, captured):
     res = cli("plot", csv, "-o", tmp_path / "traj.png")
     assert res.exit_code == 0, res.output
     assert_png(tmp_path / "traj.png")
-    (label, x, y), = [ln for ln in captured[0][0]["lines"] if ln[0] == "spiral"]
-    # the drawn curve is the table's r(phi) in the plane, to rounding (x = r cos phi)
-    np.testing.assert_allclose(x, df["r"] * np.cos(df["phi"]), rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(y, df["r"] * np.sin(df["phi"]), rtol=1e-12, atol=1e-12)
+    ax = captured[0][0]
+    (label, x, y), = [ln for ln in ax["lines"] if ln[0] == "spiral"]
+    # the drawn curve is the table's r(phi) in the plane, in AU (r0 = 1 AU here: x = r cos phi)
+    np.testing.assert_allclose(x, df["r_au"] * np.cos(df["phi"]), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(y, df["r_au"] * np.sin(df["phi"]), rtol=1e-12, atol=1e-12)
+    assert_units(ax["xlabel"].split(" (")[0]) and assert_units(ax["ylabel"])
     res = cli("plot", csv, "--kind", "elements", "-o", tmp_path / "el.png")
     assert res.exit_code == 0, res.output
     assert_png(tmp_path / "el.png")
     el = captured[1]
-    assert [a["ylabel"] for a in el] == ["e", "omega_deg", "f"]
+    assert [a["ylabel"] for a in el] == ["eccentricity e", "argument of periapsis omega [deg]",
+                                         "inverse semi-latus rectum f [1/r0]"]
+    assert el[-1]["xlabel"] == "polar angle phi [rad]"
     np.testing.assert_array_equal(el[0]["lines"][0][2], df["e"].to_numpy())
 
 
@@ -119,7 +363,7 @@ def test_overlay_from_scenario(tmp_path, captured):
     assert res.exit_code == 0, res.output
     assert_png(png)
     lines = {lab: (x, y) for lab, x, y in captured[0][0]["lines"]}
-    num = lines["numeric"]
+    num = lines["numeric (exact equations)"]
     (ana_label,) = [k for k in lines if k.startswith("analytic")]
     ana = lines[ana_label]
     r_num, r_ana = np.hypot(*num), np.hypot(*ana)
@@ -130,9 +374,50 @@ def test_overlay_from_scenario(tmp_path, captured):
     # A curve on another grid, or not from this scenario, misses by O(r - 1) ~ 0.1.
     assert np.max(np.abs(r_ana - r_num) / r_num) < 1e-3
     assert 1.15 < r_num[-1] < 1.3   # it spirals out: r = 1.2215 at 3 revs (numeric, same run)
-    # the Earth's orbit (1 AU) is drawn as a reference circle
-    circles = [(x, y) for lab, x, y in captured[0][0]["lines"] if lab.startswith("_")]
-    assert any(np.allclose(np.hypot(x, y), 1.0) for x, y in circles)
+    # the Earth's orbit (1 AU) is drawn as a reference circle, named in the legend
+    assert np.allclose(np.hypot(*lines["Earth orbit (1 AU)"]), 1.0)
+    assert "Earth orbit (1 AU)" in captured[0][0]["legend"]
+
+
+def test_planet_scenario_shows_departure_and_arrival_planets(tmp_path, captured):
+    # scenarios/sep-mars-2030.yaml departs from the Earth on 2030-07-01 with a launch excess
+    # speed (velocity only): the Earth marker sits at the trajectory's first point
+    res = cli("plot", ROOT / "scenarios" / "sep-mars-2030.yaml", "-o", tmp_path / "m.png")
+    assert res.exit_code == 0, res.output
+    ax = captured[0][0]
+    lines = {lab: (x, y) for lab, x, y in ax["lines"]}
+    (earth,) = [k for k in lines if k.startswith("Earth at departure 2030-07-01")]
+    (mars,) = [k for k in lines if k.startswith("Mars at ")]
+    x0, y0 = lines["numeric (exact equations)"][0][0], lines["numeric (exact equations)"][1][0]
+    np.testing.assert_allclose([lines[earth][0][0], lines[earth][1][0]], [x0, y0], atol=1e-9)
+    # the Mars marker lies on Mars' orbit (1.38-1.67 AU: a = 1.524, e = 0.093)
+    assert 1.38 < np.hypot(lines[mars][0][0], lines[mars][1][0]) < 1.67
+    assert {"Earth orbit (1 AU)", "Mars orbit (1.524 AU)", "Sun"} <= set(ax["legend"])
+    assert_units(ax["ylabel"])
+
+
+# ------------------------------------------------------------------ thesis figures
+
+def test_thesis_figures_have_units_titles_and_notes():
+    from astral import figures
+    fig = figures.fig_elements(2, 0.0, False)
+    texts_ = [t.get_text() for t in readable(fig)]
+    axes = fig.axes
+    assert [a.get_ylabel() for a in axes] == ["eccentricity e", "argument of periapsis omega [deg]",
+                                              "f = 1/p, inverse semi-latus rectum [1/r0]"]
+    assert all(a.get_xlabel() == "slow angle phitilde = eps phi [rad]" for a in axes)
+    assert fig.get_suptitle().startswith("Fig. 2.") and "e0 = 0.1" in fig.get_suptitle()
+    # transverse thrust: omega is flat for every alpha, and the panel says why
+    assert any("transverse thrust (zeta = 0)" in t for t in texts_)
+    assert all(np.allclose(ln.get_ydata()[np.isfinite(ln.get_ydata())], 0.0) for ln in axes[1].get_lines())
+    fig3 = figures.fig_elements(3, 45.0, False)
+    readable(fig3)
+    assert any("alpha = 2: omega constant" in t.get_text() for t in fig3.axes[1].texts)
+    fig8 = figures.fig_trajectories(8, [ROOT / "scenarios" / "thesis-fig8.yaml"], "first", "test")
+    readable(fig8)
+    ax = fig8.axes[0]
+    assert ax.get_xlabel() == "x = r cos phi [r0]" and ax.get_ylabel() == "y = r sin phi [r0]"
+    assert "thesis-fig8" in ax.get_title() and fig8.get_suptitle().startswith("Fig. 8.")
 
 
 def test_bad_input_is_exit_2_and_writes_nothing(tmp_path, scan_csv):
@@ -152,79 +437,9 @@ def test_bad_input_is_exit_2_and_writes_nothing(tmp_path, scan_csv):
     assert not png.exists()
 
 
-def test_porkchop_shows_refined_times_and_invalid_rows(scan_csv, tmp_path, captured):
-    df = pd.read_csv(scan_csv)
-    ok = df["status"] == "optimal"
-    df["t_days_refined"] = np.where(ok, df["t_days"] * 0.97, np.nan)
-    df["valid"] = np.where(np.arange(len(df)) % 3 == 0, False, True)
-    p = tmp_path / "refined.csv"
-    df.to_csv(p, index=False)
-    res = cli("plot", p, "-o", tmp_path / "r.png")
-    assert res.exit_code == 0, res.output
-    offs = captured[0][0]["offsets"]
-    # optimal points, refined circles (one per optimal row), invalid squares, infeasible x
-    assert [len(o) for o in offs] == [ok.sum(), ok.sum(), (ok & ~df["valid"]).sum(), (~ok).sum()]
-    np.testing.assert_allclose(offs[1][:, 1], df.loc[ok, "t_days_refined"])
-
-
-def test_objective_plot_from_scan_without_dates(tmp_path, captured):
-    # the bundled trade study has no departure dates: objective against the first scanned
-    # column (model.alpha), one series per value of the second (model.epsilon); the zipped
-    # steering strategies give 3 points per (alpha, eps), drawn as points, not a zigzag line
-    from pathlib import Path
-    trade = Path(__file__).resolve().parent.parent / "scenarios" / "trade-alpha-eps.yaml"
-    res = cli("scan", trade, "-o", tmp_path, "-q")
-    assert res.exit_code == 0, res.output
-    csv = tmp_path / "trade-alpha-eps.csv"
-    res = cli("plot", csv, "-o", tmp_path / "trade.png")
-    assert res.exit_code == 0, res.output
-    assert res.stdout.strip() == str(tmp_path / "trade.png")
-    assert_png(tmp_path / "trade.png")
-    df = pd.read_csv(csv)
-    ok = df["status"] == "optimal"
-    assert 0 < (~ok).sum() and ok.sum() >= 12   # eps = 0.002 rows are infeasible
-    ax = captured[0][0]
-    assert ax["xlabel"] == "model.alpha" and ax["ylabel"] == "objective (min_time)"
-    series = {lab: (x, y) for lab, x, y in ax["lines"]}
-    want = {f"model.epsilon = {e}": df[ok & (df["model.epsilon"] == e)] for e in df["model.epsilon"].unique()}
-    want = {k: v for k, v in want.items() if len(v)}   # eps = 0.002: no optimal row, no series
-    assert set(series) == set(want) and len(want) == 2
-    for lab, rows in want.items():
-        x, y = series[lab]
-        got = sorted(zip(x, y))
-        assert got == sorted(zip(rows["model.alpha"], rows["objective"])), lab
-    # every infeasible / failed case is a red x at its alpha
-    (bad,) = ax["offsets"]
-    assert len(bad) == (~ok).sum()
-    assert sorted(bad[:, 0]) == sorted(df.loc[~ok, "model.alpha"])
-
-
-def test_objective_plot_from_optimize_table(tmp_path, captured):
-    # an `astral optimize` table: no scanned column, so the objective against the row
-    sc = {"name": "opt", "model": {"alpha": 1.4, "epsilon": 0.05}, "thrust": {"angle_deg": 0},
-          "initial": {"circular": True}, "target": {"radius": 1.524, "max_days": 2500},
-          "optimize": {"objective": "min_time", "vary": ["angle_deg"], "bounds": {"angle_deg": [-60, 60]}}}
-    y = tmp_path / "opt.yaml"
-    y.write_text(yaml.safe_dump(sc))
-    csv = tmp_path / "opt.csv"
-    res = cli("optimize", y, "-o", csv)
-    assert res.exit_code == 0, res.output
-    df = pd.read_csv(csv)
-    assert "departure" not in df and df["status"].eq("optimal").all()
-    res = cli("plot", csv, "-o", tmp_path / "opt.png")
-    assert res.exit_code == 0, res.output
-    assert_png(tmp_path / "opt.png")
-    ax = captured[0][0]
-    assert ax["xlabel"].startswith("case") and ax["ylabel"] == "objective (min_time)"
-    ((label, x, yy),) = ax["lines"]
-    np.testing.assert_array_equal(x, np.arange(len(df)))
-    np.testing.assert_array_equal(yy, df["objective"].to_numpy())
-    # a failed row of such a table is marked; the porkchop kind still needs departure dates
-    bad = pd.concat([df, df.assign(status="failed", objective=np.nan, t_days=np.nan)], ignore_index=True)
-    bad.to_csv(tmp_path / "bad.csv", index=False)
-    res = cli("plot", tmp_path / "bad.csv", "-o", tmp_path / "bad.png")
-    assert res.exit_code == 0, res.output
-    (marks,) = captured[1][0]["offsets"]
-    np.testing.assert_array_equal(marks, [[1.0, df["objective"].iloc[0]]])   # at the top of the axis
-    res = cli("plot", csv, "--kind", "porkchop", "-o", tmp_path / "p.png")
-    assert res.exit_code == 2 and "departure" in res.stderr
+def test_help_names_window_and_porkchop_alias():
+    res = cli("plot", "--help")
+    assert "window" in res.stdout and "porkchop: for now the same as window" in " ".join(res.stdout.split())
+    res = cli("--help")
+    line = [ln for ln in res.stdout.splitlines() if ln.strip().startswith("figures")][0]
+    assert "Figs." not in line and "2-9" in line
