@@ -58,3 +58,15 @@ def test_compare_matches_events_not_grid_rows(tmp_path):
     from astral.constants import days_from_t
     assert df.loc["first", "err_t_end_days"] == pytest.approx(days_from_t(fst.t[-1] - num.t[-1]), rel=1e-12)
     assert df.loc["first", "points"] == len(fst.phi) - 1     # the event row is not a grid row
+
+
+def test_compare_table_then_warnings_with_trailing_newline():
+    res = CliRunner().invoke(main, ["compare", str(ROOT / "scenarios" / "thesis-fig8.yaml"), "--points", "50"])
+    assert res.exit_code == 0, res.output
+    out = res.stdout
+    assert out.endswith("\n")
+    table, _, notes = out.partition("\n\nwarnings:\n")
+    header, *rows = table.splitlines()
+    assert "message" not in header and [r.split()[1] for r in rows] == ["numeric", "first", "linear", "second"]
+    # thesis-fig8 (eps = 0.05) is outside every analytic method's domain: a warning per method
+    assert [ln.split(":")[0].strip() for ln in notes.splitlines()] == ["first", "linear", "second"]
