@@ -228,6 +228,8 @@ def scenario_figure(path):
     planets.sort(key=PLANET_A_AU.get)
     what = (f"alpha = {prob.alpha:g}, thrust {ps.format_value('epsilon', prob.eps)}, "
             f"{len(num.phi)} points to phi = {num.phi[-1]:.3g} rad")
+    if sc.model.target is not None:
+        what += "\nthe scenario's own thrust program as written (astral optimize finds the optimum)"
     return trajectory([("numeric (exact equations)", num), (f"analytic ({ana.method})", ana)], prob.r0_au,
                       planets, title=f"{sc.name}: trajectory\n{what}", bodies=bodies)
 
