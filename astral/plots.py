@@ -80,16 +80,18 @@ def _window(df, title):
         tr = pd.to_numeric(df["t_days_refined"], errors="coerce")[ok].dropna()
         if len(tr):
             lo, hi = min(lo, float(tr.min())), max(hi, float(tr.max()))
-    pad = 0.05 * (hi - lo if hi > lo else max(abs(hi), 1.0))
-    lo, hi = lo - pad, hi + pad
-    top = lo + (hi - lo) / (ps.BAND[0] - 0.02) if nosol.any() else hi
+    lo, top = ps.y_range_with_band(lo, hi, nosol.any())
+    ax.set_ylim(lo, top)
     if nosol.any():
-        ax.axhspan(lo + (top - lo) * ps.BAND[0], top, color="0.92", zorder=0, lw=0)
+        ps.draw_band(ax, lo, top)
         ax.scatter(dep[nosol], _top_band(ax, nosol.sum()), transform=ax.get_xaxis_transform(), zorder=3,
                    marker="x", color=ps.NOSOLUTION_COLOR, s=ps.NOSOLUTION_STYLE["s"],
                    linewidths=ps.NOSOLUTION_STYLE["linewidths"])
         handles.append(Line2D([], [], ls="none", marker="x", color=ps.NOSOLUTION_COLOR, label=ps.NOSOLUTION_LABEL))
     ax.set_ylim(lo, top)
+    d0, d1 = dep.min(), dep.max()
+    margin = max((d1 - d0) * 0.03, np.timedelta64(1, "D"))
+    ax.set_xlim(d0 - margin, d1 + margin)   # every date, also those without a solution (top band)
     if colour_by:
         from matplotlib.cm import ScalarMappable
         fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, label=ps.label("objective", name))

@@ -185,6 +185,24 @@ def legend_columns(fig, labels, char_in=0.062):
     return max(1, min(len(labels), int(fig.get_figwidth() * 0.95 // width)))
 
 
+def y_range_with_band(lo, hi, band):
+    """(bottom, top) of a y axis holding data in [lo, hi] (5 % margins) and, when band, the
+    no-solution band above it (BAND, axes fraction)."""
+    pad = 0.05 * (hi - lo if hi > lo else max(abs(hi), 1.0))
+    lo, hi = lo - pad, hi + pad
+    return lo, (lo + (hi - lo) / (BAND[0] - 0.02) if band else hi)
+
+
+def draw_band(ax, lo, top):
+    """Shade the no-solution band of an axes with y range (lo, top) and keep the y tick labels
+    off it (it holds markers, not values). Call after the y limits are final."""
+    y0 = lo + (top - lo) * BAND[0]
+    ax.axhspan(y0, top, color="0.92", zorder=0, lw=0)
+    from matplotlib.ticker import FixedLocator
+    ticks = [t for t in ax.get_yticks() if lo <= t <= y0]
+    ax.yaxis.set_major_locator(FixedLocator(ticks))
+
+
 def save(fig, path, dpi=None):
     """Write a figure (format by suffix) inside the style (so savefig uses its dpi)."""
     with style():

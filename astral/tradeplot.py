@@ -278,9 +278,7 @@ def _draw(df, layout, title):
     # y range: the optimal rows, with the no-solution band above them
     yo = y[ok]
     lo, hi = (float(np.min(yo)), float(np.max(yo))) if ok.any() else (0.0, 1.0)
-    pad = 0.05 * (hi - lo if hi > lo else max(abs(hi), 1.0))
-    lo, hi = lo - pad, hi + pad
-    top = lo + (hi - lo) / (ps.BAND[0] - 0.02) if nosol.any() else hi
+    lo, top = ps.y_range_with_band(lo, hi, nosol.any())
 
     for i, ax in enumerate(axes):
         inf = fcode == i
@@ -305,23 +303,29 @@ def _draw(df, layout, title):
                            color=colors[j] if cdim is not None else ps.NOSOLUTION_COLOR,
                            marker="x", s=ps.NOSOLUTION_STYLE["s"], linewidths=ps.NOSOLUTION_STYLE["linewidths"],
                            clip_on=False)
-        if nosol.any():
-            ax.axhspan(lo + (top - lo) * ps.BAND[0], top, color="0.92", zorder=0, lw=0)
         ax.set_ylim(lo, top)
         if fdim is not None:
             ax.set_title(f"{fdim.name} = {fdim.value_label(fdim.values[i])}" if len(fdim.keys) == 1
                          else fdim.value_label(fdim.values[i]))
 
     ax0 = axes[0]
+    if nosol.any():
+        for ax in axes:
+            ps.draw_band(ax, lo, top)
     pos = x[np.isfinite(x)]
     if xticks is None and len(pos) and pos.min() > 0 and pos.max() >= 20 * pos.min():
         ax0.set_xscale("log")
         from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
         uniq = np.unique(pos)
+        eps_key = layout.x is not None and layout.x.keys[0] in ("model.epsilon", "epsilon")
         if len(uniq) <= 6:
             ax0.xaxis.set_major_locator(FixedLocator(uniq))
             ax0.xaxis.set_minor_locator(NullLocator())
-        ax0.xaxis.set_major_formatter(FuncFormatter(lambda v, _p: f"{v:.3g}"))
+        if eps_key and len(uniq) <= 6:   # the scenario's own number under the physical one
+            per_eps = float(ps.display_values("epsilon", [1.0])[0])
+            ax0.xaxis.set_major_formatter(FuncFormatter(lambda v, _p: f"{v:.3g}\neps {v / per_eps:.3g}"))
+        else:
+            ax0.xaxis.set_major_formatter(FuncFormatter(lambda v, _p: f"{v:.3g}"))
         span = np.log(pos.max() / pos.min())
         ax0.set_xlim(pos.min() * np.exp(-0.06 * span), pos.max() * np.exp(0.06 * span))
     elif xticks is None and len(pos):
@@ -363,7 +367,9 @@ def _draw(df, layout, title):
         sm = ScalarMappable(norm=BoundaryNorm(np.arange(nc + 1) - 0.5, nc), cmap=ListedColormap(colors))
         cb = fig.colorbar(sm, ax=list(axes), ticks=range(nc), aspect=max(20, 4 * nc), shrink=0.95)
         k = cdim.keys[0]
-        cb.ax.set_yticklabels([f"{float(ps.display_values(k, [v[0]])[0]):.3g}" for v in cdim.values])
+        cb.ax.set_yticklabels([f"{float(ps.display_values(k, [v[0]])[0]):.3g}"
+                               + (f" (eps {float(v[0]):g})" if k in ("model.epsilon", "epsilon") else "")
+                               for v in cdim.values])
         cb.set_label(cdim.label())
     sub = [counts_line(df)]
     fixed = _fixed_target(df)

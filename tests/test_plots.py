@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 import yaml
 from click.testing import CliRunner
+from matplotlib.collections import PathCollection
 from matplotlib.image import imread
 
 from astral import plots, tradeplot
@@ -119,6 +120,16 @@ def readable(fig):
         for t2, b2 in boxes[i + 1:]:
             ov = min(b1.x1, b2.x1) - max(b1.x0, b2.x0), min(b1.y1, b2.y1) - max(b1.y0, b2.y0)
             assert not (ov[0] > 1 and ov[1] > 1), f"texts overlap: {t1.get_text()!r} and {t2.get_text()!r}"
+    for ax in fig.axes:   # every marker inside its axes (nothing clipped or off the limits)
+        for c in ax.collections:
+            offs = c.get_offsets()
+            if not ax.get_visible() or not len(offs) or not isinstance(c, PathCollection):   # scatter
+                continue
+            pts = c.get_offset_transform().transform(offs)
+            bb = ax.bbox
+            inside = ((pts[:, 0] >= bb.x0 - 1) & (pts[:, 0] <= bb.x1 + 1) & (pts[:, 1] >= bb.y0 - 1)
+                      & (pts[:, 1] <= bb.y1 + 1))
+            assert inside.all(), f"{(~inside).sum()} markers outside the axes"
     for lg in fig.legends:
         lb = lg.get_window_extent(r)
         for ax in fig.axes:
@@ -162,6 +173,14 @@ def test_window_plot_from_scan_table(scan_csv, tmp_path, captured):
     # the objective is the flight time already on the y axis: no colour bar repeating it
     assert len(captured[0]) == 1
     assert kinds(ax["legend"]) == {"optimum (analytic, valid)", "infeasible / failed: no solution (top band, at its x)"}
+    # no-solution dates outside the optimal ones are still inside the axes (readable() checks)
+    edge = df.copy()
+    first = edge.index[edge["departure"] == edge["departure"].min()]
+    edge.loc[first, ["status", "objective", "t_days"]] = ["infeasible", np.nan, np.nan]
+    edge.to_csv(tmp_path / "edge.csv", index=False)
+    res = cli("plot", tmp_path / "edge.csv", "-o", tmp_path / "edge.png")
+    assert res.exit_code == 0, res.output
+    captured.pop()
     # --kind porkchop is (for now) the same plot
     res = cli("plot", scan_csv, "--kind", "porkchop", "-o", tmp_path / "p.png")
     assert res.exit_code == 0, res.output
