@@ -23,8 +23,9 @@ def register(main, _run, _warn):
         """Plot a results CSV (scan with dates: launch window; scan/optimize without: the
         objective over the scanned keys in panels) or a propagate table (trajectory,
         elements), or a scenario YAML (analytic and numeric trajectories, planets)."""
-        from .cli import BadInput
         from pathlib import Path
+
+        from .cli import BadInput
         if not Path(source).exists():
             raise BadInput(f"{source}: no such file")
         from .plots import plot_file

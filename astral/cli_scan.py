@@ -41,6 +41,7 @@ def register(main, _run, _warn):
         click.echo(summary.message, err=True)
         if Path(summary.out_csv).exists():
             import pandas as pd
+
             from .findings import summarize, summary_lines
             found = summarize(pd.read_csv(summary.out_csv, dtype={"case": str}))
             for line in summary_lines(found):

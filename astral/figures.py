@@ -39,9 +39,10 @@ ELEMENT_LABELS = {"e": "eccentricity e", "omega": "argument of periapsis omega [
 def _omega_note(angle_deg):
     """Why the omega panel is flat where theory makes it so (None where it is not)."""
     if angle_deg == 0:
-        return ("omega = omega0 = 0 on every curve: with transverse thrust (zeta = 0)\n"
-                "the averaged d omega / d phitilde vanishes for every alpha")
-    return "alpha = 2: omega constant by theory\n(the averaged d omega / d phitilde is 0 at alpha = 2)"
+        return ("omega = omega0 = 0 on every curve:\nwith transverse thrust (zeta = 0) the\n"
+                "averaged d omega / d phitilde vanishes\nfor every alpha (odd in the anomaly)")
+    return ("alpha = 2: omega constant by theory\n(the averaged radial-thrust term\n"
+            "of d omega / d phitilde is 0 at alpha = 2)")
 
 
 def fig_elements(num, angle_deg, linearized, e0=0.1):
@@ -56,8 +57,10 @@ def fig_elements(num, angle_deg, linearized, e0=0.1):
         for ax, key in zip(axes, ("e", "omega", "f")):
             ax.set_xlabel(PHIT_LABEL)
             ax.set_ylabel(ELEMENT_LABELS[key])
+        if all(np.allclose(np.nan_to_num(ln.get_ydata()), 0.0) for ln in axes[1].get_lines()):
+            axes[1].set_ylim(-10.0, 10.0)   # a flat omega = 0 panel: a readable scale, not +-0.05 deg
         axes[1].text(0.5, 0.62, _omega_note(angle_deg), transform=axes[1].transAxes, ha="center", va="center",
-                     fontsize=7.5, bbox=dict(boxstyle="round", fc="white", ec="0.7"))
+                     fontsize=7.5, bbox={"boxstyle": "round", "fc": "white", "ec": "0.7"})
         h, lab = axes[0].get_legend_handles_labels()
         fig.legend(h, lab, loc="outside lower center", ncols=len(ALPHAS), title="power law (thrust ~ r^-alpha)")
         kind = ("linearized eccentricity (eqs. 79-91)" if linearized
@@ -91,8 +94,8 @@ def fig_difference(num, e0):
         fig.legend(handles=handles, loc="outside lower center",
                    ncols=ps.legend_columns(fig, [h.get_label() for h in handles]))
         fig.suptitle(f"Fig. {num}. Eccentricity: linearized (dashed) vs all-eccentricity (solid) first "
-                     f"approximation\ncase: f0 = 1, e0 = {e0}, omega0 = 0 (alpha = 1.5 and 3: de = 0 or "
-                     "identical rates, the curves coincide)")
+                     f"approximation\ncase: f0 = 1, e0 = {e0}, omega0 = 0; alpha = 1.5: de = 0; alpha = 3: the two "
+                     "rates are identical, solid and dashed coincide")
     return fig
 
 

@@ -94,7 +94,7 @@ def summarize(df):
     if best is None and "valid_refined" in df:
         col = "objective_refined" if "objective_refined" in df else "objective"
         best_ref = best_of(ok & _true(df["valid_refined"]), col)
-    return Findings(int(len(df)), counts, int(ok.sum()), int(inval.sum()),
+    return Findings(len(df), counts, int(ok.sum()), int(inval.sum()),
                     tuple(sorted(reasons.items(), key=lambda kv: (-kv[1], kv[0]))), best, best_ref, name,
                     _scanned(df))
 

@@ -2,18 +2,25 @@
 dates, trade studies over the scanned keys (astral.tradeplot), trajectories with the
 planets' orbits and positions, element histories."""
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 import pandas as pd
 
 from . import plotstyle as ps
-from .tradeplot import LayoutError, choose_layout, scanned_columns, trade_study, valid_mask  # noqa: F401
+from .tradeplot import (  # noqa: F401
+    LayoutError,
+    choose_layout,
+    scanned_columns,
+    trade_study,
+    valid_mask,
+)
 
 # mean orbital radii in AU (semi-major axes, J2000; for drawing reference circles only)
-PLANET_A_AU = {"mercury": 0.387, "venus": 0.723, "earth": 1.0, "mars": 1.524, "jupiter": 5.203,
-               "saturn": 9.537, "uranus": 19.19, "neptune": 30.07}
-PLANET_COLORS = {"mercury": "#8c8c8c", "venus": "#E69F00", "earth": "#0072B2", "mars": "#D55E00",
-                 "jupiter": "#A0522D", "saturn": "#C9A227", "uranus": "#56B4E9", "neptune": "#3F51B5"}
+PLANET_A_AU = MappingProxyType({"mercury": 0.387, "venus": 0.723, "earth": 1.0, "mars": 1.524, "jupiter": 5.203,
+               "saturn": 9.537, "uranus": 19.19, "neptune": 30.07})
+PLANET_COLORS = MappingProxyType({"mercury": "#8c8c8c", "venus": "#E69F00", "earth": "#0072B2", "mars": "#D55E00",
+                 "jupiter": "#A0522D", "saturn": "#C9A227", "uranus": "#56B4E9", "neptune": "#3F51B5"})
 KINDS = ("window", "porkchop", "objective", "trajectory", "elements")
 
 
@@ -61,7 +68,7 @@ def _window(df, title):
         order = np.argsort(dep[ok])
         ax.plot(dep[ok][order], y[ok][order], "-", color="0.6", lw=0.8, zorder=1)
     if okv.any():
-        kv = dict(c=obj[okv], cmap=cmap, norm=norm) if colour_by else dict(color=col)
+        kv = {"c": obj[okv], "cmap": cmap, "norm": norm} if colour_by else {"color": col}
         ax.scatter(dep[okv], y[okv], marker="o", s=ps.VALID_STYLE["s"], zorder=3, **kv)
         handles.append(Line2D([], [], ls="none", marker="o", color=col, label=ps.VALID_LABEL))
     if oki.any():
@@ -201,6 +208,7 @@ def scenario_figure(path):
     """A scenario's numeric and analytic trajectories overlaid, the planets' orbits, and the
     departure planet at the departure date and the target planet at the trajectory's end."""
     import datetime as dt
+
     from .api import propagate_problem
     from .scenario import load
     sc = load(str(path))

@@ -6,11 +6,12 @@ Nothing here changes matplotlib's global state: ``figure()`` creates a figure in
 own rcParams are untouched and two figures never share state.
 """
 import contextlib
+from types import MappingProxyType
 
 import numpy as np
 
 #: matplotlib rcParams of every astral figure (applied per figure by ``style()``).
-RC = {
+RC = MappingProxyType({
     "font.size": 9.0,
     "axes.titlesize": 9.5,
     "axes.labelsize": 9.0,
@@ -28,7 +29,7 @@ RC = {
     "legend.frameon": False,
     "savefig.dpi": 110,
     "image.cmap": "viridis",
-}
+})
 
 #: sizes in inches
 SIZE_SINGLE = (8.0, 5.0)
@@ -55,7 +56,7 @@ REFINED_LABEL = "refined optimum (exact, numeric shooting)"
 BAND = (0.90, 1.0)          # axes fraction of the top band holding the no-solution markers
 
 #: column -> (quantity, unit); unit "" for a pure number
-COLUMNS = {
+COLUMNS = MappingProxyType({
     "model.alpha": ("power law alpha (thrust ~ r^-alpha)", ""),
     "alpha": ("power law alpha (thrust ~ r^-alpha)", ""),
     "model.epsilon": ("thrust acceleration at 1 AU", "mm/s^2"),
@@ -86,16 +87,16 @@ COLUMNS = {
     "e": ("eccentricity e", ""),
     "omega_deg": ("argument of periapsis omega", "deg"),
     "f": ("inverse semi-latus rectum f", "1/r0"),
-}
+})
 
 #: objective_name -> (quantity, unit) of the objective column
-OBJECTIVES = {
+OBJECTIVES = MappingProxyType({
     "min_time": ("flight time", "days"),
     "min_epsilon": ("thrust acceleration at 1 AU", "mm/s^2"),
     "max_radius": ("final radius", "r0"),
     "min_dv": ("delta-v", "km/s"),
     "feasible": ("flight time", "days"),
-}
+})
 
 #: columns shown converted: value -> displayed value (the label's unit)
 _MM_S2_PER_EPS = 5.930083            # solar gravity at 1 AU [mm/s^2] (constants.accel_mm_s2_from_epsilon(1))
@@ -121,9 +122,9 @@ def label(column, objective_name=None):
 
 
 #: short names for facet titles and legends
-SHORT = {"model.alpha": "alpha", "alpha": "alpha", "model.epsilon": "thrust", "epsilon": "thrust",
+SHORT = MappingProxyType({"model.alpha": "alpha", "alpha": "alpha", "model.epsilon": "thrust", "epsilon": "thrust",
          "thrust.angle_deg": "angle", "optimize.vary": "optimized", "target.radius": "target r",
-         "departure.vinf_kms": "v_inf", "target.days": "flight time"}
+         "departure.vinf_kms": "v_inf", "target.days": "flight time"})
 
 
 def short_label(column):

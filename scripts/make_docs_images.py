@@ -14,8 +14,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from astral import plots, plotstyle  # noqa: E402
-from astral.api import scan_scenario  # noqa: E402
+from astral import plots, plotstyle
+from astral.api import scan_scenario
 
 DPI = 80
 

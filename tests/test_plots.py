@@ -361,7 +361,7 @@ def test_trajectory_and_elements_from_propagate_table(tmp_path, captured):
     assert res.exit_code == 0, res.output
     assert_png(tmp_path / "traj.png")
     ax = captured[0][0]
-    (label, x, y), = [ln for ln in ax["lines"] if ln[0] == "spiral"]
+    (_label, x, y), = [ln for ln in ax["lines"] if ln[0] == "spiral"]
     # the drawn curve is the table's r(phi) in the plane, in AU (r0 = 1 AU here: x = r cos phi)
     np.testing.assert_allclose(x, df["r_au"] * np.cos(df["phi"]), rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(y, df["r_au"] * np.sin(df["phi"]), rtol=1e-12, atol=1e-12)
@@ -460,5 +460,5 @@ def test_help_names_window_and_porkchop_alias():
     res = cli("plot", "--help")
     assert "window" in res.stdout and "porkchop: for now the same as window" in " ".join(res.stdout.split())
     res = cli("--help")
-    line = [ln for ln in res.stdout.splitlines() if ln.strip().startswith("figures")][0]
+    line = next(ln for ln in res.stdout.splitlines() if ln.strip().startswith("figures"))
     assert "Figs." not in line and "2-9" in line
