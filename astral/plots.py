@@ -11,6 +11,7 @@ from . import plotstyle as ps
 from .tradeplot import (  # noqa: F401
     LayoutError,
     choose_layout,
+    merged_dimension,
     scanned_columns,
     trade_study,
     valid_mask,
@@ -24,11 +25,6 @@ PLANET_COLORS = MappingProxyType({"mercury": "#8c8c8c", "venus": "#E69F00", "ear
 KINDS = ("window", "porkchop", "objective", "trajectory", "elements")
 
 
-def _top_band(ax, n):
-    """y positions (axes fraction) of n no-solution markers in the top band."""
-    return np.full(n, 0.5 * (ps.BAND[0] + ps.BAND[1]))
-
-
 def window(df, title=""):
     """Launch window: flight time against the departure date, one point per date; kinds of
     rows as in every astral plot (valid / outside the domain / refined / no solution)."""
@@ -40,6 +36,7 @@ porkchop = window   # `--kind porkchop` is today's per-date window plot (a conto
 
 
 def _window(df, title):
+    from matplotlib.colors import to_rgba
     from matplotlib.dates import AutoDateLocator, ConciseDateFormatter
     from matplotlib.lines import Line2D
     fig = ps.figure(ps.SIZE_SINGLE)
@@ -58,21 +55,35 @@ def _window(df, title):
     colour_by = has_t and ok.any() and not np.allclose(obj[ok], y[ok], equal_nan=True)
     handles = []
     okv, oki = ok & valid, ok & ~valid
-    col = ps.CATEGORICAL[0]
+    # further scanned keys (a grid beside the dates): one series per value, by colour
+    sdim = merged_dimension(df)
+    codes = sdim.codes(df) if sdim is not None else np.zeros(len(df), int)
+    ns = len(sdim.values) if sdim is not None else 1
+    if sdim is None:
+        scol = [ps.CATEGORICAL[0]]
+    elif sdim.numeric:
+        scol = ps.sequential_colors(ns)
+    else:
+        scol = [ps.CATEGORICAL[i % len(ps.CATEGORICAL)] for i in range(ns)]
+    scol = np.array([to_rgba(c) for c in scol])
+    col = ps.CATEGORICAL[0] if sdim is None else "0.35"   # legend proxies of the row kinds
     norm = cmap = None
     if colour_by:
         import matplotlib
         from matplotlib.colors import Normalize
         norm, cmap = Normalize(np.nanmin(obj[ok]), np.nanmax(obj[ok])), matplotlib.colormaps[ps.SEQUENTIAL_CMAP]
-    if ok.sum() > 1:
-        order = np.argsort(dep[ok])
-        ax.plot(dep[ok][order], y[ok][order], "-", color="0.6", lw=0.8, zorder=1)
+    for j in range(ns):
+        m = ok & (codes == j)
+        if m.sum() > 1:
+            order = np.argsort(dep[m])
+            ax.plot(dep[m][order], y[m][order], "-", color="0.6" if colour_by or sdim is None else scol[j],
+                    lw=0.8, zorder=1)
     if okv.any():
-        kv = {"c": obj[okv], "cmap": cmap, "norm": norm} if colour_by else {"color": col}
+        kv = {"c": obj[okv], "cmap": cmap, "norm": norm} if colour_by else {"color": scol[codes[okv]]}
         ax.scatter(dep[okv], y[okv], marker="o", s=ps.VALID_STYLE["s"], zorder=3, **kv)
         handles.append(Line2D([], [], ls="none", marker="o", color=col, label=ps.VALID_LABEL))
     if oki.any():
-        ec = cmap(norm(obj[oki])) if colour_by else col
+        ec = cmap(norm(obj[oki])) if colour_by else scol[codes[oki]]
         ax.scatter(dep[oki], y[oki], marker="o", s=ps.INVALID_STYLE["s"], zorder=3, facecolors="none",
                    edgecolors=ec, linewidths=1.2)
         handles.append(Line2D([], [], ls="none", marker="o", mfc="none", mec=col, label=ps.INVALID_LABEL))
@@ -91,10 +102,15 @@ def _window(df, title):
     ax.set_ylim(lo, top)
     if nosol.any():
         ps.draw_band(ax, lo, top)
-        ax.scatter(dep[nosol], _top_band(ax, nosol.sum()), transform=ax.get_xaxis_transform(), zorder=3,
-                   marker="x", color=ps.NOSOLUTION_COLOR, s=ps.NOSOLUTION_STYLE["s"],
-                   linewidths=ps.NOSOLUTION_STYLE["linewidths"])
-        handles.append(Line2D([], [], ls="none", marker="x", color=ps.NOSOLUTION_COLOR, label=ps.NOSOLUTION_LABEL))
+        frac = ps.BAND[0] + 0.01 + (ps.BAND[1] - ps.BAND[0] - 0.02) * (codes[nosol] + 0.5) / ns
+        ax.scatter(dep[nosol], frac, transform=ax.get_xaxis_transform(), zorder=3, marker="x",
+                   color=ps.NOSOLUTION_COLOR if sdim is None else scol[codes[nosol]],
+                   s=ps.NOSOLUTION_STYLE["s"], linewidths=ps.NOSOLUTION_STYLE["linewidths"])
+        handles.append(Line2D([], [], ls="none", marker="x", color=ps.NOSOLUTION_COLOR if sdim is None else col,
+                              label=ps.NOSOLUTION_LABEL))
+    if sdim is not None:
+        handles += [Line2D([], [], marker="o", lw=0.8, color=scol[j], label=f"{sdim.name}: {sdim.value_label(v)}")
+                    for j, v in enumerate(sdim.values)]
     ax.set_ylim(lo, top)
     d0, d1 = dep.min(), dep.max()
     margin = max((d1 - d0) * 0.03, np.timedelta64(1, "D"))

@@ -106,6 +106,11 @@ def dimensions(df):
     return out
 
 
+def merged_dimension(df):
+    """All the table's scanned dimensions as one (their value combinations), or None."""
+    return _merge(dimensions(df), df)
+
+
 def _merge(dims, df):
     dims = [d for d in dims if d is not None]
     if not dims:

@@ -173,6 +173,12 @@ def test_window_plot_from_scan_table(scan_csv, tmp_path, captured):
     # the objective is the flight time already on the y axis: no colour bar repeating it
     assert len(captured[0]) == 1
     assert kinds(ax["legend"]) == {"optimum (analytic, valid)", "infeasible / failed: no solution (top band, at its x)"}
+    # the grid beside the dates (model.epsilon: 0.01, 0.02, 0.03) is one series per value, in the legend
+    series = [t for t in ax["legend"] if t.startswith("thrust: ")]
+    assert series == [f"thrust: {plots.ps.format_value('model.epsilon', e)}" for e in (0.01, 0.02, 0.03)]
+    # one line per series through its optimal dates
+    assert sorted(len(x) for _lab, x, _y in ax["lines"]) == sorted(
+        ok[df["model.epsilon"] == e].sum() for e in (0.01, 0.02, 0.03))
     # no-solution dates outside the optimal ones are still inside the axes (readable() checks)
     edge = df.copy()
     first = edge.index[edge["departure"] == edge["departure"].min()]
