@@ -153,7 +153,7 @@ def trajectory(trajs, r0_au=1.0, planets=(), title="", bodies=()):
     and bodies: (label, x_au, y_au, planet name) markers such as the departure and arrival
     planets at their epochs."""
     with ps.style():
-        fig = ps.figure((10.0, 6.2))
+        fig = ps.figure((10.4, 6.2))
         ax = fig.subplots()
         extent = 0.0
         th = np.linspace(0, 2 * np.pi, 361)
@@ -176,7 +176,7 @@ def trajectory(trajs, r0_au=1.0, planets=(), title="", bodies=()):
         lim = 1.08 * (extent or 1.0)
         ax.set_xlim(-lim, lim)
         ax.set_ylim(-lim, lim)
-        ax.set_aspect("equal")
+        ax.set_box_aspect(1.0)   # square box + equal limits = equal scales (constrained layout keeps labels in)
         ax.set_xlabel("x [AU] (along the initial radius vector)")
         ax.set_ylabel("y [AU]")
         fig.legend(loc="outside right center")
