@@ -28,5 +28,9 @@ def register(main, _run, _warn):
         from .cli import BadInput
         if not Path(source).exists():
             raise BadInput(f"{source}: no such file")
-        from .plots import plot_file
-        click.echo(str(plot_file(source, output, kind, x=x_key, color=color_key, facet=facet_key)))
+        from .plots import PlotInputError, plot_file
+        try:
+            png = plot_file(source, output, kind, x=x_key, color=color_key, facet=facet_key)
+        except PlotInputError as exc:
+            raise BadInput(str(exc)) from None
+        click.echo(str(png))

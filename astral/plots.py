@@ -25,6 +25,10 @@ PLANET_COLORS = MappingProxyType({"mercury": "#8c8c8c", "venus": "#E69F00", "ear
 KINDS = ("window", "porkchop", "objective", "trajectory", "elements")
 
 
+class PlotInputError(ValueError):
+    """A file or option plot_file cannot plot (the message names the file and what is needed)."""
+
+
 def window(df, title=""):
     """Launch window: flight time against the departure date, one point per date; kinds of
     rows as in every astral plot (valid / outside the domain / refined / no solution)."""
@@ -269,8 +273,7 @@ def plot_file(path, output=None, kind=None, x=None, color=None, facet=None):
     """Plot a results CSV (scan with departure dates: launch window; scan/optimize without:
     trade study over the scanned keys; propagate: trajectory or elements) or a scenario YAML
     (analytic and numeric trajectories overlaid). x, color, facet choose the trade-study
-    layout (kind objective). Returns the PNG path."""
-    from .cli import BadInput
+    layout (kind objective). Returns the PNG path; bad input raises PlotInputError."""
     p = Path(path)
     out = Path(output) if output else p.with_suffix(".png")
     if p.suffix in (".yaml", ".yml"):
@@ -278,27 +281,27 @@ def plot_file(path, output=None, kind=None, x=None, color=None, facet=None):
     try:
         df = pd.read_csv(p)
     except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
-        raise BadInput(f"{p}: cannot read a CSV table: {exc}") from None
+        raise PlotInputError(f"{p}: cannot read a CSV table: {exc}") from None
     is_results = "status" in df.columns and ("objective" in df.columns or "t_days" in df.columns)
     if kind is None:
         kind = ("window" if "departure" in df.columns and is_results else "objective" if is_results
                 else "trajectory" if "phi" in df.columns else None)
     if (x or color or facet) and kind != "objective":
-        raise BadInput("--x, --color and --facet apply to --kind objective (a trade-study plot)")
+        raise PlotInputError("--x, --color and --facet apply to --kind objective (a trade-study plot)")
     if kind in ("window", "porkchop"):
         if "departure" not in df.columns or not is_results:
-            raise BadInput(f"{p}: a launch-window plot needs the scan columns departure, status, objective")
+            raise PlotInputError(f"{p}: a launch-window plot needs the scan columns departure, status, objective")
         fig = window(df, title=p.stem)
     elif kind == "objective":
         if not is_results:
-            raise BadInput(f"{p}: an objective plot needs a scan/optimize table (status, objective or t_days)")
+            raise PlotInputError(f"{p}: an objective plot needs a scan/optimize table (status, objective or t_days)")
         try:
             fig = trade(df, title=p.stem, x=x, color=color, facet=facet)
         except LayoutError as exc:
-            raise BadInput(f"{p}: {exc}") from None
+            raise PlotInputError(f"{p}: {exc}") from None
     elif kind in ("trajectory", "elements"):
         if "phi" not in df.columns:
-            raise BadInput(f"{p}: a trajectory plot needs a propagate table (phi, r, ...)")
+            raise PlotInputError(f"{p}: a trajectory plot needs a propagate table (phi, r, ...)")
         if kind == "elements":
             fig = elements(df, title=p.stem)
         else:
@@ -311,5 +314,5 @@ def plot_file(path, output=None, kind=None, x=None, color=None, facet=None):
             fig = trajectory([(p.stem, tr)], r0, _planets_for(float(np.max(r_au)), float(np.min(r_au))),
                              title=f"{p.stem}: trajectory ({len(df)} points)")
     else:
-        raise BadInput(f"{p}: not a scan/optimize or propagate table (no departure or phi column)")
+        raise PlotInputError(f"{p}: not a scan/optimize or propagate table (no departure or phi column)")
     return save(fig, out)

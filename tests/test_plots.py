@@ -468,3 +468,18 @@ def test_help_names_window_and_porkchop_alias():
     res = cli("--help")
     line = next(ln for ln in res.stdout.splitlines() if ln.strip().startswith("figures"))
     assert "Figs." not in line and "2-9" in line
+
+
+def test_plot_library_does_not_import_the_cli(tmp_path):
+    # design standard: the library never imports the CLI; plot_file raises its own error
+    import subprocess
+    import sys
+    code = ("import sys, astral.plots as p\n"
+            "try:\n    p.plot_file(sys.argv[1])\nexcept p.PlotInputError as e:\n    print('error:', e)\n"
+            "print('astral.cli' in sys.modules)")
+    bad = tmp_path / "x.csv"
+    bad.write_text("a,b\n1,2\n")
+    out = subprocess.run([sys.executable, "-c", code, str(bad)], capture_output=True, text=True, cwd=ROOT,
+                         check=True).stdout.split("\n")
+    assert out[0].startswith("error:") and "not a scan/optimize or propagate table" in out[0]
+    assert out[1] == "False"
