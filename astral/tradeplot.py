@@ -224,7 +224,7 @@ def _grid(n):
 
 def _fixed_target(df):
     """'target r = 1.524 r0' when every optimal row ends at one radius and no planet is the target."""
-    if "target.radius" in df.columns or "target_body" in df or "r_end" not in df:
+    if "r_end" not in df or "target_body" in df or any(c.startswith("target.") for c in scanned_columns(df)):
         return ""
     ok = (df["status"] == "optimal").to_numpy()
     r = pd.to_numeric(df["r_end"], errors="coerce")[ok].dropna()
@@ -362,11 +362,10 @@ def _draw(df, layout, title):
                               label=ps.NOSOLUTION_LABEL))
     if cdim is not None and not cdim.numeric:
         handles += [Line2D([], [], ls="-", lw=0.9, marker=markers[j], color=colors[j],
-                           label=cdim.value_label(v)) for j, v in enumerate(cdim.values)]
+                           label=f"{cdim.name}: {cdim.value_label(v)}") for j, v in enumerate(cdim.values)]
     if handles:
         fig.legend(handles=handles, loc="outside lower center",
-                   ncols=ps.legend_columns(fig, [h.get_label() for h in handles]),
-                   title=(cdim.name if cdim is not None and not cdim.numeric else None))
+                   ncols=ps.legend_columns(fig, [h.get_label() for h in handles]))
     if cdim is not None and cdim.numeric:
         from matplotlib.cm import ScalarMappable
         sm = ScalarMappable(norm=BoundaryNorm(np.arange(nc + 1) - 0.5, nc), cmap=ListedColormap(colors))
