@@ -483,3 +483,17 @@ def test_plot_library_does_not_import_the_cli(tmp_path):
                          check=True).stdout.split("\n")
     assert out[0].startswith("error:") and "not a scan/optimize or propagate table" in out[0]
     assert out[1] == "False"
+
+
+def test_style_is_applied_per_figure_not_globally(scan_csv):
+    # standards: no module-level mutable state; astral's rcParams only inside its figures
+    import matplotlib
+    from astral import plotstyle
+    before = dict(matplotlib.rcParams)
+    fig = plots.window(pd.read_csv(scan_csv))
+    assert dict(matplotlib.rcParams) == before
+    ax = fig.axes[0]
+    assert ax.xaxis.label.get_fontsize() == plotstyle.RC["axes.labelsize"]
+    assert ax.xaxis.get_gridlines()[0].get_visible()   # the style's grid, drawn in this figure
+    with pytest.raises(TypeError):
+        plotstyle.RC["font.size"] = 20   # the style tables are read-only
