@@ -63,7 +63,7 @@ def fig_elements(num, angle_deg, linearized, e0=0.1):
                      fontsize=7.5, bbox={"boxstyle": "round", "fc": "white", "ec": "0.7"})
         h, lab = axes[0].get_legend_handles_labels()
         fig.legend(h, lab, loc="outside lower center", ncols=len(ALPHAS), title="power law (thrust ~ r^-alpha)")
-        kind = ("linearized eccentricity (eqs. 79-91)" if linearized
+        kind = ("linearized eccentricity (eqs. (79)-(91))" if linearized
                 else "all eccentricities (general-alpha averaged equations)")
         thrust = "transverse thrust" if angle_deg == 0 else f"thrust at {angle_deg:g} deg from transverse"
         fig.suptitle(f"Fig. {num}. Variations of e, omega, f: {thrust}, {kind}\n"
@@ -115,7 +115,7 @@ def fig_trajectories(num, scenarios, method, title):
             prob = sc.to_problem()
             num_tr = propagate_problem(prob, "numeric", points=sc.model.propagate.points)
             ana = propagate_problem(prob, method, phi=num_tr.phi)
-            ax.plot(*_xy(num_tr), "k-", lw=1.3, label="numeric (exact eq. 15, DOP853 rtol 1e-12)")
+            ax.plot(*_xy(num_tr), "k-", lw=1.3, label="numeric (exact eq. (15), DOP853 rtol 1e-12)")
             ax.plot(*_xy(ana), "--", color="#D55E00", lw=1.1, label=f"analytic: {method} approximation")
             n = min(len(ana.phi), len(num_tr.phi))
             err = np.max(np.abs(ana.r[:n] - num_tr.r[:n]) / num_tr.r[:n])

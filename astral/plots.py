@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 
 from . import plotstyle as ps
+from .errors import BadInput
 from .tradeplot import (  # noqa: F401
     LayoutError,
     choose_layout,
@@ -25,7 +26,7 @@ PLANET_COLORS = MappingProxyType({"mercury": "#8c8c8c", "venus": "#E69F00", "ear
 KINDS = ("window", "porkchop", "objective", "trajectory", "elements")
 
 
-class PlotInputError(ValueError):
+class PlotInputError(BadInput):
     """A file or option plot_file cannot plot (the message names the file and what is needed)."""
 
 

@@ -1,5 +1,4 @@
 """astral compare and astral figures through the CLI."""
-from io import StringIO
 from pathlib import Path
 
 import pandas as pd
@@ -17,12 +16,12 @@ def test_compare_fig8_reproduces_thesis_check_errors(tmp_path):
     assert res.exit_code == 0, res.output
     df = pd.read_csv(out).set_index("method")
     assert list(df.index) == ["numeric", "first", "linear", "second"]
-    # thesis-check §7.1 (independent check, phi <= 8 pi): first 25.1 %, linearized 26.1 %,
+    # docs/notes/thesis-check.md §7.1 (independent check, phi <= 8 pi): first 25.1 %, linearized 26.1 %,
     # corrected second / hybrid 5.7 % / 4.3 %. Same case, same window: agree to 1 % abs.
     assert abs(df.loc["first", "max_rel_err_r"] - 0.251) < 0.01
     assert abs(df.loc["linear", "max_rel_err_r"] - 0.261) < 0.01
     assert df.loc["second", "max_rel_err_r"] < 0.06
-    assert df.loc["numeric", "r_end"] > 5.6   # r_true(8 pi) = 5.628 (thesis-check §7.1)
+    assert df.loc["numeric", "r_end"] > 5.6   # r_true(8 pi) = 5.628 (docs/notes/thesis-check.md §7.1)
 
 
 def test_compare_prints_table_to_terminal():
@@ -44,7 +43,8 @@ def test_compare_matches_events_not_grid_rows(tmp_path):
     """An inward spiral to stop_radius 0.7: first ends at its own event (earlier phi than the
     numeric one); the time error must be event vs event (reviewer: -5 days reported when the
     events differ by -38 days), and r errors only at the phi both tables share."""
-    from astral import numeric, analytic
+    from astral import analytic
+    from astral.propagate import numeric
     from astral.api import compare_scenario
     p = tmp_path / "inward.yaml"
     p.write_text("name: inward\nmodel: {alpha: 1.4, epsilon: 0.01}\nthrust: {angle_deg: 180}\n"

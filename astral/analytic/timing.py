@@ -1,4 +1,4 @@
-"""Time of flight of the first approximation at O(1) cost per point (thesis-check 6.1, 6.3).
+"""Time of flight of the first approximation at O(1) cost per point (docs/notes/thesis-check.md §6.1, 6.3).
 
     t(phi) = T0(phit)/eps + P(theta; f, e) - P(-omega0; f0, e0) + tau1(phit)
 
@@ -14,7 +14,7 @@ written in C = e cos theta, S = e sin theta so it is smooth at e = 0 (CasADi-saf
 """
 import numpy as np
 
-from ..elements import kepler_periodic  # noqa: F401  (P lives with the other conic formulas)
+from ..core.kepler import kepler_periodic
 
 
 def time_of_flight_hk(eps, phi, slow, f0, h0, k0, tau1=True):

@@ -1,34 +1,30 @@
 """Domain of validity of the analytic methods, checked per point and reported.
 
 * the local thrust-to-gravity ratio eps * u^(alpha-2) = eps r^(2-alpha) must be small
-  (the expansion parameter near r; thesis-check §4, §8): above local_eps_max(method)
+  (the expansion parameter near r; docs/notes/thesis-check.md §4, §8): above local_eps_max(method)
   (0.02 for first/linear, 0.05 for second) a point is flagged; for second, points above
   0.02 are flagged too because its time of flight is only first-order accurate;
 * the linearized methods (linear, and second with the linearized U0) need e^2 << eps
-  (thesis eq. 72): flagged when e^2 > eps;
+  (thesis eq. (72)): flagged when e^2 > eps;
 * out of the ecliptic (section VII) needs small e or xi of higher order, and psi small
   enough that the (dpsi/dphi)^2 coupling stays negligible (outofplane.psi_domain);
 * the analytic escape (f -> 0) ends the domain.
 """
 import numpy as np
 
-LOCAL_EPS_MAX = 0.05          # second approximation: error ~ (10-40) eps^2 -> <~ 10 %
-LOCAL_EPS_MAX_FIRST = 0.02    # first / linear: error ~ (2-11) eps, up to 22 eps at e0 = 0.5 (tests/test_first.py)
-
-
-def local_eps_max(method):
-    """Largest local thrust/gravity ratio eps r^(2-alpha) at which `method` is trusted:
-    chosen so that the measured error (tests/test_first.py, test_second.py) stays near 10 %."""
-    import sys
-    mod = sys.modules[__name__]      # read at call time: astral.config may change them
-    return mod.LOCAL_EPS_MAX if method == "second" else mod.LOCAL_EPS_MAX_FIRST
+from ..settings import DEFAULT
 
 
 class DomainReport:
-    """Collects per-point validity masks and one message per reason."""
+    """Collects per-point validity masks and one message per reason. The thresholds come
+    from `settings` (Settings.local_eps_max: 0.02 for first/linear, 0.05 for second by
+    default, chosen so that the measured error of tests/test_first.py and test_second.py
+    stays near 10 %)."""
 
-    def __init__(self):
+    def __init__(self, settings=DEFAULT):
+        self.settings = settings
         self._bad = []        # (indices, bad mask, reason, phi)
+        self._notes = []
 
     def flag(self, reason, phi, bad):
         bad = np.asarray(bad, bool)
@@ -42,34 +38,33 @@ class DomainReport:
         u = np.asarray(u, float)
         with np.errstate(invalid="ignore", divide="ignore"):
             loc = eps * u ** (alpha - 2.0)
-        lim = local_eps_max(method)
+        lim = self.settings.local_eps_max(method)
         self.flag(f"local thrust/gravity ratio eps*r^(2-alpha) exceeds {lim} for --method {method} "
                   "(column eps_local); the expansion is not accurate there",
                   phi, ~(loc <= lim))
         if method == "second":
             # r is second order, but the time of flight is only first order (T0/eps + tau1 has
-            # an O(eps) absolute error that grows with the slow time: thesis-check §6; Fig. 8
+            # an O(eps) absolute error that grows with the slow time: docs/notes/thesis-check.md §6; Fig. 8
             # at eps = 0.05: 7-11 % in t while r is within 2-4 %)
-            lim_t = local_eps_max("first")
+            lim_t = self.settings.local_eps_max("first")
             self.flag(f"time of flight: eps*r^(2-alpha) exceeds {lim_t}; t is first-order accurate "
                       "(r is second-order up to " + f"{lim})", phi, (loc > lim_t) & (loc <= lim))
         e = np.asarray(e, float)
         if method == "linear":
             self.flag(f"eccentricity too large for the linearized method: e^2 > eps "
-                      f"(e up to {np.nanmax(e):.3g}, eps = {eps:.3g}; thesis eq. 72 needs e^2 << eps); "
+                      f"(e up to {np.nanmax(e):.3g}, eps = {eps:.3g}; thesis eq. (72) needs e^2 << eps); "
                       "use --method first", phi, e * e > eps)
         if psi_check is not None and not psi_check[0]:
             self.flag(f"out of the ecliptic (section VII): {psi_check[1]}", phi, np.ones(len(phi), bool))
         self.flag("analytic escape (f -> 0) before this point", phi, np.asarray(escape, bool))
         if e0 * e0 > eps:
-            # thesis-check §6.2: at finite e the time carries an O(e) absolute error (a few
+            # docs/notes/thesis-check.md §6.2: at finite e the time carries an O(e) absolute error (a few
             # T1 at e0 ~ 0.1-0.3, i.e. O(eps) relative); r is unaffected: a note, not a flag
             self.note(f"e0^2 > eps: the time of flight carries an O(e) absolute error "
                       f"(about {e0:.2g} x a few T1; relative O(eps)); r is not affected")
 
     def note(self, message):
         """A warning that does not invalidate points."""
-        self._notes = getattr(self, "_notes", [])
         if message not in self._notes:
             self._notes.append(message)
 
@@ -86,4 +81,4 @@ class DomainReport:
             m = b if keep is None else b & keep[idx]
             if m.any():
                 first[why] = min(first.get(why, np.inf), float(phi[m][0]))
-        return [f"{why} (from phi = {p:.4g})" for why, p in first.items()] + list(getattr(self, "_notes", []))
+        return [f"{why} (from phi = {p:.4g})" for why, p in first.items()] + list(self._notes)
