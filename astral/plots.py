@@ -112,7 +112,7 @@ def _window(df, title):
                    color=ps.NOSOLUTION_COLOR if sdim is None else scol[codes[nosol]],
                    s=ps.NOSOLUTION_STYLE["s"], linewidths=ps.NOSOLUTION_STYLE["linewidths"])
         handles.append(Line2D([], [], ls="none", marker="x", color=ps.NOSOLUTION_COLOR if sdim is None else col,
-                              label=ps.NOSOLUTION_LABEL))
+                              label=ps.nosolution_label(df.loc[nosol, "status"])))
     if sdim is not None:
         handles += [Line2D([], [], marker="o", lw=0.8, color=scol[j], label=f"{sdim.name}: {sdim.value_label(v)}")
                     for j, v in enumerate(sdim.values)]

@@ -52,6 +52,15 @@ NOSOLUTION_COLOR = "#D55E00"
 VALID_LABEL = "optimum (analytic, valid)"
 INVALID_LABEL = "optimum outside the analytic domain (valid = False)"
 NOSOLUTION_LABEL = "infeasible / failed: no solution (top band, at its x)"
+
+
+def nosolution_label(statuses):
+    """Legend text of the no-solution marker naming the statuses present (NOSOLUTION_LABEL
+    for infeasible and/or failed)."""
+    names = sorted({str(s) for s in statuses} - {"optimal"})
+    if set(names) <= {"infeasible", "failed"}:
+        return NOSOLUTION_LABEL
+    return f"{' / '.join(names)}: no solution (top band, at its x)"
 REFINED_LABEL = "refined optimum (exact, numeric shooting)"
 BAND = (0.90, 1.0)          # axes fraction of the top band holding the no-solution markers
 

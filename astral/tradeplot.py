@@ -359,7 +359,7 @@ def _draw(df, layout, title):
         handles.append(Line2D([], [], ls="none", marker="o", mfc="none", mec=grey, label=ps.INVALID_LABEL))
     if nosol.any():
         handles.append(Line2D([], [], ls="none", marker="x", color=ps.NOSOLUTION_COLOR if cdim is None else grey,
-                              label=ps.NOSOLUTION_LABEL))
+                              label=ps.nosolution_label(df.loc[nosol, "status"])))
     if cdim is not None and not cdim.numeric:
         handles += [Line2D([], [], ls="-", lw=0.9, marker=markers[j], color=colors[j],
                            label=f"{cdim.name}: {cdim.value_label(v)}") for j, v in enumerate(cdim.values)]

@@ -148,7 +148,7 @@ MARKER_KINDS = {"optimum (analytic, valid)", "optimum outside the analytic domai
 
 
 def kinds(legend):
-    got = [t for t in legend if t in MARKER_KINDS]
+    got = [t for t in legend if t in MARKER_KINDS or t.endswith(": no solution (top band, at its x)")]
     assert len(got) == len(set(got)), "a marker kind appears twice in the legend"
     return set(got)
 
@@ -319,6 +319,17 @@ def test_layout_options_and_their_errors(tmp_path, captured):
     res = cli("plot", csv, "--kind", "window", "--x", "model.alpha", "-o", tmp_path / "c.png")
     assert res.exit_code == 2
     assert not (tmp_path / "c.png").exists()
+
+
+def test_no_solution_marker_names_other_statuses(tmp_path, captured):
+    # contract extension: status outside_domain is never optimal; it is a no-solution row too
+    df = synthetic_table(ROOT / "scenarios" / "trade-alpha-eps.yaml")
+    df.loc[0, "status"] = "outside_domain"
+    df.to_csv(tmp_path / "t.csv", index=False)
+    res = cli("plot", tmp_path / "t.csv", "-o", tmp_path / "t.png")
+    assert res.exit_code == 0, res.output
+    # eps = 0.002 rows are infeasible in the synthetic table (t > 3000 days), row 0 outside_domain
+    assert "infeasible / outside_domain: no solution (top band, at its x)" in kinds(captured[0][0]["legend"])
 
 
 def test_objective_plot_from_optimize_table(tmp_path, captured):
