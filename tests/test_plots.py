@@ -187,10 +187,11 @@ def test_window_plot_from_scan_table(scan_csv, tmp_path, captured):
     res = cli("plot", tmp_path / "edge.csv", "-o", tmp_path / "edge.png")
     assert res.exit_code == 0, res.output
     captured.pop()
-    # --kind porkchop is (for now) the same plot
-    res = cli("plot", scan_csv, "--kind", "porkchop", "-o", tmp_path / "p.png")
-    assert res.exit_code == 0, res.output
-    assert captured[1][0]["ylabel"] == ax["ylabel"] and [len(o) for o in captured[1][0]["offsets"]] == [27, 6]
+    # --kind window names it; --kind porkchop is (for now) the same plot
+    for i, kind in enumerate(("window", "porkchop"), start=1):
+        res = cli("plot", scan_csv, "--kind", kind, "-o", tmp_path / f"{kind}.png")
+        assert res.exit_code == 0, res.output
+        assert captured[i][0]["ylabel"] == ax["ylabel"] and [len(o) for o in captured[i][0]["offsets"]] == [27, 6]
 
 
 def test_window_shows_refined_times_invalid_rows_and_colours_other_objectives(scan_csv, tmp_path, captured):
