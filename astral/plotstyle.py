@@ -64,7 +64,9 @@ def nosolution_label(statuses):
 REFINED_LABEL = "refined optimum (exact, numeric shooting)"
 BAND = (0.90, 1.0)          # axes fraction of the top band holding the no-solution markers
 
-#: column -> (quantity, unit); unit "" for a pure number
+#: column -> (quantity, unit); unit "" for a pure number. Results tables do not carry r0: lengths in
+#: r0 units (target.radius) are labelled AU and epsilon is converted at 1 AU, i.e. r0 = 1 AU (the
+#: scenario default, and every bundled trade study).
 COLUMNS = MappingProxyType({
     "model.alpha": ("power law alpha (thrust ~ r^-alpha)", ""),
     "alpha": ("power law alpha (thrust ~ r^-alpha)", ""),
