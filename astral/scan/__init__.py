@@ -11,7 +11,7 @@ exception in ``message`` and the scan goes on.  For process pools and Dask,
 ``solve`` must be picklable (a top-level function, or an instance of a top-level
 class).  It may expose ``solve.solve_many(list_of_scenarios) -> list`` (one row,
 or one Exception instance, per scenario): the engine then calls it once per chunk
-so a solver can build its NLP once and solve the chunk as a batch (if it raises,
+so a solver can build its NLP once and warm-start along the chunk (if it raises,
 the chunk is re-solved one case at a time with ``solve``).  With ``workers`` the
 pool uses the *spawn* start method: a user's script that calls ``run_scan`` must
 keep it under ``if __name__ == "__main__":`` (the CLI does).  The CSV always has
@@ -31,7 +31,7 @@ Case expansion (``scan:`` section)
   zipped tuples are one more factor of the product.
 * Iteration order: grid points (first key slowest) x zip tuples, then dates
   innermost, so consecutive cases (one chunk) share a model and differ only in
-  the departure date -- the order that suits NLP reuse (rows never depend on it).
+  the departure date -- the order that suits NLP reuse and warm starts.
 * Dotted keys are applied into the nested mapping (``model.alpha`` ->
   ``scenario['model']['alpha']``; an integer segment indexes a list, e.g.
   ``thrust.arcs.0.angle_deg``).  Setting one of a mutually exclusive pair
@@ -56,7 +56,8 @@ For ``out_csv = D/name.csv``:
   (and always at the end, on error and on Ctrl-C).  The rewrite cost stays
   amortised O(rows).  Folding de-duplicates by ``case`` (the newest row wins),
   so a kill between the rename and the deletion of the parts is harmless.
-* ``D/.name.csv.lock`` (flock) keeps two scans from writing the same file.
+* ``D/.name.csv.lock`` (flock) keeps two scans from writing the same file; it and an empty
+  parts folder are removed when the scan ends (while the lock is held).
 * Without ``resume`` an existing output is refused (``ScanError``) unless
   ``force=True``, which deletes it first.  With ``resume`` the file and any
   leftover parts are folded, and cases whose id is present are skipped
@@ -80,10 +81,10 @@ from ..scenario.expand import (
 from ..tables import RESULT_COLUMNS, order_columns
 from .engine import run_scan
 from .executors import DASK_CONNECT_TIMEOUT_S, default_chunk_size
-from .store import ResultStore, ScanSummary, done_ids, read_rows, write_summary
+from .store import ResultStore, ScanSummary, best_and_counts, done_ids, read_rows, write_summary
 
 __all__ = [
-    "Case", "ResultStore", "ScanSummary", "ScanError", "expand_cases", "case_id", "canonical_json",
+    "Case", "ResultStore", "ScanSummary", "ScanError", "best_and_counts", "expand_cases", "case_id", "canonical_json",
     "departure_dates", "run_scan", "read_rows", "done_ids", "write_summary", "order_columns",
     "default_chunk_size", "RESULT_COLUMNS", "EXCLUSIVE", "DASK_CONNECT_TIMEOUT_S",
 ]

@@ -57,19 +57,43 @@ class ResultStore:
         self.fold_cost = 0.0
 
     def lock(self) -> None:
-        """Take the output's exclusive lock or raise ScanError."""
+        """Take the output's exclusive lock or raise ScanError. The lock file is removed when
+        the scan ends (unlock), so a lock taken on a file that was just unlinked by the scan
+        before us is taken again on the new file (same inode check)."""
         self.csv.parent.mkdir(parents=True, exist_ok=True)
-        fh = open(self.lockfile, "a+")
-        try:
-            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            fh.close()
-            raise ScanError(f"{self.csv}: another scan is writing this file (lock {self.lockfile})")
-        self._lock_fh = fh
+        for _attempt in range(100):
+            fh = open(self.lockfile, "a+")
+            try:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                fh.close()
+                raise ScanError(f"{self.csv}: another scan is writing this file (lock {self.lockfile})")
+            try:
+                same = os.stat(self.lockfile).st_ino == os.fstat(fh.fileno()).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                self._lock_fh = fh
+                return
+            fh.close()          # the previous owner removed it: lock the new one
+        raise ScanError(f"{self.csv}: could not take the lock {self.lockfile}")
 
     def unlock(self) -> None:
-        """Release the lock."""
-        if self._lock_fh is not None:
+        """Remove the empty parts folder and the lock file while still holding the lock, then
+        release it: a finished scan leaves only its results (leftover parts stay for
+        --resume)."""
+        if self._lock_fh is None:
+            return
+        try:
+            try:
+                self.parts.rmdir()          # only when empty
+            except OSError:
+                pass
+            try:
+                os.unlink(self.lockfile)
+            except OSError:
+                pass
+        finally:
             self._lock_fh.close()
             self._lock_fh = None
 
@@ -206,14 +230,16 @@ def _jsonable(v: Any) -> Any:
     return v
 
 
-def _best_and_counts(rows: Sequence[Mapping]) -> tuple[dict, dict | None]:
-    """(status counts, best optimal row by lowest objective) of string rows."""
+def best_and_counts(rows: Sequence[Mapping]) -> tuple[dict, dict | None]:
+    """(status counts, best trusted row by lowest objective) of string rows: status optimal and
+    valid (or valid_refined: refined to an exact numeric answer) when the table has those columns."""
     counts: dict[str, int] = {}
     best, best_obj = None, math.inf
     for r in rows:
         s = r.get("status") or ""
         counts[s] = counts.get(s, 0) + 1
-        if s == "optimal":
+        trusted = "valid" not in r or "True" in (str(r.get("valid")), str(r.get("valid_refined")))
+        if s == "optimal" and trusted:
             try:
                 obj = float(r.get("objective") or "nan")
             except ValueError:
@@ -235,7 +261,7 @@ def write_summary(csv_path: str | os.PathLike, *, parquet: bool = False) -> dict
     df = pd.read_csv(csv_path, dtype={"case": str})
     str_rows = [{k: ("" if (isinstance(v, float) and math.isnan(v)) else v) for k, v in r.items()}
                 for r in df.to_dict("records")]
-    counts, best = _best_and_counts([{k: str(v) for k, v in r.items()} for r in str_rows])
+    counts, best = best_and_counts([{k: str(v) for k, v in r.items()} for r in str_rows])
     out = {
         "csv": str(csv_path),
         "rows": int(len(df)),
