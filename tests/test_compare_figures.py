@@ -15,13 +15,16 @@ def test_compare_fig8_reproduces_thesis_check_errors(tmp_path):
     res = CliRunner().invoke(main, ["compare", str(ROOT / "scenarios" / "thesis-fig8.yaml"), "-o", str(out)])
     assert res.exit_code == 0, res.output
     df = pd.read_csv(out).set_index("method")
-    assert list(df.index) == ["numeric", "first", "linear", "second"]
+    assert list(df.index) == ["numeric", "first", "linear", "second", "semi"]
     # docs/notes/thesis-check.md §7.1 (independent check, phi <= 8 pi): first 25.1 %, linearized 26.1 %,
     # corrected second / hybrid 5.7 % / 4.3 %. Same case, same window: agree to 1 % abs.
     assert abs(df.loc["first", "max_rel_err_r"] - 0.251) < 0.01
     assert abs(df.loc["linear", "max_rel_err_r"] - 0.261) < 0.01
     assert df.loc["second", "max_rel_err_r"] < 0.06
     assert df.loc["numeric", "r_end"] > 5.6   # r_true(8 pi) = 5.628 (docs/notes/thesis-check.md §7.1)
+    # semi (second-order averaging, issue 10), eps = 0.05: measured 1.79 % in r and 2.22 % in the
+    # end time (second: 4.2 % and 10.8 %); asserted with 1.4x margin
+    assert df.loc["semi", "max_rel_err_r"] < 0.025 and df.loc["semi", "rel_err_t_end"] < 0.031
 
 
 def test_compare_prints_table_to_terminal():
@@ -67,6 +70,11 @@ def test_compare_table_then_warnings_with_trailing_newline():
     assert out.endswith("\n")
     table, _, notes = out.partition("\n\nwarnings:\n")
     header, *rows = table.splitlines()
-    assert "message" not in header and [r.split()[1] for r in rows] == ["numeric", "first", "linear", "second"]
-    # thesis-fig8 (eps = 0.05) is outside every analytic method's domain: a warning per method
-    assert [ln.split(":")[0].strip() for ln in notes.splitlines()] == ["first", "linear", "second"]
+    # source of truth: the library's table (compare_scenario), one printed row per method
+    from astral.api import compare_scenario
+    df = compare_scenario(str(ROOT / "scenarios" / "thesis-fig8.yaml"), points=50)
+    assert "message" not in header and [r.split()[1] for r in rows] == list(df["method"])
+    # the messages are printed under the table, one line per method that has one
+    # (thesis-fig8, eps = 0.05, is outside the analytic methods' domains)
+    noted = [m for m, msg in zip(df["method"], df["message"]) if msg]
+    assert len(noted) >= 3 and [ln.split(":")[0].strip() for ln in notes.splitlines()] == noted
