@@ -61,3 +61,20 @@ def test_compare_matches_events_not_grid_rows(tmp_path):
     from astral.constants import days_from_t
     assert df.loc["first", "err_t_end_days"] == pytest.approx(days_from_t(fst.t[-1] - num.t[-1]), rel=1e-12)
     assert df.loc["first", "points"] == len(fst.phi) - 1     # the event row is not a grid row
+
+
+def test_compare_table_then_warnings_with_trailing_newline():
+    res = CliRunner().invoke(main, ["compare", str(ROOT / "scenarios" / "thesis-fig8.yaml"), "--points", "50"])
+    assert res.exit_code == 0, res.output
+    out = res.stdout
+    assert out.endswith("\n")
+    table, _, notes = out.partition("\n\nwarnings:\n")
+    header, *rows = table.splitlines()
+    # source of truth: the library's table (compare_scenario), one printed row per method
+    from astral.api import compare_scenario
+    df = compare_scenario(str(ROOT / "scenarios" / "thesis-fig8.yaml"), points=50)
+    assert "message" not in header and [r.split()[1] for r in rows] == list(df["method"])
+    # the messages are printed under the table, one line per method that has one
+    # (thesis-fig8, eps = 0.05, is outside the analytic methods' domains)
+    noted = [m for m, msg in zip(df["method"], df["message"]) if msg]
+    assert len(noted) >= 3 and [ln.split(":")[0].strip() for ln in notes.splitlines()] == noted

@@ -10,7 +10,7 @@ from .app import main, run
               help="folder with the thesis-fig8/9 scenarios (default: the bundled ones)")
 @run
 def figures(outdir, scenarios_dir):
-    """Recompute the thesis's Figs. 2-9 (element histories, trajectories vs numeric)."""
+    """Recompute the thesis's figures 2-9 (element histories, trajectories vs numeric) as PNG."""
     from ..figures import make_all
     from ..resources import scenarios_dir as bundled
     for p in make_all(outdir, scenarios_dir or bundled()):

@@ -1,8 +1,11 @@
-"""`astral scan`: cases = departure dates x grid, solved by the optimizer, streamed to CSV."""
+"""`astral scan`: cases = departure dates x grid, solved by the optimizer, streamed to CSV; then
+what it found (astral.findings)."""
+from pathlib import Path
+
 import click
 
 from ..errors import BadInput
-from .app import main, max_cases_opt, run, scenario_arg, settings
+from .app import main, max_cases_opt, run, scenario_arg, settings, warn
 
 
 @main.command()
@@ -39,6 +42,16 @@ def scan(scenario, outdir, workers, scheduler, resume, force, retry_failed, chun
                             force=force, retry_failed=retry_failed, chunk_size=chunk_size,
                             quiet=quiet, parquet=parquet, settings=settings())
     click.echo(summary.message, err=True)
+    if Path(summary.out_csv).exists():
+        import pandas as pd
+
+        from ..findings import summarize, summary_lines
+        found = summarize(pd.read_csv(summary.out_csv, dtype={"case": str}))
+        for line in summary_lines(found):
+            if found.invalid and line.startswith("outside the analytic domain"):
+                warn([line])
+            else:
+                click.echo(line, err=True)
     click.echo(str(summary.out_csv))
     if summary.interrupted:
         raise SystemExit(130)
