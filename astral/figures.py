@@ -21,8 +21,8 @@ def slow_histories(alpha, angle_deg, e0, linearized, f0=1.0, omega0=0.0, phit=PH
     eta, zeta = math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))
     if linearized:
         from .analytic.linear import slow_linear
-        f, h, k, _I, esc = slow_linear(alpha, eta, zeta, f0, e0 * math.cos(omega0), e0 * math.sin(omega0), phit)
-        e, om = np.hypot(h, k), np.arctan2(k, h)
+        f, ec, es, _I, esc = slow_linear(alpha, eta, zeta, f0, e0 * math.cos(omega0), e0 * math.sin(omega0), phit)
+        e, om = np.hypot(ec, es), np.arctan2(es, ec)
     else:
         from .analytic.averaged import slow_solution
         s = slow_solution(alpha, eta, zeta, f0, e0, omega0, phit)

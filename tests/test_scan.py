@@ -470,7 +470,7 @@ def test_dead_pool_worker_is_survived(tmp_path):
     assert len(rows) == len(cases)
     dead = [r for r in rows.values() if r["status"] == "failed"]
     assert {r["departure"] for r in dead} == {"2030-01-20"} and len(dead) == 1
-    assert all("worker process died 2 time(s)" in r["message"] for r in dead), dead
+    assert all("worker process died 2 times while solving this case alone" in r["message"] for r in dead), dead
     assert all(r["status"] == "optimal" for r in rows.values() if r["departure"] != "2030-01-20")
 
 

@@ -47,24 +47,34 @@ class _InterruptWatch:
             raise KeyboardInterrupt
 
 
-def _retry(lost, queue, attempts, exc, split_now=False):
-    """Re-queue chunks lost with a dead worker (bounded): a chunk is tried WORKER_TRIES times, then
-    its cases one by one (so the case that kills workers is isolated), then that case is a failed
-    row saying why. Returns the failed rows."""
-    failed = []
-    for ch in lost:
-        key = tuple(c.id for c in ch)
-        attempts[key] = n = attempts.get(key, 0) + 1
-        if n < WORKER_TRIES and not split_now:
-            queue.append(ch)
-        elif len(ch) > 1:
-            queue.extend([c] for c in ch)
-        else:
-            why = " ".join(str(exc).split())[:200] or type(exc).__name__
-            failed.append((ch[0].id, {"status": "failed", "message":
-                                      f"worker process died {n} time(s) while solving this case "
-                                      f"({type(exc).__name__}: {why})"}))
-    return failed
+class _Suspects:
+    """Chunks lost with a dead worker process. They run one at a time, alone in the pool, so a
+    loss is attributable: a lone chunk that kills its worker is split into its cases, and a lone
+    case that kills its worker WORKER_TRIES times is a failed row saying why (bounded retries; the
+    other cases are not blamed)."""
+
+    def __init__(self):
+        self.queue, self.tries = [], {}
+
+    def lost(self, chunks, alone):
+        """Chunks lost at once; `alone`: the only chunk in flight (so it is the culprit)."""
+        failed = []
+        for ch in chunks:
+            if not alone:
+                self.queue.append(ch)              # not proven guilty: run it again, alone
+                continue
+            if len(ch) > 1:
+                self.queue.extend([c] for c in ch)
+                continue
+            key = ch[0].id
+            self.tries[key] = n = self.tries.get(key, 0) + 1
+            if n < WORKER_TRIES:
+                self.queue.append(ch)
+            else:
+                failed.append((key, {"status": "failed", "message":
+                                     f"the worker process died {n} times while solving this case alone "
+                                     f"(killed or out of memory); the case is skipped"}))
+        return failed
 
 
 def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str | os.PathLike, *,
@@ -175,38 +185,48 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
                     window = max(2, 2 * n_exec)
                     queue = list(reversed(chunks))
                     inflight: dict[Any, list[Case]] = {}
-                    attempts: dict[tuple, int] = {}
+                    suspects = _Suspects()
+
+                    def lose(extra, exc):
+                        """The pool broke: everything in flight is lost; rebuild, note the suspects."""
+                        nonlocal ex
+                        lost = extra + [inflight.pop(g) for g in list(inflight)]
+                        ex = ex.rebuilt()
+                        failed = suspects.lost(lost, alone=len(lost) == 1 and lost[0] is running_alone[0])
+                        if failed:
+                            finish(failed)
+
+                    running_alone = [None]
                     try:
-                        while queue or inflight:
-                            while queue and len(inflight) < window:
-                                ch = queue.pop()
-                                try:
-                                    inflight[ex.submit(_solve_chunk, solve, items(ch))] = ch
-                                except ex.broken as exc:     # the pool broke before we noticed
-                                    lost = [ch] + [inflight.pop(g) for g in list(inflight)]
-                                    ex = ex.rebuilt()
-                                    failed = _retry(lost, queue, attempts, exc)
-                                    if failed:
-                                        finish(failed)
+                        while queue or inflight or suspects.queue:
+                            if suspects.queue:             # suspects run alone, one at a time
+                                if not inflight:
+                                    ch = suspects.queue.pop(0)
+                                    running_alone[0] = ch
+                                    try:
+                                        inflight[ex.submit(_solve_chunk, solve, items(ch))] = ch
+                                    except ex.broken:
+                                        lose([ch], None)
+                                        continue
+                            else:
+                                running_alone[0] = None
+                                while queue and len(inflight) < window:
+                                    ch = queue.pop()
+                                    try:
+                                        inflight[ex.submit(_solve_chunk, solve, items(ch))] = ch
+                                    except ex.broken as exc:     # the pool broke before we noticed
+                                        lose([ch], exc)
+                                        break
                             for f in ex.wait_any(set(inflight)):
                                 ch = inflight.pop(f)
                                 try:
                                     res = f.result()
                                 except ex.broken as exc:
                                     # a worker process died (killed, out of memory): every chunk in
-                                    # flight is lost with the pool; rebuild it and retry them
-                                    lost = [ch] + [inflight.pop(g) for g in list(inflight)]
-                                    ex = ex.rebuilt()
-                                    failed = _retry(lost, queue, attempts, exc)
-                                    if failed:
-                                        finish(failed)
+                                    # flight is lost with the pool; rebuild it, retry the chunks
+                                    lose([ch], exc)
                                     break
                                 except Exception as exc:  # noqa: BLE001 -- task-level failure
-                                    if type(exc).__name__ == "KilledWorker":   # Dask gave up on a worker
-                                        failed = _retry([ch], queue, attempts, exc, split_now=True)
-                                        if failed:
-                                            finish(failed)
-                                        continue
                                     msg = f"task failed: {type(exc).__name__}: {exc}"
                                     res = [(c.id, {"status": "failed", "message": msg}) for c in ch]
                                 finish(res)
