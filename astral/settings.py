@@ -86,7 +86,7 @@ class Settings:
     @classmethod
     def from_file(cls, path):
         """Read and validate a config file (YAML)."""
-        from .scenario.loader import read_yaml
+        from .yamlread import read_yaml
         return cls.from_mapping(read_yaml(path), path)
 
     def with_(self, **kw):

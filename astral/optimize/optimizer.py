@@ -84,9 +84,9 @@ class Optimizer(PlanetTargets, Report, Refine):
             if sh.target == "body":
                 io["max_iter"] = 150          # planet targets: several starts per case, fail fast
             io.update(ipopt_options or {})
-            opts = {"print_time": False, "error_on_fail": False, "ipopt": io}
+            # NaN trial points off the analytic domain are expected: IPOPT backs off (no stderr noise)
+            opts = {"print_time": False, "error_on_fail": False, "ipopt": io, "show_eval_warnings": False}
             if sh.target == "body":
-                opts["show_eval_warnings"] = False   # NaN trial points off the analytic domain: IPOPT backs off
                 self._stall, self._cb = False, _StallStop(self, nx, len(cons), npar)
                 opts["iteration_callback"] = self._cb
         self.solver = ca.nlpsol("astral_nlp", sh.solver, nlp, opts)

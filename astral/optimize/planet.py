@@ -173,7 +173,7 @@ class PlanetTargets:
             t_nlp, n_solves = t_nlp + dt, n_solves + 1
             if not ok1:
                 break
-            x, fo, st = x1, fo1, st1
+            x, st = x1, st1
         bad, xs = not ok, x
         if bad:          # a failed solve's last iterate may lie off the analytic domain (t < 0, before 1900):
             e = self.end_values(xs, v)       # describe the grid's closest point instead

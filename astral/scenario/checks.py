@@ -19,7 +19,7 @@ import math
 
 from ..errors import OptimizeInputError, ScenarioError
 from .expand import _canon, _set_dotted
-from .yamlread import excerpt
+from ..yamlread import excerpt
 
 #: scans with more cases than this need an explicit larger cap (astral scan --max-cases N)
 MAX_CASES = 1_000_000

@@ -8,7 +8,7 @@ from pydantic import ValidationError
 from ..errors import ScenarioError
 from .convert import Scenario
 from .schema import EXCLUSIVE, ScenarioModel, _allowed_keys, _Problems
-from .yamlread import excerpt
+from ..yamlread import excerpt
 
 
 def _loc_str(loc):

@@ -25,6 +25,8 @@ from pathlib import Path
 
 import yaml
 
+from .errors import ScenarioError
+
 MAX_FILE_BYTES = 1 << 20        # 1 MiB
 MAX_DEPTH = 32                  # nested mappings / lists
 MAX_STRING = 10_000             # characters of one string (key or value)
@@ -272,3 +274,24 @@ def yaml_error_text(exc):
     if "nesting depth" in text:
         text += f" (a scenario file is nested at most {MAX_DEPTH} levels)"
     return f"not valid YAML{where}: {text[:200]}"
+
+
+def read_yaml(path):
+    """The raw mapping of a YAML scenario file, read under the limits of
+    astral.yamlread (UTF-8, size, depth, strings, aliases, keys, dates): anything
+    else is a ScenarioError naming the file and the key path or line."""
+    try:
+        text = read_text(path)
+        data = load_text(text)
+    except OSError as exc:
+        raise ScenarioError(path, [("", f"cannot read file: {exc.strerror or exc}")]) from None
+    except YamlProblem as exc:
+        raise ScenarioError(path, [(exc.key, exc.msg)]) from None
+    except yaml.YAMLError as exc:
+        raise ScenarioError(path, [("", yaml_error_text(exc))]) from None
+    except (ValueError, TypeError, RecursionError, MemoryError) as exc:   # last resort, no traceback
+        raise ScenarioError(path, [("", f"not valid YAML: {type(exc).__name__}: "
+                                        f"{excerpt(str(exc), 200)}")]) from None
+    if not isinstance(data, dict):
+        raise ScenarioError(path, [("", "a scenario file must be a YAML mapping (key: value)")])
+    return data
