@@ -9,7 +9,8 @@ Thesis eq. (15), re-derived from (10) with u = 1/r, k = 1/H^2, H = r^2 dphi/dt:
 
 where a is the thrust acceleration in units of mu/r0^2; for the power law of the
 thesis a = eps u^alpha (eq. 12-15). Written once, numpy style, so the same function
-evaluates on floats, arrays and CasADi symbols (design principle 1).
+evaluates on floats, arrays, CasADi symbols and heyoka expressions (design principle 1;
+hence k ** 0.5, not np.sqrt, which heyoka expressions do not pass through).
 """
 import numpy as np
 
@@ -24,7 +25,7 @@ def rhs_accel(u, du, k, psi, dpsi, a, eta, zeta, xi):
     ddu = k - u * (1.0 + dpsi * dpsi) - a * k / (u * u) * (zeta + eta * du / u)   # eq. (15a)
     dk = -2.0 * a * eta * k * k / (u * u * u)                                    # eq. (15b)
     ddpsi = -psi + a * k / (u * u * u) * (xi - eta * dpsi)                       # eq. (15c)
-    dt = np.sqrt(k) / (u * u)                                                    # t' = sqrt(k)/u^2
+    dt = k ** 0.5 / (u * u)                                                      # t' = sqrt(k)/u^2
     return du, ddu, dk, dt, dpsi, ddpsi
 
 

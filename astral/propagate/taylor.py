@@ -1,0 +1,211 @@
+"""The numeric judge on heyoka: eq. (15) integrated by an adaptive Taylor method.
+
+Same contract as astral.propagate.numeric (scipy DOP853, kept as the independent second
+opinion and the fallback when heyoka is not importable): arcs chained (the state carries
+across arc boundaries; a coast is eps = 0), terminal events `stop_radius` (u = 1/r_stop)
+and escape (u = Settings.escape_u or k = 1e-14, both decreasing), output on the requested
+phi (default: the contract grid), the event row appended.
+
+The right-hand side is the ONE formula of astral.core.dynamics (`rhs`, `thrust_accel`)
+evaluated on heyoka expressions. Every case value is a runtime parameter (PARS below),
+alpha included: `u ** par` costs the same per step as a fixed exponent (measured, see
+benchmarks/reports/numeric.md), so one integrator per equation shape (planar: 4 states,
+out-of-plane: 6) and tolerance is compiled once (~0.2-0.3 s) and reused for every case,
+thrust or coast. The compiled integrators live in a TaylorCache the caller may own;
+`default_cache()` is the process's one (an lru_cache factory). An integrator is mutable,
+so the cache keys it by thread as well: threads never share one.
+"""
+import functools
+import threading
+
+import numpy as np
+
+from ..core.dynamics import rhs
+from ..problem import Trajectory, default_grid
+from ..settings import DEFAULT
+
+#: runtime parameters (heyoka.par indices)
+EPS, ETA, ZETA, XI, ALPHA, U_STOP, U_ESCAPE = range(7)
+N_PARS = 7
+K_ESCAPE = 1e-14          # escape when k = 1/H^2 falls below this (as numeric.py)
+NO_STOP = -1.0            # U_STOP when the problem has no stop_radius: u > 0 never reaches it
+EVENT_KINDS = ("stop_radius", "escape", "escape")
+
+
+def build_integrator(planar, tol):
+    """Compile the Taylor integrator of eq. (15): planar (u, du, k, t) or out-of-plane
+    (u, du, k, t, psi, dpsi), phi the independent variable, tolerance tol, the terminal
+    events stop_radius / escape. Not cached: see TaylorCache."""
+    import heyoka as hy
+    names = ("u", "du", "k", "t") if planar else ("u", "du", "k", "t", "psi", "dpsi")
+    v = hy.make_vars(*names)
+    p = [hy.par[i] for i in range(N_PARS)]
+    y = list(v) + [0.0, 0.0] if planar else list(v)
+    d = rhs(y, p[ALPHA], p[EPS], p[ETA], p[ZETA], 0.0 if planar else p[XI])
+    sys_ = list(zip(v, d[:len(v)]))
+    neg = hy.event_direction.negative
+    events = [hy.t_event(v[0] - p[U_STOP]),
+              hy.t_event(v[0] - p[U_ESCAPE], direction=neg),
+              hy.t_event(v[2] - K_ESCAPE, direction=neg)]
+    return hy.taylor_adaptive(sys_, [1.0] * len(v), tol=float(tol), pars=[0.0] * N_PARS,
+                              t_events=events)
+
+
+class TaylorCache:
+    """Compiled integrators by (shape, tol, thread); `compiles` counts the compilations."""
+
+    def __init__(self):
+        self._store = {}
+        self.compiles = 0
+
+    def integrator(self, planar, tol):
+        key = (bool(planar), float(tol), threading.get_ident())
+        ta = self._store.get(key)
+        if ta is None:
+            ta = build_integrator(planar, tol)
+            self._store[key] = ta
+            self.compiles += 1
+        return ta
+
+
+@functools.lru_cache(maxsize=1)
+def default_cache():
+    """The process's TaylorCache (callers that want their own pass cache=TaylorCache())."""
+    return TaylorCache()
+
+
+def is_planar(problem):
+    s = problem.initial
+    return s.psi == 0.0 and s.dpsi == 0.0 and all(a.direction is None or a.direction.xi == 0.0
+                                                  for a in problem.arcs)
+
+
+def _arcs(problem):
+    """(a, b, last, (eps, eta, zeta, xi)) per arc to integrate, in order (numeric.py's rules)."""
+    bounds = problem.arc_bounds
+    out = []
+    for i, arc in enumerate(problem.arcs):
+        a, b = bounds[i], min(bounds[i + 1], problem.phi_end)
+        if b <= a and i > 0:
+            break
+        last = i == len(problem.arcs) - 1 or bounds[i + 1] >= problem.phi_end
+        d = arc.direction
+        vals = (0.0, 0.0, 0.0, 0.0) if d is None else (problem.eps, d.eta, d.zeta, d.xi)
+        out.append((a, b, last, vals))
+    return out
+
+
+def _start(problem, settings, cache):
+    """The integrator, set to the problem's initial state and case parameters."""
+    if problem.spacecraft is not None:
+        raise ValueError("taylor.propagate integrates eq. (15); a problem with a spacecraft model "
+                         "goes to astral.propagate.propagate")
+    planar = is_planar(problem)
+    ta = (default_cache() if cache is None else cache).integrator(planar, settings.rtol)
+    n = 4 if planar else 6
+    ta.time = 0.0
+    ta.state[:] = problem.initial.as_array()[:n]
+    ta.pars[ALPHA] = problem.alpha
+    ta.pars[U_STOP] = NO_STOP if problem.stop_radius is None else 1.0 / problem.stop_radius
+    ta.pars[U_ESCAPE] = settings.escape_u
+    return ta, n
+
+
+def _set_arc(ta, vals):
+    ta.pars[EPS], ta.pars[ETA], ta.pars[ZETA], ta.pars[XI] = vals
+    ta.reset_cooldowns()
+
+
+def _outcome(out, ta):
+    """(status, message) of a heyoka outcome: None for reaching the end."""
+    import heyoka as hy
+    if out == hy.taylor_outcome.time_limit:
+        return None
+    code = int(out)
+    if -len(EVENT_KINDS) <= code < 0:
+        kind = EVENT_KINDS[-code - 1]
+        return kind, f"{kind} at phi = {ta.time:.6g}"
+    if out == hy.taylor_outcome.err_nf_state:
+        return "failed", f"integrator: non-finite state at phi = {ta.time:.6g}"
+    return "failed", f"integrator: {out} at phi = {ta.time:.6g}"
+
+
+def _full(states):
+    """States (m, 4) planar or (m, 6) -> (m, 6) (psi = dpsi = 0 in the plane)."""
+    states = np.atleast_2d(states)
+    return np.hstack([states, np.zeros((len(states), 6 - states.shape[1]))])
+
+
+def propagate(problem, phi=None, points=400, settings=DEFAULT, cache=None):
+    """Integrate eq. (15) over the problem's arcs on heyoka; returns a Trajectory at `phi`
+    (default: the contract grid of `points` values). A terminal event ends the table at the
+    event, whose row is appended. Tolerance: settings.rtol (heyoka's one mixed tolerance).
+    A failed integration (heyoka error, non-finite state) is status 'failed' with a message."""
+    phi = default_grid(problem, points) if phi is None else np.asarray(phi, float)
+    out_phi, out_y = [], []
+    status, message, nsteps = "ok", "", 0
+    try:
+        ta, n = _start(problem, settings, cache)
+        for a, b, last, vals in _arcs(problem):
+            _set_arc(ta, vals)
+            sel = (phi >= a) & ((phi < b) | (last & (phi <= b)))
+            if b <= a:
+                out_phi.append(phi[sel])
+                out_y.append(np.repeat(_full(ta.state), sel.sum(), axis=0))
+                continue
+            pts, inv = np.unique(phi[sel], return_inverse=True)
+            grid = np.concatenate([[a], pts[pts > a], [b] if not len(pts) or pts[-1] < b else []])
+            res = ta.propagate_grid(grid)
+            nsteps += res[3]
+            ended = _outcome(res[0], ta)
+            # the rows of res[-1] are the grid's up to where the integration stopped
+            first = 0 if len(pts) and pts[0] == a else 1
+            rows = np.full((len(pts), n), np.nan)
+            got = res[-1][first:first + len(pts)]
+            rows[:len(got)] = got
+            rows = _full(rows)[inv]
+            if ended is None:
+                out_phi.append(phi[sel])
+                out_y.append(rows)
+                continue
+            keep = np.isfinite(rows[:, 0]) & (phi[sel] <= ta.time)
+            out_phi.append(phi[sel][keep])
+            out_y.append(rows[keep])
+            status, message = ended
+            if status != "failed" and (not keep.any() or phi[sel][keep].max() < ta.time):
+                out_phi.append(np.array([ta.time]))
+                out_y.append(_full(ta.state))
+            break
+    except Exception as exc:  # noqa: BLE001 -- a failed integration is a Trajectory, not a raise
+        if isinstance(exc, ValueError) and "spacecraft" in str(exc):
+            raise
+        status, message = "failed", f"heyoka: {type(exc).__name__}: {exc}"
+    P = np.concatenate(out_phi) if out_phi else np.zeros(0)
+    Y = np.concatenate(out_y) if out_y else np.zeros((0, 6))
+    return Trajectory(phi=P, u=Y[:, 0], du=Y[:, 1], k=Y[:, 2], t=Y[:, 3], psi=Y[:, 4],
+                      dpsi=Y[:, 5], method="numeric", status=status, message=message,
+                      valid=np.ones(len(P), bool), extra={"nsteps": int(nsteps), "integrator": "heyoka"})
+
+
+def end_state(problem, settings=DEFAULT, cache=None):
+    """The state where the propagation ends (phi_end, or the terminal event):
+    (u, du, k, t, psi, dpsi, phi, status) with status 'ok', 'stop_radius', 'escape' or
+    'failed' -- the optimizer's cheap call (no output grid)."""
+    try:
+        ta, n = _start(problem, settings, cache)
+        status = "ok"
+        for a, b, _last, vals in _arcs(problem):
+            _set_arc(ta, vals)
+            if b <= a:
+                continue
+            ended = _outcome(ta.propagate_until(b)[0], ta)
+            if ended is not None:
+                status = ended[0]
+                break
+        y = _full(ta.state)[0]
+        return (*(float(v) for v in y), float(ta.time), status)
+    except Exception as exc:  # noqa: BLE001
+        if isinstance(exc, ValueError) and "spacecraft" in str(exc):
+            raise
+        nan = float("nan")
+        return (nan,) * 7 + ("failed",)
