@@ -17,11 +17,15 @@ RANGES = {("numeric", "rtol"): (1e-15, 1e-3), ("numeric", "atol"): (1e-16, 1e-3)
           ("numeric", "escape_radius"): (2.0, 1e12),
           ("validity", "local_eps_max_first"): (0.0, 1.0),
           ("validity", "local_eps_max_second"): (0.0, 1.0)}
+#: allowed values of the string keys
+CHOICES = {("numeric", "integrator"): ("heyoka", "scipy")}
 
 
 @dataclass(frozen=True)
 class Settings:
-    """Numeric tolerances (DOP853 / Taylor judge), escape radius (r0 units) and the
+    """Numeric tolerances (Taylor judge: rtol, heyoka's one tolerance; DOP853: rtol and
+    atol), the numeric judge (integrator 'heyoka', or 'scipy' DOP853; heyoka falls back to
+    scipy with a warning when it is not importable), escape radius (r0 units) and the
     largest local thrust/gravity ratio eps r^(2-alpha) at which the first-order
     (first, linear) and second-order methods are trusted."""
     rtol: float = 1e-12
@@ -29,6 +33,7 @@ class Settings:
     escape_radius: float = 1e4
     local_eps_max_first: float = 0.02    # first/linear: error ~ (2-11) eps, 22 eps at e0 = 0.5
     local_eps_max_second: float = 0.05   # second: error ~ (10-40) eps^2
+    integrator: str = "heyoka"           # the numeric judge: heyoka (Taylor) or scipy (DOP853)
 
     @property
     def escape_u(self):
@@ -42,7 +47,7 @@ class Settings:
     def sections(self):
         """The settings as the nested mapping of configs/defaults.yaml."""
         d = asdict(self)
-        return {"numeric": {k: d[k] for k in ("rtol", "atol", "escape_radius")},
+        return {"numeric": {k: d[k] for k in ("rtol", "atol", "escape_radius", "integrator")},
                 "validity": {k: d[k] for k in ("local_eps_max_first", "local_eps_max_second")}}
 
     @classmethod
@@ -63,6 +68,13 @@ class Settings:
             for key, v in vals.items():
                 if key not in sections[sec]:
                     problems.append((f"{sec}.{key}", f"unknown key; allowed here: {', '.join(sections[sec])}"))
+                    continue
+                if (sec, key) in CHOICES:
+                    if v not in CHOICES[(sec, key)]:
+                        problems.append((f"{sec}.{key}", f"{v!r} is not allowed; one of "
+                                         f"{', '.join(CHOICES[(sec, key)])}"))
+                    else:
+                        values[key] = v
                     continue
                 lo, hi = RANGES[(sec, key)]
                 if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo <= v <= hi:

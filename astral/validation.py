@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from .propagate import numeric
+from .propagate import propagate as numeric_propagate
 from .core.elements import state_from_elements
 from .problem import Direction, State, single_arc
 
@@ -34,7 +34,7 @@ def convergence(method, alpha, angle_deg, e0=0.0, omega0_deg=0.0, eps_list=(0.00
         phi_end = phit_end / eps
         prob = single_arc(alpha, eps, d, State(float(u0), float(du0), float(k0)), phi_end)
         n = int(max(50, pts_per_rev * phi_end / (2 * math.pi)))
-        truth = numeric.propagate(prob, points=n)
+        truth = numeric_propagate(prob, points=n)
         ana = analytic.propagate(prob, phi=truth.phi, method=method)
         m = min(len(ana.phi), len(truth.phi))
         err_r.append(float(np.max(np.abs(ana.r[:m] - truth.r[:m]) / truth.r[:m])))

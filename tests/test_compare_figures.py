@@ -44,7 +44,7 @@ def test_compare_matches_events_not_grid_rows(tmp_path):
     numeric one); the time error must be event vs event (reviewer: -5 days reported when the
     events differ by -38 days), and r errors only at the phi both tables share."""
     from astral import analytic
-    from astral.propagate import numeric
+    from astral.propagate import propagate
     from astral.api import compare_scenario
     p = tmp_path / "inward.yaml"
     p.write_text("name: inward\nmodel: {alpha: 1.4, epsilon: 0.01}\nthrust: {angle_deg: 180}\n"
@@ -52,7 +52,7 @@ def test_compare_matches_events_not_grid_rows(tmp_path):
     df = compare_scenario(str(p)).set_index("method")
     from astral.scenario import load
     prob = load(str(p)).to_problem()
-    num = numeric.propagate(prob, points=200)
+    num = propagate(prob, points=200)           # the judge compare uses (heyoka)
     fst = analytic.propagate(prob, phi=num.phi, method="first")
     assert num.status == fst.status == "stop_radius" and fst.phi[-1] < num.phi[-1]
     from astral.constants import days_from_t

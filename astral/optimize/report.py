@@ -165,12 +165,13 @@ class Report:
         return row
 
     def _numeric_end(self, x, val, scn):
-        from ..propagate import propagate
+        """The numeric judge's end state (u, du, k, t, phi) at x, or (None, why)."""
+        from ..propagate import end_state
         pr = self.problem_at(x, val, scn)
-        tr = propagate(pr, phi=np.array([pr.phi_end]), settings=self.settings)
-        if len(tr.phi) == 0 or tr.status != "ok":
-            return None, tr.message or tr.status
-        return (float(tr.u[-1]), float(tr.du[-1]), float(tr.k[-1]), float(tr.t[-1]), float(tr.phi[-1])), ""
+        u, du, k, t, _psi, _dpsi, phi, status = end_state(pr, settings=self.settings)
+        if status != "ok":
+            return None, f"{status} at phi = {phi:.6g}" if np.isfinite(phi) else status
+        return (u, du, k, t, phi), ""
 
     def _numeric_check(self, row, x, val, scn):
         try:

@@ -1,18 +1,69 @@
 """Numeric propagators of the exact equations: the judges of every analytic result.
 
-* `numeric`: eq. (15) in phi (DOP853, tolerances from Settings);
+* `taylor`: eq. (15) in phi on heyoka (Taylor method, compiled once per process): the
+  default numeric judge;
+* `numeric`: eq. (15) in phi with scipy's DOP853: the independent second opinion, and
+  the fallback when heyoka is not importable (one warning per process says so);
 * `cartesian`: the exact 3-D equations in time, an independent cross-check;
-* `spacecraft`: the variable-mass, tabulated-power model (time domain);
+* `spacecraft`: the variable-mass, tabulated-power model (time domain, scipy);
 * `propagate(problem, ...)`: the dispatch a caller uses (a problem with a spacecraft
-  model goes to `spacecraft`, every other one to `numeric`).
+  model goes to `spacecraft`, every other one to the judge of Settings.integrator or of
+  the `integrator` keyword); `end_state(problem, ...)`: the end of the propagation only,
+  the optimizer's call.
 """
+import functools
+import warnings
+
+import numpy as np
+
 from ..settings import DEFAULT
 
+INTEGRATORS = ("heyoka", "scipy")
 
-def propagate(problem, phi=None, points=400, settings=DEFAULT):
-    """The numeric Trajectory of a Problem at `phi` (default: the contract grid)."""
+
+@functools.lru_cache(maxsize=1)
+def heyoka_available():
+    """True when heyoka imports; otherwise False, with one RuntimeWarning per process."""
+    try:
+        import heyoka  # noqa: F401
+        return True
+    except ImportError as exc:
+        warnings.warn(f"heyoka is not importable ({exc}): the numeric judge falls back to scipy's "
+                      "DOP853 (~100x slower; pip install 'heyoka>=7')", RuntimeWarning, stacklevel=3)
+        return False
+
+
+def judge(settings=DEFAULT, integrator=None):
+    """'heyoka' or 'scipy': the keyword, else settings.integrator, scipy if heyoka is missing."""
+    name = settings.integrator if integrator is None else integrator
+    if name not in INTEGRATORS:
+        raise ValueError(f"integrator {name!r}: one of {', '.join(INTEGRATORS)}")
+    return "heyoka" if name == "heyoka" and heyoka_available() else "scipy"
+
+
+def propagate(problem, phi=None, points=400, settings=DEFAULT, integrator=None, cache=None):
+    """The numeric Trajectory of a Problem at `phi` (default: the contract grid).
+    integrator: 'heyoka' or 'scipy' (default: settings.integrator); cache: a
+    taylor.TaylorCache (default: the process's)."""
     if problem.spacecraft is not None:
         from .spacecraft import propagate_spacecraft
         return propagate_spacecraft(problem, phi=phi, points=points, settings=settings)
+    if judge(settings, integrator) == "heyoka":
+        from .taylor import propagate as taylor_propagate
+        return taylor_propagate(problem, phi=phi, points=points, settings=settings, cache=cache)
     from .numeric import propagate as numeric_propagate
     return numeric_propagate(problem, phi=phi, points=points, settings=settings)
+
+
+def end_state(problem, settings=DEFAULT, integrator=None, cache=None):
+    """(u, du, k, t, psi, dpsi, phi, status) where the propagation ends (phi_end or the
+    terminal event); status 'ok', 'stop_radius', 'escape' or 'failed' (states nan if the
+    integration failed before producing one). No output grid: the optimizer's cheap call."""
+    if problem.spacecraft is None and judge(settings, integrator) == "heyoka":
+        from .taylor import end_state as taylor_end
+        return taylor_end(problem, settings=settings, cache=cache)
+    tr = propagate(problem, phi=np.array([problem.phi_end]), settings=settings, integrator="scipy")
+    if not len(tr.phi):
+        return (float("nan"),) * 7 + (tr.status,)
+    s = tr.end_state()
+    return (s.u, s.du, s.k, s.t, s.psi, s.dpsi, float(tr.phi[-1]), tr.status)
