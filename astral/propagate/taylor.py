@@ -125,9 +125,10 @@ def _outcome(out, ta):
     if -len(EVENT_KINDS) <= code < 0:
         kind = EVENT_KINDS[-code - 1]
         return kind, f"{kind} at phi = {ta.time:.6g}"
+    where = f" at phi = {ta.time:.6g}" if np.isfinite(ta.time) else ""
     if out == hy.taylor_outcome.err_nf_state:
-        return "failed", f"integrator: non-finite state at phi = {ta.time:.6g}"
-    return "failed", f"integrator: {out} at phi = {ta.time:.6g}"
+        return "failed", f"integrator: non-finite state{where}"
+    return "failed", f"integrator: {out}{where}"
 
 
 def _full(states):
