@@ -140,10 +140,13 @@ def test_stop_radius_event():
 def test_escape_event(radius, which):
     """alpha = 0, eps = 0.2: escape at r = escape_radius (u event) or, with a far escape
     radius, at k = 1e-14 (the k event fires first). Located to 1e-12 on heyoka's own
-    trajectory. Against DOP853 the escape phi differs by 2.9e-5 (u event) and 1.2e-5 (k):
-    out there u ~ 1e-4, k ~ 1e-11 and the thrust is 1e7 x gravity; heyoka's tolerance is
-    absolute below 1 (heyoka at 1e-14 moves to 1.4e-8 of DOP853), so that tail is known to
-    ~1e-5 only; we allow 1e-4."""
+    trajectory. Against DOP853 the escape phi differs by 4.0e-5 (u event) and 1.3e-4 (k):
+    out there u ~ 1e-4, k ~ 1e-11, t ~ 500 and the thrust is 1e7 x gravity; heyoka's error
+    control is relative to the state's largest component (t), absolute for the small u, k,
+    so this tail is resolved to ~1e-4 only at tol 1e-12 (measured: heyoka moves onto
+    DOP853's phi, which is stable to 1e-12 under tol changes, as its tol goes to 1e-14:
+    1.3e-8, 4e-8, and 1e-15: 1e-9, 0). We allow 5e-4; use integrator='scipy' or
+    rtol=1e-15 when the escape tail itself matters."""
     st = DEFAULT.with_(escape_radius=radius)
     pr = single_arc(0.0, 0.2, Direction(1.0, 0.0), State(1.0, 0.0, 1.0), 10 * TWO_PI)
     h, s = taylor.propagate(pr, points=200, settings=st), numeric.propagate(pr, points=200, settings=st)
@@ -154,7 +157,7 @@ def test_escape_event(radius, which):
         assert _bracketed(pr, h.phi[-1], st.escape_u)
     else:
         assert h.k[-1] == pytest.approx(taylor.K_ESCAPE, rel=1e-12) and h.u[-1] > st.escape_u
-    assert abs(h.phi[-1] - s.phi[-1]) < 1e-4
+    assert abs(h.phi[-1] - s.phi[-1]) < 5e-4
 
 
 def test_trajectory_contract():
@@ -185,20 +188,23 @@ def test_failure_is_a_status_not_an_exception():
 
 
 def test_compiled_once_and_reused():
-    """A fresh cache compiles one integrator per shape; other eps, angles, alpha, stop
-    radius, escape radius and coasts reuse it (runtime parameters)."""
+    """A fresh cache compiles one integrator per shape (planar / out of plane, with / without
+    the stop_radius event, tolerance); other eps, angles, alpha, stop and escape radii and
+    coasts reuse it (runtime parameters)."""
     cache = taylor.TaylorCache()
     a = taylor.propagate(_problem(*CASES[0]), points=20, cache=cache)
     assert cache.compiles == 1
-    b = taylor.propagate(_problem(1.37, -30.0, 0.0, 0.5, 0.02, 1.0, stop_radius=5.0), points=20,
-                         cache=cache, settings=DEFAULT.with_(escape_radius=50.0))
-    taylor.end_state(_problem(*CASES[2]), cache=cache)
-    assert cache.compiles == 1 and a.status == b.status == "ok"
+    taylor.end_state(_problem(*CASES[5]), cache=cache)
+    taylor.propagate(_problem(*CASES[2]), points=20, cache=cache, settings=DEFAULT.with_(escape_radius=50.0))
+    assert cache.compiles == 1
+    b = taylor.propagate(_problem(1.37, -30.0, 0.0, 0.5, 0.02, 1.0, stop_radius=5.0), points=20, cache=cache)
+    taylor.propagate(_problem(2.0, 10.0, 0.0, 0.1, 0.03, 1.0, stop_radius=1.2), points=20, cache=cache)
+    assert cache.compiles == 2 and a.status == b.status == "ok"
     taylor.propagate(_multi_arc(), points=20, cache=cache)             # xi != 0: out of plane
     taylor.propagate(_problem(*CASES[6]), points=20, cache=cache)
-    assert cache.compiles == 2
-    taylor.propagate(_problem(*CASES[0]), points=20, cache=cache, settings=FINE)   # another tol
     assert cache.compiles == 3
+    taylor.propagate(_problem(*CASES[0]), points=20, cache=cache, settings=FINE)   # another tol
+    assert cache.compiles == 4
 
 
 def test_integrator_choice_and_scipy_fallback(monkeypatch, tmp_path):

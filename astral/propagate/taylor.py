@@ -10,8 +10,8 @@ The right-hand side is the ONE formula of astral.core.dynamics (`rhs`, `thrust_a
 evaluated on heyoka expressions. Every case value is a runtime parameter (PARS below),
 alpha included: `u ** par` costs the same per step as a fixed exponent (measured, see
 benchmarks/reports/numeric.md), so one integrator per equation shape (planar: 4 states,
-out-of-plane: 6) and tolerance is compiled once (~0.2-0.3 s) and reused for every case,
-thrust or coast. The compiled integrators live in a TaylorCache the caller may own;
+out-of-plane: 6), stop event or not (a problem without stop_radius skips its cost) and
+tolerance is compiled once (~0.2-0.3 s) and reused for every case, thrust or coast. The compiled integrators live in a TaylorCache the caller may own;
 `default_cache()` is the process's one (an lru_cache factory). An integrator is mutable,
 so the cache keys it by thread as well: threads never share one.
 """
@@ -29,40 +29,51 @@ EPS, ETA, ZETA, XI, ALPHA, U_STOP, U_ESCAPE = range(7)
 N_PARS = 7
 K_ESCAPE = 1e-14          # escape when k = 1/H^2 falls below this (as numeric.py)
 NO_STOP = -1.0            # U_STOP when the problem has no stop_radius: u > 0 never reaches it
-EVENT_KINDS = ("stop_radius", "escape", "escape")
+
+def event_kinds(stop):
+    """The terminal events' kinds, in the integrator's order."""
+    return ("stop_radius", "escape", "escape") if stop else ("escape", "escape")
 
 
-def build_integrator(planar, tol):
-    """Compile the Taylor integrator of eq. (15): planar (u, du, k, t) or out-of-plane
-    (u, du, k, t, psi, dpsi), phi the independent variable, tolerance tol, the terminal
-    events stop_radius / escape. Not cached: see TaylorCache."""
+def equations(planar):
+    """eq. (15) as heyoka (variable, derivative) pairs, parameters as in PARS: planar
+    (u, du, k, t) or out-of-plane (u, du, k, t, psi, dpsi); phi is heyoka's time."""
     import heyoka as hy
     names = ("u", "du", "k", "t") if planar else ("u", "du", "k", "t", "psi", "dpsi")
     v = hy.make_vars(*names)
     p = [hy.par[i] for i in range(N_PARS)]
     y = list(v) + [0.0, 0.0] if planar else list(v)
     d = rhs(y, p[ALPHA], p[EPS], p[ETA], p[ZETA], 0.0 if planar else p[XI])
-    sys_ = list(zip(v, d[:len(v)]))
+    return list(zip(v, d[:len(v)]))
+
+
+def build_integrator(planar, tol, stop=True):
+    """Compile the Taylor integrator of eq. (15) with tolerance tol and the terminal events
+    stop_radius (u = par U_STOP; only if stop: the events cost ~15 % each per step),
+    escape (u = par U_ESCAPE decreasing, k = K_ESCAPE decreasing). Not cached: see TaylorCache."""
+    import heyoka as hy
+    sys_ = equations(planar)
+    u, k = sys_[0][0], sys_[2][0]
     neg = hy.event_direction.negative
-    events = [hy.t_event(v[0] - p[U_STOP]),
-              hy.t_event(v[0] - p[U_ESCAPE], direction=neg),
-              hy.t_event(v[2] - K_ESCAPE, direction=neg)]
-    return hy.taylor_adaptive(sys_, [1.0] * len(v), tol=float(tol), pars=[0.0] * N_PARS,
+    events = [hy.t_event(u - hy.par[U_STOP])] if stop else []
+    events += [hy.t_event(u - hy.par[U_ESCAPE], direction=neg),
+              hy.t_event(k - K_ESCAPE, direction=neg)]
+    return hy.taylor_adaptive(sys_, [1.0] * len(sys_), tol=float(tol), pars=[0.0] * N_PARS,
                               t_events=events)
 
 
 class TaylorCache:
-    """Compiled integrators by (shape, tol, thread); `compiles` counts the compilations."""
+    """Compiled integrators by (shape, stop event, tol, thread); `compiles` counts the compilations."""
 
     def __init__(self):
         self._store = {}
         self.compiles = 0
 
-    def integrator(self, planar, tol):
-        key = (bool(planar), float(tol), threading.get_ident())
+    def integrator(self, planar, tol, stop=False):
+        key = (bool(planar), bool(stop), float(tol), threading.get_ident())
         ta = self._store.get(key)
         if ta is None:
-            ta = build_integrator(planar, tol)
+            ta = build_integrator(planar, tol, stop)
             self._store[key] = ta
             self.compiles += 1
         return ta
@@ -100,30 +111,28 @@ def _start(problem, settings, cache):
     if problem.spacecraft is not None:
         raise ValueError("taylor.propagate integrates eq. (15); a problem with a spacecraft model "
                          "goes to astral.propagate.propagate")
-    planar = is_planar(problem)
-    ta = (default_cache() if cache is None else cache).integrator(planar, settings.rtol)
+    planar, stop = is_planar(problem), problem.stop_radius is not None
+    ta = (default_cache() if cache is None else cache).integrator(planar, settings.rtol, stop)
     n = 4 if planar else 6
     ta.time = 0.0
     ta.state[:] = problem.initial.as_array()[:n]
-    ta.pars[ALPHA] = problem.alpha
-    ta.pars[U_STOP] = NO_STOP if problem.stop_radius is None else 1.0 / problem.stop_radius
-    ta.pars[U_ESCAPE] = settings.escape_u
-    return ta, n
+    base = (problem.alpha, 1.0 / problem.stop_radius if stop else NO_STOP, settings.escape_u)
+    return ta, n, base, event_kinds(stop)
 
 
-def _set_arc(ta, vals):
-    ta.pars[EPS], ta.pars[ETA], ta.pars[ZETA], ta.pars[XI] = vals
+def _set_arc(ta, vals, base):
+    ta.pars[:] = vals + base
     ta.reset_cooldowns()
 
 
-def _outcome(out, ta):
+def _outcome(out, ta, kinds):
     """(status, message) of a heyoka outcome: None for reaching the end."""
     import heyoka as hy
     if out == hy.taylor_outcome.time_limit:
         return None
     code = int(out)
-    if -len(EVENT_KINDS) <= code < 0:
-        kind = EVENT_KINDS[-code - 1]
+    if -len(kinds) <= code < 0:
+        kind = kinds[-code - 1]
         return kind, f"{kind} at phi = {ta.time:.6g}"
     where = f" at phi = {ta.time:.6g}" if np.isfinite(ta.time) else ""
     if out == hy.taylor_outcome.err_nf_state:
@@ -146,9 +155,9 @@ def propagate(problem, phi=None, points=400, settings=DEFAULT, cache=None):
     out_phi, out_y = [], []
     status, message, nsteps = "ok", "", 0
     try:
-        ta, n = _start(problem, settings, cache)
+        ta, n, base, kinds = _start(problem, settings, cache)
         for a, b, last, vals in _arcs(problem):
-            _set_arc(ta, vals)
+            _set_arc(ta, vals, base)
             sel = (phi >= a) & ((phi < b) | (last & (phi <= b)))
             if b <= a:
                 out_phi.append(phi[sel])
@@ -158,7 +167,7 @@ def propagate(problem, phi=None, points=400, settings=DEFAULT, cache=None):
             grid = np.concatenate([[a], pts[pts > a], [b] if not len(pts) or pts[-1] < b else []])
             res = ta.propagate_grid(grid)
             nsteps += res[3]
-            ended = _outcome(res[0], ta)
+            ended = _outcome(res[0], ta, kinds)
             # the rows of res[-1] are the grid's up to where the integration stopped
             first = 0 if len(pts) and pts[0] == a else 1
             rows = np.full((len(pts), n), np.nan)
@@ -193,13 +202,13 @@ def end_state(problem, settings=DEFAULT, cache=None):
     (u, du, k, t, psi, dpsi, phi, status) with status 'ok', 'stop_radius', 'escape' or
     'failed' -- the optimizer's cheap call (no output grid)."""
     try:
-        ta, n = _start(problem, settings, cache)
+        ta, n, base, kinds = _start(problem, settings, cache)
         status = "ok"
         for a, b, _last, vals in _arcs(problem):
-            _set_arc(ta, vals)
+            _set_arc(ta, vals, base)
             if b <= a:
                 continue
-            ended = _outcome(ta.propagate_until(b)[0], ta)
+            ended = _outcome(ta.propagate_until(b)[0], ta, kinds)
             if ended is not None:
                 status = ended[0]
                 break
