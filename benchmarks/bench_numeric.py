@@ -14,7 +14,7 @@ import numpy as np
 
 from astral.core.elements import state_from_elements
 from astral.problem import Direction, State, single_arc
-from astral.propagate import cartesian, numeric, taylor
+from astral.propagate import cartesian, numeric, taylor, taylor_batch
 
 # the thesis-check §1 cases (alpha, angle, e0, eps, revolutions)
 CASES = [(0.0, 0, 0.0, 0.01, 4.0), (1.4, 45, 0.3, 0.05, 1.5), (2.0, 45, 0.1, 0.05, 2.6),
@@ -52,41 +52,27 @@ def _compile_rows():
 
 
 def _batch_rows():
-    """End states of N_BATCH cases (eps and angle varied): a sequential loop of end_state
-    (the optimizer's call) vs heyoka's SIMD batch integrator (taylor_adaptive_batch, no events)."""
-    import heyoka as hy
+    """End states of N_BATCH cases (eps and angle varied): a loop of end_state (the
+    optimizer's call) vs taylor_batch.end_states (heyoka's SIMD batch integrator, events on)."""
     revs = 10.0
     probs = [_problem(SPIRAL[0], SPIRAL[1] + 10 * (i % 4), SPIRAL[2], SPIRAL[3] * (1 + 0.01 * i), revs)
              for i in range(N_BATCH)]
     cache = taylor.TaylorCache()
     taylor.end_state(probs[0], cache=cache)
     t_seq, seq = _timed(lambda: [taylor.end_state(p, cache=cache) for p in probs], repeat=3)
-    bs = hy.recommended_simd_size()
     t0 = time.perf_counter()
-    ta = hy.taylor_adaptive_batch(taylor.equations(True), np.ones((4, bs)), tol=1e-12,
-                                  pars=np.zeros((taylor.ALPHA + 1, bs)))   # no events: 5 parameters
+    taylor_batch.end_states(probs[:1], cache=cache)
     t_compile = time.perf_counter() - t0
-
-    def run():
-        ends = []
-        for j in range(0, N_BATCH, bs):
-            chunk = probs[j:j + bs]
-            ta.set_time(0.0)
-            ta.state[:] = np.array([p.initial.as_array()[:4] for p in chunk]).T
-            d = [p.arcs[0].direction for p in chunk]
-            ta.pars[:] = 0.0
-            ta.pars[taylor.EPS] = [p.eps for p in chunk]
-            ta.pars[taylor.ETA] = [x.eta for x in d]
-            ta.pars[taylor.ZETA] = [x.zeta for x in d]
-            ta.pars[taylor.ALPHA] = [p.alpha for p in chunk]
-            ta.propagate_until(probs[0].phi_end)
-            ends.append(ta.state.T.copy())
-        return np.concatenate(ends)
-    t_batch, ends = _timed(run, repeat=3)
+    t_batch, ends = _timed(lambda: taylor_batch.end_states(probs, cache=cache), repeat=3)
     err = max(abs(e[0] / s[0] - 1.0) for e, s in zip(ends, seq))
-    return [f"| sequential end_state | {1e3 * t_seq / N_BATCH:.3f} | 1 | |",
-            f"| taylor_adaptive_batch (SIMD width {bs}, compiled in {1e3 * t_compile:.0f} ms) | "
-            f"{1e3 * t_batch / N_BATCH:.3f} | {t_seq / t_batch:.2f} | {err:.1e} |"]
+    return [f"| loop of taylor.end_state | {1e3 * t_seq / N_BATCH:.3f} | 1 | |",
+            f"| taylor_batch.end_states (SIMD width {hy_simd()}, first call incl. compilation "
+            f"{1e3 * t_compile:.0f} ms) | {1e3 * t_batch / N_BATCH:.3f} | {t_seq / t_batch:.1f} | {err:.1e} |"]
+
+
+def hy_simd():
+    import heyoka as hy
+    return hy.recommended_simd_size()
 
 
 def run(out="benchmarks/reports/numeric.md"):

@@ -12,7 +12,7 @@ import pytest
 
 from astral.core.elements import elements_from_state, state_from_elements
 from astral.problem import Arc, Direction, Problem, State, single_arc
-from astral.propagate import end_state, numeric, propagate, taylor
+from astral.propagate import end_state, numeric, propagate, taylor, taylor_batch
 from astral.settings import DEFAULT, Settings
 
 TWO_PI = 2.0 * np.pi
@@ -232,3 +232,23 @@ def test_integrator_choice_and_scipy_fallback(monkeypatch, tmp_path):
         assert end_state(pr)[-1] == "ok"                 # no second warning (filterwarnings = error)
     finally:
         ap.heyoka_available.cache_clear()
+
+
+def test_batch_end_states_equal_the_scalar_judge():
+    """taylor_batch.end_states: the same equations in SIMD lanes; every case (planar and out of
+    plane, multi-arc, stop_radius and escape events firing in some lanes while the others go on,
+    a failing lane) gives end_state's result: measured identical to ~1e-16."""
+    probs = [_problem(*c) for c in CASES] + [
+        _multi_arc(),
+        single_arc(2.0, 0.05, Direction(1.0, 0.0), State(1.0, 0.0, 1.0), 20 * TWO_PI, stop_radius=1.5),
+        single_arc(1.5, 0.01, Direction(1.0, 0.0), State(1.0, 0.0, 1.0), 10 * TWO_PI, stop_radius=1.2),
+        single_arc(0.0, 0.2, Direction(1.0, 0.0), State(1.0, 0.0, 1.0), 10 * TWO_PI)]
+    probs = probs + probs[::-1]
+    cache = taylor.TaylorCache()
+    batch = taylor_batch.end_states(probs, cache=cache)
+    assert len(batch) == len(probs)
+    for p, e in zip(probs, batch):
+        s = taylor.end_state(p, cache=cache)
+        assert e[-1] == s[-1]
+        assert np.max(np.abs(np.array(e[:7]) - np.array(s[:7])) / np.maximum(1.0, np.abs(s[:7]))) < 1e-14
+    assert {e[-1] for e in batch} == {"ok", "stop_radius", "escape"}

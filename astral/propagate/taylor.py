@@ -69,14 +69,19 @@ class TaylorCache:
         self._store = {}
         self.compiles = 0
 
-    def integrator(self, planar, tol, stop=False):
-        key = (bool(planar), bool(stop), float(tol), threading.get_ident())
+    def get(self, key, build):
+        """The integrator of `key` (immutable) in this thread, build() the first time."""
+        key = (key, threading.get_ident())
         ta = self._store.get(key)
         if ta is None:
-            ta = build_integrator(planar, tol, stop)
+            ta = build()
             self._store[key] = ta
             self.compiles += 1
         return ta
+
+    def integrator(self, planar, tol, stop=False):
+        return self.get((bool(planar), bool(stop), float(tol)),
+                        lambda: build_integrator(planar, tol, stop))
 
 
 @functools.lru_cache(maxsize=1)
