@@ -113,9 +113,6 @@ def _arcs(problem):
 
 def _start(problem, settings, cache):
     """The integrator, set to the problem's initial state and case parameters."""
-    if problem.spacecraft is not None:
-        raise ValueError("taylor.propagate integrates eq. (15); a problem with a spacecraft model "
-                         "goes to astral.propagate.propagate")
     planar, stop = is_planar(problem), problem.stop_radius is not None
     ta = (default_cache() if cache is None else cache).integrator(planar, settings.rtol, stop)
     n = 4 if planar else 6
@@ -123,6 +120,12 @@ def _start(problem, settings, cache):
     ta.state[:] = problem.initial.as_array()[:n]
     base = (problem.alpha, 1.0 / problem.stop_radius if stop else NO_STOP, settings.escape_u)
     return ta, n, base, event_kinds(stop)
+
+
+def _check(problem):
+    if problem.spacecraft is not None:
+        raise ValueError("taylor.propagate integrates eq. (15); a problem with a spacecraft model "
+                         "goes to astral.propagate.propagate")
 
 
 def _set_arc(ta, vals, base):
@@ -156,6 +159,7 @@ def propagate(problem, phi=None, points=400, settings=DEFAULT, cache=None):
     (default: the contract grid of `points` values). A terminal event ends the table at the
     event, whose row is appended. Tolerance: settings.rtol (heyoka's one mixed tolerance).
     A failed integration (heyoka error, non-finite state) is status 'failed' with a message."""
+    _check(problem)
     phi = default_grid(problem, points) if phi is None else np.asarray(phi, float)
     out_phi, out_y = [], []
     status, message, nsteps = "ok", "", 0
@@ -192,8 +196,6 @@ def propagate(problem, phi=None, points=400, settings=DEFAULT, cache=None):
                 out_y.append(_full(ta.state))
             break
     except Exception as exc:  # noqa: BLE001 -- a failed integration is a Trajectory, not a raise
-        if isinstance(exc, ValueError) and "spacecraft" in str(exc):
-            raise
         status, message = "failed", f"heyoka: {type(exc).__name__}: {exc}"
     P = np.concatenate(out_phi) if out_phi else np.zeros(0)
     Y = np.concatenate(out_y) if out_y else np.zeros((0, 6))
@@ -206,6 +208,7 @@ def end_state(problem, settings=DEFAULT, cache=None):
     """The state where the propagation ends (phi_end, or the terminal event):
     (u, du, k, t, psi, dpsi, phi, status) with status 'ok', 'stop_radius', 'escape' or
     'failed' -- the optimizer's cheap call (no output grid)."""
+    _check(problem)
     try:
         ta, n, base, kinds = _start(problem, settings, cache)
         status = "ok"
@@ -219,8 +222,6 @@ def end_state(problem, settings=DEFAULT, cache=None):
                 break
         y = _full(ta.state)[0]
         return (*(float(v) for v in y), float(ta.time), status)
-    except Exception as exc:  # noqa: BLE001
-        if isinstance(exc, ValueError) and "spacecraft" in str(exc):
-            raise
+    except Exception:  # noqa: BLE001 -- a failed integration is a status, not a raise
         nan = float("nan")
         return (nan,) * 7 + ("failed",)
