@@ -70,6 +70,34 @@ def _batch_rows():
             f"{1e3 * t_compile:.0f} ms) | {1e3 * t_batch / N_BATCH:.3f} | {t_seq / t_batch:.1f} | {err:.1e} |"]
 
 
+def _optimizer_rows():
+    """The optimizer with --refine (every numeric re-check and shooting step through
+    propagate.end_state) with either judge: solve_ms of the row, the second solve of the
+    same case with the same OptimizerCache (the first builds the NLP)."""
+    import yaml
+    from astral.optimize import OptimizerCache, solve_scenario
+    from astral.scenario import validate_mapping
+    from astral.settings import DEFAULT
+    rows = []
+    for path, date in (("scenarios/sep-mars-radius.yaml", None), ("scenarios/sep-mars-2030.yaml", "2030-10-09")):
+        raw = yaml.safe_load(Path(path).read_text())
+        if date is not None:                      # one departure of the window
+            raw.pop("scan", None)
+            raw["departure"]["date"] = date
+        scn = validate_mapping(raw, path)
+        ms = {}
+        for integ in ("scipy", "heyoka"):
+            cache = OptimizerCache(DEFAULT.with_(integrator=integ))
+            solve_scenario(scn, refine=True, cache=cache)
+            row = solve_scenario(scn, refine=True, cache=cache)
+            ms[integ] = (row["solve_ms"], row.get("miss_numeric_refined", float("nan")))
+        name = path.split("/")[-1] + (f" ({date})" if date else "")
+        rows.append(f"| {name} | {ms['scipy'][0]:.0f} | {ms['heyoka'][0]:.0f} | "
+                    f"{ms['scipy'][0] / ms['heyoka'][0]:.1f} | {ms['scipy'][1]:.1e} | {ms['heyoka'][1]:.1e} |")
+        print(rows[-1], flush=True)
+    return rows
+
+
 def hy_simd():
     import heyoka as hy
     return hy.recommended_simd_size()
@@ -120,7 +148,11 @@ def run(out="benchmarks/reports/numeric.md"):
         print(lines[-1], flush=True)
     lines += ["", f"## Many cases: {N_BATCH} end states at 10 revolutions (eps and angle varied)", "",
               "| how | ms per case | speed-up | max dr/r vs sequential |", "|---|---|---|---|"] + _batch_rows()
-    lines += ["", "The agreement columns heyoka-DOP853 are DOP853's own global error: heyoka at 1e-12 agrees "
+    lines += ["", "## The optimizer with --refine (numeric re-check and shooting on either judge)", "",
+              "| scenario | solve ms, scipy | solve ms, heyoka | ratio | miss_numeric_refined scipy | heyoka |",
+              "|---|---|---|---|---|---|"] + _optimizer_rows()
+    lines += ["", "Compile time: the first row includes LLVM's one-time set-up in the process; a further "
+              "shape costs ~25 ms. The agreement columns heyoka-DOP853 are DOP853's own global error: heyoka at 1e-12 agrees "
               "with heyoka at 1e-15 to <= 2.4e-13 in r on these kinds of cases (tests/test_taylor.py). "
               f"Whole run: {time.perf_counter() - t_start:.0f} s."]
     Path(out).parent.mkdir(parents=True, exist_ok=True)
