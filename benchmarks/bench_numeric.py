@@ -40,14 +40,25 @@ def _problem(alpha, ang, e0, eps, revs, elevation=0.0):
 
 
 def _compile_rows():
-    """First compilations in this process (heyoka also keeps an in-memory cache of compiled
-    code: an identical second compilation is cheaper, which the third row shows)."""
+    """Compilation of one integrator: cold (heyoka's in-memory and on-disk caches of compiled
+    code bypassed) and warm (heyoka >= 7 keeps compiled code on disk, ~/.cache/heyoka: a
+    new process with the same equations loads it; the in-memory cache is cleared first)."""
+    import heyoka as hy
+    st = hy.llvm_state
+    disk = st.get_diskcache_enabled()
     rows = []
-    for planar, what in ((True, "planar (u, du, k, t)"), (False, "out of plane (+ psi, dpsi)"),
-                         (True, "planar again (fresh TaylorCache, heyoka's memcache)")):
-        t0 = time.perf_counter()
-        taylor.build_integrator(planar, 1e-12)
-        rows.append(f"| {what} | {1e3 * (time.perf_counter() - t0):.0f} |")
+    try:
+        for planar, what in ((True, "planar (u, du, k, t)"), (False, "out of plane (+ psi, dpsi)")):
+            times = []
+            for enabled in (False, True):
+                st.clear_memcache()
+                st.set_diskcache_enabled(enabled)
+                t0 = time.perf_counter()
+                taylor.build_integrator(planar, 1e-12)
+                times.append(time.perf_counter() - t0)
+            rows.append(f"| {what} | {1e3 * times[0]:.0f} | {1e3 * times[1]:.0f} |")
+    finally:
+        st.set_diskcache_enabled(disk)
     return rows
 
 
@@ -75,6 +86,7 @@ def _optimizer_rows():
     propagate.end_state) with either judge: solve_ms of the row, the second solve of the
     same case with the same OptimizerCache (the first builds the NLP)."""
     import yaml
+
     from astral.optimize import OptimizerCache, solve_scenario
     from astral.scenario import validate_mapping
     from astral.settings import DEFAULT
@@ -98,6 +110,45 @@ def _optimizer_rows():
     return rows
 
 
+def _alpha_rows():
+    """alpha as a runtime parameter (u ** par, the judge) vs compiled in (one integrator per
+    alpha): cold compile time (heyoka's caches bypassed) and cost per propagation (end state,
+    10 rev; no events in both)."""
+    import heyoka as hy
+    disk = hy.llvm_state.get_diskcache_enabled()
+    hy.llvm_state.set_diskcache_enabled(False)
+    try:
+        return [_alpha_row(hy, alpha) for alpha in (1.5, 2.0, 1.37)]
+    finally:
+        hy.llvm_state.set_diskcache_enabled(disk)
+
+
+def _alpha_row(hy, alpha):
+    prob = _problem(alpha, 30, 0.1, 0.002, 10.0)
+    d = prob.arcs[0].direction
+    cost = {}
+    for how, fixed in (("parameter", None), ("compiled in", alpha)):
+        hy.llvm_state.clear_memcache()
+        t0 = time.perf_counter()
+        ta = hy.taylor_adaptive(taylor.equations(True, fixed), [1.0] * 4, tol=1e-12,
+                                pars=[0.0] * (taylor.ALPHA + 1 if fixed is None else 3))   # planar: no XI
+        t_c = time.perf_counter() - t0
+        ta.pars[:3] = [prob.eps, d.eta, d.zeta]
+        if fixed is None:
+            ta.pars[taylor.ALPHA] = alpha
+
+        def once():
+            ta.time = 0.0
+            ta.state[:] = prob.initial.as_array()[:4]
+            ta.propagate_until(prob.phi_end)
+            return ta.state[0]
+        t_run, u_end = _timed(once, repeat=7)
+        cost[how] = (t_c, t_run, u_end)
+    return (f"| {alpha:g} | {1e3 * cost['parameter'][0]:.0f} | {1e3 * cost['compiled in'][0]:.0f} | "
+            f"{1e3 * cost['parameter'][1]:.3f} | {1e3 * cost['compiled in'][1]:.3f} | "
+            f"{abs(cost['parameter'][2] - cost['compiled in'][2]):.1e} |")
+
+
 def hy_simd():
     import heyoka as hy
     return hy.recommended_simd_size()
@@ -111,7 +162,7 @@ def run(out="benchmarks/reports/numeric.md"):
              f"{platform.python_version()}); heyoka tol = 1e-12, DOP853 rtol = atol = 1e-12; same cases, one run, "
              "best of 5. Costs are from a shared 2-core machine: compare the ratios.", "",
              "## Compile time (once per process and equation shape; alpha, eps, angles, events are "
-             "runtime parameters)", "", "| integrator | ms |", "|---|---|"] + compile_rows
+             "runtime parameters)", "", "| integrator | cold ms | warm ms (heyoka's disk cache) |", "|---|---|---|"] + compile_rows
     lines += ["", "## Per propagation (200-point grid, and the end state only), outward spiral "
               f"alpha = {SPIRAL[0]}, angle {SPIRAL[1]} deg, e0 = {SPIRAL[2]}, eps = {SPIRAL[3]}", "",
               "| revs | status | scipy grid ms | heyoka grid ms | ratio | scipy end ms | heyoka end_state ms | "
@@ -148,11 +199,14 @@ def run(out="benchmarks/reports/numeric.md"):
         print(lines[-1], flush=True)
     lines += ["", f"## Many cases: {N_BATCH} end states at 10 revolutions (eps and angle varied)", "",
               "| how | ms per case | speed-up | max dr/r vs sequential |", "|---|---|---|---|"] + _batch_rows()
+    lines += ["", "## alpha: runtime parameter (u ** par) or compiled in (one integrator per alpha), "
+              "end state at 10 rev, no events", "",
+              "| alpha | compile ms, parameter | compile ms, compiled in | ms/propagation, parameter | "
+              "ms/propagation, compiled in | end u difference |", "|---|---|---|---|---|---|"] + _alpha_rows()
     lines += ["", "## The optimizer with --refine (numeric re-check and shooting on either judge)", "",
               "| scenario | solve ms, scipy | solve ms, heyoka | ratio | miss_numeric_refined scipy | heyoka |",
               "|---|---|---|---|---|---|"] + _optimizer_rows()
-    lines += ["", "Compile time: the first row includes LLVM's one-time set-up in the process; a further "
-              "shape costs ~25 ms. The agreement columns heyoka-DOP853 are DOP853's own global error: heyoka at 1e-12 agrees "
+    lines += ["", "The agreement columns heyoka-DOP853 are DOP853's own global error: heyoka at 1e-12 agrees "
               "with heyoka at 1e-15 to <= 2.4e-13 in r on these kinds of cases (tests/test_taylor.py). "
               f"Whole run: {time.perf_counter() - t_start:.0f} s."]
     Path(out).parent.mkdir(parents=True, exist_ok=True)

@@ -35,15 +35,18 @@ def event_kinds(stop):
     return ("stop_radius", "escape", "escape") if stop else ("escape", "escape")
 
 
-def equations(planar):
+def equations(planar, alpha=None):
     """eq. (15) as heyoka (variable, derivative) pairs, parameters as in PARS: planar
-    (u, du, k, t) or out-of-plane (u, du, k, t, psi, dpsi); phi is heyoka's time."""
+    (u, du, k, t) or out-of-plane (u, du, k, t, psi, dpsi); phi is heyoka's time. alpha:
+    None = the runtime parameter ALPHA (the judge's choice), or a number compiled in (only
+    for benchmarks/bench_numeric.py, which measures that this gains nothing)."""
     import heyoka as hy
     names = ("u", "du", "k", "t") if planar else ("u", "du", "k", "t", "psi", "dpsi")
     v = hy.make_vars(*names)
     p = [hy.par[i] for i in range(N_PARS)]
     y = list(v) + [0.0, 0.0] if planar else list(v)
-    d = rhs(y, p[ALPHA], p[EPS], p[ETA], p[ZETA], 0.0 if planar else p[XI])
+    d = rhs(y, p[ALPHA] if alpha is None else float(alpha), p[EPS], p[ETA], p[ZETA],
+            0.0 if planar else p[XI])
     return list(zip(v, d[:len(v)]))
 
 
@@ -210,7 +213,7 @@ def end_state(problem, settings=DEFAULT, cache=None):
     'failed' -- the optimizer's cheap call (no output grid)."""
     _check(problem)
     try:
-        ta, n, base, kinds = _start(problem, settings, cache)
+        ta, _n, base, kinds = _start(problem, settings, cache)
         status = "ok"
         for a, b, _last, vals in _arcs(problem):
             _set_arc(ta, vals, base)

@@ -11,8 +11,19 @@ for scans and finite-difference Jacobians over many cases, not for one propagati
 import numpy as np
 
 from ..settings import DEFAULT
-from .taylor import (K_ESCAPE, N_PARS, NO_STOP, U_ESCAPE, U_STOP, _arcs, default_cache,
-                     equations, event_kinds, is_planar)
+from .taylor import (
+    ALPHA,
+    K_ESCAPE,
+    N_PARS,
+    NO_STOP,
+    U_ESCAPE,
+    U_STOP,
+    _arcs,
+    default_cache,
+    equations,
+    event_kinds,
+    is_planar,
+)
 
 MAX_RESTARTS = 64        # propagate_until calls per arc (each terminal event in a lane: one more)
 
@@ -44,7 +55,7 @@ def _run_chunk(ta, chunk, n, kinds, settings):
     ta.set_time(0.0)
     ta.state[:] = np.array([p.initial.as_array()[:n] for p in lanes]).T
     pars = np.zeros((N_PARS, size))
-    pars[4] = [p.alpha for p in lanes]
+    pars[ALPHA] = [p.alpha for p in lanes]
     pars[U_STOP] = [NO_STOP if p.stop_radius is None else 1.0 / p.stop_radius for p in lanes]
     pars[U_ESCAPE] = settings.escape_u
     status = ["ok"] * size
