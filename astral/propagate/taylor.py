@@ -8,12 +8,20 @@ phi (default: the contract grid), the event row appended.
 
 The right-hand side is the ONE formula of astral.core.dynamics (`rhs`, `thrust_accel`)
 evaluated on heyoka expressions. Every case value is a runtime parameter (PARS below),
-alpha included: `u ** par` costs the same per step as a fixed exponent (measured, see
-benchmarks/reports/numeric.md), so one integrator per equation shape (planar: 4 states,
-out-of-plane: 6), stop event or not (a problem without stop_radius skips its cost) and
-tolerance is compiled once (~0.2-0.3 s) and reused for every case, thrust or coast. The compiled integrators live in a TaylorCache the caller may own;
-`default_cache()` is the process's one (an lru_cache factory). An integrator is mutable,
-so the cache keys it by thread as well: threads never share one.
+alpha included: `u ** par` costs ~10 % more per propagation than an exponent compiled in,
+while a compilation costs ~0.2-0.3 s (~0.01-0.03 s from heyoka's own disk cache), as much
+as ~3000 end states (benchmarks/reports/numeric.md): one integrator per alpha would not pay
+in a scan over alpha. So one integrator per equation shape (planar: 4 states, out of
+plane: 6), stop event or not (a problem without stop_radius skips that event's cost) and
+tolerance is compiled once and reused for every case, thrust or coast. The integrators
+live in a TaylorCache the caller may own; `default_cache()` is the process's one (an
+lru_cache factory). An integrator is mutable, so the cache keys it by thread as well.
+
+Tolerance: heyoka has one, settings.rtol (settings.atol is DOP853's only). On bounded
+trajectories heyoka at 1e-12 is within ~1e-13 of its 1e-15 solution, 100x closer than
+DOP853 at rtol = atol = 1e-12; in the escape tail (u ~ 1e-4, k ~ 1e-11, thrust >> gravity)
+its error control, relative to the largest state component (t), resolves the escape phi
+to ~1e-4 only (tests/test_taylor.py): use integrator='scipy' or rtol=1e-15 for that tail.
 """
 import functools
 import threading
@@ -24,7 +32,7 @@ from ..core.dynamics import rhs
 from ..problem import Trajectory, default_grid
 from ..settings import DEFAULT
 
-#: runtime parameters (heyoka.par indices)
+#: runtime parameters (heyoka.par indices), PARS
 EPS, ETA, ZETA, XI, ALPHA, U_STOP, U_ESCAPE = range(7)
 N_PARS = 7
 K_ESCAPE = 1e-14          # escape when k = 1/H^2 falls below this (as numeric.py)
