@@ -76,7 +76,10 @@ def _batch_rows():
     t_compile = time.perf_counter() - t0
     t_batch, ends = _timed(lambda: taylor_batch.end_states(probs, cache=cache), repeat=3)
     err = max(abs(e[0] / s[0] - 1.0) for e, s in zip(ends, seq))
+    t_ens, err_ens = _ensemble(probs, cache, seq)
     return [f"| loop of taylor.end_state | {1e3 * t_seq / N_BATCH:.3f} | 1 | |",
+            f"| heyoka.ensemble_propagate_until (threads; one integrator copy per case) | "
+            f"{1e3 * t_ens / N_BATCH:.3f} | {t_seq / t_ens:.2f} | {err_ens:.1e} |",
             f"| taylor_batch.end_states (SIMD width {hy_simd()}, first call incl. compilation "
             f"{1e3 * t_compile:.0f} ms) | {1e3 * t_batch / N_BATCH:.3f} | {t_seq / t_batch:.1f} | {err:.1e} |"]
 
@@ -147,6 +150,23 @@ def _alpha_row(hy, alpha):
     return (f"| {alpha:g} | {1e3 * cost['parameter'][0]:.0f} | {1e3 * cost['compiled in'][0]:.0f} | "
             f"{1e3 * cost['parameter'][1]:.3f} | {1e3 * cost['compiled in'][1]:.3f} | "
             f"{abs(cost['parameter'][2] - cost['compiled in'][2]):.1e} |")
+
+
+def _ensemble(probs, cache, seq):
+    """heyoka's thread ensemble over the cases (no stop event), timed once; (seconds, max dr/r)."""
+    import heyoka as hy
+    ta = cache.integrator(True, 1e-12, False)
+
+    def gen(tc, i):
+        p, d = probs[i], probs[i].arcs[0].direction
+        tc.time = 0.0
+        tc.state[:] = p.initial.as_array()[:4]
+        tc.pars[:] = (p.eps, d.eta, d.zeta, 0.0, p.alpha, taylor.NO_STOP, 1e-4)
+        return tc
+    t0 = time.perf_counter()
+    res = hy.ensemble_propagate_until(ta, probs[0].phi_end, len(probs), gen, algorithm="thread")
+    t = time.perf_counter() - t0
+    return t, max(abs(r[0].state[0] / s[0] - 1.0) for r, s in zip(res, seq))
 
 
 def hy_simd():
