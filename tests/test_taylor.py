@@ -212,7 +212,7 @@ def test_integrator_choice_and_scipy_fallback(monkeypatch, tmp_path):
     assert propagate(pr, points=5).extra["integrator"] == "heyoka"
     s1 = propagate(pr, points=5, integrator="scipy")
     s2 = propagate(pr, points=5, settings=DEFAULT.with_(integrator="scipy"))
-    assert "nfev" in s1.extra and np.array_equal(s1.u, s2.u)
+    assert s1.extra["integrator"] == "scipy" and "nfev" in s1.extra and np.array_equal(s1.u, s2.u)
     with pytest.raises(ValueError, match="integrator"):
         propagate(pr, points=5, integrator="rk4")
     cfg = tmp_path / "c.yaml"

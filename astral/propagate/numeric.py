@@ -95,4 +95,4 @@ def propagate(problem, phi=None, points=400, settings=DEFAULT, rtol=None, atol=N
     Y = np.concatenate(out_y) if out_y else np.zeros((0, 6))
     return Trajectory(phi=P, u=Y[:, 0], du=Y[:, 1], k=Y[:, 2], t=Y[:, 3], psi=Y[:, 4],
                       dpsi=Y[:, 5], method="numeric", status=status, message=message,
-                      valid=np.ones(len(P), bool), extra={"nfev": nfev})
+                      valid=np.ones(len(P), bool), extra={"nfev": nfev, "integrator": "scipy"})
