@@ -69,7 +69,7 @@ def test_agrees_with_dop853(case):
 def test_multi_arc_coast_agrees_and_chains():
     """thrust - coast - thrust (out of plane on the last arc): vs DOP853 (measured 7e-12 in r),
     the coast keeps (f, e, omega) to heyoka's error, and chaining single-arc runs from the
-    previous end state reproduces the multi-arc run (the same steps: measured ~1e-15)."""
+    previous end state reproduces the multi-arc run (the same steps: measured exactly 0)."""
     pr = _multi_arc()
     b = np.cumsum((0.0,) + tuple(a.phi_len for a in pr.arcs))
     phi = np.linspace(0.0, pr.phi_end, 241)
@@ -80,7 +80,7 @@ def test_multi_arc_coast_agrees_and_chains():
     f, e, om = elements_from_state(h.u, h.du, h.k, h.phi)
     c = (h.phi > b[1]) & (h.phi < b[2])
     assert np.ptp(f[c]) == 0.0                           # k' = 0 exactly on a coast
-    assert np.ptp(e[c]) < 1e-12 and np.ptp(np.unwrap(om[c])) < 1e-12    # measured ~1e-15
+    assert np.ptp(e[c]) < 1e-12 and np.ptp(np.unwrap(om[c])) < 1e-12    # measured 4e-16, 2e-15
     y = pr.initial
     for arc, a0, a1 in zip(pr.arcs, b[:-1], b[1:]):
         sub = Problem(alpha=1.0, eps=0.02, arcs=(arc,), initial=y, phi_end=arc.phi_len)
@@ -92,7 +92,8 @@ def test_multi_arc_coast_agrees_and_chains():
 
 
 def test_zero_thrust_is_kepler():
-    """e0 = 0.9 over 3 rev: t vs Kepler's equation (measured 1e-14 relative; DOP853: 6e-12)."""
+    """e0 = 0.9 over 3 rev: t vs Kepler's equation (measured 3.4e-14 relative, DOP853 6e-12;
+    |de| 5.6e-16)."""
     e0, om0 = 0.9, -2.5
     f0 = 1.0 / (1.0 + e0 * np.cos(om0))
     u, du, k = state_from_elements(f0, e0, om0, 0.0)
@@ -175,7 +176,7 @@ def test_trajectory_contract():
     assert np.max(np.abs(sh.u[order] - tr.u)) < 1e-15
     e = end_state(pr)
     assert e[-1] == "ok" and e[6] == pr.phi_end
-    assert np.max(np.abs(np.array(e[:6]) - [tr.u[-1], tr.du[-1], tr.k[-1], tr.t[-1], 0, 0])) < 1e-13
+    assert np.max(np.abs(np.array(e[:6]) - [tr.u[-1], tr.du[-1], tr.k[-1], tr.t[-1], 0, 0])) < 1e-13   # measured 0
 
 
 def test_failure_is_a_status_not_an_exception():
