@@ -82,28 +82,37 @@ def _unwrapped_phi(x, y, phi_q):
     return p + 2.0 * np.pi * np.round((phi_q - p) / (2.0 * np.pi))
 
 
+def radii(x, y, z):
+    """(rho^2, rho, r) of a position; ** 0.5 so that heyoka expressions pass too."""
+    rho2 = x * x + y * y
+    return rho2, rho2 ** 0.5, (rho2 + z * z) ** 0.5
+
+
+def cartesian_rhs(x, y, z, vx, vy, vz, a, eta, zeta, xi, dm):
+    """d/dt (x, y, z, vx, vy, vz, phi, m): gravity plus the thrust acceleration a along
+    (eta, zeta, xi) in the local frame of eq. (2), eq. (12); dm the mass rate. Written once:
+    floats (make_rhs) and heyoka expressions (astral.propagate.taylor_time); a = None: none."""
+    rho2, rho, r = radii(x, y, z)
+    g = -1.0 / (r * r * r)
+    ax, ay, az = g * x, g * y, g * z
+    if a is not None:
+        cph, sph, cps, sps = x / rho, y / rho, rho / r, z / r
+        ar, ap, aq = a * zeta, a * eta, a * xi
+        ax = ax + ar * cps * cph - ap * sph - aq * sps * cph       # eq. (12) in the frame of (2)
+        ay = ay + ar * cps * sph + ap * cph - aq * sps * sph
+        az = az + ar * sps + aq * cps
+    return (vx, vy, vz, ax, ay, az, (x * vy - y * vx) / rho2, dm)
+
+
 def make_rhs(accel, mdot, eta, zeta, xi):
     """d/dt of y = (x, y, z, vx, vy, vz, phi, m) for accel(r, m) and mdot(r) (nondimensional)."""
     def fun(t, s):
         x, y, z, vx, vy, vz, _phi, m = s
-        rho2 = x * x + y * y
-        rho = math.sqrt(rho2)
-        r = math.sqrt(rho2 + z * z)
-        g = -1.0 / (r * r * r)
-        ax, ay, az = g * x, g * y, g * z
-        dm = 0.0
-        if accel is not None:
-            a = accel(r, m)
-            cph, sph, cps, sps = x / rho, y / rho, rho / r, z / r
-            ar = a * zeta
-            ap = a * eta
-            aq = a * xi
-            ax += ar * cps * cph - ap * sph - aq * sps * cph       # eq. (12) in the frame of (2)
-            ay += ar * cps * sph + ap * cph - aq * sps * sph
-            az += ar * sps + aq * cps
-            if mdot is not None:
-                dm = -mdot(r)
-        return (vx, vy, vz, ax, ay, az, (x * vy - y * vx) / rho2, dm)
+        if accel is None:
+            return cartesian_rhs(x, y, z, vx, vy, vz, None, eta, zeta, xi, 0.0)
+        r = math.sqrt(x * x + y * y + z * z)
+        return cartesian_rhs(x, y, z, vx, vy, vz, accel(r, m), eta, zeta, xi,
+                             0.0 if mdot is None else -mdot(r))
     return fun
 
 
@@ -198,12 +207,43 @@ def _events(stop_radius, phi_end_arc, escape_radius, m_min=None):
     return evs + [escape, fall, burnout, arc_end]
 
 
+class Segment(NamedTuple):
+    """One integration from (y, t) to the first terminal event: kind ('arc_end', 'stop_radius',
+    'escape', 'failed' = fell below R_MIN, 'burnout') or None (integrator failure or no event
+    within T_MAX, message says which); te, ye the event; sol with .t, .y (8, n) at the steps and
+    .sol(t) -> (8, n) dense output; nfev, nsteps the cost."""
+    kind: str | None
+    te: float
+    ye: np.ndarray
+    sol: object
+    nfev: int
+    nsteps: int
+    message: str = ""
+
+
+def scipy_segment(accel, mdot):
+    """The DOP853 segment (solve with the events of _events) for accel(r, m), mdot(r)."""
+    def segment(direction, y, t, stop_radius, phi_end_arc, settings, m_min):
+        evs = _events(stop_radius, phi_end_arc, settings.escape_radius, m_min)
+        sol = solve(accel, direction, y, (t, t + T_MAX), mdot=mdot, events=evs,
+                    rtol=settings.rtol, atol=settings.atol)
+        fired = [(e, te, ye) for e, te, ye in zip(evs, sol.t_events, sol.y_events) if len(te)]
+        if sol.status < 0 or not fired:
+            msg = f"integrator: {sol.message}" if sol.status < 0 else ""
+            return Segment(None, math.nan, None, sol, sol.nfev, len(sol.t) - 1, msg)
+        ev, te, ye = fired[0]
+        return Segment(ev.kind, te[0], ye[0], sol, sol.nfev, len(sol.t) - 1)
+    return segment
+
+
 def propagate_time_domain(problem, accel, mdot=None, phi=None, points=400, m0=1.0,
-                          settings=DEFAULT, method="cartesian", m_dry=None):
+                          settings=DEFAULT, method="cartesian", m_dry=None, segment=None):
     """Integrate problem's arcs in time (Cartesian + mass) with accel(r, m), mdot(r); map to
     the phi grid. Same contract as astral.propagate.numeric.propagate; extra['m'] is the mass ratio.
     m_dry (mass ratio): when the mass reaches it the engine stops and the rest is a coast
-    (extra['burnout_phi']); without it, running out of mass is a failed trajectory."""
+    (extra['burnout_phi']); without it, running out of mass is a failed trajectory.
+    segment: the integrator (default scipy_segment(accel, mdot); taylor_time: heyoka's)."""
+    segment = scipy_segment(accel, mdot) if segment is None else segment
     coast_after_burnout = m_dry is not None
     burned, burnout_phi = False, None
     phi = default_grid(problem, points) if phi is None else np.asarray(phi, float)
@@ -224,22 +264,19 @@ def propagate_time_domain(problem, accel, mdot=None, phi=None, points=400, m0=1.
         stop_all = False
         while True:                            # once more after a burn-out: the rest as a coast
             coast = burned or arc.direction is None
-            evs = _events(problem.stop_radius, b, settings.escape_radius, -1.0 if burned else m_dry)
-            sol = solve(accel, None if coast else arc.direction, y, (t, t + T_MAX), mdot=mdot,
-                        events=evs, rtol=settings.rtol, atol=settings.atol)
-            nfev += sol.nfev
-            nsteps += len(sol.t) - 1
-            fired = [(e, te, ye) for e, te, ye in zip(evs, sol.t_events, sol.y_events) if len(te)]
-            if sol.status < 0 or not fired:
+            seg = segment(None if coast else arc.direction, y, t, problem.stop_radius, b, settings,
+                          -1.0 if burned else m_dry)
+            nfev += seg.nfev
+            nsteps += seg.nsteps
+            if seg.kind is None:
                 status = "failed"
-                message = f"integrator: {sol.message}" if sol.status < 0 else \
-                    f"arc {i} did not reach phi = {b:.6g} within t = {T_MAX:g}"
+                message = seg.message or f"arc {i} did not reach phi = {b:.6g} within t = {T_MAX:g}"
                 stop_all = True
                 break
-            ev, te, ye = fired[0]
+            sol, te, ye = seg.sol, np.array([seg.te]), np.asarray(seg.ye)[None, :]
             end = polar_from_cartesian(ye[:1].T, te[:1])
             pts = phi[sel & (phi <= end.phi[0])]
-            if ev.kind == "arc_end":
+            if seg.kind == "arc_end":
                 pts = phi[sel]
                 at_b = pts >= b        # the grid point at the arc end: the event state itself
                 rows.append(polar_at_phi(sol, pts[~at_b]))
@@ -247,7 +284,7 @@ def propagate_time_domain(problem, accel, mdot=None, phi=None, points=400, m0=1.
                     rows.append(polar_at_phi_const(ye[0], te[0], pts[at_b]))
                 y, t = ye[0].copy(), te[0]
                 break
-            if ev.kind == "burnout" and coast_after_burnout:
+            if seg.kind == "burnout" and coast_after_burnout:
                 if len(pts):
                     rows.append(polar_at_phi(sol, pts))
                 sel = sel & (phi > end.phi[0])
@@ -257,10 +294,10 @@ def propagate_time_domain(problem, accel, mdot=None, phi=None, points=400, m0=1.
                 continue
             if len(pts):
                 rows.append(polar_at_phi(sol, pts))
-            status = "failed" if ev.kind == "burnout" else ev.kind
+            status = "failed" if seg.kind == "burnout" else seg.kind
             message = {"failed": f"fell below r = {R_MIN:g} at phi = {end.phi[0]:.6g}",
                        "burnout": f"mass exhausted (m/m0 < {M_MIN:g}) at phi = {end.phi[0]:.6g}"
-                       }.get(ev.kind, f"{ev.kind} at phi = {end.phi[0]:.6g}")
+                       }.get(seg.kind, f"{seg.kind} at phi = {end.phi[0]:.6g}")
             if not len(pts) or pts[-1] < end.phi[0]:
                 rows.append(end)
             stop_all = True
