@@ -253,3 +253,38 @@ def test_batch_end_states_equal_the_scalar_judge():
         assert e[-1] == s[-1]
         assert np.max(np.abs(np.array(e[:7]) - np.array(s[:7])) / np.maximum(1.0, np.abs(s[:7]))) < 1e-14
     assert {e[-1] for e in batch} == {"ok", "stop_radius", "escape"}
+
+
+SC_MASS, SC_THRUST = 1200.0, 0.04
+SC_TABLE = dict(power_r_au=(0.7, 1.0, 1.5, 2.0, 3.0), power_factor=(2.5, 1.6, 1.0, 0.62, 0.3))
+
+
+@pytest.mark.parametrize("law,kw,bound", [
+    (dict(power_alpha=1.4), {}, 1e-10),                                   # measured 1.9e-11
+    (SC_TABLE, {}, 1e-9),                                                 # 2.4e-10, see below
+    (SC_TABLE, dict(thrust=5.0, angle=-60.0), 1e-10),                     # 3.2e-11
+    (dict(power_poly=(0.05, -0.6, 2.0)), {}, 1e-10),                      # 5.5e-11
+    (dict(power_alpha=1.0, dry_mass_kg=1100.0), dict(thrust=20.0, isp=1500.0), 1e-10),   # 3.9e-11
+    (dict(power_alpha=1.4), dict(thrust=3.0, stop_radius=1.6), 1e-10),    # 7.7e-12
+], ids=["power-law", "table", "table-inward", "poly", "dry-mass-coast", "stop-radius"])
+def test_spacecraft_model_on_heyoka_agrees_with_dop853(law, kw, bound):
+    """The variable-mass time-domain model (same engine, heyoka segments) vs DOP853: r, t, mass,
+    status, message and warnings. The table's power factor has kinks at its nodes: heyoka stops
+    and restarts there (exact), DOP853 steps across them; measured heyoka - DOP853 2.4e-10 in r,
+    heyoka vs heyoka at 1e-15 2e-12, DOP853 at 1e-13 vs heyoka at 1e-15 2e-11 -- DOP853's error."""
+    from astral.constants import accel_unit_m_s2
+    from astral.problem import Spacecraft
+    from astral.propagate.spacecraft import propagate_spacecraft
+    r0_au = 1.5
+    sc = Spacecraft(SC_MASS, SC_THRUST * kw.get("thrust", 1.0), isp_s=kw.get("isp", 3000.0), **law)
+    pr = single_arc(1.4, SC_THRUST / SC_MASS / accel_unit_m_s2(r0_au), Direction.from_angles(kw.get("angle", 20.0)),
+                    State(1.0, 0.05, 1.0 / 1.1), 4 * TWO_PI, r0_au=r0_au, spacecraft=sc,
+                    stop_radius=kw.get("stop_radius"))
+    s = propagate_spacecraft(pr, points=200)
+    h = propagate(pr, points=200)                        # the dispatch: heyoka
+    assert h.extra["integrator"] == "heyoka" and s.extra["integrator"] == "scipy"
+    assert h.status == s.status and h.message == s.message and h.warnings == s.warnings
+    np.testing.assert_allclose(h.phi, s.phi, rtol=0, atol=1e-10)
+    assert np.max(np.abs(h.u / s.u - 1.0)) < bound
+    assert np.max(np.abs(h.t - s.t)) < bound * s.t[-1]
+    assert np.max(np.abs(h.extra["mass_kg"] - s.extra["mass_kg"])) < bound * SC_MASS

@@ -5,7 +5,8 @@
 * `numeric`: eq. (15) in phi with scipy's DOP853: the independent second opinion, and
   the fallback when heyoka is not importable (one warning per process says so);
 * `cartesian`: the exact 3-D equations in time, an independent cross-check;
-* `spacecraft`: the variable-mass, tabulated-power model (time domain, scipy);
+* `spacecraft`: the variable-mass, tabulated-power model (time domain; on heyoka by
+  `taylor_time`, or DOP853);
 * `propagate(problem, ...)`: the dispatch a caller uses (a problem with a spacecraft
   model goes to `spacecraft`, every other one to the judge of Settings.integrator or of
   the `integrator` keyword); `end_state(problem, ...)`: the end of the propagation only,
@@ -47,7 +48,8 @@ def propagate(problem, phi=None, points=400, settings=DEFAULT, integrator=None, 
     taylor.TaylorCache (default: the process's)."""
     if problem.spacecraft is not None:
         from .spacecraft import propagate_spacecraft
-        return propagate_spacecraft(problem, phi=phi, points=points, settings=settings)
+        return propagate_spacecraft(problem, phi=phi, points=points, settings=settings,
+                                    integrator=judge(settings, integrator), cache=cache)
     if judge(settings, integrator) == "heyoka":
         from .taylor import propagate as taylor_propagate
         return taylor_propagate(problem, phi=phi, points=points, settings=settings, cache=cache)

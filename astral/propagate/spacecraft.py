@@ -68,16 +68,22 @@ def power_law(spacecraft, problem_alpha):
     return (lambda r_au, r0_au: (r0_au / r_au) ** alpha), ("alpha", alpha)
 
 
-def model(problem):
-    """Nondimensional accel(r, m) [mu/r0^2], mdot(r) [m0/T1] and the law description for
-    problem.spacecraft; r in r0, m = mass/mass_kg."""
+def scales(problem):
+    """(a0 [mu/r0^2], mdot0 [m0/T1]): thrust/(m0 g_sun(r0)) and the mass flow at r0."""
     sc = problem.spacecraft
     if not (sc.mass_kg > 0 and sc.thrust_n >= 0 and sc.isp_s > 0):
         raise ValueError("spacecraft: need mass_kg > 0, thrust_n >= 0, isp_s > 0")
     r0_au = problem.r0_au
-    factor, law = power_law(sc, problem.alpha)
-    a0 = sc.thrust_n / sc.mass_kg / accel_unit_m_s2(r0_au)             # thrust/(m0 g_sun(r0))
-    mdot0 = sc.thrust_n / (G0_M_S2 * sc.isp_s) * time_unit_s(r0_au) / sc.mass_kg
+    return (sc.thrust_n / sc.mass_kg / accel_unit_m_s2(r0_au),
+            sc.thrust_n / (G0_M_S2 * sc.isp_s) * time_unit_s(r0_au) / sc.mass_kg)
+
+
+def model(problem):
+    """Nondimensional accel(r, m) [mu/r0^2], mdot(r) [m0/T1] and the law description for
+    problem.spacecraft; r in r0, m = mass/mass_kg."""
+    a0, mdot0 = scales(problem)
+    r0_au = problem.r0_au
+    factor, law = power_law(problem.spacecraft, problem.alpha)
 
     def accel(r, m):
         return a0 * factor(r * r0_au, r0_au) / m
@@ -87,15 +93,22 @@ def model(problem):
     return accel, mdot, law
 
 
-def propagate_spacecraft(problem, phi=None, points=400, settings=DEFAULT):
+def propagate_spacecraft(problem, phi=None, points=400, settings=DEFAULT, integrator="scipy",
+                         cache=None):
     """Variable-mass time-domain propagation of problem (problem.eps is not used: the thrust
     comes from problem.spacecraft); same contract as numeric.propagate, plus
-    extra['mass_kg'] (n,) and extra['eps_equivalent'] = thrust_n/(mass_kg g_sun(r0))."""
+    extra['mass_kg'] (n,) and extra['eps_equivalent'] = thrust_n/(mass_kg g_sun(r0)).
+    integrator: 'scipy' (DOP853) or 'heyoka' (astral.propagate.taylor_time, same engine)."""
     sc = problem.spacecraft
     accel, mdot, law = model(problem)
     m_dry = None if sc.dry_mass_kg is None else sc.dry_mass_kg / sc.mass_kg
+    segment = None
+    if integrator == "heyoka":
+        from .taylor_time import heyoka_segment
+        segment = heyoka_segment(problem, settings, cache)
     tr = propagate_time_domain(problem, accel, mdot, phi=phi, points=points, m0=1.0,
-                               settings=settings, method="spacecraft", m_dry=m_dry)
+                               settings=settings, method="spacecraft", m_dry=m_dry, segment=segment)
+    tr.extra["integrator"] = integrator
     if tr.extra.get("burnout_phi") is not None:
         tr.warnings.append(f"propellant exhausted (dry mass {sc.dry_mass_kg:g} kg) at phi = "
                            f"{tr.extra['burnout_phi']:.6g}: coasting from there")
