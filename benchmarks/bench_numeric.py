@@ -169,6 +169,31 @@ def _ensemble(probs, cache, seq):
     return t, max(abs(r[0].state[0] / s[0] - 1.0) for r, s in zip(res, seq))
 
 
+def _spacecraft_rows():
+    """The variable-mass time-domain model (propagate.spacecraft): DOP853 vs heyoka segments,
+    4 rev, 200 points, r0 = 1.5 AU."""
+    from astral.constants import accel_unit_m_s2
+    from astral.problem import Spacecraft
+    from astral.propagate.spacecraft import propagate_spacecraft
+    laws = [("power law alpha = 1.4", dict(power_alpha=1.4)),
+            ("table (5 nodes, 0.7-3 AU)", dict(power_r_au=(0.7, 1.0, 1.5, 2.0, 3.0),
+                                               power_factor=(2.5, 1.6, 1.0, 0.62, 0.3))),
+            ("polynomial", dict(power_poly=(0.05, -0.6, 2.0)))]
+    rows, cache = [], taylor.TaylorCache()
+    for name, law in laws:
+        sc = Spacecraft(1200.0, 0.04, isp_s=3000.0, **law)
+        pr = single_arc(1.4, 0.04 / 1200.0 / accel_unit_m_s2(1.5), Direction.from_angles(20.0),
+                        State(1.0, 0.05, 1.0 / 1.1), 8 * math.pi, r0_au=1.5, spacecraft=sc)
+        t0 = time.perf_counter()
+        propagate_spacecraft(pr, points=200, integrator="heyoka", cache=cache)
+        t_first = time.perf_counter() - t0
+        ts, s = _timed(lambda: propagate_spacecraft(pr, points=200), repeat=3)
+        th, h = _timed(lambda: propagate_spacecraft(pr, points=200, integrator="heyoka", cache=cache))
+        err = float(np.max(np.abs(h.u / s.u - 1.0)))
+        rows.append(f"| {name} | {1e3 * ts:.1f} | {1e3 * th:.2f} | {ts / th:.0f} | {1e3 * t_first:.0f} | {err:.1e} |")
+    return rows
+
+
 def hy_simd():
     import heyoka as hy
     return hy.recommended_simd_size()
@@ -223,6 +248,9 @@ def run(out="benchmarks/reports/numeric.md"):
               "end state at 10 rev, no events", "",
               "| alpha | compile ms, parameter | compile ms, compiled in | ms/propagation, parameter | "
               "ms/propagation, compiled in | end u difference |", "|---|---|---|---|---|---|"] + _alpha_rows()
+    lines += ["", "## Variable-mass spacecraft model (time domain, 4 rev, 200 points)", "",
+              "| power law | DOP853 ms | heyoka ms | ratio | heyoka first call ms (incl. compile) | "
+              "max dr/r heyoka-DOP853 |", "|---|---|---|---|---|---|"] + _spacecraft_rows()
     lines += ["", "## The optimizer with --refine (numeric re-check and shooting on either judge)", "",
               "| scenario | solve ms, scipy | solve ms, heyoka | ratio | miss_numeric_refined scipy | heyoka |",
               "|---|---|---|---|---|---|"] + _optimizer_rows()

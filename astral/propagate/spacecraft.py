@@ -8,7 +8,7 @@ sampled from a power law reproduces it exactly; end segments extrapolate), a pol
 in r_au (clipped at 0), or a power law (r0/r)^power_alpha (default: problem.alpha).
 
 Choice: integrated in TIME (the Cartesian engine of astral.propagate.cartesian, mass as the 8th
-state) and mapped to the phi grid by Newton on the dense output, rather than in phi
+state; its segments on heyoka by astral.propagate.taylor_time, the default, or DOP853) and mapped to the phi grid by Newton on the dense output, rather than in phi
 with mass as an extra state of eq. (15). Reasons: the mass flow is a rate per unit time;
 the time-domain equations are exact in 3-D (eq. 15 sets sin psi = psi, cos psi = 1 and
 assumes constant mass in eq. 9), so this model is an independent check of numeric.py
