@@ -66,6 +66,7 @@ class OptimizerCache:
         self.settings = settings
         self.ipopt_options = ipopt_options
         self._by_shape = {}
+        self._batch = {}
         self.warm = {}     # shape -> the last optimal decision vector
 
     def __len__(self):
@@ -77,6 +78,16 @@ class OptimizerCache:
         if opt is None:
             opt = self._by_shape[sh] = Optimizer(sh, ipopt_options=self.ipopt_options, cache=self)
         return opt
+
+    def batch(self, sh):
+        """The BatchSearch of a Shape (built on first use), or None when the batch does not cover it."""
+        from .batch import BatchSearch, covers
+        if not covers(sh):
+            return None
+        b = self._batch.get(sh)
+        if b is None:
+            b = self._batch[sh] = BatchSearch(self.get(sh))
+        return b
 
     def for_scenario(self, scn, method=None):
         """The Optimizer for the scenario's shape."""
@@ -108,16 +119,55 @@ class CaseSolver:
         return self._cache
 
     def __call__(self, scn):
+        """One case -> row dict (the batch path with a batch of one: the same row as in any chunk)."""
+        return self.solve_many([scn])[0]
+
+    def solve_many(self, payloads):
+        """Cases (Scenarios or raw mappings) -> rows, in order: the cases are grouped by Shape, the
+        shapes the batch covers are solved together (astral.optimize.batch), the others and the
+        cases the batch does not certify one by one on the IPOPT path. A row never depends on
+        the other cases of the call (no warm start across cases)."""
         from ..scenario import Scenario, validate_mapping
-        if not isinstance(scn, Scenario):
-            scn = validate_mapping(scn, scn.get("name", "<case>") if isinstance(scn, dict) else "<case>")
-        try:
-            return solve_scenario(scn, method=self.method, refine=self.refine, case=scn.name,
-                                  cache=self.cache)
-        except OptimizeInputError as exc:
-            return _row_fail({"case": scn.name}, "failed", f"{exc.key}: {exc}", time.perf_counter())
-        except Exception as exc:  # noqa: BLE001 -- a failed case is a row (design principle 6)
-            return _row_fail({"case": scn.name}, "failed", f"{type(exc).__name__}: {exc}", time.perf_counter())
+        n = len(payloads)
+        rows, scns, groups = [None] * n, [None] * n, {}
+        t0 = [time.perf_counter()] * n
+        for i, scn in enumerate(payloads):
+            try:
+                if not isinstance(scn, Scenario):
+                    scn = validate_mapping(scn, scn.get("name", "<case>") if isinstance(scn, dict) else "<case>")
+                scns[i] = scn
+                groups.setdefault(shape_of(scn, self.method), []).append(i)
+            except Exception as exc:  # noqa: BLE001
+                rows[i] = self._failed(scn, exc, t0[i])
+        for sh, idx in groups.items():
+            ts = time.perf_counter()
+            try:
+                b = None if self.refine else self.cache.batch(sh)
+                got = b.solve([scns[i] for i in idx], [scns[i].name for i in idx], self.settings) \
+                    if b is not None else [None] * len(idx)
+            except Exception:  # noqa: BLE001 -- the batch failed as a whole: every case alone
+                got = [None] * len(idx)
+            ms = 1e3 * (time.perf_counter() - ts) / len(idx)
+            for i, r in zip(idx, got):
+                if r is not None:
+                    r["solve_ms"] = ms
+                    rows[i] = r
+        for i in range(n):
+            if rows[i] is None:
+                t = time.perf_counter()
+                try:
+                    rows[i] = solve_scenario(scns[i], method=self.method, refine=self.refine, case=scns[i].name,
+                                             cache=self.cache)
+                except Exception as exc:  # noqa: BLE001
+                    rows[i] = self._failed(scns[i], exc, t)
+        return rows
+
+    @staticmethod
+    def _failed(scn, exc, t0):
+        name = getattr(scn, "name", None) or (scn.get("name", "<case>") if isinstance(scn, dict) else "<case>")
+        if isinstance(exc, OptimizeInputError):
+            return _row_fail({"case": name}, "failed", f"{exc.key}: {exc}", t0)
+        return _row_fail({"case": name}, "failed", f"{type(exc).__name__}: {exc}", t0)
 
 
 def solve_case(scn, method=None, refine=None, settings=DEFAULT):

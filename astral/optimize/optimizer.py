@@ -267,15 +267,16 @@ class Optimizer(PlanetTargets, Report, Refine):
         X = np.stack([np.broadcast_to(c, (no, len(axes[il]))).ravel() for c in cols], axis=1)
         return (X,) + tuple(r.ravel() for r in res)
 
-    def evaluate(self, cols, val, shape=None, with_n=False):
+    def evaluate(self, cols, val, shape=None, with_n=False, pv=None):
         """numpy path: objective and scaled constraint violation at decision vectors given as
         broadcastable columns (one per free variable) or an (N, nx) array. Body targets: the
-        planet's revolution offset N is the nearest one per point (returned with with_n)."""
+        planet's revolution offset N is the nearest one per point (returned with with_n).
+        pv: the parameter vector (default param_vector(val)); rows of arrays evaluate many cases."""
         sh = self.shape
         if isinstance(cols, np.ndarray):
             shape = (len(cols),)
             cols = [cols[:, i] for i in range(cols.shape[1])]
-        pv = self.param_vector(val)
+        pv = self.param_vector(val) if pv is None else pv
         with np.errstate(all="ignore"):
             q = quantities(sh, cols, list(pv))
             z = endpoint(sh, q)
@@ -465,12 +466,8 @@ class Optimizer(PlanetTargets, Report, Refine):
 
     def set_refs(self, val, x0):
         """Objective scales from the guess (parameters, so one NLP serves every case)."""
-        sh = self.shape
-        vv = dict(val, t_ref=1.0, r_ref=1.0, dv_ref=1.0)
-        e = self.end_values(x0, vv)
-        val["t_ref"] = max(abs(e["t"]), 1e-3) if np.isfinite(e["t"]) else 1.0
-        val["r_ref"] = max(1.0 / abs(e["u"]), 1e-3) if np.isfinite(e["u"]) else 1.0
-        val["dv_ref"] = max(abs(e["dv"]), 1e-6) if np.isfinite(e["dv"]) else 1.0
+        e = self.end_values(x0, dict(val, t_ref=1.0, r_ref=1.0, dv_ref=1.0))
+        val.update({k: float(v) for k, v in refs_of(e).items()})
 
     def end_values(self, x, val):
         v = np.array(self.end_fun(x, self.param_vector(val))).ravel()
@@ -488,6 +485,15 @@ class Optimizer(PlanetTargets, Report, Refine):
             f0, e0, w0 = (float(v) for v in elements_from_state(u, du, k))
             q.update(u0=u, du0=du, k0=k, f0=f0, e0=e0, w0=w0)
         return q
+
+
+def refs_of(e):
+    """Objective scales t_ref, r_ref, dv_ref from the end state e of a guess (numbers or arrays)."""
+    with np.errstate(all="ignore"):
+        t, u, dv = (np.asarray(e[k], float) for k in ("t", "u", "dv"))
+        return {"t_ref": np.where(np.isfinite(t), np.maximum(np.abs(t), 1e-3), 1.0),
+                "r_ref": np.where(np.isfinite(u), np.maximum(1.0 / np.abs(u), 1e-3), 1.0),
+                "dv_ref": np.where(np.isfinite(dv), np.maximum(np.abs(dv), 1e-6), 1.0)}
 
 
 class _StallStop(ca.Callback if ca is not None else object):

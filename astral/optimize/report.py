@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 
-from ..constants import days_from_t
+from ..constants import days_from_t, time_unit_days
 from ..core.elements import elements_from_state, state_from_elements
 from ..problem import Arc, Direction, Problem, State
 from .options import (
@@ -109,68 +109,19 @@ class Report:
 
     def _miss(self, u, du, k, t, phi, val):
         """Distance from the target (r0 units for radius/point, elements for orbits)."""
-        sh = self.shape
-        if sh.target == "body":
+        if self.shape.target == "body":
             return self.body_miss(u, du, k, t, phi, val)[0]
-        if sh.target == "radius":
-            return abs(1.0 / u - val["rf"])
-        if sh.target == "point":
-            r = 1.0 / u
-            d = (r - val["rf"]) ** 2 + 4 * r * val["rf"] * math.sin(0.5 * (phi - val["phi_t"])) ** 2
-            return math.sqrt(max(d, 0.0))
-        if sh.target == "orbit":
-            f, e, om = (float(v) for v in elements_from_state(u, du, k, phi))
-            res = []
-            if "p" in sh.orbit_keys:
-                res.append(1.0 / f - val["p_t"])
-            if "a" in sh.orbit_keys:
-                res.append(1.0 / (f * (1 - e * e)) - val["a_t"])
-            if "e" in sh.orbit_keys:
-                res.append(e - val["e_t"])
-            if "omega" in sh.orbit_keys:
-                res.append(e * math.sin(om - val["w_t"]) if abs(math.cos(om - val["w_t"])) > 0
-                           else e)
-                if math.cos(om - val["w_t"]) < 0:
-                    res[-1] = e
-            return float(np.sqrt(np.sum(np.square(res))))
-        return 0.0
+        return float(miss_of(self.shape, u, du, k, phi, val))
 
     def _describe(self, x, val, scn):
         sh = self.shape
         q = self.values(x, val)
         e = self.end_values(x, val)
-        r0_au = scn.model.model.r0_au
-        first = next(i for i, k in enumerate(sh.arcs) if k == "thrust") if "thrust" in sh.arcs else None
-        b = q.get(f"beta{first}", 0.0)
-        g = q.get(f"gamma{first}", 0.0)
-        f_end, e_end, w_end = (float(v) for v in elements_from_state(e["u"], e["du"], e["k"], e["phi"]))
-        obj = {"min_time": float(days_from_t(e["t"], r0_au)), "min_epsilon": q["eps"],
-               "max_radius": 1.0 / e["u"], "min_dv": e["dv"], "feasible": 0.0}[sh.objective]
-        row = {"objective": obj, "angle_deg": math.degrees(b), "eta": math.cos(b) * math.cos(g),
-               "zeta": math.sin(b) * math.cos(g), "xi": math.sin(g), "epsilon": q["eps"],
-               "alpha": sh.alpha, "f0": q["f0"], "e0": q["e0"], "omega0_deg": math.degrees(q["w0"]),
-               "phi_end": e["phi"], "revs": e["phi"] / (2 * math.pi), "t_end": e["t"],
-               "t_days": float(days_from_t(e["t"], r0_au)), "r_end": 1.0 / e["u"],
-               "miss": self._miss(e["u"], e["du"], e["k"], e["t"], e["phi"], val),
-               "elevation_deg": math.degrees(g), "p_end": 1.0 / f_end, "e_end": e_end,
-               "omega_end_deg": math.degrees(w_end),
-               # the thrust's delta-v is part of the model only for min_dv; otherwise not computed
-               "dv": e["dv"] if sh.objective == "min_dv" else float("nan")}
-        if len(sh.arcs) > 1:
-            for i, kind in enumerate(sh.arcs):
-                L = q[f"len{i}"] / q["eps"] if kind == "thrust" else q[f"len{i}"]
-                row[f"arc{i}_revs"] = L / (2 * math.pi)
-                if kind == "thrust":
-                    row[f"arc{i}_angle_deg"] = math.degrees(q[f"beta{i}"])
-        return row
+        miss = self._miss(e["u"], e["du"], e["k"], e["t"], e["phi"], val)
+        return {k: float(v) for k, v in describe_columns(sh, q, e, time_unit_days(scn.model.model.r0_au), miss).items()}
 
     def _numeric_end(self, x, val, scn):
-        from ..propagate import propagate
-        pr = self.problem_at(x, val, scn)
-        tr = propagate(pr, phi=np.array([pr.phi_end]), settings=self.settings)
-        if len(tr.phi) == 0 or tr.status != "ok":
-            return None, tr.message or tr.status
-        return (float(tr.u[-1]), float(tr.du[-1]), float(tr.k[-1]), float(tr.t[-1]), float(tr.phi[-1])), ""
+        return numeric_end_states([self.problem_at(x, val, scn)], self.settings)[0]
 
     def _numeric_check(self, row, x, val, scn):
         try:
@@ -185,6 +136,80 @@ class Report:
         row["miss_numeric"] = self._miss(u, du, k, t, phi, val)
         row["r_end_numeric"] = 1.0 / u
         row["t_days_numeric"] = float(days_from_t(t, scn.model.model.r0_au))
+
+
+def miss_of(sh, u, du, k, phi, q):
+    """Distance from a radius, point or orbit target (r0 units for radius/point, elements for
+    orbits) of end states (numbers or arrays; q: the target's values, numbers or arrays)."""
+    with np.errstate(all="ignore"):
+        if sh.target == "radius":
+            return np.abs(1.0 / u - q["rf"])
+        if sh.target == "point":
+            r = 1.0 / u
+            d = (r - q["rf"]) ** 2 + 4 * r * q["rf"] * np.sin(0.5 * (phi - q["phi_t"])) ** 2
+            return np.sqrt(np.maximum(d, 0.0))
+        if sh.target == "orbit":
+            f, e, om = elements_from_state(u, du, k, phi)
+            res = []
+            if "p" in sh.orbit_keys:
+                res.append(1.0 / f - q["p_t"])
+            if "a" in sh.orbit_keys:
+                res.append(1.0 / (f * (1 - e * e)) - q["a_t"])
+            if "e" in sh.orbit_keys:
+                res.append(e - q["e_t"])
+            if "omega" in sh.orbit_keys:
+                c = np.cos(om - q["w_t"])
+                res.append(np.where((np.abs(c) > 0) & ~(c < 0), e * np.sin(om - q["w_t"]), e))
+            return np.sqrt(sum(np.square(r_) for r_ in res))
+        return 0.0 * u
+
+
+def describe_columns(sh, q, e, day, miss):
+    """The row's numbers of optima (numbers or arrays, one per case): q the quantities (values),
+    e the analytic end states (u, du, k, t, phi, dv), day the time unit in days
+    (constants.time_unit_days of r0), miss (miss_of)."""
+    first = next(i for i, k in enumerate(sh.arcs) if k == "thrust") if "thrust" in sh.arcs else None
+    b = q.get(f"beta{first}", 0.0 * e["u"])
+    g = q.get(f"gamma{first}", 0.0 * e["u"])
+    f_end, e_end, w_end = elements_from_state(e["u"], e["du"], e["k"], e["phi"])
+    t_days = e["t"] * day          # constants.days_from_t
+    obj = {"min_time": t_days, "min_epsilon": q["eps"], "max_radius": 1.0 / e["u"], "min_dv": e["dv"],
+           "feasible": 0.0 * e["u"]}[sh.objective]
+    row = {"objective": obj, "angle_deg": np.degrees(b), "eta": np.cos(b) * np.cos(g),
+           "zeta": np.sin(b) * np.cos(g), "xi": np.sin(g), "epsilon": q["eps"],
+           "alpha": sh.alpha + 0.0 * e["u"], "f0": q["f0"], "e0": q["e0"], "omega0_deg": np.degrees(q["w0"]),
+           "phi_end": e["phi"], "revs": e["phi"] / (2 * np.pi), "t_end": e["t"],
+           "t_days": t_days, "r_end": 1.0 / e["u"], "miss": miss,
+           "elevation_deg": np.degrees(g), "p_end": 1.0 / f_end, "e_end": e_end,
+           "omega_end_deg": np.degrees(w_end),
+           # the thrust's delta-v is part of the model only for min_dv; otherwise not computed
+           "dv": e["dv"] if sh.objective == "min_dv" else np.nan + 0.0 * e["u"]}
+    if len(sh.arcs) > 1:
+        for i, kind in enumerate(sh.arcs):
+            L = q[f"len{i}"] / q["eps"] if kind == "thrust" else q[f"len{i}"]
+            row[f"arc{i}_revs"] = L / (2 * np.pi)
+            if kind == "thrust":
+                row[f"arc{i}_angle_deg"] = np.degrees(q[f"beta{i}"])
+    return row
+
+
+def numeric_end_states(problems, settings):
+    """The numeric judge of optima: [(end (u, du, k, t, phi) or None, message)] of Problems at
+    their phi_end (astral.propagate.propagate, one at a time: the one place a batched judge plugs in)."""
+    from ..propagate import propagate
+    out = []
+    for pr in problems:
+        try:
+            tr = propagate(pr, phi=np.array([pr.phi_end]), settings=settings)
+        except Exception as exc:  # noqa: BLE001 -- a failed check is reported, not raised
+            out.append((None, f"{type(exc).__name__}: {exc}"))
+            continue
+        if len(tr.phi) == 0 or tr.status != "ok":
+            out.append((None, tr.message or tr.status))
+        else:
+            out.append(((float(tr.u[-1]), float(tr.du[-1]), float(tr.k[-1]), float(tr.t[-1]),
+                         float(tr.phi[-1])), ""))
+    return out
 
 
 def _iso_date(jd):

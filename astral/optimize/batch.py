@@ -1,0 +1,163 @@
+"""Batched analytic search: the cases of one Shape solved together as arrays.
+
+For each case of a chunk: its values and bounds (`Optimizer.case_values`), then for all cases
+at once the initial-guess grid (`Optimizer.evaluate` on a (case, point) array), the start (the
+rule of the IPOPT path: lowest objective among the points within 0.05 of the least violation),
+the objective scales (`refs_of`), a vectorized Newton-SQP (`newton.newton`) to a certified local
+optimum (constraints met to 1e-12, Newton step below 1e-11, multiplier signs right, KKT inertia
+of a minimum), the analytic end states, the numeric re-check of every optimum
+(`report.numeric_end_states`) and the row columns (`report.describe_columns`, `miss_of`).
+
+A case the batch does not cover or does not certify (no convergence, a wrong inertia, the
+grid undefined, refine, several starts) is solved by the IPOPT path (`Optimizer.solve`) alone;
+its status and reason are then exactly that path's. No case's numbers depend on the others
+in the batch (no warm start; CasADi map evaluates each case with the same code).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..constants import time_unit_days
+from .model import _param_keys
+from .newton import KKTFunctions, newton
+from .options import FEAS_TOL, GRID_MAX
+from .optimizer import refs_of
+from .report import describe_columns, miss_of, numeric_end_states
+
+COVERED_TARGETS = ("radius", "orbit", "none")
+END_KEYS = ("u", "du", "k", "t", "phi", "dv", "h", "kk")
+
+
+def covers(sh):
+    """Whether the batch solves this Shape (else every case goes to the IPOPT path)."""
+    return sh.target in COVERED_TARGETS and sh.solver == "ipopt" and \
+        not (sh.objective in ("min_epsilon", "max_radius") and not sh.tmax)
+
+
+def grid_fractions(sh, n_len=31):
+    """Per free variable, the grid's points as fractions of its bounds (Optimizer.grid's axes:
+    the last arc's length 0.02 .. 1 in n_len points, the others evenly, thinned to GRID_MAX)."""
+    last = f"len{len(sh.arcs) - 1}"
+    fr = []
+    for key in sh.free:
+        if key == last:
+            fr.append(np.linspace(0.02, 1.0, n_len))
+        else:
+            fr.append(np.linspace(0.0, 1.0, {"eps": 9, "e0": 4, "f0": 5, "w0": 8}.get(key, 9)))
+    while np.prod([len(a) for a in fr]) > GRID_MAX:
+        j = int(np.argmax([len(a) if k != last else 0 for a, k in zip(fr, sh.free)]))
+        if len(fr[j]) <= 3:
+            break
+        fr[j] = fr[j][::2]
+    return fr
+
+
+class BatchSearch:
+    """The batched solver of one Shape (built once, owned by the OptimizerCache with its Optimizer)."""
+
+    def __init__(self, opt):
+        self.opt = opt
+        self.shape = sh = opt.shape
+        self.F = KKTFunctions(opt._x, opt._p, opt._f, opt._g, feasible=sh.objective == "feasible")
+        self._ends = {}
+
+    def ends(self, X, P):
+        """Analytic end states dict (u, du, k, t, phi, dv, h, kk) of (n, nx) decision vectors."""
+        n = len(X)
+        m = self._ends.get(n)
+        if m is None:
+            m = self._ends[n] = self.opt.end_fun.map(n, "serial")
+        E = np.array(m(X.T, P.T)).reshape(len(END_KEYS), n)
+        return dict(zip(END_KEYS, E))
+
+    def grid(self, P, lo, hi):
+        """All cases' grids at once: (X (n, N, nx), objective (n, N), violation (n, N))."""
+        sh = self.shape
+        fr = grid_fractions(sh)
+        n = len(P)
+        last = sh.free.index(f"len{len(sh.arcs) - 1}")
+        others = [i for i in range(len(sh.free)) if i != last]
+        mesh = np.meshgrid(*[fr[i] for i in others], indexing="ij") if others else []
+        no = mesh[0].size if others else 1
+        shape = (n, no, len(fr[last]))
+        cols = [None] * len(sh.free)
+        for i, m in zip(others, mesh):
+            cols[i] = lo[:, i, None, None] + (hi[:, i, None, None] - lo[:, i, None, None]) * m.ravel()[None, :, None]
+        cols[last] = lo[:, last, None, None] + (hi[:, last, None, None] - lo[:, last, None, None]) * fr[last][None, None, :]
+        obj, viol = self.opt.evaluate(cols, None, shape, pv=P.T[:, :, None, None])
+        X = np.stack([np.broadcast_to(c, shape).reshape(n, -1) for c in cols], axis=2)
+        return X, obj.reshape(n, -1), viol.reshape(n, -1)
+
+    def solve(self, scns, names, settings):
+        """Rows of cases of this Shape (None where the IPOPT path must solve the case)."""
+        t0 = time.perf_counter()
+        opt, sh = self.opt, self.shape
+        n = len(scns)
+        rows = [None] * n
+        vals, lo, hi, phit = [], [], [], []
+        for scn in scns:
+            val, bounds = opt.case_values(scn)
+            vals.append(val)
+            phit.append((opt.phit_max, opt.phit_esc))
+            lo.append([bounds[k][0] for k in sh.free])
+            hi.append([bounds[k][1] for k in sh.free])
+        use = [i for i, s in enumerate(scns)
+               if not (s.model.optimize and (s.model.optimize.multistart > 1 or s.model.optimize.refine))]
+        if not use:
+            return rows
+        pkeys = _param_keys(sh)
+        P = np.array([[float(vals[i][k]) for k in pkeys] for i in use])
+        lo, hi = np.array(lo, float)[use], np.array(hi, float)[use]
+        X, obj, viol = self.grid(P, lo, hi)
+        finite = np.isfinite(viol).any(axis=1)
+        vmin = np.min(viol, axis=1)
+        cand = viol <= vmin[:, None] + 0.05
+        j0 = np.argmin(np.where(cand, obj, np.inf), axis=1)
+        X0 = X[np.arange(len(use)), j0]
+        refs = refs_of(self.ends(X0, P))
+        for k, v in refs.items():
+            P[:, pkeys.index(k)] = v
+        lbg, ubg = opt.lbg, opt.ubg
+        Xs, _lam, ok, its = newton(self.F, X0, P, lo, hi, lbg, ubg)
+        _f, g = self.F.fg(Xs, P)
+        with np.errstate(invalid="ignore"):
+            vf = np.max(np.maximum(lbg - g, 0) + np.maximum(g - ubg, 0), axis=1, initial=0.0)
+        ok &= finite & (vf < FEAS_TOL)
+        sel = np.nonzero(ok)[0]
+        if not len(sel):
+            return rows
+        Xs, P = Xs[sel], P[sel]
+        idx = [use[i] for i in sel]
+        E = self.ends(Xs, P)
+        q = {k: np.array([float(vals[i][k]) for i in idx]) for k in pkeys}
+        for j, key in enumerate(sh.free):
+            q[key] = Xs[:, j]
+        if "eps" in sh.free:
+            q["eps"] = np.exp(q["eps"])
+        day = np.array([time_unit_days(scns[i].model.model.r0_au) for i in idx])
+        cols = describe_columns(sh, q, E, day, miss_of(sh, E["u"], E["du"], E["k"], E["phi"], q))
+        # numeric re-check of every optimum (one judge call for the batch)
+        probs = [opt.problem_at(Xs[j], vals[i], scns[i]) for j, i in enumerate(idx)]
+        num = numeric_end_states(probs, settings)
+        got = np.array([e is not None for e, _m in num])
+        NE = np.array([e if e is not None else (np.nan,) * 5 for e, _m in num]).reshape(len(idx), 5)
+        mn = np.where(got, miss_of(sh, NE[:, 0], NE[:, 1], NE[:, 2], NE[:, 4], q), np.inf)
+        tdn = NE[:, 3] * day               # constants.days_from_t
+        ms = 1e3 * (time.perf_counter() - t0) / len(idx)
+        for j, i in enumerate(idx):
+            row = {"case": names[i], "objective_name": sh.objective, "method": sh.method}
+            row.update({k: float(v[j]) for k, v in cols.items()})
+            row.update(iterations=int(its[sel[j]]), solver_status="batch_newton: converged",
+                       nlp_solve_ms=ms, starts=1, t_nlp_eval_ms=np.nan, status="optimal", message="")
+            if got[j]:
+                row.update(miss_numeric=float(mn[j]), r_end_numeric=float(1.0 / NE[j, 0]),
+                           t_days_numeric=float(tdn[j]))
+            else:
+                row["miss_numeric"] = np.inf
+                row["message"] = f"numeric re-propagation: {num[j][1]}"
+            opt.phit_max, opt.phit_esc = phit[i]
+            opt.validity(row, Xs[j], vals[i], scns[i])
+            rows[i] = row
+        return rows

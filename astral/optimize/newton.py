@@ -1,0 +1,182 @@
+"""A vectorized Newton-SQP over many small NLPs of one Shape (the cases on the array axis):
+each case's KKT system is solved with its own active set (bounds and inequalities), inertia
+correction, step length (l1 merit, backtracking) and convergence test. A case that does not
+converge is reported as such (per-case masks): it never slows or changes the others.
+
+Derivatives: CasADi functions of (x, p) built once per Shape from the model's SX expressions
+(the one formula), evaluated over the cases with Function.map(n, "serial") -- the same
+compiled evaluation per case, so a case's numbers do not depend on the batch it is in."""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+MAX_IT = 40          # Newton iterations (from the grid's best point: 4-9 are typical)
+LS_MAX = 30          # step halvings of the line search
+STEP_TOL = 1e-11     # converged: |dx| <= STEP_TOL (1 + |x|) (quadratic convergence: the KKT residual
+                     # is then ~ |H| STEP_TOL^2; IPOPT's reference tolerance is 1e-10 on the scaled KKT)
+VIOL_TOL = 1e-12     # converged: scaled constraint violation (the IPOPT path accepts FEAS_TOL = 1e-7)
+SMALL_STEP = 1e-8    # a full step this small is taken without the merit test (quadratic region)
+ACT_TOL = 1e-10      # an inequality within this of its bound (or beyond) is in the working set
+
+
+class KKTFunctions:
+    """(x, p) -> f, g and (x, p, lam) -> f, g, grad f, dg/dx, Hessian of f + lam.g, evaluated
+    on (n, .) arrays of cases by cached Function.map(n, 'serial')."""
+
+    def __init__(self, x, p, f, g, feasible=False):
+        lam = ca.SX.sym("lam", g.shape[0])
+        self.nx, self.np_, self.ng = x.shape[0], p.shape[0], g.shape[0]
+        H = ca.SX.eye(self.nx) if feasible else ca.hessian(f + ca.dot(lam, g), x)[0]
+        self._fg = ca.Function("fg", [x, p], [f, g])
+        self._kkt = ca.Function("kkt", [x, p, lam], [f, g, ca.gradient(f, x), ca.jacobian(g, x), H])
+        self._maps = {}
+
+    def _map(self, fun, n):
+        key = (fun.name(), n)
+        m = self._maps.get(key)
+        if m is None:
+            m = self._maps[key] = fun.map(n, "serial")
+        return m
+
+    def fg(self, X, P):
+        n = len(X)
+        f, g = self._map(self._fg, n)(X.T, P.T)
+        return np.array(f).reshape(n), np.array(g).T.reshape(n, self.ng)
+
+    def kkt(self, X, P, L):
+        n, nx, ng = len(X), self.nx, self.ng
+        f, g, gf, J, H = self._map(self._kkt, n)(X.T, P.T, L.T)
+        return (np.array(f).reshape(n), np.array(g).T.reshape(n, ng), np.array(gf).T.reshape(n, nx),
+                np.array(J).reshape(ng, n, nx).transpose(1, 0, 2),
+                np.array(H).reshape(nx, n, nx).transpose(1, 0, 2))
+
+
+def _viol(g, lbg, ubg):
+    with np.errstate(invalid="ignore"):
+        return np.sum(np.maximum(lbg - g, 0.0) + np.maximum(g - ubg, 0.0), axis=-1)
+
+
+def _step(H, J, gf, g, lam, act, side, fixed, lbg, ubg):
+    """KKT step of each case: (dx, new multipliers, number of negative eigenvalues, expected)."""
+    n, nx = gf.shape
+    ng = g.shape[1]
+    m = nx + ng
+    M = np.zeros((n, m, m))
+    M[:, :nx, :nx] = H
+    Ja = J * act[:, :, None]
+    M[:, nx:, :nx] = Ja
+    M[:, :nx, nx:] = Ja.transpose(0, 2, 1)
+    ii = np.arange(ng)
+    M[:, nx + ii, nx + ii] = np.where(act, 0.0, 1.0)
+    cf, rf = np.nonzero(fixed)
+    M[cf, rf, :] = 0.0
+    M[cf, :, rf] = 0.0
+    M[cf, rf, rf] = 1.0
+    target = np.where(side > 0, ubg, lbg)
+    rhs = np.concatenate([np.where(fixed, 0.0, -gf), np.where(act, -(g - target), 0.0)], axis=1)
+    neg = np.sum(np.linalg.eigvalsh(M) < 0.0, axis=1)
+    return M, rhs, neg, np.sum(act, axis=1)
+
+
+def newton(F, X0, P, lbx, ubx, lbg, ubg):
+    """Vectorized Newton-SQP from X0 (n, nx) with parameters P (n, np), bounds lbx, ubx (n, nx)
+    and constraint bounds lbg, ubg (ng,) -> (X, multipliers, converged mask, iterations)."""
+    X = np.clip(np.array(X0, float), lbx, ubx)
+    n, nx = X.shape
+    ng = len(lbg)
+    eq = lbg == ubg
+    lam = np.zeros((n, ng))
+    nu = np.ones(n)
+    its = np.zeros(n, int)
+    done = np.zeros(n, bool)
+    ok = np.zeros(n, bool)
+    span = np.maximum(ubx - lbx, 1e-300)
+    for _ in range(MAX_IT):
+        A = np.nonzero(~done)[0]
+        if not len(A):
+            break
+        x, pa = X[A], P[A]
+        with np.errstate(all="ignore"):
+            f, g, gf, J, H = F.kkt(x, pa, lam[A])
+        finite = np.isfinite(f) & np.all(np.isfinite(g), 1) & np.all(np.isfinite(gf), 1) \
+            & np.all(np.isfinite(J), (1, 2)) & np.all(np.isfinite(H), (1, 2))
+        gf, J, H, g = (np.where(finite.reshape((-1,) + (1,) * (a.ndim - 1)), a, 0.0) for a in (gf, J, H, g))
+        gl = gf + np.einsum("mij,mi->mj", J, lam[A])
+        at_lo = x <= lbx[A] + 1e-14 * span[A]
+        at_hi = x >= ubx[A] - 1e-14 * span[A]
+        fixed = (at_lo & (gl > 0)) | (at_hi & (gl < 0))
+        with np.errstate(invalid="ignore"):
+            hi_act = ~eq & (g >= ubg - ACT_TOL) & np.isfinite(ubg)
+            lo_act = ~eq & (g <= lbg + ACT_TOL) & np.isfinite(lbg)
+        act = eq | hi_act | lo_act
+        side = np.where(hi_act, 1, np.where(lo_act, -1, 0))
+        delta = np.zeros(len(A))
+        scale = np.maximum(1.0, np.max(np.abs(H), axis=(1, 2)))
+        sol = np.zeros((len(A), nx + ng))
+        good = finite.copy()
+        pending = finite.copy()
+        for k in range(14):                      # inertia correction: H + delta I on the free variables
+            idx = np.nonzero(pending)[0]
+            if not len(idx):
+                break
+            Hd = H[idx] + (delta[idx][:, None, None] * np.eye(nx)) * (~fixed[idx])[:, :, None]
+            M, rhs, neg, want = _step(Hd, J[idx], gf[idx], g[idx], lam[A][idx], act[idx], side[idx],
+                                      fixed[idx], lbg, ubg)
+            right = neg == want
+            rj = np.nonzero(right)[0]
+            try:
+                sol[idx[rj]] = np.linalg.solve(M[rj], rhs[rj][:, :, None])[:, :, 0]
+            except np.linalg.LinAlgError:        # one singular system: solve them one by one
+                for j in rj:
+                    try:
+                        sol[idx[j]] = np.linalg.solve(M[j], rhs[j])
+                    except np.linalg.LinAlgError:
+                        good[idx[j]] = False
+            pending[idx[right]] = False
+            wrong = idx[~right]
+            delta[wrong] = np.where(delta[wrong] == 0.0, 1e-8 * scale[wrong], delta[wrong] * 10.0)
+        good &= ~pending & np.all(np.isfinite(sol), 1)
+        dx, lam_new = sol[:, :nx], sol[:, nx:]
+        # a multiplier of the wrong sign: the inequality leaves the working set next iteration
+        wrong_sign = np.any((side > 0) & (lam_new < -1e-12) | (side < 0) & (lam_new > 1e-12), 1)
+        lam_new = np.where((side > 0) & (lam_new < 0) | (side < 0) & (lam_new > 0), 0.0, lam_new)
+        v0 = _viol(g, lbg, ubg)
+        small = np.max(np.abs(dx) / (1.0 + np.abs(x)), 1) <= STEP_TOL
+        conv = good & small & (v0 <= VIOL_TOL) & (delta == 0.0) & ~wrong_sign
+        # converged cases
+        ci = A[conv]
+        X[ci] = np.clip(x[conv] + dx[conv], lbx[ci], ubx[ci])
+        lam[ci] = lam_new[conv]
+        ok[ci] = done[ci] = True
+        its[ci] += 1
+        bad = A[~good]
+        done[bad] = True
+        its[bad] += 1
+        # the others: line search on the l1 merit f + nu viol
+        mv = good & ~conv
+        B = A[mv]
+        if not len(B):
+            continue
+        nu[B] = np.maximum(nu[B], 2.0 * np.max(np.abs(lam_new[mv]), 1, initial=0.0) + 1e-6)
+        phi0 = f[mv] + nu[B] * v0[mv]
+        D = np.minimum(np.einsum("mi,mi->m", gf[mv], dx[mv]) - nu[B] * v0[mv], 0.0)
+        full_small = np.max(np.abs(dx[mv]), 1) <= SMALL_STEP
+        alpha = np.ones(len(B))
+        acc = full_small.copy()
+        for _ls in range(LS_MAX):
+            r = np.nonzero(~acc)[0]
+            if not len(r):
+                break
+            xt = np.clip(X[B[r]] + alpha[r, None] * dx[mv][r], lbx[B[r]], ubx[B[r]])
+            with np.errstate(all="ignore"):
+                ft, gt = F.fg(xt, P[B[r]])
+                pt = ft + nu[B[r]] * _viol(gt, lbg, ubg)
+            yes = np.isfinite(pt) & (pt <= phi0[r] + 1e-4 * alpha[r] * D[r])
+            acc[r[yes]] = True
+            alpha[r[~yes]] *= 0.5
+        X[B[acc]] = np.clip(X[B[acc]] + alpha[acc, None] * dx[mv][acc], lbx[B[acc]], ubx[B[acc]])
+        lam[B[acc]] = lam_new[mv][acc]
+        its[B] += 1
+        done[B[~acc]] = True                 # no descent: not converged (the caller falls back)
+    return X, lam, ok, its
