@@ -17,6 +17,7 @@ STEP_TOL = 1e-11     # converged: |dx| <= STEP_TOL (1 + |x|) (quadratic converge
                      # is then ~ |H| STEP_TOL^2; IPOPT's reference tolerance is 1e-10 on the scaled KKT)
 VIOL_TOL = 1e-12     # converged: scaled constraint violation (the IPOPT path accepts FEAS_TOL = 1e-7)
 SMALL_STEP = 1e-8    # a full step this small is taken without the merit test (quadratic region)
+RESTORE_IT = 8       # minimum-norm Newton steps that bring a trial point back onto the constraints
 ACT_TOL = 1e-10      # an inequality within this of its bound (or beyond) is in the working set
 
 
@@ -81,7 +82,15 @@ def _step(H, J, gf, g, lam, act, side, fixed, lbg, ubg):
 
 def newton(F, X0, P, lbx, ubx, lbg, ubg):
     """Vectorized Newton-SQP from X0 (n, nx) with parameters P (n, np), bounds lbx, ubx (n, nx)
-    and constraint bounds lbg, ubg (ng,) -> (X, multipliers, converged mask, iterations)."""
+    and constraint bounds lbg, ubg (ng,) -> (X, multipliers, converged mask, iterations).
+    First the constraints alone (minimum-norm Newton steps to a feasible point: the grid's start
+    may miss the target by 0.05), then the SQP from there."""
+    X1, _l, _ok, its1 = _iterate(F, X0, P, lbx, ubx, lbg, ubg, restore=True)
+    X, lam, ok, its = _iterate(F, X1, P, lbx, ubx, lbg, ubg)
+    return X, lam, ok, its + its1
+
+
+def _iterate(F, X0, P, lbx, ubx, lbg, ubg, restore=False, max_it=MAX_IT):
     X = np.clip(np.array(X0, float), lbx, ubx)
     n, nx = X.shape
     ng = len(lbg)
@@ -92,13 +101,15 @@ def newton(F, X0, P, lbx, ubx, lbg, ubg):
     done = np.zeros(n, bool)
     ok = np.zeros(n, bool)
     span = np.maximum(ubx - lbx, 1e-300)
-    for _ in range(MAX_IT):
+    for _ in range(max_it):
         A = np.nonzero(~done)[0]
         if not len(A):
             break
         x, pa = X[A], P[A]
         with np.errstate(all="ignore"):
             f, g, gf, J, H = F.kkt(x, pa, lam[A])
+        if restore:                               # the constraints alone: minimum-norm steps
+            f, gf, H = 0.0 * f, 0.0 * gf, np.broadcast_to(np.eye(nx), H.shape).copy()
         finite = np.isfinite(f) & np.all(np.isfinite(g), 1) & np.all(np.isfinite(gf), 1) \
             & np.all(np.isfinite(J), (1, 2)) & np.all(np.isfinite(H), (1, 2))
         gf, J, H, g = (np.where(finite.reshape((-1,) + (1,) * (a.ndim - 1)), a, 0.0) for a in (gf, J, H, g))
@@ -114,6 +125,7 @@ def newton(F, X0, P, lbx, ubx, lbg, ubg):
         delta = np.zeros(len(A))
         scale = np.maximum(1.0, np.max(np.abs(H), axis=(1, 2)))
         sol = np.zeros((len(A), nx + ng))
+        Ms = np.zeros((len(A), nx + ng, nx + ng))
         good = finite.copy()
         pending = finite.copy()
         for k in range(14):                      # inertia correction: H + delta I on the free variables
@@ -125,6 +137,7 @@ def newton(F, X0, P, lbx, ubx, lbg, ubg):
                                       fixed[idx], lbg, ubg)
             right = neg == want
             rj = np.nonzero(right)[0]
+            Ms[idx[rj]] = M[rj]
             try:
                 sol[idx[rj]] = np.linalg.solve(M[rj], rhs[rj][:, :, None])[:, :, 0]
             except np.linalg.LinAlgError:        # one singular system: solve them one by one
@@ -158,25 +171,80 @@ def newton(F, X0, P, lbx, ubx, lbg, ubg):
         B = A[mv]
         if not len(B):
             continue
-        nu[B] = np.maximum(nu[B], 2.0 * np.max(np.abs(lam_new[mv]), 1, initial=0.0) + 1e-6)
-        phi0 = f[mv] + nu[B] * v0[mv]
-        D = np.minimum(np.einsum("mi,mi->m", gf[mv], dx[mv]) - nu[B] * v0[mv], 0.0)
-        full_small = np.max(np.abs(dx[mv]), 1) <= SMALL_STEP
-        alpha = np.ones(len(B))
-        acc = full_small.copy()
-        for _ls in range(LS_MAX):
-            r = np.nonzero(~acc)[0]
-            if not len(r):
-                break
-            xt = np.clip(X[B[r]] + alpha[r, None] * dx[mv][r], lbx[B[r]], ubx[B[r]])
-            with np.errstate(all="ignore"):
-                ft, gt = F.fg(xt, P[B[r]])
-                pt = ft + nu[B[r]] * _viol(gt, lbg, ubg)
-            yes = np.isfinite(pt) & (pt <= phi0[r] + 1e-4 * alpha[r] * D[r])
-            acc[r[yes]] = True
-            alpha[r[~yes]] *= 0.5
-        X[B[acc]] = np.clip(X[B[acc]] + alpha[acc, None] * dx[mv][acc], lbx[B[acc]], ubx[B[acc]])
+        if restore:
+            acc, xnew = _merit_search(F, X[B], P[B], dx[mv], f[mv], v0[mv], gf[mv], lam_new[mv], Ms[mv],
+                                      act[mv], side[mv], lbx[B], ubx[B], lbg, ubg, restore)
+        else:
+            acc, xnew = _feasible_search(F, X[B], P[B], dx[mv], f[mv], gf[mv], lbx[B], ubx[B], lbg, ubg)
+        X[B[acc]] = xnew[acc]
         lam[B[acc]] = lam_new[mv][acc]
         its[B] += 1
         done[B[~acc]] = True                 # no descent: not converged (the caller falls back)
     return X, lam, ok, its
+
+
+def _feasible_search(F, X, P, dx, f0, gf, lbx, ubx, lbg, ubg):
+    """Backtracking on the objective along the constraints: each trial point x + a dx is first
+    brought back onto the constraints (minimum-norm Newton) -> (accepted mask, new points)."""
+    n = len(X)
+    D = np.minimum(np.einsum("mi,mi->m", gf, dx), 0.0)
+    alpha = np.ones(n)
+    acc = np.max(np.abs(dx), 1) <= SMALL_STEP
+    xnew = np.clip(X + dx, lbx, ubx)
+    for _ls in range(LS_MAX):
+        r = np.nonzero(~acc)[0]
+        if not len(r):
+            break
+        xt = np.clip(X[r] + alpha[r, None] * dx[r], lbx[r], ubx[r])
+        xp, _l, okp, _i = _iterate(F, xt, P[r], lbx[r], ubx[r], lbg, ubg, restore=True, max_it=RESTORE_IT)
+        with np.errstate(all="ignore"):
+            ft, _g = F.fg(xp, P[r])
+        yes = okp & np.isfinite(ft) & (ft <= f0[r] + 1e-4 * alpha[r] * D[r])
+        xnew[r[yes]] = xp[yes]
+        acc[r[yes]] = True
+        alpha[r[~yes]] *= 0.5
+    return acc, xnew
+
+
+def _merit_search(F, X, P, dx, f, v0, gf, lam_new, Ms, act, side, lbx, ubx, lbg, ubg, restore):
+    """Backtracking on the l1 merit f + nu viol (penalty above the multipliers) with a
+    second-order correction of a rejected full step -> (accepted mask, new points)."""
+    n, nx = dx.shape
+    nu = 2.0 * np.max(np.abs(lam_new), 1, initial=0.0) + 1e-6
+    phi0 = f + nu * v0
+    D = np.minimum(np.einsum("mi,mi->m", gf, dx) - nu * v0, 0.0)
+    dxB = dx.copy()
+    alpha = np.ones(n)
+    acc = np.max(np.abs(dxB), 1) <= SMALL_STEP
+    for ls in range(LS_MAX):
+        r = np.nonzero(~acc)[0]
+        if not len(r):
+            break
+        xt = np.clip(X[r] + alpha[r, None] * dxB[r], lbx[r], ubx[r])
+        with np.errstate(all="ignore"):
+            ft, gt = F.fg(xt, P[r])
+            ft = 0.0 * ft if restore else ft
+            pt = ft + nu[r] * _viol(gt, lbg, ubg)
+        yes = np.isfinite(pt) & (pt <= phi0[r] + 1e-4 * alpha[r] * D[r])
+        if ls == 0 and not yes.all():       # second-order correction of the full step
+            rr = r[~yes]
+            target = np.where(side[rr] > 0, ubg, lbg)
+            ct = np.where(act[rr], gt[~yes] - target, 0.0)
+            ct = np.where(np.isfinite(ct), ct, 0.0)
+            rhs = np.concatenate([np.zeros((len(rr), nx)), -ct], axis=1)
+            try:
+                dc = np.linalg.solve(Ms[rr], rhs[:, :, None])[:, :nx, 0]
+            except np.linalg.LinAlgError:
+                dc = np.zeros((len(rr), nx))
+            xs = np.clip(X[rr] + dxB[rr] + dc, lbx[rr], ubx[rr])
+            with np.errstate(all="ignore"):
+                fs, gs = F.fg(xs, P[rr])
+                fs = 0.0 * fs if restore else fs
+                ps = fs + nu[rr] * _viol(gs, lbg, ubg)
+            ys = np.isfinite(ps) & (ps <= phi0[rr] + 1e-4 * D[rr])
+            dxB[rr[ys]] = dxB[rr[ys]] + dc[ys]
+            acc[rr[ys]] = True
+            yes[np.nonzero(~yes)[0][ys]] = True
+        acc[r[yes]] = True
+        alpha[r[~yes]] *= 0.5
+    return acc, np.clip(X + alpha[:, None] * dxB, lbx, ubx)
