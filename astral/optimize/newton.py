@@ -12,11 +12,13 @@ import casadi as ca
 import numpy as np
 
 MAX_IT = 40          # Newton iterations (from the grid's best point: 4-9 are typical)
-LS_MAX = 30          # step halvings of the line search
+LS_MAX = 16          # step halvings of the line search along the constraints
+LS_RESTORE = 8       # step halvings of a restoration step (a trial point it cannot restore is rejected)
 STEP_TOL = 1e-11     # converged: |dx| <= STEP_TOL (1 + |x|) (quadratic convergence: the KKT residual
                      # is then ~ |H| STEP_TOL^2; IPOPT's reference tolerance is 1e-10 on the scaled KKT)
 VIOL_TOL = 1e-12     # converged: scaled constraint violation (the IPOPT path accepts FEAS_TOL = 1e-7)
 SMALL_STEP = 1e-8    # a full step this small is taken without the merit test (quadratic region)
+RESTORE_START_IT = 20  # minimum-norm Newton steps from the grid's start to a feasible point
 RESTORE_IT = 8       # minimum-norm Newton steps that bring a trial point back onto the constraints
 ACT_TOL = 1e-10      # an inequality within this of its bound (or beyond) is in the working set
 
@@ -30,6 +32,7 @@ class KKTFunctions:
         self.nx, self.np_, self.ng = x.shape[0], p.shape[0], g.shape[0]
         H = ca.SX.eye(self.nx) if feasible else ca.hessian(f + ca.dot(lam, g), x)[0]
         self._fg = ca.Function("fg", [x, p], [f, g])
+        self._gj = ca.Function("gj", [x, p], [g, ca.jacobian(g, x)])
         self._kkt = ca.Function("kkt", [x, p, lam], [f, g, ca.gradient(f, x), ca.jacobian(g, x), H])
         self._maps = {}
 
@@ -44,6 +47,12 @@ class KKTFunctions:
         n = len(X)
         f, g = self._map(self._fg, n)(X.T, P.T)
         return np.array(f).reshape(n), np.array(g).T.reshape(n, self.ng)
+
+    def gj(self, X, P):
+        """Constraints and their Jacobian only (the restoration's steps)."""
+        n, nx, ng = len(X), self.nx, self.ng
+        g, J = self._map(self._gj, n)(X.T, P.T)
+        return np.array(g).T.reshape(n, ng), np.array(J).reshape(ng, n, nx).transpose(1, 0, 2)
 
     def kkt(self, X, P, L):
         n, nx, ng = len(X), self.nx, self.ng
@@ -85,9 +94,13 @@ def newton(F, X0, P, lbx, ubx, lbg, ubg):
     and constraint bounds lbg, ubg (ng,) -> (X, multipliers, converged mask, iterations).
     First the constraints alone (minimum-norm Newton steps to a feasible point: the grid's start
     may miss the target by 0.05), then the SQP from there."""
-    X1, _l, _ok, its1 = _iterate(F, X0, P, lbx, ubx, lbg, ubg, restore=True)
-    X, lam, ok, its = _iterate(F, X1, P, lbx, ubx, lbg, ubg)
-    return X, lam, ok, its + its1
+    X, _l, ok1, its = _iterate(F, X0, P, lbx, ubx, lbg, ubg, restore=True, max_it=RESTORE_START_IT)
+    lam, ok = np.zeros((len(X), len(lbg))), np.zeros(len(X), bool)
+    r = np.nonzero(ok1)[0]                       # a start it cannot make feasible: not converged
+    if len(r):
+        X[r], lam[r], ok[r], its2 = _iterate(F, X[r], P[r], lbx[r], ubx[r], lbg, ubg)
+        its[r] += its2
+    return X, lam, ok, its
 
 
 def _iterate(F, X0, P, lbx, ubx, lbg, ubg, restore=False, max_it=MAX_IT):
@@ -107,9 +120,11 @@ def _iterate(F, X0, P, lbx, ubx, lbg, ubg, restore=False, max_it=MAX_IT):
             break
         x, pa = X[A], P[A]
         with np.errstate(all="ignore"):
-            f, g, gf, J, H = F.kkt(x, pa, lam[A])
-        if restore:                               # the constraints alone: minimum-norm steps
-            f, gf, H = 0.0 * f, 0.0 * gf, np.broadcast_to(np.eye(nx), H.shape).copy()
+            if restore:                           # the constraints alone: minimum-norm steps
+                g, J = F.gj(x, pa)
+                f, gf, H = np.zeros(len(A)), np.zeros((len(A), nx)), np.broadcast_to(np.eye(nx), (len(A), nx, nx))
+            else:
+                f, g, gf, J, H = F.kkt(x, pa, lam[A])
         finite = np.isfinite(f) & np.all(np.isfinite(g), 1) & np.all(np.isfinite(gf), 1) \
             & np.all(np.isfinite(J), (1, 2)) & np.all(np.isfinite(H), (1, 2))
         gf, J, H, g = (np.where(finite.reshape((-1,) + (1,) * (a.ndim - 1)), a, 0.0) for a in (gf, J, H, g))
@@ -216,7 +231,7 @@ def _merit_search(F, X, P, dx, f, v0, gf, lam_new, Ms, act, side, lbx, ubx, lbg,
     dxB = dx.copy()
     alpha = np.ones(n)
     acc = np.max(np.abs(dxB), 1) <= SMALL_STEP
-    for ls in range(LS_MAX):
+    for ls in range(LS_RESTORE):
         r = np.nonzero(~acc)[0]
         if not len(r):
             break
