@@ -26,7 +26,10 @@ from .options import FEAS_TOL, GRID_MAX
 from .optimizer import refs_of
 from .report import describe_columns, miss_of, numeric_end_states
 
-COVERED_TARGETS = ("radius", "orbit", "none")
+# radius targets only: on orbit targets (p, omega) the batch's Newton certified a different local
+# optimum than IPOPT from the same start on 1 of the first 14 random cases (2.7 % slower): not
+# covered until the search follows IPOPT's basin there (tests/test_batch.py)
+COVERED_TARGETS = ("radius",)
 END_KEYS = ("u", "du", "k", "t", "phi", "dv", "h", "kk")
 
 
