@@ -13,13 +13,15 @@ import numpy as np
 
 MAX_IT = 40          # Newton iterations (from the grid's best point: 4-9 are typical)
 LS_MAX = 16          # step halvings of the line search along the constraints
-LS_RESTORE = 8       # step halvings of a restoration step (a trial point it cannot restore is rejected)
-STEP_TOL = 1e-11     # converged: |dx| <= STEP_TOL (1 + |x|) (quadratic convergence: the KKT residual
+LS_RESTORE = 8       # step halvings of a projection step (a trial point it cannot project is rejected)
+STEP_TOL = 1e-9      # converged: |dx| <= STEP_TOL (1 + |x|) (quadratic convergence: the error after it
                      # is then ~ |H| STEP_TOL^2; IPOPT's reference tolerance is 1e-10 on the scaled KKT)
+FLAT_STEP = 1e-6
+OBJ_TOL = 1e-14
 VIOL_TOL = 1e-12     # converged: scaled constraint violation (the IPOPT path accepts FEAS_TOL = 1e-7)
 SMALL_STEP = 1e-8    # a full step this small is taken without the merit test (quadratic region)
-RESTORE_START_IT = 20  # minimum-norm Newton steps from the grid's start to a feasible point
-RESTORE_IT = 8       # minimum-norm Newton steps that bring a trial point back onto the constraints
+RESTORE_START_IT = 30  # minimum-norm Newton steps from the grid's start to a feasible point
+RESTORE_IT = 6       # minimum-norm Newton steps that bring a trial point back onto the constraints
 ACT_TOL = 1e-10      # an inequality within this of its bound (or beyond) is in the working set
 
 
@@ -92,9 +94,9 @@ def _step(H, J, gf, g, lam, act, side, fixed, lbg, ubg):
 def newton(F, X0, P, lbx, ubx, lbg, ubg):
     """Vectorized Newton-SQP from X0 (n, nx) with parameters P (n, np), bounds lbx, ubx (n, nx)
     and constraint bounds lbg, ubg (ng,) -> (X, multipliers, converged mask, iterations).
-    First the constraints alone (minimum-norm Newton steps to a feasible point: the grid's start
-    may miss the target by 0.05), then the SQP from there."""
-    X, _l, ok1, its = _iterate(F, X0, P, lbx, ubx, lbg, ubg, restore=True, max_it=RESTORE_START_IT)
+    First the start is projected onto the constraints (minimum-norm Newton steps: the grid's
+    start may miss the target by 0.05), then the SQP runs from there along the constraints."""
+    X, ok1, its = project(F, X0, P, lbx, ubx, lbg, ubg, RESTORE_START_IT)
     lam, ok = np.zeros((len(X), len(lbg))), np.zeros(len(X), bool)
     r = np.nonzero(ok1)[0]                       # a start it cannot make feasible: not converged
     if len(r):
@@ -103,13 +105,69 @@ def newton(F, X0, P, lbx, ubx, lbg, ubg):
     return X, lam, ok, its
 
 
-def _iterate(F, X0, P, lbx, ubx, lbg, ubg, restore=False, max_it=MAX_IT):
+def project(F, X0, P, lbx, ubx, lbg, ubg, max_it):
+    """Minimum-norm Newton steps onto the constraints (equalities, violated inequalities),
+    clipped to the bounds, backtracking on the violation -> (X, feasible mask, iterations)."""
+    X = np.clip(np.array(X0, float), lbx, ubx)
+    n, nx = X.shape
+    ng = len(lbg)
+    eq = lbg == ubg
+    ok, its = np.zeros(n, bool), np.zeros(n, int)
+    with np.errstate(all="ignore"):
+        g, J = F.gj(X, P)
+    A = np.arange(n)
+    for _ in range(max_it + 1):
+        v = _viol(g, lbg, ubg)
+        fin = np.all(np.isfinite(g), 1) & np.all(np.isfinite(J), (1, 2))
+        conv = fin & (v <= VIOL_TOL)
+        ok[A[conv]] = True
+        keep = fin & ~conv
+        A, g, J, v = A[keep], g[keep], J[keep], v[keep]
+        if not len(A) or _ == max_it:
+            break
+        with np.errstate(invalid="ignore"):
+            c = np.where(eq, g - lbg, np.maximum(g - ubg, 0.0) + np.minimum(g - lbg, 0.0))
+        act = eq | (c != 0.0)
+        Ja = J * act[:, :, None]
+        G = np.einsum("mik,mjk->mij", Ja, Ja) + np.eye(ng) * (~act)[:, :, None]
+        try:
+            y = np.linalg.solve(G, c[:, :, None])[:, :, 0]
+        except np.linalg.LinAlgError:
+            y = np.full_like(c, np.nan)
+            for j in range(len(A)):
+                try:
+                    y[j] = np.linalg.solve(G[j], c[j])
+                except np.linalg.LinAlgError:
+                    pass
+        dx = -np.einsum("mij,mi->mj", Ja, y)
+        alpha = np.ones(len(A))
+        acc = np.zeros(len(A), bool)
+        gn, Jn = g.copy(), J.copy()
+        for _ls in range(LS_RESTORE):
+            r = np.nonzero(~acc & np.all(np.isfinite(dx), 1))[0]
+            if not len(r):
+                break
+            xt = np.clip(X[A[r]] + alpha[r, None] * dx[r], lbx[A[r]], ubx[A[r]])
+            with np.errstate(all="ignore"):
+                gt, Jt = F.gj(xt, P[A[r]])
+            vt = _viol(gt, lbg, ubg)
+            yes = np.isfinite(vt) & ((vt <= (1.0 - 1e-4 * alpha[r]) * v[r]) | (vt <= VIOL_TOL))
+            w = r[yes]
+            X[A[w]], gn[w], Jn[w] = xt[yes], gt[yes], Jt[yes]
+            acc[w] = True
+            alpha[r[~yes]] *= 0.5
+        its[A] += 1
+        A, g, J = A[acc], gn[acc], Jn[acc]
+    return X, ok, its
+
+
+def _iterate(F, X0, P, lbx, ubx, lbg, ubg, max_it=MAX_IT):
+    """The SQP iterations from feasible points: KKT steps, searched along the constraints."""
     X = np.clip(np.array(X0, float), lbx, ubx)
     n, nx = X.shape
     ng = len(lbg)
     eq = lbg == ubg
     lam = np.zeros((n, ng))
-    nu = np.ones(n)
     its = np.zeros(n, int)
     done = np.zeros(n, bool)
     ok = np.zeros(n, bool)
@@ -120,11 +178,7 @@ def _iterate(F, X0, P, lbx, ubx, lbg, ubg, restore=False, max_it=MAX_IT):
             break
         x, pa = X[A], P[A]
         with np.errstate(all="ignore"):
-            if restore:                           # the constraints alone: minimum-norm steps
-                g, J = F.gj(x, pa)
-                f, gf, H = np.zeros(len(A)), np.zeros((len(A), nx)), np.broadcast_to(np.eye(nx), (len(A), nx, nx))
-            else:
-                f, g, gf, J, H = F.kkt(x, pa, lam[A])
+            f, g, gf, J, H = F.kkt(x, pa, lam[A])
         finite = np.isfinite(f) & np.all(np.isfinite(g), 1) & np.all(np.isfinite(gf), 1) \
             & np.all(np.isfinite(J), (1, 2)) & np.all(np.isfinite(H), (1, 2))
         gf, J, H, g = (np.where(finite.reshape((-1,) + (1,) * (a.ndim - 1)), a, 0.0) for a in (gf, J, H, g))
@@ -140,7 +194,6 @@ def _iterate(F, X0, P, lbx, ubx, lbg, ubg, restore=False, max_it=MAX_IT):
         delta = np.zeros(len(A))
         scale = np.maximum(1.0, np.max(np.abs(H), axis=(1, 2)))
         sol = np.zeros((len(A), nx + ng))
-        Ms = np.zeros((len(A), nx + ng, nx + ng))
         good = finite.copy()
         pending = finite.copy()
         for k in range(14):                      # inertia correction: H + delta I on the free variables
@@ -152,7 +205,6 @@ def _iterate(F, X0, P, lbx, ubx, lbg, ubg, restore=False, max_it=MAX_IT):
                                       fixed[idx], lbg, ubg)
             right = neg == want
             rj = np.nonzero(right)[0]
-            Ms[idx[rj]] = M[rj]
             try:
                 sol[idx[rj]] = np.linalg.solve(M[rj], rhs[rj][:, :, None])[:, :, 0]
             except np.linalg.LinAlgError:        # one singular system: solve them one by one
@@ -170,7 +222,12 @@ def _iterate(F, X0, P, lbx, ubx, lbg, ubg, restore=False, max_it=MAX_IT):
         wrong_sign = np.any((side > 0) & (lam_new < -1e-12) | (side < 0) & (lam_new > 1e-12), 1)
         lam_new = np.where((side > 0) & (lam_new < 0) | (side < 0) & (lam_new > 0), 0.0, lam_new)
         v0 = _viol(g, lbg, ubg)
-        small = np.max(np.abs(dx) / (1.0 + np.abs(x)), 1) <= STEP_TOL
+        # converged: a step below STEP_TOL, or one below FLAT_STEP whose model decrease dx.H.dx is
+        # below OBJ_TOL |f| (a flat objective: the angle of a min-time transfer is fixed to ~1e-8
+        # only, the rounding of its gradient; the objective is then exact to ~1e-15)
+        curv = np.abs(np.einsum("mi,mij,mj->m", dx, H, dx))
+        small = (np.max(np.abs(dx) / (1.0 + np.abs(x)), 1) <= STEP_TOL) | \
+            ((np.max(np.abs(dx), 1) <= FLAT_STEP) & (curv <= OBJ_TOL * np.maximum(1.0, np.abs(f))))
         conv = good & small & (v0 <= VIOL_TOL) & (delta == 0.0) & ~wrong_sign
         # converged cases
         ci = A[conv]
@@ -181,16 +238,12 @@ def _iterate(F, X0, P, lbx, ubx, lbg, ubg, restore=False, max_it=MAX_IT):
         bad = A[~good]
         done[bad] = True
         its[bad] += 1
-        # the others: line search on the l1 merit f + nu viol
+        # the others: backtracking along the constraints
         mv = good & ~conv
         B = A[mv]
         if not len(B):
             continue
-        if restore:
-            acc, xnew = _merit_search(F, X[B], P[B], dx[mv], f[mv], v0[mv], gf[mv], lam_new[mv], Ms[mv],
-                                      act[mv], side[mv], lbx[B], ubx[B], lbg, ubg, restore)
-        else:
-            acc, xnew = _feasible_search(F, X[B], P[B], dx[mv], f[mv], gf[mv], lbx[B], ubx[B], lbg, ubg)
+        acc, xnew = _feasible_search(F, X[B], P[B], dx[mv], f[mv], gf[mv], lbx[B], ubx[B], lbg, ubg)
         X[B[acc]] = xnew[acc]
         lam[B[acc]] = lam_new[mv][acc]
         its[B] += 1
@@ -211,7 +264,7 @@ def _feasible_search(F, X, P, dx, f0, gf, lbx, ubx, lbg, ubg):
         if not len(r):
             break
         xt = np.clip(X[r] + alpha[r, None] * dx[r], lbx[r], ubx[r])
-        xp, _l, okp, _i = _iterate(F, xt, P[r], lbx[r], ubx[r], lbg, ubg, restore=True, max_it=RESTORE_IT)
+        xp, okp, _i = project(F, xt, P[r], lbx[r], ubx[r], lbg, ubg, RESTORE_IT)
         with np.errstate(all="ignore"):
             ft, _g = F.fg(xp, P[r])
         yes = okp & np.isfinite(ft) & (ft <= f0[r] + 1e-4 * alpha[r] * D[r])
@@ -221,45 +274,3 @@ def _feasible_search(F, X, P, dx, f0, gf, lbx, ubx, lbg, ubg):
     return acc, xnew
 
 
-def _merit_search(F, X, P, dx, f, v0, gf, lam_new, Ms, act, side, lbx, ubx, lbg, ubg, restore):
-    """Backtracking on the l1 merit f + nu viol (penalty above the multipliers) with a
-    second-order correction of a rejected full step -> (accepted mask, new points)."""
-    n, nx = dx.shape
-    nu = 2.0 * np.max(np.abs(lam_new), 1, initial=0.0) + 1e-6
-    phi0 = f + nu * v0
-    D = np.minimum(np.einsum("mi,mi->m", gf, dx) - nu * v0, 0.0)
-    dxB = dx.copy()
-    alpha = np.ones(n)
-    acc = np.max(np.abs(dxB), 1) <= SMALL_STEP
-    for ls in range(LS_RESTORE):
-        r = np.nonzero(~acc)[0]
-        if not len(r):
-            break
-        xt = np.clip(X[r] + alpha[r, None] * dxB[r], lbx[r], ubx[r])
-        with np.errstate(all="ignore"):
-            ft, gt = F.fg(xt, P[r])
-            ft = 0.0 * ft if restore else ft
-            pt = ft + nu[r] * _viol(gt, lbg, ubg)
-        yes = np.isfinite(pt) & (pt <= phi0[r] + 1e-4 * alpha[r] * D[r])
-        if ls == 0 and not yes.all():       # second-order correction of the full step
-            rr = r[~yes]
-            target = np.where(side[rr] > 0, ubg, lbg)
-            ct = np.where(act[rr], gt[~yes] - target, 0.0)
-            ct = np.where(np.isfinite(ct), ct, 0.0)
-            rhs = np.concatenate([np.zeros((len(rr), nx)), -ct], axis=1)
-            try:
-                dc = np.linalg.solve(Ms[rr], rhs[:, :, None])[:, :nx, 0]
-            except np.linalg.LinAlgError:
-                dc = np.zeros((len(rr), nx))
-            xs = np.clip(X[rr] + dxB[rr] + dc, lbx[rr], ubx[rr])
-            with np.errstate(all="ignore"):
-                fs, gs = F.fg(xs, P[rr])
-                fs = 0.0 * fs if restore else fs
-                ps = fs + nu[rr] * _viol(gs, lbg, ubg)
-            ys = np.isfinite(ps) & (ps <= phi0[rr] + 1e-4 * D[rr])
-            dxB[rr[ys]] = dxB[rr[ys]] + dc[ys]
-            acc[rr[ys]] = True
-            yes[np.nonzero(~yes)[0][ys]] = True
-        acc[r[yes]] = True
-        alpha[r[~yes]] *= 0.5
-    return acc, np.clip(X + alpha[:, None] * dxB, lbx, ubx)

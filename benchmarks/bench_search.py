@@ -1,0 +1,219 @@
+"""Benchmark (not a test): the batched analytic search (astral.optimize.batch through
+CaseSolver.solve_many) in a radius scan through run_scan, in-process, the numeric re-check of
+every optimum included, against a user's numerical integration in the loop, in one run.
+Writes benchmarks/reports/search.md.
+
+Cases: min-time radius targets from a circular 1 AU orbit, alpha = 1.4, the thrust angle free in
+[-60, 60] deg, max_days = 3000, a grid of eps (log-spaced 0.008 .. 0.04) x r_f (1.2 .. 2.0).
+Baselines, written plainly as without astral (polar equations in time, thrust eps r^-alpha at
+the angle beta from transverse toward radial; the time of arrival at r_f, a terminal event, is
+the objective; scipy.optimize.minimize_scalar bounded Brent over beta, xatol 1e-6 rad):
+  (a) heyoka.taylor_adaptive (tol 1e-12) compiled once, eps / beta / r_f as parameters;
+  (b) scipy solve_ivp DOP853 (rtol = atol = 1e-12), Python right-hand side.
+
+    python benchmarks/bench_search.py [N_EPS] [N_RADII] [N_HEYOKA] [N_DOP853]
+"""
+import math
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from astral.constants import days_from_t, t_from_days
+from astral.optimize import CaseSolver, shape_of
+from astral.optimize import batch as batch_mod
+from astral.scan import expand_cases, run_scan
+from astral.scenario import validate_mapping
+
+ALPHA, MAX_DAYS, BOUNDS_DEG = 1.4, 3000.0, (-60.0, 60.0)
+
+
+def study(n_eps, n_rf):
+    eps = [float(f"{e:.6g}") for e in np.geomspace(0.008, 0.04, n_eps)]
+    rf = [float(f"{r:.6g}") for r in np.linspace(1.2, 2.0, n_rf)]
+    return {"name": "bench-search", "model": {"alpha": ALPHA, "epsilon": 0.01}, "thrust": {"angle_deg": 0},
+            "initial": {"circular": True}, "target": {"radius": 1.524, "max_days": MAX_DAYS},
+            "optimize": {"objective": "min_time", "vary": ["angle_deg"], "bounds": {"angle_deg": list(BOUNDS_DEG)}},
+            "scan": {"grid": {"model.epsilon": eps, "target.radius": rf}}}
+
+
+def brent(t_of):
+    from scipy.optimize import minimize_scalar
+    lo, hi = (math.radians(b) for b in BOUNDS_DEG)
+    res = minimize_scalar(t_of, bounds=(lo, hi), method="bounded", options={"xatol": 1e-6})
+    return math.degrees(res.x), float(days_from_t(res.fun)), res.nfev
+
+
+def heyoka_solver():
+    """Brent over the angle around one compiled heyoka integrator -> solve(eps, rf)."""
+    import heyoka as hy
+    r, vr, vt = hy.make_vars("r", "vr", "vt")
+    eps, beta, rf = hy.par[0], hy.par[1], hy.par[2]
+    a = eps * r ** (-ALPHA)
+    sys_ = [(r, vr), (vr, vt * vt / r - 1.0 / (r * r) + a * hy.sin(beta)), (vt, -vr * vt / r + a * hy.cos(beta))]
+    ta = hy.taylor_adaptive(sys_, [1.0, 0.0, 1.0], tol=1e-12, pars=[0.01, 0.0, 1.5],
+                            t_events=[hy.t_event(r - rf)])
+    t_max = float(t_from_days(MAX_DAYS))
+
+    def solve(e, r_f):
+        def t_of(b):
+            ta.time = 0.0
+            ta.state[:] = [1.0, 0.0, 1.0]
+            ta.pars[:] = [e, b, r_f]
+            oc = ta.propagate_until(t_max)[0]
+            return ta.time if oc != hy.taylor_outcome.time_limit else 1e9
+        return brent(t_of)
+    return solve
+
+
+def dop853_solve(e, r_f):
+    """Brent over the angle around scipy's DOP853 with a Python right-hand side."""
+    from scipy.integrate import solve_ivp
+    t_max = float(t_from_days(MAX_DAYS))
+
+    def t_of(b):
+        sb, cb = math.sin(b), math.cos(b)
+
+        def rhs(t, y):
+            r, vr, vt = y
+            a = e * r ** (-ALPHA)
+            return [vr, vt * vt / r - 1.0 / (r * r) + a * sb, -vr * vt / r + a * cb]
+
+        def hit(t, y):
+            return y[0] - r_f
+        hit.terminal = True
+        sol = solve_ivp(rhs, (0.0, t_max), [1.0, 0.0, 1.0], method="DOP853", rtol=1e-12, atol=1e-12, events=hit)
+        return float(sol.t_events[0][0]) if sol.status == 1 else 1e9
+    return brent(t_of)
+
+
+def stage_profile(scns):
+    """Where a case's time goes inside solve_many: the batch's stages timed by wrapping them."""
+    T = {}
+
+    def timed(name, fn):
+        def w(*a, **k):
+            t = time.perf_counter()
+            try:
+                return fn(*a, **k)
+            finally:
+                T[name] = T.get(name, 0.0) + time.perf_counter() - t
+        return w
+    solver = CaseSolver()
+    solver.solve_many(scns[:3])                          # NLP / functions built
+    b = solver.cache.batch(shape_of(scns[0]))
+    saved = (batch_mod.newton, batch_mod.numeric_end_states)
+    batch_mod.newton = timed("Newton-SQP (batched)", batch_mod.newton)
+    batch_mod.numeric_end_states = timed("numeric re-check (loop over propagate)", batch_mod.numeric_end_states)
+    opt = b.opt
+    opt.case_values = timed("case values (per case)", opt.case_values)
+    opt.validity = timed("validity (per case analytic re-propagation)", opt.validity)
+    b.grid = timed("grid (batched)", b.grid)
+    import astral.optimize as O
+    sv = O.solve_scenario
+    O.solve_scenario = timed("IPOPT fallback (uncertified cases)", sv)
+    try:
+        t0 = time.perf_counter()
+        solver.solve_many(scns)
+        total = time.perf_counter() - t0
+    finally:
+        batch_mod.newton, batch_mod.numeric_end_states = saved
+        O.solve_scenario = sv
+        for k in ("case_values", "validity", "grid"):
+            (opt if k != "grid" else b).__dict__.pop(k, None)
+    T["other (rows, ends, Python)"] = total - sum(T.values())
+    return total, T
+
+
+def main(n_eps=25, n_rf=40, n_hey=200, n_dop=8):
+    cases = expand_cases(study(n_eps, n_rf))
+    n = len(cases)
+    out = Path(tempfile.mkdtemp(prefix="bench-search-")) / "s.csv"
+    solver = CaseSolver()
+    t0 = time.perf_counter()
+    s = run_scan(cases, solver, out, quiet=True, summary=False)
+    wall = time.perf_counter() - t0
+    df = pd.read_csv(out, dtype={"case": str}).set_index("case")
+    rate = n / wall
+    n_batch = int(df["solver_status"].astype(str).str.startswith("batch").sum())
+    print(f"astral: {n} cases in {wall:.1f} s = {rate:.1f} cases/s {s.counts}, {n_batch} by the batch", flush=True)
+    in_solve = float(df["solve_ms"].sum()) / 1e3
+
+    hey = heyoka_solver()
+    hey(0.01, 1.5)
+    pick_h = np.unique(np.linspace(0, n - 1, n_hey).round().astype(int))
+    pick_d = np.unique(np.linspace(0, n - 1, n_dop).round().astype(int))
+    res = {}
+    for label, fn, pick in [("heyoka", hey, pick_h), ("dop853", dop853_solve, pick_d)]:
+        tt, agree = 0.0, []
+        for i in pick:
+            c = cases[i]
+            e, rf = c.scenario["model"]["epsilon"], c.scenario["target"]["radius"]
+            t1 = time.perf_counter()
+            ang, days, _nf = fn(e, rf)
+            tt += time.perf_counter() - t1
+            row = df.loc[c.id]
+            agree.append((i, ang, days, row["status"], row["angle_deg"], row["t_days"], row.get("t_days_numeric")))
+        res[label] = dict(rate=len(pick) / tt, ms=1e3 * tt / len(pick), agree=agree, n=len(pick))
+        print(f"{label}: {len(pick)} cases, {res[label]['ms']:.2f} ms per case", flush=True)
+    # agreement: astral's analytic optimum vs the exact one; the two baselines with each other
+    a = [x for x in res["heyoka"]["agree"] if x[3] == "optimal" and x[2] < 1e8]
+    dt = np.array([abs(x[5] - x[2]) / x[2] for x in a])
+    dang = np.array([abs(x[4] - x[1]) for x in a])
+    hmap = {x[0]: x for x in res["heyoka"]["agree"]}
+    bb = [(abs(x[2] - hmap[x[0]][2]) / x[2], abs(x[1] - hmap[x[0]][1])) for x in res["dop853"]["agree"]
+          if x[0] in hmap and x[2] < 1e8]
+    unreach_h = sum(1 for x in res["heyoka"]["agree"] if x[2] >= 1e8)
+    stat_mis = sum(1 for x in res["heyoka"]["agree"] if (x[2] >= 1e8) != (x[3] != "optimal"))
+
+    scns = [validate_mapping(c.scenario, "bench") for c in cases[:: max(1, n // 200)]]
+    total, T = stage_profile(scns)
+
+    rh, rd = res["heyoka"], res["dop853"]
+    L = ["# Batched analytic search benchmark", "",
+         f"Machine: {os.cpu_count()} cores ({platform.machine()}, Python {platform.python_version()}), shared "
+         "with other agents' work during the run: rates are indicative, the ratios (same run) are the numbers.", "",
+         f"Cases: {n} min-time radius targets (circular 1 AU start, alpha = {ALPHA}, angle free in "
+         f"{list(BOUNDS_DEG)} deg, max_days = {MAX_DAYS:g}, eps log-spaced 0.008 .. 0.04 x r_f 1.2 .. 2.0). astral: "
+         "`run_scan(cases, CaseSolver(), ...)` in-process (default chunks), i.e. `CaseSolver.solve_many` -> "
+         "the batched search (grid, Newton-SQP, analytic ends, rows) + the numeric re-check of every optimum "
+         "(`numeric_end_states`: a loop over `astral.propagate.propagate`, DOP853) + per-case validity; "
+         "uncertified cases on the IPOPT path.", "",
+         f"Statuses: {s.counts}; {n_batch} of {int((df['status'] == 'optimal').sum())} optima certified by the batch "
+         "(the rest, and every infeasible case, through the IPOPT path).", "",
+         "| solver | cases timed | ms per case | cases / s | astral / solver |", "|---|---|---|---|---|",
+         f"| astral scan (batch, numeric re-check included) | {n} | {1e3 / rate:.2f} | {rate:.1f} | 1 |",
+         f"| Brent + heyoka (taylor_adaptive, tol 1e-12) | {rh['n']} (subsample) | {rh['ms']:.2f} | {rh['rate']:.1f} | "
+         f"{rate / rh['rate']:.3g} x |",
+         f"| Brent + scipy DOP853 (1e-12, Python rhs) | {rd['n']} (subsample) | {rd['ms']:.1f} | {rd['rate']:.2f} | "
+         f"{rate / rd['rate']:.3g} x |", "",
+         f"Targets of the brief: >= 3 x Brent + heyoka: **{'met' if rate >= 3 * rh['rate'] else 'not met'}** "
+         f"({rate / rh['rate']:.3g} x); >= 100 x Brent + DOP853: **{'met' if rate >= 100 * rd['rate'] else 'not met'}** "
+         f"({rate / rd['rate']:.3g} x). The numeric re-check alone (profile below) costs more per case than the whole "
+         "heyoka baseline: the targets need the batched heyoka judge behind `numeric_end_states`.", "",
+         "Agreement (cases of the heyoka subsample that both call reachable; the baseline optimum is exact "
+         "to the integrator and xatol 1e-6 rad, astral's is the analytic second approximation's, O(eps^2)): "
+         f"optimal time relative difference median {np.median(dt):.2e}, max {np.max(dt):.2e}; angle difference "
+         f"median {np.median(dang):.3f} deg, max {np.max(dang):.3f} deg. Reachability: {unreach_h} of the subsample "
+         f"unreachable by the baseline within max_days, {stat_mis} status disagreement(s) with astral. "
+         f"heyoka vs DOP853 baselines ({len(bb)} common cases): time rel. diff max "
+         f"{max(x[0] for x in bb):.1e}, angle max {max(x[1] for x in bb):.1e} deg.", "",
+         f"Scan engine and CSV: {wall - in_solve:.2f} s of the {wall:.2f} s wall ({100 * (wall - in_solve) / wall:.0f} %), "
+         f"the rest inside solve_many.", "",
+         f"## Where a case's time goes now (solve_many on {len(scns)} of the cases, stages timed by wrapping)", "",
+         "| stage | ms per case | share |", "|---|---|---|"]
+    for k, v in sorted(T.items(), key=lambda kv: -kv[1]):
+        L.append(f"| {k} | {1e3 * v / len(scns):.3f} | {100 * v / total:.1f} % |")
+    L += ["", f"Run: `python benchmarks/bench_search.py {n_eps} {n_rf} {n_hey} {n_dop}`."]
+    rep = Path(__file__).parent / "reports" / "search.md"
+    rep.write_text("\n".join(L) + "\n")
+    print("\n".join(L))
+
+
+if __name__ == "__main__":
+    main(*[int(a) for a in sys.argv[1:]])
