@@ -90,3 +90,35 @@ def test_scan_rows_do_not_depend_on_chunks_or_order(tmp_path):
     assert statuses == {"optimal", "infeasible"}
     for label in ("c7", "c100", "shuffled"):
         assert out[label] == out["c1"], label
+
+
+def test_batched_domain_checks_are_the_per_case_checks():
+    """batch_validity.domain_columns (one vectorized analytic propagation of all optima) gives the
+    per-case Report.validity the same warnings, e_max and eps_local_max: the rows' valid,
+    validity and expected_error are the same, exactly, on 200 random optima-like points."""
+    from astral.optimize.batch_validity import domain_columns
+    from astral.settings import DEFAULT
+    rng = np.random.default_rng(4)
+    scns = [validate_mapping(radius_case(rng, i + 1), "t") for i in range(200)]
+    opt = OptimizerCache().for_scenario(scns[0])
+    xs, vals, rows = [], [], []
+    for s in scns:
+        val, bounds = opt.case_values(s)
+        x = np.array([rng.uniform(*bounds["beta0"]), rng.uniform(0.05, 0.6) * bounds["len0"][1]])
+        q = opt.values(x, val)
+        xs.append(x)
+        vals.append(val)
+        rows.append({"epsilon": q["eps"], "r_end": 1.5, "miss_numeric": 1e-3})
+    q = {k: np.array([opt.values(x, v)[k] for x, v in zip(xs, vals)]) for k in ("f0", "e0", "w0", "eps", "beta0",
+                                                                                 "gamma0", "len0")}
+    dom = domain_columns(opt, q, DEFAULT)
+    n_cov, n_warn = 0, 0
+    for x, v, s, r, d in zip(xs, vals, scns, rows, dom):
+        a, b = dict(r), dict(r)
+        opt.validity(a, x, v, s)
+        opt.validity(b, x, v, s, domain=d)
+        assert a == b
+        n_cov += d is not None
+        n_warn += d is not None and bool(d[0])
+    assert n_warn >= 20          # flagged points (eps_local above the limits) are among them
+    assert n_cov >= 150          # the rest (escapes, points off the domain) on the per-case path

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..constants import time_unit_days
 from .model import _param_keys
+from .batch_validity import domain_columns
 from .newton import KKTFunctions, newton
 from .options import FEAS_TOL, GRID_MAX
 from .optimizer import refs_of
@@ -148,6 +149,8 @@ class BatchSearch:
         NE = np.array([e if e is not None else (np.nan,) * 5 for e, _m in num]).reshape(len(idx), 5)
         mn = np.where(got, miss_of(sh, NE[:, 0], NE[:, 1], NE[:, 2], NE[:, 4], q), np.inf)
         tdn = NE[:, 3] * day               # constants.days_from_t
+        q["gamma0"] = q.get("gamma0", np.zeros(len(idx)))
+        dom = domain_columns(opt, q, settings)
         ms = 1e3 * (time.perf_counter() - t0) / len(idx)
         for j, i in enumerate(idx):
             row = {"case": names[i], "objective_name": sh.objective, "method": sh.method}
@@ -161,6 +164,6 @@ class BatchSearch:
                 row["miss_numeric"] = np.inf
                 row["message"] = f"numeric re-propagation: {num[j][1]}"
             opt.phit_max, opt.phit_esc = phit[i]
-            opt.validity(row, Xs[j], vals[i], scns[i])
+            opt.validity(row, Xs[j], vals[i], scns[i], domain=dom[j])
             rows[i] = row
         return rows

@@ -37,28 +37,41 @@ class Report:
             rel = ERR_SECOND * eps ** 2 + ERR_SECOND_E2 * e_max ** 2
         return rel * scale
 
-    def validity(self, row, x, val, scn):
-        """Columns valid (bool) and validity (text) of an optimal row: the method's domain checks on
-        the optimum (astral.analytic.propagate: local thrust/gravity ratio above Settings.local_eps_max,
-        e^2 > eps for the linearized methods, analytic escape) and miss_numeric against the
-        method's expected error (expected_error). The status stays optimal (the NLP converged)."""
+    def _domain(self, x, val, scn):
+        """(warnings, e_max, eps_local_max or None) of the optimum's analytic re-propagation."""
         from .. import analytic
-        sh = self.shape
-        reasons, e_max = [], 0.0
+        reasons, e_max, eps_local = [], 0.0, None
         try:
             pr = self.problem_at(x, val, scn)
-            tr = analytic.propagate(pr, points=VALIDITY_POINTS, method=sh.method, settings=self.settings)
+            tr = analytic.propagate(pr, points=VALIDITY_POINTS, method=self.shape.method, settings=self.settings)
             reasons += list(tr.warnings)
             if tr.status == "escape":
                 reasons.append(tr.message)
             if len(tr.u):
                 e_max = float(np.nanmax(elements_from_state(tr.u, tr.du, tr.k, tr.phi)[1]))
-                row["eps_local_max"] = float(np.nanmax(tr.extra["eps_local"]))
-            if sh.method == "second" and not sh.hybrid and e_max ** 2 > pr.eps:
-                reasons.append(f"eccentricity too large for the linearized U0 of the second approximation: "
-                               f"e^2 > eps (e up to {e_max:.3g}, eps = {pr.eps:.3g}); use --method first")
+                eps_local = float(np.nanmax(tr.extra["eps_local"]))
         except Exception as exc:  # noqa: BLE001 -- a failed check is reported, not raised
             reasons.append(f"domain check failed: {type(exc).__name__}: {exc}")
+        return reasons, e_max, eps_local
+
+    def validity(self, row, x, val, scn, domain=None):
+        """Columns valid (bool) and validity (text) of an optimal row: the method's domain checks on
+        the optimum (astral.analytic.propagate: local thrust/gravity ratio above Settings.local_eps_max,
+        e^2 > eps for the linearized methods, analytic escape) and miss_numeric against the
+        method's expected error (expected_error). The status stays optimal (the NLP converged).
+        domain: the domain checks' (warnings, e_max, eps_local_max) computed already for many
+        optima at once (batch_validity.domain_columns), instead of the re-propagation here."""
+        sh = self.shape
+        reasons = []
+        if domain is None:
+            domain = self._domain(x, val, scn)
+        reasons += domain[0]
+        e_max = domain[1]
+        if domain[2] is not None:
+            row["eps_local_max"] = domain[2]
+        if sh.method == "second" and not sh.hybrid and e_max ** 2 > row["epsilon"]:
+            reasons.append(f"eccentricity too large for the linearized U0 of the second approximation: "
+                           f"e^2 > eps (e up to {e_max:.3g}, eps = {row['epsilon']:.3g}); use --method first")
         scale = row.get("r_end", 1.0) if sh.target in ("radius", "point", "body") else 1.0
         scale = max(float(scale), 1.0) if np.isfinite(scale) else 1.0
         exp = self.expected_error(float(row["epsilon"]), e_max, scale)

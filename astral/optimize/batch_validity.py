@@ -1,0 +1,62 @@
+"""The validity check of many optima at once: one vectorized analytic re-propagation (the
+kernel of `astral.analytic.propagate` on a (case, point) array) and the domain checks of
+`astral.analytic.validity.DomainReport`, for single in-plane thrust arcs of the linear and
+second methods. Returns None for a case it does not reproduce exactly (other shapes, points
+beyond the analytic domain or an escape): `Report.validity` then checks that case alone."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..analytic import kernel
+from ..core.elements import elements_from_state, state_from_elements
+from .options import VALIDITY_POINTS
+
+
+def covers(sh):
+    return sh.arcs == ("thrust",) and sh.method in ("linear", "second") and "gamma0" not in sh.free \
+        and sh.target != "body"
+
+
+def domain_columns(opt, q, settings):
+    """Per case (reasons list, e_max, eps_local_max) or None, for quantities q (arrays, one per
+    case: f0, e0, w0, eps, beta0, gamma0, len0) -- the numbers analytic.propagate and
+    Report.validity give for the optimum's Problem."""
+    sh = opt.shape
+    n = len(q["eps"])
+    out = [None] * n
+    if not covers(sh) or np.any(q["gamma0"] != 0.0):
+        return out
+    eps = np.asarray(q["eps"], float)[:, None]
+    b = np.asarray(q["beta0"], float)[:, None]
+    eta, zeta = np.cos(b) * np.cos(0.0), np.sin(b) * np.cos(0.0)
+    u0, du0, k0 = (np.asarray(v, float)[:, None] for v in state_from_elements(q["f0"], q["e0"], q["w0"]))
+    phi_end = np.asarray(q["len0"], float) / eps[:, 0]
+    phi = np.linspace(0.0, phi_end, VALIDITY_POINTS, axis=1)      # analytic.propagate's points
+    e0 = elements_from_state(u0, du0, k0, 0.0)[1]
+    hybrid = sh.method == "second" and sh.hybrid
+    kern = kernel(sh.method, 1.0 if hybrid else 0.0, 0.0)
+    with np.errstate(all="ignore"):
+        sol = kern(sh.alpha, eps, eta, zeta, u0, du0, k0, phi)
+        U, DU, K = (np.broadcast_to(np.asarray(a, float), phi.shape) for a in (sol.u, sol.du, sol.k))
+        T = np.broadcast_to(np.asarray(sol.t, float), phi.shape)
+        E = np.broadcast_to(np.asarray(sol.e, float), phi.shape)
+        ESC = np.broadcast_to(np.asarray(sol.escape, bool), phi.shape)
+        broken = ~np.isfinite(U) | ~np.isfinite(np.where(phi == 0.0, 0.0, T)) | (U <= 0) | (K <= 0) | (E >= 1)
+        loc = eps * U ** (sh.alpha - 2.0)
+        e_pts = elements_from_state(U, DU, K, phi)[1]
+    lim = settings.local_eps_max(sh.method)
+    lim_t = settings.local_eps_max("first")
+    flags = [(f"local thrust/gravity ratio eps*r^(2-alpha) exceeds {lim} for --method {sh.method} "
+              "(column eps_local); the expansion is not accurate there", ~(loc <= lim))]
+    if sh.method == "second":
+        flags.append((f"time of flight: eps*r^(2-alpha) exceeds {lim_t}; t is first-order accurate "
+                      "(r is second-order up to " + f"{lim})", (loc > lim_t) & (loc <= lim)))
+    simple = ~(broken.any(1) | ESC.any(1))
+    if sh.method == "linear" or not (hybrid == bool(sh.hybrid)):
+        simple[:] = False                      # (the linear method's e check: the per-case path)
+    for i in np.nonzero(simple)[0]:
+        if float(e0[i, 0]) ** 2 > float(eps[i, 0]):
+            continue                           # a note of DomainReport: the per-case path
+        reasons = [f"{why} (from phi = {float(phi[i][m[i]][0]):.4g})" for why, m in flags if m[i].any()]
+        out[i] = (reasons, float(np.nanmax(e_pts[i])), float(np.nanmax(loc[i])))
+    return out
