@@ -16,6 +16,7 @@ LS_MAX = 16          # step halvings of the line search along the constraints
 LS_RESTORE = 8       # step halvings of a projection step (a trial point it cannot project is rejected)
 STEP_TOL = 1e-9      # converged: |dx| <= STEP_TOL (1 + |x|) (quadratic convergence: the error after it
                      # is then ~ |H| STEP_TOL^2; IPOPT's reference tolerance is 1e-10 on the scaled KKT)
+STEP_CAP = 0.25      # longest SQP step, as a fraction of each variable's bounds
 FLAT_STEP = 1e-6
 OBJ_TOL = 1e-14
 VIOL_TOL = 1e-12     # converged: scaled constraint violation (the IPOPT path accepts FEAS_TOL = 1e-7)
@@ -171,6 +172,7 @@ def _iterate(F, X0, P, lbx, ubx, lbg, ubg, max_it=MAX_IT):
     its = np.zeros(n, int)
     done = np.zeros(n, bool)
     ok = np.zeros(n, bool)
+    wact = np.zeros((n, ng), bool)
     span = np.maximum(ubx - lbx, 1e-300)
     for _ in range(max_it):
         A = np.nonzero(~done)[0]
@@ -186,9 +188,10 @@ def _iterate(F, X0, P, lbx, ubx, lbg, ubg, max_it=MAX_IT):
         at_lo = x <= lbx[A] + 1e-14 * span[A]
         at_hi = x >= ubx[A] - 1e-14 * span[A]
         fixed = (at_lo & (gl > 0)) | (at_hi & (gl < 0))
-        with np.errstate(invalid="ignore"):
-            hi_act = ~eq & (g >= ubg - ACT_TOL) & np.isfinite(ubg)
-            lo_act = ~eq & (g <= lbg + ACT_TOL) & np.isfinite(lbg)
+        with np.errstate(invalid="ignore"):       # the working set: at or beyond the bound, or
+            la = lam[A]                           # kept from the last step with a multiplier of the right sign
+            hi_act = ~eq & np.isfinite(ubg) & ((g >= ubg - ACT_TOL) | (wact[A] & (la > 0)))
+            lo_act = ~eq & np.isfinite(lbg) & ((g <= lbg + ACT_TOL) | (wact[A] & (la < 0)))
         act = eq | hi_act | lo_act
         side = np.where(hi_act, 1, np.where(lo_act, -1, 0))
         delta = np.zeros(len(A))
@@ -243,9 +246,12 @@ def _iterate(F, X0, P, lbx, ubx, lbg, ubg, max_it=MAX_IT):
         B = A[mv]
         if not len(B):
             continue
-        acc, xnew = _feasible_search(F, X[B], P[B], dx[mv], f[mv], gf[mv], lbx[B], ubx[B], lbg, ubg)
+        # a step longer than STEP_CAP of the box (a nearly flat reduced Hessian) is shortened
+        dxm = dx[mv] * np.minimum(1.0, np.min(STEP_CAP * span[B] / np.maximum(np.abs(dx[mv]), 1e-300), 1))[:, None]
+        acc, xnew = _feasible_search(F, X[B], P[B], dxm, f[mv], gf[mv], lbx[B], ubx[B], lbg, ubg)
         X[B[acc]] = xnew[acc]
         lam[B[acc]] = lam_new[mv][acc]
+        wact[B[acc]] = act[mv][acc] & (lam_new[mv][acc] != 0.0)
         its[B] += 1
         done[B[~acc]] = True                 # no descent: not converged (the caller falls back)
     return X, lam, ok, its
