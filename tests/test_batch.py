@@ -20,31 +20,45 @@ TOL = 1e-8
 
 
 def radius_case(rng, i):
+    """Min-time (every third: feasible) radius target; every 10th case out of reach."""
     eps = float(np.exp(rng.uniform(np.log(0.008), np.log(0.04))))
-    rf = float(rng.uniform(1.2, 2.0)) if i % 10 else float(rng.uniform(2.5, 4.0))   # every 10th: far
+    rf = float(rng.uniform(1.2, 2.0)) if i % 10 else float(rng.uniform(2.5, 4.0))
     days = 3000.0 if i % 10 else 900.0
     return {"name": f"r{i}", "model": {"alpha": 1.4, "epsilon": eps}, "thrust": {"angle_deg": 0},
             "initial": {"circular": True}, "target": {"radius": rf, "max_days": days},
-            "optimize": {"objective": "min_time", "vary": ["angle_deg"], "bounds": {"angle_deg": [-60, 60]}}}
+            "optimize": {"objective": "feasible" if i % 3 == 2 else "min_time", "vary": ["angle_deg"],
+                         "bounds": {"angle_deg": [-60, 60]}}}
+
+
+def max_radius_case(rng, i):
+    """Largest radius within max_days (target none)."""
+    d = radius_case(rng, i)
+    d["optimize"]["objective"] = "max_radius"
+    d["target"]["max_days"] = float(rng.uniform(200.0, 1500.0))
+    return d
 
 
 def orbit_case(rng, i):
-    p = float(rng.uniform(1.05, 1.3)) if i % 10 else 0.5          # every 10th: p below reach (infeasible)
+    """Orbit target p from a slightly eccentric orbit (alpha = 2, e0^2 < eps/10: the linearized
+    U0, not the slow-to-build hybrid one); every 10th p out of reach."""
+    p = float(rng.uniform(1.05, 1.3)) if i % 10 else 0.5
     return {"name": f"o{i}", "model": {"alpha": 2.0, "epsilon": float(rng.uniform(0.003, 0.01))},
             "thrust": {"angle_deg": 0},
-            "initial": {"elements": {"f": 1.0, "e": float(rng.uniform(0.0, 0.05)), "omega_deg": 0.0}},
-            "target": {"orbit": {"p": p, "omega_deg": float(rng.uniform(1.0, 8.0))}},
-            "optimize": {"objective": "min_time", "vary": ["angle_deg"], "bounds": {"angle_deg": [-80, 80]}}}
+            "initial": {"elements": {"f": 1.0, "e": float(rng.uniform(0.001, 0.015)), "omega_deg": 0.0}},
+            "target": {"orbit": {"p": p}},
+            "optimize": {"objective": "feasible" if i % 3 == 2 else "min_time", "vary": ["angle_deg"],
+                         "bounds": {"angle_deg": [-80, 80]}}}
 
 
 def _vars(r):
     return np.array([r["angle_deg"] * np.pi / 180, r["revs"] * 2 * np.pi * r["epsilon"]])
 
 
-@pytest.mark.parametrize("make", [radius_case])
-def test_batch_reaches_the_ipopt_optimum(make):
-    """>= 200 random cases per target kind (about 10 % out of reach): the same status, the
-    same message for the cases that are not optimal, and the IPOPT optimum to 1e-8."""
+@pytest.mark.parametrize("make,n_opt_min", [(radius_case, 150), (max_radius_case, 190), (orbit_case, 150)])
+def test_batch_reaches_the_ipopt_optimum(make, n_opt_min):
+    """200 random cases per covered target kind (radius, none: max_radius, orbit p; some out of
+    reach): the same status, the same message for the cases that are not optimal, and the IPOPT
+    optimum to 1e-8 in the objective (relative) or the variables (feasible: objective 0 = 0)."""
     rng = np.random.default_rng(9)
     scns = [validate_mapping(make(rng, i), "t") for i in range(200)]
     rows = CaseSolver().solve_many(scns)
@@ -56,13 +70,13 @@ def test_batch_reaches_the_ipopt_optimum(make):
         if q["status"] != "optimal":
             assert r["message"] == q["message"]
             continue
-        rel = abs(r["objective"] / q["objective"] - 1.0)
+        rel = abs(r["objective"] - q["objective"]) / max(abs(q["objective"]), 1e-300)
         dx = float(np.max(np.abs(_vars(r) - _vars(q))))
         assert rel <= TOL or dx <= TOL, (r["case"], rel, dx)
         worst = max(worst, min(rel, dx))
         n_batch += r["solver_status"].startswith("batch")
     n_opt = sum(q["status"] == "optimal" for q in ref)
-    assert n_opt >= 150 and n_opt < 200
+    assert n_opt >= n_opt_min
     assert n_batch >= 0.9 * n_opt          # the batch itself certifies most optima
     print(f"{make.__name__}: {n_opt} optimal, {n_batch} by the batch, worst agreement {worst:.2e}")
 

@@ -27,17 +27,26 @@ from .options import FEAS_TOL, GRID_MAX
 from .optimizer import refs_of
 from .report import describe_columns, miss_of, numeric_end_states
 
-# radius targets only: on orbit targets (p, omega) the batch's Newton certified a different local
-# optimum than IPOPT from the same start on 1 of the first 14 random cases (2.7 % slower): not
-# covered until the search follows IPOPT's basin there (tests/test_batch.py)
-COVERED_TARGETS = ("radius",)
+# What the batch covers, measured against IPOPT on random cases (tests/test_batch.py):
+#  * radius targets: min_time, feasible; max_radius (target none, within max_days);
+#  * orbit targets of the semi-latus rectum p alone (one equality), min_time.
+# Not covered (the IPOPT path): min_epsilon (the batch certified 16-24 of 40 random cases, slower
+# than IPOPT), orbit targets with two equalities -- (p, omega) with one free angle is a square
+# system whose isolated roots the batch and IPOPT pick differently from the same start (7 of 30
+# differ, either one lower), (p, e) or (p, omega) with a free initial element (1-2 of 25 differ,
+# 4 where the batch found a feasible optimum IPOPT called infeasible) -- point and planet targets
+COVERED_TARGETS = ("radius", "none", "orbit")
+COVERED_OBJECTIVES = ("min_time", "max_radius", "feasible")
+COVERED_ORBITS = (("p",),)
 END_KEYS = ("u", "du", "k", "t", "phi", "dv", "h", "kk")
 
 
 def covers(sh):
     """Whether the batch solves this Shape (else every case goes to the IPOPT path)."""
-    return sh.target in COVERED_TARGETS and sh.solver == "ipopt" and \
-        not (sh.objective in ("min_epsilon", "max_radius") and not sh.tmax)
+    return sh.target in COVERED_TARGETS and sh.solver == "ipopt" and sh.objective in COVERED_OBJECTIVES \
+        and (sh.target != "orbit" or sh.orbit_keys in COVERED_ORBITS) \
+        and (sh.target != "none" or sh.objective == "max_radius") \
+        and not (sh.objective == "max_radius" and not sh.tmax)
 
 
 def grid_fractions(sh, n_len=31):

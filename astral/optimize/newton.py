@@ -11,8 +11,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-MAX_IT = 40          # Newton iterations (from the grid's best point: 4-9 are typical)
-LS_MAX = 16          # step halvings of the line search along the constraints
+MAX_IT = 20          # SQP iterations (from the projected grid start: 4-8 are typical; the rest fall back)
+LS_MAX = 10          # step halvings of the line search along the constraints
 LS_RESTORE = 8       # step halvings of a projection step (a trial point it cannot project is rejected)
 STEP_TOL = 1e-9      # converged: |dx| <= STEP_TOL (1 + |x|) (quadratic convergence: the error after it
                      # is then ~ |H| STEP_TOL^2; IPOPT's reference tolerance is 1e-10 on the scaled KKT)
@@ -210,12 +210,12 @@ def _iterate(F, X0, P, lbx, ubx, lbg, ubg, max_it=MAX_IT):
             rj = np.nonzero(right)[0]
             try:
                 sol[idx[rj]] = np.linalg.solve(M[rj], rhs[rj][:, :, None])[:, :, 0]
-            except np.linalg.LinAlgError:        # one singular system: solve them one by one
-                for j in rj:
-                    try:
+            except np.linalg.LinAlgError:        # a singular system (a zero reduced Hessian: a linear
+                for j in rj:                     # objective, no multipliers yet): regularized as if
+                    try:                         # the inertia were wrong
                         sol[idx[j]] = np.linalg.solve(M[j], rhs[j])
                     except np.linalg.LinAlgError:
-                        good[idx[j]] = False
+                        right[j] = False
             pending[idx[right]] = False
             wrong = idx[~right]
             delta[wrong] = np.where(delta[wrong] == 0.0, 1e-8 * scale[wrong], delta[wrong] * 10.0)
