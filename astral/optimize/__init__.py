@@ -62,9 +62,11 @@ class OptimizerCache:
     """Optimizers by Shape, built on first use, and the last optimum per shape (warm start of
     the next case). Owned by the caller: one per `astral optimize` run, one per scan worker."""
 
-    def __init__(self, settings=DEFAULT, ipopt_options=None):
+    def __init__(self, settings=DEFAULT, ipopt_options=None, jit=False):
+        """jit: the batched search's derivative functions compiled to C (newton.KKTFunctions)."""
         self.settings = settings
         self.ipopt_options = ipopt_options
+        self.jit = jit
         self._by_shape = {}
         self._batch = {}
         self.warm = {}     # shape -> the last optimal decision vector
@@ -86,7 +88,7 @@ class OptimizerCache:
             return None
         b = self._batch.get(sh)
         if b is None:
-            b = self._batch[sh] = BatchSearch(self.get(sh))
+            b = self._batch[sh] = BatchSearch(self.get(sh), jit=self.jit)
         return b
 
     def for_scenario(self, scn, method=None):
@@ -104,18 +106,19 @@ class CaseSolver:
     """The scan's per-case solver: a Scenario (validated once by the scan) or a raw mapping
     -> row dict. Picklable (workers get a copy with an empty cache of their own)."""
 
-    def __init__(self, method=None, refine=None, settings=DEFAULT):
-        self.method, self.refine, self.settings = method, refine, settings
+    def __init__(self, method=None, refine=None, settings=DEFAULT, jit=False):
+        self.method, self.refine, self.settings, self.jit = method, refine, settings, jit
         self._cache = None
 
     def __getstate__(self):
-        return {"method": self.method, "refine": self.refine, "settings": self.settings, "_cache": None}
+        return {"method": self.method, "refine": self.refine, "settings": self.settings, "jit": self.jit,
+                "_cache": None}
 
     @property
     def cache(self):
         """This solver's OptimizerCache (built on first use, never pickled)."""
         if self._cache is None:
-            self._cache = OptimizerCache(self.settings)
+            self._cache = OptimizerCache(self.settings, jit=self.jit)
         return self._cache
 
     def __call__(self, scn):

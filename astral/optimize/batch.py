@@ -70,10 +70,10 @@ def grid_fractions(sh, n_len=31):
 class BatchSearch:
     """The batched solver of one Shape (built once, owned by the OptimizerCache with its Optimizer)."""
 
-    def __init__(self, opt):
+    def __init__(self, opt, jit=False):
         self.opt = opt
         self.shape = sh = opt.shape
-        self.F = KKTFunctions(opt._x, opt._p, opt._f, opt._g, feasible=sh.objective == "feasible")
+        self.F = KKTFunctions(opt._x, opt._p, opt._f, opt._g, feasible=sh.objective == "feasible", jit=jit)
         self._ends = {}
 
     def ends(self, X, P):

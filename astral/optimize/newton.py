@@ -30,13 +30,17 @@ class KKTFunctions:
     """(x, p) -> f, g and (x, p, lam) -> f, g, grad f, dg/dx, Hessian of f + lam.g, evaluated
     on (n, .) arrays of cases by cached Function.map(n, 'serial')."""
 
-    def __init__(self, x, p, f, g, feasible=False):
+    def __init__(self, x, p, f, g, feasible=False, jit=False):
+        """jit: compile the functions to C (CasADi jit, the system C compiler, -O1): seconds once
+        per Shape, then each evaluation ~5x faster than CasADi's virtual machine (measured on the
+        radius shape: 26 -> 5 us per case for the KKT function)."""
         lam = ca.SX.sym("lam", g.shape[0])
         self.nx, self.np_, self.ng = x.shape[0], p.shape[0], g.shape[0]
         H = ca.SX.eye(self.nx) if feasible else ca.hessian(f + ca.dot(lam, g), x)[0]
-        self._fg = ca.Function("fg", [x, p], [f, g])
-        self._gj = ca.Function("gj", [x, p], [g, ca.jacobian(g, x)])
-        self._kkt = ca.Function("kkt", [x, p, lam], [f, g, ca.gradient(f, x), ca.jacobian(g, x), H])
+        opts = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}} if jit else {}
+        self._fg = ca.Function("fg", [x, p], [f, g], opts)
+        self._gj = ca.Function("gj", [x, p], [g, ca.jacobian(g, x)], opts)
+        self._kkt = ca.Function("kkt", [x, p, lam], [f, g, ca.gradient(f, x), ca.jacobian(g, x), H], opts)
         self._maps = {}
 
     def _map(self, fun, n):
