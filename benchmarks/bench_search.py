@@ -25,7 +25,8 @@ import numpy as np
 import pandas as pd
 
 from astral.constants import days_from_t, t_from_days
-from astral.optimize import CaseSolver, shape_of
+from astral.optimize import CaseSolver, OptimizerCache, shape_of, solve_scenario
+from astral.scan import default_chunk_size
 from astral.optimize import batch as batch_mod
 from astral.scan import expand_cases, run_scan
 from astral.scenario import validate_mapping
@@ -107,12 +108,14 @@ def stage_profile(scns):
     solver = CaseSolver()
     solver.solve_many(scns[:3])                          # NLP / functions built
     b = solver.cache.batch(shape_of(scns[0]))
-    saved = (batch_mod.newton, batch_mod.numeric_end_states)
+    saved = (batch_mod.newton, batch_mod.numeric_end_states, batch_mod.domain_columns)
     batch_mod.newton = timed("Newton-SQP (batched)", batch_mod.newton)
+    batch_mod.domain_columns = timed("validity domain checks (batched analytic propagation)", batch_mod.domain_columns)
     batch_mod.numeric_end_states = timed("numeric re-check (loop over propagate)", batch_mod.numeric_end_states)
     opt = b.opt
     opt.case_values = timed("case values (per case)", opt.case_values)
-    opt.validity = timed("validity (per case analytic re-propagation)", opt.validity)
+    opt.validity = timed("validity rows (per case; re-propagates only what the batch check does not cover)",
+                         opt.validity)
     b.grid = timed("grid (batched)", b.grid)
     import astral.optimize as O
     sv = O.solve_scenario
@@ -122,7 +125,7 @@ def stage_profile(scns):
         solver.solve_many(scns)
         total = time.perf_counter() - t0
     finally:
-        batch_mod.newton, batch_mod.numeric_end_states = saved
+        batch_mod.newton, batch_mod.numeric_end_states, batch_mod.domain_columns = saved
         O.solve_scenario = sv
         for k in ("case_values", "validity", "grid"):
             (opt if k != "grid" else b).__dict__.pop(k, None)
@@ -130,36 +133,71 @@ def stage_profile(scns):
     return total, T
 
 
-def main(n_eps=25, n_rf=40, n_hey=200, n_dop=8):
-    cases = expand_cases(study(n_eps, n_rf))
-    n = len(cases)
+class IpoptPerCase:
+    """The per-case IPOPT path (astral before the batch: solve_scenario one case at a time)."""
+
+    def __init__(self):
+        self.cache = OptimizerCache()
+
+    def __call__(self, payload):
+        scn = validate_mapping(payload, "bench")
+        return solve_scenario(scn, case=scn.name, cache=self.cache)
+
+
+def scan_rate(cases, solver, **kw):
     out = Path(tempfile.mkdtemp(prefix="bench-search-")) / "s.csv"
-    solver = CaseSolver()
     t0 = time.perf_counter()
-    s = run_scan(cases, solver, out, quiet=True, summary=False)
+    s = run_scan(cases, solver, out, quiet=True, summary=False, **kw)
     wall = time.perf_counter() - t0
     df = pd.read_csv(out, dtype={"case": str}).set_index("case")
+    return wall, s, df
+
+
+def main(n_eps=25, n_rf=40, n_hey=200, n_dop=8, n_ipopt=200):
+    cases = expand_cases(study(n_eps, n_rf))
+    n = len(cases)
+    runs = {}
+    for label, solver, kw in [("batch, default chunks (n/20 = %d)" % default_chunk_size(n, None), CaseSolver(), {}),
+                              ("batch, chunks of 250", CaseSolver(), {"chunk_size": 250}),
+                              ("batch, chunks of 250, jit (C-compiled KKT functions)", CaseSolver(jit=True),
+                               {"chunk_size": 250})]:
+        wall, s, d = scan_rate(cases, solver, **kw)
+        runs[label] = (wall, s, d)
+        print(f"{label}: {n} cases in {wall:.1f} s = {n / wall:.1f} cases/s {s.counts}", flush=True)
+    label0 = next(iter(runs))
+    wall, s, df = runs[label0]
     rate = n / wall
     n_batch = int(df["solver_status"].astype(str).str.startswith("batch").sum())
-    print(f"astral: {n} cases in {wall:.1f} s = {rate:.1f} cases/s {s.counts}, {n_batch} by the batch", flush=True)
     in_solve = float(df["solve_ms"].sum()) / 1e3
+    ref = runs[label0][2]
+    same = all(((d["status"] == ref.loc[d.index, "status"]).all() and
+                np.allclose(d["objective"], ref.loc[d.index, "objective"], rtol=1e-12, equal_nan=True))
+               for _w, _s, d in runs.values())
+    pick_i = np.unique(np.linspace(0, n - 1, n_ipopt).round().astype(int))
+    wall_i, _s, df_i = scan_rate([cases[i] for i in pick_i], IpoptPerCase())
+    rate_i = len(pick_i) / wall_i
+    common = [c for c in df_i.index if df_i.loc[c, "status"] == "optimal"]
+    d_ip = float(np.max(np.abs(df_i.loc[common, "objective"] / df.loc[common, "objective"] - 1.0)))
+    print(f"IPOPT per case: {len(pick_i)} cases, {rate_i:.1f} cases/s", flush=True)
 
     hey = heyoka_solver()
     hey(0.01, 1.5)
     pick_h = np.unique(np.linspace(0, n - 1, n_hey).round().astype(int))
-    pick_d = np.unique(np.linspace(0, n - 1, n_dop).round().astype(int))
+    pick_d = pick_h[np.unique(np.linspace(0, len(pick_h) - 1, n_dop).round().astype(int))]   # of the heyoka subsample
     res = {}
     for label, fn, pick in [("heyoka", hey, pick_h), ("dop853", dop853_solve, pick_d)]:
-        tt, agree = 0.0, []
+        tt, agree, nfev = 0.0, [], []
         for i in pick:
             c = cases[i]
             e, rf = c.scenario["model"]["epsilon"], c.scenario["target"]["radius"]
             t1 = time.perf_counter()
-            ang, days, _nf = fn(e, rf)
+            ang, days, nf = fn(e, rf)
             tt += time.perf_counter() - t1
+            nfev.append(nf)
             row = df.loc[c.id]
             agree.append((i, ang, days, row["status"], row["angle_deg"], row["t_days"], row.get("t_days_numeric")))
-        res[label] = dict(rate=len(pick) / tt, ms=1e3 * tt / len(pick), agree=agree, n=len(pick))
+        res[label] = dict(rate=len(pick) / tt, ms=1e3 * tt / len(pick), agree=agree, n=len(pick),
+                          nfev=float(np.mean(nfev)))
         print(f"{label}: {len(pick)} cases, {res[label]['ms']:.2f} ms per case", flush=True)
     # agreement: astral's analytic optimum vs the exact one; the two baselines with each other
     a = [x for x in res["heyoka"]["agree"] if x[3] == "optimal" and x[2] < 1e8]
@@ -175,41 +213,58 @@ def main(n_eps=25, n_rf=40, n_hey=200, n_dop=8):
     total, T = stage_profile(scns)
 
     rh, rd = res["heyoka"], res["dop853"]
+    judge = T.get("numeric re-check (loop over propagate)", 0.0) / len(scns)        # s per case
+    best_label = min(runs, key=lambda k: runs[k][0])
+    best = n / runs[best_label][0]
+    one_prop = rh["ms"] / rh["nfev"] / 1e3                                          # s per heyoka propagation
+    proj = 1.0 / (1.0 / best - judge + one_prop)
     L = ["# Batched analytic search benchmark", "",
          f"Machine: {os.cpu_count()} cores ({platform.machine()}, Python {platform.python_version()}), shared "
          "with other agents' work during the run: rates are indicative, the ratios (same run) are the numbers.", "",
          f"Cases: {n} min-time radius targets (circular 1 AU start, alpha = {ALPHA}, angle free in "
          f"{list(BOUNDS_DEG)} deg, max_days = {MAX_DAYS:g}, eps log-spaced 0.008 .. 0.04 x r_f 1.2 .. 2.0). astral: "
-         "`run_scan(cases, CaseSolver(), ...)` in-process (default chunks), i.e. `CaseSolver.solve_many` -> "
-         "the batched search (grid, Newton-SQP, analytic ends, rows) + the numeric re-check of every optimum "
-         "(`numeric_end_states`: a loop over `astral.propagate.propagate`, DOP853) + per-case validity; "
-         "uncertified cases on the IPOPT path.", "",
+         "`run_scan(cases, CaseSolver(), ...)` in-process: `CaseSolver.solve_many` per chunk -> the batched "
+         "search (grid, Newton-SQP, analytic ends, batched domain checks, rows) + the numeric re-check of every "
+         "optimum (`numeric_end_states`: today a loop over `astral.propagate.propagate`, DOP853); cases the batch "
+         "does not certify on the IPOPT path. Wall time of run_scan (NLP and function builds, CSV streaming included).", "",
          f"Statuses: {s.counts}; {n_batch} of {int((df['status'] == 'optimal').sum())} optima certified by the batch "
-         "(the rest, and every infeasible case, through the IPOPT path).", "",
-         "| solver | cases timed | ms per case | cases / s | astral / solver |", "|---|---|---|---|---|",
-         f"| astral scan (batch, numeric re-check included) | {n} | {1e3 / rate:.2f} | {rate:.1f} | 1 |",
-         f"| Brent + heyoka (taylor_adaptive, tol 1e-12) | {rh['n']} (subsample) | {rh['ms']:.2f} | {rh['rate']:.1f} | "
-         f"{rate / rh['rate']:.3g} x |",
-         f"| Brent + scipy DOP853 (1e-12, Python rhs) | {rd['n']} (subsample) | {rd['ms']:.1f} | {rd['rate']:.2f} | "
-         f"{rate / rd['rate']:.3g} x |", "",
-         f"Targets of the brief: >= 3 x Brent + heyoka: **{'met' if rate >= 3 * rh['rate'] else 'not met'}** "
-         f"({rate / rh['rate']:.3g} x); >= 100 x Brent + DOP853: **{'met' if rate >= 100 * rd['rate'] else 'not met'}** "
-         f"({rate / rd['rate']:.3g} x). The numeric re-check alone (profile below) costs more per case than the whole "
-         "heyoka baseline: the targets need the batched heyoka judge behind `numeric_end_states`.", "",
-         "Agreement (cases of the heyoka subsample that both call reachable; the baseline optimum is exact "
-         "to the integrator and xatol 1e-6 rad, astral's is the analytic second approximation's, O(eps^2)): "
-         f"optimal time relative difference median {np.median(dt):.2e}, max {np.max(dt):.2e}; angle difference "
-         f"median {np.median(dang):.3f} deg, max {np.max(dang):.3f} deg. Reachability: {unreach_h} of the subsample "
-         f"unreachable by the baseline within max_days, {stat_mis} status disagreement(s) with astral. "
-         f"heyoka vs DOP853 baselines ({len(bb)} common cases): time rel. diff max "
-         f"{max(x[0] for x in bb):.1e}, angle max {max(x[1] for x in bb):.1e} deg.", "",
-         f"Scan engine and CSV: {wall - in_solve:.2f} s of the {wall:.2f} s wall ({100 * (wall - in_solve) / wall:.0f} %), "
-         f"the rest inside solve_many.", "",
-         f"## Where a case's time goes now (solve_many on {len(scns)} of the cases, stages timed by wrapping)", "",
-         "| stage | ms per case | share |", "|---|---|---|"]
+         "(the rest, and every infeasible case, through the IPOPT path). The three astral runs give the same "
+         f"statuses and objectives (rel. 1e-12): {same}; the per-case IPOPT path's optima agree with the batch's to "
+         f"{d_ip:.1e} (max rel. objective difference, {len(common)} optimal cases).", "",
+         "| solver | cases timed | ms per case | cases / s | astral (default chunks) / solver |", "|---|---|---|---|---|"]
+    for k, (w, _s, _d) in runs.items():
+        L.append(f"| astral scan, {k} | {n} | {1e3 * w / n:.2f} | {n / w:.1f} | {rate * w / n:.3g} x |")
+    L += [f"| astral scan, per-case IPOPT path (before this change) | {len(pick_i)} (subsample) | "
+          f"{1e3 / rate_i:.2f} | {rate_i:.1f} | {rate / rate_i:.3g} x |",
+          f"| Brent + heyoka (taylor_adaptive, tol 1e-12; {rh['nfev']:.0f} propagations per case) | {rh['n']} (subsample) | "
+          f"{rh['ms']:.2f} | {rh['rate']:.1f} | {rate / rh['rate']:.3g} x |",
+          f"| Brent + scipy DOP853 (1e-12, Python rhs; {rd['nfev']:.0f} propagations per case) | {rd['n']} (subsample of "
+          f"the heyoka one) | {rd['ms']:.1f} | {rd['rate']:.2f} | {rate / rd['rate']:.3g} x |", "",
+          f"Targets of the brief (best astral run, {best_label}: {best:.1f} cases/s): >= 3 x Brent + heyoka: "
+          f"**{'met' if best >= 3 * rh['rate'] else 'not met'}** ({best / rh['rate']:.3g} x); >= 100 x Brent + "
+          f"DOP853: **{'met' if best >= 100 * rd['rate'] else 'not met'}** ({best / rd['rate']:.3g} x). The numeric "
+          f"re-check alone costs {1e3 * judge:.1f} ms per case (profile below): one DOP853 propagation, more than the "
+          "whole heyoka baseline, and about 1/" f"{rd['nfev']:.0f} of the DOP853 one, so with this judge neither target "
+          "can be met. Projection (not a measurement): the same run with the judge replaced by one heyoka "
+          f"propagation per optimum ({1e3 * one_prop:.3f} ms, the baseline's time per propagation) would give "
+          f"{proj:.0f} cases/s = {proj / rh['rate']:.2g} x Brent + heyoka, {proj / rd['rate']:.3g} x Brent + DOP853: "
+          "the analytic search itself (Newton, the IPOPT fallback of the infeasible cases, grid, per-case Python) is "
+          "then the bottleneck.", "",
+          "Agreement (cases of the heyoka subsample that both call reachable; the baseline optimum is exact "
+          "to the integrator and xatol 1e-6 rad, astral's is the analytic second approximation's, whose time error "
+          f"is O(eps^2) and grows with eps and r_f): optimal time relative difference median {np.median(dt):.2e}, "
+          f"max {np.max(dt):.2e}; angle difference median {np.median(dang):.3f} deg, max {np.max(dang):.3f} deg. "
+          f"Reachability: {unreach_h} of the {rh['n']} unreachable by the baseline within max_days, {stat_mis} status "
+          "disagreement(s) with astral (a case at the edge of max_days: the analytic time error decides it). "
+          f"heyoka vs DOP853 baselines ({len(bb)} common cases): time rel. diff max {max(x[0] for x in bb):.1e}, "
+          f"angle max {max(x[1] for x in bb):.1e} deg.", "",
+          f"Scan engine and CSV (default chunks): {wall - in_solve:.2f} s of the {wall:.2f} s wall "
+          f"({100 * (wall - in_solve) / wall:.0f} %), the rest inside solve_many.", "",
+          f"## Where a case's time goes now (solve_many on {len(scns)} of the cases in one call, VM, stages timed by "
+          "wrapping)", "", "| stage | ms per case | share |", "|---|---|---|"]
     for k, v in sorted(T.items(), key=lambda kv: -kv[1]):
         L.append(f"| {k} | {1e3 * v / len(scns):.3f} | {100 * v / total:.1f} % |")
-    L += ["", f"Run: `python benchmarks/bench_search.py {n_eps} {n_rf} {n_hey} {n_dop}`."]
+    L += ["", f"Run: `python benchmarks/bench_search.py {n_eps} {n_rf} {n_hey} {n_dop} {n_ipopt}`."]
     rep = Path(__file__).parent / "reports" / "search.md"
     rep.write_text("\n".join(L) + "\n")
     print("\n".join(L))
