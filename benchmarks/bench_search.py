@@ -207,7 +207,11 @@ def main(n_eps=25, n_rf=40, n_hey=200, n_dop=8, n_ipopt=200):
     bb = [(abs(x[2] - hmap[x[0]][2]) / x[2], abs(x[1] - hmap[x[0]][1])) for x in res["dop853"]["agree"]
           if x[0] in hmap and x[2] < 1e8]
     unreach_h = sum(1 for x in res["heyoka"]["agree"] if x[2] >= 1e8)
-    stat_mis = sum(1 for x in res["heyoka"]["agree"] if (x[2] >= 1e8) != (x[3] != "optimal"))
+    mis = [x for x in res["heyoka"]["agree"] if (x[2] >= 1e8) != (x[3] != "optimal")]
+    stat_mis = len(mis)
+    mis_txt = "; ".join(f"eps {cases[x[0]].scenario['model']['epsilon']:g}, r_f {cases[x[0]].scenario['target']['radius']:g}: "
+                        f"astral {x[3]} (t_days {x[5]:.1f}), baseline "
+                        + ("unreachable" if x[2] >= 1e8 else f"{x[2]:.1f} days") for x in mis)
 
     scns = [validate_mapping(c.scenario, "bench") for c in cases[:: max(1, n // 200)]]
     total, T = stage_profile(scns)
@@ -255,7 +259,7 @@ def main(n_eps=25, n_rf=40, n_hey=200, n_dop=8, n_ipopt=200):
           f"is O(eps^2) and grows with eps and r_f): optimal time relative difference median {np.median(dt):.2e}, "
           f"max {np.max(dt):.2e}; angle difference median {np.median(dang):.3f} deg, max {np.max(dang):.3f} deg. "
           f"Reachability: {unreach_h} of the {rh['n']} unreachable by the baseline within max_days, {stat_mis} status "
-          "disagreement(s) with astral (a case at the edge of max_days: the analytic time error decides it). "
+          f"disagreement(s) with astral{(' (' + mis_txt + f'; max_days = {MAX_DAYS:g})') if mis else ''}. "
           f"heyoka vs DOP853 baselines ({len(bb)} common cases): time rel. diff max {max(x[0] for x in bb):.1e}, "
           f"angle max {max(x[1] for x in bb):.1e} deg.", "",
           f"Scan engine and CSV (default chunks): {wall - in_solve:.2f} s of the {wall:.2f} s wall "

@@ -39,6 +39,13 @@ against expected_error); a converged refine leaves `valid` as it was (those colu
 analytic ones), sets valid_refined = True and validity = "analytic: <reason or ok> ; refined:
 exact (numeric)". A refine that does not converge makes the row failed.
 
+Scans solve the cases of a chunk together (`CaseSolver.solve_many`, `batch`): for the shapes the
+batch covers (radius targets min_time / feasible, max_radius, orbit targets of p; `batch.covers`)
+the grid of every case is one numpy evaluation, a vectorized Newton-SQP (`newton`) certifies each
+case's local optimum (the IPOPT optimum to 1e-8, tests/test_batch.py), the domain checks are one
+analytic propagation of all optima (`batch_validity`) and the numeric re-check goes through one
+function (`report.numeric_end_states`); a case the batch does not certify takes the IPOPT path.
+
 Layout: `options` (tuning constants), `shape` (what one NLP is built for), `model` (endpoint,
 constraints, objective), `optimizer` (the NLP, grid and starts), `planet` (planet targets),
 `report` (row numbers, numeric re-check, validity), `refine` (numeric shooting). Optimizers
@@ -128,8 +135,9 @@ class CaseSolver:
     def solve_many(self, payloads):
         """Cases (Scenarios or raw mappings) -> rows, in order: the cases are grouped by Shape, the
         shapes the batch covers are solved together (astral.optimize.batch), the others and the
-        cases the batch does not certify one by one on the IPOPT path. A row never depends on
-        the other cases of the call (no warm start across cases)."""
+        cases the batch does not certify one by one on the IPOPT path. For the shapes the batch
+        covers a row never depends on the other cases of the call (no warm start across cases;
+        planet targets keep the IPOPT path's warm start, OptimizerCache.warm)."""
         from ..scenario import Scenario, validate_mapping
         n = len(payloads)
         rows, scns, groups = [None] * n, [None] * n, {}

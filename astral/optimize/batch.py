@@ -20,11 +20,10 @@ import time
 import numpy as np
 
 from ..constants import time_unit_days
-from .model import _param_keys
+from .model import _param_keys, refs_of
 from .batch_validity import domain_columns
 from .newton import KKTFunctions, newton
 from .options import FEAS_TOL, GRID_MAX
-from .optimizer import refs_of
 from .report import describe_columns, miss_of, numeric_end_states
 
 # What the batch covers, measured against IPOPT on random cases (tests/test_batch.py):

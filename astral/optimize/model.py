@@ -159,6 +159,15 @@ def objective(sh, q, z):
     return 0.0 * z["u"]
 
 
+def refs_of(e):
+    """Objective scales t_ref, r_ref, dv_ref from the end state e of a guess (numbers or arrays)."""
+    with np.errstate(all="ignore"):
+        t, u, dv = (np.asarray(e[k], float) for k in ("t", "u", "dv"))
+        return {"t_ref": np.where(np.isfinite(t), np.maximum(np.abs(t), 1e-3), 1.0),
+                "r_ref": np.where(np.isfinite(u), np.maximum(1.0 / np.abs(u), 1e-3), 1.0),
+                "dv_ref": np.where(np.isfinite(dv), np.maximum(np.abs(dv), 1e-6), 1.0)}
+
+
 def _param_keys(sh):
     qk = ["f0", "e0", "w0", "logeps"]
     for i, kind in enumerate(sh.arcs):

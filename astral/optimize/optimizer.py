@@ -27,6 +27,7 @@ from .model import (
     endpoint,
     launch_state,
     planet_at,
+    refs_of,
 )
 from .options import (
     ESC_MARGIN,
@@ -485,15 +486,6 @@ class Optimizer(PlanetTargets, Report, Refine):
             f0, e0, w0 = (float(v) for v in elements_from_state(u, du, k))
             q.update(u0=u, du0=du, k0=k, f0=f0, e0=e0, w0=w0)
         return q
-
-
-def refs_of(e):
-    """Objective scales t_ref, r_ref, dv_ref from the end state e of a guess (numbers or arrays)."""
-    with np.errstate(all="ignore"):
-        t, u, dv = (np.asarray(e[k], float) for k in ("t", "u", "dv"))
-        return {"t_ref": np.where(np.isfinite(t), np.maximum(np.abs(t), 1e-3), 1.0),
-                "r_ref": np.where(np.isfinite(u), np.maximum(1.0 / np.abs(u), 1e-3), 1.0),
-                "dv_ref": np.where(np.isfinite(dv), np.maximum(np.abs(dv), 1e-6), 1.0)}
 
 
 class _StallStop(ca.Callback if ca is not None else object):

@@ -11,7 +11,8 @@ exception in ``message`` and the scan goes on.  For process pools and Dask,
 ``solve`` must be picklable (a top-level function, or an instance of a top-level
 class).  It may expose ``solve.solve_many(list_of_scenarios) -> list`` (one row,
 or one Exception instance, per scenario): the engine then calls it once per chunk
-so a solver can build its NLP once and warm-start along the chunk (if it raises,
+so a solver can build its NLP once and solve the chunk's cases together (CaseSolver:
+astral.optimize.batch, the cases of a Shape as arrays) (if it raises,
 the chunk is re-solved one case at a time with ``solve``).  With ``workers`` the
 pool uses the *spawn* start method: a user's script that calls ``run_scan`` must
 keep it under ``if __name__ == "__main__":`` (the CLI does).  The CSV always has
