@@ -108,11 +108,10 @@ class BatchSearch:
         opt, sh = self.opt, self.shape
         n = len(scns)
         rows = [None] * n
-        vals, lo, hi, phit = [], [], [], []
+        vals, lo, hi = [], [], []
         for scn in scns:
             val, bounds = opt.case_values(scn)
             vals.append(val)
-            phit.append((opt.phit_max, opt.phit_esc))
             lo.append([bounds[k][0] for k in sh.free])
             hi.append([bounds[k][1] for k in sh.free])
         use = [i for i, s in enumerate(scns)
@@ -163,6 +162,7 @@ class BatchSearch:
         for j, i in enumerate(idx):
             row = {"case": names[i], "objective_name": sh.objective, "method": sh.method}
             row.update({k: float(v[j]) for k, v in cols.items()})
+            # iterations: projection + SQP steps; nlp_solve_ms: the batch's time per case
             row.update(iterations=int(its[sel[j]]), solver_status="batch_newton: converged",
                        nlp_solve_ms=ms, starts=1, t_nlp_eval_ms=np.nan, status="optimal", message="")
             if got[j]:
@@ -171,7 +171,6 @@ class BatchSearch:
             else:
                 row["miss_numeric"] = np.inf
                 row["message"] = f"numeric re-propagation: {num[j][1]}"
-            opt.phit_max, opt.phit_esc = phit[i]
             opt.validity(row, Xs[j], vals[i], scns[i], domain=dom[j])
             rows[i] = row
         return rows
