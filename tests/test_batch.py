@@ -89,20 +89,21 @@ def _csv(path):
 
 def test_scan_rows_do_not_depend_on_chunks_or_order(tmp_path):
     """A radius scan's CSV (every column but the wall-clock ones) is identical, character for
-    character, for chunk sizes 1, 7 and 100 and for a shuffled case order."""
+    character, for chunk sizes 1, 7 and 100, a shuffled case order and a 2-process pool."""
     study = radius_case(np.random.default_rng(1), 1)
     study["scan"] = {"grid": {"model.epsilon": [0.008, 0.012, 0.02, 0.03, 0.04],
                               "target.radius": [1.2, 1.5, 1.8, 2.0, 2.9, 3.5]}}
     study["target"]["max_days"] = 1500.0
     cases = expand_cases(study)
     out = {}
-    for label, cs, order in [("c1", 1, cases), ("c7", 7, cases), ("c100", 100, cases),
-                             ("shuffled", 7, random.Random(3).sample(cases, len(cases)))]:
-        run_scan(order, CaseSolver(), tmp_path / label / "s.csv", chunk_size=cs, quiet=True, summary=False)
+    for label, cs, order, kw in [("c1", 1, cases, {}), ("c7", 7, cases, {}), ("c100", 100, cases, {}),
+                                 ("shuffled", 7, random.Random(3).sample(cases, len(cases)), {}),
+                                 ("pool", 4, cases, {"workers": 2})]:
+        run_scan(order, CaseSolver(), tmp_path / label / "s.csv", chunk_size=cs, quiet=True, summary=False, **kw)
         out[label] = _csv(tmp_path / label / "s.csv")
     statuses = {dict(r)["status"] for r in out["c1"]}
     assert statuses == {"optimal", "infeasible"}
-    for label in ("c7", "c100", "shuffled"):
+    for label in ("c7", "c100", "shuffled", "pool"):
         assert out[label] == out["c1"], label
 
 
