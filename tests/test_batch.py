@@ -57,18 +57,20 @@ def _vars(r):
 @pytest.mark.parametrize("make,n_opt_min", [(radius_case, 150), (max_radius_case, 190), (orbit_case, 150)])
 def test_batch_reaches_the_ipopt_optimum(make, n_opt_min):
     """200 random cases per covered target kind (radius, none: max_radius, orbit p; some out of
-    reach): the same status, the same message for the cases that are not optimal, and the IPOPT
-    optimum to 1e-8 in the objective (relative) or the variables (feasible: objective 0 = 0)."""
+    reach): the same status; for the cases out of reach the same reason (the message up to who
+    found it: '; ipopt: <status>' or '; batch search: <why>'); the IPOPT optimum to 1e-8 in the
+    objective (relative) or the variables (feasible: objective 0 = 0)."""
     rng = np.random.default_rng(9)
     scns = [validate_mapping(make(rng, i), "t") for i in range(200)]
     rows = CaseSolver().solve_many(scns)
     cache = OptimizerCache()
     ref = [cache.for_scenario(s).solve(s, case=s.name) for s in scns]
-    n_batch, worst = 0, 0.0
+    n_batch, n_inf, worst = 0, 0, 0.0
     for r, q in zip(rows, ref):
         assert r["status"] == q["status"], (r["case"], r["message"], q["message"])
         if q["status"] != "optimal":
-            assert r["message"] == q["message"]
+            assert r["message"].rsplit("; ", 1)[0] == q["message"].rsplit("; ", 1)[0]
+            n_inf += r["solver_status"].startswith("batch")
             continue
         rel = abs(r["objective"] - q["objective"]) / max(abs(q["objective"]), 1e-300)
         dx = float(np.max(np.abs(_vars(r) - _vars(q))))
@@ -78,7 +80,8 @@ def test_batch_reaches_the_ipopt_optimum(make, n_opt_min):
     n_opt = sum(q["status"] == "optimal" for q in ref)
     assert n_opt >= n_opt_min
     assert n_batch >= 0.9 * n_opt          # the batch itself certifies most optima
-    print(f"{make.__name__}: {n_opt} optimal, {n_batch} by the batch, worst agreement {worst:.2e}")
+    print(f"{make.__name__}: {n_opt} optimal, {n_batch} by the batch, worst agreement {worst:.2e}; "
+          f"{200 - n_opt} out of reach, {n_inf} of them found by the batch")
 
 
 def _csv(path):

@@ -98,26 +98,29 @@ def _step(H, J, gf, g, lam, act, side, fixed, lbg, ubg):
 
 def newton(F, X0, P, lbx, ubx, lbg, ubg):
     """Vectorized Newton-SQP from X0 (n, nx) with parameters P (n, np), bounds lbx, ubx (n, nx)
-    and constraint bounds lbg, ubg (ng,) -> (X, multipliers, converged mask, iterations).
-    First the start is projected onto the constraints (minimum-norm Newton steps: the grid's
-    start may miss the target by 0.05), then the SQP runs from there along the constraints."""
-    X, ok1, its = project(F, X0, P, lbx, ubx, lbg, ubg, RESTORE_START_IT)
+    and constraint bounds lbg, ubg (ng,) -> (X, multipliers, converged mask, iterations, stalled
+    mask). First the start is projected onto the constraints (minimum-norm Newton steps: the grid's
+    start may miss the target by 0.05), then the SQP runs from there along the constraints.
+    stalled: the projection of the start ended where no clipped minimum-norm step (halved
+    LS_RESTORE times) reduces the violation -- a local minimum of the violation in the box."""
+    X, ok1, its, stalled = project(F, X0, P, lbx, ubx, lbg, ubg, RESTORE_START_IT)
     lam, ok = np.zeros((len(X), len(lbg))), np.zeros(len(X), bool)
     r = np.nonzero(ok1)[0]                       # a start it cannot make feasible: not converged
     if len(r):
         X[r], lam[r], ok[r], its2 = _iterate(F, X[r], P[r], lbx[r], ubx[r], lbg, ubg)
         its[r] += its2
-    return X, lam, ok, its
+    return X, lam, ok, its, stalled
 
 
 def project(F, X0, P, lbx, ubx, lbg, ubg, max_it):
     """Minimum-norm Newton steps onto the constraints (equalities, violated inequalities),
-    clipped to the bounds, backtracking on the violation -> (X, feasible mask, iterations)."""
+    clipped to the bounds, backtracking on the violation -> (X, feasible mask, iterations,
+    stalled mask: no step reduced the violation)."""
     X = np.clip(np.array(X0, float), lbx, ubx)
     n, nx = X.shape
     ng = len(lbg)
     eq = lbg == ubg
-    ok, its = np.zeros(n, bool), np.zeros(n, int)
+    ok, its, stalled = np.zeros(n, bool), np.zeros(n, int), np.zeros(n, bool)
     with np.errstate(all="ignore"):
         g, J = F.gj(X, P)
     A = np.arange(n)
@@ -162,8 +165,9 @@ def project(F, X0, P, lbx, ubx, lbg, ubg, max_it):
             acc[w] = True
             alpha[r[~yes]] *= 0.5
         its[A] += 1
+        stalled[A[~acc]] = True
         A, g, J = A[acc], gn[acc], Jn[acc]
-    return X, ok, its
+    return X, ok, its, stalled
 
 
 def _iterate(F, X0, P, lbx, ubx, lbg, ubg, max_it=MAX_IT):
@@ -274,7 +278,7 @@ def _feasible_search(F, X, P, dx, f0, gf, lbx, ubx, lbg, ubg):
         if not len(r):
             break
         xt = np.clip(X[r] + alpha[r, None] * dx[r], lbx[r], ubx[r])
-        xp, okp, _i = project(F, xt, P[r], lbx[r], ubx[r], lbg, ubg, RESTORE_IT)
+        xp, okp, _i, _s = project(F, xt, P[r], lbx[r], ubx[r], lbg, ubg, RESTORE_IT)
         with np.errstate(all="ignore"):
             ft, _g = F.fg(xp, P[r])
         yes = okp & np.isfinite(ft) & (ft <= f0[r] + 1e-4 * alpha[r] * D[r])

@@ -87,8 +87,9 @@ class Report:
             row["message"] = (row.get("message", "") + "; the analytic optimum is off the real trajectory "
                               "by more than the method's error: use --refine (numeric shooting)").lstrip("; ")
 
-    def _infeasible_reason(self, scn, val, X, viol, vmin, status):
-        """A user-readable reason why the target is out of reach."""
+    def _infeasible_reason(self, scn, val, X, viol, vmin, status, solver=None):
+        """A user-readable reason why the target is out of reach (solver: who found it; the
+        Shape's NLP solver by default)."""
         sh = self.shape
         what = {"radius": f"radius {val['rf']:g}", "point": f"point r = {val['rf']:g}",
                 "orbit": "orbit " + ", ".join(sh.orbit_keys)}.get(sh.target, "target")
@@ -98,7 +99,7 @@ class Report:
         if sh.tmax:
             lim.append(f"max_days = {scn.model.target.max_days:g}")
         return (f"{what} not reachable within {', '.join(lim)}: the closest grid point misses the "
-                f"scaled target by {vmin:.3g}; {sh.solver}: {status or 'no feasible point'}")
+                f"scaled target by {vmin:.3g}; {solver or sh.solver}: {status or 'no feasible point'}")
 
     def problem_at(self, x, val, scn):
         """The Problem (numeric propagator input) at the decision vector x."""
