@@ -167,7 +167,8 @@ def main(n_eps=25, n_rf=40, n_hey=200, n_dop=8, n_ipopt=200):
     label0 = next(iter(runs))
     wall, s, df = runs[label0]
     rate = n / wall
-    n_batch = int(df["solver_status"].astype(str).str.startswith("batch").sum())
+    n_batch = int((df["solver_status"].astype(str) == "batch_newton: converged").sum())
+    n_binf = int((df["solver_status"].astype(str) == "batch_newton: infeasible").sum())
     in_solve = float(df["solve_ms"].sum()) / 1e3
     ref = runs[label0][2]
     same = all(((d["status"] == ref.loc[d.index, "status"]).all() and
@@ -231,8 +232,9 @@ def main(n_eps=25, n_rf=40, n_hey=200, n_dop=8, n_ipopt=200):
          "search (grid, Newton-SQP, analytic ends, batched domain checks, rows) + the numeric re-check of every "
          "optimum (`numeric_end_states`: today a loop over `astral.propagate.propagate`, DOP853); cases the batch "
          "does not certify on the IPOPT path. Wall time of run_scan (NLP and function builds, CSV streaming included).", "",
-         f"Statuses: {s.counts}; {n_batch} of {int((df['status'] == 'optimal').sum())} optima certified by the batch "
-         "(the rest, and every infeasible case, through the IPOPT path). The three astral runs give the same "
+         f"Statuses: {s.counts}; {n_batch} of {int((df['status'] == 'optimal').sum())} optima certified by the batch, "
+         f"{n_binf} of {int((df['status'] == 'infeasible').sum())} infeasibilities found by it (the rest through the "
+         "IPOPT path). The three astral runs give the same "
          f"statuses and objectives (rel. 1e-12): {same}; the per-case IPOPT path's optima agree with the batch's to "
          f"{d_ip:.1e} (max rel. objective difference, {len(common)} optimal cases).", "",
          "| solver | cases timed | ms per case | cases / s | astral (default chunks) / solver |", "|---|---|---|---|---|"]

@@ -1,7 +1,17 @@
-"""A vectorized Newton-SQP over many small NLPs of one Shape (the cases on the array axis):
-each case's KKT system is solved with its own active set (bounds and inequalities), inertia
-correction, step length (l1 merit, backtracking) and convergence test. A case that does not
-converge is reported as such (per-case masks): it never slows or changes the others.
+"""A vectorized Newton-SQP over many small NLPs of one Shape (the cases on the array axis).
+
+1. `project`: the start is brought onto the constraints by minimum-norm Newton steps (the
+   equalities and the violated inequalities; clipped to the bounds; backtracking on the
+   violation). A start it cannot make feasible is not converged; `stalled` says the violation
+   has a local minimum in the box there (the caller's infeasibility evidence).
+2. `_iterate`: each case's KKT system with its own working set (equalities, inequalities at or
+   beyond their bound or kept with a multiplier of the right sign, variables at a bound that the
+   gradient pushes out), inertia correction (H + delta I until the KKT matrix has exactly one
+   negative eigenvalue per active constraint: a minimum, not a saddle), the step capped at
+   STEP_CAP of the box, then backtracking on the objective along the constraints (every trial
+   point projected back onto them), and its own convergence test.
+A case that does not converge is reported as such (per-case masks): it never slows or changes
+the others; the caller solves it on the IPOPT path.
 
 Derivatives: CasADi functions of (x, p) built once per Shape from the model's SX expressions
 (the one formula), evaluated over the cases with Function.map(n, "serial") -- the same
@@ -17,10 +27,10 @@ LS_RESTORE = 8       # step halvings of a projection step (a trial point it cann
 STEP_TOL = 1e-9      # converged: |dx| <= STEP_TOL (1 + |x|) (quadratic convergence: the error after it
                      # is then ~ |H| STEP_TOL^2; IPOPT's reference tolerance is 1e-10 on the scaled KKT)
 STEP_CAP = 0.25      # longest SQP step, as a fraction of each variable's bounds
-FLAT_STEP = 1e-6
-OBJ_TOL = 1e-14
+FLAT_STEP = 1e-6     # converged also: a step below FLAT_STEP whose model decrease |dx.H.dx| is below
+OBJ_TOL = 1e-14      # OBJ_TOL |f| (a flat objective whose gradient's rounding fixes x to ~1e-8 only)
 VIOL_TOL = 1e-12     # converged: scaled constraint violation (the IPOPT path accepts FEAS_TOL = 1e-7)
-SMALL_STEP = 1e-8    # a full step this small is taken without the merit test (quadratic region)
+SMALL_STEP = 1e-8    # a full step this small is taken without the descent test (quadratic region)
 RESTORE_START_IT = 30  # minimum-norm Newton steps from the grid's start to a feasible point
 RESTORE_IT = 6       # minimum-norm Newton steps that bring a trial point back onto the constraints
 ACT_TOL = 1e-10      # an inequality within this of its bound (or beyond) is in the working set
