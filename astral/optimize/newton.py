@@ -33,7 +33,8 @@ VIOL_TOL = 1e-12     # converged: scaled constraint violation (the IPOPT path ac
 SMALL_STEP = 1e-8    # a full step this small is taken without the descent test (quadratic region)
 RESTORE_START_IT = 30  # minimum-norm Newton steps from the grid's start to a feasible point
 RESTORE_IT = 6       # minimum-norm Newton steps that bring a trial point back onto the constraints
-ACT_TOL = 1e-10      # an inequality within this of its bound (or beyond) is in the working set
+ACT_TOL = 1e-7       # an inequality within this of its bound (or beyond) is in the working set (scaled;
+                     # a projected trial point ends up to ~1e-7 inside the bound it was pulled back to)
 
 
 class KKTFunctions:
@@ -212,32 +213,18 @@ def _iterate(F, X0, P, lbx, ubx, lbg, ubg, max_it=MAX_IT):
             lo_act = ~eq & np.isfinite(lbg) & ((g <= lbg + ACT_TOL) | (wact[A] & (la < 0)))
         act = eq | hi_act | lo_act
         side = np.where(hi_act, 1, np.where(lo_act, -1, 0))
-        delta = np.zeros(len(A))
-        scale = np.maximum(1.0, np.max(np.abs(H), axis=(1, 2)))
-        sol = np.zeros((len(A), nx + ng))
-        good = finite.copy()
-        pending = finite.copy()
-        for k in range(14):                      # inertia correction: H + delta I on the free variables
-            idx = np.nonzero(pending)[0]
-            if not len(idx):
+        sol, good, delta = _solve_kkt(H, J, gf, g, lam[A], act, side, fixed, finite, lbg, ubg)
+        for _pass in range(2):                   # an inequality whose multiplier has the wrong sign
+            lm = sol[:, nx:]                     # leaves the working set, and the step is solved again
+            out = (side > 0) & (lm < -1e-12) | (side < 0) & (lm > 1e-12)
+            redo = np.nonzero(good & out.any(1))[0]
+            if not len(redo):
                 break
-            Hd = H[idx] + (delta[idx][:, None, None] * np.eye(nx)) * (~fixed[idx])[:, :, None]
-            M, rhs, neg, want = _step(Hd, J[idx], gf[idx], g[idx], lam[A][idx], act[idx], side[idx],
-                                      fixed[idx], lbg, ubg)
-            right = neg == want
-            rj = np.nonzero(right)[0]
-            try:
-                sol[idx[rj]] = np.linalg.solve(M[rj], rhs[rj][:, :, None])[:, :, 0]
-            except np.linalg.LinAlgError:        # a singular system (a zero reduced Hessian: a linear
-                for j in rj:                     # objective, no multipliers yet): regularized as if
-                    try:                         # the inertia were wrong
-                        sol[idx[j]] = np.linalg.solve(M[j], rhs[j])
-                    except np.linalg.LinAlgError:
-                        right[j] = False
-            pending[idx[right]] = False
-            wrong = idx[~right]
-            delta[wrong] = np.where(delta[wrong] == 0.0, 1e-8 * scale[wrong], delta[wrong] * 10.0)
-        good &= ~pending & np.all(np.isfinite(sol), 1)
+            act[redo] &= ~out[redo]
+            side[redo] = np.where(act[redo], side[redo], 0)
+            sol[redo], good[redo], delta[redo] = _solve_kkt(H[redo], J[redo], gf[redo], g[redo], lam[A][redo],
+                                                            act[redo], side[redo], fixed[redo], good[redo],
+                                                            lbg, ubg)
         dx, lam_new = sol[:, :nx], sol[:, nx:]
         # a multiplier of the wrong sign: the inequality leaves the working set next iteration
         wrong_sign = np.any((side > 0) & (lam_new < -1e-12) | (side < 0) & (lam_new > 1e-12), 1)
@@ -273,6 +260,39 @@ def _iterate(F, X0, P, lbx, ubx, lbg, ubg, max_it=MAX_IT):
         its[B] += 1
         done[B[~acc]] = True                 # no descent: not converged (the caller falls back)
     return X, lam, ok, its
+
+
+def _solve_kkt(H, J, gf, g, lam, act, side, fixed, finite, lbg, ubg):
+    """KKT steps with inertia correction: H + delta I on the free variables (delta from 0, then
+    1e-8 |H| x 10^k) until the KKT matrix has one negative eigenvalue per active constraint and
+    is regular -> (solution (dx, multipliers), solved mask, delta)."""
+    n, nx = gf.shape
+    ng = g.shape[1]
+    delta = np.zeros(n)
+    scale = np.maximum(1.0, np.max(np.abs(H), axis=(1, 2)))
+    sol = np.zeros((n, nx + ng))
+    pending = finite.copy()
+    for _k in range(14):
+        idx = np.nonzero(pending)[0]
+        if not len(idx):
+            break
+        Hd = H[idx] + (delta[idx][:, None, None] * np.eye(nx)) * (~fixed[idx])[:, :, None]
+        M, rhs, neg, want = _step(Hd, J[idx], gf[idx], g[idx], lam[idx], act[idx], side[idx], fixed[idx], lbg, ubg)
+        right = neg == want
+        rj = np.nonzero(right)[0]
+        try:
+            sol[idx[rj]] = np.linalg.solve(M[rj], rhs[rj][:, :, None])[:, :, 0]
+        except np.linalg.LinAlgError:        # a singular system (a zero reduced Hessian: a linear
+            for j in rj:                     # objective, no multipliers yet): regularized as if
+                try:                         # the inertia were wrong
+                    sol[idx[j]] = np.linalg.solve(M[j], rhs[j])
+                except np.linalg.LinAlgError:
+                    right[j] = False
+        pending[idx[right]] = False
+        wrong = idx[~right]
+        delta[wrong] = np.where(delta[wrong] == 0.0, 1e-8 * scale[wrong], delta[wrong] * 10.0)
+    good = finite & ~pending & np.all(np.isfinite(sol), 1)
+    return sol, good, delta
 
 
 def _feasible_search(F, X, P, dx, f0, gf, lbx, ubx, lbg, ubg):
