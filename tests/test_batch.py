@@ -38,6 +38,15 @@ def max_radius_case(rng, i):
     return d
 
 
+def min_epsilon_case(rng, i):
+    """Weakest thruster (eps and the angle free) reaching r_f within max_days."""
+    d = radius_case(rng, i)
+    d["optimize"] = {"objective": "min_epsilon", "vary": ["angle_deg", "epsilon"],
+                     "bounds": {"epsilon": [0.001, 0.1], "angle_deg": [-60, 60]}}
+    d["target"]["max_days"] = float(rng.uniform(800.0, 2500.0))
+    return d
+
+
 def orbit_case(rng, i):
     """Orbit target p from a slightly eccentric orbit (alpha = 2, e0^2 < eps/10: the linearized
     U0, not the slow-to-build hybrid one); every 10th p out of reach."""
@@ -54,8 +63,10 @@ def _vars(r):
     return np.array([r["angle_deg"] * np.pi / 180, r["revs"] * 2 * np.pi * r["epsilon"]])
 
 
-@pytest.mark.parametrize("make,n_opt_min", [(radius_case, 150), (max_radius_case, 190), (orbit_case, 150)])
-def test_batch_reaches_the_ipopt_optimum(make, n_opt_min):
+@pytest.mark.parametrize("make,n_opt_min,batch_share", [
+    (radius_case, 150, 0.9), (max_radius_case, 190, 0.9), (orbit_case, 150, 0.9),
+    (min_epsilon_case, 190, 0.6)])          # min_epsilon: measured 3/4 certified by the batch
+def test_batch_reaches_the_ipopt_optimum(make, n_opt_min, batch_share):
     """200 random cases per covered target kind (radius, none: max_radius, orbit p; some out of
     reach): the same status; for the cases out of reach the same reason (the message up to who
     found it: '; ipopt: <status>' or '; batch search: <why>'); the IPOPT optimum to 1e-8 in the
@@ -79,7 +90,7 @@ def test_batch_reaches_the_ipopt_optimum(make, n_opt_min):
         n_batch += r["solver_status"].startswith("batch")
     n_opt = sum(q["status"] == "optimal" for q in ref)
     assert n_opt >= n_opt_min
-    assert n_batch >= 0.9 * n_opt          # the batch itself certifies most optima
+    assert n_batch >= batch_share * n_opt          # the batch itself certifies most optima
     print(f"{make.__name__}: {n_opt} optimal, {n_batch} by the batch, worst agreement {worst:.2e}; "
           f"{200 - n_opt} out of reach, {n_inf} of them found by the batch")
 

@@ -40,7 +40,8 @@ analytic ones), sets valid_refined = True and validity = "analytic: <reason or o
 exact (numeric)". A refine that does not converge makes the row failed.
 
 Scans solve the cases of a chunk together (`CaseSolver.solve_many`, `batch`): for the shapes the
-batch covers (radius targets min_time / feasible, max_radius, orbit targets of p; `batch.covers`)
+batch covers (radius targets min_time / feasible / min_epsilon, max_radius, orbit targets of p;
+`batch.covers`)
 the grid of every case is one numpy evaluation, a vectorized Newton-SQP (`newton`) certifies each
 case's local optimum (the IPOPT optimum to 1e-8, tests/test_batch.py), the domain checks are one
 analytic propagation of all optima (`batch_validity`) and the numeric re-check goes through one

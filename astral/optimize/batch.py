@@ -27,15 +27,16 @@ from .options import FEAS_TOL, GRID_MAX
 from .report import describe_columns, miss_of, numeric_end_states
 
 # What the batch covers, measured against IPOPT on random cases (tests/test_batch.py):
-#  * radius targets: min_time, feasible; max_radius (target none, within max_days);
-#  * orbit targets of the semi-latus rectum p alone (one equality), min_time.
-# Not covered (the IPOPT path): min_epsilon (the batch certified 16-24 of 40 random cases, slower
-# than IPOPT), orbit targets with two equalities -- (p, omega) with one free angle is a square
-# system whose isolated roots the batch and IPOPT pick differently from the same start (7 of 30
-# differ, either one lower), (p, e) or (p, omega) with a free initial element (1-2 of 25 differ,
-# 4 where the batch found a feasible optimum IPOPT called infeasible) -- point and planet targets
+#  * radius targets: min_time, feasible, min_epsilon (within max_days; the batch certifies ~3/4 of
+#    the optima, the rest take the IPOPT path); max_radius (target none, within max_days);
+#  * orbit targets of the semi-latus rectum p alone (one equality): min_time, feasible.
+# Not covered (the IPOPT path): orbit targets with two equalities -- (p, omega) with one free
+# angle is a square system whose isolated roots the batch and IPOPT pick differently from the
+# same start (7 of 30 differ, either one lower), (p, e) or (p, omega) with a free initial element
+# (1-2 of 25 differ, 4 where the batch found a feasible optimum IPOPT called infeasible) --, min_dv,
+# point and planet targets, sqpmethod, multistart and refine.
 COVERED_TARGETS = ("radius", "none", "orbit")
-COVERED_OBJECTIVES = ("min_time", "max_radius", "feasible")
+COVERED_OBJECTIVES = ("min_time", "max_radius", "feasible", "min_epsilon")
 COVERED_ORBITS = (("p",),)
 END_KEYS = ("u", "du", "k", "t", "phi", "dv", "h", "kk")
 INFEAS_VIOL = 1e-3    # scaled violation above which a stalled projection is an infeasibility (IPOPT path: 1e-3)
@@ -46,7 +47,8 @@ def covers(sh):
     return sh.target in COVERED_TARGETS and sh.solver == "ipopt" and sh.objective in COVERED_OBJECTIVES \
         and (sh.target != "orbit" or sh.orbit_keys in COVERED_ORBITS) \
         and (sh.target != "none" or sh.objective == "max_radius") \
-        and not (sh.objective == "max_radius" and not sh.tmax)
+        and (sh.target != "orbit" or sh.objective in ("min_time", "feasible")) \
+        and not (sh.objective in ("max_radius", "min_epsilon") and not sh.tmax)
 
 
 def grid_fractions(sh, n_len=31):

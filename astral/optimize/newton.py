@@ -123,10 +123,11 @@ def newton(F, X0, P, lbx, ubx, lbg, ubg):
     return X, lam, ok, its, stalled
 
 
-def project(F, X0, P, lbx, ubx, lbg, ubg, max_it):
+def project(F, X0, P, lbx, ubx, lbg, ubg, max_it, hold=None):
     """Minimum-norm Newton steps onto the constraints (equalities, violated inequalities),
     clipped to the bounds, backtracking on the violation -> (X, feasible mask, iterations,
-    stalled mask: no step reduced the violation)."""
+    stalled mask: no step reduced the violation). hold (n, ng): +1 / -1 where an inequality is
+    kept on its upper / lower bound (the SQP step's working set), 0 elsewhere."""
     X = np.clip(np.array(X0, float), lbx, ubx)
     n, nx = X.shape
     ng = len(lbg)
@@ -135,18 +136,23 @@ def project(F, X0, P, lbx, ubx, lbg, ubg, max_it):
     with np.errstate(all="ignore"):
         g, J = F.gj(X, P)
     A = np.arange(n)
+    hold = np.zeros((n, ng), int) if hold is None else hold
     for _ in range(max_it + 1):
-        v = _viol(g, lbg, ubg)
+        h = hold[A]
+        with np.errstate(invalid="ignore"):
+            v = _viol(g, lbg, ubg) + np.sum(np.where(h != 0, np.abs(g - np.where(h > 0, ubg, lbg)), 0.0), 1)
         fin = np.all(np.isfinite(g), 1) & np.all(np.isfinite(J), (1, 2))
         conv = fin & (v <= VIOL_TOL)
         ok[A[conv]] = True
         keep = fin & ~conv
         A, g, J, v = A[keep], g[keep], J[keep], v[keep]
+        h = hold[A]
         if not len(A) or _ == max_it:
             break
         with np.errstate(invalid="ignore"):
             c = np.where(eq, g - lbg, np.maximum(g - ubg, 0.0) + np.minimum(g - lbg, 0.0))
-        act = eq | (c != 0.0)
+            c = np.where(h > 0, g - ubg, np.where(h < 0, g - lbg, c))
+        act = eq | (c != 0.0) | (h != 0)
         Ja = J * act[:, :, None]
         G = np.einsum("mik,mjk->mij", Ja, Ja) + np.eye(ng) * (~act)[:, :, None]
         try:
@@ -169,7 +175,9 @@ def project(F, X0, P, lbx, ubx, lbg, ubg, max_it):
             xt = np.clip(X[A[r]] + alpha[r, None] * dx[r], lbx[A[r]], ubx[A[r]])
             with np.errstate(all="ignore"):
                 gt, Jt = F.gj(xt, P[A[r]])
-            vt = _viol(gt, lbg, ubg)
+            ht = hold[A[r]]
+            with np.errstate(invalid="ignore"):
+                vt = _viol(gt, lbg, ubg) + np.sum(np.where(ht != 0, np.abs(gt - np.where(ht > 0, ubg, lbg)), 0.0), 1)
             yes = np.isfinite(vt) & ((vt <= (1.0 - 1e-4 * alpha[r]) * v[r]) | (vt <= VIOL_TOL))
             w = r[yes]
             X[A[w]], gn[w], Jn[w] = xt[yes], gt[yes], Jt[yes]
@@ -253,7 +261,8 @@ def _iterate(F, X0, P, lbx, ubx, lbg, ubg, max_it=MAX_IT):
             continue
         # a step longer than STEP_CAP of the box (a nearly flat reduced Hessian) is shortened
         dxm = dx[mv] * np.minimum(1.0, np.min(STEP_CAP * span[B] / np.maximum(np.abs(dx[mv]), 1e-300), 1))[:, None]
-        acc, xnew = _feasible_search(F, X[B], P[B], dxm, f[mv], gf[mv], lbx[B], ubx[B], lbg, ubg)
+        acc, xnew = _feasible_search(F, X[B], P[B], dxm, f[mv], gf[mv], lbx[B], ubx[B], lbg, ubg,
+                                     np.where(act[mv] & ~eq, side[mv], 0))
         X[B[acc]] = xnew[acc]
         lam[B[acc]] = lam_new[mv][acc]
         wact[B[acc]] = act[mv][acc] & (lam_new[mv][acc] != 0.0)
@@ -295,7 +304,7 @@ def _solve_kkt(H, J, gf, g, lam, act, side, fixed, finite, lbg, ubg):
     return sol, good, delta
 
 
-def _feasible_search(F, X, P, dx, f0, gf, lbx, ubx, lbg, ubg):
+def _feasible_search(F, X, P, dx, f0, gf, lbx, ubx, lbg, ubg, hold):
     """Backtracking on the objective along the constraints: each trial point x + a dx is first
     brought back onto the constraints (minimum-norm Newton) -> (accepted mask, new points)."""
     n = len(X)
@@ -308,7 +317,7 @@ def _feasible_search(F, X, P, dx, f0, gf, lbx, ubx, lbg, ubg):
         if not len(r):
             break
         xt = np.clip(X[r] + alpha[r, None] * dx[r], lbx[r], ubx[r])
-        xp, okp, _i, _s = project(F, xt, P[r], lbx[r], ubx[r], lbg, ubg, RESTORE_IT)
+        xp, okp, _i, _s = project(F, xt, P[r], lbx[r], ubx[r], lbg, ubg, RESTORE_IT, hold[r])
         with np.errstate(all="ignore"):
             ft, _g = F.fg(xp, P[r])
         yes = okp & np.isfinite(ft) & (ft <= f0[r] + 1e-4 * alpha[r] * D[r])
