@@ -41,11 +41,11 @@ exact (numeric)". A refine that does not converge makes the row failed.
 
 Scans solve the cases of a chunk together (`CaseSolver.solve_many`, `batch`): for the shapes the
 batch covers (radius targets min_time / feasible / min_epsilon, max_radius, orbit targets of p;
-`batch.covers`)
-the grid of every case is one numpy evaluation, a vectorized Newton-SQP (`newton`) certifies each
-case's local optimum (the IPOPT optimum to 1e-8, tests/test_batch.py), the domain checks are one
-analytic propagation of all optima (`batch_validity`) and the numeric re-check goes through one
-function (`report.numeric_end_states`); a case the batch does not certify takes the IPOPT path.
+`batch.covers`) the grid of every case is one numpy evaluation, a vectorized Newton-SQP (`newton`)
+certifies each case's local optimum (the IPOPT optimum to 1e-8, tests/test_batch.py), the domain
+checks are one analytic propagation of all optima (`batch_validity`) and the numeric re-check goes
+through one function (`report.numeric_end_states`); a case the batch does not certify takes the
+IPOPT path.
 
 Layout: `options` (tuning constants), `shape` (what one NLP is built for), `model` (endpoint,
 constraints, objective), `optimizer` (the NLP, grid and starts), `planet` (planet targets),
