@@ -39,6 +39,14 @@ against expected_error); a converged refine leaves `valid` as it was (those colu
 analytic ones), sets valid_refined = True and validity = "analytic: <reason or ok> ; refined:
 exact (numeric)". A refine that does not converge makes the row failed.
 
+Scans solve the cases of a chunk together (`CaseSolver.solve_many`, `batch`): for the shapes the
+batch covers (radius targets min_time / feasible / min_epsilon, max_radius, orbit targets of p;
+`batch.covers`) the grid of every case is one numpy evaluation, a vectorized Newton-SQP (`newton`)
+certifies each case's local optimum (the IPOPT optimum to 1e-8, tests/test_batch.py), the domain
+checks are one analytic propagation of all optima (`batch_validity`) and the numeric re-check goes
+through one function (`report.numeric_end_states`); a case the batch does not certify takes the
+IPOPT path.
+
 Layout: `options` (tuning constants), `shape` (what one NLP is built for), `model` (endpoint,
 constraints, objective), `optimizer` (the NLP, grid and starts), `planet` (planet targets),
 `report` (row numbers, numeric re-check, validity), `refine` (numeric shooting). Optimizers
@@ -65,10 +73,13 @@ class OptimizerCache:
     (measured: without it 6 of the 19 Mars-2030 dates end 'infeasible', which says the per-case
     search is not thorough enough; issue 12 replaces it by a search that needs no neighbour)."""
 
-    def __init__(self, settings=DEFAULT, ipopt_options=None):
+    def __init__(self, settings=DEFAULT, ipopt_options=None, jit=False):
+        """jit: the batched search's derivative functions compiled to C (newton.KKTFunctions)."""
         self.settings = settings
         self.ipopt_options = ipopt_options
+        self.jit = jit
         self._by_shape = {}
+        self._batch = {}
         self.warm = {}     # shape -> the last optimal decision vector
 
     def __len__(self):
@@ -80,6 +91,16 @@ class OptimizerCache:
         if opt is None:
             opt = self._by_shape[sh] = Optimizer(sh, self, ipopt_options=self.ipopt_options)
         return opt
+
+    def batch(self, sh):
+        """The BatchSearch of a Shape (built on first use), or None when the batch does not cover it."""
+        from .batch import BatchSearch, covers
+        if not covers(sh):
+            return None
+        b = self._batch.get(sh)
+        if b is None:
+            b = self._batch[sh] = BatchSearch(self.get(sh), jit=self.jit)
+        return b
 
     def for_scenario(self, scn, method=None):
         """The Optimizer for the scenario's shape."""
@@ -96,31 +117,72 @@ class CaseSolver:
     """The scan's per-case solver: a Scenario (validated once by the scan) or a raw mapping
     -> row dict. Picklable (workers get a copy with an empty cache of their own)."""
 
-    def __init__(self, method=None, refine=None, settings=DEFAULT):
-        self.method, self.refine, self.settings = method, refine, settings
+    def __init__(self, method=None, refine=None, settings=DEFAULT, jit=False):
+        self.method, self.refine, self.settings, self.jit = method, refine, settings, jit
         self._cache = None
 
     def __getstate__(self):
-        return {"method": self.method, "refine": self.refine, "settings": self.settings, "_cache": None}
+        return {"method": self.method, "refine": self.refine, "settings": self.settings, "jit": self.jit,
+                "_cache": None}
 
     @property
     def cache(self):
         """This solver's OptimizerCache (built on first use, never pickled)."""
         if self._cache is None:
-            self._cache = OptimizerCache(self.settings)
+            self._cache = OptimizerCache(self.settings, jit=self.jit)
         return self._cache
 
     def __call__(self, scn):
+        """One case -> row dict (the batch path with a batch of one: the same row as in any chunk)."""
+        return self.solve_many([scn])[0]
+
+    def solve_many(self, payloads):
+        """Cases (Scenarios or raw mappings) -> rows, in order: the cases are grouped by Shape, the
+        shapes the batch covers are solved together (astral.optimize.batch), the others and the
+        cases the batch does not certify one by one on the IPOPT path. For the shapes the batch
+        covers a row never depends on the other cases of the call (no warm start across cases;
+        planet targets keep the IPOPT path's warm start, OptimizerCache.warm)."""
         from ..scenario import Scenario, validate_mapping
-        if not isinstance(scn, Scenario):
-            scn = validate_mapping(scn, scn.get("name", "<case>") if isinstance(scn, dict) else "<case>")
-        try:
-            return solve_scenario(scn, method=self.method, refine=self.refine, case=scn.name,
-                                  cache=self.cache)
-        except OptimizeInputError as exc:
-            return _row_fail({"case": scn.name}, "failed", f"{exc.key}: {exc}", time.perf_counter())
-        except Exception as exc:  # noqa: BLE001 -- a failed case is a row (design principle 6)
-            return _row_fail({"case": scn.name}, "failed", f"{type(exc).__name__}: {exc}", time.perf_counter())
+        n = len(payloads)
+        rows, scns, groups = [None] * n, [None] * n, {}
+        t0 = [time.perf_counter()] * n
+        for i, scn in enumerate(payloads):
+            try:
+                if not isinstance(scn, Scenario):
+                    scn = validate_mapping(scn, scn.get("name", "<case>") if isinstance(scn, dict) else "<case>")
+                scns[i] = scn
+                groups.setdefault(shape_of(scn, self.method), []).append(i)
+            except Exception as exc:  # noqa: BLE001
+                rows[i] = self._failed(scn, exc, t0[i])
+        for sh, idx in groups.items():
+            ts = time.perf_counter()
+            try:
+                b = None if self.refine else self.cache.batch(sh)
+                got = b.solve([scns[i] for i in idx], [scns[i].name for i in idx], self.settings) \
+                    if b is not None else [None] * len(idx)
+            except Exception:  # noqa: BLE001 -- the batch failed as a whole: every case alone
+                got = [None] * len(idx)
+            ms = 1e3 * (time.perf_counter() - ts) / len(idx)
+            for i, r in zip(idx, got):
+                if r is not None:
+                    r["solve_ms"] = ms
+                    rows[i] = r
+        for i in range(n):
+            if rows[i] is None:
+                t = time.perf_counter()
+                try:
+                    rows[i] = solve_scenario(scns[i], method=self.method, refine=self.refine, case=scns[i].name,
+                                             cache=self.cache)
+                except Exception as exc:  # noqa: BLE001
+                    rows[i] = self._failed(scns[i], exc, t)
+        return rows
+
+    @staticmethod
+    def _failed(scn, exc, t0):
+        name = getattr(scn, "name", None) or (scn.get("name", "<case>") if isinstance(scn, dict) else "<case>")
+        if isinstance(exc, OptimizeInputError):
+            return _row_fail({"case": name}, "failed", f"{exc.key}: {exc}", t0)
+        return _row_fail({"case": name}, "failed", f"{type(exc).__name__}: {exc}", t0)
 
 
 def solve_case(scn, method=None, refine=None, settings=DEFAULT):

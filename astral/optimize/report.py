@@ -2,12 +2,11 @@
 (miss_numeric), the domain of validity and the expected error."""
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
 
-from ..constants import days_from_t
+from ..constants import days_from_t, time_unit_days
 from ..core.elements import direction_cosines, elements_from_state, state_from_elements
 from ..problem import Arc, Direction, Problem, State
 from .options import (
@@ -41,28 +40,41 @@ class Report:
             rel = ERR_SECOND * eps ** 2 + ERR_SECOND_E2 * e_max ** 2
         return rel * scale
 
-    def validity(self, row, x, val, scn):
-        """Columns valid (bool) and validity (text) of an optimal row: the method's domain checks on
-        the optimum (astral.analytic.propagate: local thrust/gravity ratio above Settings.local_eps_max,
-        e^2 > eps for the linearized methods, analytic escape) and miss_numeric against the
-        method's expected error (expected_error). The status stays optimal (the NLP converged)."""
+    def _domain(self, x, val, scn):
+        """(warnings, e_max, eps_local_max or None) of the optimum's analytic re-propagation."""
         from .. import analytic
-        sh = self.shape
-        reasons, e_max = [], 0.0
+        reasons, e_max, eps_local = [], 0.0, None
         try:
             pr = self.problem_at(x, val, scn)
-            tr = analytic.propagate(pr, points=VALIDITY_POINTS, method=sh.method, settings=self.settings)
+            tr = analytic.propagate(pr, points=VALIDITY_POINTS, method=self.shape.method, settings=self.settings)
             reasons += list(tr.warnings)
             if tr.status == "escape":
                 reasons.append(tr.message)
             if len(tr.u):
                 e_max = float(np.nanmax(elements_from_state(tr.u, tr.du, tr.k, tr.phi)[1]))
-                row["eps_local_max"] = float(np.nanmax(tr.extra["eps_local"]))
-            if sh.method == "second" and not sh.hybrid and e_max ** 2 > pr.eps:
-                reasons.append(f"eccentricity too large for the linearized U0 of the second approximation: "
-                               f"e^2 > eps (e up to {e_max:.3g}, eps = {pr.eps:.3g}); use --method first")
+                eps_local = float(np.nanmax(tr.extra["eps_local"]))
         except Exception as exc:  # noqa: BLE001 -- a failed check is reported, not raised
             reasons.append(f"domain check failed: {type(exc).__name__}: {exc}")
+        return reasons, e_max, eps_local
+
+    def validity(self, row, x, val, scn, domain=None):
+        """Columns valid (bool) and validity (text) of an optimal row: the method's domain checks on
+        the optimum (astral.analytic.propagate: local thrust/gravity ratio above Settings.local_eps_max,
+        e^2 > eps for the linearized methods, analytic escape) and miss_numeric against the
+        method's expected error (expected_error). The status stays optimal (the NLP converged).
+        domain: the domain checks' (warnings, e_max, eps_local_max) computed already for many
+        optima at once (batch_validity.domain_columns), instead of the re-propagation here."""
+        sh = self.shape
+        reasons = []
+        if domain is None:
+            domain = self._domain(x, val, scn)
+        reasons += domain[0]
+        e_max = domain[1]
+        if domain[2] is not None:
+            row["eps_local_max"] = domain[2]
+        if sh.method == "second" and not sh.hybrid and e_max ** 2 > row["epsilon"]:
+            reasons.append(f"eccentricity too large for the linearized U0 of the second approximation: "
+                           f"e^2 > eps (e up to {e_max:.3g}, eps = {row['epsilon']:.3g}); use --method first")
         scale = row.get("r_end", 1.0) if sh.target in ("radius", "point", "body") else 1.0
         scale = max(float(scale), 1.0) if np.isfinite(scale) else 1.0
         exp = self.expected_error(float(row["epsilon"]), e_max, scale)
@@ -78,8 +90,9 @@ class Report:
             row["message"] = (row.get("message", "") + "; the analytic optimum is off the real trajectory "
                               "by more than the method's error: use --refine (numeric shooting)").lstrip("; ")
 
-    def _infeasible_reason(self, scn, val, X, viol, vmin, status):
-        """A user-readable reason why the target is out of reach."""
+    def _infeasible_reason(self, scn, val, X, viol, vmin, status, solver=None):
+        """A user-readable reason why the target is out of reach (solver: who found it; the
+        Shape's NLP solver by default)."""
         sh = self.shape
         what = {"radius": f"radius {val['rf']:g}", "point": f"point r = {val['rf']:g}",
                 "orbit": "orbit " + ", ".join(sh.orbit_keys)}.get(sh.target, "target")
@@ -89,7 +102,7 @@ class Report:
         if sh.tmax:
             lim.append(f"max_days = {scn.model.target.max_days:g}")
         return (f"{what} not reachable within {', '.join(lim)}: the closest grid point misses the "
-                f"scaled target by {vmin:.3g}; {sh.solver}: {status or 'no feasible point'}")
+                f"scaled target by {vmin:.3g}; {solver or sh.solver}: {status or 'no feasible point'}")
 
     def problem_at(self, x, val, scn):
         """The Problem (numeric propagator input) at the decision vector x."""
@@ -113,70 +126,19 @@ class Report:
 
     def _miss(self, u, du, k, t, phi, val):
         """Distance from the target (r0 units for radius/point, elements for orbits)."""
-        sh = self.shape
-        if sh.target == "body":
+        if self.shape.target == "body":
             return self.body_miss(u, du, k, t, phi, val)[0]
-        if sh.target == "radius":
-            return abs(1.0 / u - val["rf"])
-        if sh.target == "point":
-            r = 1.0 / u
-            d = (r - val["rf"]) ** 2 + 4 * r * val["rf"] * math.sin(0.5 * (phi - val["phi_t"])) ** 2
-            return math.sqrt(max(d, 0.0))
-        if sh.target == "orbit":
-            f, e, om = (float(v) for v in elements_from_state(u, du, k, phi))
-            res = []
-            if "p" in sh.orbit_keys:
-                res.append(1.0 / f - val["p_t"])
-            if "a" in sh.orbit_keys:
-                res.append(1.0 / (f * (1 - e * e)) - val["a_t"])
-            if "e" in sh.orbit_keys:
-                res.append(e - val["e_t"])
-            if "omega" in sh.orbit_keys:
-                res.append(e * math.sin(om - val["w_t"]) if abs(math.cos(om - val["w_t"])) > 0
-                           else e)
-                if math.cos(om - val["w_t"]) < 0:
-                    res[-1] = e
-            return float(np.sqrt(np.sum(np.square(res))))
-        return 0.0
+        return float(miss_of(self.shape, u, du, k, phi, val))
 
     def _describe(self, x, val, scn):
         sh = self.shape
         q = self.values(x, val)
         e = self.end_values(x, val)
-        r0_au = scn.model.model.r0_au
-        first = next(i for i, k in enumerate(sh.arcs) if k == "thrust") if "thrust" in sh.arcs else None
-        b = q.get(f"beta{first}", 0.0)
-        g = q.get(f"gamma{first}", 0.0)
-        f_end, e_end, w_end = (float(v) for v in elements_from_state(e["u"], e["du"], e["k"], e["phi"]))
-        obj = {"min_time": float(days_from_t(e["t"], r0_au)), "min_epsilon": q["eps"],
-               "max_radius": 1.0 / e["u"], "min_dv": e["dv"], "feasible": 0.0}[sh.objective]
-        eta, zeta, xi = (float(c) for c in direction_cosines(b, g))
-        row = {"objective": obj, "angle_deg": math.degrees(b), "eta": eta, "zeta": zeta, "xi": xi,
-               "epsilon": q["eps"],
-               "alpha": sh.alpha, "f0": q["f0"], "e0": q["e0"], "omega0_deg": math.degrees(q["w0"]),
-               "phi_end": e["phi"], "revs": e["phi"] / (2 * math.pi), "t_end": e["t"],
-               "t_days": float(days_from_t(e["t"], r0_au)), "r_end": 1.0 / e["u"],
-               "miss": self._miss(e["u"], e["du"], e["k"], e["t"], e["phi"], val),
-               "elevation_deg": math.degrees(g), "p_end": 1.0 / f_end, "e_end": e_end,
-               "omega_end_deg": math.degrees(w_end),
-               # the thrust's delta-v is part of the model only for min_dv; otherwise not computed
-               "dv": e["dv"] if sh.objective == "min_dv" else float("nan")}
-        if len(sh.arcs) > 1:
-            for i, kind in enumerate(sh.arcs):
-                L = q[f"len{i}"] / q["eps"] if kind == "thrust" else q[f"len{i}"]
-                row[f"arc{i}_revs"] = L / (2 * math.pi)
-                if kind == "thrust":
-                    row[f"arc{i}_angle_deg"] = math.degrees(q[f"beta{i}"])
-        return row
+        miss = self._miss(e["u"], e["du"], e["k"], e["t"], e["phi"], val)
+        return {k: float(v) for k, v in describe_columns(sh, q, e, time_unit_days(scn.model.model.r0_au), miss).items()}
 
     def _numeric_end(self, x, val, scn):
-        """The numeric judge's end state (u, du, k, t, phi) at x, or (None, why)."""
-        from ..propagate import end_state
-        pr = self.problem_at(x, val, scn)
-        u, du, k, t, _psi, _dpsi, phi, status = end_state(pr, settings=self.settings)
-        if status != "ok":
-            return None, f"{status} at phi = {phi:.6g}" if np.isfinite(phi) else status
-        return (u, du, k, t, phi), ""
+        return numeric_end_states([self.problem_at(x, val, scn)], self.settings)[0]
 
     def _numeric_check(self, row, x, val, scn):
         try:
@@ -191,6 +153,81 @@ class Report:
         row["miss_numeric"] = self._miss(u, du, k, t, phi, val)
         row["r_end_numeric"] = 1.0 / u
         row["t_days_numeric"] = float(days_from_t(t, scn.model.model.r0_au))
+
+
+def miss_of(sh, u, du, k, phi, q):
+    """Distance from a radius, point or orbit target (r0 units for radius/point, elements for
+    orbits) of end states (numbers or arrays; q: the target's values, numbers or arrays)."""
+    with np.errstate(all="ignore"):
+        if sh.target == "radius":
+            return np.abs(1.0 / u - q["rf"])
+        if sh.target == "point":
+            r = 1.0 / u
+            d = (r - q["rf"]) ** 2 + 4 * r * q["rf"] * np.sin(0.5 * (phi - q["phi_t"])) ** 2
+            return np.sqrt(np.maximum(d, 0.0))
+        if sh.target == "orbit":
+            f, e, om = elements_from_state(u, du, k, phi)
+            res = []
+            if "p" in sh.orbit_keys:
+                res.append(1.0 / f - q["p_t"])
+            if "a" in sh.orbit_keys:
+                res.append(1.0 / (f * (1 - e * e)) - q["a_t"])
+            if "e" in sh.orbit_keys:
+                res.append(e - q["e_t"])
+            if "omega" in sh.orbit_keys:
+                c = np.cos(om - q["w_t"])
+                res.append(np.where((np.abs(c) > 0) & ~(c < 0), e * np.sin(om - q["w_t"]), e))
+            return np.sqrt(sum(np.square(r_) for r_ in res))
+        return 0.0 * u
+
+
+def describe_columns(sh, q, e, day, miss):
+    """The row's numbers of optima (numbers or arrays, one per case): q the quantities (values),
+    e the analytic end states (u, du, k, t, phi, dv), day the time unit in days
+    (constants.time_unit_days of r0), miss (miss_of)."""
+    first = next(i for i, k in enumerate(sh.arcs) if k == "thrust") if "thrust" in sh.arcs else None
+    b = q.get(f"beta{first}", 0.0 * e["u"])
+    g = q.get(f"gamma{first}", 0.0 * e["u"])
+    f_end, e_end, w_end = elements_from_state(e["u"], e["du"], e["k"], e["phi"])
+    t_days = e["t"] * day          # constants.days_from_t
+    obj = {"min_time": t_days, "min_epsilon": q["eps"], "max_radius": 1.0 / e["u"], "min_dv": e["dv"],
+           "feasible": 0.0 * e["u"]}[sh.objective]
+    eta, zeta, xi = direction_cosines(b, g)
+    row = {"objective": obj, "angle_deg": np.degrees(b), "eta": eta, "zeta": zeta, "xi": xi, "epsilon": q["eps"],
+           "alpha": sh.alpha + 0.0 * e["u"], "f0": q["f0"], "e0": q["e0"], "omega0_deg": np.degrees(q["w0"]),
+           "phi_end": e["phi"], "revs": e["phi"] / (2 * np.pi), "t_end": e["t"],
+           "t_days": t_days, "r_end": 1.0 / e["u"], "miss": miss,
+           "elevation_deg": np.degrees(g), "p_end": 1.0 / f_end, "e_end": e_end,
+           "omega_end_deg": np.degrees(w_end),
+           # the thrust's delta-v is part of the model only for min_dv; otherwise not computed
+           "dv": e["dv"] if sh.objective == "min_dv" else np.nan + 0.0 * e["u"]}
+    if len(sh.arcs) > 1:
+        for i, kind in enumerate(sh.arcs):
+            L = q[f"len{i}"] / q["eps"] if kind == "thrust" else q[f"len{i}"]
+            row[f"arc{i}_revs"] = L / (2 * np.pi)
+            if kind == "thrust":
+                row[f"arc{i}_angle_deg"] = np.degrees(q[f"beta{i}"])
+    return row
+
+
+def numeric_end_states(problems, settings):
+    """The numeric judge of optima: [(end (u, du, k, t, phi) or None, message)] of Problems at
+    their phi_end (astral.propagate.end_state: heyoka by default). One problem at a time on
+    purpose: the SIMD batch (propagate.taylor_batch) agrees to 1e-14 but not bit for bit, and a
+    row must not depend on which cases share its chunk."""
+    from ..propagate import end_state
+    out = []
+    for pr in problems:
+        try:
+            u, du, k, t, _psi, _dpsi, phi, status = end_state(pr, settings=settings)
+        except Exception as exc:  # noqa: BLE001 -- a failed check is reported, not raised
+            out.append((None, f"{type(exc).__name__}: {exc}"))
+            continue
+        if status != "ok":
+            out.append((None, f"{status} at phi = {phi:.6g}" if np.isfinite(phi) else status))
+        else:
+            out.append(((u, du, k, t, phi), ""))
+    return out
 
 
 def _iso_date(jd):

@@ -1,0 +1,329 @@
+"""A vectorized Newton-SQP over many small NLPs of one Shape (the cases on the array axis).
+
+1. `project`: the start is brought onto the constraints by minimum-norm Newton steps (the
+   equalities and the violated inequalities; clipped to the bounds; backtracking on the
+   violation). A start it cannot make feasible is not converged; `stalled` says the violation
+   has a local minimum in the box there (the caller's infeasibility evidence).
+2. `_iterate`: each case's KKT system with its own working set (equalities, inequalities at or
+   beyond their bound or kept with a multiplier of the right sign, variables at a bound that the
+   gradient pushes out), inertia correction (H + delta I until the KKT matrix has exactly one
+   negative eigenvalue per active constraint: a minimum, not a saddle), the step capped at
+   STEP_CAP of the box, then backtracking on the objective along the constraints (every trial
+   point projected back onto them), and its own convergence test.
+A case that does not converge is reported as such (per-case masks): it never slows or changes
+the others; the caller solves it on the IPOPT path.
+
+Derivatives: CasADi functions of (x, p) built once per Shape from the model's SX expressions
+(the one formula), evaluated over the cases with Function.map(n, "serial") -- the same
+compiled evaluation per case, so a case's numbers do not depend on the batch it is in."""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+MAX_IT = 20          # SQP iterations (from the projected grid start: 4-8 are typical; the rest fall back)
+LS_MAX = 10          # step halvings of the line search along the constraints
+LS_RESTORE = 8       # step halvings of a projection step (a trial point it cannot project is rejected)
+STEP_TOL = 1e-9      # converged: |dx| <= STEP_TOL (1 + |x|) (quadratic convergence: the error after it
+                     # is then ~ |H| STEP_TOL^2; IPOPT's reference tolerance is 1e-10 on the scaled KKT)
+STEP_CAP = 0.25      # longest SQP step, as a fraction of each variable's bounds
+FLAT_STEP = 1e-6     # converged also: a step below FLAT_STEP whose model decrease |dx.H.dx| is below
+OBJ_TOL = 1e-14      # OBJ_TOL |f| (a flat objective whose gradient's rounding fixes x to ~1e-8 only)
+VIOL_TOL = 1e-12     # converged: scaled constraint violation (the IPOPT path accepts FEAS_TOL = 1e-7)
+SMALL_STEP = 1e-8    # a full step this small is taken without the descent test (quadratic region)
+RESTORE_START_IT = 30  # minimum-norm Newton steps from the grid's start to a feasible point
+RESTORE_IT = 6       # minimum-norm Newton steps that bring a trial point back onto the constraints
+ACT_TOL = 1e-7       # an inequality within this of its bound (or beyond) is in the working set (scaled;
+                     # a projected trial point ends up to ~1e-7 inside the bound it was pulled back to)
+
+
+class KKTFunctions:
+    """(x, p) -> f, g and (x, p, lam) -> f, g, grad f, dg/dx, Hessian of f + lam.g, evaluated
+    on (n, .) arrays of cases by cached Function.map(n, 'serial')."""
+
+    def __init__(self, x, p, f, g, feasible=False, jit=False):
+        """jit: compile the functions to C (CasADi jit, the system C compiler, -O1): seconds once
+        per Shape, then each evaluation ~5x faster than CasADi's virtual machine (measured on the
+        radius shape: 26 -> 5 us per case for the KKT function)."""
+        lam = ca.SX.sym("lam", g.shape[0])
+        self.nx, self.np_, self.ng = x.shape[0], p.shape[0], g.shape[0]
+        H = ca.SX.eye(self.nx) if feasible else ca.hessian(f + ca.dot(lam, g), x)[0]
+        opts = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"], "verbose": False}} if jit else {}
+        self._fg = ca.Function("fg", [x, p], [f, g], opts)
+        self._gj = ca.Function("gj", [x, p], [g, ca.jacobian(g, x)], opts)
+        self._kkt = ca.Function("kkt", [x, p, lam], [f, g, ca.gradient(f, x), ca.jacobian(g, x), H], opts)
+        self._maps = {}
+
+    def _map(self, fun, n):
+        key = (fun.name(), n)
+        m = self._maps.get(key)
+        if m is None:
+            m = self._maps[key] = fun.map(n, "serial")
+        return m
+
+    def fg(self, X, P):
+        n = len(X)
+        f, g = self._map(self._fg, n)(X.T, P.T)
+        return np.array(f).reshape(n), np.array(g).T.reshape(n, self.ng)
+
+    def gj(self, X, P):
+        """Constraints and their Jacobian only (the restoration's steps)."""
+        n, nx, ng = len(X), self.nx, self.ng
+        g, J = self._map(self._gj, n)(X.T, P.T)
+        return np.array(g).T.reshape(n, ng), np.array(J).reshape(ng, n, nx).transpose(1, 0, 2)
+
+    def kkt(self, X, P, L):
+        n, nx, ng = len(X), self.nx, self.ng
+        f, g, gf, J, H = self._map(self._kkt, n)(X.T, P.T, L.T)
+        return (np.array(f).reshape(n), np.array(g).T.reshape(n, ng), np.array(gf).T.reshape(n, nx),
+                np.array(J).reshape(ng, n, nx).transpose(1, 0, 2),
+                np.array(H).reshape(nx, n, nx).transpose(1, 0, 2))
+
+
+def _viol(g, lbg, ubg):
+    with np.errstate(invalid="ignore"):
+        return np.sum(np.maximum(lbg - g, 0.0) + np.maximum(g - ubg, 0.0), axis=-1)
+
+
+def _step(H, J, gf, g, lam, act, side, fixed, lbg, ubg):
+    """KKT step of each case: (dx, new multipliers, number of negative eigenvalues, expected)."""
+    n, nx = gf.shape
+    ng = g.shape[1]
+    m = nx + ng
+    M = np.zeros((n, m, m))
+    M[:, :nx, :nx] = H
+    Ja = J * act[:, :, None]
+    M[:, nx:, :nx] = Ja
+    M[:, :nx, nx:] = Ja.transpose(0, 2, 1)
+    ii = np.arange(ng)
+    M[:, nx + ii, nx + ii] = np.where(act, 0.0, 1.0)
+    cf, rf = np.nonzero(fixed)
+    M[cf, rf, :] = 0.0
+    M[cf, :, rf] = 0.0
+    M[cf, rf, rf] = 1.0
+    target = np.where(side > 0, ubg, lbg)
+    rhs = np.concatenate([np.where(fixed, 0.0, -gf), np.where(act, -(g - target), 0.0)], axis=1)
+    neg = np.sum(np.linalg.eigvalsh(M) < 0.0, axis=1)
+    return M, rhs, neg, np.sum(act, axis=1)
+
+
+def newton(F, X0, P, lbx, ubx, lbg, ubg):
+    """Vectorized Newton-SQP from X0 (n, nx) with parameters P (n, np), bounds lbx, ubx (n, nx)
+    and constraint bounds lbg, ubg (ng,) -> (X, multipliers, converged mask, iterations, stalled
+    mask). First the start is projected onto the constraints (minimum-norm Newton steps: the grid's
+    start may miss the target by 0.05), then the SQP runs from there along the constraints.
+    stalled: the projection of the start ended where no clipped minimum-norm step (halved
+    LS_RESTORE times) reduces the violation -- a local minimum of the violation in the box."""
+    X, ok1, its, stalled = project(F, X0, P, lbx, ubx, lbg, ubg, RESTORE_START_IT)
+    lam, ok = np.zeros((len(X), len(lbg))), np.zeros(len(X), bool)
+    r = np.nonzero(ok1)[0]                       # a start it cannot make feasible: not converged
+    if len(r):
+        X[r], lam[r], ok[r], its2 = _iterate(F, X[r], P[r], lbx[r], ubx[r], lbg, ubg)
+        its[r] += its2
+    return X, lam, ok, its, stalled
+
+
+def project(F, X0, P, lbx, ubx, lbg, ubg, max_it, hold=None):
+    """Minimum-norm Newton steps onto the constraints (equalities, violated inequalities),
+    clipped to the bounds, backtracking on the violation -> (X, feasible mask, iterations,
+    stalled mask: no step reduced the violation). hold (n, ng): +1 / -1 where an inequality is
+    kept on its upper / lower bound (the SQP step's working set), 0 elsewhere."""
+    X = np.clip(np.array(X0, float), lbx, ubx)
+    n, nx = X.shape
+    ng = len(lbg)
+    eq = lbg == ubg
+    ok, its, stalled = np.zeros(n, bool), np.zeros(n, int), np.zeros(n, bool)
+    with np.errstate(all="ignore"):
+        g, J = F.gj(X, P)
+    A = np.arange(n)
+    hold = np.zeros((n, ng), int) if hold is None else hold
+    for _ in range(max_it + 1):
+        h = hold[A]
+        with np.errstate(invalid="ignore"):
+            v = _viol(g, lbg, ubg) + np.sum(np.where(h != 0, np.abs(g - np.where(h > 0, ubg, lbg)), 0.0), 1)
+        fin = np.all(np.isfinite(g), 1) & np.all(np.isfinite(J), (1, 2))
+        conv = fin & (v <= VIOL_TOL)
+        ok[A[conv]] = True
+        keep = fin & ~conv
+        A, g, J, v = A[keep], g[keep], J[keep], v[keep]
+        h = hold[A]
+        if not len(A) or _ == max_it:
+            break
+        with np.errstate(invalid="ignore"):
+            c = np.where(eq, g - lbg, np.maximum(g - ubg, 0.0) + np.minimum(g - lbg, 0.0))
+            c = np.where(h > 0, g - ubg, np.where(h < 0, g - lbg, c))
+        act = eq | (c != 0.0) | (h != 0)
+        Ja = J * act[:, :, None]
+        G = np.einsum("mik,mjk->mij", Ja, Ja) + np.eye(ng) * (~act)[:, :, None]
+        try:
+            y = np.linalg.solve(G, c[:, :, None])[:, :, 0]
+        except np.linalg.LinAlgError:
+            y = np.full_like(c, np.nan)
+            for j in range(len(A)):
+                try:
+                    y[j] = np.linalg.solve(G[j], c[j])
+                except np.linalg.LinAlgError:
+                    pass
+        dx = -np.einsum("mij,mi->mj", Ja, y)
+        alpha = np.ones(len(A))
+        acc = np.zeros(len(A), bool)
+        gn, Jn = g.copy(), J.copy()
+        for _ls in range(LS_RESTORE):
+            r = np.nonzero(~acc & np.all(np.isfinite(dx), 1))[0]
+            if not len(r):
+                break
+            xt = np.clip(X[A[r]] + alpha[r, None] * dx[r], lbx[A[r]], ubx[A[r]])
+            with np.errstate(all="ignore"):
+                gt, Jt = F.gj(xt, P[A[r]])
+            ht = hold[A[r]]
+            with np.errstate(invalid="ignore"):
+                vt = _viol(gt, lbg, ubg) + np.sum(np.where(ht != 0, np.abs(gt - np.where(ht > 0, ubg, lbg)), 0.0), 1)
+            yes = np.isfinite(vt) & ((vt <= (1.0 - 1e-4 * alpha[r]) * v[r]) | (vt <= VIOL_TOL))
+            w = r[yes]
+            X[A[w]], gn[w], Jn[w] = xt[yes], gt[yes], Jt[yes]
+            acc[w] = True
+            alpha[r[~yes]] *= 0.5
+        its[A] += 1
+        stalled[A[~acc]] = True
+        A, g, J = A[acc], gn[acc], Jn[acc]
+    return X, ok, its, stalled
+
+
+def _iterate(F, X0, P, lbx, ubx, lbg, ubg, max_it=MAX_IT):
+    """The SQP iterations from feasible points: KKT steps, searched along the constraints."""
+    X = np.clip(np.array(X0, float), lbx, ubx)
+    n, nx = X.shape
+    ng = len(lbg)
+    eq = lbg == ubg
+    lam = np.zeros((n, ng))
+    its = np.zeros(n, int)
+    done = np.zeros(n, bool)
+    ok = np.zeros(n, bool)
+    wact = np.zeros((n, ng), bool)
+    span = np.maximum(ubx - lbx, 1e-300)
+    for _ in range(max_it):
+        A = np.nonzero(~done)[0]
+        if not len(A):
+            break
+        x, pa = X[A], P[A]
+        with np.errstate(all="ignore"):
+            f, g, gf, J, H = F.kkt(x, pa, lam[A])
+        finite = np.isfinite(f) & np.all(np.isfinite(g), 1) & np.all(np.isfinite(gf), 1) \
+            & np.all(np.isfinite(J), (1, 2)) & np.all(np.isfinite(H), (1, 2))
+        gf, J, H, g = (np.where(finite.reshape((-1,) + (1,) * (a.ndim - 1)), a, 0.0) for a in (gf, J, H, g))
+        gl = gf + np.einsum("mij,mi->mj", J, lam[A])
+        at_lo = x <= lbx[A] + 1e-14 * span[A]
+        at_hi = x >= ubx[A] - 1e-14 * span[A]
+        fixed = (at_lo & (gl > 0)) | (at_hi & (gl < 0))
+        with np.errstate(invalid="ignore"):       # the working set: at or beyond the bound, or
+            la = lam[A]                           # kept from the last step with a multiplier of the right sign
+            hi_act = ~eq & np.isfinite(ubg) & ((g >= ubg - ACT_TOL) | (wact[A] & (la > 0)))
+            lo_act = ~eq & np.isfinite(lbg) & ((g <= lbg + ACT_TOL) | (wact[A] & (la < 0)))
+        act = eq | hi_act | lo_act
+        side = np.where(hi_act, 1, np.where(lo_act, -1, 0))
+        sol, good, delta = _solve_kkt(H, J, gf, g, lam[A], act, side, fixed, finite, lbg, ubg)
+        for _pass in range(2):                   # an inequality whose multiplier has the wrong sign
+            lm = sol[:, nx:]                     # leaves the working set, and the step is solved again
+            out = (side > 0) & (lm < -1e-12) | (side < 0) & (lm > 1e-12)
+            redo = np.nonzero(good & out.any(1))[0]
+            if not len(redo):
+                break
+            act[redo] &= ~out[redo]
+            side[redo] = np.where(act[redo], side[redo], 0)
+            sol[redo], good[redo], delta[redo] = _solve_kkt(H[redo], J[redo], gf[redo], g[redo], lam[A][redo],
+                                                            act[redo], side[redo], fixed[redo], good[redo],
+                                                            lbg, ubg)
+        dx, lam_new = sol[:, :nx], sol[:, nx:]
+        # a multiplier of the wrong sign: the inequality leaves the working set next iteration
+        wrong_sign = np.any((side > 0) & (lam_new < -1e-12) | (side < 0) & (lam_new > 1e-12), 1)
+        lam_new = np.where((side > 0) & (lam_new < 0) | (side < 0) & (lam_new > 0), 0.0, lam_new)
+        v0 = _viol(g, lbg, ubg)
+        # converged: a step below STEP_TOL, or one below FLAT_STEP whose model decrease dx.H.dx is
+        # below OBJ_TOL |f| (a flat objective: the angle of a min-time transfer is fixed to ~1e-8
+        # only, the rounding of its gradient; the objective is then exact to ~1e-15)
+        curv = np.abs(np.einsum("mi,mij,mj->m", dx, H, dx))
+        small = (np.max(np.abs(dx) / (1.0 + np.abs(x)), 1) <= STEP_TOL) | \
+            ((np.max(np.abs(dx), 1) <= FLAT_STEP) & (curv <= OBJ_TOL * np.maximum(1.0, np.abs(f))))
+        conv = good & small & (v0 <= VIOL_TOL) & (delta == 0.0) & ~wrong_sign
+        # converged cases
+        ci = A[conv]
+        X[ci] = np.clip(x[conv] + dx[conv], lbx[ci], ubx[ci])
+        lam[ci] = lam_new[conv]
+        ok[ci] = done[ci] = True
+        its[ci] += 1
+        bad = A[~good]
+        done[bad] = True
+        its[bad] += 1
+        # the others: backtracking along the constraints
+        mv = good & ~conv
+        B = A[mv]
+        if not len(B):
+            continue
+        # a step longer than STEP_CAP of the box (a nearly flat reduced Hessian) is shortened
+        dxm = dx[mv] * np.minimum(1.0, np.min(STEP_CAP * span[B] / np.maximum(np.abs(dx[mv]), 1e-300), 1))[:, None]
+        acc, xnew = _feasible_search(F, X[B], P[B], dxm, f[mv], gf[mv], lbx[B], ubx[B], lbg, ubg,
+                                     np.where(act[mv] & ~eq, side[mv], 0))
+        X[B[acc]] = xnew[acc]
+        lam[B[acc]] = lam_new[mv][acc]
+        wact[B[acc]] = act[mv][acc] & (lam_new[mv][acc] != 0.0)
+        its[B] += 1
+        done[B[~acc]] = True                 # no descent: not converged (the caller falls back)
+    return X, lam, ok, its
+
+
+def _solve_kkt(H, J, gf, g, lam, act, side, fixed, finite, lbg, ubg):
+    """KKT steps with inertia correction: H + delta I on the free variables (delta from 0, then
+    1e-8 |H| x 10^k) until the KKT matrix has one negative eigenvalue per active constraint and
+    is regular -> (solution (dx, multipliers), solved mask, delta)."""
+    n, nx = gf.shape
+    ng = g.shape[1]
+    delta = np.zeros(n)
+    scale = np.maximum(1.0, np.max(np.abs(H), axis=(1, 2)))
+    sol = np.zeros((n, nx + ng))
+    pending = finite.copy()
+    for _k in range(14):
+        idx = np.nonzero(pending)[0]
+        if not len(idx):
+            break
+        Hd = H[idx] + (delta[idx][:, None, None] * np.eye(nx)) * (~fixed[idx])[:, :, None]
+        M, rhs, neg, want = _step(Hd, J[idx], gf[idx], g[idx], lam[idx], act[idx], side[idx], fixed[idx], lbg, ubg)
+        right = neg == want
+        rj = np.nonzero(right)[0]
+        try:
+            sol[idx[rj]] = np.linalg.solve(M[rj], rhs[rj][:, :, None])[:, :, 0]
+        except np.linalg.LinAlgError:        # a singular system (a zero reduced Hessian: a linear
+            for j in rj:                     # objective, no multipliers yet): regularized as if
+                try:                         # the inertia were wrong
+                    sol[idx[j]] = np.linalg.solve(M[j], rhs[j])
+                except np.linalg.LinAlgError:
+                    right[j] = False
+        pending[idx[right]] = False
+        wrong = idx[~right]
+        delta[wrong] = np.where(delta[wrong] == 0.0, 1e-8 * scale[wrong], delta[wrong] * 10.0)
+    good = finite & ~pending & np.all(np.isfinite(sol), 1)
+    return sol, good, delta
+
+
+def _feasible_search(F, X, P, dx, f0, gf, lbx, ubx, lbg, ubg, hold):
+    """Backtracking on the objective along the constraints: each trial point x + a dx is first
+    brought back onto the constraints (minimum-norm Newton) -> (accepted mask, new points)."""
+    n = len(X)
+    D = np.minimum(np.einsum("mi,mi->m", gf, dx), 0.0)
+    alpha = np.ones(n)
+    acc = np.max(np.abs(dx), 1) <= SMALL_STEP
+    xnew = np.clip(X + dx, lbx, ubx)
+    for _ls in range(LS_MAX):
+        r = np.nonzero(~acc)[0]
+        if not len(r):
+            break
+        xt = np.clip(X[r] + alpha[r, None] * dx[r], lbx[r], ubx[r])
+        xp, okp, _i, _s = project(F, xt, P[r], lbx[r], ubx[r], lbg, ubg, RESTORE_IT, hold[r])
+        with np.errstate(all="ignore"):
+            ft, _g = F.fg(xp, P[r])
+        yes = okp & np.isfinite(ft) & (ft <= f0[r] + 1e-4 * alpha[r] * D[r])
+        xnew[r[yes]] = xp[yes]
+        acc[r[yes]] = True
+        alpha[r[~yes]] *= 0.5
+    return acc, xnew
+
+

@@ -1,0 +1,152 @@
+"""The batched analytic search (astral.optimize.batch via CaseSolver.solve_many): the IPOPT
+optimum on random cases of each covered target kind, and rows that do not depend on the
+chunk, the order or the batch a case is solved in."""
+import csv
+import random
+
+import numpy as np
+import pytest
+
+from astral.optimize import CaseSolver, OptimizerCache
+from astral.scan import expand_cases, run_scan
+from astral.scenario import validate_mapping
+
+TIMING = ("solve_ms", "nlp_solve_ms", "t_nlp_eval_ms")   # wall-clock columns: never reproducible
+# the IPOPT reference stops at tol 1e-10 on the scaled KKT conditions; the batch's Newton steps
+# end below 1e-11: the two optima agree to ~1e-10 in the variables (measured max below), the
+# objective to ~1e-14; the test holds them to 1e-8 (the brief's bound)
+TOL = 1e-8
+
+
+def radius_case(rng, i):
+    """Min-time (every third: feasible) radius target; every 10th case out of reach."""
+    eps = float(np.exp(rng.uniform(np.log(0.008), np.log(0.04))))
+    rf = float(rng.uniform(1.2, 2.0)) if i % 10 else float(rng.uniform(2.5, 4.0))
+    days = 3000.0 if i % 10 else 900.0
+    return {"name": f"r{i}", "model": {"alpha": 1.4, "epsilon": eps}, "thrust": {"angle_deg": 0},
+            "initial": {"circular": True}, "target": {"radius": rf, "max_days": days},
+            "optimize": {"objective": "feasible" if i % 3 == 2 else "min_time", "vary": ["angle_deg"],
+                         "bounds": {"angle_deg": [-60, 60]}}}
+
+
+def max_radius_case(rng, i):
+    """Largest radius within max_days (target none)."""
+    d = radius_case(rng, i)
+    d["optimize"]["objective"] = "max_radius"
+    d["target"]["max_days"] = float(rng.uniform(200.0, 1500.0))
+    return d
+
+
+def min_epsilon_case(rng, i):
+    """Weakest thruster (eps and the angle free) reaching r_f within max_days."""
+    d = radius_case(rng, i)
+    d["optimize"] = {"objective": "min_epsilon", "vary": ["angle_deg", "epsilon"],
+                     "bounds": {"epsilon": [0.001, 0.1], "angle_deg": [-60, 60]}}
+    d["target"]["max_days"] = float(rng.uniform(800.0, 2500.0))
+    return d
+
+
+def orbit_case(rng, i):
+    """Orbit target p from a slightly eccentric orbit (alpha = 2, e0^2 < eps/10: the linearized
+    U0, not the slow-to-build hybrid one); every 10th p out of reach."""
+    p = float(rng.uniform(1.05, 1.3)) if i % 10 else 0.5
+    return {"name": f"o{i}", "model": {"alpha": 2.0, "epsilon": float(rng.uniform(0.003, 0.01))},
+            "thrust": {"angle_deg": 0},
+            "initial": {"elements": {"f": 1.0, "e": float(rng.uniform(0.001, 0.015)), "omega_deg": 0.0}},
+            "target": {"orbit": {"p": p}},
+            "optimize": {"objective": "feasible" if i % 3 == 2 else "min_time", "vary": ["angle_deg"],
+                         "bounds": {"angle_deg": [-80, 80]}}}
+
+
+def _vars(r):
+    return np.array([r["angle_deg"] * np.pi / 180, r["revs"] * 2 * np.pi * r["epsilon"]])
+
+
+@pytest.mark.parametrize("make,n_opt_min,batch_share", [
+    (radius_case, 150, 0.9), (max_radius_case, 190, 0.9), (orbit_case, 150, 0.9),
+    (min_epsilon_case, 190, 0.6)])          # min_epsilon: measured 3/4 certified by the batch
+def test_batch_reaches_the_ipopt_optimum(make, n_opt_min, batch_share):
+    """200 random cases per covered target kind (radius, none: max_radius, orbit p; some out of
+    reach): the same status; for the cases out of reach the same reason (the message up to who
+    found it: '; ipopt: <status>' or '; batch search: <why>'); the IPOPT optimum to 1e-8 in the
+    objective (relative) or the variables (feasible: objective 0 = 0)."""
+    rng = np.random.default_rng(9)
+    scns = [validate_mapping(make(rng, i), "t") for i in range(200)]
+    rows = CaseSolver().solve_many(scns)
+    cache = OptimizerCache()
+    ref = [cache.for_scenario(s).solve(s, case=s.name) for s in scns]
+    n_batch, n_inf, worst = 0, 0, 0.0
+    for r, q in zip(rows, ref):
+        assert r["status"] == q["status"], (r["case"], r["message"], q["message"])
+        if q["status"] != "optimal":
+            assert r["message"].rsplit("; ", 1)[0] == q["message"].rsplit("; ", 1)[0]
+            n_inf += r["solver_status"].startswith("batch")
+            continue
+        rel = abs(r["objective"] - q["objective"]) / max(abs(q["objective"]), 1e-300)
+        dx = float(np.max(np.abs(_vars(r) - _vars(q))))
+        assert rel <= TOL or dx <= TOL, (r["case"], rel, dx)
+        worst = max(worst, min(rel, dx))
+        n_batch += r["solver_status"].startswith("batch")
+    n_opt = sum(q["status"] == "optimal" for q in ref)
+    assert n_opt >= n_opt_min
+    assert n_batch >= batch_share * n_opt          # the batch itself certifies most optima
+    print(f"{make.__name__}: {n_opt} optimal, {n_batch} by the batch, worst agreement {worst:.2e}; "
+          f"{200 - n_opt} out of reach, {n_inf} of them found by the batch")
+
+
+def _csv(path):
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    return sorted(tuple((k, v) for k, v in r.items() if k not in TIMING) for r in rows)
+
+
+def test_scan_rows_do_not_depend_on_chunks_or_order(tmp_path):
+    """A radius scan's CSV (every column but the wall-clock ones) is identical, character for
+    character, for chunk sizes 1, 7 and 100, a shuffled case order and a 2-process pool."""
+    study = radius_case(np.random.default_rng(1), 1)
+    study["scan"] = {"grid": {"model.epsilon": [0.008, 0.012, 0.02, 0.03, 0.04],
+                              "target.radius": [1.2, 1.5, 1.8, 2.0, 2.9, 3.5]}}
+    study["target"]["max_days"] = 1500.0
+    cases = expand_cases(study)
+    out = {}
+    for label, cs, order, kw in [("c1", 1, cases, {}), ("c7", 7, cases, {}), ("c100", 100, cases, {}),
+                                 ("shuffled", 7, random.Random(3).sample(cases, len(cases)), {}),
+                                 ("pool", 4, cases, {"workers": 2})]:
+        run_scan(order, CaseSolver(), tmp_path / label / "s.csv", chunk_size=cs, quiet=True, summary=False, **kw)
+        out[label] = _csv(tmp_path / label / "s.csv")
+    statuses = {dict(r)["status"] for r in out["c1"]}
+    assert statuses == {"optimal", "infeasible"}
+    for label in ("c7", "c100", "shuffled", "pool"):
+        assert out[label] == out["c1"], label
+
+
+def test_batched_domain_checks_are_the_per_case_checks():
+    """batch_validity.domain_columns (one vectorized analytic propagation of all optima) gives the
+    per-case Report.validity the same warnings, e_max and eps_local_max: the rows' valid,
+    validity and expected_error are the same, exactly, on 200 random optima-like points."""
+    from astral.optimize.batch_validity import domain_columns
+    from astral.settings import DEFAULT
+    rng = np.random.default_rng(4)
+    scns = [validate_mapping(radius_case(rng, i + 1), "t") for i in range(200)]
+    opt = OptimizerCache().for_scenario(scns[0])
+    xs, vals, rows = [], [], []
+    for s in scns:
+        val, bounds = opt.case_values(s)
+        x = np.array([rng.uniform(*bounds["beta0"]), rng.uniform(0.05, 0.6) * bounds["len0"][1]])
+        q = opt.values(x, val)
+        xs.append(x)
+        vals.append(val)
+        rows.append({"epsilon": q["eps"], "r_end": 1.5, "miss_numeric": 1e-3})
+    q = {k: np.array([opt.values(x, v)[k] for x, v in zip(xs, vals)]) for k in ("f0", "e0", "w0", "eps", "beta0",
+                                                                                 "gamma0", "len0")}
+    dom = domain_columns(opt, q, DEFAULT)
+    n_cov, n_warn = 0, 0
+    for x, v, s, r, d in zip(xs, vals, scns, rows, dom):
+        a, b = dict(r), dict(r)
+        opt.validity(a, x, v, s)
+        opt.validity(b, x, v, s, domain=d)
+        assert a == b
+        n_cov += d is not None
+        n_warn += d is not None and bool(d[0])
+    assert n_warn >= 20          # flagged points (eps_local above the limits) are among them
+    assert n_cov >= 150          # the rest (escapes, points off the domain) on the per-case path
