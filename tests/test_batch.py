@@ -128,7 +128,8 @@ def test_batched_domain_checks_are_the_per_case_checks():
     from astral.settings import DEFAULT
     rng = np.random.default_rng(4)
     scns = [validate_mapping(radius_case(rng, i + 1), "t") for i in range(200)]
-    opt = OptimizerCache().for_scenario(scns[0])
+    # method second: its first-order time flag (eps r^(2-alpha) > 0.02) flags many random points
+    opt = OptimizerCache().for_scenario(scns[0], "second")
     xs, vals, rows = [], [], []
     for s in scns:
         val, bounds = opt.case_values(s)

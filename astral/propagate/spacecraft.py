@@ -105,7 +105,7 @@ def propagate_spacecraft(problem, phi=None, points=400, settings=DEFAULT, integr
     segment = None
     if integrator == "heyoka":
         from .taylor_time import heyoka_segment
-        segment = heyoka_segment(problem, settings, cache)
+        segment = heyoka_segment(problem, *scales(problem), settings, cache)
     tr = propagate_time_domain(problem, accel, mdot, phi=phi, points=points, m0=1.0,
                                settings=settings, method="spacecraft", m_dry=m_dry, segment=segment)
     tr.extra["integrator"] = integrator

@@ -99,13 +99,11 @@ class Dense:
         return out
 
 
-def heyoka_segment(problem, settings=DEFAULT, cache=None):
-    """The segment integrator for cartesian.propagate_time_domain of problem.spacecraft."""
+def heyoka_segment(problem, a0, mdot0, settings=DEFAULT, cache=None):
+    """The segment integrator for cartesian.propagate_time_domain of problem.spacecraft, whose
+    power law the caller has validated (spacecraft.model); a0, mdot0: spacecraft.scales."""
     import heyoka as hy
-    from .spacecraft import power_law, scales
     sc = problem.spacecraft
-    power_law(sc, problem.alpha)                         # validates the law (ValueError)
-    a0, mdot0 = scales(problem)
     cache = default_cache() if cache is None else cache
     if len(sc.power_poly):
         c = tuple(float(v) for v in sc.power_poly)
