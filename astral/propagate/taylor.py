@@ -63,14 +63,23 @@ def build_integrator(planar, tol, stop=True):
     stop_radius (u = par U_STOP; only if stop: the events cost ~15 % each per step),
     escape (u = par U_ESCAPE decreasing, k = K_ESCAPE decreasing). Not cached: see TaylorCache."""
     import heyoka as hy
-    sys_ = equations(planar)
-    u, k = sys_[0][0], sys_[2][0]
-    neg = hy.event_direction.negative
-    events = [hy.t_event(u - hy.par[U_STOP])] if stop else []
-    events += [hy.t_event(u - hy.par[U_ESCAPE], direction=neg),
-              hy.t_event(k - K_ESCAPE, direction=neg)]
+    sys_, specs = system_and_events(planar, stop)
+    events = [hy.t_event(e, direction=d) for e, d in specs]
     return hy.taylor_adaptive(sys_, [1.0] * len(sys_), tol=float(tol), pars=[0.0] * N_PARS,
                               t_events=events)
+
+
+def system_and_events(planar, stop=True):
+    """The equations and the terminal events' (expression, direction): stop_radius (u = par
+    U_STOP, either direction; only if stop), escape (u = par U_ESCAPE and k = K_ESCAPE, both
+    decreasing). One list for the scalar and the batch integrators."""
+    import heyoka as hy
+    sys_ = equations(planar)
+    u, k = sys_[0][0], sys_[2][0]
+    neg, anyd = hy.event_direction.negative, hy.event_direction.any
+    specs = [(u - hy.par[U_STOP], anyd)] if stop else []
+    specs += [(u - hy.par[U_ESCAPE], neg), (k - K_ESCAPE, neg)]
+    return sys_, specs
 
 
 class TaylorCache:

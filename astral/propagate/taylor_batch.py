@@ -13,14 +13,13 @@ import numpy as np
 from ..settings import DEFAULT
 from .taylor import (
     ALPHA,
-    K_ESCAPE,
     N_PARS,
     NO_STOP,
     U_ESCAPE,
     U_STOP,
     _arcs,
     default_cache,
-    equations,
+    system_and_events,
     event_kinds,
     is_planar,
 )
@@ -31,12 +30,8 @@ MAX_RESTARTS = 64        # propagate_until calls per arc (each terminal event in
 def build_batch_integrator(planar, tol, stop, size):
     """The batch twin of taylor.build_integrator (same equations, parameters and events)."""
     import heyoka as hy
-    sys_ = equations(planar)
-    u, k = sys_[0][0], sys_[2][0]
-    neg = hy.event_direction.negative
-    events = [hy.t_event_batch(u - hy.par[U_STOP])] if stop else []
-    events += [hy.t_event_batch(u - hy.par[U_ESCAPE], direction=neg),
-               hy.t_event_batch(k - K_ESCAPE, direction=neg)]
+    sys_, specs = system_and_events(planar, stop)
+    events = [hy.t_event_batch(e, direction=d) for e, d in specs]
     return hy.taylor_adaptive_batch(sys_, np.ones((len(sys_), size)), tol=float(tol),
                                     pars=np.zeros((N_PARS, size)), t_events=events)
 
