@@ -9,8 +9,8 @@ description: >
   polished into an exact trajectory by numeric shooting against the real ephemeris:
   the *_refined columns (t_days_refined, angle_deg_refined, ..., miss_numeric_refined
   ~ 1e-12 r0). miss_numeric stays the numeric miss of the analytic optimum in the row
-  (0.04-0.24 AU at this eps); valid judges those analytic numbers, valid_refined the
-  refined trajectory.
+  (0.001-0.035 AU at this eps with the default semi method, 0.04-0.24 AU with second);
+  valid judges those analytic numbers, valid_refined the refined trajectory.
 model:
   alpha: 1.4
   epsilon: 0.03
