@@ -49,7 +49,7 @@ class Settings:
 
     def local_eps_max(self, method):
         """Largest local thrust/gravity ratio at which `method` is trusted."""
-        if method == "semi":
+        if method in ("semi", "semi3"):        # semi3's errors are below semi's: the same limit
             return self.local_eps_max_semi
         return self.local_eps_max_second if method == "second" else self.local_eps_max_first
 

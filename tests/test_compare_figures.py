@@ -15,7 +15,7 @@ def test_compare_fig8_reproduces_thesis_check_errors(tmp_path):
     res = CliRunner().invoke(main, ["compare", str(ROOT / "scenarios" / "thesis-fig8.yaml"), "-o", str(out)])
     assert res.exit_code == 0, res.output
     df = pd.read_csv(out).set_index("method")
-    assert list(df.index) == ["numeric", "first", "linear", "second", "semi"]
+    assert list(df.index) == ["numeric", "first", "linear", "second", "semi", "semi3"]
     # docs/notes/thesis-check.md §7.1 (independent check, phi <= 8 pi): first 25.1 %, linearized 26.1 %,
     # corrected second / hybrid 5.7 % / 4.3 %. Same case, same window: agree to 1 % abs.
     assert abs(df.loc["first", "max_rel_err_r"] - 0.251) < 0.01
@@ -25,6 +25,8 @@ def test_compare_fig8_reproduces_thesis_check_errors(tmp_path):
     # semi (second-order averaging, issue 10), eps = 0.05: measured 1.79 % in r and 2.22 % in the
     # end time (second: 4.2 % and 10.8 %); asserted with 1.4x margin
     assert df.loc["semi", "max_rel_err_r"] < 0.025 and df.loc["semi", "rel_err_t_end"] < 0.031
+    # semi3 (third order): measured 0.123 % in r and 0.207 % in the end time; asserted 1.4x
+    assert df.loc["semi3", "max_rel_err_r"] < 0.0018 and df.loc["semi3", "rel_err_t_end"] < 0.0029
 
 
 def test_compare_prints_table_to_terminal():

@@ -222,10 +222,12 @@ def test_refine_is_exact():
     judging those analytic numbers and validity names both."""
     d = case(target=dict(radius=1.524, max_days=1500),
              optimize=dict(objective="min_epsilon", vary=["angle_deg", "epsilon"]))
-    plain = solve(d, refine=False)
-    row = solve(d, refine=True)
+    # method second: its optimum is O(eps^2) off the numeric one, so the refine has work to do
+    # (semi3's is 5e-7 off here, already near the refine's target)
+    plain = solve(d, method="second", refine=False)
+    row = solve(d, method="second", refine=True)
     assert row["status"] == "optimal"
-    assert row["miss_numeric"] > 1e-6                   # the analytic optimum is O(eps) off ...
+    assert row["miss_numeric"] > 1e-6                   # the analytic optimum is O(eps^2) off ...
     assert row["miss_numeric"] == pytest.approx(plain["miss_numeric"], rel=1e-9)
     assert row["miss_numeric_refined"] < 1e-8           # ... the refined one is exact
     assert row["t_days_refined"] == pytest.approx(1500.0, rel=1e-8)

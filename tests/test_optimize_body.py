@@ -162,15 +162,15 @@ def test_refine_flyby_is_exact(mars_row):
     """--refine on the Mars flyby: numeric shooting from the analytic optimum lands on the real
     ephemeris position at the numeric arrival epoch to < 1e-8 r0 (checked here against
     ephemeris.target_polar at departure + t_days_refined); the refined time is within the method's
-    time error of the analytic one: O(eps) relative (docs/notes/thesis-check.md §6.2; measured 2.8 % =
-    0.9 eps at eps = 0.03), bound 3 eps."""
+    time error of the analytic one (default method semi3: O(eps^2) relative, measured 0.02 % on the
+    window; the bound 3 eps is the first-order one of older methods and holds a fortiori)."""
     opt, scn, row0 = mars_row
     d = mars()
     d["optimize"] = dict(d["optimize"], refine=True)
     row = O.solve_case(d)
     assert row["status"] == "optimal", row["message"]
     assert row["miss_numeric"] == pytest.approx(row0["miss_numeric"], rel=1e-6)  # the analytic optimum's ...
-    assert row["miss_numeric"] > 1e-3                          # ... numeric miss is O(eps) ...
+    assert row["miss_numeric"] > 1e-5                          # ... numeric miss is nonzero ...
     assert row["miss_numeric_refined"] < 1e-8                  # ... the refined one is exact
     val, _b = opt.case_values(scn)
     jd = val["jd_dep"] + row["t_days_refined"]
@@ -241,3 +241,23 @@ def test_bundled_mars_window_first_date_is_reached_and_refined():
     row = O.solve_case(raw)
     assert row["status"] == "optimal", row["message"]
     assert row["miss_numeric_refined"] < 1e-8
+
+
+def test_mars_window_analytic_flight_times_within_half_a_percent_of_the_refined():
+    """Issue 10's check on the README's main job (scenarios/sep-mars-2030.yaml, eps = 0.03,
+    launch e0 up to 0.13): with the default method (semi3, third-order averaging for every e) the
+    analytic optimum's flight time is within 0.5 % of the exact refined one and its numeric miss
+    within 0.01 AU, rows valid. Measured over all 19 dates: 0.00-0.02 % and 7e-5 .. 6.6e-4 AU
+    (second: 2-8 % and 0.035-0.24 AU, every row invalid). Dates: one per solution family."""
+    import yaml
+    from pathlib import Path
+    raw = yaml.safe_load((Path(__file__).resolve().parents[1] / "scenarios" / "sep-mars-2030.yaml").read_text())
+    raw.pop("scan")
+    cache = O.OptimizerCache()
+    for date in ("2030-07-01", "2030-08-20", "2030-09-09", "2030-12-28"):
+        d = copy.deepcopy(raw)
+        d["departure"]["date"] = date
+        row = O.solve_scenario(validate_mapping(d), cache=cache)
+        assert row["status"] == "optimal" and row["valid"], (date, row["message"], row["validity"])
+        assert abs(row["t_days"] / row["t_days_refined"] - 1.0) < 0.005, (date, row["t_days"], row["t_days_refined"])
+        assert row["miss_numeric"] < 0.01, (date, row["miss_numeric"])

@@ -222,13 +222,22 @@ def test_multi_arc_with_coast_through_the_dispatcher():
     assert tr.method == "semi" and tr.status == "ok" and tr.valid.all()
     assert np.max(np.abs(tr.r - num.r) / num.r) < 1.4e-4
     assert np.max(np.abs(tr.t - num.t)) < 1.7e-3
+    # semi3 (third order) through the same chaining: measured 7.2e-7 in r, 2.7e-5 in t; asserted 2x
+    tr3 = analytic.propagate(prob, phi=phi, method="semi3")
+    assert tr3.method == "semi3" and tr3.status == "ok" and tr3.valid.all()
+    assert np.max(np.abs(tr3.r - num.r) / num.r) < 1.5e-6
+    assert np.max(np.abs(tr3.t - num.t)) < 5.5e-5
 
 
-def test_default_method_is_semi():
+def test_default_method_is_semi3():
+    """The default is the most accurate method (contract): third-order averaging inside the
+    table domain (its errors are one order below semi's: tests above), second beyond it."""
     u0, du0, k0 = state_from_elements(1.0, 0.1, 0.0)
     prob = single_arc(1.4, 0.01, Direction.from_angles(0.0), State(u0, du0, k0), 10.0)
-    assert analytic.default_method(prob) == "semi"
-    assert "semi" in analytic.METHODS
+    assert analytic.default_method(prob) == "semi3"
+    assert {"semi", "semi3"} <= set(analytic.METHODS)
+    u0, du0, k0 = state_from_elements(1.0, 0.95, 0.0)
+    assert analytic.default_method(single_arc(1.4, 0.01, Direction.from_angles(0.0), State(u0, du0, k0), 1.0)) == "second"
 
 
 # Third order (order=3: w2, G3, H2, v2), eps = 0.00625, 0.0125, 0.025, 4 points per radian.

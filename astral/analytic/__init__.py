@@ -41,6 +41,9 @@ def kernel(method, e0=0.0, eps=0.0):
     if method == "semi":
         from .semi import arc_semi
         return arc_semi
+    if method == "semi3":
+        from .semi import arc_semi
+        return lambda *a, **kw: arc_semi(*a, order=3, **kw)
     raise ValueError(f"unknown analytic method {method!r}; expected one of {', '.join(METHODS)}")
 
 
@@ -65,7 +68,7 @@ def method_for(e0):
     """The default analytic method for an arc starting at eccentricity e0 (default_method's rule;
     the optimizer uses it too): semi inside its table domain, else second."""
     from .semi_tables import E_TABLE
-    return "semi" if e0 < E_TABLE else "second"
+    return "semi3" if e0 < E_TABLE else "second"
 
 
 class _Arc:

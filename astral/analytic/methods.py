@@ -2,5 +2,5 @@
 dispatcher read them from here)."""
 
 #: first (section V, all e), linear (VI.b), second (VI.c, corrected), semi (second-order
-#: averaging, all e: analytic/semi.py)
-METHODS = ("first", "linear", "second", "semi")
+#: averaging, all e: analytic/semi.py), semi3 (the same to third order: r O(eps^3), t O(eps^2))
+METHODS = ("first", "linear", "second", "semi", "semi3")

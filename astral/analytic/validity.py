@@ -58,7 +58,7 @@ class DomainReport:
         if psi_check is not None and not psi_check[0]:
             self.flag(f"out of the ecliptic (section VII): {psi_check[1]}", phi, np.ones(len(phi), bool))
         self.flag("analytic escape (f -> 0) before this point", phi, np.asarray(escape, bool))
-        if e0 * e0 > eps and method != "semi":     # semi's time is right at every e (analytic/semi.py)
+        if e0 * e0 > eps and method not in ("semi", "semi3"):     # semi's time is right at every e (analytic/semi.py)
             # docs/notes/thesis-check.md §6.2: at finite e the time carries an O(e) absolute error (a few
             # T1 at e0 ~ 0.1-0.3, i.e. O(eps) relative); r is unaffected: a note, not a flag
             self.note(f"e0^2 > eps: the time of flight carries an O(e) absolute error "

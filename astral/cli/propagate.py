@@ -9,7 +9,7 @@ from .app import main, output_opt, points_opt, run, scenario_arg, settings, warn
 @scenario_arg
 @click.option("--method", type=click.Choice(METHODS),
               help="numeric (exact eq. (15)) or an analytic method: first (all e), linear (VI.b), "
-                   "second (VI.c), semi (second-order averaging, all e); default: the scenario's "
+                   "second (VI.c), semi (second-order averaging, all e), semi3 (third order); default: the scenario's "
                    "propagate.method, else the most accurate analytic method")
 @output_opt
 @points_opt

@@ -21,15 +21,16 @@ def _kernel(sh):
         return linear.arc_linear
     if sh.method == "second":
         return lambda *a: linear.arc_second(*a, hybrid=sh.hybrid)
-    if sh.method == "semi":
-        return lambda *a: semi.arc_semi(*a, n_steps=N_SEMI)
+    if sh.method in ("semi", "semi3"):
+        order = 3 if sh.method == "semi3" else 2
+        return lambda *a: semi.arc_semi(*a, n_steps=N_SEMI, order=order)
     raise OptimizeInputError("method", f"unknown method {sh.method!r}; expected one of {', '.join(METHODS)}")
 
 
 def _slow_fe(sh, eta, zeta, u0, du0, k0, phit):
     """(f, e) of the method's slow solution at phit (for the dv quadrature)."""
     f0, ec0, es0 = ecc_vector(u0, du0, k0)
-    if sh.method in ("first", "semi") or sh.hybrid:     # the all-e mean elements
+    if sh.method in ("first", "semi", "semi3") or sh.hybrid:     # the all-e mean elements
         s = averaged.slow_solution_ecc(sh.alpha, eta, zeta, f0, ec0, es0, phit, n_steps=N_FIRST)
         return s.f, np.sqrt(s.ec * s.ec + s.es * s.es + av.E_SMOOTH2)
     f, ec, es, _I, _esc = linear.slow_linear(sh.alpha, eta, zeta, f0, ec0, es0, phit)

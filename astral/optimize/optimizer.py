@@ -103,7 +103,7 @@ class Optimizer(PlanetTargets, Report, Refine):
         """The cheap screening Optimizer (linear method, same variables and parameters) of an
         expensive planet-target shape, or None."""
         sh = self.shape
-        if not SCREEN or sh.method in ("linear", "semi") or sh.target != "body":   # semi is cheap itself
+        if not SCREEN or sh.method in ("linear", "semi", "semi3") or sh.target != "body":   # semi is cheap itself
             return None
         return self.cache.get(sh._replace(method="linear", hybrid=False))
 

@@ -145,7 +145,7 @@ class PlanetTargets:
                         continue                     # far from the target on the whole grid and unreachable by the screen
                 # exploratory start: stop early when it stalls off the target (the expensive methods;
                 # semi's NLP is cheap, and stopping its slow starts lost the 770-817-day family)
-                self._stall = sh.method != "semi"
+                self._stall = sh.method not in ("semi", "semi3")
                 solve_from(x0, v, N)
                 self._stall = False
         if best is None:                             # every start screened out: the grid's closest point, once

@@ -10,6 +10,8 @@ from ..constants import days_from_t, time_unit_days
 from ..core.elements import direction_cosines, elements_from_state, state_from_elements
 from ..problem import Arc, Direction, Problem, State
 from .options import (
+    ERR_SEMI3_R,
+    ERR_SEMI3_T,
     ERR_SEMI_R,
     ERR_SEMI_T,
     ERR_HYBRID_EPS_E,
@@ -34,6 +36,8 @@ class Report:
             rel = err_first(e_max) * eps + ERR_LIN_E2 * e_max ** 2
         elif m == "semi":
             rel = ERR_SEMI_R * eps ** 2 + ERR_SEMI_T * eps
+        elif m == "semi3":
+            rel = ERR_SEMI3_R * eps ** 3 + ERR_SEMI3_T * eps ** 2
         elif self.shape.hybrid:
             rel = ERR_SECOND * eps ** 2 + ERR_HYBRID_EPS_E * eps * e_max
         else:
