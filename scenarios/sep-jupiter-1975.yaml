@@ -8,10 +8,11 @@ description: >
   SEP spacecraft on a 1970s launcher, giving 650-900 day flights like the flyby studies
   of that time. Thrust arc then coast, departures March to July 1975 every 15 days.
   Planar (ecliptic-projected). Caution: eps u^(alpha-2) grows outward (0.13 at 5 AU), so
-  the analytic optimum is far off the numeric trajectory here: measured (astral scan, second
-  method) 5 of 9 dates optimal (1975-04-15 to 06-14, 653-985 days), miss_numeric 0.51-1.83 AU,
-  all flagged valid = False; the other 4 dates (03-01, 03-16, 03-31, 06-29) are infeasible within
-  the analytic domain and the bounds. Use it as a survey (refine for exact trajectories).
+  the analytic methods are outside their domain here: measured (astral scan, default semi3)
+  3 of 9 dates optimal (05-15 to 06-14, 815-1122 days) with miss_numeric 0.011-0.015 AU (the
+  second method: 4 of 9, 0.5-1.15 AU), all flagged valid = False for the local thrust ratio;
+  the other dates are infeasible within the analytic domain and the bounds. Use it as a survey
+  (refine for exact trajectories).
 model:
   alpha: 1.4
   epsilon: 0.05

@@ -214,7 +214,7 @@ def test_large_numeric_miss_is_flagged(mars_row):
     (at eps = 0.03 it is flagged for the time of flight's eps r^(2-alpha) > 0.02 only)."""
     opt, scn, row0 = mars_row
     val, _b = opt.case_values(scn)
-    x = np.array(opt.cache.warm[opt.shape])   # the optimum of mars_row's solve
+    x = np.array(opt.cache.last_optimum[opt.shape])   # the optimum of mars_row's solve
     row = dict(row0)
     opt.validity(row, x, dict(val, **_conic_at(opt, val, row0)), scn)
     assert "miss_numeric" not in row["validity"] and "--refine" not in row["message"], row["validity"]

@@ -27,8 +27,7 @@ planet is its planar osculating conic at a reference epoch, propagated on the sy
 Kepler's equation (`planet_at`, fixed Newton steps); flyby: r = r_p(t), phi = phi_p(t) + 2 pi N
 (N from the grid, best of N_TRY), rendezvous adds v_r, v_t. After a solve the conic is
 re-osculated at the arrival epoch and the NLP re-solved until the true-ephemeris miss is below
-MISS_TOL. The last optimum per shape warm-starts the next case (OptimizerCache.warm, scans in
-date order).
+MISS_TOL. No case is warm-started from another (rows do not depend on the order of cases).
 
 Every optimum is re-propagated with `astral.propagate.numeric.propagate`: miss_numeric is always the
 numeric miss of the analytic optimum whose numbers are in the row (angle_deg, t_days, ...).
@@ -67,11 +66,10 @@ __all__ = ["CaseSolver", "Optimizer", "OptimizerCache", "Shape", "cases_of", "op
 
 
 class OptimizerCache:
-    """Optimizers by Shape, built on first use, and the last planet-target optimum per shape, the
-    warm start of the next case. Owned by the caller: one per `astral optimize` run, one per scan
-    worker. The warm start makes a planet row depend on the case before it in the same worker
-    (measured: without it 6 of the 19 Mars-2030 dates end 'infeasible', which says the per-case
-    search is not thorough enough; issue 12 replaces it by a search that needs no neighbour)."""
+    """Optimizers by Shape, built on first use. Owned by the caller: one per `astral optimize`
+    run, one per scan worker. `last_optimum[shape]` keeps the last planet-target optimum for
+    inspection only: no case starts from another case's answer, so a row never depends on its
+    neighbours, the chunking, the executor or the order of the cases."""
 
     def __init__(self, settings=DEFAULT, ipopt_options=None, jit=False):
         """jit: the batched search's derivative functions compiled to C (newton.KKTFunctions)."""
@@ -80,7 +78,7 @@ class OptimizerCache:
         self.jit = jit
         self._by_shape = {}
         self._batch = {}
-        self.warm = {}     # shape -> the last optimal decision vector
+        self.last_optimum = {}     # shape -> the last planet-target optimum (inspection only)
 
     def __len__(self):
         return len(self._by_shape)
@@ -139,9 +137,8 @@ class CaseSolver:
     def solve_many(self, payloads):
         """Cases (Scenarios or raw mappings) -> rows, in order: the cases are grouped by Shape, the
         shapes the batch covers are solved together (astral.optimize.batch), the others and the
-        cases the batch does not certify one by one on the IPOPT path. For the shapes the batch
-        covers a row never depends on the other cases of the call (no warm start across cases;
-        planet targets keep the IPOPT path's warm start, OptimizerCache.warm)."""
+        cases the batch does not certify one by one on the IPOPT path. A row never depends on the
+        other cases of the call (no case starts from another's answer)."""
         from ..scenario import Scenario, validate_mapping
         n = len(payloads)
         rows, scns, groups = [None] * n, [None] * n, {}

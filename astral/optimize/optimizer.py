@@ -51,7 +51,7 @@ class Optimizer(PlanetTargets, Report, Refine):
     """One NLP for one Shape, built once; `solve(scenario)` for each case (a row dict)."""
     def __init__(self, shape, cache, ipopt_options=None):
         """cache: the OptimizerCache that owns this Optimizer (its settings, the screening
-        optimizer of planet shapes, the warm start); build Optimizers through it."""
+        optimizer of planet shapes); build Optimizers through it."""
         self.cache, self.settings = cache, cache.settings
         self.shape = sh = shape
         nx, npar = len(sh.free), len(_param_keys(sh))

@@ -69,7 +69,7 @@ class PlanetTargets:
     def _solve_body(self, scn, val, bounds, base, t0, refine):
         """Flyby / rendezvous of a planet at the arrival epoch (module doc): grid -> revolution
         counts N -> per N, a screening solve of the cheap `linear` NLP, then the method's NLP from
-        the screened point (or the warm start) -> the planet's conic re-osculated at the arrival
+        the screened point -> the planet's conic re-osculated at the arrival
         epoch, the optimum projected onto the new target (or re-solved when the change is large)."""
         sh = self.shape
         name, need = val["body"], BODY_EQ[sh.mode]
@@ -119,13 +119,6 @@ class PlanetTargets:
             if ok:
                 solved_n.add(N)
 
-        warm = self.cache.warm.get(sh)
-        if warm is not None:                         # the previous date's optimum (scans: warm start)
-            _o, vw, n = self.evaluate(warm[None, :], val, with_n=True)
-            if np.isfinite(vw[0]):
-                v = dict(val, pN=2 * np.pi * float(n[0]))
-                self.set_refs(v, warm)
-                solve_from(warm.copy(), v, float(n[0]))
         for o_grid, N, starts in cands:
             have = best is not None and not best[0]
             if have and ranked and o_grid > 1.5 * best[2]:
@@ -215,10 +208,9 @@ class PlanetTargets:
                 row["message"] = f"{sh.solver}: {status or 'no convergence'} (constraint violation {viol_final:.2e})"
         else:
             row["status"], row["message"] = "optimal", ""
-            self.cache.warm[sh] = xs.copy()
+            self.cache.last_optimum[sh] = xs.copy()
         row.update(valid=False, validity=f"no solution ({row['status']})")
-        if mark_outside_domain(row):
-            self.cache.warm.pop(sh, None)            # not an answer: never a start for the next case
+        mark_outside_domain(row)
         self._numeric_check(row, xs, v, scn)
         if sh.mode == "rendezvous" and np.isfinite(row["miss_numeric"]):
             end, _m = self._numeric_end(xs, v, scn)

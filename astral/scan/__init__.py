@@ -32,7 +32,7 @@ Case expansion (``scan:`` section)
   zipped tuples are one more factor of the product.
 * Iteration order: grid points (first key slowest) x zip tuples, then dates
   innermost, so consecutive cases (one chunk) share a model and differ only in
-  the departure date -- the order that suits NLP reuse and warm starts.
+  the departure date -- the order that suits NLP reuse (rows never depend on it).
 * Dotted keys are applied into the nested mapping (``model.alpha`` ->
   ``scenario['model']['alpha']``; an integer segment indexes a list, e.g.
   ``thrust.arcs.0.angle_deg``).  Setting one of a mutually exclusive pair
