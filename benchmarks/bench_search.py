@@ -222,7 +222,6 @@ def main(n_eps=25, n_rf=40, n_hey=200, n_dop=8, n_ipopt=200):
     best_label = min(runs, key=lambda k: runs[k][0])
     best = n / runs[best_label][0]
     one_prop = rh["ms"] / rh["nfev"] / 1e3                                          # s per heyoka propagation
-    proj = 1.0 / (1.0 / best - judge + one_prop)
     L = ["# Batched analytic search benchmark", "",
          f"Machine: {os.cpu_count()} cores ({platform.machine()}, Python {platform.python_version()}), shared "
          "with other agents' work during the run: rates are indicative, the ratios (same run) are the numbers.", "",
