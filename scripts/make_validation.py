@@ -32,6 +32,9 @@ CASES = [
     ("semi", 1.4, 45, 0.1, None, 60, 0.25), ("semi", 2.6, 0, 0.3, None, 60, 0.25),
     ("semi", 1.4, 30, 0.5, None, 0, 0.25), ("semi", 0.7, 35, 0.3, None, 60, 0.15),
     ("semi", 2.0, 45, 0.0, None, 0, 0.25),
+    # semi3: third-order averaging, every e (r ~3, absolute t ~2; tests/test_semi.py)
+    ("semi3", 1.4, 45, 0.1, None, 60, 0.25), ("semi3", 2.6, 0, 0.3, None, 60, 0.25),
+    ("semi3", 1.4, 30, 0.5, None, 0, 0.25),
 ]
 
 
@@ -45,7 +48,8 @@ def main():
              "Max relative error in r over phi in [0, phit_end/eps], for eps = " + ", ".join(map(str, EPS)) +
              "; order = least-squares slope of log(error) vs log(eps). Expected: first and linear ~1 "
              "(linear only for e0 = O(eps)), second ~2 for e0 = O(eps), semi ~2 for every e0 (and ~1 in the "
-             "absolute time, measured here at the end point only: tests/test_semi.py takes the max over the arc).", "",
+             "absolute time, measured here at the end point only: tests/test_semi.py takes the max over the arc), "
+             "semi3 ~3 (and ~2 in the absolute time).", "",
              "| method | alpha | angle | e0 | omega0 | phit_end | err_r at eps = 0.0025 | order (r) | "
              "err_t [T1] at 0.0025 | order (t) |", "|---|---|---|---|---|---|---|---|---|---|"]
     for method, alpha, ang, e0, e0e, om, pe in CASES:
