@@ -153,11 +153,30 @@ def test_agrees_with_second_at_small_e(alpha, angle):
     assert max(np.array(diff) / eps_list ** 2) <= 40.0, diff
 
 
-def _casadi_endpoint(alpha):
+def _casadi_endpoint(alpha, order=2):
     x = ca.SX.sym("x", 7)   # eps, eta, zeta, u0, du0, k0, phi
-    s = S.arc_semi(alpha, *(x[i] for i in range(7)), n_steps=3)
+    s = S.arc_semi(alpha, *(x[i] for i in range(7)), n_steps=3, order=order)
     out = ca.vertcat(s.u, s.du, s.k, s.t)
     return x, s, out
+
+
+#: (eps, eta, zeta, u0, du0, k0, phi): an eccentric start and e0 = 0 exactly
+CASADI_POINTS = (np.array([0.01, 0.8, 0.6, 1.3, 0.2, 1.0, 20.0]), np.array([0.01, 0.8, 0.6, 1.0, 0.0, 1.0, 20.0]))
+
+
+def _check_values_and_jacobian(alpha, order, x, out):
+    """CasADi values equal numpy to 1e-12 and the jacobian equals central differences of numpy
+    (step 1e-6: truncation ~1e-10, rounding ~1e-9 relative) at CASADI_POINTS; -> the numpy function."""
+    F = ca.Function("F", [x], [out, ca.jacobian(out, x)])
+
+    def num(v):
+        r = S.arc_semi(alpha, *v, n_steps=3, order=order)
+        return np.array([r.u, r.du, r.k, r.t], float).ravel()
+    for v in CASADI_POINTS:
+        val, jac = (np.array(w) for w in F(v))
+        np.testing.assert_allclose(val.ravel(), num(v), rtol=1e-12, atol=1e-12)
+        fd = np.array([(num(v + dv) - num(v - dv)) / 2e-6 for dv in np.eye(7) * 1e-6]).T
+        np.testing.assert_allclose(jac, fd, rtol=1e-6, atol=1e-6)
 
 
 @pytest.mark.parametrize("alpha", [1.4, 2.6])
@@ -168,20 +187,12 @@ def test_casadi_matches_numpy_and_fd(alpha):
     # and equals differences of the jacobian. Graph size with 3 slow steps (measured at alpha 1.4 and
     # 2.6: 30.1k instructions for k, 44.9k for (u, du, k, t), 534k for the hessian of k) bounded by 1.5x.
     x, s, out = _casadi_endpoint(alpha)
-    F = ca.Function("F", [x], [out, ca.jacobian(out, x)])
     Hk = ca.Function("H", [x], [ca.hessian(s.k, x)[0]])
     Jk = ca.Function("J", [x], [ca.jacobian(s.k, x)])
     assert ca.Function("k", [x], [s.k]).n_instructions() < 44000
     assert ca.Function("a", [x], [out]).n_instructions() < 60000
-
-    def num(v):
-        r = S.arc_semi(alpha, *v, n_steps=3)
-        return np.array([r.u, r.du, r.k, r.t], float).ravel()
-    for v in (np.array([0.01, 0.8, 0.6, 1.3, 0.2, 1.0, 20.0]), np.array([0.01, 0.8, 0.6, 1.0, 0.0, 1.0, 20.0])):
-        val, jac = (np.array(w) for w in F(v))
-        np.testing.assert_allclose(val.ravel(), num(v), rtol=1e-12, atol=1e-12)
-        fd = np.array([(num(v + dv) - num(v - dv)) / 2e-6 for dv in np.eye(7) * 1e-6]).T
-        np.testing.assert_allclose(jac, fd, rtol=1e-6, atol=1e-6)
+    _check_values_and_jacobian(alpha, 2, x, out)
+    for v in CASADI_POINTS:
         H = np.array(Hk(v))
         fdH = np.array([(np.array(Jk(v + dv)) - np.array(Jk(v - dv))).ravel() / 2e-6 for dv in np.eye(7) * 1e-6])
         assert np.all(np.isfinite(H))
@@ -286,20 +297,9 @@ def test_third_order_casadi():
     # order 3 on CasADi symbols: values equal numpy to 1e-12, jacobian equals central differences
     # (as in the order-2 test), also at e0 = 0. Graph (measured, alpha 1.4, 3 steps): 77.9k
     # instructions for k, 115k for (u, du, k, t), 1.27M for the hessian of k: bounded by 1.5x.
-    x = ca.SX.sym("x", 7)
-    s = S.arc_semi(1.4, *(x[i] for i in range(7)), n_steps=3, order=3)
-    out = ca.vertcat(s.u, s.du, s.k, s.t)
+    x, _s, out = _casadi_endpoint(1.4, order=3)
     assert ca.Function("a", [x], [out]).n_instructions() < 172000
-    F = ca.Function("F", [x], [out, ca.jacobian(out, x)])
-
-    def num(v):
-        r = S.arc_semi(1.4, *v, n_steps=3, order=3)
-        return np.array([r.u, r.du, r.k, r.t], float).ravel()
-    for v in (np.array([0.01, 0.8, 0.6, 1.3, 0.2, 1.0, 20.0]), np.array([0.01, 0.8, 0.6, 1.0, 0.0, 1.0, 20.0])):
-        val, jac = (np.array(w) for w in F(v))
-        np.testing.assert_allclose(val.ravel(), num(v), rtol=1e-12, atol=1e-12)
-        fd = np.array([(num(v + dv) - num(v - dv)) / 2e-6 for dv in np.eye(7) * 1e-6]).T
-        np.testing.assert_allclose(jac, fd, rtol=1e-6, atol=1e-6)
+    _check_values_and_jacobian(1.4, 3, x, out)
 
 
 def test_validity_threshold():

@@ -8,7 +8,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..analytic import kernel
-from ..core.elements import elements_from_state, state_from_elements
+from ..analytic.validity import DomainReport
+from ..problem import Direction
+from ..core.elements import direction_cosines, elements_from_state, state_from_elements
 from .options import VALIDITY_POINTS
 
 
@@ -28,7 +30,7 @@ def domain_columns(opt, q, settings):
         return out
     eps = np.asarray(q["eps"], float)[:, None]
     b = np.asarray(q["beta0"], float)[:, None]
-    eta, zeta = np.cos(b) * np.cos(0.0), np.sin(b) * np.cos(0.0)
+    eta, zeta, _xi = direction_cosines(b, 0.0)
     u0, du0, k0 = (np.asarray(v, float)[:, None] for v in state_from_elements(q["f0"], q["e0"], q["w0"]))
     phi_end = np.asarray(q["len0"], float) / eps[:, 0]
     phi = np.linspace(0.0, phi_end, VALIDITY_POINTS, axis=1)      # analytic.propagate's points
@@ -44,19 +46,16 @@ def domain_columns(opt, q, settings):
         broken = ~np.isfinite(U) | ~np.isfinite(np.where(phi == 0.0, 0.0, T)) | (U <= 0) | (K <= 0) | (E >= 1)
         loc = eps * U ** (sh.alpha - 2.0)
         e_pts = elements_from_state(U, DU, K, phi)[1]
-    lim = settings.local_eps_max(sh.method)
-    lim_t = settings.local_eps_max("first")
-    flags = [(f"local thrust/gravity ratio eps*r^(2-alpha) exceeds {lim} for --method {sh.method} "
-              "(column eps_local); the expansion is not accurate there", ~(loc <= lim))]
-    if sh.method == "second":
-        flags.append((f"time of flight: eps*r^(2-alpha) exceeds {lim_t}; t is first-order accurate "
-                      "(r is second-order up to " + f"{lim})", (loc > lim_t) & (loc <= lim)))
     simple = ~(broken.any(1) | ESC.any(1))
     if sh.method == "linear" or not (hybrid == bool(sh.hybrid)):
         simple[:] = False                      # (the linear method's e check: the per-case path)
+    idx = np.arange(phi.shape[1])
     for i in np.nonzero(simple)[0]:
         if float(e0[i, 0]) ** 2 > float(eps[i, 0]):
             continue                           # a note of DomainReport: the per-case path
-        reasons = [f"{why} (from phi = {float(phi[i][m[i]][0]):.4g})" for why, m in flags if m[i].any()]
-        out[i] = (reasons, float(np.nanmax(e_pts[i])), float(np.nanmax(loc[i])))
+        # the one implementation of the domain checks (DomainReport), on this case's points
+        report = DomainReport(settings)
+        report.check_arc(sh.method, sh.alpha, float(eps[i, 0]), Direction(float(eta[i, 0]), float(zeta[i, 0])),
+                         float(e0[i, 0]), U[i], E[i], ESC[i], phi[i], idx)
+        out[i] = (report.messages(), float(np.nanmax(e_pts[i])), float(np.nanmax(loc[i])))
     return out
