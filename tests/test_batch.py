@@ -120,16 +120,18 @@ def test_scan_rows_do_not_depend_on_chunks_or_order(tmp_path):
         assert out[label] == out["c1"], label
 
 
-def test_batched_domain_checks_are_the_per_case_checks():
+@pytest.mark.parametrize("method,min_warn", [("second", 20), ("semi", 15), ("semi3", 15)])
+def test_batched_domain_checks_are_the_per_case_checks(method, min_warn):
     """batch_validity.domain_columns (one vectorized analytic propagation of all optima) gives the
     per-case Report.validity the same warnings, e_max and eps_local_max: the rows' valid,
-    validity and expected_error are the same, exactly, on 200 random optima-like points."""
+    validity and expected_error are the same, exactly, on 200 random optima-like points (semi:
+    cases of different slow-step counts in one call, each with its own)."""
     from astral.optimize.batch_validity import domain_columns
     from astral.settings import DEFAULT
     rng = np.random.default_rng(4)
     scns = [validate_mapping(radius_case(rng, i + 1), "t") for i in range(200)]
     # method second: its first-order time flag (eps r^(2-alpha) > 0.02) flags many random points
-    opt = OptimizerCache().for_scenario(scns[0], "second")
+    opt = OptimizerCache().for_scenario(scns[0], method)
     xs, vals, rows = [], [], []
     for s in scns:
         val, bounds = opt.case_values(s)
@@ -149,5 +151,5 @@ def test_batched_domain_checks_are_the_per_case_checks():
         assert a == b
         n_cov += d is not None
         n_warn += d is not None and bool(d[0])
-    assert n_warn >= 20          # flagged points (eps_local above the limits) are among them
+    assert n_warn >= min_warn    # flagged points (eps_local above the limits) are among them
     assert n_cov >= 150          # the rest (escapes, points off the domain) on the per-case path

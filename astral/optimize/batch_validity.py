@@ -1,13 +1,20 @@
 """The validity check of many optima at once: one vectorized analytic re-propagation (the
 kernel of `astral.analytic.propagate` on a (case, point) array) and the domain checks of
-`astral.analytic.validity.DomainReport`, for single in-plane thrust arcs of the linear and
-second methods. Returns None for a case it does not reproduce exactly (other shapes, points
-beyond the analytic domain or an escape): `Report.validity` then checks that case alone."""
+`astral.analytic.validity.DomainReport`, for single in-plane thrust arcs of the second, semi
+and semi3 methods. Returns None for a case it does not reproduce exactly (other shapes, points
+beyond the analytic domain or an escape): `Report.validity` then checks that case alone.
+
+A case's numbers never depend on the others: semi/semi3 take their number of slow steps from
+each case's own end point (analytic.semi's default rule, as the per-case path), so the cases
+are evaluated in groups of equal step count."""
 from __future__ import annotations
+
+from types import SimpleNamespace
 
 import numpy as np
 
 from ..analytic import kernel
+from ..analytic.semi import H_TAU, N_MIN
 from ..analytic.validity import DomainReport
 from ..problem import Direction
 from ..core.elements import direction_cosines, elements_from_state, state_from_elements
@@ -15,8 +22,33 @@ from .options import VALIDITY_POINTS
 
 
 def covers(sh):
-    return sh.arcs == ("thrust",) and sh.method in ("linear", "second") and "gamma0" not in sh.free \
-        and sh.target != "body"
+    return sh.arcs == ("thrust",) and sh.method in ("linear", "second", "semi", "semi3") \
+        and "gamma0" not in sh.free and sh.target != "body"
+
+
+def _semi_steps(eps, phi_end):
+    """Per case, the slow steps arc_semi takes by default for points up to phi_end (its rule)."""
+    tau = np.abs(np.asarray(eps, float) * np.asarray(phi_end, float))
+    return np.maximum(N_MIN, np.ceil(tau / H_TAU)).astype(int)
+
+
+def _solve_kernel(kern, semi, alpha, eps, eta, zeta, u0, du0, k0, phi):
+    """The kernel on (case, point) arrays; semi kernels per group of equal step count."""
+    if not semi:
+        return kern(alpha, eps, eta, zeta, u0, du0, k0, phi)
+    steps = _semi_steps(eps[:, 0], phi[:, -1])
+    out = None
+    for n in np.unique(steps):
+        i = np.nonzero(steps == n)[0]
+        part = kern(alpha, *(np.broadcast_to(a, (len(eps),) + a.shape[1:])[i] for a in (eps, eta, zeta, u0, du0, k0)),
+                    phi[i], n_steps=int(n))
+        cols = {k: np.broadcast_to(np.asarray(getattr(part, k)), phi[i].shape) for k in ("u", "du", "k", "t", "e")}
+        cols["escape"] = np.broadcast_to(np.asarray(part.escape, bool), phi[i].shape)
+        if out is None:
+            out = {k: np.empty(phi.shape, v.dtype) for k, v in cols.items()}
+        for k, v in cols.items():
+            out[k][i] = v
+    return SimpleNamespace(**out)
 
 
 def domain_columns(opt, q, settings):
@@ -36,9 +68,10 @@ def domain_columns(opt, q, settings):
     phi = np.linspace(0.0, phi_end, VALIDITY_POINTS, axis=1)      # analytic.propagate's points
     e0 = elements_from_state(u0, du0, k0, 0.0)[1]
     hybrid = sh.method == "second" and sh.hybrid
+    semi = sh.method in ("semi", "semi3")
     kern = kernel(sh.method, 1.0 if hybrid else 0.0, 0.0)
     with np.errstate(all="ignore"):
-        sol = kern(sh.alpha, eps, eta, zeta, u0, du0, k0, phi)
+        sol = _solve_kernel(kern, semi, sh.alpha, eps, eta, zeta, u0, du0, k0, phi)
         U, DU, K = (np.broadcast_to(np.asarray(a, float), phi.shape) for a in (sol.u, sol.du, sol.k))
         T = np.broadcast_to(np.asarray(sol.t, float), phi.shape)
         E = np.broadcast_to(np.asarray(sol.e, float), phi.shape)
@@ -47,11 +80,11 @@ def domain_columns(opt, q, settings):
         loc = eps * U ** (sh.alpha - 2.0)
         e_pts = elements_from_state(U, DU, K, phi)[1]
     simple = ~(broken.any(1) | ESC.any(1))
-    if sh.method == "linear" or not (hybrid == bool(sh.hybrid)):
+    if sh.method == "linear" or (sh.method == "second" and hybrid != bool(sh.hybrid)):
         simple[:] = False                      # (the linear method's e check: the per-case path)
     idx = np.arange(phi.shape[1])
     for i in np.nonzero(simple)[0]:
-        if float(e0[i, 0]) ** 2 > float(eps[i, 0]):
+        if not semi and float(e0[i, 0]) ** 2 > float(eps[i, 0]):
             continue                           # a note of DomainReport: the per-case path
         # the one implementation of the domain checks (DomainReport), on this case's points
         report = DomainReport(settings)
