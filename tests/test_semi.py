@@ -311,3 +311,22 @@ def test_validity_threshold():
         assert tr.valid.all() == valid and not [w for w in tr.warnings if "time of flight" in w]
         if not valid:
             assert any("exceeds 0.05 for --method semi" in w for w in tr.warnings)
+
+
+@pytest.mark.parametrize("order", [2, 3])
+def test_a_case_does_not_depend_on_its_block(order):
+    """The numpy path gives every case the same bits in a small block of its own (16 copies) as
+    inside a block of many (several CHUNKs, the one-thread BLAS limit on): a row must not depend
+    on the cases evaluated with it. (Arrays under 8 elements take numpy's scalar loop tails,
+    which may round the last bit differently; astral's rows come from >= 64-point arrays.)"""
+    rng = np.random.default_rng(7)
+    n = S.CHUNK + 3001                                  # two blocks, the second one partial
+    e0, w0, b = rng.uniform(0, 0.5, n), rng.uniform(-np.pi, np.pi, n), rng.uniform(-1, 1, n)
+    eps, phi = rng.uniform(0.005, 0.03, n), rng.uniform(0.5, 60.0, n)
+    u0, du0, k0 = np.broadcast_arrays(*state_from_elements(1.0, e0, w0))
+    args = (eps, np.cos(b), np.sin(b), u0, du0, k0, phi)
+    big = S.arc_semi(1.4, *args, n_steps=4, order=order)
+    for i in rng.choice(n, 12, replace=False):
+        own = S.arc_semi(1.4, *(np.full(16, a[i]) for a in args), n_steps=4, order=order)
+        for name in ("u", "du", "k", "t", "e"):
+            assert np.all(getattr(own, name) == getattr(big, name)[i]), (name, i)

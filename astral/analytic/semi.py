@@ -26,9 +26,15 @@ the table lookup branches on the backend); alpha is a Python float.
 Cost (numpy, 1e5 vectorized endpoints, OMP_NUM_THREADS=1): 8.4-10 us per endpoint, flat in
 revolutions (scripts/semi_measure.py cost). The table lookup is a small matrix product (BLAS):
 on an oversubscribed machine multithreaded OpenBLAS makes it ~5x slower (measured 180 vs 35 us
-per endpoint at load 9 on 2 cores), so run process pools and shared machines with
-OPENBLAS_NUM_THREADS=1 (or OMP_NUM_THREADS=1).
+per endpoint at load 9 on 2 cores). The numpy path therefore runs its large blocks with the
+BLAS pool limited to one thread (threadpoolctl; the matrices are 16-192 x 15-21 times a block:
+measured on this machine at load 4, one thread 0.6 / 4.5 ms per 8192-column product against
+0.8-19 / 26-48 ms multithreaded, and the grid of a radius batch 80 -> 25 ms per case). One
+thread also gives the same bits whatever the block size (checked in tests/test_semi.py).
 """
+import functools
+from contextlib import nullcontext
+
 import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
@@ -45,9 +51,23 @@ N_MIN = 2
 N_STEPS_SYM = 4      # CasADi default (tau is symbolic): enough for tau <= 0.4; pass n_steps for longer arcs
 F_STOP = 1e-2        # escape flag once f < F_STOP f0 (the averaged f reaches 0 at finite tau)
 CHUNK = 8192         # cases x points per block on the numpy path
+BLAS_ONE_MIN = 2048  # blocks of at least this many cases x points run with one BLAS thread (module doc)
 _NS = _dop.N_STAGES
 _A = tuple(tuple(float(a) for a in _dop.A[i, :i]) for i in range(_NS))
 _B = tuple(float(b) for b in _dop.B)
+
+
+@functools.lru_cache(maxsize=1)
+def _blas():
+    """The process's BLAS thread pools (threadpoolctl; inspected once)."""
+    from threadpoolctl import ThreadpoolController
+    return ThreadpoolController()
+
+
+def one_blas_thread(size):
+    """Context: the BLAS pool limited to one thread for a numpy block of `size` elements
+    (nothing for small blocks, where the limit's ~0.1 ms would cost more than it saves)."""
+    return _blas().limit(limits=1, user_api="blas") if size >= BLAS_ONE_MIN else nullcontext()
 
 
 def _is_sym(*xs):
@@ -303,7 +323,7 @@ def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=No
     flat = [np.broadcast_to(a, full).ravel() for a in args]
     size = int(np.prod(full))
     parts = []
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"), one_blas_thread(size):
         for i in range(0, max(size, 1), CHUNK):
             sl = [a[i:i + CHUNK] for a in flat]
             parts.append([np.broadcast_to(np.asarray(v), sl[0].shape)
