@@ -104,3 +104,9 @@ def test_scan_cli_prints_what_it_found(tmp_path):
     assert err[3].startswith(f"best valid row: flight time {best['objective']:.4g} days at") \
         and err[3].endswith(f"(case {best['case']})")
     assert res.stdout.strip() == str(tmp_path / "trade-alpha-eps.csv")
+    # summary.json carries the same findings (a batch job reads them without parsing stderr)
+    import json
+    js = json.loads((tmp_path / "trade-alpha-eps.summary.json").read_text())["findings"]
+    assert js["optimal"] == ok.sum() and js["optimal_outside_domain"] == (ok & ~valid).sum()
+    assert js["lines"][0] == err[1] and js["lines"][-1] == err[3]
+    assert sum(r["rows"] for r in js["reasons"]) >= js["optimal_outside_domain"] > 0

@@ -249,8 +249,19 @@ def best_and_counts(rows: Sequence[Mapping]) -> tuple[dict, dict | None]:
     return dict(sorted(counts.items())), best
 
 
+def _findings(df) -> dict:
+    """astral.findings.summarize of the table, as JSON values (the lines astral scan prints)."""
+    from ..findings import summarize, summary_lines
+    f = summarize(df)
+    return {"optimal": f.optimal, "optimal_outside_domain": f.invalid,
+            "reasons": [{"reason": r, "rows": int(n)} for r, n in f.reasons],
+            "lines": summary_lines(f)}
+
+
 def write_summary(csv_path: str | os.PathLike, *, parquet: bool = False) -> dict:
-    """Write ``<stem>.summary.json`` (rows, counts by status, best case) beside the CSV -> dict.
+    """Write ``<stem>.summary.json`` (rows, counts by status, best case, and the findings the
+    scan prints: optimal rows outside the analytic domain and why, astral.findings) beside the
+    CSV -> dict.
 
     ``parquet=True`` also writes ``<stem>.parquet`` when pyarrow or fastparquet
     is installed (``summary['parquet']`` is the path, or the reason it was not).
@@ -270,6 +281,7 @@ def write_summary(csv_path: str | os.PathLike, *, parquet: bool = False) -> dict
         "best": None if best is None else {k: _jsonable(v) for k, v in
                                            df[df["case"] == best["case"]].iloc[0].items()},
         "columns": list(df.columns),
+        "findings": _findings(df),
     }
     if parquet:
         pq = csv_path.with_suffix(".parquet")
