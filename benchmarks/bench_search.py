@@ -11,7 +11,7 @@ the objective; scipy.optimize.minimize_scalar bounded Brent over beta, xatol 1e-
   (a) heyoka.taylor_adaptive (tol 1e-12) compiled once, eps / beta / r_f as parameters;
   (b) scipy solve_ivp DOP853 (rtol = atol = 1e-12), Python right-hand side.
 
-    python benchmarks/bench_search.py [N_EPS] [N_RADII] [N_HEYOKA] [N_DOP853]
+    python benchmarks/bench_search.py [N_EPS] [N_RADII] [N_HEYOKA] [N_DOP853] [N_IPOPT] [JIT (1|0)]
 """
 import math
 import os
@@ -153,14 +153,14 @@ def scan_rate(cases, solver, **kw):
     return wall, s, df
 
 
-def main(n_eps=25, n_rf=40, n_hey=200, n_dop=8, n_ipopt=200):
+def main(n_eps=25, n_rf=40, n_hey=200, n_dop=8, n_ipopt=200, jit=1):
     cases = expand_cases(study(n_eps, n_rf))
     n = len(cases)
     runs = {}
     for label, solver, kw in [("batch, default chunks (n/20 = %d)" % default_chunk_size(n, None), CaseSolver(), {}),
-                              ("batch, chunks of 250", CaseSolver(), {"chunk_size": 250}),
+                              ("batch, chunks of 250", CaseSolver(), {"chunk_size": 250})] + ([
                               ("batch, chunks of 250, jit (C-compiled KKT functions)", CaseSolver(jit=True),
-                               {"chunk_size": 250})]:
+                               {"chunk_size": 250})] if jit else []):
         wall, s, d = scan_rate(cases, solver, **kw)
         runs[label] = (wall, s, d)
         print(f"{label}: {n} cases in {wall:.1f} s = {n / wall:.1f} cases/s {s.counts}", flush=True)
@@ -265,7 +265,8 @@ def main(n_eps=25, n_rf=40, n_hey=200, n_dop=8, n_ipopt=200):
           "wrapping)", "", "| stage | ms per case | share |", "|---|---|---|"]
     for k, v in sorted(T.items(), key=lambda kv: -kv[1]):
         L.append(f"| {k} | {1e3 * v / len(scns):.3f} | {100 * v / total:.1f} % |")
-    L += ["", f"Run: `python benchmarks/bench_search.py {n_eps} {n_rf} {n_hey} {n_dop} {n_ipopt}`."]
+    L += ["", f"Run: `python benchmarks/bench_search.py {n_eps} {n_rf} {n_hey} {n_dop} {n_ipopt} {jit}` "
+          "(the last argument 0 skips the jit run: its C compilation takes minutes)."]
     rep = Path(__file__).parent / "reports" / "search.md"
     rep.write_text("\n".join(L) + "\n")
     print("\n".join(L))
