@@ -118,8 +118,6 @@ def constraints(sh, q, z):
     elif sh.target == "point":
         out.append((z["u"] * q["rf"] - 1.0, 0.0, 0.0))
         out.append(((z["phi"] - q["phi_t"]) / (2 * np.pi), 0.0, 0.0))
-        if sh.point_time:
-            out.append((z["t"] / q["t_t"] - 1.0, 0.0, 0.0))
     elif sh.target == "body":
         rp, php, vrp, vtp = planet_at(q, z["t"])
         out.append((z["u"] * rp - 1.0, 0.0, 0.0))                            # r = r_planet
@@ -129,6 +127,8 @@ def constraints(sh, q, z):
             vc = np.sqrt(q["pmu"] / rp)
             out.append(((-z["du"] / sk - vrp) / vc, 0.0, 0.0))               # v_r = v_r,planet
             out.append(((z["u"] / sk - vtp) / vc, 0.0, 0.0))                 # v_t = v_t,planet
+    if sh.fixed_time:                                                        # t = target.days
+        out.append((z["t"] / q["t_t"] - 1.0, 0.0, 0.0))
     if sh.tmax:
         out.append((z["t"] / q["tmax"] - 1.0, -np.inf, 0.0))
     # free angles keep the transverse escape bound on the slow angle (options.ETA_FLOOR_FREE = 1),
@@ -146,6 +146,8 @@ def objective(sh, q, z):
         return -1.0 / (z["u"] * q["r_ref"])
     if o == "min_dv":
         return z["dv"] / q["dv_ref"]
+    if o == "min_vinf":
+        return q["vinf"] / q["vinf_ref"]
     return 0.0 * z["u"]
 
 
@@ -166,7 +168,8 @@ def _param_keys(sh):
     if sh.target == "body":
         qk = ["r_d", "vr_d", "vt_d", "vinf", "vang"] + qk[3:]
     fixed = [k for k in qk if k not in sh.free]
-    extra = ["rf", "p_t", "a_t", "e_t", "w_t", "phi_t", "t_t", "tmax", "t_ref", "r_ref", "dv_ref", "phit_esc"]
+    extra = ["rf", "p_t", "a_t", "e_t", "w_t", "phi_t", "t_t", "tmax", "t_ref", "r_ref", "dv_ref", "vinf_ref",
+             "phit_esc"]
     if sh.target == "body":
         extra += ["pa", "pe", "pw", "pM", "pn", "pmu", "pt_ref", "pN"]
     return fixed + extra

@@ -134,7 +134,7 @@ class Optimizer(PlanetTargets, Report, Refine):
         tg = m.target
         r0_au = m.model.r0_au
         val.update(rf=1.0, p_t=1.0, a_t=1.0, e_t=0.0, w_t=0.0, phi_t=0.0, t_t=1.0, tmax=1.0,
-                   t_ref=1.0, r_ref=1.0, dv_ref=1.0, phit_esc=np.inf)
+                   t_ref=1.0, r_ref=1.0, dv_ref=1.0, vinf_ref=1.0, phit_esc=np.inf)
         if tg is not None:
             if tg.radius is not None:
                 val["rf"] = tg.radius
@@ -144,8 +144,8 @@ class Optimizer(PlanetTargets, Report, Refine):
                            w_t=math.radians(o.omega_deg or 0.0))
             if tg.point is not None:
                 val.update(rf=tg.point.r, phi_t=math.radians(tg.point.phi_deg))
-                if tg.point.t_days is not None:
-                    val["t_t"] = float(t_from_days(tg.point.t_days, r0_au))
+            if tg.fixed_days is not None:
+                val["t_t"] = float(t_from_days(tg.fixed_days, r0_au))
             if tg.max_days is not None:
                 val["tmax"] = float(t_from_days(tg.max_days, r0_au))
             if sh.target == "body":
@@ -169,10 +169,16 @@ class Optimizer(PlanetTargets, Report, Refine):
             val["f_lo"] = float(state_from_physical(r, vr, vt + vmax)[2])
             val["e_hi"] = val["e0"] + 2.0 * vmax / math.sqrt(1.0 / r)
         el = ephemeris.orbit_elements(m.target.body, dep.jd)
+        # a target inside the departure orbit: the default angle bounds point against the motion
+        val["inward"] = float(el.a_au) / r0_au < r
+        if self.shape.objective == "min_vinf":
+            val["vinf_ref"] = max(_vinf_bounds_kms(scn)[1], 1e-3) / V
         a_t = 0.5 * (r + float(el.a_au) / r0_au)
         days = float(days_from_t(math.pi * a_t ** 1.5, r0_au))
         if m.target.max_days is not None:
             days = min(days, m.target.max_days)
+        if m.target.days is not None:
+            days = m.target.days
         self.set_conic(val, val["jd_dep"] + days)
 
     def _bounds(self, scn, val):
@@ -201,9 +207,12 @@ class Optimizer(PlanetTargets, Report, Refine):
         else:
             fq = fmin ** (2 - a) if a < 2 else (out["f0"][1] if "f0" in sh.free else val["f0"]) ** (2 - a)
             phit_esc = ESC_MARGIN * fq / (2 * abs(2 - a) * float(av.M(a - 3.0, min(max(emax, 0.05), 0.9))))
+        # default thrust / launch directions: within 90 deg of the motion, or of its opposite when
+        # the target planet is inside the departure orbit (an inward transfer brakes)
+        ang = [90.0, 270.0] if val.get("inward") else [-90.0, 90.0]
         for i, kind in enumerate(sh.arcs):
             if kind == "thrust":
-                bb = ub.get(f"arcs[{i}].angle_deg", ub.get("angle_deg", [-90.0, 90.0]))
+                bb = ub.get(f"arcs[{i}].angle_deg", ub.get("angle_deg", ang))
                 out[f"beta{i}"] = tuple(math.radians(v) for v in bb)
                 gb = ub.get(f"arcs[{i}].elevation_deg", ub.get("elevation_deg", [-60.0, 60.0]))
                 out[f"gamma{i}"] = tuple(math.radians(v) for v in gb)
@@ -214,7 +223,7 @@ class Optimizer(PlanetTargets, Report, Refine):
         if sh.target == "body":
             lo, hi = _vinf_bounds_kms(scn)
             out["vinf"] = (lo / val["V_kms"], hi / val["V_kms"])
-            out["vang"] = tuple(math.radians(v) for v in ub.get("vinf_angle_deg", [-90.0, 90.0]))
+            out["vang"] = tuple(math.radians(v) for v in ub.get("vinf_angle_deg", ang))
         for i, kind in enumerate(sh.arcs):
             last = i == len(sh.arcs) - 1
             rb = None                                     # arc length bounds in radians of phi
@@ -302,8 +311,9 @@ class Optimizer(PlanetTargets, Report, Refine):
         t0 = time.perf_counter()
         sh = self.shape
         base = {"case": case, "objective_name": sh.objective, "method": sh.method}
-        if sh.objective in ("min_epsilon", "max_radius") and not sh.tmax:
-            return _row_fail(base, "failed", f"{sh.objective} needs target.max_days (a time limit)", t0)
+        if sh.objective in ("min_epsilon", "max_radius") and not (sh.tmax or sh.fixed_time):
+            return _row_fail(base, "failed", f"{sh.objective} needs target.max_days (a time limit) "
+                             "or target.days (a fixed time of flight)", t0)
         val, bounds = self.case_values(scn)
         refine = scn.model.optimize.refine if refine is None and scn.model.optimize else bool(refine)
         if sh.target == "body":

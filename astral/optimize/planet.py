@@ -23,6 +23,11 @@ from .options import (
 from .report import _iso_date, _row_fail, mark_outside_domain
 
 
+def n_match(sh):
+    """Equality conditions of a planet target: flyby 2, rendezvous 4, plus the fixed time of flight."""
+    return BODY_EQ[sh.mode] + int(sh.fixed_time)
+
+
 class PlanetTargets:
     """Optimizer methods: Planet targets (flyby, rendezvous): the planet's conic on the symbols, the outer"""
 
@@ -72,10 +77,14 @@ class PlanetTargets:
         the screened point -> the planet's conic re-osculated at the arrival
         epoch, the optimum projected onto the new target (or re-solved when the change is large)."""
         sh = self.shape
-        name, need = val["body"], BODY_EQ[sh.mode]
+        name, need = val["body"], n_match(sh)
         base.update(departure=val["departure"], target_body=name, mode=sh.mode,
                     frame="planar: planets projected onto the ecliptic (inclinations dropped)")
         what = {"flyby": "position (r, phi)", "rendezvous": "position and velocity (r, phi, v_r, v_t)"}[sh.mode]
+        if sh.fixed_time:                  # the arrival is fixed: departure + target.days
+            jd_arr = val["jd_dep"] + float(days_from_t(val["t_t"], val["r0_au"]))
+            base.update(arrival=_iso_date(jd_arr), arrival_jd=jd_arr)
+            what = what[:-1] + ", t)"
         if len(sh.free) < need:
             hint = ("angle_deg, vinf_kms, vinf_angle_deg" if sh.mode == "flyby" else
                     "vinf_kms, vinf_angle_deg and thrust arcs with their own angles and lengths "
@@ -100,7 +109,8 @@ class PlanetTargets:
         cands = cands[:max(N_TRY, ms)]
         lbx = np.array([bounds[kk][0] for kk in sh.free])
         ubx = np.array([bounds[kk][1] for kk in sh.free])
-        unscaled = lambda v: {"min_time": v["t_ref"], "min_dv": v["dv_ref"]}.get(sh.objective, 1.0)
+        unscaled = lambda v: {"min_time": v["t_ref"], "min_dv": v["dv_ref"], "min_vinf": v["vinf_ref"]}.get(
+            sh.objective, 1.0)
         ranked = sh.objective in ("min_time", "min_dv")
         best, t_nlp, n_solves, n_screen, solved_n = None, 0.0, 0, 0, set()
 
@@ -189,6 +199,8 @@ class PlanetTargets:
                    screens=n_screen, grid_points=len(X))
         if sh.mode == "rendezvous":
             row["miss_v_kms"] = dv_kms
+        if sh.fixed_time:                  # the fixed arrival (the analytic end's, also when infeasible)
+            row.update(arrival=base["arrival"], arrival_jd=base["arrival_jd"])
         if bad:
             status = st.get("return_status", "")
             gv = np.array(self.g_fun(xs, self.param_vector(v))).ravel()
@@ -199,6 +211,8 @@ class PlanetTargets:
                        f"the analytic domain (eta*phit <= {self.phit_esc:.4g}, phit <= {self.phit_max:.4g})"]
                 if sh.tmax:
                     lim.append(f"max_days = {scn.model.target.max_days:g}")
+                if sh.fixed_time:
+                    lim.append(f"the fixed time of flight {scn.model.target.fixed_days:g} days")
                 row["status"] = "infeasible"
                 row["message"] = (f"{sh.mode} of {name} ({what}) not reachable within {', '.join(lim)}: the "
                                   f"closest grid point misses by {vmin:.3g} (scaled), the best solve by "
@@ -240,6 +254,8 @@ class PlanetTargets:
         if self.shape.mode == "rendezvous":
             _r, vr, vt = physical_from_state(u, du, k)
             res += [float(vr) - float(tp.vr_kms) / val["V_kms"], float(vt) - float(tp.vt_kms) / val["V_kms"]]
+        if self.shape.fixed_time:
+            res.append(float(t) / val["t_t"] - 1.0)
         return np.array(res), end
 
     def _refine_body(self, row, x0, val, scn, lbx, ubx):
@@ -263,7 +279,7 @@ class PlanetTargets:
 
         def res(z):
             r, _e = shoot(z)
-            return r if r is not None else np.full(BODY_EQ[sh.mode], 1e3)
+            return r if r is not None else np.full(n_match(sh), 1e3)
 
         z0, zl, zu = x0 / s, lbx / s, ubx / s
         note, z = "", z0
@@ -272,14 +288,22 @@ class PlanetTargets:
             return
         t_ref = max(float(shoot(z0)[1][3]), 1e-3)
         tmax = val["tmax"] if sh.tmax else np.inf
-        if sh.objective == "min_time" and len(sh.free) > BODY_EQ[sh.mode]:
+        # the objective on the numeric trajectory (min_time) or on a decision variable (log eps, vinf)
+        iv = {"min_epsilon": "eps", "min_vinf": "vinf"}.get(sh.objective)
+        if sh.objective == "min_time" and not sh.fixed_time:
+            fobj = lambda zz: shoot(zz)[1][3] / t_ref if shoot(zz)[0] is not None else 1e3
+        elif iv is not None:
+            j = sh.free.index(iv)
+            fobj = lambda zz: zz[j] * s[j] / (abs(x0[j]) + 1e-2)
+        else:
+            fobj = None
+        if fobj is not None and len(sh.free) > n_match(sh):
             cons = [{"type": "eq", "fun": res}]
             if np.isfinite(tmax):
                 cons.append({"type": "ineq", "fun": lambda zz: np.array([
                     (tmax - shoot(zz)[1][3]) / t_ref if shoot(zz)[0] is not None else -1.0])})
             try:
-                sol = minimize(lambda zz: shoot(zz)[1][3] / t_ref if shoot(zz)[0] is not None else 1e3,
-                               z0, method="SLSQP", bounds=list(zip(zl, zu)), constraints=cons,
+                sol = minimize(fobj, z0, method="SLSQP", bounds=list(zip(zl, zu)), constraints=cons,
                                options={"ftol": 1e-12, "maxiter": REFINE_MAXITER})
                 if np.all(np.isfinite(sol.x)) and shoot(sol.x)[0] is not None:
                     z = sol.x
@@ -316,13 +340,15 @@ class PlanetTargets:
                 row[f"arc{i}_angle_deg_refined"] = math.degrees(q[f"beta{i}"])
         row.update(vinf_kms_refined=q["vinf"] * val["V_kms"], vinf_angle_deg_refined=math.degrees(q["vang"]),
                    phi_end_refined=phi, t_days_refined=float(days_from_t(t, r0_au)), r_end_refined=1.0 / u,
-                   arrival_refined=_iso_date(jd), arrival_jd_refined=jd)
-        if sh.objective == "min_time":
-            row["objective_refined"] = row["t_days_refined"]
-        ok = miss < REFINE_TOL and t <= tmax * (1 + 1e-9)
+                   arrival_refined=_iso_date(jd), arrival_jd_refined=jd, epsilon_refined=q["eps"])
+        row["objective_refined"] = {"min_time": row["t_days_refined"], "min_epsilon": q["eps"],
+                                    "min_vinf": row["vinf_kms_refined"]}.get(sh.objective, np.nan)
+        t_off = abs(t / val["t_t"] - 1.0) if sh.fixed_time else 0.0
+        ok = miss < REFINE_TOL and t <= tmax * (1 + 1e-9) and t_off < REFINE_TOL
         if not ok:
             why = f"numeric miss {miss:.3g} r0 after shooting (tolerance {REFINE_TOL:g})" if miss >= REFINE_TOL \
-                else "the refined flight time exceeds max_days"
+                else "the refined flight time exceeds max_days" if t_off < REFINE_TOL \
+                else f"the refined flight time is off target.days by {t_off:.3g} (relative)"
             self._refine_failed(row, f"{why}; {note}")
             return
         row["refine_message"] = note

@@ -194,8 +194,9 @@ def describe_columns(sh, q, e, day, miss):
     g = q.get(f"gamma{first}", 0.0 * e["u"])
     f_end, e_end, w_end = elements_from_state(e["u"], e["du"], e["k"], e["phi"])
     t_days = e["t"] * day          # constants.days_from_t
-    obj = {"min_time": t_days, "min_epsilon": q["eps"], "max_radius": 1.0 / e["u"], "min_dv": e["dv"],
-           "feasible": 0.0 * e["u"]}[sh.objective]
+    obj = {"min_time": lambda: t_days, "min_epsilon": lambda: q["eps"], "max_radius": lambda: 1.0 / e["u"],
+           "min_dv": lambda: e["dv"], "min_vinf": lambda: q["vinf"] * q["V_kms"],
+           "feasible": lambda: 0.0 * e["u"]}[sh.objective]()
     eta, zeta, xi = direction_cosines(b, g)
     row = {"objective": obj, "angle_deg": np.degrees(b), "eta": eta, "zeta": zeta, "xi": xi, "epsilon": q["eps"],
            "alpha": sh.alpha + 0.0 * e["u"], "f0": q["f0"], "e0": q["e0"], "omega0_deg": np.degrees(q["w0"]),

@@ -39,7 +39,7 @@ class Shape(NamedTuple):
     objective: str
     target: str                 # radius | orbit | point | body | none
     orbit_keys: tuple           # subset of ('p', 'a', 'e', 'omega')
-    point_time: bool
+    fixed_time: bool            # the time of flight is fixed (target.days, target.point.t_days)
     tmax: bool
     solver: str
     start: tuple = ()           # circular fixed start (f0, 0, 0): numbers, so CasADi folds the e = 0 averages
@@ -85,6 +85,10 @@ def _free_keys(m, kinds):
                                      f"allowed: {VARY_HELP}")
     if opt is not None and opt.objective == "min_epsilon":
         out.add("eps")
+    if opt is not None and opt.objective == "min_vinf":
+        if m.departure is None:
+            raise OptimizeInputError("optimize.objective", "min_vinf needs a departure section (a launch)")
+        out.add("vinf")
     order = lambda k: (re.sub(r"\d+$", "", k), int(re.sub(r"^\D+", "", k) or 0))
     return tuple(sorted(out, key=order))
 
@@ -129,8 +133,7 @@ def shape_of(scn, method=None):
             start = (f0_, 0.0, 0.0)
     return Shape(alpha=float(m.model.alpha), method=method, hybrid=hybrid, arcs=kinds,
                  free=free, start=start, objective=objective, target=target,
-                 orbit_keys=orbit_keys, point_time=bool(tg is not None and tg.point is not None
-                                                        and tg.point.t_days is not None),
+                 orbit_keys=orbit_keys, fixed_time=bool(tg is not None and tg.fixed_days is not None),
                  tmax=bool(tg is not None and tg.max_days is not None), solver=opt.solver if opt else "ipopt",
                  mode=mode)
 

@@ -16,7 +16,7 @@ from ..analytic.methods import METHODS as ANALYTIC_METHODS
 from ..ephemeris import BODIES
 
 METHODS = ("numeric",) + ANALYTIC_METHODS
-OBJECTIVES = ("min_time", "min_epsilon", "max_radius", "min_dv", "feasible")
+OBJECTIVES = ("min_time", "min_epsilon", "max_radius", "min_dv", "min_vinf", "feasible")
 
 
 class _M(BaseModel):
@@ -207,6 +207,7 @@ class TargetSection(_M):
     body: Optional[Literal[BODIES]] = None
     mode: Optional[Literal["flyby", "rendezvous"]] = None
     max_days: Optional[Annotated[float, Field(gt=0.0, le=36500.0, allow_inf_nan=False)]] = None
+    days: Optional[Annotated[float, Field(gt=0.0, le=36500.0, allow_inf_nan=False)]] = None
 
     @model_validator(mode="after")
     def _check(self):
@@ -214,6 +215,13 @@ class TargetSection(_M):
         if self.mode is not None and self.body is None:
             raise ValueError("mode (flyby | rendezvous) goes with target.body")
         return self
+
+    @property
+    def fixed_days(self):
+        """The fixed time of flight [days] (target.days, or a point target's t_days), or None."""
+        if self.days is not None:
+            return self.days
+        return self.point.t_days if self.point is not None else None
 
 
 class OptimizeSection(_M):
@@ -362,6 +370,7 @@ class ScenarioModel(_M):
                              "over departure dates"))
         if self.optimize is not None and self.target is None:
             problems.append(("target", "optimize needs a target (radius, orbit, point or body)"))
+        problems += _fixed_time_problems(self)
         if self.scan is not None:      # (a scan over dates without departure departs from earth)
             for key in list(self.scan.grid) + list(self.scan.zip):
                 if not _known_path(key):
@@ -372,6 +381,29 @@ class ScenarioModel(_M):
         if problems:
             raise _Problems(problems)
         return self
+
+
+def _fixed_time_problems(m):
+    """(key, message) of target.days and min_vinf used where they mean nothing."""
+    out, tg, opt = [], m.target, m.optimize
+    if tg is not None and tg.days is not None:
+        if tg.radius is not None or tg.orbit is not None:
+            out.append(("target.days", "a fixed time of flight goes with a planet (target.body) or a "
+                        "point (target.point) target, not with target.radius / target.orbit"))
+        if tg.point is not None and tg.point.t_days is not None:
+            out.append(("target.days", "give the time of flight once: target.days or target.point.t_days, "
+                        "not both"))
+        if tg.max_days is not None and tg.max_days < tg.days:
+            out.append(("target.max_days", f"{tg.max_days:g} is below the fixed time of flight target.days "
+                        f"= {tg.days:g}"))
+    if opt is not None and opt.objective == "min_vinf":
+        if m.departure is None and (m.scan is None or m.scan.departure is None):
+            out.append(("optimize.objective", "min_vinf (the smallest launch excess speed) needs a departure "
+                        "section (a launch)"))
+        elif tg is not None and tg.body is None:
+            out.append(("optimize.objective", "min_vinf (the smallest launch excess speed) goes with a planet "
+                        "target (target.body) and a departure section"))
+    return out
 
 
 class _Problems(ValueError):
