@@ -67,3 +67,9 @@ def kms_from_v(v, r0_au=1.0):
 
 def v_from_kms(v_kms, r0_au=1.0):
     return v_kms * 1e3 / speed_unit_m_s(r0_au)
+
+
+def propellant_kg(dv, mass_kg, isp_s, r0_au=1.0):
+    """Propellant [kg] of a delta-v dv (speed units) from an initial mass by the rocket equation,
+    m0 (1 - exp(-dv / (g0 Isp)))."""
+    return mass_kg * -math.expm1(-dv * speed_unit_m_s(r0_au) / (G0_M_S2 * isp_s))

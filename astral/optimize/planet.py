@@ -14,6 +14,7 @@ from .options import (
     BODY_EQ,
     HOPELESS_VIOL,
     MISS_TOL,
+    N_FEAS,
     N_TRY,
     OUTER_MAX,
     REFINE_MAXITER,
@@ -99,13 +100,17 @@ class PlanetTargets:
                              "(check bounds and the departure)", t0)
         vmin = float(np.min(viol))
         near = viol <= vmin + 0.05
+        ms = scn.model.optimize.multistart if scn.model.optimize else 1
         cands = []                                   # per N: its best-objective and its closest grid point
         for N in np.unique(Ns[near]):
             j = np.nonzero(near & (Ns == N))[0]
             jo, jv = j[np.argmin(obj[j])], j[np.argmin(viol[j])]
-            cands.append((float(obj[jo]), float(N), [X[jo]] + ([X[jv]] if jv != jo else [])))
+            if sh.objective == "feasible":           # no objective to rank by: the closest grid points
+                j = j[np.argsort(viol[j])][:max(N_FEAS, ms)]
+                cands.append((float(viol[j[0]]), float(N), [X[i] for i in j]))
+            else:
+                cands.append((float(obj[jo]), float(N), [X[jo]] + ([X[jv]] if jv != jo else [])))
         cands.sort(key=lambda c: c[0])
-        ms = scn.model.optimize.multistart if scn.model.optimize else 1
         cands = cands[:max(N_TRY, ms)]
         lbx = np.array([bounds[kk][0] for kk in sh.free])
         ubx = np.array([bounds[kk][1] for kk in sh.free])

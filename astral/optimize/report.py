@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 
-from ..constants import days_from_t, time_unit_days
+from ..constants import days_from_t, kms_from_v, propellant_kg, time_unit_days
 from ..core.elements import direction_cosines, elements_from_state, state_from_elements
 from ..problem import Arc, Direction, Problem, State
 from .options import (
@@ -88,6 +88,10 @@ class Report:
         if big:
             reasons.append(f"miss_numeric {mn:.3g} exceeds the {sh.method} method's expected error "
                            f"{exp:.3g} at eps = {row['epsilon']:.3g}, e up to {e_max:.2g}")
+        sc = scn.model.spacecraft
+        if sc is not None and sc.dry_mass_kg is not None and row.get("propellant_kg", 0.0) > sc.mass_kg - sc.dry_mass_kg:
+            reasons.append(f"the propellant {row['propellant_kg']:.4g} kg exceeds mass_kg - dry_mass_kg = "
+                           f"{sc.mass_kg - sc.dry_mass_kg:.4g} kg: the engine would stop before the end")
         row["valid"] = not reasons
         row["validity"] = "; ".join(reasons) if reasons else "ok"
         if big:
@@ -139,7 +143,12 @@ class Report:
         q = self.values(x, val)
         e = self.end_values(x, val)
         miss = self._miss(e["u"], e["du"], e["k"], e["t"], e["phi"], val)
-        return {k: float(v) for k, v in describe_columns(sh, q, e, time_unit_days(scn.model.model.r0_au), miss).items()}
+        row = {k: float(v) for k, v in describe_columns(sh, q, e, time_unit_days(scn.model.model.r0_au), miss).items()}
+        sc, r0_au = scn.model.spacecraft, scn.model.model.r0_au
+        if sh.objective == "min_dv" and sc is not None:      # the propellant of the thrust's delta-v
+            row["dv_kms"] = float(kms_from_v(row["dv"], r0_au))
+            row["propellant_kg"] = float(propellant_kg(row["dv"], sc.mass_kg, sc.isp_s, r0_au))
+        return row
 
     def _numeric_end(self, x, val, scn):
         return numeric_end_states([self.problem_at(x, val, scn)], self.settings)[0]

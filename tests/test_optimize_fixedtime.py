@@ -1,0 +1,193 @@
+"""Fixed times of flight (target.days) for planet and point targets: the min_epsilon,
+min_vinf, min_dv and feasible objectives with the time fixed, their numeric re-check and
+refine (heyoka shooting with the time fixed), the validation of the new keys, and inner-planet
+targets (Venus) with the default bounds."""
+import copy
+import datetime as dt
+import math
+
+import pytest
+from click.testing import CliRunner
+
+from astral import optimize as O
+from astral.cli import main
+from astral.constants import G0_M_S2, kms_from_v
+from astral.optimize import options
+
+MARS = dict(name="mars-fixed", model=dict(alpha=1.4, epsilon=0.03),
+            thrust=dict(arcs=[dict(angle_deg=0, revs=0.3), dict(coast=True, revs=0.2)]),
+            departure=dict(body="earth", date="2030-10-29", vinf_kms=2.0),
+            target=dict(body="mars", mode="flyby", days=600),
+            optimize=dict(objective="min_epsilon", vary=["arcs[0].angle_deg", "arcs[0].revs", "vinf_angle_deg"]))
+
+
+def mars(model=None, departure=None, target=None, **opt):
+    d = copy.deepcopy(MARS)
+    d["model"].update(model or {})
+    d["departure"].update(departure or {})
+    d["target"].update(target or {})
+    d["optimize"].update(opt)
+    return d
+
+
+def days_between(a, b):
+    return (dt.date.fromisoformat(b) - dt.date.fromisoformat(a)).days
+
+
+@pytest.fixture(scope="module")
+def min_eps_row():
+    return O.solve_case(mars(refine=True))
+
+
+def test_min_epsilon_at_a_fixed_time_is_refined_exactly(min_eps_row):
+    """Mars in exactly 600 days from 2030-10-29: the analytic optimum arrives at departure + 600 d
+    on the planet (miss < MISS_TOL), its numeric re-check is within the method's expected error
+    (valid), and the refine (SLSQP on log eps subject to the numeric match, time fixed) reaches
+    the real planet at 600 days. Analytic vs refined epsilon: measured 1.1e-3 relative
+    (0.96 eps^2) on this cell, at most 0.96 eps^2 over the ten valid cells of the bundled
+    porkchop; bound 2 eps^2 (semi3's O(eps^2) time error)."""
+    r = min_eps_row
+    assert r["status"] == "optimal", r["message"]
+    assert r["objective_name"] == "min_epsilon" and r["objective"] == r["epsilon"]
+    assert r["t_days"] == pytest.approx(600.0, rel=1e-9)
+    assert days_between(r["departure"], r["arrival"]) == 600
+    assert r["miss"] < options.MISS_TOL
+    assert r["valid"], r["validity"]
+    assert r["miss_numeric"] <= r["expected_error"]
+    assert r["valid_refined"] and r["miss_numeric_refined"] < options.REFINE_TOL
+    assert r["t_days_refined"] == pytest.approx(600.0, rel=1e-8)
+    eps = r["epsilon"]
+    assert r["objective_refined"] == r["epsilon_refined"]
+    assert abs(r["epsilon_refined"] / eps - 1.0) < 2 * eps ** 2
+
+
+def test_min_epsilon_is_the_smallest_thrust_that_makes_it(min_eps_row):
+    """The same cell with epsilon fixed (objective feasible): 3 % below the minimum it is
+    infeasible naming the fixed time, 10 % above it is reached at 600 days (from the N_FEAS grid
+    points closest to the target; 3 % above, the feasible set is too small for the grid: reported
+    infeasible, a known limit of the feasible search)."""
+    eps = min_eps_row["epsilon"]
+    lo = O.solve_case(mars(model=dict(epsilon=0.97 * eps), objective="feasible"))
+    assert lo["status"] == "infeasible" and "fixed time of flight 600 days" in lo["message"]
+    assert days_between(lo["departure"], lo["arrival"]) == 600       # the fixed arrival, also here
+    hi = O.solve_case(mars(model=dict(epsilon=1.1 * eps), objective="feasible"))
+    assert hi["status"] == "optimal", hi["message"]
+    assert hi["t_days"] == pytest.approx(600.0, rel=1e-9) and hi["miss"] < options.MISS_TOL
+
+
+def test_fixed_time_at_the_min_time_flight_time_is_the_min_time_trajectory():
+    """A min-time Mars flyby (2 free variables and the last arc: 3 unknowns for r, phi) gives t*;
+    the feasible case with target.days = t* (1 + 1e-5) (3 equations) is the same trajectory. t*
+    is the minimum of t along the curve of flybys, so t = t* touches that curve (a double root)
+    and t* (1 + d) has two roots O(sqrt(d)) apart: measured 7.7e-4 relative in the angle at
+    d = 1e-5, bound 1e-2 (arc lengths: 1e-2 of the revolutions); the arrival (r, phi) agrees to 1e-4."""
+    base = mars(departure=dict(date="2030-10-01", vinf_kms=0.0), target=dict(max_days=900),
+                objective="min_time", vary=["arcs[0].angle_deg", "arcs[0].revs"])
+    del base["target"]["days"]
+    r0 = O.solve_case(base)
+    assert r0["status"] == "optimal", r0["message"]
+    d = copy.deepcopy(base)
+    d["target"] = dict(body="mars", mode="flyby", days=r0["t_days"] * (1 + 1e-5))
+    d["optimize"]["objective"] = "feasible"
+    r1 = O.solve_case(d)
+    assert r1["status"] == "optimal", r1["message"]
+    assert r1["miss"] < options.MISS_TOL and r1["t_days"] == pytest.approx(r0["t_days"] * (1 + 1e-5), rel=1e-12)
+    for k in ("phi_end", "r_end"):
+        assert r1[k] == pytest.approx(r0[k], rel=1e-4), k
+    assert r1["angle_deg"] == pytest.approx(r0["angle_deg"], rel=1e-2)
+    for k in ("arc0_revs", "arc1_revs"):              # measured 4.5e-3 revs (of 0.81) apart
+        assert r1[k] == pytest.approx(r0[k], abs=1e-2 * r0["revs"]), k
+
+
+def test_min_vinf_at_a_fixed_time():
+    """min_vinf: the launch excess speed is free and minimized (epsilon 0.04, above the 0.034 the
+    2 km/s launch needs): below 2 km/s, refined exactly with the time fixed (vinf to 1e-3
+    relative: the analytic time error moves it by O(eps^2)), and 5 % less launch speed, fixed,
+    does not make it."""
+    r = O.solve_case(mars(model=dict(epsilon=0.04), departure=dict(vinf_kms=3.0), objective="min_vinf",
+                          refine=True))
+    assert r["status"] == "optimal", r["message"]
+    assert r["objective"] == r["vinf_kms"] and 0.0 < r["vinf_kms"] < 2.0
+    assert r["valid_refined"] and r["miss_numeric_refined"] < options.REFINE_TOL
+    assert r["t_days_refined"] == pytest.approx(600.0, rel=1e-8)
+    assert r["objective_refined"] == pytest.approx(r["vinf_kms"], rel=1e-3)
+    lo = O.solve_case(mars(model=dict(epsilon=0.04), departure=dict(vinf_kms=0.95 * r["vinf_kms"]),
+                           objective="feasible"))
+    assert lo["status"] == "infeasible"
+
+
+def test_min_dv_at_a_fixed_time_reports_the_propellant():
+    """min_dv with a spacecraft section at a fixed time: the thrust's delta-v and the rocket
+    equation's propellant m0 (1 - exp(-dv / (g0 Isp))), recomputed here from dv_kms."""
+    d = mars(objective="min_dv", method="linear")     # linear: the dv quadrature builds fast (semi3: 80 s)
+    del d["model"]["epsilon"]
+    d["spacecraft"] = dict(mass_kg=1000.0, thrust_n=0.25, isp_s=3000.0)
+    r = O.solve_case(d)
+    assert r["status"] == "optimal", r["message"]
+    assert r["t_days"] == pytest.approx(600.0, rel=1e-9) and r["miss"] < options.MISS_TOL
+    assert r["dv_kms"] == pytest.approx(kms_from_v(r["dv"]), rel=1e-12) and 1.0 < r["dv_kms"] < 20.0
+    assert r["propellant_kg"] == pytest.approx(1000.0 * (1 - math.exp(-r["dv_kms"] * 1e3 / (G0_M_S2 * 3000.0))),
+                                               rel=1e-12)
+
+
+def test_point_target_days_is_point_t_days():
+    """target.days on a point target is the same case as target.point.t_days."""
+    # the point: where eps = 0.02 transverse thrust from a circular orbit is after 0.8 revs
+    # (numeric: r = 1.2850, t = 340.2 days), so min_epsilon is reachable (linear: a fast build)
+    d = dict(name="pt", model=dict(alpha=1.4, epsilon=0.02), thrust=dict(angle_deg=0),
+             initial=dict(circular=True), target=dict(point=dict(r=1.285, phi_deg=288.0, t_days=340.0),
+                                                      max_days=2000),
+             optimize=dict(objective="min_epsilon", vary=["angle_deg"], method="linear"))
+    r0 = O.solve_case(d)
+    d["target"] = dict(point=dict(r=1.285, phi_deg=288.0), days=340.0, max_days=2000)
+    r1 = O.solve_case(d)
+    assert r0["status"] == "optimal", r0["message"]
+    assert r0["t_days"] == pytest.approx(340.0, rel=1e-9) and r0["miss"] < 1e-8
+    for k in ("epsilon", "angle_deg", "t_days", "miss"):
+        assert r1[k] == r0[k], k
+
+
+BAD = [
+    ("target: {radius: 1.5, days: 300}", "target.days", "planet (target.body) or a point"),
+    ("target: {point: {r: 1.3, phi_deg: 20, t_days: 300}, days: 300}", "target.days", "not both"),
+    ("target: {radius: 1.5, max_days: 900}\noptimize: {objective: min_vinf}", "optimize.objective",
+     "needs a departure section"),
+]
+
+
+@pytest.mark.parametrize("extra,key,what", BAD)
+def test_bad_fixed_time_input_is_refused_alike(tmp_path, extra, key, what):
+    """Bad input: exit 2, the file and the key path, no traceback, the same message from
+    validate, optimize, scan and plot."""
+    p = tmp_path / "bad.yaml"
+    p.write_text("name: bad\nmodel: {alpha: 1.4, epsilon: 0.02}\nthrust: {angle_deg: 0}\n"
+                 "initial: {circular: true}\n" + extra + "\n")
+    outs = []
+    for cmd in (["validate", str(p)], ["optimize", str(p)], ["scan", str(p), "-o", str(tmp_path / "o")],
+                ["plot", str(p), "-o", str(tmp_path / "x.png")]):
+        res = CliRunner().invoke(main, cmd)
+        assert res.exit_code == 2, (cmd, res.output)
+        assert "Traceback" not in res.output
+        outs.append(res.output)
+    assert f"{p}" in outs[0] and key in outs[0] and what in outs[0], outs[0]
+    assert all(o == outs[0] for o in outs), outs
+
+
+def test_venus_flyby_with_the_default_bounds():
+    """Venus is inside Earth's orbit: the default thrust and launch angles point against the
+    motion ([90, 270] deg), so a Venus flyby with v-infinity up to 1.5 km/s is optimal without
+    bounds (it was infeasible with [-90, 90]); the numeric re-check is within the method's error
+    and the refine reaches Venus (the real ephemeris, planar) to REFINE_TOL."""
+    d = dict(name="venus", model=dict(alpha=1.4, epsilon=0.03),
+             thrust=dict(arcs=[dict(angle_deg=0, revs=0.3), dict(coast=True, revs=0.2)]),
+             departure=dict(body="earth", date="2030-01-01", vinf_kms=1.5),
+             target=dict(body="venus", mode="flyby", max_days=600),
+             optimize=dict(objective="min_time", vary=["arcs[0].angle_deg", "arcs[0].revs", "vinf_kms",
+                                                       "vinf_angle_deg"], refine=True))
+    r = O.solve_case(d)
+    assert r["status"] == "optimal", r["message"]
+    assert 90.0 < r["angle_deg"] < 270.0 and 90.0 <= r["vinf_angle_deg"] <= 270.0
+    assert r["r_end"] < 0.75 and r["t_days"] <= 600.0
+    assert r["miss_numeric"] <= r["expected_error"] and r["valid"], r["validity"]
+    assert r["valid_refined"] and r["miss_numeric_refined"] < options.REFINE_TOL
+    assert r["t_days_refined"] == pytest.approx(r["t_days"], rel=1e-2)
