@@ -106,6 +106,7 @@ OBJECTIVES = MappingProxyType({
     "min_epsilon": ("thrust acceleration at 1 AU", "mm/s^2"),
     "max_radius": ("final radius", "r0"),
     "min_dv": ("delta-v", "km/s"),
+    "min_vinf": ("launch excess speed", "km/s"),
     "feasible": ("flight time", "days"),
 })
 
