@@ -1,0 +1,192 @@
+"""Benchmark (not a test): a porkchop map (departure dates x fixed times of flight, min_epsilon
+Earth -> Mars flybys, scenarios/sep-mars-2030-porkchop.yaml's setup) solved by astral's scan
+(analytic optimum + numeric re-check + refine by heyoka shooting, in-process) against the same
+map by numeric shooting in the loop, written the way a user without astral would, in one run.
+Writes benchmarks/reports/porkchop.md.
+
+Baseline, plainly: planar Cartesian two-body + thrust eps r^-alpha at the angle beta from the
+transverse direction toward radial, a thrust arc of duration t1 then a coast to the fixed time T
+(heyoka.taylor_adaptive, tol 1e-12, compiled once, eps and beta as parameters); Earth's planar
+state at departure plus the 2 km/s launch at the angle vang, Mars' planar position at
+departure + T (the same ephemeris astral uses); scipy.optimize SLSQP (finite differences) minimizes
+log eps over (log eps, beta, t1/T, vang) subject to the two position equations, from a small grid
+of starts (beta -30, 0, 30 deg x t1/T 0.3, 0.7, vang 0, eps 0.05); the best converged start
+(position residual < 1e-8 AU) is the cell's answer.
+
+    python benchmarks/bench_porkchop.py [N_DATES] [N_DAYS] [N_BASELINE]
+"""
+import datetime as dt
+import math
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import yaml
+
+from astral import ephemeris
+from astral.constants import t_from_days, time_unit_days
+from astral.optimize import CaseSolver
+from astral.scan import expand_cases, run_scan
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENARIO = ROOT / "scenarios" / "sep-mars-2030-porkchop.yaml"
+REPORT = Path(__file__).resolve().parent / "reports" / "porkchop.md"
+ALPHA, VINF_KMS, RES_TOL = 1.4, 2.0, 1e-8
+
+
+def study(n_dates, n_days):
+    d = yaml.safe_load(SCENARIO.read_text())
+    step = max(1, 180 // max(n_dates - 1, 1))                     # July .. December 2030
+    start = dt.date(2030, 7, 1)
+    d["scan"] = {"departure": {"start": start.isoformat(),
+                               "stop": (start + dt.timedelta(days=step * (n_dates - 1))).isoformat(),
+                               "step_days": step},
+                 "grid": {"target.days": [int(x) for x in np.linspace(450, 900, n_days).round()]}}
+    return expand_cases(d)
+
+
+def heyoka_shooter():
+    """(launch state, eps, beta, t1, T) -> planar end position, one compiled integrator."""
+    import heyoka as hy
+    x, y, vx, vy = hy.make_vars("x", "y", "vx", "vy")
+    eps, beta = hy.par[0], hy.par[1]
+    r = hy.sqrt(x * x + y * y)
+    a = eps * r ** (-ALPHA)
+    cb, sb = hy.cos(beta), hy.sin(beta)
+    ax = -x / r ** 3 + a * (cb * (-y / r) + sb * (x / r))
+    ay = -y / r ** 3 + a * (cb * (x / r) + sb * (y / r))
+    ta = hy.taylor_adaptive([(x, vx), (y, vy), (vx, ax), (vy, ay)], [1.0, 0.0, 0.0, 1.0], tol=1e-12,
+                            pars=[0.0, 0.0])
+
+    def end(s0, e, b, t1, T):
+        ta.time = 0.0
+        ta.state[:] = s0
+        ta.pars[:] = [e, b]
+        ta.propagate_until(t1)
+        ta.pars[0] = 0.0
+        ta.propagate_until(T)
+        return ta.state[:2].copy()
+    return end
+
+
+def baseline_cell(end, dep_date, days):
+    """min eps for one cell by SLSQP over (log eps, beta, t1/T, vang) -> (eps, seconds, propagations)."""
+    from scipy.optimize import minimize
+    t0 = time.perf_counter()
+    jd = ephemeris.julian_date(dep_date)
+    r_e, v_e = ephemeris.state("earth", jd)
+    tu = float(time_unit_days())
+    pos, vel = np.array(r_e[:2]), np.array(v_e[:2]) * tu                  # AU, AU / T1 (planar)
+    rm = np.array(ephemeris.state("mars", jd + days)[0][:2])
+    T = float(t_from_days(days))
+    vinf = VINF_KMS / ephemeris.AU_PER_DAY_KMS * tu
+    rhat = pos / np.linalg.norm(pos)
+    that = np.array([-rhat[1], rhat[0]])
+    n = [0]
+    memo = {}
+
+    def shoot(z):
+        key = tuple(z)
+        if key not in memo:
+            n[0] += 1
+            le, b, f1, va = z
+            v0 = vel + vinf * (math.cos(va) * that + math.sin(va) * rhat)
+            memo[key] = end([pos[0], pos[1], v0[0], v0[1]], math.exp(le), b, min(max(f1, 0.0), 1.0) * T, T) - rm
+        return memo[key]
+    best = None
+    bounds = [(math.log(1e-3), math.log(0.3)), (-math.pi / 2, math.pi / 2), (0.0, 1.0), (-math.pi / 2, math.pi / 2)]
+    for b0 in (-0.5236, 0.0, 0.5236):
+        for f0 in (0.3, 0.7):
+            z0 = np.array([math.log(0.05), b0, f0, 0.0])
+            try:
+                s = minimize(lambda z: z[0], z0, method="SLSQP", bounds=bounds,
+                             constraints=[{"type": "eq", "fun": shoot}], options={"ftol": 1e-12, "maxiter": 100})
+            except Exception:  # noqa: BLE001 -- a failed start is skipped, as a user would
+                continue
+            if np.max(np.abs(shoot(s.x))) < RES_TOL and (best is None or s.x[0] < best):
+                best = s.x[0]
+    return (math.exp(best) if best is not None else np.nan), time.perf_counter() - t0, n[0]
+
+
+def main(n_dates=10, n_days=10, n_base=100):
+    cases = study(n_dates, n_days)
+    n = len(cases)
+    out = Path(tempfile.mkdtemp(prefix="bench-porkchop-")) / "p.csv"
+    solver = CaseSolver()
+    solver(cases[0].scenario)                                     # NLPs built (once per process)
+    t0 = time.perf_counter()
+    s = run_scan(cases, solver, out, quiet=True, summary=False)
+    wall = time.perf_counter() - t0
+    df = pd.read_csv(out, dtype={"case": str}).set_index("case")
+    print(f"astral: {n} cells in {wall:.1f} s ({s.counts})", flush=True)
+    end = heyoka_shooter()
+    pick = [cases[i] for i in np.unique(np.linspace(0, n - 1, min(n_base, n)).round().astype(int))]
+    base = []
+    for c in pick:
+        eps, sec, nprop = baseline_cell(end, c.scanned["departure"], c.scanned["target.days"])
+        base.append((c.id, eps, sec, nprop))
+    bt = sum(b[2] for b in base)
+    print(f"baseline: {len(pick)} cells in {bt:.1f} s", flush=True)
+    write_report(df, wall, n, n_dates, n_days, base, bt)
+
+
+def write_report(df, wall, n, n_dates, n_days, base, bt):
+    ms_cell = 1e3 * wall / n
+    opt = df[df.status == "optimal"]
+    ref_ok = opt[opt.valid_refined.astype(bool)] if "valid_refined" in opt else opt.iloc[:0]
+    b = pd.DataFrame(base, columns=["case", "eps", "sec", "nprop"]).set_index("case")
+    b_ms = 1e3 * bt / len(b)
+    both = b.index[b.eps.notna() & df.loc[b.index, "epsilon_refined"].notna()]
+    rel = (b.loc[both, "eps"] / df.loc[both, "epsilon_refined"] - 1.0)
+    same = int((rel.abs() < 1e-6).sum())
+    lower_b = int((rel < -1e-6).sum())
+    higher_b = int((rel > 1e-6).sum())
+    only_a = int((b.eps.isna() & df.loc[b.index, "epsilon_refined"].notna()).sum())
+    only_b = int((b.eps.notna() & df.loc[b.index, "epsilon_refined"].isna()).sum())
+    val = opt[opt.valid.astype(bool)]
+    err = (val.epsilon / val.epsilon_refined - 1.0).abs() / val.epsilon ** 2 if len(val) else pd.Series([np.nan])
+    cells = 100 * 100
+    L = ["# Porkchop map benchmark", "",
+         f"Machine: {os.cpu_count()} cores ({platform.machine()}, Python {platform.python_version()}), shared with "
+         "other agents' work during the run: times are indicative; the two methods ran in the same run.", "",
+         f"Map: {n_dates} departure dates (from 2030-07-01) x {n_days} fixed times of flight (450 .. 900 days) = "
+         f"{n} cells of `scenarios/sep-mars-2030-porkchop.yaml` (Earth -> Mars flyby, alpha = {ALPHA}, "
+         f"min_epsilon, 2 km/s launch in a free direction, thrust arc + coast).", "",
+         "## astral (scan in-process: analytic optimum, numeric re-check, refine by heyoka shooting with the time fixed)",
+         "",
+         f"- {n} cells in {wall:.1f} s = **{ms_cell:.0f} ms per cell** on one core "
+         f"(statuses: {df.status.value_counts().to_dict()}); median solve {df.solve_ms.median():.0f} ms, "
+         f"of which refine {df.refine_ms.median():.0f} ms (median over the refined cells).",
+         f"- refined exactly (numeric miss < 1e-8): {len(ref_ok)} of {len(opt)} optimal cells; valid (analytic "
+         f"numbers inside the domain and within the expected error): {len(val)}; on those |eps_analytic / "
+         f"eps_refined - 1| / eps^2 is at most {err.max():.2f} (median {err.median():.2f}).",
+         f"- **100 x 100 map, extrapolated** from this {n_dates} x {n_days} run at the measured per-cell time: "
+         f"{cells * ms_cell / 1e3 / 3600:.1f} h on one core, {cells * ms_cell / 1e3 / 3600 / 2:.1f} h with "
+         "`--workers 2` (the cells are independent; not measured at that size).", "",
+         "## Baseline: numeric shooting with heyoka in the loop (SLSQP from 6 starts per cell)", "",
+         f"- {len(b)} of the cells in {bt:.1f} s = **{b_ms:.0f} ms per cell** "
+         f"({b.nprop.mean():.0f} propagations per cell); 100 x 100 extrapolated: "
+         f"{cells * b_ms / 1e3 / 3600:.1f} h on one core.",
+         f"- time ratio astral / baseline per cell: **{ms_cell / b_ms:.2f}**.",
+         f"- answers on the same cells: both solved {len(both)}: the same minimum (eps to 1e-6) {same}, the "
+         f"baseline lower {lower_b}, astral lower {higher_b}; solved only by astral {only_a}, only by the "
+         f"baseline {only_b}.", "",
+         "## What the numbers say", "",
+         "The map's cost is one constrained optimization per cell on either path. astral's analytic search "
+         "(grid over the free variables, IPOPT on the analytic model for up to three planet-revolution "
+         "counts, the conic re-osculated at the fixed arrival) plus the heyoka re-check and refine is the "
+         "per-cell time above; the baseline has no global search beyond its 6 starts. Which minimum each "
+         "finds differs where the map has several families (the counts above).", "",
+         f"Command: `python benchmarks/bench_porkchop.py {n_dates} {n_days} {len(b)}`.", ""]
+    REPORT.parent.mkdir(exist_ok=True)
+    REPORT.write_text("\n".join(L))
+    print(REPORT.read_text())
+
+
+if __name__ == "__main__":
+    main(*(int(a) for a in sys.argv[1:]))
