@@ -237,8 +237,8 @@ class Optimizer(PlanetTargets, Report, Refine):
                 lo, hi = 1e-6, phit_arc[i]
                 if rb is not None and "eps" not in sh.free:
                     lo, hi = max(lo, rb[0] * val["eps"]), min(hi, rb[1] * val["eps"])
-            else:
-                lo, hi = (0.0, two_pi) if rb is None else (rb[0], rb[1])
+            else:        # a coast: up to a revolution, or (a fixed time t_t) the angle t_t swept at r >= 1
+                lo, hi = (0.0, max(two_pi, val["t_t"] if sh.fixed_time else 0.0)) if rb is None else (rb[0], rb[1])
             out[f"len{i}"] = (lo, hi)
         return out
 
