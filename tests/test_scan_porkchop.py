@@ -26,8 +26,8 @@ def test_porkchop_scan_rows_against_the_numeric_judge(tmp_path):
     departure + days), stable case ids (--resume recomputes them and solves nothing), every optimal row refined exactly with the time fixed (numeric miss below
     REFINE_TOL at t_days_refined = target.days), and on the valid rows the analytic numbers
     within the method's error: miss_numeric <= expected_error and the analytic epsilon within
-    2 eps^2 of the refined one (semi3's O(eps^2) time error; measured at most 0.96 eps^2 over
-    the bundled map's valid cells, 0.5 eps^2 here)."""
+    2 eps^2 of the refined one (semi3's O(eps^2) time error; measured at most 1.56 eps^2 over
+    the 37 valid cells of benchmarks/bench_porkchop.py's 10 x 10 map, 0.5 eps^2 here)."""
     d = yaml.safe_load(PORKCHOP.read_text())
     d["scan"] = {"departure": {"start": "2030-08-30", "stop": "2030-11-28", "step_days": 90},
                  "grid": {"target.days": [500, 600]}}

@@ -25,8 +25,6 @@ VINF_MAX_KMS = 3.0    # default upper bound of a free launch excess speed withou
 OUTER_MAX = 3         # re-solves with the planet's conic re-osculated at the arrival epoch
 MISS_TOL = 1e-8       # analytic miss from the true planet position (r0) that ends the outer iteration
 N_TRY = 3             # revolution counts N tried (best by the grid's objective first)
-NEAR_FIXED = 0.3      # fixed-time planet targets: grid points within this scaled miss of the closest
-                      # start solves (0.05 missed the family of the whole 700-day row of the Mars porkchop)
 N_FEAS = 4            # objective feasible: starts per N, the grid points closest to the target (a fixed
                       # time and epsilon leave a small feasible set: the closest point alone missed it)
 BODY_EQ = {"flyby": 2, "rendezvous": 4}

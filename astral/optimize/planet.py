@@ -15,7 +15,6 @@ from .options import (
     HOPELESS_VIOL,
     MISS_TOL,
     N_FEAS,
-    NEAR_FIXED,
     N_TRY,
     OUTER_MAX,
     REFINE_MAXITER,
@@ -100,9 +99,7 @@ class PlanetTargets:
             return _row_fail(base, "failed", "the analytic model is undefined on the whole grid "
                              "(check bounds and the departure)", t0)
         vmin = float(np.min(viol))
-        # grid points near the closest one start the solves; a fixed time is a narrower target
-        # (three equations): every revolution count N within NEAR_FIXED of it gets its starts
-        near = viol <= vmin + (NEAR_FIXED if sh.fixed_time else 0.05)
+        near = viol <= vmin + 0.05
         ms = scn.model.optimize.multistart if scn.model.optimize else 1
         cands = []                                   # per N: its best-objective and its closest grid point
         for N in np.unique(Ns[near]):
