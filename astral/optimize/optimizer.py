@@ -254,7 +254,10 @@ class Optimizer(PlanetTargets, Report, Refine):
         for key in sh.free:
             lo, hi = bounds[key]
             if key == last:
-                axes.append(lo + (hi - lo) * np.linspace(0.02, 1.0, n_len))
+                # the same density per revolution when a fixed time lets the last coast exceed one
+                n = max(n_len, int(round(n_len * (hi - lo) / (2 * np.pi)))) \
+                    if sh.fixed_time and sh.arcs[-1] == "coast" else n_len
+                axes.append(lo + (hi - lo) * np.linspace(0.02, 1.0, n))
             else:
                 axes.append(np.linspace(lo, hi, {"eps": 9, "e0": 4, "f0": 5, "w0": 8, "vinf": 4,
                                                  "vang": 5}.get(key, 9)))
