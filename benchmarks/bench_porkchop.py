@@ -141,13 +141,15 @@ def write_report(df, wall, n, n_dates, n_days, base, bt):
     ref_ok = opt[opt.valid_refined.astype(bool)] if "valid_refined" in opt else opt.iloc[:0]
     b = pd.DataFrame(base, columns=["case", "eps", "sec", "nprop"]).set_index("case")
     b_ms = 1e3 * bt / len(b)
-    both = b.index[b.eps.notna() & df.loc[b.index, "epsilon_refined"].notna()]
-    rel = (b.loc[both, "eps"] / df.loc[both, "epsilon_refined"] - 1.0)
+    # astral solved a cell when its refine converged (an exact numeric trajectory at the fixed time)
+    exact = df.loc[b.index, "epsilon_refined"].where(df.loc[b.index, "valid_refined"].fillna(False).astype(bool))
+    both = b.index[b.eps.notna() & exact.notna()]
+    rel = (b.loc[both, "eps"] / exact[both] - 1.0)
     same = int((rel.abs() < 1e-6).sum())
     lower_b = int((rel < -1e-6).sum())
     higher_b = int((rel > 1e-6).sum())
-    only_a = int((b.eps.isna() & df.loc[b.index, "epsilon_refined"].notna()).sum())
-    only_b = int((b.eps.notna() & df.loc[b.index, "epsilon_refined"].isna()).sum())
+    only_a = int((b.eps.isna() & exact.notna()).sum())
+    only_b = int((b.eps.notna() & exact.isna()).sum())
     val = opt[opt.valid.astype(bool)]
     err = (val.epsilon / val.epsilon_refined - 1.0).abs() / val.epsilon ** 2 if len(val) else pd.Series([np.nan])
     cells = 100 * 100
@@ -173,7 +175,8 @@ def write_report(df, wall, n, n_dates, n_days, base, bt):
          f"({b.nprop.mean():.0f} propagations per cell); 100 x 100 extrapolated: "
          f"{cells * b_ms / 1e3 / 3600:.1f} h on one core.",
          f"- time ratio astral / baseline per cell: **{ms_cell / b_ms:.2f}**.",
-         f"- answers on the same cells: both solved {len(both)}: the same minimum (eps to 1e-6) {same}, the "
+         f"- answers on the same cells (solved: astral's refine converged; the baseline's residual < 1e-8 AU): "
+         f"both solved {len(both)}: the same minimum (eps to 1e-6) {same}, the "
          f"baseline lower {lower_b}, astral lower {higher_b}; solved only by astral {only_a}, only by the "
          f"baseline {only_b}.", "",
          "## What the numbers say", "",
