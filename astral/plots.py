@@ -9,6 +9,7 @@ import pandas as pd
 
 from . import plotstyle as ps
 from .errors import BadInput
+from .porkchop import DAYS, PorkchopError, porkchop  # noqa: F401
 from .tradeplot import (  # noqa: F401
     LayoutError,
     choose_layout,
@@ -37,7 +38,6 @@ def window(df, title=""):
         return _window(df, title)
 
 
-porkchop = window   # `--kind porkchop` is today's per-date window plot (a contour map comes later)
 
 
 def _window(df, title):
@@ -269,11 +269,13 @@ def _days(t, r0_au):
     return float(days_from_t(t, r0_au))
 
 
-def plot_file(path, output=None, kind=None, x=None, color=None, facet=None):
-    """Plot a results CSV (scan with departure dates: launch window; scan/optimize without:
-    trade study over the scanned keys; propagate: trajectory or elements) or a scenario YAML
-    (analytic and numeric trajectories overlaid). x, color, facet choose the trade-study
-    layout (kind objective). Returns the PNG path; bad input raises PlotInputError."""
+def plot_file(path, output=None, kind=None, x=None, color=None, facet=None, y=None):
+    """Plot a results CSV (scan with departure dates x target.days: porkchop; with departure
+    dates only: launch window; scan/optimize without: trade study over the scanned keys;
+    propagate: trajectory or elements) or a scenario YAML (analytic and numeric trajectories
+    overlaid). x, color, facet choose the trade-study layout (kind objective); color the
+    porkchop's quantity and y its y axis ('arrival' or 'days'). Returns the PNG path; bad
+    input raises PlotInputError."""
     p = Path(path)
     out = Path(output) if output else p.with_suffix(".png")
     if p.suffix in (".yaml", ".yml"):
@@ -284,11 +286,24 @@ def plot_file(path, output=None, kind=None, x=None, color=None, facet=None):
         raise PlotInputError(f"{p}: cannot read a CSV table: {exc}") from None
     is_results = "status" in df.columns and ("objective" in df.columns or "t_days" in df.columns)
     if kind is None:
-        kind = ("window" if "departure" in df.columns and is_results else "objective" if is_results
-                else "trajectory" if "phi" in df.columns else None)
-    if (x or color or facet) and kind != "objective":
-        raise PlotInputError("--x, --color and --facet apply to --kind objective (a trade-study plot)")
-    if kind in ("window", "porkchop"):
+        kind = ("porkchop" if "departure" in df.columns and is_results and DAYS in df.columns
+                and df[DAYS].nunique() > 1 else "window" if "departure" in df.columns and is_results
+                else "objective" if is_results else "trajectory" if "phi" in df.columns else None)
+    if (x or facet) and kind != "objective":
+        raise PlotInputError("--x and --facet apply to --kind objective (a trade-study plot)")
+    if color and kind not in ("objective", "porkchop"):
+        raise PlotInputError("--color applies to --kind objective (a trade-study plot) and --kind porkchop")
+    if y and kind != "porkchop":
+        raise PlotInputError("--y applies to --kind porkchop")
+    if kind == "porkchop":
+        if not is_results:
+            raise PlotInputError(f"{p}: a porkchop needs a departure x flight-time scan table "
+                                 "(columns departure, target.days, status, objective)")
+        try:
+            fig = porkchop(df, title=p.stem, y=y or "arrival", column=color)
+        except PorkchopError as exc:
+            raise PlotInputError(f"{p}: {exc}") from None
+    elif kind == "window":
         if "departure" not in df.columns or not is_results:
             raise PlotInputError(f"{p}: a launch-window plot needs the scan columns departure, status, objective")
         fig = window(df, title=p.stem)

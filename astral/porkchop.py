@@ -1,0 +1,379 @@
+"""Porkchop plots: a departure x flight-time scan (``scan.departure`` x ``scan.grid:
+{target.days: [...]}``, one row per cell) as a launch-period contour map.
+
+    grid = porkchop_grid(df)                      # PorkchopError (a ValueError) on a table without
+    fig = porkchop(df, title="mars", y="arrival")  # the departure x target.days structure
+
+Filled contours of the quantity (the objective in physical units: thrust acceleration
+[mm/s^2 at 1 AU] for min_epsilon, delta-v [km/s] or propellant [kg] for min_dv, launch
+excess speed [km/s] for min_vinf, flight time [days] otherwise) over departure x arrival
+date (arrival = departure + target.days) or departure x flight time, with labelled contour
+lines, dashed lines of constant flight time (arrival map), infeasible / failed / missing
+cells blank, cells outside the analytic domain (status outside_domain, or valid False
+without an exact refinement) hatched, and the best cell of every launch period (a run of
+consecutive departure dates with a feasible cell) marked and numbered. Where a row was
+refined to an exact trajectory (valid_refined True) its refined value is drawn.
+
+Results tables do not carry r0: speeds and accelerations are converted at r0 = 1 AU (the
+scenario default), as everywhere in astral's plots (plotstyle).
+"""
+import dataclasses
+
+import numpy as np
+import pandas as pd
+
+from . import plotstyle as ps
+from .constants import accel_mm_s2_from_epsilon, kms_from_v
+from .tradeplot import counts_line, scanned_columns, valid_mask
+
+DAYS = "target.days"
+Y_AXES = ("arrival", "days")
+HATCH = "////"
+FEASIBLE_COLOR = "#9ecae1"      # the fill of a `feasible` map (no quantity to contour)
+MARKER = {"marker": "*", "s": 170, "c": "#D55E00", "edgecolors": "k", "linewidths": 0.8, "zorder": 6}
+N_LEVELS = 10                   # about this many filled contour levels (nice numbers)
+
+
+class PorkchopError(ValueError):
+    """A table that is not a departure x flight-time scan (message names the column)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Quantity:
+    """What the map shows: a table column, its refined twin, a factor to the label's unit."""
+    column: str | None           # None: a `feasible` map (feasible region only)
+    label: str
+    unit: str
+    factor: float = 1.0
+
+    @property
+    def refined(self):
+        return None if self.column is None else f"{self.column}_refined"
+
+
+@dataclasses.dataclass(frozen=True)
+class PorkchopGrid:
+    """A scan as cells (departure i, flight time j): sorted axes and per-cell arrays."""
+    departures: np.ndarray       # datetime64[D], sorted, unique
+    days: np.ndarray             # float, sorted, unique
+    value: np.ndarray            # (n_dep, n_days) shown value in the quantity's unit; NaN: none
+    status: np.ndarray           # (n_dep, n_days) object: the row's status, "" for a missing cell
+    feasible: np.ndarray         # optimal with a value (the contoured cells)
+    outside: np.ndarray          # outside_domain, or optimal with valid False and no exact refinement
+    trusted: np.ndarray          # feasible and valid (or refined exact)
+    quantity: Quantity
+
+    @property
+    def blank(self):
+        """Cells with no solution drawn: infeasible, failed, missing (not computed)."""
+        return ~self.feasible & ~self.outside
+
+    @property
+    def missing(self):
+        return self.status == ""
+
+
+def _objective_name(df):
+    if "objective_name" in df and df["objective_name"].notna().any():
+        return str(df["objective_name"].dropna().iloc[0])
+    return None
+
+
+def choose_quantity(df, column=None):
+    """The Quantity drawn for a table (``column``: a result column chosen by the user)."""
+    mm_s2 = float(accel_mm_s2_from_epsilon(1.0))
+    kms = float(kms_from_v(1.0))
+    name = _objective_name(df)
+    if column is not None:
+        if column not in df or pd.to_numeric(df[column], errors="coerce").notna().sum() == 0:
+            numeric = [c for c in df.columns if c not in scanned_columns(df)
+                       and pd.to_numeric(df[c], errors="coerce").notna().any()]
+            raise PorkchopError(f"--color {column}: not a numeric column of this table (e.g. "
+                                f"{', '.join(numeric[:8])})")
+        if column in ("epsilon", "model.epsilon") or (column == "objective" and name == "min_epsilon"):
+            return Quantity(column, "thrust acceleration at 1 AU", "mm/s^2", mm_s2)
+        if column == "dv" or (column == "objective" and name == "min_dv"):
+            return Quantity(column, "delta-v", "km/s", kms)
+        if column == "objective":
+            q, u = ps.OBJECTIVES.get(name or "", (f"objective ({name})" if name else "objective", ""))
+            return Quantity(column, q, u)
+        q, u = ps.COLUMNS.get(column, (column, ""))
+        return Quantity(column, q, u)
+    if name == "min_epsilon":
+        return Quantity("objective", "thrust acceleration at 1 AU", "mm/s^2", mm_s2)
+    if name == "min_dv":
+        if "propellant_kg" in df:
+            return Quantity("propellant_kg", "propellant", "kg")
+        if "dv_kms" in df:
+            return Quantity("dv_kms", "delta-v", "km/s")
+        return Quantity("objective", "delta-v", "km/s", kms)
+    if name == "min_vinf":
+        if "vinf_kms" in df:
+            return Quantity("vinf_kms", "launch excess speed", "km/s")
+        return Quantity("objective", "launch excess speed", "km/s", kms)
+    if name == "feasible":
+        return Quantity(None, "feasible", "")
+    if "t_days" in df:
+        return Quantity("t_days", "flight time", "days")
+    q, u = ps.OBJECTIVES.get(name or "", ("objective", ""))
+    return Quantity("objective", q, u)
+
+
+def _truthy(s):
+    return s.astype(str).str.lower().isin(["true", "1", "1.0"]).to_numpy()
+
+
+def porkchop_grid(df, column=None):
+    """The cells of a departure x target.days scan -> PorkchopGrid. Irregular grids (missing
+    cells of a partial scan, uneven steps) are cells of the union of the axes; a cell given
+    twice keeps its last row. Raises PorkchopError naming the missing or bad column."""
+    if "departure" not in df:
+        raise PorkchopError("no departure column: a porkchop needs a departure x flight-time scan "
+                            f"(scan.departure x scan.grid: {{{DAYS}: [...]}}; columns departure and {DAYS})")
+    if DAYS not in df:
+        raise PorkchopError(f"no {DAYS} column: a porkchop needs a departure x flight-time scan "
+                            f"(scan.departure x scan.grid: {{{DAYS}: [...]}}); this table has one row per "
+                            "departure date: use --kind window")
+    dep = pd.to_datetime(df["departure"], errors="coerce")
+    days = pd.to_numeric(df[DAYS], errors="coerce")
+    for col, bad in (("departure", dep.isna()), (DAYS, ~(days > 0))):
+        if bad.any():
+            i = int(np.flatnonzero(bad.to_numpy())[0])
+            what = "an ISO date" if col == "departure" else "a flight time > 0 [days]"
+            raise PorkchopError(f"column {col}, row {i + 2}: {df[col].iloc[i]!r} is not {what}")
+    other = [c for c in scanned_columns(df) if c != DAYS and df[c].astype(str).nunique() > 1]
+    if other:
+        raise PorkchopError(f"a porkchop is one departure x {DAYS} map; the table also scans "
+                            + ", ".join(f"{c} ({df[c].astype(str).nunique()} values)" for c in other)
+                            + ": plot the rows of one value (or --kind objective)")
+    q = choose_quantity(df, column)
+    dep = dep.dt.tz_localize(None).to_numpy().astype("datetime64[D]") if dep.dt.tz is not None \
+        else dep.to_numpy().astype("datetime64[D]")
+    deps, di = np.unique(dep, return_inverse=True)
+    tofs, ti = np.unique(days.to_numpy(float), return_inverse=True)
+    if len(deps) < 2 or len(tofs) < 2:
+        raise PorkchopError(f"a porkchop needs at least 2 departure dates and 2 values of {DAYS} "
+                            f"(this table: {len(deps)} and {len(tofs)}); use --kind window")
+    status = df["status"].astype(str).to_numpy()
+    ok = status == "optimal"
+    if q.column is None:
+        val = np.where(ok, 1.0, np.nan)
+    else:
+        val = pd.to_numeric(df[q.column], errors="coerce").to_numpy(float) * q.factor
+    exact = np.zeros(len(df), bool)
+    if "valid_refined" in df:
+        exact = _truthy(df["valid_refined"])
+    if "status_refined" in df:
+        exact &= (df["status_refined"].astype(str) == "optimal").to_numpy()
+    if q.refined in df:
+        vr = pd.to_numeric(df[q.refined], errors="coerce").to_numpy(float) * q.factor
+        exact &= np.isfinite(vr)
+        val = np.where(exact, vr, val)
+    valid = valid_mask(df)
+    shape = (len(deps), len(tofs))
+    grid = {k: np.full(shape, fill, dtype) for k, fill, dtype in
+            (("value", np.nan, float), ("status", "", object), ("valid", False, bool), ("exact", False, bool))}
+    for k, arr in (("value", val), ("status", status), ("valid", valid), ("exact", exact)):
+        grid[k][di, ti] = arr          # a repeated cell: numpy keeps the last write
+    value, st = grid["value"], grid["status"]
+    feasible = (st == "optimal") & np.isfinite(value)
+    value = np.where(feasible, value, np.nan)
+    good = grid["valid"] | grid["exact"]
+    outside = (st == "outside_domain") | (feasible & ~good)
+    return PorkchopGrid(deps, tofs, value, st, feasible, outside, feasible & good, q)
+
+
+@dataclasses.dataclass(frozen=True)
+class LaunchPeriod:
+    """A run of consecutive departure dates with a feasible cell, and its best cell."""
+    first: np.datetime64
+    last: np.datetime64
+    best: tuple                  # (i, j) cell index
+    value: float                 # the quantity at the best cell (flight time for a feasible map)
+    trusted: bool                # the best cell is valid (or refined exact)
+
+
+def launch_periods(grid):
+    """The launch periods of a grid -> list of LaunchPeriod, by departure. Consecutive: the
+    next departure of the grid, not further than 1.5 median steps (a date missing from a
+    partial scan breaks a period). Best: the minimum of the quantity (a feasible map: the
+    shortest flight) over the period's valid cells, else over all its feasible cells."""
+    cols = grid.feasible.any(axis=1)
+    step = np.median(np.diff(grid.departures).astype(float))
+    runs, cur = [], []
+    for i, f in enumerate(cols):
+        near = not cur or (grid.departures[i] - grid.departures[cur[-1]]).astype(float) <= 1.5 * step
+        if f and near:
+            cur.append(i)
+            continue
+        if cur:
+            runs.append(cur)
+        cur = [i] if f else []
+    if cur:
+        runs.append(cur)
+    score = grid.value if grid.quantity.column is not None else np.broadcast_to(grid.days, grid.value.shape)
+    out = []
+    for run in runs:
+        sub = np.zeros_like(grid.feasible)
+        sub[run] = True
+        pool = sub & grid.trusted if (sub & grid.trusted).any() else sub & grid.feasible
+        s = np.where(pool, score, np.inf)
+        i, j = np.unravel_index(int(np.argmin(s)), s.shape)
+        out.append(LaunchPeriod(grid.departures[run[0]], grid.departures[run[-1]], (int(i), int(j)),
+                                float(s[i, j]), bool(grid.trusted[i, j])))
+    return out
+
+
+def _edges(x):
+    """Cell edges around sorted centres x (midpoints; half a step beyond the ends)."""
+    x = np.asarray(x, float)
+    mid = (x[1:] + x[:-1]) / 2
+    return np.concatenate([[x[0] - (mid[0] - x[0])], mid, [x[-1] + (x[-1] - mid[-1])]])
+
+
+def _fmt(v):
+    return f"{v:.3g}"
+
+
+def porkchop(df, title="", y="arrival", column=None):
+    """The porkchop figure of a departure x target.days scan (y: 'arrival' date or flight
+    time 'days'; column: the quantity, default the objective) -> matplotlib Figure."""
+    if y not in Y_AXES:
+        raise PorkchopError(f"--y {y}: one of {', '.join(Y_AXES)}")
+    grid = porkchop_grid(df, column)
+    with ps.style():
+        return _draw(df, grid, title, y)
+
+
+def _draw(df, grid, title, y):
+    import matplotlib
+    from matplotlib.collections import PolyCollection
+    from matplotlib.dates import AutoDateLocator, ConciseDateFormatter, date2num
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+    from matplotlib.ticker import MaxNLocator
+    q = grid.quantity
+    unit = f" {q.unit}" if q.unit else ""
+    fig = ps.figure(ps.SIZE_SQUARE)
+    ax = fig.subplots()
+    xd = date2num(grid.departures.astype("datetime64[s]"))
+    arrival = y == "arrival"
+    X = np.repeat(xd[:, None], len(grid.days), axis=1)
+    T = np.repeat(grid.days[None, :], len(xd), axis=0)
+    Y = X + T if arrival else T
+    Z = np.ma.masked_invalid(grid.value)
+    handles = []
+    levels = None
+    if grid.feasible.any():
+        lo, hi = float(np.nanmin(grid.value)), float(np.nanmax(grid.value))
+        if q.column is None or hi - lo <= 1e-12 * max(abs(hi), 1.0):
+            levels = np.array([lo - 0.5 * max(abs(lo), 1.0), hi + 0.5 * max(abs(hi), 1.0)])
+        else:
+            levels = MaxNLocator(N_LEVELS).tick_values(lo, hi)
+            levels = levels[(levels > lo - (levels[1] - levels[0])) & (levels < hi + (levels[1] - levels[0]))]
+        if q.column is None:
+            cf = ax.contourf(X, Y, Z, levels=levels, colors=[FEASIBLE_COLOR], zorder=1)
+            handles.append(Patch(fc=FEASIBLE_COLOR, label="feasible (a solution exists)"))
+        else:
+            cf = ax.contourf(X, Y, Z, levels=levels, cmap=matplotlib.colormaps[ps.SEQUENTIAL_CMAP], zorder=1)
+            cs = ax.contour(X, Y, Z, levels=levels, colors="k", linewidths=0.6, alpha=0.75, zorder=2)
+            labels = ax.clabel(cs, levels=cs.levels[::2] if len(cs.levels) > 6 else cs.levels, fmt=_fmt,
+                               fontsize=7, inline=False)
+            for t in labels:
+                t.set_bbox({"fc": "white", "ec": "none", "alpha": 0.7, "pad": 0.4})
+                t.set_gid("contour-label")
+            fig.colorbar(cf, ax=ax, label=f"{q.label} [{q.unit}]" if q.unit else q.label, shrink=0.9)
+            handles.append(Line2D([], [], color="k", lw=0.6, label=f"contours of {q.label}, labelled in{unit}"))
+    # cell outlines (edges between centres): the hatching and the axis limits
+    ex, et = _edges(xd), _edges(grid.days)
+    polys = []
+    for i, j in zip(*np.nonzero(grid.outside)):
+        x0, x1, t0, t1 = ex[i], ex[i + 1], et[j], et[j + 1]
+        b = (x0, x1) if arrival else (0.0, 0.0)
+        polys.append([(x0, t0 + b[0]), (x1, t0 + b[1]), (x1, t1 + b[1]), (x0, t1 + b[0])])
+    if polys:
+        pc = PolyCollection(polys, facecolors="none", edgecolors="0.3", linewidths=0.0, hatch=HATCH, zorder=3,
+                            gid="outside-domain")
+        ax.add_collection(pc)
+        handles.append(Patch(fc="none", ec="0.3", hatch=HATCH,
+                             label="outside the analytic domain (outside_domain, or valid = False)"))
+    if grid.blank.any():
+        what = sorted({s for s in grid.status[grid.blank].ravel() if s} | ({"not computed"} if grid.missing.any()
+                                                                           else set()))
+        handles.append(Patch(fc="white", ec="0.5", lw=0.6, label=f"blank: {' / '.join(what)} (no solution)"))
+    ax.set_xlim(ex[0], ex[-1])
+    ax.set_ylim((ex[0] + et[0], ex[-1] + et[-1]) if arrival else (et[0], et[-1]))
+    if arrival:
+        _flight_time_lines(ax, grid.days, ex, et, handles)
+    for k, lp in enumerate(launch_periods(grid), start=1):
+        i, j = lp.best
+        px, py = xd[i], Y[i, j]
+        style = dict(MARKER, **({} if lp.trusted else {"c": "white"}))
+        ax.scatter([px], [py], **style)
+        fx = (px - ex[0]) / (ex[-1] - ex[0])
+        fy = (py - ax.get_ylim()[0]) / (ax.get_ylim()[1] - ax.get_ylim()[0])
+        ax.annotate(str(k), (px, py), xytext=(-9 if fx > 0.85 else 9, -9 if fy > 0.85 else 7),
+                    textcoords="offset points", ha="right" if fx > 0.85 else "left", va="center",
+                    fontsize=8, fontweight="bold", zorder=7,
+                    bbox={"fc": "white", "ec": "0.4", "lw": 0.5, "pad": 0.25, "boxstyle": "round"})
+        what = (f"{_fmt(lp.value)}{unit}" if q.column is not None else f"shortest flight {lp.value:g} days")
+        span = f"{lp.first}" if lp.first == lp.last else f"{lp.first} .. {lp.last}"
+        handles.append(Line2D([], [], ls="none", marker="*", ms=10, mfc=style["c"], mec="k",
+                              label=f"{k}: launch period {span}: best {what} (departure {grid.departures[i]}, "
+                                    f"{grid.days[j]:g} days{'' if lp.trusted else ', valid = False'})"))
+    loc = AutoDateLocator()
+    ax.xaxis.set_major_locator(loc)
+    ax.xaxis.set_major_formatter(ConciseDateFormatter(loc))
+    ax.set_xlabel(ps.label("departure") + " [UTC]")
+    if arrival:
+        yloc = AutoDateLocator()
+        ax.yaxis.set_major_locator(yloc)
+        ax.yaxis.set_major_formatter(ConciseDateFormatter(yloc))
+        ax.set_ylabel(ps.label("arrival") + " [UTC]")
+    else:
+        ax.set_ylabel(ps.label(DAYS))
+    ax.grid(True, alpha=0.25)
+    fig.legend(handles=handles, loc="outside lower center", ncols=1)
+    body = (f" to {df['target_body'].dropna().iloc[0].capitalize()}" if "target_body" in df
+            and df["target_body"].notna().any() else "")
+    n_miss = int(grid.missing.sum())
+    fig.suptitle(f"{title + ': ' if title else ''}porkchop{body}, {q.label} over departure x "
+                 f"{'arrival date' if arrival else 'flight time'}\n{counts_line(df)}"
+                 + (f"; {n_miss} of {grid.missing.size} cells not computed" if n_miss else ""))
+    _declutter(fig, ax)
+    return fig
+
+
+def _flight_time_lines(ax, days, ex, et, handles):
+    """Dashed lines arrival = departure + T at nice T in the scanned range, labelled in days."""
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import MaxNLocator
+    ts = [t for t in MaxNLocator(5).tick_values(days[0], days[-1]) if days[0] <= t <= days[-1]]
+    x0, x1 = ex[0], ex[-1]
+    for t in ts:
+        ax.plot([x0, x1], [x0 + t, x1 + t], ls="--", color="0.25", lw=0.8, zorder=4)
+        xa = x0 + 0.06 * (x1 - x0)
+        ax.text(xa, xa + t, f"{t:g} d", fontsize=7, color="0.15", ha="left", va="center", zorder=5,
+                rotation=0, bbox={"fc": "white", "ec": "none", "pad": 0.5, "alpha": 0.85}, gid="flight-time-label")
+    if ts:
+        handles.append(Line2D([], [], ls="--", color="0.25", lw=0.8, label="constant flight time [days]"))
+
+
+def _declutter(fig, ax):
+    """Drop contour labels that overlap another text or leave the axes (after a draw); the
+    contour lines stay."""
+    from matplotlib.text import Text
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    labels = [t for t in ax.texts if t.get_gid() == "contour-label"]
+    fixed = [t.get_window_extent(r) for t in fig.findobj(Text)
+             if t.get_visible() and t.get_text().strip() and t not in labels]
+    kept = []
+    box = ax.bbox
+    for t in labels:
+        b = t.get_window_extent(r)
+        inside = b.x0 >= box.x0 and b.x1 <= box.x1 and b.y0 >= box.y0 and b.y1 <= box.y1
+        if not inside or any(b.overlaps(o) for o in fixed + kept):
+            t.remove()
+        else:
+            kept.append(b)
