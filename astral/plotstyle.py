@@ -109,10 +109,6 @@ OBJECTIVES = MappingProxyType({
     "feasible": ("flight time", "days"),
 })
 
-#: columns shown converted: value -> displayed value (the label's unit)
-_MM_S2_PER_EPS = 5.930083            # solar gravity at 1 AU [mm/s^2] (constants.accel_mm_s2_from_epsilon(1))
-
-
 def display_values(column, values):
     """Values of a column as drawn (its label's unit): epsilon -> mm/s^2 at 1 AU; others as they are."""
     if column in ("model.epsilon", "epsilon", "min_epsilon"):

@@ -160,14 +160,13 @@ def porkchop_grid(df, column=None):
         val = np.where(ok, 1.0, np.nan)
     else:
         val = pd.to_numeric(df[q.column], errors="coerce").to_numpy(float) * q.factor
+    # refined and exact: valid_refined (and status_refined optimal, where given) with a refined value
     exact = np.zeros(len(df), bool)
-    if "valid_refined" in df:
-        exact = _truthy(df["valid_refined"])
-    if "status_refined" in df:
-        exact &= (df["status_refined"].astype(str) == "optimal").to_numpy()
-    if q.refined in df:
+    if q.refined in df and "valid_refined" in df:
         vr = pd.to_numeric(df[q.refined], errors="coerce").to_numpy(float) * q.factor
-        exact &= np.isfinite(vr)
+        exact = _truthy(df["valid_refined"]) & np.isfinite(vr)
+        if "status_refined" in df:
+            exact = exact & (df["status_refined"].astype(str) == "optimal").to_numpy()
         val = np.where(exact, vr, val)
     valid = valid_mask(df)
     shape = (len(deps), len(tofs))
@@ -231,6 +230,18 @@ def _edges(x):
     return np.concatenate([[x[0] - (mid[0] - x[0])], mid, [x[-1] + (x[-1] - mid[-1])]])
 
 
+def contoured(feasible):
+    """Cells a filled contour covers (matplotlib's corner_mask: a grid quad is drawn when at
+    least 3 of its 4 corners are feasible) -> bool array like feasible."""
+    f = feasible.astype(int)
+    quad = (f[:-1, :-1] + f[1:, :-1] + f[:-1, 1:] + f[1:, 1:]) >= 3
+    near = np.zeros_like(feasible)
+    for a in (slice(None, -1), slice(1, None)):
+        for b in (slice(None, -1), slice(1, None)):
+            near[a, b] |= quad
+    return feasible & near
+
+
 def _fmt(v):
     return f"{v:.3g}"
 
@@ -263,38 +274,48 @@ def _draw(df, grid, title, y):
     Y = X + T if arrival else T
     Z = np.ma.masked_invalid(grid.value)
     handles = []
-    levels = None
-    if grid.feasible.any():
+    ex, et = _edges(xd), _edges(grid.days)      # cell edges (between centres)
+
+    def cells(mask):
+        """Cell outlines (departure x flight time; parallelograms on the arrival map)."""
+        out = []
+        for i, j in zip(*np.nonzero(mask)):
+            x0, x1, t0, t1 = ex[i], ex[i + 1], et[j], et[j + 1]
+            b = (x0, x1) if arrival else (0.0, 0.0)
+            out.append([(x0, t0 + b[0]), (x1, t0 + b[1]), (x1, t1 + b[1]), (x0, t1 + b[0])])
+        return out
+    if grid.feasible.any() and q.column is None:     # a feasible map: the feasible cells themselves
+        ax.add_collection(PolyCollection(cells(grid.feasible), facecolors=FEASIBLE_COLOR, edgecolors="none",
+                                         zorder=1, gid="feasible-cells"))
+        handles.append(Patch(fc=FEASIBLE_COLOR, label="feasible (a solution exists)"))
+    elif grid.feasible.any():
         lo, hi = float(np.nanmin(grid.value)), float(np.nanmax(grid.value))
-        if q.column is None or hi - lo <= 1e-12 * max(abs(hi), 1.0):
+        if hi - lo <= 1e-12 * max(abs(hi), 1.0):
             levels = np.array([lo - 0.5 * max(abs(lo), 1.0), hi + 0.5 * max(abs(hi), 1.0)])
         else:
             levels = MaxNLocator(N_LEVELS).tick_values(lo, hi)
-            levels = levels[(levels > lo - (levels[1] - levels[0])) & (levels < hi + (levels[1] - levels[0]))]
-        if q.column is None:
-            cf = ax.contourf(X, Y, Z, levels=levels, colors=[FEASIBLE_COLOR], zorder=1)
-            handles.append(Patch(fc=FEASIBLE_COLOR, label="feasible (a solution exists)"))
-        else:
-            cf = ax.contourf(X, Y, Z, levels=levels, cmap=matplotlib.colormaps[ps.SEQUENTIAL_CMAP], zorder=1)
+            step = levels[1] - levels[0]
+            levels = levels[(levels > lo - step) & (levels < hi + step)]
+        cmap = matplotlib.colormaps[ps.SEQUENTIAL_CMAP]
+        cf = ax.contourf(X, Y, Z, levels=levels, cmap=cmap, zorder=1)
+        if len(levels) > 2:
             cs = ax.contour(X, Y, Z, levels=levels, colors="k", linewidths=0.6, alpha=0.75, zorder=2)
             labels = ax.clabel(cs, levels=cs.levels[::2] if len(cs.levels) > 6 else cs.levels, fmt=_fmt,
                                fontsize=7, inline=False)
             for t in labels:
                 t.set_bbox({"fc": "white", "ec": "none", "alpha": 0.7, "pad": 0.4})
                 t.set_gid("contour-label")
-            fig.colorbar(cf, ax=ax, label=f"{q.label} [{q.unit}]" if q.unit else q.label, shrink=0.9)
             handles.append(Line2D([], [], color="k", lw=0.6, label=f"contours of {q.label}, labelled in{unit}"))
-    # cell outlines (edges between centres): the hatching and the axis limits
-    ex, et = _edges(xd), _edges(grid.days)
-    polys = []
-    for i, j in zip(*np.nonzero(grid.outside)):
-        x0, x1, t0, t1 = ex[i], ex[i + 1], et[j], et[j + 1]
-        b = (x0, x1) if arrival else (0.0, 0.0)
-        polys.append([(x0, t0 + b[0]), (x1, t0 + b[1]), (x1, t1 + b[1]), (x0, t1 + b[0])])
-    if polys:
-        pc = PolyCollection(polys, facecolors="none", edgecolors="0.3", linewidths=0.0, hatch=HATCH, zorder=3,
-                            gid="outside-domain")
-        ax.add_collection(pc)
+        fig.colorbar(cf, ax=ax, label=f"{q.label} [{q.unit}]" if q.unit else q.label, shrink=0.9)
+        lone = grid.feasible & ~contoured(grid.feasible)
+        if lone.any():   # feasible cells without enough feasible neighbours to be contoured
+            ax.scatter(xd[np.nonzero(lone)[0]], Y[lone], c=grid.value[lone], cmap=cmap, norm=cf.norm, marker="s",
+                       s=22, edgecolors="k", linewidths=0.5, zorder=5, gid="isolated-cells")
+            handles.append(Line2D([], [], ls="none", marker="s", ms=5, mfc="0.6", mec="k", mew=0.5,
+                                  label="feasible cell too isolated to contour (coloured by value)"))
+    if grid.outside.any():
+        ax.add_collection(PolyCollection(cells(grid.outside), facecolors="none", edgecolors="0.3", linewidths=0.0,
+                                         hatch=HATCH, zorder=3, gid="outside-domain"))
         handles.append(Patch(fc="none", ec="0.3", hatch=HATCH,
                              label="outside the analytic domain (outside_domain, or valid = False)"))
     if grid.blank.any():
@@ -309,7 +330,7 @@ def _draw(df, grid, title, y):
         i, j = lp.best
         px, py = xd[i], Y[i, j]
         style = dict(MARKER, **({} if lp.trusted else {"c": "white"}))
-        ax.scatter([px], [py], **style)
+        ax.scatter([px], [py], gid="launch-period-best", **style)
         fx = (px - ex[0]) / (ex[-1] - ex[0])
         fy = (py - ax.get_ylim()[0]) / (ax.get_ylim()[1] - ax.get_ylim()[0])
         ax.annotate(str(k), (px, py), xytext=(-9 if fx > 0.85 else 9, -9 if fy > 0.85 else 7),

@@ -187,11 +187,13 @@ def test_window_plot_from_scan_table(scan_csv, tmp_path, captured):
     res = cli("plot", tmp_path / "edge.csv", "-o", tmp_path / "edge.png")
     assert res.exit_code == 0, res.output
     captured.pop()
-    # --kind window names it; --kind porkchop is (for now) the same plot
-    for i, kind in enumerate(("window", "porkchop"), start=1):
-        res = cli("plot", scan_csv, "--kind", kind, "-o", tmp_path / f"{kind}.png")
-        assert res.exit_code == 0, res.output
-        assert captured[i][0]["ylabel"] == ax["ylabel"] and [len(o) for o in captured[i][0]["offsets"]] == [27, 6]
+    # --kind window names it; --kind porkchop needs a departure x flight-time scan (tests/test_porkchop.py)
+    res = cli("plot", scan_csv, "--kind", "window", "-o", tmp_path / "window.png")
+    assert res.exit_code == 0, res.output
+    assert captured[1][0]["ylabel"] == ax["ylabel"] and [len(o) for o in captured[1][0]["offsets"]] == [27, 6]
+    res = cli("plot", scan_csv, "--kind", "porkchop", "-o", tmp_path / "porkchop.png")
+    assert res.exit_code == 2 and "departure x flight-time scan" in res.stderr and "--kind window" in res.stderr
+    assert not (tmp_path / "porkchop.png").exists()
 
 
 def test_window_shows_refined_times_invalid_rows_and_colours_other_objectives(scan_csv, tmp_path, captured):
@@ -474,9 +476,11 @@ def test_bad_input_is_exit_2_and_writes_nothing(tmp_path, scan_csv):
     assert not png.exists()
 
 
-def test_help_names_window_and_porkchop_alias():
+def test_help_names_window_and_porkchop():
     res = cli("plot", "--help")
-    assert "window" in res.stdout and "porkchop: for now the same as window" in " ".join(res.stdout.split())
+    text = " ".join(res.stdout.split())
+    assert "window: flight time per departure date" in text and "porkchop: contours of the objective" in text
+    assert "--y [arrival|days]" in text
     res = cli("--help")
     line = next(ln for ln in res.stdout.splitlines() if ln.strip().startswith("figures"))
     assert "Figs." not in line and "2-9" in line

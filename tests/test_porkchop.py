@@ -1,0 +1,243 @@
+"""`astral plot --kind porkchop`: a departure x flight-time scan (target.days) as a contour
+map. Synthetic scan tables with a known structure (12 departures x 10 flight times, two
+launch periods, an infeasible corner, cells outside the analytic domain) are drawn and the
+drawn matplotlib objects checked: labels with units, contour labels in the quantity's unit,
+hatching exactly on the outside-domain cells, nothing drawn on infeasible cells, one marker
+per launch period on its best cell, nothing overlapping or clipped (test_plots.readable)."""
+import datetime as dt
+
+import matplotlib
+import numpy as np
+import pandas as pd
+import pytest
+from matplotlib.collections import PathCollection, PolyCollection
+from matplotlib.dates import date2num
+from test_plots import assert_png, assert_units, cli, readable
+
+from astral import plots
+from astral.constants import accel_mm_s2_from_epsilon, kms_from_v
+from astral.porkchop import launch_periods, porkchop, porkchop_grid
+
+D0 = dt.date(2030, 6, 1)
+DEPS = [D0 + dt.timedelta(days=10 * i) for i in range(12)]
+DAYS = [150.0 + 50.0 * j for j in range(10)]
+GAP = 6                                   # no feasible cell on this departure: two launch periods
+BEST = [(3, 5), (9, 3)]                   # (departure index, days index) of each period's minimum
+OUTSIDE = [(1, 9), (2, 9), (3, 9)]        # status outside_domain
+INVALID = (2, 8)                          # optimal, valid = False
+
+
+def eps_of(i, j):
+    """A smooth min_epsilon surface with one minimum per launch period (at BEST)."""
+    (i1, j1), (i2, j2) = BEST
+    if i < GAP:
+        return 0.010 + 0.02 * ((i - i1) / 6) ** 2 + 0.03 * ((j - j1) / 6) ** 2
+    return 0.012 + 0.02 * ((i - i2) / 4) ** 2 + 0.02 * ((j - j2) / 6) ** 2
+
+
+def infeasible(i, j):
+    return i == GAP or (i >= 8 and j <= 1)
+
+
+def synthetic(objective="min_epsilon"):
+    rows = []
+    for i, d in enumerate(DEPS):
+        for j, t in enumerate(DAYS):
+            e = eps_of(i, j)
+            row = {"departure": d.isoformat(), "target.days": t, "case": f"c{i}_{j}", "status": "optimal",
+                   "objective": e, "epsilon": e, "t_days": t, "miss_numeric": 1e-5, "valid": True,
+                   "validity": "ok", "objective_name": objective, "target_body": "mars",
+                   "arrival": (d + dt.timedelta(days=t)).isoformat()}
+            if infeasible(i, j):
+                row.update(status="infeasible", objective=np.nan, epsilon=np.nan, t_days=np.nan, valid=False,
+                           validity="no solution (infeasible)")
+            elif (i, j) in OUTSIDE:
+                row.update(status="outside_domain", objective=np.nan, valid=False, validity="e >= 1")
+            elif (i, j) == INVALID:
+                row.update(valid=False, validity="eps r^(2-alpha) exceeds 0.05")
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+@pytest.fixture
+def figs(monkeypatch):
+    """The figures plot_file saves (checked by readable() first)."""
+    out = []
+    real = plots.save
+
+    def save(fig, path):
+        readable(fig)
+        out.append(fig)
+        return real(fig, path)
+    monkeypatch.setattr(plots, "save", save)
+    return out
+
+
+def xy(i, j, arrival=True):
+    x = date2num(np.datetime64(DEPS[i]))
+    return x, (x + DAYS[j] if arrival else DAYS[j])
+
+
+def filled_at(ax, x, y):
+    """Whether a filled contour covers the data point (x, y)."""
+    from matplotlib.contour import ContourSet
+    (cf,) = [c for c in ax.collections if isinstance(c, ContourSet) and c.filled]
+    return any(p.contains_point((x, y)) for p in cf.get_paths() if len(p.vertices))
+
+
+def legend(fig):
+    return [t.get_text() for lg in fig.legends for t in lg.get_texts()]
+
+
+def stars(ax):
+    """Offsets of the launch-period markers."""
+    return np.concatenate([c.get_offsets() for c in ax.collections
+                           if isinstance(c, PathCollection) and c.get_gid() == "launch-period-best"])
+
+
+def test_porkchop_departure_x_arrival(tmp_path, figs):
+    csv = tmp_path / "pc.csv"
+    synthetic().to_csv(csv, index=False)
+    before = dict(matplotlib.rcParams)
+    res = cli("plot", csv, "-o", tmp_path / "pc.png")        # the default kind for a departure x days scan
+    assert res.exit_code == 0, res.output
+    assert dict(matplotlib.rcParams) == before
+    assert_png(tmp_path / "pc.png")
+    fig = figs[0]
+    ax, cbar = fig.axes
+    assert ax.get_xlabel() == "departure date [UTC]" and ax.get_ylabel() == "arrival date [UTC]"
+    assert cbar.get_ylabel() == "thrust acceleration at 1 AU [mm/s^2]"
+    assert_units(ax.get_xlabel()) and assert_units(cbar.get_ylabel())
+    # contour labels are values in mm/s^2 (epsilon x 5.93 at 1 AU), not epsilon
+    mm = accel_mm_s2_from_epsilon(synthetic()["objective"].dropna().to_numpy())
+    labels = [float(t.get_text()) for t in ax.texts if t.get_gid() == "contour-label"]
+    assert len(labels) >= 3
+    assert all(mm.min() <= v <= mm.max() for v in labels) and max(labels) > 2 * synthetic()["objective"].max()
+    # hatched: exactly the outside_domain cells and the optimal cell with valid = False
+    (hatch,) = [c for c in ax.collections if isinstance(c, PolyCollection) and c.get_hatch()]
+    centres = sorted(tuple(np.round(p.vertices[:4].mean(axis=0), 6)) for p in hatch.get_paths())
+    assert centres == sorted(tuple(np.round(xy(i, j), 6)) for i, j in OUTSIDE + [INVALID])
+    # blank where infeasible or outside the domain; filled on feasible cells
+    assert not any(filled_at(ax, *xy(i, j)) for i in range(12) for j in range(10) if infeasible(i, j))
+    assert not any(filled_at(ax, *xy(i, j)) for i, j in OUTSIDE)
+    assert all(filled_at(ax, *xy(i, j)) for i, j in BEST + [(1, 1), (10, 7), (2, 6)])   # interior nodes
+    # a feasible cell without the neighbours to be contoured (7, 0) is a marker coloured by its value
+    (lone,) = [c for c in ax.collections if c.get_gid() == "isolated-cells"]
+    np.testing.assert_allclose(lone.get_offsets(), [xy(7, 0)])
+    np.testing.assert_allclose(lone.get_array(), [accel_mm_s2_from_epsilon(eps_of(7, 0))])
+    # one marker per launch period, on its minimum
+    np.testing.assert_allclose(stars(ax), [xy(i, j) for i, j in BEST])
+    periods = [t for t in legend(fig) if "launch period" in t]
+    assert len(periods) == 2
+    assert periods[0].startswith("1: launch period 2030-06-01 .. 2030-07-21: best 0.0593 mm/s^2 "
+                                 "(departure 2030-07-01, 400 days)")
+    assert periods[1].startswith("2: launch period 2030-08-10 .. 2030-09-19")
+    assert "(departure 2030-08-30, 300 days)" in periods[1]
+    # dashed lines of constant flight time, each labelled in days at its own line
+    dashed = [ln for ln in ax.get_lines() if ln.get_linestyle() == "--"]
+    tof = {float(t.get_text().split()[0]): t for t in ax.texts if t.get_gid() == "flight-time-label"}
+    assert len(dashed) == len(tof) >= 3
+    for ln in dashed:
+        (x0, x1), (y0, y1) = ln.get_xdata(), ln.get_ydata()
+        assert y0 - x0 == pytest.approx(y1 - x1) and DAYS[0] <= y0 - x0 <= DAYS[-1]
+        tx, ty = tof[round(y0 - x0)].get_position()
+        assert ty - tx == pytest.approx(y0 - x0)
+        assert tof[round(y0 - x0)].get_text().endswith(" d")
+    want = {"constant flight time [days]", "outside the analytic domain (outside_domain, or valid = False)",
+            "blank: infeasible (no solution)", "contours of thrust acceleration at 1 AU, labelled in mm/s^2"}
+    assert want <= set(legend(fig))
+    assert "porkchop to Mars" in fig.get_suptitle()
+
+
+def test_porkchop_flight_time_axis_refined_and_partial_scan(tmp_path, figs):
+    df = synthetic()
+    # an exact refinement (valid_refined) replaces the analytic value: it becomes period 2's best,
+    # and is not hatched although the analytic numbers are outside the domain
+    i, j = 10, 5
+    k = df.index[(df["case"] == f"c{i}_{j}")][0]
+    df["objective_refined"] = np.nan
+    df["valid_refined"] = False
+    df.loc[k, ["objective_refined", "valid_refined", "valid"]] = [0.005, True, False]
+    # a resumed / partial scan: cells missing
+    gone = [(0, 0), (4, 3), (11, 9), (7, 4)]
+    df = df[~df["case"].isin([f"c{a}_{b}" for a, b in gone])].sample(frac=1.0, random_state=1)
+    csv = tmp_path / "partial.csv"
+    df.to_csv(csv, index=False)
+    res = cli("plot", csv, "--kind", "porkchop", "--y", "days", "-o", tmp_path / "p.png")
+    assert res.exit_code == 0, res.output
+    fig = figs[0]
+    ax = fig.axes[0]
+    assert ax.get_ylabel() == "time of flight (fixed) [days]"
+    assert not [ln for ln in ax.get_lines() if ln.get_linestyle() == "--"]   # constant days: horizontal
+    np.testing.assert_allclose(stars(ax), [xy(*BEST[0], arrival=False), xy(i, j, arrival=False)])
+    assert f"best {accel_mm_s2_from_epsilon(0.005):.3g} mm/s^2" in [t for t in legend(fig) if t.startswith("2:")][0]
+    assert not any(filled_at(ax, *xy(a, b, arrival=False)) for a, b in gone)
+    (hatch,) = [c for c in ax.collections if isinstance(c, PolyCollection) and c.get_hatch()]
+    assert len(hatch.get_paths()) == len(OUTSIDE) + 1
+    assert "blank: infeasible / not computed (no solution)" in legend(fig)
+    assert "4 of 120 cells not computed" in fig.get_suptitle()
+    # a date missing altogether breaks a launch period
+    g = porkchop_grid(df[~df["departure"].isin([DEPS[2].isoformat()])])
+    assert [(str(p.first), str(p.last)) for p in launch_periods(g)] == [
+        ("2030-06-01", "2030-06-11"), ("2030-07-01", "2030-07-21"), ("2030-08-10", "2030-09-19")]
+
+
+def _fig(df):
+    fig = porkchop(df, title="t")
+    readable(fig)
+    return fig
+
+
+def test_porkchop_units_of_other_objectives():
+    df = synthetic("min_dv")
+    fig = _fig(df)
+    assert fig.axes[1].get_ylabel() == "delta-v [km/s]"
+    g = porkchop_grid(df)
+    np.testing.assert_allclose(np.nanmax(g.value), kms_from_v(df["objective"].max()))
+    df["propellant_kg"] = df["objective"] * 1000.0
+    assert _fig(df).axes[1].get_ylabel() == "propellant [kg]"
+    df = synthetic("min_vinf")
+    df["vinf_kms"] = df["objective"] * 100.0
+    fig = _fig(df)
+    assert fig.axes[1].get_ylabel() == "launch excess speed [km/s]"
+    assert "best 1 km/s" in [t for t in legend(fig) if t.startswith("1:")][0]
+    # feasible: the feasible region (no colour scale); the mark is each period's shortest flight
+    fig = _fig(synthetic("feasible"))
+    assert len(fig.axes) == 1
+    assert "feasible (a solution exists)" in legend(fig)
+    np.testing.assert_allclose(stars(fig.axes[0]), [xy(0, 0), xy(7, 0)])
+    (cells,) = [c for c in fig.axes[0].collections if c.get_gid() == "feasible-cells"]
+    assert len(cells.get_paths()) == sum(not infeasible(i, j) and (i, j) not in OUTSIDE
+                                         for i in range(12) for j in range(10))
+    # --color: another result column, in its unit
+    fig = porkchop(synthetic(), column="epsilon")
+    assert fig.axes[1].get_ylabel() == "thrust acceleration at 1 AU [mm/s^2]"
+
+
+def test_porkchop_bad_input_is_exit_2_naming_file_and_column(tmp_path):
+    png = tmp_path / "x.png"
+
+    def run(df, *opts):
+        p = tmp_path / "t.csv"
+        df.to_csv(p, index=False)
+        res = cli("plot", p, "--kind", "porkchop", *opts, "-o", png)
+        assert res.exit_code == 2 and isinstance(res.exception, SystemExit), res.output
+        assert str(p) in res.stderr and "Traceback" not in res.stderr
+        return " ".join(res.stderr.split())
+    window = synthetic()[lambda d: d["target.days"] == 400.0].drop(columns="target.days")
+    err = run(window)
+    assert "no target.days column" in err and "departure x flight-time scan" in err and "--kind window" in err
+    err = run(synthetic().drop(columns="departure"))
+    assert "no departure column" in err
+    bad = synthetic().astype({"target.days": object})
+    bad.loc[5, "target.days"] = "soon"
+    assert "column target.days, row 7: 'soon'" in run(bad)
+    grid = pd.concat([synthetic().assign(**{"model.alpha": a}) for a in (0.0, 1.4)], ignore_index=True)
+    grid = grid[["model.alpha"] + [c for c in grid.columns if c != "model.alpha"]]
+    assert "also scans model.alpha (2 values)" in run(grid)
+    assert "--color nope: not a numeric column" in run(synthetic(), "--color", "nope")
+    one = synthetic()[lambda d: d["departure"] == DEPS[0].isoformat()]
+    assert "at least 2 departure dates" in run(one)
+    res = cli("plot", tmp_path / "t.csv", "--kind", "window", "--y", "days", "-o", png)
+    assert res.exit_code == 2 and "--y applies to --kind porkchop" in res.stderr
+    assert not png.exists()
