@@ -155,10 +155,11 @@ def _xy_au(tr, r0_au):
 def trajectory(trajs, r0_au=1.0, planets=(), title="", bodies=()):
     """x-y plot [AU] of trajectories (list of (label, Trajectory); x along the initial radius
     vector) with the planets' mean circular orbits (legend entries, no labels on the drawing)
-    and bodies: (label, x_au, y_au, planet name) markers such as the departure and arrival
-    planets at their epochs."""
+    and bodies: (label, x_au, y_au, planet name[, tag]) markers such as the departure and
+    arrival planets at their epochs, in the legend (label) and named on the drawing (tag,
+    default the planet's name) by labels that overlap nothing."""
     with ps.style():
-        fig = ps.figure((10.4, 6.2))
+        fig = ps.figure((9.4, 6.2))
         ax = fig.subplots()
         extent = 0.0
         th = np.linspace(0, 2 * np.pi, 361)
@@ -173,10 +174,12 @@ def trajectory(trajs, r0_au=1.0, planets=(), title="", bodies=()):
             x, y = _xy_au(tr, r0_au)
             ax.plot(x, y, styles[i % 4], color=colors[i % 4], lw=1.3 if i == 0 else 1.1, label=label)
             extent = max(extent, float(np.nanmax(np.hypot(x, y))))
-        for label, bx, by, body in bodies:
+        tags = []
+        for label, bx, by, body, *tag in bodies:
             ax.plot([bx], [by], "o", ms=8, mec="k", mew=0.8, color=PLANET_COLORS.get(body, "0.5"), label=label,
                     zorder=5)
             extent = max(extent, float(np.hypot(bx, by)))
+            tags.append((tag[0] if tag else body.capitalize(), bx, by))
         ax.plot([0], [0], "o", color="#F0C000", mec="#B08000", ms=9, label="Sun", zorder=5)
         lim = 1.08 * (extent or 1.0)
         ax.set_xlim(-lim, lim)
@@ -186,7 +189,42 @@ def trajectory(trajs, r0_au=1.0, planets=(), title="", bodies=()):
         ax.set_ylabel("y [AU]")
         fig.legend(loc="outside right center")
         fig.suptitle(title)
+        _label_bodies(fig, ax, tags)
     return fig
+
+
+def _label_bodies(fig, ax, tags):
+    """Name the body markers on the drawing ((text, x, y): 'Earth 2030-07-01'): each label at the
+    first of a few offsets (radially outward first) inside the axes and clear of the labels
+    placed before and of the Sun."""
+    if not tags:
+        return
+    fig.canvas.draw()                       # final layout: the offsets below are in display space
+    r = fig.canvas.get_renderer()
+    from matplotlib.transforms import Bbox
+    sun = ax.transData.transform((0.0, 0.0))
+    taken = [Bbox([sun - 8.0, sun + 8.0])]       # the Sun marker
+    box = ax.bbox
+    for text, bx, by in tags:
+        px = ax.transData.transform((bx, by))
+        d = px - sun
+        d = d / (np.hypot(*d) or 1.0)
+        cands = [d, -d, np.array([0.0, 1.0]), np.array([0.0, -1.0]), np.array([1.0, 0.0]), np.array([-1.0, 0.0])]
+        ann = None
+        for k, u in enumerate(cands * 2):
+            dist = 9.0 if k < len(cands) else 22.0
+            if ann is not None:
+                ann.remove()
+            ann = ax.annotate(text, (bx, by), xytext=(dist * u[0], dist * u[1]), textcoords="offset points",
+                              ha="left" if u[0] > 0.3 else "right" if u[0] < -0.3 else "center",
+                              va="bottom" if u[1] > 0.3 else "top" if u[1] < -0.3 else "center", fontsize=8,
+                              zorder=6, bbox={"fc": "white", "ec": "none", "alpha": 0.8, "pad": 0.3})
+            ann.set_in_layout(False)
+            b = ann.get_window_extent(r)
+            inside = b.x0 >= box.x0 and b.x1 <= box.x1 and b.y0 >= box.y0 and b.y1 <= box.y1
+            if inside and not any(b.overlaps(t) for t in taken):
+                break
+        taken.append(ann.get_window_extent(r))
 
 
 def elements(df, title=""):
@@ -244,15 +282,17 @@ def scenario_figure(path):
         lon0 = float(geo.lon0_rad)
         p0 = ephemeris.target_polar(dep.body, dep.date, lon0)
         bodies.append((f"{dep.body.capitalize()} at departure {dep.date.isoformat()}",
-                       float(p0.r_au * np.cos(p0.phi)), float(p0.r_au * np.sin(p0.phi)), dep.body))
+                       float(p0.r_au * np.cos(p0.phi)), float(p0.r_au * np.sin(p0.phi)), dep.body,
+                       f"{dep.body.capitalize()} {dep.date.isoformat()}"))
         tgt = sc.model.target.body if sc.model.target is not None else None
         if tgt:
             end = dep.date + dt.timedelta(days=_days(num.t[-1], prob.r0_au))
             p1 = ephemeris.target_polar(tgt, end, lon0)
             bodies.append((f"{tgt.capitalize()} at {end.isoformat()} (end of the numeric trajectory)",
-                           float(p1.r_au * np.cos(p1.phi)), float(p1.r_au * np.sin(p1.phi)), tgt))
+                           float(p1.r_au * np.cos(p1.phi)), float(p1.r_au * np.sin(p1.phi)), tgt,
+                           f"{tgt.capitalize()} {end.isoformat()}"))
     planets = _planets_for(float(np.max(r_au)), float(np.min(r_au)))
-    for _l, _x, _y, b in bodies:
+    for _l, _x, _y, b, _t in bodies:
         if b in PLANET_A_AU and b not in planets:
             planets.append(b)
     planets.sort(key=PLANET_A_AU.get)

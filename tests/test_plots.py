@@ -435,6 +435,21 @@ def test_planet_scenario_shows_departure_and_arrival_planets(tmp_path, captured)
     assert_units(ax["ylabel"])
 
 
+def test_body_labels_on_the_drawing_do_not_overlap():
+    # departure and arrival planets a few pixels apart, one at the Sun's side, one at the edge:
+    # each named at its marker, no label over another, the Sun or the axes' edge (readable)
+    from astral.problem import Trajectory
+    phi = np.linspace(0, 3, 50)
+    tr = Trajectory(phi=phi, u=1 / (1 + 0.2 * phi), du=0 * phi, k=0 * phi + 1, t=phi, psi=0 * phi, dpsi=0 * phi,
+                    method="x")
+    bodies = [("Earth at departure", 1.0, 0.0, "earth", "Earth 2030-07-01"),
+              ("Mars at arrival", 1.0, 0.03, "mars", "Mars 2031-01-01"), ("Venus", 0.05, 0.0, "venus")]
+    fig = plots.trajectory([("t", tr)], 1.0, ["earth", "mars"], bodies=bodies)
+    drawn = {t.get_text(): t for t in readable(fig) if t in fig.axes[0].texts}
+    assert set(drawn) == {"Earth 2030-07-01", "Mars 2031-01-01", "Venus"}
+    assert [drawn[b[-1] if len(b) == 5 else "Venus"].xy for b in bodies] == [(1.0, 0.0), (1.0, 0.03), (0.05, 0.0)]
+
+
 # ------------------------------------------------------------------ thesis figures
 
 def test_thesis_figures_have_units_titles_and_notes():
