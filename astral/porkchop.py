@@ -107,10 +107,8 @@ def choose_quantity(df, column=None):
         if "dv_kms" in df:
             return Quantity("dv_kms", "delta-v", "km/s")
         return Quantity("objective", "delta-v", "km/s", kms)
-    if name == "min_vinf":
-        if "vinf_kms" in df:
-            return Quantity("vinf_kms", "launch excess speed", "km/s")
-        return Quantity("objective", "launch excess speed", "km/s", kms)
+    if name == "min_vinf":           # the objective is the launch excess speed in km/s
+        return Quantity("vinf_kms" if "vinf_kms" in df else "objective", "launch excess speed", "km/s")
     if name == "feasible":
         return Quantity(None, "feasible", "")
     if "t_days" in df:
