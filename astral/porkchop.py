@@ -9,8 +9,8 @@ Filled contours of the quantity (the objective in physical units: thrust acceler
 excess speed [km/s] for min_vinf, flight time [days] otherwise) over departure x arrival
 date (arrival = departure + target.days) or departure x flight time, with labelled contour
 lines, dashed lines of constant flight time (arrival map), infeasible / failed / missing
-cells blank, cells outside the analytic domain (status outside_domain, or valid False
-without an exact refinement) hatched, and the best cell of every launch period (a run of
+cells blank, cells outside the analytic domain (status outside_domain, or valid False:
+the analytic numbers) hatched, and the best cell of every launch period (a run of
 consecutive departure dates with a feasible cell) marked and numbered. Where a row was
 refined to an exact trajectory (valid_refined True) its refined value is drawn.
 
@@ -59,8 +59,9 @@ class PorkchopGrid:
     value: np.ndarray            # (n_dep, n_days) shown value in the quantity's unit; NaN: none
     status: np.ndarray           # (n_dep, n_days) object: the row's status, "" for a missing cell
     feasible: np.ndarray         # optimal with a value (the contoured cells)
-    outside: np.ndarray          # outside_domain, or optimal with valid False and no exact refinement
+    outside: np.ndarray          # outside_domain, or optimal with valid False (the analytic numbers)
     trusted: np.ndarray          # feasible and valid (or refined exact)
+    refined: np.ndarray          # the value drawn is the exact refined one
     quantity: Quantity
 
     @property
@@ -175,9 +176,9 @@ def porkchop_grid(df, column=None):
     value, st = grid["value"], grid["status"]
     feasible = (st == "optimal") & np.isfinite(value)
     value = np.where(feasible, value, np.nan)
-    good = grid["valid"] | grid["exact"]
-    outside = (st == "outside_domain") | (feasible & ~good)
-    return PorkchopGrid(deps, tofs, value, st, feasible, outside, feasible & good, q)
+    outside = (st == "outside_domain") | (feasible & ~grid["valid"])
+    trusted = feasible & (grid["valid"] | grid["exact"])
+    return PorkchopGrid(deps, tofs, value, st, feasible, outside, trusted, feasible & grid["exact"], q)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -271,7 +272,7 @@ def _draw(df, grid, title, y):
     T = np.repeat(grid.days[None, :], len(xd), axis=0)
     Y = X + T if arrival else T
     Z = np.ma.masked_invalid(grid.value)
-    handles = []
+    handles, marks = [], []                     # marks: drawn markers (data coordinates)
     ex, et = _edges(xd), _edges(grid.days)      # cell edges (between centres)
 
     def cells(mask):
@@ -307,6 +308,7 @@ def _draw(df, grid, title, y):
         fig.colorbar(cf, ax=ax, label=f"{q.label} [{q.unit}]" if q.unit else q.label, shrink=0.9)
         lone = grid.feasible & ~contoured(grid.feasible)
         if lone.any():   # feasible cells without enough feasible neighbours to be contoured
+            marks += list(zip(xd[np.nonzero(lone)[0]], Y[lone]))
             ax.scatter(xd[np.nonzero(lone)[0]], Y[lone], c=grid.value[lone], cmap=cmap, norm=cf.norm, marker="s",
                        s=22, edgecolors="k", linewidths=0.5, zorder=5, gid="isolated-cells")
             handles.append(Line2D([], [], ls="none", marker="s", ms=5, mfc="0.6", mec="k", mew=0.5,
@@ -322,9 +324,10 @@ def _draw(df, grid, title, y):
         handles.append(Patch(fc="white", ec="0.5", lw=0.6, label=f"blank: {' / '.join(what)} (no solution)"))
     ax.set_xlim(ex[0], ex[-1])
     ax.set_ylim((ex[0] + et[0], ex[-1] + et[-1]) if arrival else (et[0], et[-1]))
+    periods = launch_periods(grid)
     if arrival:
-        _flight_time_lines(ax, grid.days, ex, et, handles)
-    for k, lp in enumerate(launch_periods(grid), start=1):
+        _flight_time_lines(ax, grid.days, ex, handles, marks + [(xd[p.best[0]], Y[p.best]) for p in periods])
+    for k, lp in enumerate(periods, start=1):
         i, j = lp.best
         px, py = xd[i], Y[i, j]
         style = dict(MARKER, **({} if lp.trusted else {"c": "white"}))
@@ -356,22 +359,33 @@ def _draw(df, grid, title, y):
     body = (f" to {df['target_body'].dropna().iloc[0].capitalize()}" if "target_body" in df
             and df["target_body"].notna().any() else "")
     n_miss = int(grid.missing.sum())
-    fig.suptitle(f"{title + ': ' if title else ''}porkchop{body}, {q.label} over departure x "
-                 f"{'arrival date' if arrival else 'flight time'}\n{counts_line(df)}"
-                 + (f"; {n_miss} of {grid.missing.size} cells not computed" if n_miss else ""))
+    n_ref = int(grid.refined.sum())
+    fig.suptitle(f"{title + ': ' if title else ''}porkchop{body}\n{q.label} over departure x "
+                 f"{'arrival date' if arrival else 'flight time'}"
+                 + (f"; {n_ref} cell{'s' if n_ref != 1 else ''} refined (exact values)" if n_ref else "")
+                 + f"\n{counts_line(df)}" + (f"; {n_miss} of {grid.missing.size} cells not computed" if n_miss
+                                             else ""))
     _declutter(fig, ax)
     return fig
 
 
-def _flight_time_lines(ax, days, ex, et, handles):
-    """Dashed lines arrival = departure + T at nice T in the scanned range, labelled in days."""
+def _flight_time_lines(ax, days, ex, handles, avoid):
+    """Dashed lines arrival = departure + T at the scanned T (nice values when more than 6),
+    labelled in days at the first of a few departures where the label is clear of the points
+    ``avoid`` (markers, data coordinates)."""
     from matplotlib.lines import Line2D
     from matplotlib.ticker import MaxNLocator
-    ts = [t for t in MaxNLocator(5).tick_values(days[0], days[-1]) if days[0] <= t <= days[-1]]
+    ts = list(days) if len(days) <= 6 else [t for t in MaxNLocator(5).tick_values(days[0], days[-1])
+                                            if days[0] <= t <= days[-1]]
     x0, x1 = ex[0], ex[-1]
+    y0, y1 = ax.get_ylim()
     for t in ts:
         ax.plot([x0, x1], [x0 + t, x1 + t], ls="--", color="0.25", lw=0.8, zorder=4)
-        xa = x0 + 0.06 * (x1 - x0)
+        for f in (0.06, 0.3, 0.55, 0.8):
+            xa = x0 + f * (x1 - x0)
+            clear = all(abs(px - xa) / (x1 - x0) > 0.12 or abs(py - xa - t) / (y1 - y0) > 0.05 for px, py in avoid)
+            if clear:
+                break
         ax.text(xa, xa + t, f"{t:g} d", fontsize=7, color="0.15", ha="left", va="center", zorder=5,
                 rotation=0, bbox={"fc": "white", "ec": "none", "pad": 0.5, "alpha": 0.85}, gid="flight-time-label")
     if ts:

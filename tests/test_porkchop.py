@@ -151,8 +151,8 @@ def test_porkchop_departure_x_arrival(tmp_path, figs):
 
 def test_porkchop_flight_time_axis_refined_and_partial_scan(tmp_path, figs):
     df = synthetic()
-    # an exact refinement (valid_refined) replaces the analytic value: it becomes period 2's best,
-    # and is not hatched although the analytic numbers are outside the domain
+    # an exact refinement (valid_refined) replaces the analytic value: it becomes period 2's best
+    # (hatched all the same: the analytic numbers are outside the domain)
     i, j = 10, 5
     k = df.index[(df["case"] == f"c{i}_{j}")][0]
     df["objective_refined"] = np.nan
@@ -173,7 +173,8 @@ def test_porkchop_flight_time_axis_refined_and_partial_scan(tmp_path, figs):
     assert f"best {accel_mm_s2_from_epsilon(0.005):.3g} mm/s^2" in [t for t in legend(fig) if t.startswith("2:")][0]
     assert not any(filled_at(ax, *xy(a, b, arrival=False)) for a, b in gone)
     (hatch,) = [c for c in ax.collections if isinstance(c, PolyCollection) and c.get_hatch()]
-    assert len(hatch.get_paths()) == len(OUTSIDE) + 1
+    assert len(hatch.get_paths()) == len(OUTSIDE) + 2
+    assert "1 cell refined (exact values)" in fig.get_suptitle()
     assert "blank: infeasible / not computed (no solution)" in legend(fig)
     assert "4 of 120 cells not computed" in fig.get_suptitle()
     # a date missing altogether breaks a launch period
