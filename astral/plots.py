@@ -56,6 +56,8 @@ def _window(df, title):
     name = (str(df["objective_name"].dropna().iloc[0]) if "objective_name" in df
             and df["objective_name"].notna().any() else None)
     obj = pd.to_numeric(df["objective"], errors="coerce").to_numpy(float) if "objective" in df else y
+    if name == "min_epsilon":       # drawn in the colour bar's unit (mm/s^2 at 1 AU)
+        obj = np.asarray(ps.display_values("epsilon", obj), float)
     # colour by the objective only when it is not the flight time already on the y axis
     colour_by = has_t and ok.any() and not np.allclose(obj[ok], y[ok], equal_nan=True)
     handles = []

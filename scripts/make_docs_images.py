@@ -1,11 +1,16 @@
-"""Regenerate the README's example images under docs/img/ (about 15 s on one core).
+"""Regenerate the README's example images under docs/img/ (about 15 s on one core, plus
+about 3 min for the porkchop's scan).
 
-    python scripts/make_docs_images.py
+    python scripts/make_docs_images.py [--porkchop SCENARIO.yaml | --no-porkchop]
 
 docs/img/trade-study.png: `astral scan scenarios/big-study.yaml` (576 cases, ~8 s) then
 `astral plot` (faceted trade study); docs/img/trajectory.png: `astral plot
 scenarios/sep-mars-2030.yaml` (numeric and analytic trajectories, Earth at departure, Mars
-at the trajectory's end). Images are written at 80 dpi as palette PNGs to stay small (< 200 kB).
+at the trajectory's end); docs/img/porkchop.png: the porkchop scenario
+(scenarios/sep-mars-2030-porkchop.yaml: min_epsilon at fixed times of flight) scanned on a
+denser grid than the scenario's own (PORKCHOP_GRID: departures every 15 days x target.days
+500..800 by 50, 84 cases, about 2 s each) then `astral plot --kind porkchop`. Images are
+written at 80 dpi as palette PNGs to stay small (< 200 kB).
 """
 import sys
 import tempfile
@@ -18,6 +23,9 @@ from astral import plots, plotstyle
 from astral.api import scan_scenario
 
 DPI = 80
+PORKCHOP = ROOT / "scenarios" / "sep-mars-2030-porkchop.yaml"
+#: the README porkchop's grid (replaces the scenario's scan.departure step and target.days values)
+PORKCHOP_GRID = {"step_days": 15, "days": [500, 550, 600, 650, 700, 750, 800]}
 
 
 def save_small(fig, path):
@@ -29,8 +37,29 @@ def save_small(fig, path):
     small.save(path, optimize=True)
 
 
-def main():
+def porkchop_image(scenario, path):
+    """Scan a departure x target.days scenario on PORKCHOP_GRID and save its porkchop plot."""
     import pandas as pd
+    import yaml
+    sc = yaml.safe_load(Path(scenario).read_text())
+    sc["scan"]["departure"]["step_days"] = PORKCHOP_GRID["step_days"]
+    sc["scan"]["grid"]["target.days"] = PORKCHOP_GRID["days"]
+    with tempfile.TemporaryDirectory() as tmp:
+        y = Path(tmp) / Path(scenario).name
+        y.write_text(yaml.safe_dump(sc, sort_keys=False))
+        s = scan_scenario(str(y), tmp, quiet=True, force=True)
+        df = pd.read_csv(s.out_csv)
+    save_small(plots.porkchop(df, title=sc["name"]), path)
+
+
+def main(argv=None):
+    import argparse
+
+    import pandas as pd
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--porkchop", default=str(PORKCHOP), help="porkchop scenario (departure x target.days)")
+    ap.add_argument("--no-porkchop", action="store_true", help="skip the porkchop (its scan takes minutes)")
+    args = ap.parse_args(argv)
     out = ROOT / "docs" / "img"
     out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
@@ -40,6 +69,8 @@ def main():
     save_small(fig, out / "trade-study.png")
     fig = plots.scenario_figure(ROOT / "scenarios" / "sep-mars-2030.yaml")
     save_small(fig, out / "trajectory.png")
+    if not args.no_porkchop:
+        porkchop_image(args.porkchop, out / "porkchop.png")
     for p in sorted(out.glob("*.png")):
         print(f"{p.relative_to(ROOT)}: {p.stat().st_size // 1024} kB")
 

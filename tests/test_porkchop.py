@@ -242,3 +242,16 @@ def test_porkchop_bad_input_is_exit_2_naming_file_and_column(tmp_path):
     res = cli("plot", tmp_path / "t.csv", "--kind", "window", "--y", "days", "-o", png)
     assert res.exit_code == 2 and "--y applies to --kind porkchop" in res.stderr
     assert not png.exists()
+
+
+def test_window_of_a_porkchop_scan_colours_in_mm_s2(tmp_path, figs):
+    # --kind window keeps the per-date plot: one series per flight time, min_epsilon's colour
+    # scale in the colour bar's unit (mm/s^2 at 1 AU), not epsilon
+    df = synthetic()
+    df.to_csv(tmp_path / "w.csv", index=False)
+    res = cli("plot", tmp_path / "w.csv", "--kind", "window", "-o", tmp_path / "w.png")
+    assert res.exit_code == 0, res.output
+    ax, cbar = figs[0].axes
+    assert cbar.get_ylabel() == "thrust acceleration at 1 AU [mm/s^2]"
+    good = (df["status"] == "optimal") & df["valid"]
+    np.testing.assert_allclose(ax.collections[0].get_array(), accel_mm_s2_from_epsilon(df.loc[good, "objective"]))
