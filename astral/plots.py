@@ -9,7 +9,7 @@ import pandas as pd
 
 from . import plotstyle as ps
 from .errors import BadInput
-from .porkchop import DAYS, PorkchopError, porkchop  # noqa: F401
+from .porkchop import DAYS, PorkchopError, porkchop
 from .tradeplot import (  # noqa: F401
     LayoutError,
     choose_layout,

@@ -519,6 +519,7 @@ def test_plot_library_does_not_import_the_cli(tmp_path):
 def test_style_is_applied_per_figure_not_globally(scan_csv):
     # standards: no module-level mutable state; astral's rcParams only inside its figures
     import matplotlib
+
     from astral import plotstyle
     before = dict(matplotlib.rcParams)
     fig = plots.window(pd.read_csv(scan_csv))

@@ -170,7 +170,7 @@ def test_porkchop_flight_time_axis_refined_and_partial_scan(tmp_path, figs):
     assert ax.get_ylabel() == "time of flight (fixed) [days]"
     assert not [ln for ln in ax.get_lines() if ln.get_linestyle() == "--"]   # constant days: horizontal
     np.testing.assert_allclose(stars(ax), [xy(*BEST[0], arrival=False), xy(i, j, arrival=False)])
-    assert f"best {accel_mm_s2_from_epsilon(0.005):.3g} mm/s^2" in [t for t in legend(fig) if t.startswith("2:")][0]
+    assert f"best {accel_mm_s2_from_epsilon(0.005):.3g} mm/s^2" in next(t for t in legend(fig) if t.startswith("2:"))
     assert not any(filled_at(ax, *xy(a, b, arrival=False)) for a, b in gone)
     (hatch,) = [c for c in ax.collections if isinstance(c, PolyCollection) and c.get_hatch()]
     assert len(hatch.get_paths()) == len(OUTSIDE) + 2
@@ -201,7 +201,7 @@ def test_porkchop_units_of_other_objectives():
     df["vinf_kms"] = df["objective"] * 100.0
     fig = _fig(df)
     assert fig.axes[1].get_ylabel() == "launch excess speed [km/s]"
-    assert "best 1 km/s" in [t for t in legend(fig) if t.startswith("1:")][0]
+    assert "best 1 km/s" in next(t for t in legend(fig) if t.startswith("1:"))
     # feasible: the feasible region (no colour scale); the mark is each period's shortest flight
     fig = _fig(synthetic("feasible"))
     assert len(fig.axes) == 1
