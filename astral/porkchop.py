@@ -32,6 +32,7 @@ HATCH = "////"
 FEASIBLE_COLOR = "#9ecae1"      # the fill of a `feasible` map (no quantity to contour)
 MARKER = {"marker": "*", "s": 170, "c": "#D55E00", "edgecolors": "k", "linewidths": 0.8, "zorder": 6}
 N_LEVELS = 10                   # about this many filled contour levels (nice numbers)
+CAP_QUANTILE, CAP_RATIO = 0.9, 2.0   # levels end at the 90 % quantile when the range is > 2x its span
 
 
 class PorkchopError(ValueError):
@@ -289,14 +290,19 @@ def _draw(df, grid, title, y):
         handles.append(Patch(fc=FEASIBLE_COLOR, label="feasible (a solution exists)"))
     elif grid.feasible.any():
         lo, hi = float(np.nanmin(grid.value)), float(np.nanmax(grid.value))
+        # a few cells far above the rest (near the edge of feasibility) would flatten the scale:
+        # levels up to the CAP_QUANTILE, the cells above in the top colour (colour bar arrow)
+        top = float(np.nanquantile(grid.value, CAP_QUANTILE))
+        extend = "max" if hi - lo > CAP_RATIO * (top - lo) > 0 else "neither"
+        hi_lev = top if extend == "max" else hi
         if hi - lo <= 1e-12 * max(abs(hi), 1.0):
             levels = np.array([lo - 0.5 * max(abs(lo), 1.0), hi + 0.5 * max(abs(hi), 1.0)])
         else:
-            levels = MaxNLocator(N_LEVELS).tick_values(lo, hi)
+            levels = MaxNLocator(N_LEVELS).tick_values(lo, hi_lev)
             step = levels[1] - levels[0]
-            levels = levels[(levels > lo - step) & (levels < hi + step)]
+            levels = levels[(levels > lo - step) & (levels < hi_lev + step)]
         cmap = matplotlib.colormaps[ps.SEQUENTIAL_CMAP]
-        cf = ax.contourf(X, Y, Z, levels=levels, cmap=cmap, zorder=1)
+        cf = ax.contourf(X, Y, Z, levels=levels, cmap=cmap, zorder=1, extend=extend)
         if len(levels) > 2:
             cs = ax.contour(X, Y, Z, levels=levels, colors="k", linewidths=0.6, alpha=0.75, zorder=2)
             labels = ax.clabel(cs, levels=cs.levels[::2] if len(cs.levels) > 6 else cs.levels, fmt=_fmt,

@@ -37,18 +37,22 @@ def save_small(fig, path):
     small.save(path, optimize=True)
 
 
-def porkchop_image(scenario, path):
-    """Scan a departure x target.days scenario on PORKCHOP_GRID and save its porkchop plot."""
+def porkchop_image(scenario, path, csv=None, keep=None):
+    """Scan a departure x target.days scenario on PORKCHOP_GRID (or read csv, such a scan's
+    table) and save its porkchop plot; keep: a directory for the scan's table."""
     import pandas as pd
     import yaml
     sc = yaml.safe_load(Path(scenario).read_text())
-    sc["scan"]["departure"]["step_days"] = PORKCHOP_GRID["step_days"]
-    sc["scan"]["grid"]["target.days"] = PORKCHOP_GRID["days"]
-    with tempfile.TemporaryDirectory() as tmp:
-        y = Path(tmp) / Path(scenario).name
-        y.write_text(yaml.safe_dump(sc, sort_keys=False))
-        s = scan_scenario(str(y), tmp, quiet=True, force=True)
-        df = pd.read_csv(s.out_csv)
+    if csv is None:
+        sc["scan"]["departure"]["step_days"] = PORKCHOP_GRID["step_days"]
+        sc["scan"]["grid"]["target.days"] = PORKCHOP_GRID["days"]
+        with tempfile.TemporaryDirectory() as tmp:
+            y = Path(tmp) / Path(scenario).name
+            y.write_text(yaml.safe_dump(sc, sort_keys=False))
+            s = scan_scenario(str(y), keep or tmp, quiet=True, force=True)
+            df = pd.read_csv(s.out_csv)
+    else:
+        df = pd.read_csv(csv)
     save_small(plots.porkchop(df, title=sc["name"]), path)
 
 
@@ -59,6 +63,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--porkchop", default=str(PORKCHOP), help="porkchop scenario (departure x target.days)")
     ap.add_argument("--no-porkchop", action="store_true", help="skip the porkchop (its scan takes minutes)")
+    ap.add_argument("--porkchop-csv", help="plot this scan table of the porkchop scenario instead of scanning")
+    ap.add_argument("--keep", help="directory for the porkchop scan's table (default: a temporary one)")
     args = ap.parse_args(argv)
     out = ROOT / "docs" / "img"
     out.mkdir(parents=True, exist_ok=True)
@@ -70,7 +76,7 @@ def main(argv=None):
     fig = plots.scenario_figure(ROOT / "scenarios" / "sep-mars-2030.yaml")
     save_small(fig, out / "trajectory.png")
     if not args.no_porkchop:
-        porkchop_image(args.porkchop, out / "porkchop.png")
+        porkchop_image(args.porkchop, out / "porkchop.png", csv=args.porkchop_csv, keep=args.keep)
     for p in sorted(out.glob("*.png")):
         print(f"{p.relative_to(ROOT)}: {p.stat().st_size // 1024} kB")
 

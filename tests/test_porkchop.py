@@ -210,6 +210,11 @@ def test_porkchop_units_of_other_objectives():
     (cells,) = [c for c in fig.axes[0].collections if c.get_gid() == "feasible-cells"]
     assert len(cells.get_paths()) == sum(not infeasible(i, j) and (i, j) not in OUTSIDE
                                          for i in range(12) for j in range(10))
+    # a few cells far above the rest: levels end at the 90 % quantile, those cells in the top colour
+    df = synthetic()
+    df.loc[df["case"].isin(["c0_0", "c0_1", "c1_0"]), "objective"] = 1.0
+    cf = next(c for c in _fig(df).axes[0].collections if getattr(c, "filled", False))
+    assert cf.extend == "max" and cf.levels[-1] < accel_mm_s2_from_epsilon(0.1)
     # --color: another result column, in its unit
     fig = porkchop(synthetic(), column="epsilon")
     assert fig.axes[1].get_ylabel() == "thrust acceleration at 1 AU [mm/s^2]"
