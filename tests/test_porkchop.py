@@ -260,3 +260,34 @@ def test_window_of_a_porkchop_scan_colours_in_mm_s2(tmp_path, figs):
     assert cbar.get_ylabel() == "thrust acceleration at 1 AU [mm/s^2]"
     good = (df["status"] == "optimal") & df["valid"]
     np.testing.assert_allclose(ax.collections[0].get_array(), accel_mm_s2_from_epsilon(df.loc[good, "objective"]))
+
+
+def test_porkchop_of_a_scan_written_by_run_scan(tmp_path, figs):
+    # the table layout the scan writes for scenarios/sep-mars-2030-porkchop.yaml (departure x
+    # target.days, scanned columns first), solved by a cheap stand-in: min_epsilon falls with the
+    # flight time; the last departure has no solution
+    import yaml
+    from test_plots import ROOT
+
+    from astral.scan import expand_cases, run_scan
+    sc = yaml.safe_load((ROOT / "scenarios" / "sep-mars-2030-porkchop.yaml").read_text())
+
+    def solve(s):
+        d, t = s["departure"]["date"], s["target"]["days"]
+        if d >= dt.date(2030, 12, 1):          # the scenario's last departure, 2030-12-28
+            return {"status": "infeasible", "objective": float("nan"), "message": "not reachable"}
+        e = 0.02 + 10.0 / t + 1e-4 * abs((d - dt.date(2030, 9, 29)).days)
+        return {"status": "optimal", "objective": e, "epsilon": e, "t_days": float(t), "valid": True,
+                "objective_name": "min_epsilon", "target_body": "mars"}
+    out = tmp_path / "pc.csv"
+    s = run_scan(expand_cases(sc), solve, out, quiet=True)
+    df = pd.read_csv(out)
+    assert s.total == len(df) == 7 * 4 and list(df.columns[:2]) == ["departure", "target.days"]
+    res = cli("plot", out, "-o", tmp_path / "pc.png")
+    assert res.exit_code == 0, res.output
+    assert_png(tmp_path / "pc.png")
+    ax = figs[0].axes[0]
+    best = df.loc[pd.to_numeric(df["objective"]).idxmin()]
+    x = date2num(np.datetime64(best["departure"]))
+    np.testing.assert_allclose(stars(ax), [(x, x + best["target.days"])])
+    assert best["departure"] == "2030-09-29" and best["target.days"] == 800
