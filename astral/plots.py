@@ -9,6 +9,7 @@ import pandas as pd
 
 from . import plotstyle as ps
 from .errors import BadInput
+from .porkchop import DAYS, PorkchopError, porkchop
 from .tradeplot import (  # noqa: F401
     LayoutError,
     choose_layout,
@@ -37,7 +38,6 @@ def window(df, title=""):
         return _window(df, title)
 
 
-porkchop = window   # `--kind porkchop` is today's per-date window plot (a contour map comes later)
 
 
 def _window(df, title):
@@ -56,6 +56,8 @@ def _window(df, title):
     name = (str(df["objective_name"].dropna().iloc[0]) if "objective_name" in df
             and df["objective_name"].notna().any() else None)
     obj = pd.to_numeric(df["objective"], errors="coerce").to_numpy(float) if "objective" in df else y
+    if name == "min_epsilon":       # drawn in the colour bar's unit (mm/s^2 at 1 AU)
+        obj = np.asarray(ps.display_values("epsilon", obj), float)
     # colour by the objective only when it is not the flight time already on the y axis
     colour_by = has_t and ok.any() and not np.allclose(obj[ok], y[ok], equal_nan=True)
     handles = []
@@ -155,10 +157,11 @@ def _xy_au(tr, r0_au):
 def trajectory(trajs, r0_au=1.0, planets=(), title="", bodies=()):
     """x-y plot [AU] of trajectories (list of (label, Trajectory); x along the initial radius
     vector) with the planets' mean circular orbits (legend entries, no labels on the drawing)
-    and bodies: (label, x_au, y_au, planet name) markers such as the departure and arrival
-    planets at their epochs."""
+    and bodies: (label, x_au, y_au, planet name[, tag]) markers such as the departure and
+    arrival planets at their epochs, in the legend (label) and named on the drawing (tag,
+    default the planet's name) by labels that overlap nothing."""
     with ps.style():
-        fig = ps.figure((10.4, 6.2))
+        fig = ps.figure((9.4, 6.2))
         ax = fig.subplots()
         extent = 0.0
         th = np.linspace(0, 2 * np.pi, 361)
@@ -173,10 +176,12 @@ def trajectory(trajs, r0_au=1.0, planets=(), title="", bodies=()):
             x, y = _xy_au(tr, r0_au)
             ax.plot(x, y, styles[i % 4], color=colors[i % 4], lw=1.3 if i == 0 else 1.1, label=label)
             extent = max(extent, float(np.nanmax(np.hypot(x, y))))
-        for label, bx, by, body in bodies:
+        tags = []
+        for label, bx, by, body, *tag in bodies:
             ax.plot([bx], [by], "o", ms=8, mec="k", mew=0.8, color=PLANET_COLORS.get(body, "0.5"), label=label,
                     zorder=5)
             extent = max(extent, float(np.hypot(bx, by)))
+            tags.append((tag[0] if tag else body.capitalize(), bx, by))
         ax.plot([0], [0], "o", color="#F0C000", mec="#B08000", ms=9, label="Sun", zorder=5)
         lim = 1.08 * (extent or 1.0)
         ax.set_xlim(-lim, lim)
@@ -186,7 +191,42 @@ def trajectory(trajs, r0_au=1.0, planets=(), title="", bodies=()):
         ax.set_ylabel("y [AU]")
         fig.legend(loc="outside right center")
         fig.suptitle(title)
+        _label_bodies(fig, ax, tags)
     return fig
+
+
+def _label_bodies(fig, ax, tags):
+    """Name the body markers on the drawing ((text, x, y): 'Earth 2030-07-01'): each label at the
+    first of a few offsets (radially outward first) inside the axes and clear of the labels
+    placed before and of the Sun."""
+    if not tags:
+        return
+    fig.canvas.draw()                       # final layout: the offsets below are in display space
+    r = fig.canvas.get_renderer()
+    from matplotlib.transforms import Bbox
+    sun = ax.transData.transform((0.0, 0.0))
+    taken = [Bbox([sun - 8.0, sun + 8.0])]       # the Sun marker
+    box = ax.bbox
+    for text, bx, by in tags:
+        px = ax.transData.transform((bx, by))
+        d = px - sun
+        d = d / (np.hypot(*d) or 1.0)
+        cands = [d, -d, np.array([0.0, 1.0]), np.array([0.0, -1.0]), np.array([1.0, 0.0]), np.array([-1.0, 0.0])]
+        ann = None
+        for k, u in enumerate(cands * 2):
+            dist = 9.0 if k < len(cands) else 22.0
+            if ann is not None:
+                ann.remove()
+            ann = ax.annotate(text, (bx, by), xytext=(dist * u[0], dist * u[1]), textcoords="offset points",
+                              ha="left" if u[0] > 0.3 else "right" if u[0] < -0.3 else "center",
+                              va="bottom" if u[1] > 0.3 else "top" if u[1] < -0.3 else "center", fontsize=8,
+                              zorder=6, bbox={"fc": "white", "ec": "none", "alpha": 0.8, "pad": 0.3})
+            ann.set_in_layout(False)
+            b = ann.get_window_extent(r)
+            inside = b.x0 >= box.x0 and b.x1 <= box.x1 and b.y0 >= box.y0 and b.y1 <= box.y1
+            if inside and not any(b.overlaps(t) for t in taken):
+                break
+        taken.append(ann.get_window_extent(r))
 
 
 def elements(df, title=""):
@@ -244,15 +284,17 @@ def scenario_figure(path):
         lon0 = float(geo.lon0_rad)
         p0 = ephemeris.target_polar(dep.body, dep.date, lon0)
         bodies.append((f"{dep.body.capitalize()} at departure {dep.date.isoformat()}",
-                       float(p0.r_au * np.cos(p0.phi)), float(p0.r_au * np.sin(p0.phi)), dep.body))
+                       float(p0.r_au * np.cos(p0.phi)), float(p0.r_au * np.sin(p0.phi)), dep.body,
+                       f"{dep.body.capitalize()} {dep.date.isoformat()}"))
         tgt = sc.model.target.body if sc.model.target is not None else None
         if tgt:
             end = dep.date + dt.timedelta(days=_days(num.t[-1], prob.r0_au))
             p1 = ephemeris.target_polar(tgt, end, lon0)
             bodies.append((f"{tgt.capitalize()} at {end.isoformat()} (end of the numeric trajectory)",
-                           float(p1.r_au * np.cos(p1.phi)), float(p1.r_au * np.sin(p1.phi)), tgt))
+                           float(p1.r_au * np.cos(p1.phi)), float(p1.r_au * np.sin(p1.phi)), tgt,
+                           f"{tgt.capitalize()} {end.isoformat()}"))
     planets = _planets_for(float(np.max(r_au)), float(np.min(r_au)))
-    for _l, _x, _y, b in bodies:
+    for _l, _x, _y, b, _t in bodies:
         if b in PLANET_A_AU and b not in planets:
             planets.append(b)
     planets.sort(key=PLANET_A_AU.get)
@@ -269,11 +311,13 @@ def _days(t, r0_au):
     return float(days_from_t(t, r0_au))
 
 
-def plot_file(path, output=None, kind=None, x=None, color=None, facet=None):
-    """Plot a results CSV (scan with departure dates: launch window; scan/optimize without:
-    trade study over the scanned keys; propagate: trajectory or elements) or a scenario YAML
-    (analytic and numeric trajectories overlaid). x, color, facet choose the trade-study
-    layout (kind objective). Returns the PNG path; bad input raises PlotInputError."""
+def plot_file(path, output=None, kind=None, x=None, color=None, facet=None, y=None):
+    """Plot a results CSV (scan with departure dates x target.days: porkchop; with departure
+    dates only: launch window; scan/optimize without: trade study over the scanned keys;
+    propagate: trajectory or elements) or a scenario YAML (analytic and numeric trajectories
+    overlaid). x, color, facet choose the trade-study layout (kind objective); color the
+    porkchop's quantity and y its y axis ('arrival' or 'days'). Returns the PNG path; bad
+    input raises PlotInputError."""
     p = Path(path)
     out = Path(output) if output else p.with_suffix(".png")
     if p.suffix in (".yaml", ".yml"):
@@ -284,11 +328,24 @@ def plot_file(path, output=None, kind=None, x=None, color=None, facet=None):
         raise PlotInputError(f"{p}: cannot read a CSV table: {exc}") from None
     is_results = "status" in df.columns and ("objective" in df.columns or "t_days" in df.columns)
     if kind is None:
-        kind = ("window" if "departure" in df.columns and is_results else "objective" if is_results
-                else "trajectory" if "phi" in df.columns else None)
-    if (x or color or facet) and kind != "objective":
-        raise PlotInputError("--x, --color and --facet apply to --kind objective (a trade-study plot)")
-    if kind in ("window", "porkchop"):
+        kind = ("porkchop" if "departure" in df.columns and is_results and DAYS in df.columns
+                and df[DAYS].nunique() > 1 else "window" if "departure" in df.columns and is_results
+                else "objective" if is_results else "trajectory" if "phi" in df.columns else None)
+    if (x or facet) and kind != "objective":
+        raise PlotInputError("--x and --facet apply to --kind objective (a trade-study plot)")
+    if color and kind not in ("objective", "porkchop"):
+        raise PlotInputError("--color applies to --kind objective (a trade-study plot) and --kind porkchop")
+    if y and kind != "porkchop":
+        raise PlotInputError("--y applies to --kind porkchop")
+    if kind == "porkchop":
+        if not is_results:
+            raise PlotInputError(f"{p}: a porkchop needs a departure x flight-time scan table "
+                                 "(columns departure, target.days, status, objective)")
+        try:
+            fig = porkchop(df, title=p.stem, y=y or "arrival", column=color)
+        except PorkchopError as exc:
+            raise PlotInputError(f"{p}: {exc}") from None
+    elif kind == "window":
         if "departure" not in df.columns or not is_results:
             raise PlotInputError(f"{p}: a launch-window plot needs the scan columns departure, status, objective")
         fig = window(df, title=p.stem)

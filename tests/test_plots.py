@@ -187,11 +187,13 @@ def test_window_plot_from_scan_table(scan_csv, tmp_path, captured):
     res = cli("plot", tmp_path / "edge.csv", "-o", tmp_path / "edge.png")
     assert res.exit_code == 0, res.output
     captured.pop()
-    # --kind window names it; --kind porkchop is (for now) the same plot
-    for i, kind in enumerate(("window", "porkchop"), start=1):
-        res = cli("plot", scan_csv, "--kind", kind, "-o", tmp_path / f"{kind}.png")
-        assert res.exit_code == 0, res.output
-        assert captured[i][0]["ylabel"] == ax["ylabel"] and [len(o) for o in captured[i][0]["offsets"]] == [27, 6]
+    # --kind window names it; --kind porkchop needs a departure x flight-time scan (tests/test_porkchop.py)
+    res = cli("plot", scan_csv, "--kind", "window", "-o", tmp_path / "window.png")
+    assert res.exit_code == 0, res.output
+    assert captured[1][0]["ylabel"] == ax["ylabel"] and [len(o) for o in captured[1][0]["offsets"]] == [27, 6]
+    res = cli("plot", scan_csv, "--kind", "porkchop", "-o", tmp_path / "porkchop.png")
+    assert res.exit_code == 2 and "departure x flight-time scan" in res.stderr and "--kind window" in res.stderr
+    assert not (tmp_path / "porkchop.png").exists()
 
 
 def test_window_shows_refined_times_invalid_rows_and_colours_other_objectives(scan_csv, tmp_path, captured):
@@ -433,6 +435,21 @@ def test_planet_scenario_shows_departure_and_arrival_planets(tmp_path, captured)
     assert_units(ax["ylabel"])
 
 
+def test_body_labels_on_the_drawing_do_not_overlap():
+    # departure and arrival planets a few pixels apart, one at the Sun's side, one at the edge:
+    # each named at its marker, no label over another, the Sun or the axes' edge (readable)
+    from astral.problem import Trajectory
+    phi = np.linspace(0, 3, 50)
+    tr = Trajectory(phi=phi, u=1 / (1 + 0.2 * phi), du=0 * phi, k=0 * phi + 1, t=phi, psi=0 * phi, dpsi=0 * phi,
+                    method="x")
+    bodies = [("Earth at departure", 1.0, 0.0, "earth", "Earth 2030-07-01"),
+              ("Mars at arrival", 1.0, 0.03, "mars", "Mars 2031-01-01"), ("Venus", 0.05, 0.0, "venus")]
+    fig = plots.trajectory([("t", tr)], 1.0, ["earth", "mars"], bodies=bodies)
+    drawn = {t.get_text(): t for t in readable(fig) if t in fig.axes[0].texts}
+    assert set(drawn) == {"Earth 2030-07-01", "Mars 2031-01-01", "Venus"}
+    assert [drawn[b[-1] if len(b) == 5 else "Venus"].xy for b in bodies] == [(1.0, 0.0), (1.0, 0.03), (0.05, 0.0)]
+
+
 # ------------------------------------------------------------------ thesis figures
 
 def test_thesis_figures_have_units_titles_and_notes():
@@ -474,9 +491,11 @@ def test_bad_input_is_exit_2_and_writes_nothing(tmp_path, scan_csv):
     assert not png.exists()
 
 
-def test_help_names_window_and_porkchop_alias():
+def test_help_names_window_and_porkchop():
     res = cli("plot", "--help")
-    assert "window" in res.stdout and "porkchop: for now the same as window" in " ".join(res.stdout.split())
+    text = " ".join(res.stdout.split())
+    assert "window: flight time per departure date" in text and "porkchop: contours of the objective" in text
+    assert "--y [arrival|days]" in text
     res = cli("--help")
     line = next(ln for ln in res.stdout.splitlines() if ln.strip().startswith("figures"))
     assert "Figs." not in line and "2-9" in line
@@ -500,6 +519,7 @@ def test_plot_library_does_not_import_the_cli(tmp_path):
 def test_style_is_applied_per_figure_not_globally(scan_csv):
     # standards: no module-level mutable state; astral's rcParams only inside its figures
     import matplotlib
+
     from astral import plotstyle
     before = dict(matplotlib.rcParams)
     fig = plots.window(pd.read_csv(scan_csv))
