@@ -43,11 +43,12 @@ from .options import (
 )
 from .planet import PlanetTargets
 from .refine import Refine
+from .threed import ThreeDTargets
 from .report import Report, _iso_date, _row_fail, mark_outside_domain
 from .shape import eta_min, _vinf_bounds_kms
 
 
-class Optimizer(PlanetTargets, Report, Refine):
+class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
     """One NLP for one Shape, built once; `solve(scenario)` for each case (a row dict)."""
     def __init__(self, shape, cache, ipopt_options=None):
         """cache: the OptimizerCache that owns this Optimizer (its settings, the screening

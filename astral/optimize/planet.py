@@ -16,11 +16,12 @@ from .options import (
     MISS_TOL,
     N_TRY,
     OUTER_MAX,
-    REFINE_MAXITER,
     REFINE_TOL,
     SCREEN_MARGIN,
 )
 from .report import _iso_date, _row_fail, mark_outside_domain
+from .shooting import Memo, shoot_solve
+from .threed import FRAME_3D, FRAME_PLANAR, end_xyz_columns, is_3d
 
 
 class PlanetTargets:
@@ -73,8 +74,9 @@ class PlanetTargets:
         epoch, the optimum projected onto the new target (or re-solved when the change is large)."""
         sh = self.shape
         name, need = val["body"], BODY_EQ[sh.mode]
+        three_d = is_3d(scn)
         base.update(departure=val["departure"], target_body=name, mode=sh.mode,
-                    frame="planar: planets projected onto the ecliptic (inclinations dropped)")
+                    frame=FRAME_3D if three_d else FRAME_PLANAR)
         what = {"flyby": "position (r, phi)", "rendezvous": "position and velocity (r, phi, v_r, v_t)"}[sh.mode]
         if len(sh.free) < need:
             hint = ("angle_deg, vinf_kms, vinf_angle_deg" if sh.mode == "flyby" else
@@ -187,6 +189,8 @@ class PlanetTargets:
                    projections=projections, iterations=int(st.get("iter_count", -1)),
                    solver_status=st.get("return_status", ""), nlp_solve_ms=t_nlp, starts=n_solves,
                    screens=n_screen, grid_points=len(X))
+        if np.isfinite(e["u"]) and e["u"] > 0:        # the analytic arrival (planar: z = 0)
+            row.update(end_xyz_columns((math.cos(e["phi"]) / e["u"], math.sin(e["phi"]) / e["u"], 0.0), v))
         if sh.mode == "rendezvous":
             row["miss_v_kms"] = dv_kms
         if bad:
@@ -215,9 +219,15 @@ class PlanetTargets:
         if sh.mode == "rendezvous" and np.isfinite(row["miss_numeric"]):
             end, _m = self._numeric_end(xs, v, scn)
             row["miss_v_kms_numeric"] = self.body_miss(*end, v)[1]
+        if three_d:
+            self._numeric_check3d(row, xs, v, scn)         # miss_numeric in 3-D (module threed)
         if row["status"] == "optimal":
             self.validity(row, xs, v, scn)
-            if refine:
+            if three_d:
+                self._validity3d(row)
+            if refine and three_d:
+                self._refine_body3d(row, xs, v, scn, bounds)
+            elif refine:
                 self._refine_body(row, xs, v, scn, lbx, ubx)
         row["solve_ms"] = (time.perf_counter() - t0) * 1e3
         return row
@@ -244,66 +254,39 @@ class PlanetTargets:
 
     def _refine_body(self, row, x0, val, scn, lbx, ubx):
         """--refine for flyby / rendezvous: shooting with the numeric propagator from the analytic
-        optimum x0. min_time with more free variables than equations: SLSQP on the numeric time
-        subject to the numeric planet match (finite differences, shared propagations); then
-        least-squares (trf) polish of the match. Converged when the numeric miss from the real
-        ephemeris is below REFINE_TOL; otherwise the row is failed with the reason."""
-        from scipy.optimize import least_squares, minimize
+        optimum x0 (shooting.shoot_solve: SLSQP on the numeric time subject to the numeric planet
+        match for min_time with more free variables than equations, then a least-squares polish).
+        Converged when the numeric miss from the real ephemeris is below REFINE_TOL; otherwise
+        the row is failed with the reason."""
         sh = self.shape
         t_start = time.perf_counter()
         s = np.maximum(np.abs(x0), 1e-2)                   # work in z = x / s
-        memo, n_prop = {}, [0]
-
-        def shoot(z):
-            key = tuple(np.asarray(z, float))
-            if key not in memo:
-                n_prop[0] += 1
-                memo[key] = self._shoot(np.asarray(z) * s, val, scn)
-            return memo[key]
-
-        def res(z):
-            r, _e = shoot(z)
-            return r if r is not None else np.full(BODY_EQ[sh.mode], 1e3)
-
+        shot = Memo(lambda z: self._shoot(z * s, val, scn))
         z0, zl, zu = x0 / s, lbx / s, ubx / s
-        note, z = "", z0
-        if shoot(z0)[0] is None:
-            self._refine_failed(row, f"numeric propagation of the analytic optimum: {shoot(z0)[1]}")
+        if shot(z0)[0] is None:
+            self._refine_failed(row, f"numeric propagation of the analytic optimum: {shot(z0)[1]}")
             return
-        t_ref = max(float(shoot(z0)[1][3]), 1e-3)
         tmax = val["tmax"] if sh.tmax else np.inf
-        if sh.objective == "min_time" and len(sh.free) > BODY_EQ[sh.mode]:
-            cons = [{"type": "eq", "fun": res}]
-            if np.isfinite(tmax):
-                cons.append({"type": "ineq", "fun": lambda zz: np.array([
-                    (tmax - shoot(zz)[1][3]) / t_ref if shoot(zz)[0] is not None else -1.0])})
-            try:
-                sol = minimize(lambda zz: shoot(zz)[1][3] / t_ref if shoot(zz)[0] is not None else 1e3,
-                               z0, method="SLSQP", bounds=list(zip(zl, zu)), constraints=cons,
-                               options={"ftol": 1e-12, "maxiter": REFINE_MAXITER})
-                if np.all(np.isfinite(sol.x)) and shoot(sol.x)[0] is not None:
-                    z = sol.x
-                note = f"SLSQP: {sol.message} ({sol.nit} iterations)"
-            except Exception as exc:  # noqa: BLE001 -- reported in the row
-                note = f"SLSQP: {type(exc).__name__}: {exc}"
-        try:
-            ls = least_squares(res, z, bounds=(zl, zu), method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15,
-                               max_nfev=REFINE_MAXITER)
-            z = ls.x
-            note = (note + "; " if note else "") + f"least squares: {ls.message}"
-        except Exception as exc:  # noqa: BLE001
-            note = (note + "; " if note else "") + f"least squares: {type(exc).__name__}: {exc}"
-        r, end = shoot(z)
+        z, note = shoot_solve(shot, z0, zl, zu, BODY_EQ[sh.mode], sh.objective == "min_time", tmax,
+                              lambda end: end[3])
+        r, end = shot(z)
         row["refine_ms"] = 1e3 * (time.perf_counter() - t_start)
-        row["refine_propagations"] = n_prop[0]
+        row["refine_propagations"] = shot.count
         if r is None:
             self._refine_failed(row, f"numeric propagation: {end}; {note}")
             return
-        xr = z * s
         u, du, k, t, phi = end
         miss, dv_kms, jd = self.body_miss(u, du, k, t, phi, val)
+        xyz = (math.cos(phi) / u, math.sin(phi) / u, 0.0)
+        self._refined_columns(row, z * s, val, scn, miss, dv_kms, jd, t, phi, 1.0 / u, xyz, note)
+
+    def _refined_columns(self, row, xr, val, scn, miss, dv_kms, jd, t, phi, r_end, xyz, note):
+        """The *_refined columns of a refined planet target (planar or 3-D: xyz the arrival position
+        in the departure frame [r0]), the x/y/z_end_au of the refined trajectory, and the verdict."""
+        sh = self.shape
         q = self.values(xr, val)
         r0_au = scn.model.model.r0_au
+        tmax = val["tmax"] if sh.tmax else np.inf
         row["miss_numeric_refined"] = miss
         if sh.mode == "rendezvous":
             row["miss_v_kms_numeric_refined"] = dv_kms
@@ -315,7 +298,7 @@ class PlanetTargets:
             if kind == "thrust":
                 row[f"arc{i}_angle_deg_refined"] = math.degrees(q[f"beta{i}"])
         row.update(vinf_kms_refined=q["vinf"] * val["V_kms"], vinf_angle_deg_refined=math.degrees(q["vang"]),
-                   phi_end_refined=phi, t_days_refined=float(days_from_t(t, r0_au)), r_end_refined=1.0 / u,
+                   phi_end_refined=phi, t_days_refined=float(days_from_t(t, r0_au)), r_end_refined=r_end,
                    arrival_refined=_iso_date(jd), arrival_jd_refined=jd)
         if sh.objective == "min_time":
             row["objective_refined"] = row["t_days_refined"]
@@ -326,4 +309,6 @@ class PlanetTargets:
             self._refine_failed(row, f"{why}; {note}")
             return
         row["refine_message"] = note
+        row.update(end_xyz_columns(xyz, val))             # the refined trajectory's arrival
         self._refine_done(row)
+

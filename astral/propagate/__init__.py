@@ -69,3 +69,10 @@ def end_state(problem, settings=DEFAULT, integrator=None, cache=None):
         return (float("nan"),) * 7 + (tr.status,)
     s = tr.end_state()
     return (s.u, s.du, s.k, s.t, s.psi, s.dpsi, float(tr.phi[-1]), tr.status)
+
+
+def end_state_3d(problem, settings=DEFAULT, integrator=None, cache=None):
+    """The exact 3-D end (exact3d.End3D: Cartesian r, v in the problem's frame, t, phi, status) of
+    a power-law Problem: the judge of 3-D planet targets (Settings.integrator or the keyword)."""
+    from .exact3d import end_state_3d as _end
+    return _end(problem, settings=settings, integrator=judge(settings, integrator), cache=cache)

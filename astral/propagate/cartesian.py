@@ -279,7 +279,8 @@ def propagate_time_domain(problem, accel, mdot=None, phi=None, points=400, m0=1.
             if seg.kind == "arc_end":
                 pts = phi[sel]
                 at_b = pts >= b        # the grid point at the arc end: the event state itself
-                rows.append(polar_at_phi(sol, pts[~at_b]))
+                if (~at_b).any():      # (scipy's dense output of no point fails)
+                    rows.append(polar_at_phi(sol, pts[~at_b]))
                 if at_b.any():
                     rows.append(polar_at_phi_const(ye[0], te[0], pts[at_b]))
                 y, t = ye[0].copy(), te[0]

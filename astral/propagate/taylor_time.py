@@ -102,7 +102,6 @@ class Dense:
 def heyoka_segment(problem, a0, mdot0, settings=DEFAULT, cache=None):
     """The segment integrator for cartesian.propagate_time_domain of problem.spacecraft, whose
     power law the caller has validated (spacecraft.model); a0, mdot0: spacecraft.scales."""
-    import heyoka as hy
     sc = problem.spacecraft
     cache = default_cache() if cache is None else cache
     if len(sc.power_poly):
@@ -117,6 +116,22 @@ def heyoka_segment(problem, a0, mdot0, settings=DEFAULT, cache=None):
         segments = table_segments(sc, problem.r0_au) if len(sc.power_r_au) else \
             [(0.0, math.inf, 1.0, -float(problem.alpha if sc.power_alpha is None else sc.power_alpha))]
     ta = cache.get(("time", float(settings.rtol), poly), lambda: build_integrator(settings.rtol, poly))
+    return _segment_runner(ta, segments, a0, mdot0)
+
+
+def power_law_segment(alpha, eps, settings=DEFAULT, cache=None):
+    """The segment integrator for cartesian.propagate_time_domain of the constant-mass power law
+    a = eps r^-alpha (eq. (12)-(15); the exact 3-D equations, no small-psi approximation): the
+    same compiled integrator as the spacecraft model's, factor C r^s = r^-alpha, no mass flow."""
+    cache = default_cache() if cache is None else cache
+    ta = cache.get(("time", float(settings.rtol), None), lambda: build_integrator(settings.rtol, None))
+    return _segment_runner(ta, [(0.0, math.inf, 1.0, -float(alpha))], float(eps), 0.0)
+
+
+def _segment_runner(ta, segments, a0, mdot0):
+    """segment(direction, y, t, stop_radius, phi_end_arc, settings, m_min) on the integrator ta
+    with the power-factor segments [(r_lo, r_hi, C, s)] and the scales a0, mdot0."""
+    import heyoka as hy
 
     def set_segment(pars, r):
         j = next((i for i, sg in enumerate(segments) if r < sg[1]), len(segments) - 1)

@@ -207,12 +207,18 @@ class TargetSection(_M):
     body: Optional[Literal[BODIES]] = None
     mode: Optional[Literal["flyby", "rendezvous"]] = None
     max_days: Optional[Annotated[float, Field(gt=0.0, le=36500.0, allow_inf_nan=False)]] = None
+    # planet targets: true (the default) = the planet projected onto the ecliptic; false = its real
+    # 3-D position (numeric re-check and refine in 3-D: astral/optimize/threed.py)
+    planar: Optional[bool] = None
 
     @model_validator(mode="after")
     def _check(self):
         _one_of(self, ("radius", "orbit", "point", "body"), "target")
         if self.mode is not None and self.body is None:
             raise ValueError("mode (flyby | rendezvous) goes with target.body")
+        if self.planar is not None and self.body is None:
+            raise ValueError("target.planar (the planet's ecliptic projection or its 3-D position) goes "
+                             "with target.body (a planet target)")
         return self
 
 

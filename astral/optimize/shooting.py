@@ -1,0 +1,61 @@
+"""The shooting solver of planet-target refines (planar and 3-D): SLSQP on the numeric flight
+time subject to the numeric planet match (min_time with more free variables than equations),
+then a least-squares (trf) polish of the match. One implementation for both frames."""
+from __future__ import annotations
+
+import numpy as np
+
+from .options import REFINE_MAXITER
+
+
+class Memo:
+    """shoot(z) memoized on the exact vector (SLSQP, its finite differences and the polish share
+    propagations); `count` is the number of propagations run."""
+
+    def __init__(self, shoot):
+        self.shoot, self.memo, self.count = shoot, {}, 0
+
+    def __call__(self, z):
+        key = tuple(np.asarray(z, float))
+        if key not in self.memo:
+            self.count += 1
+            self.memo[key] = self.shoot(np.asarray(z, float))
+        return self.memo[key]
+
+
+def shoot_solve(shot, z0, zl, zu, n_eq, min_time, tmax, time_of, maxiter=REFINE_MAXITER):
+    """Shooting from z0 in the box [zl, zu]. shot(z) -> (residuals or None, end or message), a
+    Memo whose shot(z0) succeeded; time_of(end) the numeric flight time; n_eq the number of
+    residuals; min_time: minimize the time first (SLSQP) when the variables outnumber the
+    equations; tmax: the time limit (inf: none); maxiter: each solver's iteration limit. Returns (z, note);
+    the solvers' errors are in note."""
+    from scipy.optimize import least_squares, minimize
+
+    def res(z):
+        r, _e = shot(z)
+        return r if r is not None else np.full(n_eq, 1e3)
+
+    note, z = "", np.asarray(z0, float)
+    t_ref = max(float(time_of(shot(z)[1])), 1e-3)
+    if min_time and len(z) > n_eq:
+        cons = [{"type": "eq", "fun": res}]
+        if np.isfinite(tmax):
+            cons.append({"type": "ineq", "fun": lambda zz: np.array([
+                (tmax - time_of(shot(zz)[1])) / t_ref if shot(zz)[0] is not None else -1.0])})
+        try:
+            sol = minimize(lambda zz: time_of(shot(zz)[1]) / t_ref if shot(zz)[0] is not None else 1e3,
+                           z, method="SLSQP", bounds=list(zip(zl, zu)), constraints=cons,
+                           options={"ftol": 1e-12, "maxiter": maxiter})
+            if np.all(np.isfinite(sol.x)) and shot(sol.x)[0] is not None:
+                z = sol.x
+            note = f"SLSQP: {sol.message} ({sol.nit} iterations)"
+        except Exception as exc:  # noqa: BLE001 -- reported in the row
+            note = f"SLSQP: {type(exc).__name__}: {exc}"
+    try:
+        ls = least_squares(res, z, bounds=(zl, zu), method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                           max_nfev=maxiter)
+        z = ls.x
+        note = (note + "; " if note else "") + f"least squares: {ls.message}"
+    except Exception as exc:  # noqa: BLE001
+        note = (note + "; " if note else "") + f"least squares: {type(exc).__name__}: {exc}"
+    return z, note

@@ -1,0 +1,185 @@
+"""3-D planet targets (issue 11 item 4, `target.planar: false`): the numeric re-check and the
+refine against the planet's real (inclined) ephemeris position.
+
+The departure is the ecliptic projection of the departure body (its z <= 1e-4 AU), so the
+departure frame -- x along the departure radius vector, z the ecliptic normal -- is the
+ecliptic rotated by the departure longitude lon0. The analytic optimum stays planar (the NLP's
+endpoint has no psi yet): its 3-D numeric miss includes the planet's distance from the
+ecliptic, and `validity` says so. The judge is the exact 3-D propagation
+(propagate.end_state_3d: Cartesian, no small-psi approximation; eq. (15) with psi is off by
+O(psi^2) ~ 1e-3 relative at a planet's latitude). The refine's free variables are the NLP's
+plus the elevation gamma of every thrust arc whose elevation is not free already (bounds
+optimize.bounds elevation_deg / arcs[i].elevation_deg, default [-60, 60] deg) and, for a
+launch with an excess speed, that velocity's elevation out of the ecliptic (vdec, [-90, 90]
+deg; column vinf_elevation_deg_refined), so the trajectory can climb to the planet's
+latitude (thrust alone at eps = 0.03 cannot: the 2030-10-01 flyby without a launch speed
+stalls 0.026 AU off Mars); the match is the Cartesian position (and, for
+a rendezvous, velocity) against the ephemeris at departure + the numeric flight time.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ..constants import days_from_t
+from ..problem import State
+from .model import launch_state
+from .shooting import Memo, shoot_solve
+
+FRAME_3D, FRAME_PLANAR = "3-D", "planar"
+H_DAYS = 0.25       # central-difference step of the planet's velocity (as PlanetTargets.set_conic)
+
+
+def is_3d(scn):
+    """True for a planet target with target.planar: false (the default is planar)."""
+    tg = scn.model.target
+    return tg is not None and tg.body is not None and getattr(tg, "planar", None) is False
+
+
+def end_xyz_columns(xyz, val):
+    """x_end_au, y_end_au, z_end_au: a position in the departure frame [r0] (x along the departure
+    radius vector in the ecliptic, z the ecliptic normal) as heliocentric J2000 ecliptic AU."""
+    c, s_ = math.cos(val["lon0"]), math.sin(val["lon0"])
+    x, y, z = (float(v) * val["r0_au"] for v in xyz)
+    return {"x_end_au": c * x - s_ * y, "y_end_au": s_ * x + c * y, "z_end_au": z}
+
+
+def planet_in_frame(val, jd):
+    """The target planet's real position [r0] and velocity [speed unit] at jd in the departure frame
+    (velocity: central difference of the ephemeris positions, H_DAYS; see set_conic)."""
+    from .. import ephemeris
+    name, r0_au, lon0 = val["body"], val["r0_au"], val["lon0"]
+    c, s_ = math.cos(lon0), math.sin(lon0)
+    rot = np.array([[c, s_, 0.0], [-s_, c, 0.0], [0.0, 0.0, 1.0]])       # ecliptic -> departure frame
+    r = ephemeris.state(name, jd)[0]
+    v = (ephemeris.state(name, jd + H_DAYS)[0] - ephemeris.state(name, jd - H_DAYS)[0]) / (2 * H_DAYS)
+    return rot @ r / r0_au, rot @ v * ephemeris.AU_PER_DAY_KMS / val["V_kms"]
+
+
+class ThreeDTargets:
+    """Optimizer methods: the 3-D numeric re-check, validity note and refine of planet targets."""
+
+    def _extra_keys(self, val):
+        """The refine's variables beyond the NLP's: the elevations gamma{i} of the thrust arcs the NLP
+        does not vary, and the launch excess velocity's elevation 'vdec' (out of the ecliptic) when
+        the launch has an excess speed (free or fixed > 0)."""
+        sh = self.shape
+        out = [f"gamma{i}" for i, k in enumerate(sh.arcs) if k == "thrust" and f"gamma{i}" not in sh.free]
+        if "vinf" in sh.free or val.get("vinf", 0.0) > 0.0:
+            out.append("vdec")
+        return out
+
+    def _split(self, xe, val):
+        """Extended vector (NLP variables, then the extra keys) -> (x, val with the extra values)."""
+        nx = len(self.shape.free)
+        return np.asarray(xe[:nx], float), dict(val, **{k: float(g) for k, g in
+                                                      zip(self._extra_keys(val), xe[nx:])})
+
+    def _problem3d(self, x, val, scn):
+        """problem_at(x) with the launch's excess velocity tilted out of the ecliptic by val['vdec']:
+        in-plane part vinf cos(vdec) at vinf_angle (launch_state), normal part vinf sin(vdec) as the
+        initial dpsi/dphi = v_z / v_t (psi0 = 0)."""
+        pr = self.problem_at(x, val, scn)
+        dec = val.get("vdec", 0.0)
+        if dec == 0.0:
+            return pr
+        q = self.values(x, val)
+        u, du, k = (float(c) for c in launch_state(dict(q, vinf=q["vinf"] * math.cos(dec))))
+        vt = u / math.sqrt(k)                                      # physical_from_state: v_t = u / sqrt(k)
+        return pr.with_(initial=State(u, du, k, 0.0, 0.0, q["vinf"] * math.sin(dec) / vt))
+
+    def _end3d(self, x, val, scn):
+        """(End3D, arrival JD) of the exact 3-D propagation of decision vector x, or (None, message)."""
+        from ..propagate import end_state_3d
+        try:
+            end = end_state_3d(self._problem3d(x, val, scn), settings=self.settings)
+        except Exception as exc:  # noqa: BLE001 -- a failed check is reported, not raised
+            return None, f"{type(exc).__name__}: {exc}"
+        if end.status != "ok":
+            return None, end.message or end.status
+        return end, val["jd_dep"] + float(days_from_t(end.t, val["r0_au"]))
+
+    def _miss3d(self, end, jd, val):
+        """(position miss [r0], velocity miss [km/s], residual vector) of an End3D vs the planet."""
+        rp, vp = planet_in_frame(val, jd)
+        dr, dv = end.r - rp, end.v - vp
+        res = np.concatenate([dr, dv]) if self.shape.mode == "rendezvous" else dr
+        return float(np.linalg.norm(dr)), float(np.linalg.norm(dv)) * val["V_kms"], res
+
+    def _numeric_check3d(self, row, x, val, scn):
+        """miss_numeric (and miss_v_kms_numeric) measured in 3-D against the real planet; the planar
+        measure stays as miss_numeric_planar."""
+        row["miss_numeric_planar"] = row.get("miss_numeric", np.nan)
+        end, jd = self._end3d(x, val, scn)
+        if end is None:
+            row["miss_numeric"] = np.inf
+            row["message"] = (row.get("message", "") + f"; 3-D numeric re-propagation: {jd}").lstrip("; ")
+            return
+        miss, dv_kms, _res = self._miss3d(end, jd, val)
+        row["miss_numeric"] = miss
+        if self.shape.mode == "rendezvous":
+            row["miss_v_kms_numeric"] = dv_kms
+        row["z_planet_au"] = float(planet_in_frame(val, jd)[0][2]) * val["r0_au"]
+
+    def _validity3d(self, row):
+        """The analytic model is planar: say so where the 3-D miss exceeds its expected error."""
+        if "miss_numeric" in row.get("validity", "") and not row.get("valid", False):
+            row["validity"] += (f"; 3-D target: the analytic optimum is planar (in the ecliptic), the planet "
+                                f"is {row.get('z_planet_au', np.nan):.3g} AU out of it at arrival "
+                                "(refine reaches it with the thrust elevation free)")
+
+    def _refine_body3d(self, row, x0, val, scn, bounds):
+        """--refine of a 3-D planet target: shooting (shooting.shoot_solve) on the exact 3-D
+        propagation over the NLP's variables plus the thrust arcs' elevations (module doc)."""
+        sh = self.shape
+        t_start = time.perf_counter()
+        extra = self._extra_keys(val)
+        xe0 = np.concatenate([x0, [val.get(k, 0.0) for k in extra]])
+        bounds = dict(bounds, vdec=(-0.5 * math.pi, 0.5 * math.pi))
+        keys = list(sh.free) + extra
+        lb = np.array([bounds[k][0] for k in keys])
+        ub = np.array([bounds[k][1] for k in keys])
+        s = np.maximum(np.abs(xe0), 1e-2)
+
+        def shoot(z):
+            x, v = self._split(z * s, val)
+            end, jd = self._end3d(x, v, scn)
+            if end is None:
+                return None, jd
+            return self._miss3d(end, jd, v)[2], (end, jd)
+
+        shot = Memo(shoot)
+        z0 = xe0 / s
+        if shot(z0)[0] is None:
+            self._refine_failed(row, f"3-D numeric propagation of the analytic optimum: {shot(z0)[1]}")
+            return
+        n_eq = 6 if sh.mode == "rendezvous" else 3
+        tmax = val["tmax"] if sh.tmax else np.inf
+        z, note = shoot_solve(shot, z0, lb / s, ub / s, n_eq, sh.objective == "min_time", tmax,
+                              lambda e: e[0].t)
+        r, got = shot(z)
+        row["refine_ms"] = 1e3 * (time.perf_counter() - t_start)
+        row["refine_propagations"] = shot.count
+        if r is None:
+            self._refine_failed(row, f"3-D numeric propagation: {got}; {note}")
+            return
+        end, jd = got
+        x, v = self._split(z * s, val)
+        miss, dv_kms, _res = self._miss3d(end, jd, v)
+        q = self.values(x, v)
+        first = next(i for i, kk in enumerate(sh.arcs) if kk == "thrust")
+        row["elevation_deg_refined"] = math.degrees(q[f"gamma{first}"])
+        for i, kind in enumerate(sh.arcs):
+            if kind == "thrust":
+                row[f"arc{i}_elevation_deg_refined"] = math.degrees(q[f"gamma{i}"])
+        if "vdec" in extra:
+            row["vinf_elevation_deg_refined"] = math.degrees(v["vdec"])
+        self._refined_columns(row, x, v, scn, miss, dv_kms, jd, end.t, end.phi,
+                              float(np.linalg.norm(end.r)), end.r, note)
+        row["z_planet_au_refined"] = float(planet_in_frame(v, jd)[0][2]) * val["r0_au"]
+
+
+__all__ = ["FRAME_3D", "FRAME_PLANAR", "ThreeDTargets", "end_xyz_columns", "is_3d",
+           "planet_in_frame"]
