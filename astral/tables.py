@@ -26,6 +26,10 @@ RESULT_COLUMNS = ["case", "status", "objective", "angle_deg", "eta", "zeta", "xi
                   "f0", "e0", "omega0_deg", "phi_end", "revs", "t_end", "t_days", "r_end", "miss",
                   "miss_numeric", "solve_ms"]
 
+# planet-target rows: the frame that ran ('3-D' or 'planar') and the heliocentric J2000 ecliptic
+# arrival position [AU] (of the refined trajectory where refined), written after arrival_jd
+ARRIVAL_STATE_COLUMNS = ["frame", "x_end_au", "y_end_au", "z_end_au"]
+
 
 def trajectory_frame(traj, r0_au=1.0):
     """The contract's propagate table for a Trajectory (osculating e, omega, f from the
@@ -147,8 +151,8 @@ def cell(v):
 
 def order_columns(columns, scanned=()):
     """Column order (contract: scans add the scanned columns first): scanned keys
-    (departure, grid keys), arrival, then the contract's columns from `case` on, extras,
-    message."""
+    (departure, grid keys), arrival, then the contract's columns from `case` on, extras
+    (ARRIVAL_STATE_COLUMNS right after arrival_jd), message."""
     cols = list(dict.fromkeys(columns))
     known = set(RESULT_COLUMNS) | {"message", "arrival"} | set(scanned)
     head = [c for c in scanned if c in cols and c != "case"]
@@ -156,6 +160,11 @@ def order_columns(columns, scanned=()):
         head.append("arrival")
     head += [c for c in RESULT_COLUMNS if c in cols and c not in head]
     extras = [c for c in cols if c not in known and c not in head]
+    if "arrival_jd" in extras:       # planet targets: the arrival state beside its epoch (contract)
+        beside = [c for c in ARRIVAL_STATE_COLUMNS if c in extras]
+        extras = [c for c in extras if c not in beside]
+        at = extras.index("arrival_jd") + 1
+        extras[at:at] = beside
     return head + extras + (["message"] if "message" in cols else [])
 
 

@@ -1,0 +1,140 @@
+"""3-D planet targets (target.planar: false): the numeric re-check and the refine against the
+planet's real (inclined) ephemeris position, checked by an independent propagation; planar
+runs unchanged; the key refused where it does not belong."""
+import copy
+import math
+
+import numpy as np
+import pytest
+
+from astral import ephemeris
+from astral.constants import days_from_t
+from astral import optimize as O
+from astral.core.elements import add_excess_velocity, physical_from_state, state_from_physical
+from astral.ephemeris import speed_unit_kms
+from astral.problem import Arc, Direction, Problem, State
+from astral.propagate import end_state, end_state_3d
+from astral.propagate.cartesian import initial_state
+from astral.settings import Settings
+
+EPS = 0.03
+# tests/test_optimize_body.py's Mars flyby with the launch free (2 km/s at most): a plane change
+# by thrust alone at eps = 0.03 does not reach Mars' latitude (z = -0.027 AU at this arrival)
+MARS = dict(name="mars-3d", model=dict(alpha=1.4, epsilon=EPS),
+            thrust=dict(arcs=[dict(angle_deg=0, revs=0.3), dict(coast=True, revs=0.2)]),
+            departure=dict(body="earth", date="2030-10-01", vinf_kms=2.0),
+            target=dict(body="mars", mode="flyby", max_days=900),
+            optimize=dict(objective="min_time", vary=["arcs[0].angle_deg", "arcs[0].revs", "vinf_kms",
+                                                      "vinf_angle_deg"]))
+
+
+def mars(planar=None, refine=False):
+    d = copy.deepcopy(MARS)
+    if planar is not None:
+        d["target"]["planar"] = planar
+    d["optimize"]["refine"] = refine
+    return d
+
+
+@pytest.fixture(scope="module")
+def row3d():
+    return O.solve_case(mars(planar=False, refine=True))
+
+
+def _independent_arrival(row, integrator):
+    """Ecliptic J2000 position [AU] at the end of the row's refined trajectory, rebuilt from its
+    columns alone (departure = Earth's ecliptic projection, the launch excess velocity at
+    vinf_angle_deg in the plane and vinf_elevation_deg out of it, the arcs' angles, elevations and
+    lengths) and propagated by the exact 3-D judge with `integrator`; and the flight time [days]."""
+    dep = ephemeris.departure_state("earth", MARS["departure"]["date"], r0_au=1.0)   # model.r0_au default
+    r0_au = float(dep.r0_au)
+    V = float(speed_unit_kms(r0_au))
+    r, vr, vt = (float(c) for c in physical_from_state(dep.u, dep.du, dep.k))
+    vinf, dec = row["vinf_kms_refined"] / V, math.radians(row["vinf_elevation_deg_refined"])
+    vr, vt = add_excess_velocity(vr, vt, vinf * math.cos(dec), math.radians(row["vinf_angle_deg_refined"]))
+    u, du, k = (float(c) for c in state_from_physical(r, vr, vt))
+    init = State(u, du, k, 0.0, 0.0, vinf * math.sin(dec) / vt)
+    arcs = (Arc(2 * math.pi * row["arc0_revs_refined"],
+                Direction.from_angles(row["arc0_angle_deg_refined"], row["arc0_elevation_deg_refined"])),
+            Arc(2 * math.pi * row["arc1_revs_refined"], None))
+    pr = Problem(alpha=1.4, eps=EPS, arcs=arcs, initial=init, phi_end=sum(a.phi_len for a in arcs), r0_au=r0_au)
+    end = end_state_3d(pr, settings=Settings(integrator=integrator), integrator=integrator)
+    assert end.status == "ok", end.message
+    c, s = math.cos(float(dep.lon0_rad)), math.sin(float(dep.lon0_rad))
+    x, y, z = end.r * r0_au
+    return np.array([c * x - s * y, s * x + c * y, z]), float(days_from_t(end.t, r0_au)), pr
+
+
+def test_3d_refined_flyby_reaches_the_real_planet(row3d):
+    """A refined 3-D flyby lands on Mars' real (inclined) position: the row's refined variables,
+    propagated independently (scipy DOP853 on the Cartesian equations; the refine shoots on
+    heyoka), end within 1e-9 AU of ephemeris.state('mars') at departure + the flight time; its
+    z_end_au is Mars' ecliptic z at arrival_jd_refined (-0.0275 AU here: the planar solution
+    misses by that much, which the 3-D miss_numeric of the analytic optimum reports)."""
+    row = row3d
+    assert row["status"] == "optimal", row["message"]
+    assert row["frame"] == "3-D"
+    assert row["miss_numeric_refined"] < 1e-8                      # r0 (~AU), the refine's tolerance
+    pos, t_days, _pr = _independent_arrival(row, "scipy")
+    jd = ephemeris.julian_date(MARS["departure"]["date"]) + t_days
+    assert float(jd) == pytest.approx(row["arrival_jd_refined"], abs=1e-7)
+    mars_pos = ephemeris.state("mars", row["arrival_jd_refined"])[0]
+    assert np.linalg.norm(pos - mars_pos) < 1e-9
+    assert row["z_end_au"] == pytest.approx(float(mars_pos[2]), abs=1e-9)
+    assert row["x_end_au"] == pytest.approx(float(mars_pos[0]), abs=1e-9)
+    assert abs(row["z_end_au"]) > 0.01                             # out of the ecliptic for real
+    # the analytic optimum is planar: its 3-D numeric miss is about Mars' distance from the ecliptic
+    assert row["miss_numeric_planar"] < 0.01
+    assert row["miss_numeric"] == pytest.approx(abs(row["z_planet_au"]), rel=0.05)
+    assert not row["valid"] and "planar" in row["validity"]
+    assert row["valid_refined"]
+
+
+def test_exact_3d_judges_agree_and_match_eq15_in_the_plane():
+    """end_state_3d on heyoka and on DOP853 agree to 1e-10 with the thrust out of the plane; with
+    it in the plane the Cartesian end is eq. (15)'s (taylor judge) to 1e-10, and eq. (15)'s
+    small-psi approximation is off the exact 3-D end by O(psi^2) when xi != 0 (> 1e-6 here)."""
+    arcs = (Arc(3.0, Direction.from_angles(10, 20)), Arc(1.5, None))
+    pr = Problem(alpha=1.4, eps=0.03, arcs=arcs, initial=State(1.0, 0.02, 0.95), phi_end=4.5)
+    a, b = end_state_3d(pr, integrator="heyoka"), end_state_3d(pr, integrator="scipy")
+    assert np.max(np.abs(a.r - b.r)) < 1e-10 and abs(a.t - b.t) < 1e-10
+    u, du, k, t, psi, dpsi, phi, _st = end_state(pr)
+    assert abs(math.asin(a.r[2] / np.linalg.norm(a.r)) - psi) > 1e-6
+    flat = pr.with_(arcs=(Arc(3.0, Direction.from_angles(10, 0)), Arc(1.5, None)))
+    c = end_state_3d(flat)
+    u, du, k, t, psi, dpsi, phi, _st = end_state(flat)
+    np.testing.assert_allclose(c.r, initial_state(u, du, k, 0.0, 0.0, phi)[:3], atol=1e-10)
+    assert c.t == pytest.approx(t, abs=1e-10)
+
+
+def test_planar_rows_unchanged_and_in_the_ecliptic():
+    """No target.planar key and planar: true give the same row (frame 'planar'); its arrival
+    position x/y_end_au is the analytic end in the ecliptic (z_end_au = 0: the trajectory never
+    leaves it), on Mars' ecliptic projection to the analytic miss."""
+    a, b = O.solve_case(mars()), O.solve_case(mars(planar=True))
+    assert a["status"] == "optimal", a["message"]
+    keys = [k for k in a if "ms" not in k]
+    np.testing.assert_equal({k: a[k] for k in keys}, {k: b[k] for k in keys})   # NaN == NaN
+    assert a["frame"] == "planar" and a["z_end_au"] == 0.0
+    assert "miss_numeric_planar" not in a
+    p = ephemeris.state("mars", a["arrival_jd"])[0]
+    assert math.hypot(a["x_end_au"] - p[0], a["y_end_au"] - p[1]) < 1e-6
+    assert math.hypot(a["x_end_au"], a["y_end_au"]) == pytest.approx(a["r_end"], rel=1e-12)
+
+
+def test_planar_key_needs_a_planet_target(tmp_path):
+    """target.planar with a radius target: exit 2 naming the file and the key path."""
+    from click.testing import CliRunner
+    from astral.cli import main
+    import yaml
+    d = dict(name="bad", model=dict(alpha=1.4, epsilon=EPS), thrust=dict(angle_deg=0),
+             target=dict(radius=1.5, planar=True), optimize=dict(objective="min_time", vary=["angle_deg"]))
+    f = tmp_path / "bad.yaml"
+    f.write_text(yaml.safe_dump(d))
+    for cmd in (["validate", str(f)], ["optimize", str(f)]):
+        res = CliRunner().invoke(main, cmd)
+        assert res.exit_code == 2
+        assert "bad.yaml" in res.output and "target.planar" in res.output
+    f.write_text(yaml.safe_dump(dict(d, target=dict(body="mars", planar="no"))))
+    res = CliRunner().invoke(main, ["validate", str(f)])
+    assert res.exit_code == 2 and "target.planar" in res.output
