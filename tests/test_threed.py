@@ -69,8 +69,8 @@ def test_3d_refined_flyby_reaches_the_real_planet(row3d):
     """A refined 3-D flyby lands on Mars' real (inclined) position: the row's refined variables,
     propagated independently (scipy DOP853 on the Cartesian equations; the refine shoots on
     heyoka), end within 1e-9 AU of ephemeris.state('mars') at departure + the flight time; its
-    z_end_au is Mars' ecliptic z at arrival_jd_refined (-0.0275 AU here: the planar solution
-    misses by that much, which the 3-D miss_numeric of the analytic optimum reports)."""
+    z_end_au is Mars' ecliptic z at arrival_jd_refined (-0.0275 AU here: a planar solution
+    misses by that much)."""
     row = row3d
     assert row["status"] == "optimal", row["message"]
     assert row["frame"] == "3-D"
@@ -83,11 +83,23 @@ def test_3d_refined_flyby_reaches_the_real_planet(row3d):
     assert row["z_end_au"] == pytest.approx(float(mars_pos[2]), abs=1e-9)
     assert row["x_end_au"] == pytest.approx(float(mars_pos[0]), abs=1e-9)
     assert abs(row["z_end_au"]) > 0.01                             # out of the ecliptic for real
-    # the analytic optimum is planar: its 3-D numeric miss is about Mars' distance from the ecliptic
-    assert row["miss_numeric_planar"] < 0.01
-    assert row["miss_numeric"] == pytest.approx(abs(row["z_planet_au"]), rel=0.05)
-    assert not row["valid"] and "planar" in row["validity"]
     assert row["valid_refined"]
+
+
+def test_3d_analytic_optimum_carries_the_planet_latitude(row3d):
+    """The 3-D NLP (section VII's psi with the thrust and launch elevations free): its analytic end
+    is on Mars' real position at arrival_jd (miss < 1e-8 after the conic's re-osculation; psi_end
+    = Mars' latitude), and it is honest: the exact 3-D re-propagation misses by 0.0023 AU
+    (measured; < 0.01 AU and below semi3's expected error 0.006 AU at eps = 0.03), the flight
+    time within 0.5 % of the refined one (measured 0.013 %), inside psi_domain (valid)."""
+    row = row3d
+    assert row["miss"] < 1e-8
+    p = ephemeris.state("mars", row["arrival_jd"])[0]
+    assert math.degrees(math.asin(p[2] / np.linalg.norm(p))) == pytest.approx(row["psi_end_deg"], abs=1e-6)
+    assert row["miss_numeric"] < min(0.01, row["expected_error"])
+    assert abs(row["t_days"] - row["t_days_refined"]) < 0.005 * row["t_days_refined"]
+    assert row["valid"], row["validity"]
+    assert row["vinf_elevation_deg"] != 0.0 and row["arc0_elevation_deg"] != 0.0
 
 
 def test_exact_3d_judges_agree_and_match_eq15_in_the_plane():

@@ -11,6 +11,7 @@ from ..core.elements import (add_excess_velocity, anomaly_vector, direction_cosi
 from ..core.kepler import eccentric_anomaly, kepler_coast, true_anomaly
 from ..analytic.methods import METHODS
 from ..errors import OptimizeInputError
+from . import model3d
 from .options import N_FIRST, N_GAUSS, N_SEMI
 
 
@@ -52,7 +53,8 @@ def _dv_arc(sh, eta, zeta, u0, du0, k0, phit):
 def launch_state(q):
     """Initial (u, du, k) of a launch: the departure body's planar state (r_d, vr_d, vt_d) plus
     the excess speed vinf at vang from transverse toward radial (numpy or CasADi)."""
-    vr, vt = add_excess_velocity(q["vr_d"], q["vt_d"], q["vinf"], q["vang"])
+    vinf = q["vinf"] * np.cos(q["vdec"]) if "vdec" in q else q["vinf"]      # 3-D: the in-plane part (model3d)
+    vr, vt = add_excess_velocity(q["vr_d"], q["vt_d"], vinf, q["vang"])
     return state_from_physical(q["r_d"], vr, vt)
 
 
@@ -77,19 +79,28 @@ def endpoint(sh, q):
         u, du, k = state_from_elements(*(sh.start or (q["f0"], q["e0"], q["w0"])))
     t, phi, dv = 0.0 * eps, 0.0 * eps, 0.0 * eps
     kern = _kernel(sh)
+    if sh.frame3d:
+        psi, dpsi = model3d.launch_psi(q, u / np.sqrt(k))
     for i, kind in enumerate(sh.arcs):
         L = q[f"len{i}"]
         if kind == "coast":
+            if sh.frame3d:
+                psi, dpsi = model3d.psi_coast(psi, dpsi, L)
             u, du, k, dt = kepler_coast(u, du, k, L)
             t, phi = t + dt, phi + L
             continue
         b, g = q[f"beta{i}"], q[f"gamma{i}"]
-        eta, zeta, _xi = direction_cosines(b, g)
+        eta, zeta, xi = direction_cosines(b, g)
         if sh.objective == "min_dv":
             dv = dv + _dv_arc(sh, eta, zeta, u, du, k, L)
+        if sh.frame3d:
+            psi, dpsi = model3d.psi_thrust(sh, eps, eta, zeta, xi, u, du, k, psi, dpsi, L / eps)
         sol = kern(sh.alpha, eps, eta, zeta, u, du, k, L / eps)
         u, du, k, t, phi = sol.u, sol.du, sol.k, t + sol.t, phi + L / eps
-    return end_values(u, du, k, t, phi, dv)
+    z = end_values(u, du, k, t, phi, dv)
+    if sh.frame3d:
+        z.update(psi=psi, dpsi=dpsi)
+    return z
 
 
 def end_values(u, du, k, t, phi, dv):
@@ -122,7 +133,11 @@ def constraints(sh, q, z):
             out.append((z["t"] / q["t_t"] - 1.0, 0.0, 0.0))
     elif sh.target == "body":
         rp, php, vrp, vtp = planet_at(q, z["t"])
-        out.append((z["u"] * rp - 1.0, 0.0, 0.0))                            # r = r_planet
+        if sh.frame3d:        # projected distances r cos(psi) = r_planet; psi = the planet's latitude
+            out.append((z["u"] * rp / np.cos(z["psi"]) - 1.0, 0.0, 0.0))
+            out.append((z["psi"] - model3d.planet_latitude(q, php), 0.0, 0.0))
+        else:
+            out.append((z["u"] * rp - 1.0, 0.0, 0.0))                        # r = r_planet
         out.append(((z["phi"] - php - q["pN"]) / (2 * np.pi), 0.0, 0.0))     # phi = phi_planet + 2 pi N
         if sh.mode == "rendezvous":
             sk = np.sqrt(z["k"])
@@ -164,11 +179,11 @@ def _param_keys(sh):
         qk += [f"len{i}"] + ([f"beta{i}", f"gamma{i}"] if kind == "thrust" else [])
     qk = [k if k != "logeps" else "eps" for k in qk]
     if sh.target == "body":
-        qk = ["r_d", "vr_d", "vt_d", "vinf", "vang"] + qk[3:]
+        qk = ["r_d", "vr_d", "vt_d", "vinf", "vang"] + (["vdec"] if "vdec" in sh.free else []) + qk[3:]
     fixed = [k for k in qk if k not in sh.free]
     extra = ["rf", "p_t", "a_t", "e_t", "w_t", "phi_t", "t_t", "tmax", "t_ref", "r_ref", "dv_ref", "phit_esc"]
     if sh.target == "body":
-        extra += ["pa", "pe", "pw", "pM", "pn", "pmu", "pt_ref", "pN"]
+        extra += ["pa", "pe", "pw", "pM", "pn", "pmu", "pt_ref", "pN"] + (model3d.PARAMS_3D if sh.frame3d else [])
     return fixed + extra
 
 

@@ -43,6 +43,7 @@ from .options import (
 )
 from .planet import PlanetTargets
 from .refine import Refine
+from .model3d import bounds3d
 from .threed import ThreeDTargets
 from .report import Report, _iso_date, _row_fail, mark_outside_domain
 from .shape import eta_min, _vinf_bounds_kms
@@ -63,7 +64,7 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
         cons = constraints(sh, q, z)
         g = ca.vertcat(*[c[0] for c in cons]) if cons else ca.SX(0, 1)
         f = objective(sh, q, z)
-        ends = ca.vertcat(z["u"], z["du"], z["k"], z["t"], z["phi"], z["dv"], z["ec"], z["es"])
+        ends = ca.vertcat(z["u"], z["du"], z["k"], z["t"], z["phi"], z["dv"], z["ec"], z["es"], z.get("psi", 0.0))
         self._x, self._p, self._f, self._g, self._jf, self._jg = x, p, f, g, None, None
         self.lbg = np.array([c[1] for c in cons], float)
         self.ubg = np.array([c[2] for c in cons], float)
@@ -216,6 +217,7 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
             lo, hi = _vinf_bounds_kms(scn)
             out["vinf"] = (lo / val["V_kms"], hi / val["V_kms"])
             out["vang"] = tuple(math.radians(v) for v in ub.get("vinf_angle_deg", [-90.0, 90.0]))
+            out.update(bounds3d(sh))
         for i, kind in enumerate(sh.arcs):
             last = i == len(sh.arcs) - 1
             rb = None                                     # arc length bounds in radians of phi
@@ -247,6 +249,8 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
             lo, hi = bounds[key]
             if key == last:
                 axes.append(lo + (hi - lo) * np.linspace(0.02, 1.0, n_len))
+            elif sh.frame3d and (key.startswith("gamma") or key == "vdec"):
+                axes.append(np.array([min(max(0.0, lo), hi)]))       # 3-D: planar starts, IPOPT tilts
             else:
                 axes.append(np.linspace(lo, hi, {"eps": 9, "e0": 4, "f0": 5, "w0": 8, "vinf": 4,
                                                  "vang": 5}.get(key, 9)))
@@ -469,7 +473,7 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
 
     def end_values(self, x, val):
         v = np.array(self.end_fun(x, self.param_vector(val))).ravel()
-        return dict(zip(("u", "du", "k", "t", "phi", "dv", "ec", "es"), v))
+        return dict(zip(("u", "du", "k", "t", "phi", "dv", "ec", "es", "psi"), v))
 
     def values(self, x, val):
         """All quantities (numbers) at the decision vector x."""

@@ -21,7 +21,8 @@ from .options import (
 )
 from .report import _iso_date, _row_fail, mark_outside_domain
 from .shooting import Memo, shoot_solve
-from .threed import FRAME_3D, FRAME_PLANAR, end_xyz_columns, is_3d
+from .model3d import latitude_params
+from .threed import FRAME_3D, FRAME_PLANAR, analytic_miss3d, end_xyz_columns, is_3d
 
 
 class PlanetTargets:
@@ -48,6 +49,8 @@ class PlanetTargets:
         varpi = float(el.node_rad + el.peri_rad)
         val.update(pa=a, pe=e, pw=varpi - val["lon0"], pM=float(el.M_rad), pn=math.sqrt(mu / a ** 3),
                    pmu=mu, pt_ref=float(t_from_days(jd_ref - val["jd_dep"], r0_au)), jd_ref=jd_ref)
+        if self.shape.frame3d:                    # the latitude of the planet's real orbit (model3d)
+            val.update(latitude_params(r, v, ephemeris.MU_SUN_AU3_D2, val["lon0"]))
         if keep is None:
             ph = float(planet_at(val, 0.0)[1])
             val["pw"] -= 2 * math.pi * math.floor(ph / (2 * math.pi))
@@ -55,11 +58,14 @@ class PlanetTargets:
             ph = float(planet_at(val, keep[0])[1])
             val["pw"] += 2 * math.pi * round((keep[1] - ph) / (2 * math.pi))
 
-    def body_miss(self, u, du, k, t, phi, val):
+    def body_miss(self, u, du, k, t, phi, val, psi=None):
         """(position miss [r0], velocity miss [km/s], arrival JD) of the state (u, du, k) at flight
-        angle phi and time t from the true (ephemeris, ecliptic-projected) planet at the arrival epoch."""
+        angle phi and time t from the true (ephemeris, ecliptic-projected) planet at the arrival epoch;
+        a 3-D flyby's analytic state (psi given, Shape.frame3d): from the planet's real position."""
         from .. import ephemeris
         jd = val["jd_dep"] + float(days_from_t(t, val["r0_au"]))
+        if psi is not None and self.shape.frame3d:
+            return analytic_miss3d(u, phi, psi, val, jd), float("nan"), jd
         tp = ephemeris.target_polar(val["body"], jd, val["lon0"])
         r, rp = 1.0 / u, float(tp.r_au) / val["r0_au"]
         d2 = (r - rp) ** 2 + 4.0 * r * rp * math.sin(0.5 * (phi - float(tp.phi))) ** 2   # no cancellation
@@ -155,7 +161,7 @@ class PlanetTargets:
         v = dict(v)
         while ok and outer < OUTER_MAX:
             e = self.end_values(x, v)
-            miss, _dv, jd = self.body_miss(e["u"], e["du"], e["k"], e["t"], e["phi"], v)
+            miss, _dv, jd = self.body_miss(e["u"], e["du"], e["k"], e["t"], e["phi"], v, psi=e["psi"])
             if miss < MISS_TOL:
                 break
             self.set_conic(v, jd, keep=(e["t"], float(planet_at(v, e["t"])[1])))
@@ -174,7 +180,7 @@ class PlanetTargets:
             e = self.end_values(xs, v)       # describe the grid's closest point instead
             try:
                 ok_end = bool(np.isfinite(e["t"]) and e["t"] > 0) and np.isfinite(
-                    self.body_miss(e["u"], e["du"], e["k"], e["t"], e["phi"], v)[0])
+                    self.body_miss(e["u"], e["du"], e["k"], e["t"], e["phi"], v, psi=e["psi"])[0])
             except ValueError:
                 ok_end = False
             if not ok_end:
@@ -183,14 +189,18 @@ class PlanetTargets:
         row.update(self._describe(xs, v, scn))
         q = self.values(xs, v)
         e = self.end_values(xs, v)
-        miss, dv_kms, jd = self.body_miss(e["u"], e["du"], e["k"], e["t"], e["phi"], v)
+        miss, dv_kms, jd = self.body_miss(e["u"], e["du"], e["k"], e["t"], e["phi"], v, psi=e["psi"])
         row.update(arrival=_iso_date(jd), arrival_jd=jd, vinf_kms=q["vinf"] * v["V_kms"],
                    vinf_angle_deg=math.degrees(q["vang"]), planet_revs=N, conic_updates=outer,
                    projections=projections, iterations=int(st.get("iter_count", -1)),
                    solver_status=st.get("return_status", ""), nlp_solve_ms=t_nlp, starts=n_solves,
                    screens=n_screen, grid_points=len(X))
         if np.isfinite(e["u"]) and e["u"] > 0:        # the analytic arrival (planar: z = 0)
-            row.update(end_xyz_columns((math.cos(e["phi"]) / e["u"], math.sin(e["phi"]) / e["u"], 0.0), v))
+            cp, ps = math.cos(e["psi"]), e["psi"]
+            row.update(end_xyz_columns((cp * math.cos(e["phi"]) / e["u"], cp * math.sin(e["phi"]) / e["u"],
+                                        math.sin(ps) / e["u"]), v))
+        if sh.frame3d:
+            self._describe3d(row, xs, v, miss)
         if sh.mode == "rendezvous":
             row["miss_v_kms"] = dv_kms
         if bad:
@@ -224,7 +234,7 @@ class PlanetTargets:
         if row["status"] == "optimal":
             self.validity(row, xs, v, scn)
             if three_d:
-                self._validity3d(row)
+                self._validity3d(row, xs, v, scn)
             if refine and three_d:
                 self._refine_body3d(row, xs, v, scn, bounds)
             elif refine:

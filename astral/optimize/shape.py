@@ -10,6 +10,7 @@ from ..core.elements import elements_from_state
 from ..ephemeris import speed_unit_kms
 from ..analytic import method_for
 from ..errors import OptimizeInputError
+from .model3d import free3d
 from .options import (
     ERR_FIRST,
     ERR_FIRST_FIT,
@@ -44,6 +45,7 @@ class Shape(NamedTuple):
     solver: str
     start: tuple = ()           # circular fixed start (f0, 0, 0): numbers, so CasADi folds the e = 0 averages
     mode: str = ""              # body targets: flyby | rendezvous
+    frame3d: bool = False       # a 3-D flyby (target.planar: false): psi at arrival = the planet's latitude
 
 
 def _arc_kinds(m):
@@ -127,7 +129,10 @@ def shape_of(scn, method=None):
         f0_, e0_, _w = (float(v) for v in elements_from_state(st.u, st.du, st.k))
         if e0_ == 0.0:
             start = (f0_, 0.0, 0.0)
-    return Shape(alpha=float(m.model.alpha), method=method, hybrid=hybrid, arcs=kinds,
+    frame3d = target == "body" and mode == "flyby" and tg.planar is False
+    if frame3d:                        # the out-of-plane variables (optimize/model3d.py)
+        free = free3d(free, kinds, "vinf" in free or m.departure.vinf_kms > 0)
+    return Shape(alpha=float(m.model.alpha), method=method, hybrid=hybrid, arcs=kinds, frame3d=frame3d,
                  free=free, start=start, objective=objective, target=target,
                  orbit_keys=orbit_keys, point_time=bool(tg is not None and tg.point is not None
                                                         and tg.point.t_days is not None),

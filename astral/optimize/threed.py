@@ -25,7 +25,7 @@ import numpy as np
 
 from ..constants import days_from_t
 from ..problem import State
-from .model import launch_state
+from .model3d import launch_psi
 from .shooting import Memo, shoot_solve
 
 FRAME_3D, FRAME_PLANAR = "3-D", "planar"
@@ -58,6 +58,14 @@ def planet_in_frame(val, jd):
     return rot @ r / r0_au, rot @ v * ephemeris.AU_PER_DAY_KMS / val["V_kms"]
 
 
+def analytic_miss3d(u, phi, psi, val, jd):
+    """Distance [r0] of the analytic 3-D end (r = 1/u, azimuth phi, latitude psi from the departure
+    frame) from the planet's real position at jd."""
+    r = 1.0 / u
+    pos = np.array([r * math.cos(psi) * math.cos(phi), r * math.cos(psi) * math.sin(phi), r * math.sin(psi)])
+    return float(np.linalg.norm(pos - planet_in_frame(val, jd)[0]))
+
+
 class ThreeDTargets:
     """Optimizer methods: the 3-D numeric re-check, validity note and refine of planet targets."""
 
@@ -67,7 +75,7 @@ class ThreeDTargets:
         the launch has an excess speed (free or fixed > 0)."""
         sh = self.shape
         out = [f"gamma{i}" for i, k in enumerate(sh.arcs) if k == "thrust" and f"gamma{i}" not in sh.free]
-        if "vinf" in sh.free or val.get("vinf", 0.0) > 0.0:
+        if "vdec" not in sh.free and ("vinf" in sh.free or val.get("vinf", 0.0) > 0.0):
             out.append("vdec")
         return out
 
@@ -81,14 +89,13 @@ class ThreeDTargets:
         """problem_at(x) with the launch's excess velocity tilted out of the ecliptic by val['vdec']:
         in-plane part vinf cos(vdec) at vinf_angle (launch_state), normal part vinf sin(vdec) as the
         initial dpsi/dphi = v_z / v_t (psi0 = 0)."""
+        q = self.values(x, val)                    # launch_state: the in-plane part vinf cos(vdec)
         pr = self.problem_at(x, val, scn)
-        dec = val.get("vdec", 0.0)
-        if dec == 0.0:
+        if q.get("vdec", 0.0) == 0.0:
             return pr
-        q = self.values(x, val)
-        u, du, k = (float(c) for c in launch_state(dict(q, vinf=q["vinf"] * math.cos(dec))))
-        vt = u / math.sqrt(k)                                      # physical_from_state: v_t = u / sqrt(k)
-        return pr.with_(initial=State(u, du, k, 0.0, 0.0, q["vinf"] * math.sin(dec) / vt))
+        s = pr.initial
+        _psi0, dpsi0 = launch_psi(q, s.u / math.sqrt(s.k))          # v_t = u / sqrt(k)
+        return pr.with_(initial=State(s.u, s.du, s.k, 0.0, 0.0, float(dpsi0)))
 
     def _end3d(self, x, val, scn):
         """(End3D, arrival JD) of the exact 3-D propagation of decision vector x, or (None, message)."""
@@ -108,10 +115,22 @@ class ThreeDTargets:
         res = np.concatenate([dr, dv]) if self.shape.mode == "rendezvous" else dr
         return float(np.linalg.norm(dr)), float(np.linalg.norm(dv)) * val["V_kms"], res
 
+    def _describe3d(self, row, x, val, miss):
+        """A 3-D NLP optimum's columns: its 3-D analytic miss, psi at arrival, the elevations."""
+        q = self.values(x, val)
+        row["miss"] = miss
+        row["psi_end_deg"] = math.degrees(self.end_values(x, val)["psi"])
+        for i, kind in enumerate(self.shape.arcs):
+            if kind == "thrust":
+                row[f"arc{i}_elevation_deg"] = math.degrees(q[f"gamma{i}"])
+        if "vdec" in q:
+            row["vinf_elevation_deg"] = math.degrees(q["vdec"])
+
     def _numeric_check3d(self, row, x, val, scn):
         """miss_numeric (and miss_v_kms_numeric) measured in 3-D against the real planet; the planar
-        measure stays as miss_numeric_planar."""
-        row["miss_numeric_planar"] = row.get("miss_numeric", np.nan)
+        measure of a planar NLP's optimum stays as miss_numeric_planar."""
+        if not self.shape.frame3d:
+            row["miss_numeric_planar"] = row.get("miss_numeric", np.nan)
         end, jd = self._end3d(x, val, scn)
         if end is None:
             row["miss_numeric"] = np.inf
@@ -123,12 +142,40 @@ class ThreeDTargets:
             row["miss_v_kms_numeric"] = dv_kms
         row["z_planet_au"] = float(planet_in_frame(val, jd)[0][2]) * val["r0_au"]
 
-    def _validity3d(self, row):
-        """The analytic model is planar: say so where the 3-D miss exceeds its expected error."""
-        if "miss_numeric" in row.get("validity", "") and not row.get("valid", False):
-            row["validity"] += (f"; 3-D target: the analytic optimum is planar (in the ecliptic), the planet "
-                                f"is {row.get('z_planet_au', np.nan):.3g} AU out of it at arrival "
-                                "(refine reaches it with the thrust elevation free)")
+    def _validity3d(self, row, x, val, scn):
+        """validity of a 3-D row: a planar NLP (rendezvous) is said to be planar where its 3-D miss
+        exceeds the method's error; a 3-D NLP's optimum is checked against the out-of-plane
+        approximation's domain (outofplane.psi_domain on every thrust arc, from the arc-start states
+        of the eq. (15) propagation)."""
+        reasons = []
+        if not self.shape.frame3d:
+            if "miss_numeric" in row.get("validity", "") and not row.get("valid", False):
+                reasons.append(f"3-D target: the analytic optimum is planar (in the ecliptic), the planet is "
+                               f"{row.get('z_planet_au', np.nan):.3g} AU out of it at arrival (refine reaches "
+                               "it with the thrust elevation free)")
+        else:
+            reasons += self._psi_domain(x, val, scn)
+        if reasons:
+            row["valid"] = False
+            row["validity"] = "; ".join(([] if row.get("validity") == "ok" else [row["validity"]]) + reasons)
+
+    def _psi_domain(self, x, val, scn):
+        """The out-of-plane approximation's domain (section VII) on each thrust arc: [reasons]."""
+        from ..analytic.outofplane import psi_domain
+        from ..propagate import propagate
+        pr = self._problem3d(x, val, scn)
+        bounds = pr.arc_bounds
+        tr = propagate(pr, phi=np.array(bounds[:-1]), settings=self.settings)
+        out = []
+        for i, arc in enumerate(pr.arcs):
+            if arc.coast or i >= len(tr.phi):
+                continue
+            d = arc.direction
+            ok, why = psi_domain(pr.alpha, pr.eps, d.eta, d.zeta, d.xi, tr.u[i], tr.du[i], tr.k[i],
+                                 tr.psi[i], tr.dpsi[i], arc.phi_len)
+            if not ok:
+                out.append(f"out-of-plane approximation (section VII) on thrust arc {i}: {why}")
+        return out
 
     def _refine_body3d(self, row, x0, val, scn, bounds):
         """--refine of a 3-D planet target: shooting (shooting.shoot_solve) on the exact 3-D
@@ -174,8 +221,8 @@ class ThreeDTargets:
         for i, kind in enumerate(sh.arcs):
             if kind == "thrust":
                 row[f"arc{i}_elevation_deg_refined"] = math.degrees(q[f"gamma{i}"])
-        if "vdec" in extra:
-            row["vinf_elevation_deg_refined"] = math.degrees(v["vdec"])
+        if "vdec" in q:
+            row["vinf_elevation_deg_refined"] = math.degrees(q["vdec"])
         self._refined_columns(row, x, v, scn, miss, dv_kms, jd, end.t, end.phi,
                               float(np.linalg.norm(end.r)), end.r, note)
         row["z_planet_au_refined"] = float(planet_in_frame(v, jd)[0][2]) * val["r0_au"]

@@ -1,0 +1,66 @@
+"""The NLP's out-of-plane part for 3-D flybys (Shape.frame3d, target.planar: false): the
+out-of-plane angle psi at arrival from section VII (analytic.outofplane.psi, the same function
+on numpy and CasADi), chained over the arcs, and the constraint psi(arrival) = the planet's
+ecliptic latitude seen from the departure frame.
+
+Variables added to a planar flyby's: the elevation gamma{i} of every thrust arc and, for a
+launch with an excess speed, the elevation 'vdec' of that velocity out of the ecliptic (its
+in-plane part vinf cos(vdec) is model.launch_state's; its normal part is the initial
+dpsi/dphi = vinf sin(vdec) / v_t). Coasts: psi'' + psi = 0 (eq. (15c) without thrust), a
+rotation by the coast angle. The planet's latitude on the symbols: tan(lat) = tan(i)
+sin(lambda - node) on its osculating 3-D orbit (parameters ptan_i = tan i and pnode = lon0 -
+node, set with the conic), lambda = the planet's ecliptic longitude = phi_planet + lon0.
+"""
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+
+from ..analytic import outofplane
+
+PARAMS_3D = ["ptan_i", "pnode"]
+
+
+def free3d(free, kinds, launch):
+    """A planar flyby's free keys plus the 3-D ones (gamma{i} per thrust arc, vdec for a launch)."""
+    out = set(free) | {f"gamma{i}" for i, k in enumerate(kinds) if k == "thrust"}
+    if launch:
+        out.add("vdec")
+    order = lambda k: (re.sub(r"\d+$", "", k), int(re.sub(r"^\D+", "", k) or 0))
+    return tuple(sorted(out, key=order))
+
+
+def launch_psi(q, vt):
+    """(psi0, dpsi0) of the launch: psi0 = 0, dpsi0 = vinf sin(vdec) / v_t (numpy or CasADi)."""
+    return 0.0 * vt, q["vinf"] * np.sin(q["vdec"]) / vt if "vdec" in q else 0.0 * vt
+
+
+def psi_thrust(sh, eps, eta, zeta, xi, u, du, k, psi, dpsi, phi):
+    """psi, dpsi at the end of a thrust arc of flight angle phi from the arc-start state (section VII)."""
+    s = outofplane.psi(sh.alpha, eps, eta, zeta, xi, u, du, k, psi, dpsi, phi)
+    return s.psi, s.dpsi
+
+
+def psi_coast(psi, dpsi, L):
+    """psi'' + psi = 0 over a coast of angle L (exact in eq. (15c))."""
+    c, s = np.cos(L), np.sin(L)
+    return psi * c + dpsi * s, -psi * s + dpsi * c
+
+
+def planet_latitude(q, php):
+    """The planet's ecliptic latitude at its unwrapped polar angle php (from the departure radius)."""
+    return np.arctan(q["ptan_i"] * np.sin(php + q["pnode"]))
+
+
+def latitude_params(r_au, v_au_d, mu, lon0):
+    """ptan_i, pnode of the planet's osculating 3-D orbit from its ecliptic state (r [au], v [au/d])."""
+    from .. import ephemeris
+    el = ephemeris.elements_from_vectors(r_au, v_au_d, mu)
+    return {"ptan_i": math.tan(float(el.i_rad)), "pnode": lon0 - float(el.node_rad)}
+
+
+def bounds3d(sh):
+    """Bounds of the launch elevation (the thrust elevations' are the optimizer's gamma bounds)."""
+    return {"vdec": (-0.5 * math.pi, 0.5 * math.pi)} if "vdec" in sh.free else {}
