@@ -38,7 +38,7 @@ from .report import describe_columns, miss_of, numeric_end_states
 COVERED_TARGETS = ("radius", "none", "orbit")
 COVERED_OBJECTIVES = ("min_time", "max_radius", "feasible", "min_epsilon")
 COVERED_ORBITS = (("p",),)
-END_KEYS = ("u", "du", "k", "t", "phi", "dv", "h", "kk")
+END_KEYS = ("u", "du", "k", "t", "phi", "dv", "h", "kk", "psi")   # Optimizer.end_fun (psi: 3-D flybys, else 0)
 INFEAS_VIOL = 1e-3    # scaled violation above which a stalled projection is an infeasibility (IPOPT path: 1e-3)
 
 
