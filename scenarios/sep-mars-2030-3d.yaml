@@ -2,11 +2,11 @@ name: sep-mars-2030-3d
 description: >
   The sep-mars-2030 launch window (Earth departures July 2030 - January 2031 every 10 days,
   eps = 0.03, alpha = 1.4, thrust arc then coast, launch excess speed up to 2 km/s) against
-  Mars' real, inclined position (target.planar: false). The analytic optimum is planar, so
-  miss_numeric (measured in 3-D) includes Mars' distance from the ecliptic (0.01-0.05 AU) and
-  the rows are valid = False with the reason; refine shoots on the exact 3-D propagation with
-  the thrust arc's elevation and the launch velocity's elevation free and reaches Mars to
-  < 1e-8 AU (x/y/z_end_au, *_refined columns, vinf_elevation_deg_refined).
+  Mars' real, inclined position (target.planar: false): the NLP carries the out-of-plane angle
+  psi (section VII) with the thrust arc's elevation and the launch velocity's elevation free,
+  miss_numeric is the exact 3-D re-propagation's miss from the real Mars, and refine shoots in
+  3-D to < 1e-8 AU (x/y/z_end_au, *_refined columns). Measured: 14 of 19 dates optimal (11
+  valid), 5 infeasible in the July-August family switch (docs/scenario.md, "Planet targets in 3-D").
 model:
   alpha: 1.4
   epsilon: 0.03

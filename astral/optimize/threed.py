@@ -3,8 +3,8 @@ refine against the planet's real (inclined) ephemeris position.
 
 The departure is the ecliptic projection of the departure body (its z <= 1e-4 AU), so the
 departure frame -- x along the departure radius vector, z the ecliptic normal -- is the
-ecliptic rotated by the departure longitude lon0. The analytic optimum stays planar (the NLP's
-endpoint has no psi yet): its 3-D numeric miss includes the planet's distance from the
+ecliptic rotated by the departure longitude lon0. A 3-D flyby's NLP carries psi (model3d.py);
+a rendezvous' stays planar, so its 3-D numeric miss includes the planet's distance from the
 ecliptic, and `validity` says so. The judge is the exact 3-D propagation
 (propagate.end_state_3d: Cartesian, no small-psi approximation; eq. (15) with psi is off by
 O(psi^2) ~ 1e-3 relative at a planet's latitude). The refine's free variables are the NLP's
@@ -13,8 +13,8 @@ optimize.bounds elevation_deg / arcs[i].elevation_deg, default [-60, 60] deg) an
 launch with an excess speed, that velocity's elevation out of the ecliptic (vdec, [-90, 90]
 deg; column vinf_elevation_deg_refined), so the trajectory can climb to the planet's
 latitude (thrust alone at eps = 0.03 cannot: the 2030-10-01 flyby without a launch speed
-stalls 0.026 AU off Mars); the match is the Cartesian position (and, for
-a rendezvous, velocity) against the ephemeris at departure + the numeric flight time.
+stalls 0.026 AU off Mars); the match is the Cartesian position (and, for a rendezvous,
+velocity) against the ephemeris at departure + the numeric flight time.
 """
 from __future__ import annotations
 
