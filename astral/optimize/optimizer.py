@@ -312,7 +312,7 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
         val, bounds = self.case_values(scn)
         refine = scn.model.optimize.refine if refine is None and scn.model.optimize else bool(refine)
         if sh.target == "body":
-            return self._solve_body(scn, val, bounds, base, t0, refine)
+            return self._solve_planet(scn, val, bounds, base, t0, refine)
         X, obj, viol = self.grid(val, bounds)
         if sh.target == "point":
             # the target's polar angle is fixed modulo whole revolutions: solve for each

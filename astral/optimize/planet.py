@@ -73,11 +73,12 @@ class PlanetTargets:
         dv = math.hypot(vr * val["V_kms"] - float(tp.vr_kms), vt * val["V_kms"] - float(tp.vt_kms))
         return math.sqrt(max(d2, 0.0)), dv, jd
 
-    def _solve_body(self, scn, val, bounds, base, t0, refine):
+    def _solve_body(self, scn, val, bounds, base, t0, refine, start=None):
         """Flyby / rendezvous of a planet at the arrival epoch (module doc): grid -> revolution
         counts N -> per N, a screening solve of the cheap `linear` NLP, then the method's NLP from
         the screened point -> the planet's conic re-osculated at the arrival
-        epoch, the optimum projected onto the new target (or re-solved when the change is large)."""
+        epoch, the optimum projected onto the new target (or re-solved when the change is large).
+        start = (x, N): solve from x with N planet revolutions instead of the grid's candidates."""
         sh = self.shape
         name, need = val["body"], BODY_EQ[sh.mode]
         three_d = is_3d(scn)
@@ -106,6 +107,8 @@ class PlanetTargets:
         cands.sort(key=lambda c: c[0])
         ms = scn.model.optimize.multistart if scn.model.optimize else 1
         cands = cands[:max(N_TRY, ms)]
+        if start is not None:                        # a given start (threed: the planar optimum), N
+            cands = [(0.0, float(start[1]), [np.asarray(start[0], float)])]
         lbx = np.array([bounds[kk][0] for kk in sh.free])
         ubx = np.array([bounds[kk][1] for kk in sh.free])
         unscaled = lambda v: {"min_time": v["t_ref"], "min_dv": v["dv_ref"]}.get(sh.objective, 1.0)

@@ -115,6 +115,32 @@ class ThreeDTargets:
         res = np.concatenate([dr, dv]) if self.shape.mode == "rendezvous" else dr
         return float(np.linalg.norm(dr)), float(np.linalg.norm(dv)) * val["V_kms"], res
 
+    def _solve_planet(self, scn, val, bounds, base, t0, refine):
+        """A planet target's row (PlanetTargets._solve_body); a 3-D flyby the grid's starts do not
+        solve is solved once more from the planar optimum (continuation: the same flyby with
+        target.planar: true, its elevations 0), and that row is kept when it is optimal."""
+        sh = self.shape
+        row = self._solve_body(scn, val, bounds, base, t0, refine)
+        if not sh.frame3d or row["status"] != "infeasible":
+            return row
+        flat = sh._replace(frame3d=False, free=tuple(k for k in sh.free if k not in self._added3d()))
+        po = self.cache.get(flat)
+        pval, pbounds = po.case_values(scn)
+        prow = po._solve_body(scn, pval, pbounds, dict(base), t0, False)
+        if prow["status"] != "optimal":
+            return row
+        xp = dict(zip(flat.free, po.cache.last_optimum[flat]))
+        x0 = np.array([xp.get(k, 0.0 if k == "vdec" else val.get(k, 0.0)) for k in sh.free])
+        again = self._solve_body(scn, dict(val), bounds, base, t0, refine, start=(x0, prow["planet_revs"]))
+        if again["status"] == "optimal":
+            again["start"] = "planar optimum"
+            return again
+        return row
+
+    def _added3d(self):
+        """The free keys model3d.free3d added to the planar flyby's (the user's own elevations stay)."""
+        return {"vdec"} | {f"gamma{i}" for i, k in enumerate(self.shape.arcs) if k == "thrust"}
+
     def _describe3d(self, row, x, val, miss):
         """A 3-D NLP optimum's columns: its 3-D analytic miss, psi at arrival, the elevations."""
         q = self.values(x, val)
