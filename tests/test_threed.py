@@ -8,9 +8,13 @@ import numpy as np
 import pytest
 
 from astral import ephemeris
-from astral.constants import days_from_t
 from astral import optimize as O
-from astral.core.elements import add_excess_velocity, physical_from_state, state_from_physical
+from astral.constants import days_from_t
+from astral.core.elements import (
+    add_excess_velocity,
+    physical_from_state,
+    state_from_physical,
+)
 from astral.ephemeris import speed_unit_kms
 from astral.problem import Arc, Direction, Problem, State
 from astral.propagate import end_state, end_state_3d
@@ -136,9 +140,10 @@ def test_planar_rows_unchanged_and_in_the_ecliptic():
 
 def test_planar_key_needs_a_planet_target(tmp_path):
     """target.planar with a radius target: exit 2 naming the file and the key path."""
-    from click.testing import CliRunner
-    from astral.cli import main
     import yaml
+    from click.testing import CliRunner
+
+    from astral.cli import main
     d = dict(name="bad", model=dict(alpha=1.4, epsilon=EPS), thrust=dict(angle_deg=0),
              target=dict(radius=1.5, planar=True), optimize=dict(objective="min_time", vary=["angle_deg"]))
     f = tmp_path / "bad.yaml"
@@ -150,3 +155,17 @@ def test_planar_key_needs_a_planet_target(tmp_path):
     f.write_text(yaml.safe_dump(dict(d, target=dict(body="mars", planar="no"))))
     res = CliRunner().invoke(main, ["validate", str(f)])
     assert res.exit_code == 2 and "target.planar" in res.output
+
+
+def test_out_of_plane_domain_is_in_validity():
+    """Where section VII leaves its domain (e^2 > eps with |xi| > eps: a 5 km/s launch, e up to 0.3,
+    the thrust elevation held at >= 20 deg by its bounds) the 3-D optimum stays optimal but is
+    valid = False with outofplane.psi_domain's reason (with the elevation free the optimizer keeps
+    |xi| < eps here: measured -0.7 deg, valid)."""
+    d = mars(planar=False)
+    d["departure"]["vinf_kms"] = 5.0
+    d["optimize"]["bounds"] = {"vinf_kms": [0, 5], "elevation_deg": [20, 60]}
+    row = O.solve_case(d)
+    assert row["status"] == "optimal", row["message"]
+    assert row["arc0_elevation_deg"] == pytest.approx(20.0, abs=1e-6)
+    assert not row["valid"] and "neither e small" in row["validity"] and "section VII" in row["validity"]

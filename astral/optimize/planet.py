@@ -10,6 +10,7 @@ import numpy as np
 from ..constants import days_from_t, t_from_days
 from ..core.elements import physical_from_state
 from .model import planet_at
+from .model3d import latitude_params
 from .options import (
     BODY_EQ,
     HOPELESS_VIOL,
@@ -21,7 +22,6 @@ from .options import (
 )
 from .report import _iso_date, _row_fail, mark_outside_domain
 from .shooting import Memo, shoot_solve
-from .model3d import latitude_params
 from .threed import FRAME_3D, FRAME_PLANAR, analytic_miss3d, end_xyz_columns, is_3d
 
 
@@ -237,7 +237,7 @@ class PlanetTargets:
         if row["status"] == "optimal":
             self.validity(row, xs, v, scn)
             if three_d:
-                self._validity3d(row, xs, v, scn)
+                self._validity3d(row)
             if refine and three_d:
                 self._refine_body3d(row, xs, v, scn, bounds)
             elif refine:

@@ -9,6 +9,7 @@ import numpy as np
 from ..constants import days_from_t, time_unit_days
 from ..core.elements import direction_cosines, elements_from_state, state_from_elements
 from ..problem import Arc, Direction, Problem, State
+from .model3d import launch_psi
 from .options import (
     ERR_SEMI3_R,
     ERR_SEMI3_T,
@@ -120,12 +121,14 @@ class Report:
                 b, g = q[f"beta{i}"], q[f"gamma{i}"]
                 d = Direction(*(float(c) for c in direction_cosines(b, g)))
                 arcs.append(Arc(q[f"len{i}"] / q["eps"], d))
+        dpsi0 = 0.0
         if sh.target == "body":
             u, du, k = q["u0"], q["du0"], q["k0"]
+            dpsi0 = float(launch_psi(q, u / k ** 0.5)[1])     # a launch out of the ecliptic (model3d)
         else:
             u, du, k = (float(v) for v in state_from_elements(q["f0"], q["e0"], q["w0"]))
         phi_end = sum(a.phi_len for a in arcs)
-        return Problem(alpha=sh.alpha, eps=q["eps"], arcs=tuple(arcs), initial=State(u, du, k),
+        return Problem(alpha=sh.alpha, eps=q["eps"], arcs=tuple(arcs), initial=State(u, du, k, 0.0, 0.0, dpsi0),
                        phi_end=phi_end, r0_au=scn.model.model.r0_au, name=scn.name)
 
     def _miss(self, u, du, k, t, phi, val):

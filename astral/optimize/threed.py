@@ -24,8 +24,6 @@ import time
 import numpy as np
 
 from ..constants import days_from_t
-from ..problem import State
-from .model3d import launch_psi
 from .shooting import Memo, shoot_solve
 
 FRAME_3D, FRAME_PLANAR = "3-D", "planar"
@@ -85,23 +83,11 @@ class ThreeDTargets:
         return np.asarray(xe[:nx], float), dict(val, **{k: float(g) for k, g in
                                                       zip(self._extra_keys(val), xe[nx:])})
 
-    def _problem3d(self, x, val, scn):
-        """problem_at(x) with the launch's excess velocity tilted out of the ecliptic by val['vdec']:
-        in-plane part vinf cos(vdec) at vinf_angle (launch_state), normal part vinf sin(vdec) as the
-        initial dpsi/dphi = v_z / v_t (psi0 = 0)."""
-        q = self.values(x, val)                    # launch_state: the in-plane part vinf cos(vdec)
-        pr = self.problem_at(x, val, scn)
-        if q.get("vdec", 0.0) == 0.0:
-            return pr
-        s = pr.initial
-        _psi0, dpsi0 = launch_psi(q, s.u / math.sqrt(s.k))          # v_t = u / sqrt(k)
-        return pr.with_(initial=State(s.u, s.du, s.k, 0.0, 0.0, float(dpsi0)))
-
     def _end3d(self, x, val, scn):
         """(End3D, arrival JD) of the exact 3-D propagation of decision vector x, or (None, message)."""
         from ..propagate import end_state_3d
         try:
-            end = end_state_3d(self._problem3d(x, val, scn), settings=self.settings)
+            end = end_state_3d(self.problem_at(x, val, scn), settings=self.settings)
         except Exception as exc:  # noqa: BLE001 -- a failed check is reported, not raised
             return None, f"{type(exc).__name__}: {exc}"
         if end.status != "ok":
@@ -168,40 +154,14 @@ class ThreeDTargets:
             row["miss_v_kms_numeric"] = dv_kms
         row["z_planet_au"] = float(planet_in_frame(val, jd)[0][2]) * val["r0_au"]
 
-    def _validity3d(self, row, x, val, scn):
-        """validity of a 3-D row: a planar NLP (rendezvous) is said to be planar where its 3-D miss
-        exceeds the method's error; a 3-D NLP's optimum is checked against the out-of-plane
-        approximation's domain (outofplane.psi_domain on every thrust arc, from the arc-start states
-        of the eq. (15) propagation)."""
-        reasons = []
-        if not self.shape.frame3d:
-            if "miss_numeric" in row.get("validity", "") and not row.get("valid", False):
-                reasons.append(f"3-D target: the analytic optimum is planar (in the ecliptic), the planet is "
-                               f"{row.get('z_planet_au', np.nan):.3g} AU out of it at arrival (refine reaches "
-                               "it with the thrust elevation free)")
-        else:
-            reasons += self._psi_domain(x, val, scn)
-        if reasons:
-            row["valid"] = False
-            row["validity"] = "; ".join(([] if row.get("validity") == "ok" else [row["validity"]]) + reasons)
-
-    def _psi_domain(self, x, val, scn):
-        """The out-of-plane approximation's domain (section VII) on each thrust arc: [reasons]."""
-        from ..analytic.outofplane import psi_domain
-        from ..propagate import propagate
-        pr = self._problem3d(x, val, scn)
-        bounds = pr.arc_bounds
-        tr = propagate(pr, phi=np.array(bounds[:-1]), settings=self.settings)
-        out = []
-        for i, arc in enumerate(pr.arcs):
-            if arc.coast or i >= len(tr.phi):
-                continue
-            d = arc.direction
-            ok, why = psi_domain(pr.alpha, pr.eps, d.eta, d.zeta, d.xi, tr.u[i], tr.du[i], tr.k[i],
-                                 tr.psi[i], tr.dpsi[i], arc.phi_len)
-            if not ok:
-                out.append(f"out-of-plane approximation (section VII) on thrust arc {i}: {why}")
-        return out
+    def _validity3d(self, row):
+        """validity of a 3-D row whose NLP is planar (rendezvous): said to be planar where its 3-D
+        miss exceeds the method's error. (A 3-D flyby's out-of-plane domain, outofplane.psi_domain,
+        is among the analytic propagation's checks: Report.validity.)"""
+        if not self.shape.frame3d and "miss_numeric" in row.get("validity", "") and not row.get("valid", False):
+            row["validity"] += (f"; 3-D target: the analytic optimum is planar (in the ecliptic), the planet "
+                                f"is {row.get('z_planet_au', np.nan):.3g} AU out of it at arrival (refine "
+                                "reaches it with the thrust elevation free)")
 
     def _refine_body3d(self, row, x0, val, scn, bounds):
         """--refine of a 3-D planet target: shooting (shooting.shoot_solve) on the exact 3-D
