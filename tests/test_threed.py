@@ -45,12 +45,13 @@ def row3d():
     return O.solve_case(mars(planar=False, refine=True))
 
 
-def _independent_arrival(row, integrator):
-    """Ecliptic J2000 position [AU] at the end of the row's refined trajectory, rebuilt from its
-    columns alone (departure = Earth's ecliptic projection, the launch excess velocity at
-    vinf_angle_deg in the plane and vinf_elevation_deg out of it, the arcs' angles, elevations and
-    lengths) and propagated by the exact 3-D judge with `integrator`; and the flight time [days]."""
-    dep = ephemeris.departure_state("earth", MARS["departure"]["date"], r0_au=1.0)   # model.r0_au default
+def _independent_arrival(row, integrator, scn=MARS, kinds=("thrust", "coast")):
+    """Ecliptic J2000 position [AU] and velocity [km/s] at the end of the row's refined trajectory,
+    rebuilt from its columns alone (departure = Earth's ecliptic projection, the launch excess
+    velocity at vinf_angle_deg in the plane and vinf_elevation_deg out of it, the arcs' angles,
+    elevations and lengths) and propagated by the exact 3-D judge with `integrator`; the flight
+    time [days]; the Problem."""
+    dep = ephemeris.departure_state("earth", scn["departure"]["date"], r0_au=1.0)   # model.r0_au default
     r0_au = float(dep.r0_au)
     V = float(speed_unit_kms(r0_au))
     r, vr, vt = (float(c) for c in physical_from_state(dep.u, dep.du, dep.k))
@@ -58,15 +59,15 @@ def _independent_arrival(row, integrator):
     vr, vt = add_excess_velocity(vr, vt, vinf * math.cos(dec), math.radians(row["vinf_angle_deg_refined"]))
     u, du, k = (float(c) for c in state_from_physical(r, vr, vt))
     init = State(u, du, k, 0.0, 0.0, vinf * math.sin(dec) / vt)
-    arcs = (Arc(2 * math.pi * row["arc0_revs_refined"],
-                Direction.from_angles(row["arc0_angle_deg_refined"], row["arc0_elevation_deg_refined"])),
-            Arc(2 * math.pi * row["arc1_revs_refined"], None))
-    pr = Problem(alpha=1.4, eps=EPS, arcs=arcs, initial=init, phi_end=sum(a.phi_len for a in arcs), r0_au=r0_au)
+    arcs = tuple(Arc(2 * math.pi * row[f"arc{i}_revs_refined"], None if kind == "coast" else Direction.from_angles(
+        row[f"arc{i}_angle_deg_refined"], row[f"arc{i}_elevation_deg_refined"])) for i, kind in enumerate(kinds))
+    pr = Problem(alpha=scn["model"]["alpha"], eps=scn["model"]["epsilon"], arcs=arcs, initial=init,
+                 phi_end=sum(a.phi_len for a in arcs), r0_au=r0_au)
     end = end_state_3d(pr, settings=Settings(integrator=integrator), integrator=integrator)
     assert end.status == "ok", end.message
     c, s = math.cos(float(dep.lon0_rad)), math.sin(float(dep.lon0_rad))
-    x, y, z = end.r * r0_au
-    return np.array([c * x - s * y, s * x + c * y, z]), float(days_from_t(end.t, r0_au)), pr
+    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])        # departure frame -> ecliptic
+    return rot @ end.r * r0_au, rot @ end.v * V, float(days_from_t(end.t, r0_au)), pr
 
 
 def test_3d_refined_flyby_reaches_the_real_planet(row3d):
@@ -79,7 +80,7 @@ def test_3d_refined_flyby_reaches_the_real_planet(row3d):
     assert row["status"] == "optimal", row["message"]
     assert row["frame"] == "3-D"
     assert row["miss_numeric_refined"] < 1e-8                      # r0 (~AU), the refine's tolerance
-    pos, t_days, _pr = _independent_arrival(row, "scipy")
+    pos, _vel, t_days, _pr = _independent_arrival(row, "scipy")
     jd = ephemeris.julian_date(MARS["departure"]["date"]) + t_days
     assert float(jd) == pytest.approx(row["arrival_jd_refined"], abs=1e-7)
     mars_pos = ephemeris.state("mars", row["arrival_jd_refined"])[0]
@@ -169,3 +170,32 @@ def test_out_of_plane_domain_is_in_validity():
     assert row["status"] == "optimal", row["message"]
     assert row["arc0_elevation_deg"] == pytest.approx(20.0, abs=1e-6)
     assert not row["valid"] and "neither e small" in row["validity"] and "section VII" in row["validity"]
+
+
+def test_3d_rendezvous_refine_matches_position_and_velocity():
+    """A 3-D Mars rendezvous (thrust-coast-thrust, eps = 0.05, launch up to 1 km/s): the planar NLP's
+    optimum (its 3-D miss is Mars' distance from the ecliptic, said in validity) refined by shooting
+    on the exact 3-D propagation with the arcs' and the launch's elevations free. Checked by an
+    independent DOP853 propagation of the row's refined variables: the position within 1e-8 AU of
+    Mars' real one, the velocity within 1e-7 km/s of the central difference (h = 0.25 d) of the
+    ephemeris positions the refine matches (itself within 1e-4 km/s of their exact derivative)."""
+    d = dict(name="rdv-3d", model=dict(alpha=1.4, epsilon=0.05),
+             thrust=dict(arcs=[dict(angle_deg=0, revs=0.3), dict(coast=True, revs=0.2), dict(angle_deg=0, revs=0.2)]),
+             departure=dict(body="earth", date="2030-10-01", vinf_kms=1.0),
+             target=dict(body="mars", mode="rendezvous", max_days=1200, planar=False),
+             optimize=dict(objective="min_time", refine=True,
+                           vary=["arcs[0].angle_deg", "arcs[0].revs", "arcs[1].revs", "arcs[2].angle_deg",
+                                 "arcs[2].revs", "vinf_kms", "vinf_angle_deg"]))
+    row = O.solve_case(d)
+    assert row["status"] == "optimal", row["message"]
+    assert row["frame"] == "3-D" and "the analytic optimum is planar" in row["validity"]
+    assert row["miss_numeric_refined"] < 1e-8 and row["miss_v_kms_numeric_refined"] < 1e-7
+    pos, vel, _t, _pr = _independent_arrival(row, "scipy", d, ("thrust", "coast", "thrust"))
+    jd = row["arrival_jd_refined"]
+    assert np.linalg.norm(pos - ephemeris.state("mars", jd)[0]) < 1e-8
+    h = 0.25
+    v_cd = (ephemeris.state("mars", jd + h)[0] - ephemeris.state("mars", jd - h)[0]) / (2 * h) * ephemeris.AU_PER_DAY_KMS
+    assert np.linalg.norm(vel - v_cd) < 1e-7
+    v_rich = (4 * v_cd - (ephemeris.state("mars", jd + 2 * h)[0] - ephemeris.state("mars", jd - 2 * h)[0])
+              / (4 * h) * ephemeris.AU_PER_DAY_KMS) / 3
+    assert np.linalg.norm(v_cd - v_rich) < 1e-4
