@@ -43,11 +43,13 @@ from .options import (
 )
 from .planet import PlanetTargets
 from .refine import Refine
+from .model3d import bounds3d
+from .threed import ThreeDTargets
 from .report import Report, _iso_date, _row_fail, mark_outside_domain
 from .shape import eta_min, _vinf_bounds_kms
 
 
-class Optimizer(PlanetTargets, Report, Refine):
+class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
     """One NLP for one Shape, built once; `solve(scenario)` for each case (a row dict)."""
     def __init__(self, shape, cache, ipopt_options=None):
         """cache: the OptimizerCache that owns this Optimizer (its settings, the screening
@@ -62,7 +64,7 @@ class Optimizer(PlanetTargets, Report, Refine):
         cons = constraints(sh, q, z)
         g = ca.vertcat(*[c[0] for c in cons]) if cons else ca.SX(0, 1)
         f = objective(sh, q, z)
-        ends = ca.vertcat(z["u"], z["du"], z["k"], z["t"], z["phi"], z["dv"], z["ec"], z["es"])
+        ends = ca.vertcat(z["u"], z["du"], z["k"], z["t"], z["phi"], z["dv"], z["ec"], z["es"], z.get("psi", 0.0))
         self._x, self._p, self._f, self._g, self._jf, self._jg = x, p, f, g, None, None
         self.lbg = np.array([c[1] for c in cons], float)
         self.ubg = np.array([c[2] for c in cons], float)
@@ -224,6 +226,7 @@ class Optimizer(PlanetTargets, Report, Refine):
             lo, hi = _vinf_bounds_kms(scn)
             out["vinf"] = (lo / val["V_kms"], hi / val["V_kms"])
             out["vang"] = tuple(math.radians(v) for v in ub.get("vinf_angle_deg", ang))
+            out.update(bounds3d(sh))
         for i, kind in enumerate(sh.arcs):
             last = i == len(sh.arcs) - 1
             rb = None                                     # arc length bounds in radians of phi
@@ -258,6 +261,8 @@ class Optimizer(PlanetTargets, Report, Refine):
                 n = max(n_len, int(round(n_len * (hi - lo) / (2 * np.pi)))) \
                     if sh.fixed_time and sh.arcs[-1] == "coast" else n_len
                 axes.append(lo + (hi - lo) * np.linspace(0.02, 1.0, n))
+            elif sh.frame3d and (key.startswith("gamma") or key == "vdec"):
+                axes.append(np.array([min(max(0.0, lo), hi)]))       # 3-D: planar starts, IPOPT tilts
             else:
                 axes.append(np.linspace(lo, hi, {"eps": 9, "e0": 4, "f0": 5, "w0": 8, "vinf": 4,
                                                  "vang": 5}.get(key, 9)))
@@ -320,7 +325,7 @@ class Optimizer(PlanetTargets, Report, Refine):
         val, bounds = self.case_values(scn)
         refine = scn.model.optimize.refine if refine is None and scn.model.optimize else bool(refine)
         if sh.target == "body":
-            return self._solve_body(scn, val, bounds, base, t0, refine)
+            return self._solve_planet(scn, val, bounds, base, t0, refine)
         X, obj, viol = self.grid(val, bounds)
         if sh.target == "point":
             # the target's polar angle is fixed modulo whole revolutions: solve for each
@@ -481,7 +486,7 @@ class Optimizer(PlanetTargets, Report, Refine):
 
     def end_values(self, x, val):
         v = np.array(self.end_fun(x, self.param_vector(val))).ravel()
-        return dict(zip(("u", "du", "k", "t", "phi", "dv", "ec", "es"), v))
+        return dict(zip(("u", "du", "k", "t", "phi", "dv", "ec", "es", "psi"), v))
 
     def values(self, x, val):
         """All quantities (numbers) at the decision vector x."""

@@ -10,6 +10,7 @@ import numpy as np
 from ..constants import days_from_t, t_from_days
 from ..core.elements import physical_from_state
 from .model import planet_at
+from .model3d import latitude_params
 from .options import (
     BODY_EQ,
     HOPELESS_VIOL,
@@ -17,11 +18,12 @@ from .options import (
     N_FEAS,
     N_TRY,
     OUTER_MAX,
-    REFINE_MAXITER,
     REFINE_TOL,
     SCREEN_MARGIN,
 )
 from .report import _iso_date, _row_fail, mark_outside_domain
+from .shooting import Memo, refine_objective, shoot_solve
+from .threed import FRAME_3D, FRAME_PLANAR, analytic_miss3d, end_xyz_columns, is_3d
 
 
 def n_match(sh):
@@ -53,6 +55,8 @@ class PlanetTargets:
         varpi = float(el.node_rad + el.peri_rad)
         val.update(pa=a, pe=e, pw=varpi - val["lon0"], pM=float(el.M_rad), pn=math.sqrt(mu / a ** 3),
                    pmu=mu, pt_ref=float(t_from_days(jd_ref - val["jd_dep"], r0_au)), jd_ref=jd_ref)
+        if self.shape.frame3d:                    # the latitude of the planet's real orbit (model3d)
+            val.update(latitude_params(r, v, ephemeris.MU_SUN_AU3_D2, val["lon0"]))
         if keep is None:
             ph = float(planet_at(val, 0.0)[1])
             val["pw"] -= 2 * math.pi * math.floor(ph / (2 * math.pi))
@@ -60,11 +64,14 @@ class PlanetTargets:
             ph = float(planet_at(val, keep[0])[1])
             val["pw"] += 2 * math.pi * round((keep[1] - ph) / (2 * math.pi))
 
-    def body_miss(self, u, du, k, t, phi, val):
+    def body_miss(self, u, du, k, t, phi, val, psi=None):
         """(position miss [r0], velocity miss [km/s], arrival JD) of the state (u, du, k) at flight
-        angle phi and time t from the true (ephemeris, ecliptic-projected) planet at the arrival epoch."""
+        angle phi and time t from the true (ephemeris, ecliptic-projected) planet at the arrival epoch;
+        a 3-D flyby's analytic state (psi given, Shape.frame3d): from the planet's real position."""
         from .. import ephemeris
         jd = val["jd_dep"] + float(days_from_t(t, val["r0_au"]))
+        if psi is not None and self.shape.frame3d:
+            return analytic_miss3d(u, phi, psi, val, jd), float("nan"), jd
         tp = ephemeris.target_polar(val["body"], jd, val["lon0"])
         r, rp = 1.0 / u, float(tp.r_au) / val["r0_au"]
         d2 = (r - rp) ** 2 + 4.0 * r * rp * math.sin(0.5 * (phi - float(tp.phi))) ** 2   # no cancellation
@@ -72,15 +79,17 @@ class PlanetTargets:
         dv = math.hypot(vr * val["V_kms"] - float(tp.vr_kms), vt * val["V_kms"] - float(tp.vt_kms))
         return math.sqrt(max(d2, 0.0)), dv, jd
 
-    def _solve_body(self, scn, val, bounds, base, t0, refine):
+    def _solve_body(self, scn, val, bounds, base, t0, refine, start=None):
         """Flyby / rendezvous of a planet at the arrival epoch (module doc): grid -> revolution
         counts N -> per N, a screening solve of the cheap `linear` NLP, then the method's NLP from
         the screened point -> the planet's conic re-osculated at the arrival
-        epoch, the optimum projected onto the new target (or re-solved when the change is large)."""
+        epoch, the optimum projected onto the new target (or re-solved when the change is large).
+        start = (x, N): solve from x with N planet revolutions instead of the grid's candidates."""
         sh = self.shape
         name, need = val["body"], n_match(sh)
+        three_d = is_3d(scn)
         base.update(departure=val["departure"], target_body=name, mode=sh.mode,
-                    frame="planar: planets projected onto the ecliptic (inclinations dropped)")
+                    frame=FRAME_3D if three_d else FRAME_PLANAR)
         what = {"flyby": "position (r, phi)", "rendezvous": "position and velocity (r, phi, v_r, v_t)"}[sh.mode]
         if sh.fixed_time:                  # the arrival is fixed: departure + target.days
             jd_arr = val["jd_dep"] + float(days_from_t(val["t_t"], val["r0_au"]))
@@ -112,6 +121,8 @@ class PlanetTargets:
                 cands.append((float(obj[jo]), float(N), [X[jo]] + ([X[jv]] if jv != jo else [])))
         cands.sort(key=lambda c: c[0])
         cands = cands[:max(N_TRY, ms)]
+        if start is not None:                        # a given start (threed: the planar optimum), N
+            cands = [(0.0, float(start[1]), [np.asarray(start[0], float)])]
         lbx = np.array([bounds[kk][0] for kk in sh.free])
         ubx = np.array([bounds[kk][1] for kk in sh.free])
         unscaled = lambda v: {"min_time": v["t_ref"], "min_dv": v["dv_ref"], "min_vinf": v["vinf_ref"]}.get(
@@ -168,7 +179,7 @@ class PlanetTargets:
         v = dict(v)
         while ok and outer < OUTER_MAX:
             e = self.end_values(x, v)
-            miss, _dv, jd = self.body_miss(e["u"], e["du"], e["k"], e["t"], e["phi"], v)
+            miss, _dv, jd = self.body_miss(e["u"], e["du"], e["k"], e["t"], e["phi"], v, psi=e["psi"])
             if miss < MISS_TOL:
                 break
             self.set_conic(v, jd, keep=(e["t"], float(planet_at(v, e["t"])[1])))
@@ -187,7 +198,7 @@ class PlanetTargets:
             e = self.end_values(xs, v)       # describe the grid's closest point instead
             try:
                 ok_end = bool(np.isfinite(e["t"]) and e["t"] > 0) and np.isfinite(
-                    self.body_miss(e["u"], e["du"], e["k"], e["t"], e["phi"], v)[0])
+                    self.body_miss(e["u"], e["du"], e["k"], e["t"], e["phi"], v, psi=e["psi"])[0])
             except ValueError:
                 ok_end = False
             if not ok_end:
@@ -196,12 +207,18 @@ class PlanetTargets:
         row.update(self._describe(xs, v, scn))
         q = self.values(xs, v)
         e = self.end_values(xs, v)
-        miss, dv_kms, jd = self.body_miss(e["u"], e["du"], e["k"], e["t"], e["phi"], v)
+        miss, dv_kms, jd = self.body_miss(e["u"], e["du"], e["k"], e["t"], e["phi"], v, psi=e["psi"])
         row.update(arrival=_iso_date(jd), arrival_jd=jd, vinf_kms=q["vinf"] * v["V_kms"],
                    vinf_angle_deg=math.degrees(q["vang"]), planet_revs=N, conic_updates=outer,
                    projections=projections, iterations=int(st.get("iter_count", -1)),
                    solver_status=st.get("return_status", ""), nlp_solve_ms=t_nlp, starts=n_solves,
                    screens=n_screen, grid_points=len(X))
+        if np.isfinite(e["u"]) and e["u"] > 0:        # the analytic arrival (planar: z = 0)
+            cp, ps = math.cos(e["psi"]), e["psi"]
+            row.update(end_xyz_columns((cp * math.cos(e["phi"]) / e["u"], cp * math.sin(e["phi"]) / e["u"],
+                                        math.sin(ps) / e["u"]), v))
+        if sh.frame3d:
+            self._describe3d(row, xs, v, miss)
         if sh.mode == "rendezvous":
             row["miss_v_kms"] = dv_kms
         if sh.fixed_time:                  # the fixed arrival (the analytic end's, also when infeasible)
@@ -234,9 +251,15 @@ class PlanetTargets:
         if sh.mode == "rendezvous" and np.isfinite(row["miss_numeric"]):
             end, _m = self._numeric_end(xs, v, scn)
             row["miss_v_kms_numeric"] = self.body_miss(*end, v)[1]
+        if three_d:
+            self._numeric_check3d(row, xs, v, scn)         # miss_numeric in 3-D (module threed)
         if row["status"] == "optimal":
             self.validity(row, xs, v, scn)
-            if refine:
+            if three_d:
+                self._validity3d(row)
+            if refine and three_d:
+                self._refine_body3d(row, xs, v, scn, bounds)
+            elif refine:
                 self._refine_body(row, xs, v, scn, lbx, ubx)
         row["solve_ms"] = (time.perf_counter() - t0) * 1e3
         return row
@@ -265,74 +288,39 @@ class PlanetTargets:
 
     def _refine_body(self, row, x0, val, scn, lbx, ubx):
         """--refine for flyby / rendezvous: shooting with the numeric propagator from the analytic
-        optimum x0. min_time with more free variables than equations: SLSQP on the numeric time
-        subject to the numeric planet match (finite differences, shared propagations); then
-        least-squares (trf) polish of the match. Converged when the numeric miss from the real
-        ephemeris is below REFINE_TOL; otherwise the row is failed with the reason."""
-        from scipy.optimize import least_squares, minimize
+        optimum x0 (shooting.shoot_solve: SLSQP on the numeric time subject to the numeric planet
+        match for min_time with more free variables than equations, then a least-squares polish).
+        Converged when the numeric miss from the real ephemeris is below REFINE_TOL; otherwise
+        the row is failed with the reason."""
         sh = self.shape
         t_start = time.perf_counter()
         s = np.maximum(np.abs(x0), 1e-2)                   # work in z = x / s
-        memo, n_prop = {}, [0]
-
-        def shoot(z):
-            key = tuple(np.asarray(z, float))
-            if key not in memo:
-                n_prop[0] += 1
-                memo[key] = self._shoot(np.asarray(z) * s, val, scn)
-            return memo[key]
-
-        def res(z):
-            r, _e = shoot(z)
-            return r if r is not None else np.full(n_match(sh), 1e3)
-
+        shot = Memo(lambda z: self._shoot(z * s, val, scn))
         z0, zl, zu = x0 / s, lbx / s, ubx / s
-        note, z = "", z0
-        if shoot(z0)[0] is None:
-            self._refine_failed(row, f"numeric propagation of the analytic optimum: {shoot(z0)[1]}")
+        if shot(z0)[0] is None:
+            self._refine_failed(row, f"numeric propagation of the analytic optimum: {shot(z0)[1]}")
             return
-        t_ref = max(float(shoot(z0)[1][3]), 1e-3)
         tmax = val["tmax"] if sh.tmax else np.inf
-        # the objective on the numeric trajectory (min_time) or on a decision variable (log eps, vinf)
-        iv = {"min_epsilon": "eps", "min_vinf": "vinf"}.get(sh.objective)
-        if sh.objective == "min_time" and not sh.fixed_time:
-            fobj = lambda zz: shoot(zz)[1][3] / t_ref if shoot(zz)[0] is not None else 1e3
-        elif iv is not None:
-            j = sh.free.index(iv)
-            fobj = lambda zz: zz[j] * s[j] / (abs(x0[j]) + 1e-2)
-        else:
-            fobj = None
-        if fobj is not None and len(sh.free) > n_match(sh):
-            cons = [{"type": "eq", "fun": res}]
-            if np.isfinite(tmax):
-                cons.append({"type": "ineq", "fun": lambda zz: np.array([
-                    (tmax - shoot(zz)[1][3]) / t_ref if shoot(zz)[0] is not None else -1.0])})
-            try:
-                sol = minimize(fobj, z0, method="SLSQP", bounds=list(zip(zl, zu)), constraints=cons,
-                               options={"ftol": 1e-12, "maxiter": REFINE_MAXITER})
-                if np.all(np.isfinite(sol.x)) and shoot(sol.x)[0] is not None:
-                    z = sol.x
-                note = f"SLSQP: {sol.message} ({sol.nit} iterations)"
-            except Exception as exc:  # noqa: BLE001 -- reported in the row
-                note = f"SLSQP: {type(exc).__name__}: {exc}"
-        try:
-            ls = least_squares(res, z, bounds=(zl, zu), method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15,
-                               max_nfev=REFINE_MAXITER)
-            z = ls.x
-            note = (note + "; " if note else "") + f"least squares: {ls.message}"
-        except Exception as exc:  # noqa: BLE001
-            note = (note + "; " if note else "") + f"least squares: {type(exc).__name__}: {exc}"
-        r, end = shoot(z)
+        fobj = refine_objective(sh, x0, s, shot, lambda end: end[3])
+        z, note = shoot_solve(shot, z0, zl, zu, n_match(sh), fobj, tmax, lambda end: end[3])
+        r, end = shot(z)
         row["refine_ms"] = 1e3 * (time.perf_counter() - t_start)
-        row["refine_propagations"] = n_prop[0]
+        row["refine_propagations"] = shot.count
         if r is None:
             self._refine_failed(row, f"numeric propagation: {end}; {note}")
             return
-        xr = z * s
         u, du, k, t, phi = end
         miss, dv_kms, jd = self.body_miss(u, du, k, t, phi, val)
+        xyz = (math.cos(phi) / u, math.sin(phi) / u, 0.0)
+        self._refined_columns(row, z * s, val, scn, miss, dv_kms, jd, t, phi, 1.0 / u, xyz, note)
+
+    def _refined_columns(self, row, xr, val, scn, miss, dv_kms, jd, t, phi, r_end, xyz, note):
+        """The *_refined columns of a refined planet target (planar or 3-D: xyz the arrival position
+        in the departure frame [r0]), the x/y/z_end_au of the refined trajectory, and the verdict."""
+        sh = self.shape
         q = self.values(xr, val)
         r0_au = scn.model.model.r0_au
+        tmax = val["tmax"] if sh.tmax else np.inf
         row["miss_numeric_refined"] = miss
         if sh.mode == "rendezvous":
             row["miss_v_kms_numeric_refined"] = dv_kms
@@ -344,7 +332,7 @@ class PlanetTargets:
             if kind == "thrust":
                 row[f"arc{i}_angle_deg_refined"] = math.degrees(q[f"beta{i}"])
         row.update(vinf_kms_refined=q["vinf"] * val["V_kms"], vinf_angle_deg_refined=math.degrees(q["vang"]),
-                   phi_end_refined=phi, t_days_refined=float(days_from_t(t, r0_au)), r_end_refined=1.0 / u,
+                   phi_end_refined=phi, t_days_refined=float(days_from_t(t, r0_au)), r_end_refined=r_end,
                    arrival_refined=_iso_date(jd), arrival_jd_refined=jd, epsilon_refined=q["eps"])
         row["objective_refined"] = {"min_time": row["t_days_refined"], "min_epsilon": q["eps"],
                                     "min_vinf": row["vinf_kms_refined"]}.get(sh.objective, np.nan)
@@ -357,4 +345,6 @@ class PlanetTargets:
             self._refine_failed(row, f"{why}; {note}")
             return
         row["refine_message"] = note
+        row.update(end_xyz_columns(xyz, val))             # the refined trajectory's arrival
         self._refine_done(row)
+

@@ -1,0 +1,32 @@
+name: sep-mars-2030-3d
+description: >
+  The sep-mars-2030 launch window (Earth departures July 2030 - January 2031 every 10 days,
+  eps = 0.03, alpha = 1.4, thrust arc then coast, launch excess speed up to 2 km/s) against
+  Mars' real, inclined position (target.planar: false): the NLP carries the out-of-plane angle
+  psi (section VII) with the thrust arc's elevation and the launch velocity's elevation free,
+  miss_numeric is the exact 3-D re-propagation's miss from the real Mars, and refine shoots in
+  3-D to < 1e-8 AU (x/y/z_end_au, *_refined columns). Measured: 17 of 19 dates optimal (11
+  valid), 2 infeasible in the August family switch (docs/scenario.md, "Planet targets in 3-D").
+model:
+  alpha: 1.4
+  epsilon: 0.03
+thrust:
+  arcs:
+    - {angle_deg: 0, revs: 0.3}
+    - {coast: true, revs: 0.2}
+departure:
+  body: earth
+  date: 2030-07-01
+  vinf_kms: 2.0
+target:
+  body: mars
+  mode: flyby
+  max_days: 900
+  planar: false
+optimize:
+  objective: min_time
+  vary: ["arcs[0].angle_deg", "arcs[0].revs", vinf_kms, vinf_angle_deg]
+  bounds: {vinf_kms: [0, 2], vinf_angle_deg: [-90, 90]}
+  refine: true
+scan:
+  departure: {start: 2030-07-01, stop: 2031-01-01, step_days: 10}

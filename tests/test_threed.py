@@ -1,0 +1,201 @@
+"""3-D planet targets (target.planar: false): the numeric re-check and the refine against the
+planet's real (inclined) ephemeris position, checked by an independent propagation; planar
+runs unchanged; the key refused where it does not belong."""
+import copy
+import math
+
+import numpy as np
+import pytest
+
+from astral import ephemeris
+from astral import optimize as O
+from astral.constants import days_from_t
+from astral.core.elements import (
+    add_excess_velocity,
+    physical_from_state,
+    state_from_physical,
+)
+from astral.ephemeris import speed_unit_kms
+from astral.problem import Arc, Direction, Problem, State
+from astral.propagate import end_state, end_state_3d
+from astral.propagate.cartesian import initial_state
+from astral.settings import Settings
+
+EPS = 0.03
+# tests/test_optimize_body.py's Mars flyby with the launch free (2 km/s at most): a plane change
+# by thrust alone at eps = 0.03 does not reach Mars' latitude (z = -0.027 AU at this arrival)
+MARS = dict(name="mars-3d", model=dict(alpha=1.4, epsilon=EPS),
+            thrust=dict(arcs=[dict(angle_deg=0, revs=0.3), dict(coast=True, revs=0.2)]),
+            departure=dict(body="earth", date="2030-10-01", vinf_kms=2.0),
+            target=dict(body="mars", mode="flyby", max_days=900),
+            optimize=dict(objective="min_time", vary=["arcs[0].angle_deg", "arcs[0].revs", "vinf_kms",
+                                                      "vinf_angle_deg"]))
+
+
+def mars(planar=None, refine=False):
+    d = copy.deepcopy(MARS)
+    if planar is not None:
+        d["target"]["planar"] = planar
+    d["optimize"]["refine"] = refine
+    return d
+
+
+@pytest.fixture(scope="module")
+def row3d():
+    return O.solve_case(mars(planar=False, refine=True))
+
+
+def _independent_arrival(row, integrator, scn=MARS, kinds=("thrust", "coast")):
+    """Ecliptic J2000 position [AU] and velocity [km/s] at the end of the row's refined trajectory,
+    rebuilt from its columns alone (departure = Earth's ecliptic projection, the launch excess
+    velocity at vinf_angle_deg in the plane and vinf_elevation_deg out of it, the arcs' angles,
+    elevations and lengths) and propagated by the exact 3-D judge with `integrator`; the flight
+    time [days]; the Problem."""
+    dep = ephemeris.departure_state("earth", scn["departure"]["date"], r0_au=1.0)   # model.r0_au default
+    r0_au = float(dep.r0_au)
+    V = float(speed_unit_kms(r0_au))
+    r, vr, vt = (float(c) for c in physical_from_state(dep.u, dep.du, dep.k))
+    vinf, dec = row["vinf_kms_refined"] / V, math.radians(row["vinf_elevation_deg_refined"])
+    vr, vt = add_excess_velocity(vr, vt, vinf * math.cos(dec), math.radians(row["vinf_angle_deg_refined"]))
+    u, du, k = (float(c) for c in state_from_physical(r, vr, vt))
+    init = State(u, du, k, 0.0, 0.0, vinf * math.sin(dec) / vt)
+    arcs = tuple(Arc(2 * math.pi * row[f"arc{i}_revs_refined"], None if kind == "coast" else Direction.from_angles(
+        row[f"arc{i}_angle_deg_refined"], row[f"arc{i}_elevation_deg_refined"])) for i, kind in enumerate(kinds))
+    pr = Problem(alpha=scn["model"]["alpha"], eps=scn["model"]["epsilon"], arcs=arcs, initial=init,
+                 phi_end=sum(a.phi_len for a in arcs), r0_au=r0_au)
+    end = end_state_3d(pr, settings=Settings(integrator=integrator), integrator=integrator)
+    assert end.status == "ok", end.message
+    c, s = math.cos(float(dep.lon0_rad)), math.sin(float(dep.lon0_rad))
+    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])        # departure frame -> ecliptic
+    return rot @ end.r * r0_au, rot @ end.v * V, float(days_from_t(end.t, r0_au)), pr
+
+
+def test_3d_refined_flyby_reaches_the_real_planet(row3d):
+    """A refined 3-D flyby lands on Mars' real (inclined) position: the row's refined variables,
+    propagated independently (scipy DOP853 on the Cartesian equations; the refine shoots on
+    heyoka), end within 1e-9 AU of ephemeris.state('mars') at departure + the flight time; its
+    z_end_au is Mars' ecliptic z at arrival_jd_refined (-0.0275 AU here: a planar solution
+    misses by that much)."""
+    row = row3d
+    assert row["status"] == "optimal", row["message"]
+    assert row["frame"] == "3-D"
+    assert row["miss_numeric_refined"] < 1e-8                      # r0 (~AU), the refine's tolerance
+    pos, _vel, t_days, _pr = _independent_arrival(row, "scipy")
+    jd = ephemeris.julian_date(MARS["departure"]["date"]) + t_days
+    assert float(jd) == pytest.approx(row["arrival_jd_refined"], abs=1e-7)
+    mars_pos = ephemeris.state("mars", row["arrival_jd_refined"])[0]
+    assert np.linalg.norm(pos - mars_pos) < 1e-9
+    assert row["z_end_au"] == pytest.approx(float(mars_pos[2]), abs=1e-9)
+    assert row["x_end_au"] == pytest.approx(float(mars_pos[0]), abs=1e-9)
+    assert abs(row["z_end_au"]) > 0.01                             # out of the ecliptic for real
+    assert row["valid_refined"]
+
+
+def test_3d_analytic_optimum_carries_the_planet_latitude(row3d):
+    """The 3-D NLP (section VII's psi with the thrust and launch elevations free): its analytic end
+    is on Mars' real position at arrival_jd (miss < 1e-8 after the conic's re-osculation; psi_end
+    = Mars' latitude), and it is honest: the exact 3-D re-propagation misses by 0.0023 AU
+    (measured; < 0.01 AU and below semi3's expected error 0.006 AU at eps = 0.03), the flight
+    time within 0.5 % of the refined one (measured 0.013 %), inside psi_domain (valid)."""
+    row = row3d
+    assert row["miss"] < 1e-8
+    p = ephemeris.state("mars", row["arrival_jd"])[0]
+    assert math.degrees(math.asin(p[2] / np.linalg.norm(p))) == pytest.approx(row["psi_end_deg"], abs=1e-6)
+    assert row["miss_numeric"] < min(0.01, row["expected_error"])
+    assert abs(row["t_days"] - row["t_days_refined"]) < 0.005 * row["t_days_refined"]
+    assert row["valid"], row["validity"]
+    assert row["vinf_elevation_deg"] != 0.0 and row["arc0_elevation_deg"] != 0.0
+
+
+def test_exact_3d_judges_agree_and_match_eq15_in_the_plane():
+    """end_state_3d on heyoka and on DOP853 agree to 1e-10 with the thrust out of the plane; with
+    it in the plane the Cartesian end is eq. (15)'s (taylor judge) to 1e-10, and eq. (15)'s
+    small-psi approximation is off the exact 3-D end by O(psi^2) when xi != 0 (> 1e-6 here)."""
+    arcs = (Arc(3.0, Direction.from_angles(10, 20)), Arc(1.5, None))
+    pr = Problem(alpha=1.4, eps=0.03, arcs=arcs, initial=State(1.0, 0.02, 0.95), phi_end=4.5)
+    a, b = end_state_3d(pr, integrator="heyoka"), end_state_3d(pr, integrator="scipy")
+    assert np.max(np.abs(a.r - b.r)) < 1e-10 and abs(a.t - b.t) < 1e-10
+    u, du, k, t, psi, dpsi, phi, _st = end_state(pr)
+    assert abs(math.asin(a.r[2] / np.linalg.norm(a.r)) - psi) > 1e-6
+    flat = pr.with_(arcs=(Arc(3.0, Direction.from_angles(10, 0)), Arc(1.5, None)))
+    c = end_state_3d(flat)
+    u, du, k, t, psi, dpsi, phi, _st = end_state(flat)
+    np.testing.assert_allclose(c.r, initial_state(u, du, k, 0.0, 0.0, phi)[:3], atol=1e-10)
+    assert c.t == pytest.approx(t, abs=1e-10)
+
+
+def test_planar_rows_unchanged_and_in_the_ecliptic():
+    """No target.planar key and planar: true give the same row (frame 'planar'); its arrival
+    position x/y_end_au is the analytic end in the ecliptic (z_end_au = 0: the trajectory never
+    leaves it), on Mars' ecliptic projection to the analytic miss."""
+    a, b = O.solve_case(mars()), O.solve_case(mars(planar=True))
+    assert a["status"] == "optimal", a["message"]
+    keys = [k for k in a if "ms" not in k]
+    np.testing.assert_equal({k: a[k] for k in keys}, {k: b[k] for k in keys})   # NaN == NaN
+    assert a["frame"] == "planar" and a["z_end_au"] == 0.0
+    assert "miss_numeric_planar" not in a
+    p = ephemeris.state("mars", a["arrival_jd"])[0]
+    assert math.hypot(a["x_end_au"] - p[0], a["y_end_au"] - p[1]) < 1e-6
+    assert math.hypot(a["x_end_au"], a["y_end_au"]) == pytest.approx(a["r_end"], rel=1e-12)
+
+
+def test_planar_key_needs_a_planet_target(tmp_path):
+    """target.planar with a radius target: exit 2 naming the file and the key path."""
+    import yaml
+    from click.testing import CliRunner
+
+    from astral.cli import main
+    d = dict(name="bad", model=dict(alpha=1.4, epsilon=EPS), thrust=dict(angle_deg=0),
+             target=dict(radius=1.5, planar=True), optimize=dict(objective="min_time", vary=["angle_deg"]))
+    f = tmp_path / "bad.yaml"
+    f.write_text(yaml.safe_dump(d))
+    for cmd in (["validate", str(f)], ["optimize", str(f)]):
+        res = CliRunner().invoke(main, cmd)
+        assert res.exit_code == 2
+        assert "bad.yaml" in res.output and "target.planar" in res.output
+    f.write_text(yaml.safe_dump(dict(d, target=dict(body="mars", planar="no"))))
+    res = CliRunner().invoke(main, ["validate", str(f)])
+    assert res.exit_code == 2 and "target.planar" in res.output
+
+
+def test_out_of_plane_domain_is_in_validity():
+    """Where section VII leaves its domain (e^2 > eps with |xi| > eps: a 5 km/s launch, e up to 0.3,
+    the thrust elevation held at >= 20 deg by its bounds) the 3-D optimum stays optimal but is
+    valid = False with outofplane.psi_domain's reason (with the elevation free the optimizer keeps
+    |xi| < eps here: measured -0.7 deg, valid)."""
+    d = mars(planar=False)
+    d["departure"]["vinf_kms"] = 5.0
+    d["optimize"]["bounds"] = {"vinf_kms": [0, 5], "elevation_deg": [20, 60]}
+    row = O.solve_case(d)
+    assert row["status"] == "optimal", row["message"]
+    assert row["arc0_elevation_deg"] == pytest.approx(20.0, abs=1e-6)
+    assert not row["valid"] and "neither e small" in row["validity"] and "section VII" in row["validity"]
+
+
+def test_3d_rendezvous_refine_matches_position_and_velocity():
+    """A 3-D Mars rendezvous (thrust-coast-thrust, eps = 0.05, launch up to 1 km/s): the planar NLP's
+    optimum (its 3-D miss is Mars' distance from the ecliptic, said in validity) refined by shooting
+    on the exact 3-D propagation with the arcs' and the launch's elevations free. Checked by an
+    independent DOP853 propagation of the row's refined variables: the position within 1e-8 AU of
+    Mars' real one, the velocity within 1e-7 km/s of the central difference (h = 0.25 d) of the
+    ephemeris positions the refine matches (itself within 1e-4 km/s of their exact derivative)."""
+    d = dict(name="rdv-3d", model=dict(alpha=1.4, epsilon=0.05),
+             thrust=dict(arcs=[dict(angle_deg=0, revs=0.3), dict(coast=True, revs=0.2), dict(angle_deg=0, revs=0.2)]),
+             departure=dict(body="earth", date="2030-10-01", vinf_kms=1.0),
+             target=dict(body="mars", mode="rendezvous", max_days=1200, planar=False),
+             optimize=dict(objective="min_time", refine=True,
+                           vary=["arcs[0].angle_deg", "arcs[0].revs", "arcs[1].revs", "arcs[2].angle_deg",
+                                 "arcs[2].revs", "vinf_kms", "vinf_angle_deg"]))
+    row = O.solve_case(d)
+    assert row["status"] == "optimal", row["message"]
+    assert row["frame"] == "3-D" and "the analytic optimum is planar" in row["validity"]
+    assert row["miss_numeric_refined"] < 1e-8 and row["miss_v_kms_numeric_refined"] < 1e-7
+    pos, vel, _t, _pr = _independent_arrival(row, "scipy", d, ("thrust", "coast", "thrust"))
+    jd = row["arrival_jd_refined"]
+    assert np.linalg.norm(pos - ephemeris.state("mars", jd)[0]) < 1e-8
+    h = 0.25
+    v_cd = (ephemeris.state("mars", jd + h)[0] - ephemeris.state("mars", jd - h)[0]) / (2 * h) * ephemeris.AU_PER_DAY_KMS
+    assert np.linalg.norm(vel - v_cd) < 1e-7
+    v_rich = (4 * v_cd - (ephemeris.state("mars", jd + 2 * h)[0] - ephemeris.state("mars", jd - 2 * h)[0])
+              / (4 * h) * ephemeris.AU_PER_DAY_KMS) / 3
+    assert np.linalg.norm(v_cd - v_rich) < 1e-4
