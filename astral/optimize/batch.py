@@ -9,7 +9,7 @@ of a minimum), the analytic end states, the numeric re-check of every optimum
 (`report.numeric_end_states`) and the row columns (`report.describe_columns`, `miss_of`).
 
 A case the batch does not cover or does not certify (no convergence, a wrong inertia, the
-grid undefined, refine, several starts) is solved by the IPOPT path (`Optimizer.solve`) alone;
+grid undefined, out of reach, refine, several starts) is solved by the IPOPT path (`Optimizer.solve`) alone;
 its status and reason are then exactly that path's. No case's numbers depend on the others
 in the batch (no warm start; CasADi map evaluates each case with the same code).
 """
@@ -39,7 +39,6 @@ COVERED_TARGETS = ("radius", "none", "orbit")
 COVERED_OBJECTIVES = ("min_time", "max_radius", "feasible", "min_epsilon")
 COVERED_ORBITS = (("p",),)
 END_KEYS = ("u", "du", "k", "t", "phi", "dv", "h", "kk")
-INFEAS_VIOL = 1e-3    # scaled violation above which a stalled projection is an infeasibility (IPOPT path: 1e-3)
 
 
 def covers(sh):
@@ -134,17 +133,14 @@ class BatchSearch:
         for k, v in refs.items():
             P[:, pkeys.index(k)] = v
         lbg, ubg = opt.lbg, opt.ubg
-        Xs, _lam, ok, its, stalled = newton(self.F, X0, P, lo, hi, lbg, ubg)
+        Xs, _lam, ok, its, _stalled = newton(self.F, X0, P, lo, hi, lbg, ubg)
         _f, g = self.F.fg(Xs, P)
         with np.errstate(invalid="ignore"):
             vf = np.max(np.maximum(lbg - g, 0) + np.maximum(g - ubg, 0), axis=1, initial=0.0)
         ok &= finite & (vf < FEAS_TOL)
-        # an earned infeasibility: the grid covered the box and its closest point misses by more
-        # than 0.05, and the minimum-norm Newton from there stalls above INFEAS_VIOL (the IPOPT
-        # path's thresholds: vmin > 0.05, final violation > 1e-3)
-        inf = ~ok & finite & stalled & (vmin > 0.05) & (vf > INFEAS_VIOL)
-        self._infeasible_rows(rows, [use[i] for i in np.nonzero(inf)[0]], Xs[inf], P[inf], its[inf], vf[inf],
-                              vmin[inf], vals, scns, names, settings, t0)
+        # a case the batch does not certify -- out of reach included -- takes the IPOPT path, whose
+        # claims are earned there (more starts, the domain bound: optimize.claims): the batch states
+        # no infeasibility of its own, so both paths give every case the same status and reason
         sel = np.nonzero(ok)[0]
         if not len(sel):
             return rows
@@ -183,37 +179,3 @@ class BatchSearch:
             opt.validity(row, Xs[j], vals[i], scns[i], domain=dom[j])
             rows[i] = row
         return rows
-
-    def _infeasible_rows(self, rows, idx, Xs, P, its, vf, vmin, vals, scns, names, settings, t0):
-        """Rows of the cases the batch found out of reach (the IPOPT path's columns and reason)."""
-        opt, sh = self.opt, self.shape
-        if not len(idx):
-            return
-        E = self.ends(Xs, P)
-        q = {k: np.array([float(vals[i][k]) for i in idx]) for k in _param_keys(sh)}
-        for j, key in enumerate(sh.free):
-            q[key] = Xs[:, j]
-        day = np.array([time_unit_days(scns[i].model.model.r0_au) for i in idx])
-        cols = describe_columns(sh, q, E, day, miss_of(sh, E["u"], E["du"], E["k"], E["phi"], q))
-        num = numeric_end_states([opt.problem_at(Xs[j], vals[i], scns[i]) for j, i in enumerate(idx)], settings)
-        ms = 1e3 * (time.perf_counter() - t0) / len(idx)
-        for j, i in enumerate(idx):
-            opt.case_values(scns[i])                     # the case's escape bounds for the reason
-            why = (f"the constraint violation is stationary at {vf[j]:.3g} in the box (minimum-norm "
-                   "Newton from the closest grid point)")
-            row = {"case": names[i], "objective_name": sh.objective, "method": sh.method}
-            row.update({k: float(v[j]) for k, v in cols.items()})
-            row.update(iterations=int(its[j]), solver_status="batch_newton: infeasible", nlp_solve_ms=ms,
-                       starts=1, t_nlp_eval_ms=np.nan, status="infeasible",
-                       message=opt._infeasible_reason(scns[i], vals[i], None, None, float(vmin[j]), why,
-                                                      solver="batch search"))
-            end, msg = num[j]
-            if end is None:
-                row["miss_numeric"] = np.inf
-                row["message"] += f"; numeric re-propagation: {msg}"
-            else:
-                u, du, k, t, phi = end
-                row.update(miss_numeric=float(miss_of(sh, u, du, k, phi, vals[i])), r_end_numeric=1.0 / u,
-                           t_days_numeric=float(t * day[j]))
-            row.update(valid=False, validity="no solution (infeasible)")
-            rows[i] = row

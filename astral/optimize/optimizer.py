@@ -41,6 +41,7 @@ from .options import (
     STALL_IT,
     STALL_VIOL,
 )
+from . import claims
 from .planet import PlanetTargets
 from .refine import Refine
 from .report import Report, _iso_date, _row_fail, mark_outside_domain
@@ -331,6 +332,8 @@ class Optimizer(PlanetTargets, Report, Refine):
                 return _row_fail(base, "failed", "the analytic model is undefined on the whole grid "
                                  "(check bounds and the initial orbit)", t0)
             best, starts, t_nlp = self._solve_starts(val, bounds, X, obj, viol, scn)
+            if best[0] and np.min(viol) <= claims.CLAIM_VMIN:    # the grid nearly reaches it: more starts
+                best, starts, t_nlp = claims.rescue(self, val, bounds, X, viol, best, starts, t_nlp)
         vmin = float(np.min(viol))
         pv = self.param_vector(val)
         bad, v, fo, xs, st = best
@@ -349,6 +352,9 @@ class Optimizer(PlanetTargets, Report, Refine):
                     or vmin > 0.05 or viol_final > 1e-3:
                 row["status"] = "infeasible"
                 row["message"] = self._infeasible_reason(scn, val, X, viol, vmin, status)
+                if claims.domain_limited(self, val, bounds, X):
+                    row["status"] = "outside_domain"
+                    row["message"] = claims.domain_message(self, val)
             else:
                 row["status"] = "failed"
                 row["message"] = f"{sh.solver}: {status or 'no convergence'} (constraint violation {viol_final:.2e})"

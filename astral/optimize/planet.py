@@ -20,6 +20,7 @@ from .options import (
     REFINE_TOL,
     SCREEN_MARGIN,
 )
+from .claims import body_domain_limited, domain_message, rescue_starts
 from .report import _iso_date, _row_fail, mark_outside_domain
 
 
@@ -141,6 +142,12 @@ class PlanetTargets:
                 self._stall = sh.method not in ("semi", "semi3")
                 solve_from(x0, v, N)
                 self._stall = False
+        if (best is None or best[0]) and vmin <= HOPELESS_VIOL:   # no start converged, the grid nearly reaches
+            for x0 in rescue_starts(sh, X, viol, [s for c in cands for s in c[2]]):   # it: more starts
+                i0 = int(np.argmin(np.max(np.abs(X - x0), axis=1)))
+                v = dict(val, pN=2 * np.pi * float(Ns[i0]))
+                self.set_refs(v, x0)
+                solve_from(x0, v, float(Ns[i0]))
         if best is None:                             # every start screened out: the grid's closest point, once
             o_grid, N, starts = min(cands, key=lambda c: c[0]) if cands else (0.0, 0.0, [X[int(np.argmin(viol))]])
             v = dict(val, pN=2 * np.pi * N)
@@ -203,6 +210,8 @@ class PlanetTargets:
                 row["message"] = (f"{sh.mode} of {name} ({what}) not reachable within {', '.join(lim)}: the "
                                   f"closest grid point misses by {vmin:.3g} (scaled), the best solve by "
                                   f"{viol_final:.3g}; {sh.solver}: {status or 'no feasible point'}")
+                if body_domain_limited(self, bounds, xs):
+                    row["status"], row["message"] = "outside_domain", domain_message(self, v)
             else:
                 row["status"] = "failed"
                 row["message"] = f"{sh.solver}: {status or 'no convergence'} (constraint violation {viol_final:.2e})"

@@ -1,0 +1,325 @@
+"""The false-infeasible audit (issue 12): random radius, orbit and planet cases solved by the
+optimizer (`CaseSolver.solve_many`, the scan's path), and for every `infeasible` row a dense
+brute-force search with the numeric judge (`astral.propagate.end_state`, heyoka) over the free
+variables' box that decides whether the target is reachable within the bounds and max_days.
+
+The judge (`judge`):
+* radius targets (one thrust arc, the angle free): a fine grid of thrust angles over the
+  bounds (ANGLES points), each propagated numerically with the event stop at the target radius
+  up to the largest arc the box allows; the first crossing's flight time t(angle) is then
+  minimized (bounded scalar search) around the best grid angles. Reachable when some angle's
+  crossing comes before max_days.
+* orbit p targets: the same angles, each propagated on a dense phi grid (PHI_POINTS per
+  revolution); reachable when k p_t - 1 changes sign before max_days.
+* planet targets: the numeric miss from the planet's true (ecliptic-projected) position at
+  the arrival epoch, minimized over the decision box (scipy L-BFGS-B from the best MULTI of
+  a random sample of SAMPLE points, the time limit as a penalty); reachable when the miss is
+  below PLANET_REACH.
+Each judgement is made twice: in the optimizer's box (the user's bounds and the arc length's
+upper bound that keeps the analytic expansion inside its domain) and in the extended box
+(the arc length up to EXT times that bound): reachable only in the extended box is a case the
+analytic method's domain explains (its row must not read as a plain `infeasible`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .settings import DEFAULT
+
+ANGLES = 121          # grid angles over the bounds (0.5 deg at +-30 .. 1.5 deg at +-90)
+PHI_POINTS = 64       # orbit targets: judge points per revolution of the flight angle
+EXT = 3.0             # extended box: the arc-length bound times EXT
+SAMPLE = 256          # planet targets: random points of the box ...
+MULTI = 6             # ... the best of which start a bounded local search of the numeric miss
+PLANET_REACH = 1e-6   # planet miss [r0] accepted as reached (the optimizer's numeric misses of
+                      # analytic optima are 1e-4 .. 1e-2: a judge this strict cannot pass a miss)
+T_TOL = 1e-9          # relative slack on max_days
+JUDGE_TOL = 1e-10     # the judge's integration tolerance (reachability is decided at 1e-6 or coarser)
+ALPHAS = tuple(round(0.2 * i, 1) for i in range(14))     # 0, 0.2, ..., 2.6
+
+
+@dataclass
+class Verdict:
+    """reachable: within the optimizer's box; reachable_ext: within the extended box; best: the
+    judge's best flight time [days] (radius, orbit) or miss [r0] (planet) in the extended box;
+    where: the decision vector (internal units) of that best; evals: numeric propagations."""
+    reachable: bool
+    reachable_ext: bool
+    best: float
+    where: tuple
+    evals: int
+
+
+# --------------------------------------------------------------------------- random cases
+
+def _common(rng, i, kind, alphas):
+    alpha = float(rng.choice(alphas))
+    eps = float(np.exp(rng.uniform(np.log(0.003), np.log(0.06))))
+    r0 = 1.0 if rng.random() < 0.5 else float(rng.uniform(0.7, 1.5))
+    if rng.random() < 0.6:
+        init = {"circular": True}
+        e0 = 0.0
+    else:
+        e0 = float(rng.uniform(0.0, 0.3))
+        init = {"elements": {"f": float(rng.uniform(0.85, 1.15)), "e": e0,
+                             "omega_deg": float(rng.uniform(-180, 180))}}
+    w = float(rng.choice([20.0, 45.0, 60.0, 80.0, 90.0]))
+    c = float(rng.uniform(-10, 10))
+    return {"name": f"{kind}{i}", "model": {"alpha": alpha, "epsilon": eps, "r0_au": r0},
+            "thrust": {"angle_deg": 0}, "initial": init,
+            "optimize": {"objective": "feasible" if rng.random() < 0.2 else "min_time",
+                         "vary": ["angle_deg"], "bounds": {"angle_deg": [c - w, c + w]}}}, e0
+
+
+def radius_case(rng, i, alphas=ALPHAS):
+    """A random radius target: outward (85 %) or inward with a retrograde thrust box."""
+    d, e0 = _common(rng, i, "r", alphas)
+    if rng.random() < 0.15:
+        d["target"] = {"radius": float(rng.uniform(0.5, 0.9) * (1 - e0))}
+        d["optimize"]["bounds"] = {"angle_deg": [float(rng.uniform(100, 140)), 180.0]}
+    else:
+        d["target"] = {"radius": float(rng.uniform(1.05, 3.0) * (1 + e0))}
+    d["target"]["max_days"] = float(rng.uniform(150.0, 4000.0))
+    return d
+
+
+def orbit_case(rng, i, alphas=ALPHAS):
+    """A random orbit target of the semi-latus rectum p (outward)."""
+    d, e0 = _common(rng, i, "o", alphas)
+    f0 = d["initial"].get("elements", {}).get("f", 1.0)
+    d["target"] = {"orbit": {"p": float(rng.uniform(1.05, 2.5) / f0)}, "max_days": float(rng.uniform(150, 4000))}
+    return d
+
+
+PLANETS = ("mars", "venus", "jupiter")
+
+
+def planet_case(rng, i, alphas=ALPHAS):
+    """A random Earth -> Mars / Venus / Jupiter flyby: a thrust arc then a coast (angle and both
+    lengths free) and a launch angle, departures 2026-2036."""
+    body = PLANETS[i % 3]
+    day = int(rng.integers(0, 3650))
+    date = str(np.datetime64("2026-01-01") + np.timedelta64(day, "D"))
+    alpha = float(rng.choice(alphas)) if rng.random() < 0.5 else 1.4
+    eps = float(rng.uniform(0.02, 0.08))
+    inward = body == "venus"
+    md = {"mars": (500, 1400), "venus": (200, 900), "jupiter": (800, 2200)}[body]
+    rev = {"mars": 0.3, "venus": 0.3, "jupiter": 0.5}[body]
+    vinf = {"mars": 2.0, "venus": 2.0, "jupiter": 6.0}[body]
+    ang = [100.0, 180.0] if inward else [-60.0, 60.0]
+    return {"name": f"p{i}", "model": {"alpha": alpha, "epsilon": eps},
+            "thrust": {"arcs": [{"angle_deg": 150.0 if inward else 0.0, "revs": rev},
+                                {"coast": True, "revs": 0.2}]},
+            "departure": {"body": "earth", "date": date, "vinf_kms": vinf, "vinf_angle_deg": 0.0},
+            "target": {"body": body, "mode": "flyby", "max_days": float(rng.uniform(*md))},
+            "optimize": {"objective": "min_time",
+                         "vary": ["arcs[0].angle_deg", "arcs[0].revs", "arcs[1].revs", "vinf_angle_deg"],
+                         "bounds": {"arcs[0].angle_deg": ang}}}
+
+
+MAKERS = {"radius": radius_case, "orbit": orbit_case, "planet": planet_case}
+
+
+def random_cases(n_by_kind, seed=12, alphas=ALPHAS):
+    """[(kind, mapping)] with n_by_kind = {kind: count}; one generator per kind (fixed seed):
+    the first k cases of a kind are the same whatever the counts. alpha is drawn from `alphas`
+    (one NLP is built per alpha and start kind: a continuous alpha would build one per case)."""
+    out = []
+    for kind, n in sorted(n_by_kind.items()):
+        rng = np.random.default_rng([seed, sorted(MAKERS).index(kind)])
+        out += [(kind, MAKERS[kind](rng, i, alphas)) for i in range(n)]
+    return out
+
+
+# --------------------------------------------------------------------------- the judge
+
+def _opt_and_box(scn, cache):
+    opt = cache.for_scenario(scn)
+    val, bounds = opt.case_values(scn)
+    return opt, val, bounds
+
+
+def judge(scn, cache, settings=DEFAULT):
+    """The brute-force Verdict of a validated Scenario (cache: an OptimizerCache; its Optimizer
+    gives the box and the Problem of a decision vector -- the same numbers as the row's)."""
+    opt, val, bounds = _opt_and_box(scn, cache)
+    settings = replace(settings, rtol=JUDGE_TOL, atol=JUDGE_TOL)
+    if opt.shape.target == "body":
+        return _judge_planet(opt, val, bounds, scn, settings)
+    return _judge_angle(opt, val, bounds, scn, settings)
+
+
+def _judge_angle(opt, val, bounds, scn, settings):
+    """Radius and orbit-p targets with one thrust arc and its angle free (module doc)."""
+    from scipy.optimize import minimize_scalar
+
+    from .constants import time_unit_days
+    from .propagate import end_state, propagate
+    sh = opt.shape
+    if sh.free != ("beta0", "len0"):
+        raise ValueError(f"the audit's angle judge needs free (beta0, len0), not {sh.free}")
+    blo, bhi = bounds["beta0"]
+    llo, lhi = bounds["len0"]
+    ext = EXT * lhi
+    tmax = val["tmax"] if sh.tmax else np.inf
+    day = float(time_unit_days(scn.model.model.r0_au))
+    n = [0]
+
+    def first(beta):
+        """(t, slow angle) of the first arrival at the target along the thrust arc (inf if none)."""
+        n[0] += 1
+        pr = opt.problem_at(np.array([beta, ext]), val, scn)
+        if sh.target == "radius":
+            pr = pr.with_(stop_radius=float(val["rf"]))
+            u, _du, _k, t, _p, _d, phi, status = end_state(pr, settings=settings)
+            return (t, phi * val["eps"]) if status == "stop_radius" else (np.inf, np.inf)
+        npt = max(64, int(PHI_POINTS * pr.phi_end / (2 * np.pi)))
+        tr = propagate(pr, phi=np.linspace(0.0, pr.phi_end, npt), settings=settings)
+        c = tr.k * val["p_t"] - 1.0
+        s = np.nonzero(np.sign(c[1:]) != np.sign(c[:-1]))[0]
+        if not len(s):
+            return np.inf, np.inf
+        j = s[0]
+        w = c[j] / (c[j] - c[j + 1])
+        return tr.t[j] + w * (tr.t[j + 1] - tr.t[j]), (tr.phi[j] + w * (tr.phi[j + 1] - tr.phi[j])) * val["eps"]
+
+    betas = np.linspace(blo, bhi, ANGLES)
+    res = [first(b) for b in betas]
+    T = np.array([r[0] for r in res])
+    L = np.array([r[1] for r in res])
+    inbox = lambda t, ln: t <= tmax * (1 + T_TOL) and ln <= lhi * (1 + 1e-12) and ln >= llo
+    best_box = [(t, b) for t, ln, b in zip(T, L, betas) if inbox(t, ln)]
+    # the smallest arrival time over the angle: bounded searches around the best grid angles
+    for j in np.argsort(T)[:3]:
+        if not np.isfinite(T[j]):
+            break
+        a, b = betas[max(j - 1, 0)], betas[min(j + 1, ANGLES - 1)]
+        r = minimize_scalar(lambda x: first(x)[0], bounds=(a, b), method="bounded",
+                            options={"xatol": 1e-7})
+        t, ln = first(r.x)
+        T, L, betas = np.append(T, t), np.append(L, ln), np.append(betas, r.x)
+        if inbox(t, ln):
+            best_box.append((t, r.x))
+    jb = int(np.argmin(T))
+    reach_ext = bool(T[jb] <= tmax * (1 + T_TOL))
+    return Verdict(bool(best_box), reach_ext, float(T[jb] * day), (float(betas[jb]), float(L[jb])), n[0])
+
+
+def _judge_planet(opt, val, bounds, scn, settings):
+    """Planet flybys: the numeric miss minimized over the decision box (module doc)."""
+    from scipy.optimize import minimize
+
+    from .propagate import end_state
+    sh = opt.shape
+    lo = np.array([bounds[k][0] for k in sh.free])
+    hi = np.array([bounds[k][1] for k in sh.free])
+    tmax = val["tmax"] if sh.tmax else np.inf
+    thrust_len = [i for i, k in enumerate(sh.free) if k.startswith("len") and sh.arcs[int(k[3:])] == "thrust"]
+    n = [0]
+
+    def miss(x):
+        n[0] += 1
+        try:
+            pr = opt.problem_at(x, val, scn)
+            u, du, k, t, _p, _d, phi, status = end_state(pr, settings=settings)
+            if status != "ok" or not np.isfinite(u):
+                return 10.0
+            m = opt.body_miss(u, du, k, t, phi, val)[0]
+        except Exception:  # noqa: BLE001 -- a point the judge cannot propagate is far off
+            return 10.0
+        return float(m + 10.0 * max(t / tmax - 1.0, 0.0))
+
+    def search(lo_, hi_, rng):
+        X = lo_ + (hi_ - lo_) * rng.random((SAMPLE, len(lo_)))
+        m = np.array([miss(x) for x in X])
+        best, bx = float(np.min(m)), X[int(np.argmin(m))]
+        for j in np.argsort(m)[:MULTI]:
+            r = minimize(miss, X[j], bounds=list(zip(lo_, hi_)), method="Powell",
+                         options={"xtol": 1e-10, "ftol": 1e-14, "maxfev": 1500})
+            if r.fun < best:
+                best, bx = float(r.fun), r.x
+            if best < PLANET_REACH:
+                break
+        return best, bx
+
+    rng = np.random.default_rng(0)
+    best, bx = search(lo, hi, rng)
+    reach = best < PLANET_REACH
+    if reach:
+        return Verdict(True, True, best, tuple(map(float, bx)), n[0])
+    hi_ext = hi.copy()
+    hi_ext[thrust_len] *= EXT
+    be, bxe = search(lo, hi_ext, rng)
+    return Verdict(False, be < PLANET_REACH, min(best, be), tuple(map(float, bxe if be < best else bx)), n[0])
+
+
+# --------------------------------------------------------------------------- the audit
+
+def classify(row, verdict):
+    """'confirmed' (the judge cannot reach it either), 'false' (reachable in the optimizer's box),
+    'domain' (reachable only past the analytic domain's arc bound)."""
+    if verdict.reachable:
+        return "false"
+    return "domain" if verdict.reachable_ext else "confirmed"
+
+
+BAD_MISS = 0.01       # an optimal row whose numeric miss exceeds this (r0, or elements) misses badly
+
+
+def bad_optimal(row):
+    """An optimal row that says it is valid while its numeric re-check misses by more than
+    BAD_MISS (an invalid row says itself that its numbers are approximate)."""
+    mn = float(row.get("miss_numeric", np.inf))
+    return row["status"] == "optimal" and bool(row.get("valid")) and not mn <= BAD_MISS
+
+
+def run(cases, chunk=25, settings=DEFAULT, log=None):
+    """Solve cases [(kind, mapping)] in chunks with CaseSolver.solve_many, judge every infeasible
+    row -> list of dicts (kind, case, status, class, verdict, row)."""
+    import time
+
+    from .optimize import CaseSolver, OptimizerCache
+    from .scenario import validate_mapping
+    solver, cache = CaseSolver(settings=settings), OptimizerCache(settings)
+    out = []
+    for s in range(0, len(cases), chunk):
+        part = cases[s:s + chunk]
+        scns = [validate_mapping(m, m["name"]) for _k, m in part]
+        t0 = time.perf_counter()
+        rows = solver.solve_many(scns)
+        ts = (time.perf_counter() - t0) / len(part)
+        for (kind, m), scn, row in zip(part, scns, rows):
+            rec = {"kind": kind, "case": m["name"], "status": row["status"], "row": row, "mapping": m,
+                   "solve_s": ts, "class": "bad_optimal" if bad_optimal(row) else "", "verdict": None,
+                   "judge_s": 0.0}
+            if row["status"] in ("infeasible", "outside_domain") and kind != "planet" or row["status"] == "infeasible":
+                t1 = time.perf_counter()
+                v = judge(scn, cache, settings)
+                cls = classify(row, v) if row["status"] == "infeasible" else \
+                    ("od_reachable" if v.reachable or v.reachable_ext else "od_unreachable")
+                rec.update(verdict=v, judge_s=time.perf_counter() - t1, **{"class": cls})
+            out.append(rec)
+        if log is not None:
+            log(f"{min(s + chunk, len(cases))}/{len(cases)}")
+    return out
+
+
+def counts(records):
+    """{kind: {cases, optimal, infeasible, confirmed, false, domain, outside_domain, od_reachable,
+    od_unreachable, failed, bad_optimal}}: od_* are the outside_domain rows the judge can / cannot
+    reach in the extended box."""
+    out = {}
+    for r in records:
+        c = out.setdefault(r["kind"], {k: 0 for k in ("cases", "optimal", "infeasible", "confirmed", "false",
+                                                       "domain", "outside_domain", "od_reachable", "od_unreachable", "failed",
+                                                       "bad_optimal")})
+        c["cases"] += 1
+        if r["status"] in c:
+            c[r["status"]] += 1
+        if r["class"]:
+            c[r["class"]] += 1
+    return out
+

@@ -1,0 +1,118 @@
+"""Infeasibility is a claim (issue 12): what the IPOPT path does before it states one.
+
+* `rescue`: a solve whose best start did not converge is tried again from the closest grid
+  point of each setting of the other free variables (each thrust angle of the grid, ...), in
+  order of their violation, up to RESCUE_STARTS starts: the grid's first start is the lowest
+  objective within 0.05 of the least violation, which on a nearly flat violation (a target the
+  grid passes within 1e-3) may be far from the feasible set; IPOPT from there can end
+  Infeasible_Problem_Detected while the target is reachable (the audit's false infeasibles,
+  docs/audit-infeasible.md).
+* `domain_limited`: a case still out of reach whose arc ends on the arc-length bound that keeps
+  the analytic expansion in its domain (the escape bound of the slow angle, not a user bound)
+  within max_days, short of the target and still moving toward it, is not shown to be
+  infeasible -- the target may be reached past that bound, where the analytic model cannot
+  say -- and becomes an `outside_domain` row saying so.
+Both are used by the batch too (its unconverged and out-of-reach cases take the IPOPT path),
+so the two paths state the same claims.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+RESCUE_STARTS = 8      # extra starts of a solve whose best start did not converge
+CLAIM_VMIN = 0.05      # the grid's closest point misses by more than this: no rescue needed to claim
+BOUND_FRAC = 0.97      # the closest approach is "on the domain bound" beyond this fraction of it
+
+
+def rescue_starts(sh, X, viol, tried):
+    """Rescue starts: per setting of the free variables other than the last arc's length (the
+    grid's rows), the point of least violation; ordered by violation; not already tried."""
+    last = sh.free.index(f"len{len(sh.arcs) - 1}")
+    others = [i for i in range(X.shape[1]) if i != last]
+    fin = np.isfinite(viol)
+    if not fin.any():
+        return []
+    key = np.round(X[:, others], 12) if others else np.zeros((len(X), 1))
+    _u, grp = np.unique(key, axis=0, return_inverse=True)
+    grp = grp.ravel()
+    best = {}
+    for j in np.nonzero(fin)[0]:
+        g = grp[j]
+        if g not in best or viol[j] < viol[best[g]]:
+            best[g] = j
+    order = sorted(best.values(), key=lambda j: viol[j])
+    out = []
+    for j in order:
+        if len(out) >= RESCUE_STARTS:
+            break
+        if all(np.max(np.abs(X[j] - s)) > 1e-9 for s in list(tried) + out):
+            out.append(X[j])
+    return out
+
+
+def rescue(opt, val, bounds, X, viol, best, starts, t_nlp):
+    """More starts for a solve whose best record did not converge (module doc) -> (best record,
+    starts, NLP seconds); the record is (not converged, violation, objective, x, stats)."""
+    sh = opt.shape
+    lbx = np.array([bounds[k][0] for k in sh.free])
+    ubx = np.array([bounds[k][1] for k in sh.free])
+    extra = rescue_starts(sh, X, viol, starts)
+    for x0 in extra:
+        xs, ok, v, fo, st, ms = opt._nlp(x0, val, lbx, ubx)
+        t_nlp += ms / 1e3
+        rec = (not ok, 0.0 if ok else v, fo, xs, st)
+        if rec[:3] < best[:3]:
+            best = rec
+    return best, list(starts) + extra, t_nlp
+
+
+def domain_limited(opt, val, bounds, X):
+    """Whether a case out of reach is stopped by the analytic domain rather than shown infeasible:
+    the last thrust arc's length bound is the domain's (the analytic escape of the slow angle, not
+    optimize.bounds), and at some grid point on that bound the trajectory arrived within max_days
+    with its slow variable f (= k, the inverse semi-latus rectum) still short of the target's
+    (1/r_f for a radius, 1/p for an orbit p) and moving toward it from the start's f0. A target the
+    arc moves away from, or that max_days cuts off inside the domain, stays infeasible."""
+    sh = opt.shape
+    i = len(sh.arcs) - 1
+    if sh.arcs[i] != "thrust" or sh.target not in ("radius", "orbit") or \
+            (sh.target == "orbit" and "p" not in sh.orbit_keys):
+        return False
+    key = f"len{i}"
+    hi = bounds[key][1]
+    if not hi >= BOUND_FRAC * opt.phit_max:       # the arc's upper bound is the user's
+        return False
+    f_t = 1.0 / (val["rf"] if sh.target == "radius" else val["p_t"])
+    d0 = val["f0"] - f_t
+    tmax = val["tmax"] if sh.tmax else np.inf
+    on = X[X[:, sh.free.index(key)] >= (1.0 - 1e-9) * hi]
+    for x in on:
+        e = opt.end_values(x, val)
+        d, t = e["k"] - f_t, e["t"]
+        if np.isfinite(d) and np.isfinite(t) and t <= tmax and d * d0 > 0.0 and abs(d) < abs(d0):
+            return True
+    return False
+
+
+def body_domain_limited(opt, bounds, xs):
+    """Planet targets: a case out of reach whose final point has a thrust arc on the length
+    bound the analytic domain sets (>= BOUND_FRAC of it, not optimize.bounds' revs)."""
+    sh = opt.shape
+    for j, key in enumerate(sh.free):
+        if key.startswith("len") and sh.arcs[int(key[3:])] == "thrust":
+            hi = bounds[key][1]
+            if hi >= BOUND_FRAC * opt.phit_max and xs[j] >= BOUND_FRAC * hi:
+                return True
+    return False
+
+
+def domain_message(opt, val):
+    """The outside_domain row's message of a domain-limited case."""
+    sh = opt.shape
+    what = {"radius": f"radius {val['rf']:g}", "orbit": "orbit " + ", ".join(sh.orbit_keys),
+            "body": f"{sh.mode} of {val.get('body')}"}.get(sh.target, "target")
+    how = ("the best solve ends with a thrust arc on" if sh.target == "body" else
+           "the arc ends within max_days, short of the target and still approaching it, on")
+    return (f"{what} not reached inside the analytic domain: {how} the slow-angle bound eps*phi <= "
+            f"{opt.phit_max:.4g} that keeps the expansion valid (analytic escape); a longer arc may reach "
+            "it, which the analytic method cannot judge (check with the numeric propagator)")

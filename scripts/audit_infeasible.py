@@ -1,0 +1,96 @@
+"""The false-infeasible audit (issue 12) on >= 1000 random radius, orbit and planet cases:
+every `infeasible` row is checked by the brute-force numeric judge (astral.audit), and the
+report docs/audit-infeasible.md is written (counts by kind, the cases found, timings).
+
+    PYTHONPATH=. python scripts/audit_infeasible.py                      # the committed report
+    PYTHONPATH=. python scripts/audit_infeasible.py --radius 40 --orbit 20 --planet 10 -o /tmp/a.md
+
+--json PATH also writes the per-case records (kind, case, status, class, verdict, message).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from astral import audit  # noqa: E402
+
+
+def _table(c):
+    keys = ("cases", "optimal", "outside_domain", "failed", "infeasible", "confirmed", "false", "domain",
+            "bad_optimal")
+    lines = ["| kind | " + " | ".join(keys) + " |", "|" + "---|" * (len(keys) + 1)]
+    tot = {k: 0 for k in keys}
+    for kind in sorted(c):
+        lines.append(f"| {kind} | " + " | ".join(str(c[kind][k]) for k in keys) + " |")
+        for k in keys:
+            tot[k] += c[kind][k]
+    lines.append("| **all** | " + " | ".join(f"**{tot[k]}**" for k in keys) + " |")
+    return "\n".join(lines), tot
+
+
+def _case_lines(recs, cls):
+    out = []
+    for r in recs:
+        if r["class"] != cls:
+            continue
+        m, v = r["mapping"], r["verdict"]
+        tg = {k: v_ for k, v_ in m.get("target", {}).items()}
+        judge = "" if v is None else f"; judge best {v.best:.6g} at {tuple(round(x, 5) for x in v.where)}"
+        out.append(f"- `{r['case']}` ({r['kind']}): model {m['model']}, target {tg}, bounds "
+                   f"{m['optimize'].get('bounds')}, start {m.get('initial', m.get('departure'))}: "
+                   f"row `{r['status']}` ({r['row'].get('solver_status', '')}){judge}")
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--radius", type=int, default=600)
+    ap.add_argument("--orbit", type=int, default=300)
+    ap.add_argument("--planet", type=int, default=150)
+    ap.add_argument("--seed", type=int, default=12)
+    ap.add_argument("--chunk", type=int, default=25)
+    ap.add_argument("-o", "--out", default=str(ROOT / "docs" / "audit-infeasible.md"))
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--label", default="this branch")
+    a = ap.parse_args(argv)
+    cases = audit.random_cases({"radius": a.radius, "orbit": a.orbit, "planet": a.planet}, seed=a.seed)
+    t0 = time.perf_counter()
+    recs = audit.run(cases, chunk=a.chunk, log=lambda s: print(s, f"{time.perf_counter() - t0:.0f} s",
+                                                               file=sys.stderr, flush=True))
+    wall = time.perf_counter() - t0
+    c = audit.counts(recs)
+    table, tot = _table(c)
+    solve = sum(r["solve_s"] for r in recs)
+    judge = sum(r["judge_s"] for r in recs)
+    n_inf = max(tot["infeasible"], 1)
+    cmd = (f"PYTHONPATH=. python scripts/audit_infeasible.py --radius {a.radius} --orbit {a.orbit} "
+           f"--planet {a.planet} --seed {a.seed}")
+    text = [f"## Audit run ({a.label}): {len(recs)} cases, seed {a.seed}", "", table, "",
+            f"Wall time {wall:.0f} s (2 shared cores): optimizer {solve:.0f} s "
+            f"({1e3 * solve / len(recs):.0f} ms per case, NLP builds included), judge {judge:.0f} s "
+            f"({judge / n_inf:.2f} s per infeasible row).", "", f"Command: `{cmd}`", ""]
+    for cls, title in (("false", "False infeasible (the judge reaches the target inside the box)"),
+                       ("domain", "Infeasible rows the analytic domain explains (reachable past the arc bound)"),
+                       ("bad_optimal", "Valid optimal rows whose numeric re-check misses by more than "
+                                       f"{audit.BAD_MISS}")):
+        lines = _case_lines(recs, cls)
+        text += [f"### {title}: {len(lines)}", ""] + (lines or ["none"]) + [""]
+    Path(a.out).write_text("\n".join(text))
+    if a.json:
+        Path(a.json).write_text(json.dumps([{"kind": r["kind"], "case": r["case"], "status": r["status"],
+                                             "class": r["class"], "message": r["row"].get("message", ""),
+                                             "mapping": r["mapping"],
+                                             "verdict": None if r["verdict"] is None else vars(r["verdict"])}
+                                            for r in recs], indent=1, default=float))
+    print(table)
+    return 0 if tot["false"] == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
