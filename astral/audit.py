@@ -38,7 +38,7 @@ PLANET_REACH = 1e-6   # planet miss [r0] accepted as reached (the optimizer's nu
                       # analytic optima are 1e-4 .. 1e-2: a judge this strict cannot pass a miss)
 T_TOL = 1e-9          # relative slack on max_days
 JUDGE_TOL = 1e-10     # the judge's integration tolerance (reachability is decided at 1e-6 or coarser)
-ALPHAS = tuple(round(0.2 * i, 1) for i in range(14))     # 0, 0.2, ..., 2.6
+ALPHAS = (0.0, 0.4, 0.8, 1.2, 1.4, 1.7, 2.0, 2.3, 2.6)
 
 
 @dataclass
@@ -127,11 +127,14 @@ def random_cases(n_by_kind, seed=12, alphas=ALPHAS):
     """[(kind, mapping)] with n_by_kind = {kind: count}; one generator per kind (fixed seed):
     the first k cases of a kind are the same whatever the counts. alpha is drawn from `alphas`
     (one NLP is built per alpha and start kind: a continuous alpha would build one per case)."""
-    out = []
+    per = {}
     for kind, n in sorted(n_by_kind.items()):
         rng = np.random.default_rng([seed, sorted(MAKERS).index(kind)])
-        out += [(kind, MAKERS[kind](rng, i, alphas)) for i in range(n)]
-    return out
+        per[kind] = [(kind, MAKERS[kind](rng, i, alphas)) for i in range(n)]
+    # interleaved (kinds in proportion) so that a partial run covers every kind
+    n_all = sum(len(v) for v in per.values())
+    keyed = [((i + 0.5) / len(v), kind, i) for kind, v in per.items() for i in range(len(v))]
+    return [per[kind][i] for _f, kind, i in sorted(keyed)][:n_all]
 
 
 # --------------------------------------------------------------------------- the judge
@@ -142,17 +145,18 @@ def _opt_and_box(scn, cache):
     return opt, val, bounds
 
 
-def judge(scn, cache, settings=DEFAULT):
+def judge(scn, cache, settings=DEFAULT, angles=ANGLES):
     """The brute-force Verdict of a validated Scenario (cache: an OptimizerCache; its Optimizer
-    gives the box and the Problem of a decision vector -- the same numbers as the row's)."""
+    gives the box and the Problem of a decision vector -- the same numbers as the row's); angles:
+    the grid of the angle judge (the bounded search refines its three best)."""
     opt, val, bounds = _opt_and_box(scn, cache)
     settings = replace(settings, rtol=JUDGE_TOL, atol=JUDGE_TOL)
     if opt.shape.target == "body":
         return _judge_planet(opt, val, bounds, scn, settings)
-    return _judge_angle(opt, val, bounds, scn, settings)
+    return _judge_angle(opt, val, bounds, scn, settings, angles)
 
 
-def _judge_angle(opt, val, bounds, scn, settings):
+def _judge_angle(opt, val, bounds, scn, settings, angles=ANGLES):
     """Radius and orbit-p targets with one thrust arc and its angle free (module doc)."""
     from scipy.optimize import minimize_scalar
 
@@ -186,7 +190,7 @@ def _judge_angle(opt, val, bounds, scn, settings):
         w = c[j] / (c[j] - c[j + 1])
         return tr.t[j] + w * (tr.t[j + 1] - tr.t[j]), (tr.phi[j] + w * (tr.phi[j + 1] - tr.phi[j])) * val["eps"]
 
-    betas = np.linspace(blo, bhi, ANGLES)
+    betas = np.linspace(blo, bhi, angles)
     res = [first(b) for b in betas]
     T = np.array([r[0] for r in res])
     L = np.array([r[1] for r in res])
@@ -196,7 +200,7 @@ def _judge_angle(opt, val, bounds, scn, settings):
     for j in np.argsort(T)[:3]:
         if not np.isfinite(T[j]):
             break
-        a, b = betas[max(j - 1, 0)], betas[min(j + 1, ANGLES - 1)]
+        a, b = betas[max(j - 1, 0)], betas[min(j + 1, angles - 1)]
         r = minimize_scalar(lambda x: first(x)[0], bounds=(a, b), method="bounded",
                             options={"xatol": 1e-7})
         t, ln = first(r.x)
@@ -276,9 +280,10 @@ def bad_optimal(row):
     return row["status"] == "optimal" and bool(row.get("valid")) and not mn <= BAD_MISS
 
 
-def run(cases, chunk=25, settings=DEFAULT, log=None):
+def run(cases, chunk=25, settings=DEFAULT, log=None, angles=ANGLES, sink=None):
     """Solve cases [(kind, mapping)] in chunks with CaseSolver.solve_many, judge every infeasible
-    row -> list of dicts (kind, case, status, class, verdict, row)."""
+    (and radius/orbit outside_domain) row -> list of dicts (kind, case, status, class, verdict,
+    row); sink(records of a chunk) after each chunk (a partial run's records are kept)."""
     import time
 
     from .optimize import CaseSolver, OptimizerCache
@@ -297,11 +302,13 @@ def run(cases, chunk=25, settings=DEFAULT, log=None):
                    "judge_s": 0.0}
             if row["status"] in ("infeasible", "outside_domain") and kind != "planet" or row["status"] == "infeasible":
                 t1 = time.perf_counter()
-                v = judge(scn, cache, settings)
+                v = judge(scn, cache, settings, angles)
                 cls = classify(row, v) if row["status"] == "infeasible" else \
                     ("od_reachable" if v.reachable or v.reachable_ext else "od_unreachable")
                 rec.update(verdict=v, judge_s=time.perf_counter() - t1, **{"class": cls})
             out.append(rec)
+        if sink is not None:
+            sink(out[-len(part):])
         if log is not None:
             log(f"{min(s + chunk, len(cases))}/{len(cases)}")
     return out

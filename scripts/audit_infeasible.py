@@ -5,7 +5,8 @@ report docs/audit-infeasible.md is written (counts by kind, the cases found, tim
     PYTHONPATH=. python scripts/audit_infeasible.py                      # the committed report
     PYTHONPATH=. python scripts/audit_infeasible.py --radius 40 --orbit 20 --planet 10 -o /tmp/a.md
 
---json PATH also writes the per-case records (kind, case, status, class, verdict, message).
+--json PATH also writes the per-case records as JSON lines, chunk by chunk; --from-records PATH
+writes the report from such a file (an interrupted run's cases so far).
 """
 from __future__ import annotations
 
@@ -48,6 +49,17 @@ def _case_lines(recs, cls):
     return out
 
 
+def _append(path, part):
+    """Append a chunk's records as JSON lines (the --json file; --from-records reads it)."""
+    with open(path, "a") as fh:
+        for r in part:
+            row = {k: v for k, v in r["row"].items() if isinstance(v, (str, int, float, bool, type(None)))}
+            fh.write(json.dumps({"kind": r["kind"], "case": r["case"], "status": r["status"], "class": r["class"],
+                                 "mapping": r["mapping"], "solve_s": r["solve_s"], "judge_s": r["judge_s"],
+                                 "row": row, "verdict": None if r["verdict"] is None else vars(r["verdict"])},
+                                default=float) + "\n")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--radius", type=int, default=600)
@@ -58,12 +70,24 @@ def main(argv=None):
     ap.add_argument("-o", "--out", default=str(ROOT / "docs" / "audit-infeasible.md"))
     ap.add_argument("--json", default=None)
     ap.add_argument("--label", default="this branch")
+    ap.add_argument("--from-records", default=None, help="write the report from a --json file of a "
+                    "(possibly interrupted) run instead of running")
     a = ap.parse_args(argv)
-    cases = audit.random_cases({"radius": a.radius, "orbit": a.orbit, "planet": a.planet}, seed=a.seed)
     t0 = time.perf_counter()
-    recs = audit.run(cases, chunk=a.chunk, log=lambda s: print(s, f"{time.perf_counter() - t0:.0f} s",
-                                                               file=sys.stderr, flush=True))
-    wall = time.perf_counter() - t0
+    if a.from_records:
+        recs = [json.loads(line) for line in Path(a.from_records).read_text().splitlines() if line.strip()]
+        for r in recs:
+            r["verdict"] = None if r["verdict"] is None else audit.Verdict(**r["verdict"])
+        wall = sum(r["solve_s"] + r["judge_s"] for r in recs)
+    else:
+        cases = audit.random_cases({"radius": a.radius, "orbit": a.orbit, "planet": a.planet}, seed=a.seed)
+        sink = None
+        if a.json:
+            Path(a.json).write_text("")
+            sink = lambda part: _append(a.json, part)
+        recs = audit.run(cases, chunk=a.chunk, sink=sink,
+                         log=lambda s: print(s, f"{time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True))
+        wall = time.perf_counter() - t0
     c = audit.counts(recs)
     table, tot = _table(c)
     solve = sum(r["solve_s"] for r in recs)
@@ -72,7 +96,7 @@ def main(argv=None):
     cmd = (f"PYTHONPATH=. python scripts/audit_infeasible.py --radius {a.radius} --orbit {a.orbit} "
            f"--planet {a.planet} --seed {a.seed}")
     text = [f"## Audit run ({a.label}): {len(recs)} cases, seed {a.seed}", "", table, "",
-            f"Wall time {wall:.0f} s (2 shared cores): optimizer {solve:.0f} s "
+            f"Time {wall:.0f} s (2 cores shared with other jobs): optimizer {solve:.0f} s "
             f"({1e3 * solve / len(recs):.0f} ms per case, NLP builds included), judge {judge:.0f} s "
             f"({judge / n_inf:.2f} s per infeasible row).", "", f"Command: `{cmd}`", ""]
     for cls, title in (("false", "False infeasible (the judge reaches the target inside the box)"),
@@ -82,12 +106,6 @@ def main(argv=None):
         lines = _case_lines(recs, cls)
         text += [f"### {title}: {len(lines)}", ""] + (lines or ["none"]) + [""]
     Path(a.out).write_text("\n".join(text))
-    if a.json:
-        Path(a.json).write_text(json.dumps([{"kind": r["kind"], "case": r["case"], "status": r["status"],
-                                             "class": r["class"], "message": r["row"].get("message", ""),
-                                             "mapping": r["mapping"],
-                                             "verdict": None if r["verdict"] is None else vars(r["verdict"])}
-                                            for r in recs], indent=1, default=float))
     print(table)
     return 0 if tot["false"] == 0 else 1
 

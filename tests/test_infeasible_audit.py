@@ -1,0 +1,123 @@
+"""No false `infeasible` (issue 12): the issue's reproducers, the cases the audit found (each
+checked by the brute-force numeric judge, astral.audit.judge), a fixed-seed subset of the audit
+with every infeasible row judged, and the judge itself checked on optima. The full >= 1000-case
+audit is scripts/audit_infeasible.py (docs/audit-infeasible.md)."""
+import numpy as np
+import pytest
+
+from astral import audit
+from astral.optimize import CaseSolver, OptimizerCache, solve_scenario
+from astral.scenario import validate_mapping
+
+JUDGE_ANGLES = 31     # CI: a coarser angle grid than the audit's 121 (its bounded search refines the best)
+
+
+def radius(alpha, eps, rf, max_days, r0=1.0, bounds=(-60.0, 60.0), initial=None, name="c"):
+    return {"name": name, "model": {"alpha": alpha, "epsilon": eps, "r0_au": r0}, "thrust": {"angle_deg": 0},
+            "initial": initial or {"circular": True}, "target": {"radius": rf, "max_days": max_days},
+            "optimize": {"objective": "min_time", "vary": ["angle_deg"], "bounds": {"angle_deg": list(bounds)}}}
+
+
+def both_paths(d):
+    """(batch row via CaseSolver, IPOPT-path row via solve_scenario) of one mapping."""
+    scn = validate_mapping(d, "t")
+    return CaseSolver()(scn), solve_scenario(scn)
+
+
+def test_issue_reproducer_max_days_not_binding():
+    """Issue 12: alpha 1.2, eps 0.01, r0 1.06, r 1.2, +-60 deg was infeasible with max_days 2000
+    and optimal (650.2 d) with 2010. Both limits are far above the optimum: the same optimal row
+    (to 1e-9) on both paths, and the judge's numeric minimum time within 1 % of it (semi3's time
+    error at eps 0.01 is ~1e-4 relative: docs/validation.md)."""
+    rows = [r for md in (2000.0, 2010.0) for r in both_paths(radius(1.2, 0.01, 1.2, md, r0=1.06))]
+    assert all(r["status"] == "optimal" for r in rows), [r["message"] for r in rows]
+    t = [r["t_days"] for r in rows]
+    assert max(t) - min(t) <= 1e-9 * t[0]
+    scn = validate_mapping(radius(1.2, 0.01, 1.2, 2000.0, r0=1.06), "t")
+    v = audit.judge(scn, OptimizerCache(), angles=JUDGE_ANGLES)
+    assert v.reachable and abs(v.best - t[0]) <= 0.01 * t[0], (v, t[0])
+
+
+@pytest.mark.parametrize("alpha,eps,rf,eps_weaker", [(1.4, 0.01, 1.2, 0.008), (2.0, 0.04, 2.2, 0.033)])
+def test_big_study_rows(alpha, eps, rf, eps_weaker):
+    """big-study's two false infeasibles (alpha 1.4, r 1.2, eps 0.01; alpha 2, r 2.2, eps 0.04,
+    max_days 3000): optimal on both paths, faster than with the weaker thruster."""
+    rows = both_paths(radius(alpha, eps, rf, 3000.0))
+    weak = CaseSolver()(validate_mapping(radius(alpha, eps_weaker, rf, 3000.0), "t"))
+    assert [r["status"] for r in rows] == ["optimal", "optimal"], [r["message"] for r in rows]
+    assert weak["status"] == "optimal" and rows[0]["t_days"] < weak["t_days"]
+
+
+# the audit's false infeasibles on main 98b106f (IPOPT: Infeasible_Problem_Detected from the grid's
+# lowest-objective start while the grid passed within 1e-3 of the target; Mars flybys out of the
+# planet path's three starts), now optimal; the judge's minimum time of the inward case: 410.10 d
+INWARD = radius(0.038262962122220405, 0.012722891931779768, 0.864885563804185, 1346.478749369825,
+                bounds=(107.40947321256843, 180.0), name="r37")
+MARS = {"name": "p24", "model": {"alpha": 1.4, "epsilon": 0.034832422230194615},
+        "thrust": {"arcs": [{"angle_deg": 0.0, "revs": 0.3}, {"coast": True, "revs": 0.2}]},
+        "departure": {"body": "earth", "date": "2034-08-27", "vinf_kms": 2.0, "vinf_angle_deg": 0.0},
+        "target": {"body": "mars", "mode": "flyby", "max_days": 928.7518303552717},
+        "optimize": {"objective": "min_time",
+                     "vary": ["arcs[0].angle_deg", "arcs[0].revs", "arcs[1].revs", "vinf_angle_deg"],
+                     "bounds": {"arcs[0].angle_deg": [-60.0, 60.0]}}}
+
+
+def test_found_false_infeasibles_are_optimal():
+    rows = both_paths(INWARD)
+    assert [r["status"] for r in rows] == ["optimal", "optimal"], [r["message"] for r in rows]
+    assert abs(rows[0]["t_days"] - 410.10) <= 0.01 * 410.10
+    row = CaseSolver()(validate_mapping(MARS, "t"))
+    assert row["status"] == "optimal", row["message"]
+    assert row["miss_numeric"] < 0.01                    # the analytic optimum, numerically checked
+
+
+# reachable by the judge only past the arc bound that keeps the expansion valid (analytic escape):
+# inward below the bound's radius, and an eccentric start (e0 0.26) to r 2.98 at alpha 0
+DOMAIN = [radius(0.1997795031720305, 0.0106989027826088, 0.5216066099052045, 3325.703013184214,
+                 r0=0.9164248740618239, bounds=(105.47575522138676, 180.0), name="r21"),
+          radius(0.0, 0.017875211265732167, 2.9763950032708846, 3753.087426563248,
+                 bounds=(-93.31889806100236, 86.68110193899764), name="r15",
+                 initial={"elements": {"f": 0.9517944233236573, "e": 0.26320363337815633,
+                                       "omega_deg": 154.8883383654358}})]
+
+
+@pytest.mark.parametrize("d", DOMAIN, ids=lambda d: d["name"])
+def test_domain_limited_cases_are_outside_domain(d):
+    """Not a confident infeasible: outside_domain on both paths, saying the arc bound stops it; the
+    judge confirms (not reachable in the box, reachable on the extended arc)."""
+    rows = both_paths(d)
+    assert [r["status"] for r in rows] == ["outside_domain"] * 2, [r["message"] for r in rows]
+    assert "not reached inside the analytic domain" in rows[0]["message"] and rows[0]["valid"] is False
+    v = audit.judge(validate_mapping(d, "t"), OptimizerCache(), angles=JUDGE_ANGLES)
+    assert not v.reachable and v.reachable_ext
+
+
+def test_no_false_infeasible_on_a_fixed_seed_subset():
+    """A fixed-seed subset of the audit (radius and orbit-p targets, circular and eccentric starts,
+    alpha 1.4): every infeasible row is checked by the judge; none is reachable. The subset
+    has infeasible rows to check (a test that cannot fail otherwise)."""
+    cases = audit.random_cases({"radius": 24, "orbit": 10}, seed=7, alphas=(1.4,))
+    recs = audit.run(cases, chunk=50, angles=JUDGE_ANGLES)
+    c = audit.counts(recs)
+    n_inf = sum(k["infeasible"] for k in c.values())
+    assert n_inf >= 5 and sum(k["optimal"] for k in c.values()) >= 10, c
+    assert [r["case"] for r in recs if r["class"] == "false"] == [], c
+    assert [r["case"] for r in recs if r["class"] == "bad_optimal"] == [], c
+
+
+def test_the_judge_finds_known_optima():
+    """The judge checked: on optimal rows it reaches the target, with a minimum time at most the
+    optimum's (it searches the numeric problem itself) and within 1 % of it (semi3's time error)."""
+    cases = audit.random_cases({"radius": 8}, seed=7, alphas=(1.4,))
+    scns = [validate_mapping(m, m["name"]) for _k, m in cases]
+    rows = CaseSolver().solve_many(scns)
+    cache = OptimizerCache()
+    n = 0
+    for scn, row in zip(scns, rows):
+        if row["status"] != "optimal" or scn.model.optimize.objective != "min_time":
+            continue
+        v = audit.judge(scn, cache, angles=JUDGE_ANGLES)
+        assert v.reachable, (row["case"], v)
+        assert abs(v.best - row["t_days"]) <= 0.01 * row["t_days"], (row["case"], v.best, row["t_days"])
+        n += 1
+    assert n >= 2
