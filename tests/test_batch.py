@@ -67,8 +67,8 @@ def _vars(r):
     (min_epsilon_case, 190, 0.6)])          # min_epsilon: measured 3/4 certified by the batch
 def test_batch_reaches_the_ipopt_optimum(make, n_opt_min, batch_share):
     """200 random cases per covered target kind (radius, none: max_radius, orbit p; some out of
-    reach): the same status; for the cases out of reach the same reason (the message up to who
-    found it: '; ipopt: <status>' or '; batch search: <why>'); the IPOPT optimum to 1e-8 in the
+    reach): the same status; for the cases out of reach the same reason (the batch states no
+    infeasibility itself: those cases take the IPOPT path, optimize.claims); the IPOPT optimum to 1e-8 in the
     objective (relative) or the variables (feasible: objective 0 = 0)."""
     rng = np.random.default_rng(9)
     scns = [validate_mapping(make(rng, i), "t") for i in range(200)]
@@ -79,7 +79,7 @@ def test_batch_reaches_the_ipopt_optimum(make, n_opt_min, batch_share):
     for r, q in zip(rows, ref):
         assert r["status"] == q["status"], (r["case"], r["message"], q["message"])
         if q["status"] != "optimal":
-            assert r["message"].rsplit("; ", 1)[0] == q["message"].rsplit("; ", 1)[0]
+            assert r["message"] == q["message"]
             n_inf += r["solver_status"].startswith("batch")
             continue
         rel = abs(r["objective"] - q["objective"]) / max(abs(q["objective"]), 1e-300)
