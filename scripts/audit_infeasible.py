@@ -23,8 +23,8 @@ from astral import audit  # noqa: E402
 
 
 def _table(c):
-    keys = ("cases", "optimal", "outside_domain", "failed", "infeasible", "confirmed", "false", "domain",
-            "bad_optimal")
+    keys = ("cases", "optimal", "bad_optimal", "failed", "infeasible", "confirmed", "false", "domain",
+            "outside_domain", "od_reachable", "od_unreachable")
     lines = ["| kind | " + " | ".join(keys) + " |", "|" + "---|" * (len(keys) + 1)]
     tot = {k: 0 for k in keys}
     for kind in sorted(c):
