@@ -261,7 +261,9 @@ def test_brute_force_grid_is_not_better():
 
 
 @pytest.mark.parametrize("d,status,word", [
-    (case(target=dict(radius=1000.0)), "infeasible", "not reachable"),
+    # no time limit: the escape spiral reaches r = 1000 past the analytic arc bound (issue 12: the
+    # domain stops it, not a proof of infeasibility)
+    (case(target=dict(radius=1000.0)), "outside_domain", "not reached inside the analytic domain"),
     (case(target=dict(radius=3.0, max_days=300)), "infeasible", "max_days"),
     (case(target=dict(orbit=dict(p=1.01, e=0.5))), "infeasible", "not reachable"),
     (case(target=dict(body="mars", mode="rendezvous"), departure=dict(body="earth", date="2030-01-01"),
@@ -269,7 +271,7 @@ def test_brute_force_grid_is_not_better():
     (case(optimize=dict(objective="min_epsilon")), "failed", "max_days"),
 ])
 def test_unreachable_targets_are_rows(d, status, word):
-    """Infeasible or ill-posed targets: a row with status and message, never a crash or NaN status."""
+    """Unreachable or ill-posed targets: a row with status and message, never a crash or NaN status."""
     row = O.solve_case(d)
     assert row["status"] == status
     assert word in row["message"]
@@ -299,7 +301,7 @@ def test_cli(tmp_path):
     df = pd.read_csv(out)
     assert list(df.columns[:len(RESULT_COLUMNS)]) == RESULT_COLUMNS and df.status[0] == "optimal"
     far = tmp_path / "far.yaml"
-    far.write_text(yaml.safe_dump(case(target=dict(radius=1000.0))))
+    far.write_text(yaml.safe_dump(case(target=dict(radius=3.0, max_days=300))))
     r = CliRunner().invoke(main, ["optimize", str(far), "--method", "first"])
     assert r.exit_code == 0 and "infeasible" in r.output
     bad = tmp_path / "bad.yaml"
