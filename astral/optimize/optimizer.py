@@ -38,10 +38,10 @@ from .options import (
     PROJ_MAX,
     PROJ_TOL,
     SCREEN,
-    STALL_IT,
-    STALL_VIOL,
 )
+from . import claims
 from .planet import PlanetTargets
+from .stallstop import StallStop
 from .refine import Refine
 from .model3d import bounds3d
 from .threed import ThreeDTargets
@@ -90,7 +90,7 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
             # NaN trial points off the analytic domain are expected: IPOPT backs off (no stderr noise)
             opts = {"print_time": False, "error_on_fail": False, "ipopt": io, "show_eval_warnings": False}
             if sh.target == "body":
-                self._stall, self._cb = False, _StallStop(self, nx, len(cons), npar)
+                self._stall, self._cb = False, StallStop(self, nx, len(cons), npar)
                 opts["iteration_callback"] = self._cb
         self.solver = ca.nlpsol("astral_nlp", sh.solver, nlp, opts)
 
@@ -349,6 +349,8 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
                 return _row_fail(base, "failed", "the analytic model is undefined on the whole grid "
                                  "(check bounds and the initial orbit)", t0)
             best, starts, t_nlp = self._solve_starts(val, bounds, X, obj, viol, scn)
+            if best[0] and np.min(viol) <= claims.CLAIM_VMIN:    # the grid nearly reaches it: more starts
+                best, starts, t_nlp = claims.rescue(self, val, bounds, X, viol, best, starts, t_nlp)
         vmin = float(np.min(viol))
         pv = self.param_vector(val)
         bad, v, fo, xs, st = best
@@ -367,6 +369,9 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
                     or vmin > 0.05 or viol_final > 1e-3:
                 row["status"] = "infeasible"
                 row["message"] = self._infeasible_reason(scn, val, X, viol, vmin, status)
+                if claims.domain_limited(self, val, bounds, X):
+                    row["status"] = "outside_domain"
+                    row["message"] = claims.domain_message(self, val)
             else:
                 row["status"] = "failed"
                 row["message"] = f"{sh.solver}: {status or 'no convergence'} (constraint violation {viol_final:.2e})"
@@ -500,47 +505,3 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
             f0, e0, w0 = (float(v) for v in elements_from_state(u, du, k))
             q.update(u0=u, du0=du, k0=k, f0=f0, e0=e0, w0=w0)
         return q
-
-
-class _StallStop(ca.Callback if ca is not None else object):
-    """IPOPT iteration callback: an exploratory start (Optimizer._stall) is stopped once it has
-    run STALL_IT iterations with the scaled constraint violation still above STALL_VIOL (such
-    starts end Infeasible_Problem_Detected after 60-150 iterations; converging ones are below
-    1e-3 by then)."""
-
-    def __init__(self, opt, nx, ng, npar):
-        ca.Callback.__init__(self)
-        self.opt, self.nx, self.ng, self.npar, self.it = opt, nx, ng, npar, 0
-        self.interrupted = False
-        self.construct("astral_stall", {})
-
-    def get_n_in(self):
-        return ca.nlpsol_n_out()
-
-    def get_n_out(self):
-        return 1
-
-    def get_name_in(self, i):
-        return ca.nlpsol_out(i)
-
-    def get_name_out(self, i):
-        return "ret"
-
-    def get_sparsity_in(self, i):
-        n = ca.nlpsol_out(i)
-        size = {"f": 1, "lam_p": self.npar, "g": self.ng, "lam_g": self.ng}.get(n, self.nx)
-        return ca.Sparsity.dense(size, 1)
-
-    def eval(self, arg):
-        try:
-            self.it += 1
-            opt = self.opt
-            if opt._stall and self.it >= STALL_IT:
-                g = np.array(arg[ca.nlpsol_out().index("g")]).ravel()
-                v = float(np.max(np.maximum(opt.lbg - g, 0) + np.maximum(g - opt.ubg, 0))) if len(g) else 0.0
-                if not v <= STALL_VIOL:
-                    return [1]
-            return [0]
-        except KeyboardInterrupt:       # Ctrl-C during the solve: stop IPOPT now, _nlp re-raises
-            self.interrupted = True
-            return [1]

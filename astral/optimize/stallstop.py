@@ -1,0 +1,52 @@
+"""The IPOPT iteration callback of planet NLPs: exploratory starts that stall are stopped, and a
+Ctrl-C inside an IPOPT iteration stops the solve (Optimizer._nlp re-raises it)."""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from .options import STALL_IT, STALL_VIOL
+
+
+class StallStop(ca.Callback):
+    """IPOPT iteration callback: an exploratory start (Optimizer._stall) is stopped once it has
+    run STALL_IT iterations with the scaled constraint violation still above STALL_VIOL (such
+    starts end Infeasible_Problem_Detected after 60-150 iterations; converging ones are below
+    1e-3 by then)."""
+
+    def __init__(self, opt, nx, ng, npar):
+        ca.Callback.__init__(self)
+        self.opt, self.nx, self.ng, self.npar, self.it = opt, nx, ng, npar, 0
+        self.interrupted = False
+        self.construct("astral_stall", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        n = ca.nlpsol_out(i)
+        size = {"f": 1, "lam_p": self.npar, "g": self.ng, "lam_g": self.ng}.get(n, self.nx)
+        return ca.Sparsity.dense(size, 1)
+
+    def eval(self, arg):
+        try:
+            self.it += 1
+            opt = self.opt
+            if opt._stall and self.it >= STALL_IT:
+                g = np.array(arg[ca.nlpsol_out().index("g")]).ravel()
+                v = float(np.max(np.maximum(opt.lbg - g, 0) + np.maximum(g - opt.ubg, 0))) if len(g) else 0.0
+                if not v <= STALL_VIOL:
+                    return [1]
+            return [0]
+        except KeyboardInterrupt:       # Ctrl-C during the solve: stop IPOPT now, _nlp re-raises
+            self.interrupted = True
+            return [1]
