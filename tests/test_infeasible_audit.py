@@ -71,23 +71,22 @@ def test_found_false_infeasibles_are_optimal():
     assert row["miss_numeric"] < 0.01                    # the analytic optimum, numerically checked
 
 
-# the audit's one false infeasible after the fixes (seed 13, docs/audit-infeasible.md): an
+# the audit's one false infeasible after the first fixes (seed 13, docs/audit-infeasible.md): an
 # eccentric start (e0 0.19) spiralling inward at eps 0.003 reaches r 0.635 only at perihelion
-# passages; the grid's 31 arc lengths (about one per revolution here) miss those dips (closest
-# point 0.089 off, above the 0.05 that triggers the rescue starts) and IPOPT stops
-# Infeasible_Problem_Detected, while the judge reaches it in 1335 d at the 180 deg bound.
+# passages; the grid's 31 arc lengths (about one per revolution here) missed those dips (closest
+# point 0.089 off, above the 0.05 that triggers the rescue starts) and IPOPT stopped
+# Infeasible_Problem_Detected, while the judge reaches it in 1335.31 d at the 180 deg bound.
+# Fixed by the dense grid before a claim (optimize/claims.dense_lengths).
 R25 = radius(2.6, 0.0030238574815381726, 0.6346782432244324, 1663.8571316474292,
              bounds=(118.2129604274231, 180.0), name="r25",
              initial={"elements": {"f": 1.1237400967874258, "e": 0.18773302291355484,
                                    "omega_deg": -72.42771010465202}})
 
 
-@pytest.mark.xfail(strict=True, reason="known false infeasible: the arc-length grid does not resolve "
-                                       "perihelion passages of eccentric starts (left for issue 12)")
 def test_eccentric_inward_spiral_reached_at_perihelion_is_not_infeasible():
-    row = CaseSolver()(validate_mapping(R25, "t"))
-    assert row["status"] == "optimal", row["message"]
-    assert row["t_days"] <= 1.01 * 1335.31           # the judge's numeric minimum time
+    for row in both_paths(R25):
+        assert row["status"] == "optimal", row["message"]
+        assert abs(row["t_days"] - 1335.31) <= 0.01 * 1335.31     # the judge's numeric minimum time
 
 
 # reachable by the judge only past the arc bound that keeps the expansion valid (analytic escape):

@@ -12,6 +12,11 @@
   within max_days, short of the target and still moving toward it, is not shown to be
   infeasible -- the target may be reached past that bound, where the analytic model cannot
   say -- and becomes an `outside_domain` row saying so.
+* `dense_lengths`: before a claim made because the grid's closest point misses by more than
+  CLAIM_VMIN, the grid is evaluated again with DENSE_PER_REV arc lengths per revolution of the
+  last arc (an eccentric start reaches a radius only at its perihelion passages, which 31
+  lengths over tens of revolutions step over: the audit's r25); if it comes within CLAIM_VMIN,
+  the rescue starts come from it.
 Both are used by the batch too (its unconverged and out-of-reach cases take the IPOPT path),
 so the two paths state the same claims.
 """
@@ -22,6 +27,21 @@ import numpy as np
 RESCUE_STARTS = 8      # extra starts of a solve whose best start did not converge
 CLAIM_VMIN = 0.05      # the grid's closest point misses by more than this: no rescue needed to claim
 BOUND_FRAC = 0.97      # the closest approach is "on the domain bound" beyond this fraction of it
+DENSE_PER_REV = 8      # arc lengths per revolution of the dense grid before a claim (dense_lengths)
+DENSE_MAX = 1200       # at most this many lengths (about 150 revolutions)
+N_LEN = 31             # the grid's own number of lengths (Optimizer.grid)
+
+
+def dense_lengths(sh, val, bounds):
+    """Number of last-arc lengths for DENSE_PER_REV per revolution over its bounds (radius and
+    orbit targets, eps fixed), or 0 when the grid's own N_LEN already resolve the revolutions."""
+    if sh.target not in ("radius", "orbit") or "eps" in sh.free:
+        return 0
+    i = len(sh.arcs) - 1
+    lo, hi = bounds[f"len{i}"]
+    revs = (hi - lo) / (val["eps"] if sh.arcs[i] == "thrust" else 1.0) / (2 * np.pi)
+    n = int(min(DENSE_MAX, np.ceil(DENSE_PER_REV * revs)))
+    return n if n > N_LEN else 0
 
 
 def rescue_starts(sh, X, viol, tried):

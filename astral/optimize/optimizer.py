@@ -349,6 +349,11 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
                 return _row_fail(base, "failed", "the analytic model is undefined on the whole grid "
                                  "(check bounds and the initial orbit)", t0)
             best, starts, t_nlp = self._solve_starts(val, bounds, X, obj, viol, scn)
+            n_dense = claims.dense_lengths(sh, val, bounds) if best[0] and np.min(viol) > claims.CLAIM_VMIN else 0
+            if n_dense:                       # before a claim: the revolutions resolved (claims doc)
+                Xd, _od, vd = self.grid(val, bounds, n_len=n_dense)
+                if np.isfinite(vd).any() and np.min(vd) <= claims.CLAIM_VMIN:
+                    X, viol = Xd, vd
             if best[0] and np.min(viol) <= claims.CLAIM_VMIN:    # the grid nearly reaches it: more starts
                 best, starts, t_nlp = claims.rescue(self, val, bounds, X, viol, best, starts, t_nlp)
         vmin = float(np.min(viol))
