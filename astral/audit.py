@@ -22,7 +22,6 @@ analytic method's domain explains (its row must not read as a plain `infeasible`
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
 import numpy as np

@@ -2,7 +2,6 @@
 checked by the brute-force numeric judge, astral.audit.judge), a fixed-seed subset of the audit
 with every infeasible row judged, and the judge itself checked on optima. The full >= 1000-case
 audit is scripts/audit_infeasible.py (docs/audit-infeasible.md)."""
-import numpy as np
 import pytest
 
 from astral import audit

@@ -48,22 +48,29 @@ def scan_csv(tmp_path_factory):
     return out
 
 
-@pytest.fixture
-def captured(monkeypatch):
-    """The figures plot_file saves (their axes' data read before the figure is closed)."""
-    figs = []
+def capture_saves(monkeypatch, keep):
+    """Patch plots.save: every figure saved is checked by readable() and keep(fig) (read before
+    the figure is closed) is appended to the list returned."""
+    out = []
     real = plots.save
 
     def save(fig, path):
         readable(fig)
-        figs.append([{"lines": [(ln.get_label(), ln.get_xdata(), ln.get_ydata()) for ln in ax.get_lines()],
-                      "offsets": [c.get_offsets() for c in ax.collections],
-                      "colors": [c.get_array() for c in ax.collections],
-                      "ylabel": ax.get_ylabel(), "xlabel": ax.get_xlabel(), "title": ax.get_title(),
-                      "visible": ax.get_visible(), "legend": legend_labels(fig)} for ax in fig.axes])
+        out.append(keep(fig))
         return real(fig, path)
     monkeypatch.setattr(plots, "save", save)
-    return figs
+    return out
+
+
+@pytest.fixture
+def captured(monkeypatch):
+    """The figures plot_file saves (their axes' data read before the figure is closed)."""
+    return capture_saves(monkeypatch, lambda fig: [
+        {"lines": [(ln.get_label(), ln.get_xdata(), ln.get_ydata()) for ln in ax.get_lines()],
+         "offsets": [c.get_offsets() for c in ax.collections],
+         "colors": [c.get_array() for c in ax.collections],
+         "ylabel": ax.get_ylabel(), "xlabel": ax.get_xlabel(), "title": ax.get_title(),
+         "visible": ax.get_visible(), "legend": legend_labels(fig)} for ax in fig.axes])
 
 
 def assert_png(path):

@@ -12,9 +12,8 @@ import pandas as pd
 import pytest
 from matplotlib.collections import PathCollection, PolyCollection
 from matplotlib.dates import date2num
-from test_plots import assert_png, assert_units, cli, readable
+from test_plots import assert_png, assert_units, capture_saves, cli, readable
 
-from astral import plots
 from astral.constants import accel_mm_s2_from_epsilon, kms_from_v
 from astral.porkchop import launch_periods, porkchop, porkchop_grid
 
@@ -62,15 +61,7 @@ def synthetic(objective="min_epsilon"):
 @pytest.fixture
 def figs(monkeypatch):
     """The figures plot_file saves (checked by readable() first)."""
-    out = []
-    real = plots.save
-
-    def save(fig, path):
-        readable(fig)
-        out.append(fig)
-        return real(fig, path)
-    monkeypatch.setattr(plots, "save", save)
-    return out
+    return capture_saves(monkeypatch, lambda fig: fig)
 
 
 def xy(i, j, arrival=True):

@@ -23,7 +23,7 @@ from .options import (
 )
 from .claims import body_domain_limited, domain_message, rescue_starts
 from .report import _iso_date, _row_fail, mark_outside_domain
-from .shooting import Memo, refine_objective, shoot_solve
+from .shooting import Memo, shoot_refine
 from .threed import FRAME_3D, FRAME_PLANAR, analytic_miss3d, end_xyz_columns, is_3d
 
 
@@ -310,11 +310,8 @@ class PlanetTargets:
             self._refine_failed(row, f"numeric propagation of the analytic optimum: {shot(z0)[1]}")
             return
         tmax = val["tmax"] if sh.tmax else np.inf
-        fobj = refine_objective(sh, x0, s, shot, lambda end: end[3])
-        z, note = shoot_solve(shot, z0, zl, zu, n_match(sh), fobj, tmax, lambda end: end[3])
-        r, end = shot(z)
-        row["refine_ms"] = 1e3 * (time.perf_counter() - t_start)
-        row["refine_propagations"] = shot.count
+        z, r, end, note = shoot_refine(row, t_start, sh, shot, x0, s, zl, zu, n_match(sh), tmax,
+                                       lambda end: end[3])
         if r is None:
             self._refine_failed(row, f"numeric propagation: {end}; {note}")
             return

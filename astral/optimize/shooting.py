@@ -4,6 +4,8 @@ to the numeric planet match, when the variables outnumber the equations; then a 
 (trf) polish of the match. One implementation for both frames."""
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from .options import REFINE_MAXITER
@@ -73,3 +75,16 @@ def shoot_solve(shot, z0, zl, zu, n_eq, fobj, tmax, time_of, maxiter=REFINE_MAXI
     except Exception as exc:  # noqa: BLE001
         note = (note + "; " if note else "") + f"least squares: {type(exc).__name__}: {exc}"
     return z, note
+
+
+def shoot_refine(row, t_start, sh, shot, x0, s, zl, zu, n_eq, tmax, time_of):
+    """A planet-target refine from the analytic optimum x0 (z = x / s, shot(x0 / s) succeeded):
+    the refine's objective (refine_objective), shoot_solve in [zl, zu], and the row's refine_ms
+    (since t_start, a perf_counter reading) and refine_propagations. Returns (z, residuals or
+    None, end or message, note)."""
+    fobj = refine_objective(sh, x0, s, shot, time_of)
+    z, note = shoot_solve(shot, np.asarray(x0) / s, zl, zu, n_eq, fobj, tmax, time_of)
+    r, got = shot(z)
+    row["refine_ms"] = 1e3 * (time.perf_counter() - t_start)
+    row["refine_propagations"] = shot.count
+    return z, r, got, note

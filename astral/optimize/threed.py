@@ -24,7 +24,7 @@ import time
 import numpy as np
 
 from ..constants import days_from_t
-from .shooting import Memo, refine_objective, shoot_solve
+from .shooting import Memo, shoot_refine
 
 FRAME_3D, FRAME_PLANAR = "3-D", "planar"
 H_DAYS = 0.25       # central-difference step of the planet's velocity (as PlanetTargets.set_conic)
@@ -193,11 +193,8 @@ class ThreeDTargets:
             return
         n_eq = (6 if sh.mode == "rendezvous" else 3) + int(sh.fixed_time)
         tmax = val["tmax"] if sh.tmax else np.inf
-        fobj = refine_objective(sh, xe0, s, shot, lambda e: e[0].t)
-        z, note = shoot_solve(shot, z0, lb / s, ub / s, n_eq, fobj, tmax, lambda e: e[0].t)
-        r, got = shot(z)
-        row["refine_ms"] = 1e3 * (time.perf_counter() - t_start)
-        row["refine_propagations"] = shot.count
+        z, r, got, note = shoot_refine(row, t_start, sh, shot, xe0, s, lb / s, ub / s, n_eq, tmax,
+                                       lambda e: e[0].t)
         if r is None:
             self._refine_failed(row, f"3-D numeric propagation: {got}; {note}")
             return
