@@ -92,7 +92,11 @@ def test_case_count_is_the_expansion_length(sizes, zip_len, days, step):
     assert case_count(sc.model)[0] == len(cases)
     # ids as case_id of each case's own mapping (the expansion builds them from one text per point)
     assert all(c.id == case_id(c.scenario) for c in cases)
-    assert len({id(c.scenario["departure"]) for c in cases}) == len(cases)
+    # each case's scenario has its own departure mapping: changing one changes no other case
+    scns = [c.scenario for c in cases]
+    assert len({id(s["departure"]) for s in scns}) == len(cases)
+    scns[0]["departure"]["date"] = "2099-01-01"
+    assert all(c.scenario["departure"]["date"] != "2099-01-01" for c in cases)
 
 
 def test_cap_boundary():

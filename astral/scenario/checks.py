@@ -12,14 +12,13 @@
 """
 from __future__ import annotations
 
-import copy
 import itertools
 import json
 import math
 
 from ..errors import OptimizeInputError, ScenarioError
 from .expand import _canon, _set_dotted
-from ..yamlread import excerpt
+from ..yamlread import EXCERPT, excerpt
 
 #: scans with more cases than this need an explicit larger cap (astral scan --max-cases N)
 MAX_CASES = 1_000_000
@@ -76,9 +75,9 @@ def _base(sc):
 
 
 def _with(base, items):
-    d = copy.deepcopy(base)
+    d = dict(base)
     for k, v in items:
-        _set_dotted(d, k, copy.deepcopy(v))
+        _set_dotted(d, k, v)        # copy on write: base is shared, never changed
     return d
 
 
@@ -109,7 +108,9 @@ def check_scenario(sc, max_cases=MAX_CASES):
 
         found = {}        # (key, message) -> the cases it was found in (first one, count)
 
-        def one(items, where):
+        def one(items, width):
+            """Validate a combination; its problems are noted with the case (values quoted up
+            to `width` characters)."""
             try:
                 return validate_mapping(_with(base, items), sc.path)
             except ScenarioError as exc:
@@ -117,7 +118,7 @@ def check_scenario(sc, max_cases=MAX_CASES):
                     if pm in found:
                         found[pm][1] += 1
                     else:
-                        found[pm] = [where, 1]
+                        found[pm] = [", ".join(f"{k}={excerpt(v, width)}" for k, v in items), 1]
                         problems.append(pm)
             except ValueError as exc:    # a dotted key that cannot be set
                 problems.append(("scan", str(exc)))
@@ -134,17 +135,22 @@ def check_scenario(sc, max_cases=MAX_CASES):
         for f in factors:                # each value alone: the clearest message
             for i, item in enumerate(f):
                 items = item if isinstance(item, list) else [item]
-                one(items, ", ".join(f"{k}={excerpt(v)}" for k, v in items))
+                one(items, EXCERPT)
                 if len(problems) >= MAX_PROBLEMS:
                     flush()
         if problems:
             flush()
-        setups = {}
+        setups, seen = {}, set()
         for combo in itertools.product(*factors):     # every combination, streamed
             items = [it for part in combo for it in (part if isinstance(part, list) else [part])]
-            s = one(items, ", ".join(f"{k}={excerpt(v, 30)}" for k, v in items))
+            s = one(items, 30)
             if s is not None and sc.model.optimize is not None:
-                setups.setdefault(_opt_key(s), s)
+                # _opt_key's inputs come from these sections alone: combinations that scan none
+                # of them share the setup (one optimize check, not one per combination)
+                rel = tuple((k, _key(v)) for k, v in items if k.split(".", 1)[0] in _OPT_SECTIONS)
+                if rel not in seen:
+                    seen.add(rel)
+                    setups.setdefault(_opt_key(s), s)
             if len(problems) >= MAX_PROBLEMS:
                 break
         if problems:
@@ -155,6 +161,10 @@ def check_scenario(sc, max_cases=MAX_CASES):
         if problems:
             raise ScenarioError(sc.path, problems)
     return n_cases
+
+
+#: the sections _opt_key reads (the optimize section is validated from its own keys alone)
+_OPT_SECTIONS = ("optimize", "departure", "thrust")
 
 
 def _opt_key(s):

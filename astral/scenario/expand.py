@@ -16,21 +16,37 @@ from ..tables import iso as _iso
 from .schema import exclusive_paths
 
 EXCLUSIVE = exclusive_paths()
+#: dotted key -> the names in its own mapping that setting it removes (from EXCLUSIVE)
+_SIBLINGS = {k: tuple(o.rsplit(".", 1)[1] for o in v if o.rsplit(".", 1)[0] == k.rsplit(".", 1)[0])
+             for k, v in EXCLUSIVE.items()}
 
 
 @dataclasses.dataclass(frozen=True)
 class Case:
-    """One scan case: stable ``id``, position ``index``, ``scanned`` values, full scenario."""
+    """One scan case: stable ``id``, position ``index``, ``scanned`` values. Its per-case
+    scenario is not stored: ``scenario`` builds it on demand from the scan's shared base mapping
+    and the case's ``items`` (dotted key, value), in order, so a scan of 10^6 cases holds 10^6
+    small records, never 10^6 scenarios."""
     id: str
     index: int
     scanned: dict = dataclasses.field(compare=False, hash=False)
-    scenario: dict = dataclasses.field(compare=False, hash=False, repr=False)
-    validated: Any = dataclasses.field(default=None, compare=False, hash=False, repr=False)
+    base: dict = dataclasses.field(compare=False, hash=False, repr=False)
+    items: tuple = dataclasses.field(default=(), compare=False, hash=False, repr=False)
+
+    @property
+    def scenario(self) -> dict:
+        """The per-case scenario mapping (a fresh top-level mapping; the sections no item sets
+        are shared with the other cases: read them, do not mutate them)."""
+        sc = dict(self.base)
+        for k, v in self.items:
+            _set_dotted(sc, k, v)
+        return sc
 
     @property
     def payload(self):
-        """What a solver receives: the validated Scenario when there is one, else the mapping."""
-        return self.scenario if self.validated is None else self.validated
+        """What a solver receives: the per-case scenario mapping (validated by the solver; the
+        load-time checks have validated every grid x zip combination and the dates' range)."""
+        return self.scenario
 
 
 def _canon(obj: Any) -> Any:
@@ -50,9 +66,12 @@ def _canon(obj: Any) -> Any:
     return str(obj)
 
 
+_JSON = {"sort_keys": True, "separators": (",", ":"), "allow_nan": True}
+
+
 def canonical_json(scenario: Mapping) -> str:
     """Canonical JSON of a per-case scenario (sorted keys, no whitespace) -> str."""
-    return json.dumps(_canon(scenario), sort_keys=True, separators=(",", ":"), allow_nan=True)
+    return json.dumps(_canon(scenario), **_JSON)
 
 
 def case_id(scenario: Mapping) -> str:
@@ -108,29 +127,33 @@ def departure_dates(spec: Any) -> list:
 
 
 def _set_dotted(tree: dict, dotted: str, value: Any) -> None:
-    """Set ``tree[a][b]... = value`` for ``dotted = 'a.b...'`` (creates mappings)."""
+    """Set ``tree[a][b]... = value`` for ``dotted = 'a.b...'`` (creates mappings). The
+    containers on the path are copied before they are changed (the rest of ``tree`` is shared,
+    never mutated), so ``_set_dotted(dict(base), ...)`` leaves ``base`` as it was."""
     parts = dotted.split(".")
     if not all(parts):
         raise ValueError(f"scan: bad key {dotted!r}")
     node: Any = tree
     for i, p in enumerate(parts[:-1]):
         if isinstance(node, list):
-            node = node[int(p)]
-            continue
-        nxt = node.get(p)
-        if nxt is None:
-            nxt = node[p] = {}
-        elif not isinstance(nxt, (dict, list)):
+            key: Any = int(p)
+            nxt = node[key]
+        else:
+            key, nxt = p, node.get(p)
+            if nxt is None:
+                nxt = {}
+        if not isinstance(nxt, (dict, list)):
             raise ValueError(f"scan: cannot set {dotted!r}: {'.'.join(parts[:i + 1])} is not a mapping")
+        nxt = dict(nxt) if isinstance(nxt, dict) else list(nxt)     # copy on write
+        node[key] = nxt
         node = nxt
     last = parts[-1]
     if isinstance(node, list):
         node[int(last)] = value
         return
     node[last] = value
-    for other in EXCLUSIVE.get(dotted, ()):
-        if other.rsplit(".", 1)[0] == dotted.rsplit(".", 1)[0]:
-            node.pop(other.rsplit(".", 1)[1], None)
+    for other in _SIBLINGS.get(dotted, ()):
+        node.pop(other, None)
 
 
 def _factor(section: Any, name: str) -> tuple[list[str], list[tuple]]:
@@ -177,37 +200,44 @@ def expand_cases(scenario: Mapping) -> list[Case]:
         return _expand_plain(base, keys, gvals, zvals, dates)
     cases: list[Case] = []
     seen: dict[str, int] = {}
+    cbase = _canon({k: v for k, v in base.items() if k not in ("name", "description", "scan")})
+    # canonical JSON (as canonical_json) with the sections no case changes encoded once
+    tops = {k.split(".", 1)[0] for k in keys} | ({"departure"} if dates[0] is not None else set())
+    enc = json.JSONEncoder(**_JSON).encode
+    fixed = {k: enc(v) for k, v in cbase.items() if k not in tops}
+
+    def encode(body):
+        return "{" + ",".join(f"{enc(k)}:{fixed[k] if k in fixed else enc(body[k])}"
+                              for k in sorted(body)) + "}"
+
     for g, z in itertools.product(gvals, zvals):
-        # one grid x zip point: its mapping and id text built once, the dates put in per case
-        # (cases of one point share their sections but for `departure`; ids as case_id)
-        combo = copy.deepcopy(base)
-        scanned0: dict[str, Any] = {}
-        for k, v in zip(keys, g + z):
-            _set_dotted(combo, k, copy.deepcopy(v))
-            scanned0[k] = v
-        body = {k: v for k, v in combo.items() if k not in ("name", "description", "scan")}
+        # one grid x zip point: its id text built once (on the canonical base, copy on write),
+        # the dates put in per case (ids as case_id)
+        items = tuple(zip(keys, g + z))
+        scanned0 = dict(items)
+        body = dict(cbase)
+        for k, v in items:
+            _set_dotted(body, k, _canon(v))
         if dates[0] is not None:
             dep = body.get("departure")
             body["departure"] = dict(dep if isinstance(dep, dict) else {}, date=_DATE_SLOT)
-        template = canonical_json(body)
-        if template in seen:
-            raise ValueError(f"scan: cases {seen[template]} and {len(cases)} are identical "
+        template = encode(body)
+        digest = hashlib.sha1(template.encode("utf-8")).digest()
+        if digest in seen:
+            raise ValueError(f"scan: cases {seen[digest]} and {len(cases)} are identical "
                              f"(repeated values in scan.grid/zip/departure?)")
-        seen[template] = len(cases)
+        seen[digest] = len(cases)
         if dates[0] is not None and template.count(_DATE_JSON) != 1:
             return _expand_plain(base, keys, gvals, zvals, dates)
         for d in dates:
             if d is None:
-                sc, scanned = combo, dict(scanned0)
-                text = template
+                scanned, text, its = dict(scanned0), template, items
             else:
-                sc = dict(combo)
-                dep = combo.get("departure")
-                sc["departure"] = dict(dep if isinstance(dep, dict) else {}, date=d)
                 scanned = {"departure": _iso(d), **scanned0}
                 text = template.replace(_DATE_JSON, json.dumps(_iso(d)))
+                its = items + (("departure.date", d),)
             cid = hashlib.sha1(text.encode("utf-8")).hexdigest()[:16]
-            cases.append(Case(cid, len(cases), scanned, sc))
+            cases.append(Case(cid, len(cases), scanned, base, its))
     return cases
 
 
@@ -216,68 +246,46 @@ _DATE_JSON = json.dumps(_DATE_SLOT)
 
 
 def _expand_plain(base, keys, gvals, zvals, dates):
-    """expand_cases one full copy per case (when `departure` itself is a scanned key)."""
+    """expand_cases with the id of each case's full scenario (when `departure` itself is a
+    scanned key)."""
     cases: list[Case] = []
     seen: dict[str, int] = {}
     for g, z in itertools.product(gvals, zvals):
         for d in dates:
-            sc = copy.deepcopy(base)
+            items: tuple = ()
             scanned: dict[str, Any] = {}
             if d is not None:
-                dep = sc.get("departure")
-                if not isinstance(dep, dict):
-                    dep = sc["departure"] = {}
-                dep["date"] = d
+                items = (("departure.date", d),)
                 scanned["departure"] = _iso(d)
-            for k, v in zip(keys, g + z):
-                _set_dotted(sc, k, copy.deepcopy(v))
-                scanned[k] = v
-            cid = case_id(sc)
+            items += tuple(zip(keys, g + z))
+            scanned.update(zip(keys, g + z))
+            c = Case("", len(cases), scanned, base, items)
+            cid = case_id(c.scenario)
             if cid in seen:
                 raise ValueError(f"scan: cases {seen[cid]} and {len(cases)} are identical "
                                  f"(repeated values in scan.grid/zip/departure?)")
             seen[cid] = len(cases)
-            cases.append(Case(cid, len(cases), scanned, sc))
+            cases.append(dataclasses.replace(c, id=cid))
     return cases
 
 
-def scan_cases(sc, max_problems=20):
-    """The cases of a validated scan Scenario, each validated once (Case.validated): a grid
-    value out of range is bad input naming the scanned key and the case (ScenarioError),
-    before anything runs."""
+def scan_cases(sc):
+    """The cases of a validated scan Scenario, as light records (Case.scenario is built on
+    demand, and validated by the solver that receives it). Every grid x zip combination is
+    validated before anything runs by the load-time checks (astral.scenario.checks, run here
+    when `sc` does not come from astral.scenario.load), and the dates lie in scan.departure's
+    validated start .. stop: a value out of range is bad input naming the scanned key and the
+    case (ScenarioError)."""
     from ..errors import ScenarioError
-    from .validate import validate_mapping
+    from .checks import check_scenario
     if sc.model.scan is None:
         raise ScenarioError(sc.path, [("scan", "a scan needs a scan section (departure dates and/or grid)")])
+    if sc.n_cases is None:
+        sc.n_cases = check_scenario(sc, max_cases=None)
     raw = dict(sc.raw)
     if sc.model.scan.departure is not None and "departure" not in raw:
         raw["departure"] = {"body": "earth", "date": sc.model.scan.departure.start}
     try:
-        cases = expand_cases(raw)
+        return expand_cases(raw)
     except ValueError as exc:   # e.g. repeated grid values -> identical cases: bad input, exit 2
         raise ScenarioError(sc.path, [("scan", str(exc))]) from None
-    problems, out = [], []
-    point, last = None, None      # the grid x zip point of the last case validated in full
-    for c in cases:
-        here = tuple((k, _canon(v)) for k, v in c.scanned.items() if k != "departure")
-        if last is not None and here == point and "departure" in c.scanned:
-            # the same point on another date: only departure.date differs, and every date is
-            # inside scan.departure's validated start .. stop
-            m = last.model
-            model = m.model_copy(update={"departure": m.departure.model_copy(
-                update={"date": _to_datetime(c.scenario["departure"]["date"], "date").date()})})
-            out.append(dataclasses.replace(c, validated=type(last)(model, c.scenario, sc.path)))
-            continue
-        try:
-            last = validate_mapping(c.scenario, sc.path)
-            point = here
-            out.append(dataclasses.replace(c, validated=last))
-        except ScenarioError as exc:
-            last = None
-            where = ", ".join(f"{k}={v}" for k, v in c.scanned.items())
-            problems += [(k, f"{m} (in the case {where})") for k, m in exc.problems]
-            if len(problems) > max_problems:
-                break
-    if problems:
-        raise ScenarioError(sc.path, problems)
-    return out
