@@ -424,3 +424,26 @@ def test_scan_summary_best_is_a_trusted_row(tmp_path):
             {"case": "d", "status": "outside_domain", "objective": "-5000.0", "valid": "False"}]
     counts, best = best_and_counts(rows)
     assert best["case"] == "c" and counts == {"optimal": 3, "outside_domain": 1}
+
+
+def test_optimizer_cache_is_bounded_and_eviction_changes_no_row():
+    """OptimizerCache keeps at most max_shapes Optimizers (each 100-250 MB of CasADi graphs; an
+    unbounded cache grew to 20 GB on the many-shape audit): the least recently used is evicted,
+    and a case solved again after its shape was evicted gives the same row (no warm start)."""
+    def case(alpha):
+        return validate_mapping({"name": f"a{alpha}", "model": {"alpha": alpha, "epsilon": 0.02},
+                                 "thrust": {"angle_deg": 0}, "initial": {"circular": True},
+                                 "target": {"radius": 1.5, "max_days": 3000},
+                                 "optimize": {"vary": ["angle_deg"], "bounds": {"angle_deg": [-60, 60]}}}, "t")
+    keep = ("status", "objective", "angle_deg", "t_days", "r_end", "miss_numeric", "valid")
+    cache = O.OptimizerCache(max_shapes=2)
+    first = O.solve_scenario(case(0.0), cache=cache)
+    for a in (1.0, 2.0, 1.0):                    # alpha 0's shape is evicted by alpha 2's
+        O.solve_scenario(case(a), cache=cache)
+    assert len(cache) == 2 and cache.evictions == 1
+    again = O.solve_scenario(case(0.0), cache=cache)
+    assert len(cache) == 2 and cache.evictions == 2       # alpha 2's went (1.0 was used last)
+    assert first["status"] == "optimal"
+    assert {k: first[k] for k in keep} == {k: again[k] for k in keep}
+    with pytest.raises(ValueError, match="max_shapes"):
+        O.OptimizerCache(max_shapes=0)

@@ -53,11 +53,14 @@ are cached by Shape in an `OptimizerCache` that the caller owns (no module state
 """
 from __future__ import annotations
 
+import gc
 import time
+from collections import OrderedDict
 
 from ..errors import OptimizeInputError, ScenarioError
 from ..settings import DEFAULT
 from .optimizer import Optimizer
+from .options import MAX_SHAPES
 from .report import _row_fail
 from .shape import Shape, shape_of
 
@@ -65,39 +68,75 @@ __all__ = ["CaseSolver", "Optimizer", "OptimizerCache", "Shape", "cases_of", "op
            "result_table", "shape_of", "solve_case", "solve_scenario"]
 
 
+def _release_memory():
+    """Hand freed heap back to the system (glibc malloc_trim; elsewhere nothing): the CasADi
+    graphs of an evicted Optimizer are freed, but glibc keeps the pages without it."""
+    import ctypes
+    import ctypes.util
+    try:
+        ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):
+        pass
+
+
 class OptimizerCache:
     """Optimizers by Shape, built on first use. Owned by the caller: one per `astral optimize`
     run, one per scan worker. `last_optimum[shape]` keeps the last planet-target optimum for
     inspection only: no case starts from another case's answer, so a row never depends on its
-    neighbours, the chunking, the executor or the order of the cases."""
+    neighbours, the chunking, the executor or the order of the cases.
 
-    def __init__(self, settings=DEFAULT, ipopt_options=None, jit=False):
+    At most `max_shapes` Optimizers are kept (least recently used evicted, with its batch and
+    last optimum): each holds its CasADi graphs, 100-250 MB, so a scan or an audit over many
+    shapes (alpha values, objectives, target kinds) keeps its memory bounded instead of growing
+    by that much per shape (an unbounded cache reached 20 GB on the 1050-case audit). Eviction
+    changes no row (nothing is warm-started); it costs the shape's NLP build if it comes back."""
+
+    def __init__(self, settings=DEFAULT, ipopt_options=None, jit=False, max_shapes=MAX_SHAPES):
         """jit: the batched search's derivative functions compiled to C (newton.KKTFunctions)."""
+        if isinstance(max_shapes, bool) or int(max_shapes) < 1:
+            raise ValueError(f"max_shapes: expected an integer >= 1, got {max_shapes!r}")
         self.settings = settings
         self.ipopt_options = ipopt_options
         self.jit = jit
-        self._by_shape = {}
+        self.max_shapes = int(max_shapes)
+        self._by_shape = OrderedDict()
         self._batch = {}
         self.last_optimum = {}     # shape -> the last planet-target optimum (inspection only)
+        self.evictions = 0
 
     def __len__(self):
         return len(self._by_shape)
 
     def get(self, sh):
-        """The Optimizer of a Shape (built on first use)."""
+        """The Optimizer of a Shape (built on first use; the least recently used one is evicted
+        first when max_shapes are held)."""
         opt = self._by_shape.get(sh)
-        if opt is None:
-            opt = self._by_shape[sh] = Optimizer(sh, self, ipopt_options=self.ipopt_options)
+        if opt is not None:
+            self._by_shape.move_to_end(sh)
+            return opt
+        while len(self._by_shape) >= self.max_shapes:
+            self._evict()
+        opt = self._by_shape[sh] = Optimizer(sh, self, ipopt_options=self.ipopt_options)
         return opt
+
+    def _evict(self):
+        old, _opt = self._by_shape.popitem(last=False)
+        self._batch.pop(old, None)
+        self.last_optimum.pop(old, None)
+        self.evictions += 1
+        del _opt
+        gc.collect()                    # an Optimizer and its parts refer to each other
+        _release_memory()
 
     def batch(self, sh):
         """The BatchSearch of a Shape (built on first use), or None when the batch does not cover it."""
         from .batch import BatchSearch, covers
         if not covers(sh):
             return None
+        opt = self.get(sh)
         b = self._batch.get(sh)
         if b is None:
-            b = self._batch[sh] = BatchSearch(self.get(sh), jit=self.jit)
+            b = self._batch[sh] = BatchSearch(opt, jit=self.jit)
         return b
 
     def for_scenario(self, scn, method=None):

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..constants import time_unit_days
 from .model import _param_keys, refs_of
+from . import arrivals
 from .batch_validity import domain_columns
 from .newton import KKTFunctions, newton
 from .options import FEAS_TOL, GRID_MAX
@@ -100,9 +101,17 @@ class BatchSearch:
         for i, m in zip(others, mesh):
             cols[i] = lo[:, i, None, None] + (hi[:, i, None, None] - lo[:, i, None, None]) * m.ravel()[None, :, None]
         cols[last] = lo[:, last, None, None] + (hi[:, last, None, None] - lo[:, last, None, None]) * fr[last][None, None, :]
-        obj, viol = self.opt.evaluate(cols, None, shape, pv=P.T[:, :, None, None])
+        one = arrivals.covers(sh)
+        res = self.opt.evaluate(cols, None, shape, pv=P.T[:, :, None, None], signed=one)
         X = np.stack([np.broadcast_to(c, shape).reshape(n, -1) for c in cols], axis=2)
-        return X, obj.reshape(n, -1), viol.reshape(n, -1)
+        obj, viol = res[0].reshape(n, -1), res[1].reshape(n, -1)
+        if not one:
+            return X, obj, viol
+        ac = arrivals.arrival_columns(cols, res[2], last)     # the first arrivals join the grid
+        oa, va = self.opt.evaluate(ac, None, (n, no, 1), pv=P.T[:, :, None, None])
+        Xa = np.stack([c.reshape(n, -1) for c in ac], axis=2)
+        return (np.concatenate([X, Xa], axis=1), np.concatenate([obj, oa.reshape(n, -1)], axis=1),
+                np.concatenate([viol, va.reshape(n, -1)], axis=1))
 
     def solve(self, scns, names, settings):
         """Rows of cases of this Shape (None where the IPOPT path must solve the case)."""

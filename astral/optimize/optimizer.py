@@ -39,7 +39,7 @@ from .options import (
     PROJ_TOL,
     SCREEN,
 )
-from . import claims
+from . import arrivals, claims
 from .planet import PlanetTargets
 from .stallstop import StallStop
 from .refine import Refine
@@ -277,15 +277,23 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
         cols = [m.ravel()[:, None] for m in mesh]
         no = cols[0].shape[0] if cols else 1
         cols.insert(il, axes[il][None, :])
-        res = self.evaluate(cols, val, (no, len(axes[il])), with_n=with_n)
+        one = arrivals.covers(sh) and not with_n
+        res = self.evaluate(cols, val, (no, len(axes[il])), with_n=with_n, signed=one)
         X = np.stack([np.broadcast_to(c, (no, len(axes[il]))).ravel() for c in cols], axis=1)
-        return (X,) + tuple(r.ravel() for r in res)
+        if not one:
+            return (X,) + tuple(r.ravel() for r in res)
+        ac = arrivals.arrival_columns(cols, res[2], il)       # the first arrivals join the grid
+        oa, va = self.evaluate(ac, val, (no, 1))
+        Xa = np.stack([c.ravel() for c in ac], axis=1)
+        return (np.vstack([X, Xa]), np.concatenate([res[0].ravel(), oa.ravel()]),
+                np.concatenate([res[1].ravel(), va.ravel()]))
 
-    def evaluate(self, cols, val, shape=None, with_n=False, pv=None):
+    def evaluate(self, cols, val, shape=None, with_n=False, pv=None, signed=False):
         """numpy path: objective and scaled constraint violation at decision vectors given as
         broadcastable columns (one per free variable) or an (N, nx) array. Body targets: the
         planet's revolution offset N is the nearest one per point (returned with with_n).
-        pv: the parameter vector (default param_vector(val)); rows of arrays evaluate many cases."""
+        pv: the parameter vector (default param_vector(val)); rows of arrays evaluate many cases.
+        signed: the first constraint's value (the target residual) is returned last too."""
         sh = self.shape
         if isinstance(cols, np.ndarray):
             shape = (len(cols),)
@@ -307,6 +315,8 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
         out = (np.where(bad, np.inf, obj), np.where(bad, np.inf, viol))
         if with_n:
             out += (np.where(bad, 0.0, N) if sh.target == "body" else np.zeros(shape),)
+        if signed:
+            out += (np.broadcast_to(cons[0][0], shape).astype(float),)
         return out
 
     def param_vector(self, val):

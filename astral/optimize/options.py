@@ -15,6 +15,7 @@ PHIT_MAX_A2 = 3.0     # alpha = 2 (no finite escape): f/f0 >= exp(-6)
 ETA_FLOOR_FIXED = 0.05
 ETA_FLOOR_FREE = 1.0
 FEAS_TOL = 1e-7       # scaled constraint violation accepted as "reached"
+MAX_SHAPES = 6        # Optimizers an OptimizerCache keeps (each 100-250 MB of CasADi graphs; LRU evicted)
 GRID_MAX = 3000       # initial-guess grid points (all evaluated at once, numpy)
 POINT_REVS_MAX = 4    # point targets: revolution counts tried (fewest first)
 VARY_HELP = ("angle_deg, elevation_deg, revs (or phi_end), e, omega_deg, f, epsilon, "
