@@ -99,9 +99,9 @@ def compare_scenario(path_or_scenario, methods=None, points=None, settings=DEFAU
 
 
 def scan_cases(path_or_scenario):
-    """(Scenario, cases) for a scan scenario; every per-case scenario is validated once
-    (astral.scenario.expand.scan_cases), so a grid value out of range is bad input naming
-    the scanned key (nothing runs)."""
+    """(Scenario, cases) for a scan scenario (astral.scenario.expand.scan_cases: light records;
+    every grid x zip combination validated before anything runs, so a grid value out of range
+    is bad input naming the scanned key)."""
     from .scenario.expand import scan_cases as expand
     sc = _scenario(path_or_scenario)
     return sc, expand(sc)

@@ -280,14 +280,17 @@ def bad_optimal(row):
 
 
 def run(cases, chunk=25, settings=DEFAULT, log=None, angles=ANGLES, sink=None):
-    """Solve cases [(kind, mapping)] in chunks with CaseSolver.solve_many, judge every infeasible
-    (and radius/orbit outside_domain) row -> list of dicts (kind, case, status, class, verdict,
+    """Solve cases [(kind, mapping)] (grouped by shape) in chunks with CaseSolver.solve_many,
+    judge every infeasible (and radius/orbit outside_domain) row -> list of dicts (kind, case, status, class, verdict,
     row); sink(records of a chunk) after each chunk (a partial run's records are kept)."""
     import time
 
-    from .optimize import CaseSolver, OptimizerCache
+    from .optimize import CaseSolver, OptimizerCache, shape_of
     from .scenario import validate_mapping
     solver, cache = CaseSolver(settings=settings), OptimizerCache(settings)
+    # cases of one shape together (rows do not depend on the chunking): the bounded caches
+    # build each shape's NLP about once instead of once per chunk
+    cases = sorted(cases, key=lambda km: repr(shape_of(validate_mapping(km[1], km[1]["name"]))))
     out = []
     for s in range(0, len(cases), chunk):
         part = cases[s:s + chunk]

@@ -6,7 +6,8 @@ report docs/audit-infeasible.md is written (counts by kind, the cases found, tim
     PYTHONPATH=. python scripts/audit_infeasible.py --radius 40 --orbit 20 --planet 10 -o /tmp/a.md
 
 --json PATH also writes the per-case records as JSON lines, chunk by chunk; --from-records PATH
-writes the report from such a file (an interrupted run's cases so far).
+writes the report from such a file (an interrupted run's cases so far); --skip N continues an
+interrupted run at its case N (appending to the --json file).
 """
 from __future__ import annotations
 
@@ -70,6 +71,8 @@ def main(argv=None):
     ap.add_argument("-o", "--out", default=str(ROOT / "docs" / "audit-infeasible.md"))
     ap.add_argument("--json", default=None)
     ap.add_argument("--label", default="this branch")
+    ap.add_argument("--skip", type=int, default=0, help="start at case N of the seed's list (to continue "
+                    "an interrupted run: --json records are then appended)")
     ap.add_argument("--from-records", default=None, help="write the report from a --json file of a "
                     "(possibly interrupted) run instead of running")
     a = ap.parse_args(argv)
@@ -81,9 +84,11 @@ def main(argv=None):
         wall = sum(r["solve_s"] + r["judge_s"] for r in recs)
     else:
         cases = audit.random_cases({"radius": a.radius, "orbit": a.orbit, "planet": a.planet}, seed=a.seed)
+        cases = cases[a.skip:]
         sink = None
         if a.json:
-            Path(a.json).write_text("")
+            if not a.skip:
+                Path(a.json).write_text("")
             sink = lambda part: _append(a.json, part)
         recs = audit.run(cases, chunk=a.chunk, sink=sink,
                          log=lambda s: print(s, f"{time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True))

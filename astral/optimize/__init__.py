@@ -176,7 +176,8 @@ class CaseSolver:
     def solve_many(self, payloads):
         """Cases (Scenarios or raw mappings) -> rows, in order: the cases are grouped by Shape, the
         shapes the batch covers are solved together (astral.optimize.batch), the others and the
-        cases the batch does not certify one by one on the IPOPT path. A row never depends on the
+        cases the batch does not certify one by one on the IPOPT path, one shape after the other
+        (so a bounded OptimizerCache builds each shape once per call). A row never depends on the
         other cases of the call (no case starts from another's answer)."""
         from ..scenario import Scenario, validate_mapping
         n = len(payloads)
@@ -203,14 +204,14 @@ class CaseSolver:
                 if r is not None:
                     r["solve_ms"] = ms
                     rows[i] = r
-        for i in range(n):
-            if rows[i] is None:
-                t = time.perf_counter()
-                try:
-                    rows[i] = solve_scenario(scns[i], method=self.method, refine=self.refine, case=scns[i].name,
-                                             cache=self.cache)
-                except Exception as exc:  # noqa: BLE001
-                    rows[i] = self._failed(scns[i], exc, t)
+            for i in idx:      # the shape's other cases now, while its Optimizer is in the cache
+                if rows[i] is None:
+                    t = time.perf_counter()
+                    try:
+                        rows[i] = solve_scenario(scns[i], method=self.method, refine=self.refine,
+                                                 case=scns[i].name, cache=self.cache)
+                    except Exception as exc:  # noqa: BLE001
+                        rows[i] = self._failed(scns[i], exc, t)
         return rows
 
     @staticmethod
