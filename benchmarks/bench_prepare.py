@@ -8,7 +8,7 @@ case is its own grid point, the expansion's worst case; dates share a point's wo
 astral, each size in a fresh process (its peak resident memory is the process's):
 * load: `astral.scenario.load` (the schema, then every grid combination validated: what
   `astral validate` and every command does before anything runs);
-* cases: `astral.scan.scan_cases` (light records: id, index, scanned values; a case's scenario
+* cases: `astral.api.scan_cases` (light records: id, index, scanned values; a case's scenario
   is built on demand);
 * first chunk: the first CHUNK cases built (`Case.payload`) and solved by `CaseSolver.solve_many`
   (NLP build included), so the preparation can be read against the solving it precedes.
@@ -42,14 +42,14 @@ sc = {"name": "bench-prepare", "model": {"alpha": 1.4, "epsilon": 0.01}, "thrust
       "scan": {"grid": {"model.epsilon": eps, "target.radius": rf}}}
 open(path, "w").write(yaml.safe_dump(sc))
 from astral.optimize import CaseSolver
-from astral.scan import scan_cases
+from astral.api import scan_cases
 from astral.scenario import load, validate_mapping
 out = {}
 t0 = time.perf_counter()
 s = load(path)
 out["load_s"] = time.perf_counter() - t0
 t1 = time.perf_counter()
-cases = scan_cases(s)
+_sc, cases = scan_cases(s)
 out["cases_s"] = time.perf_counter() - t1
 out["n"] = len(cases)
 if mode == "baseline":
