@@ -17,7 +17,7 @@ import json
 import math
 
 from ..errors import OptimizeInputError, ScenarioError
-from .expand import _canon, _set_dotted
+from .dotted import _canon, _set_dotted
 from ..yamlread import EXCERPT, excerpt
 
 #: scans with more cases than this need an explicit larger cap (astral scan --max-cases N)
