@@ -10,7 +10,7 @@ astral, each size in a fresh process (its peak resident memory is the process's)
   `astral validate` and every command does before anything runs);
 * cases: `astral.api.scan_cases` (light records: id, index, scanned values; a case's scenario
   is built on demand);
-* first chunk: the first CHUNK cases built (`Case.payload`) and solved by `CaseSolver.solve_many`
+* first chunk: the first CHUNK cases built (`Case.scenario`) and solved by `CaseSolver.solve_many`
   (NLP build included), so the preparation can be read against the solving it precedes.
 
 Baseline, in the same run and process kind: the per-case scenarios materialized and each
@@ -58,7 +58,7 @@ if mode == "baseline":
     out["materialize_s"] = time.perf_counter() - t2
     payloads = held[:%(chunk)d]
 else:
-    payloads = [c.payload for c in cases[:%(chunk)d]]
+    payloads = [c.scenario for c in cases[:%(chunk)d]]
 out["ready_s"] = time.perf_counter() - t0
 t3 = time.perf_counter()
 rows = CaseSolver().solve_many(payloads)

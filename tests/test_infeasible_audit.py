@@ -42,15 +42,16 @@ def test_big_study_rows(alpha, eps, rf, eps_weaker):
     """big-study's two false infeasibles (alpha 1.4, r 1.2, eps 0.01; alpha 2, r 2.2, eps 0.04,
     max_days 3000): optimal on both paths, at the same time (the IPOPT path once converged from
     the grid's start to a later crossing, 2141.6 d at the angle bound, where the batch found
-    1024.7 d: optimize.arrivals), the judge's numeric minimum time within 1 % (semi3's time
-    error here: 1.6e-4), and faster than with the weaker thruster."""
+    1024.7 d: optimize.arrivals), the judge's numeric minimum time within 0.3 eps^2 relative
+    (semi3's relative time error is O(eps^2): measured 1.3e-6 at eps 0.01 and 1.5e-4 at eps 0.04,
+    at most 0.1 eps^2; a 3x margin), and faster than with the weaker thruster."""
     rows = both_paths(radius(alpha, eps, rf, 3000.0))
     weak = CaseSolver()(validate_mapping(radius(alpha, eps_weaker, rf, 3000.0), "t"))
     assert [r["status"] for r in rows] == ["optimal", "optimal"], [r["message"] for r in rows]
     t = [r["t_days"] for r in rows]
     assert abs(t[1] - t[0]) <= 1e-6 * t[0], t
     v = audit.judge(validate_mapping(radius(alpha, eps, rf, 3000.0), "t"), OptimizerCache(), angles=JUDGE_ANGLES)
-    assert v.reachable and abs(v.best - t[0]) <= 0.01 * t[0], (v, t)
+    assert v.reachable and abs(v.best - t[0]) <= 0.3 * eps ** 2 * t[0], (v, t)
     assert weak["status"] == "optimal" and rows[0]["t_days"] < weak["t_days"]
 
 

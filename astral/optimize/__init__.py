@@ -69,12 +69,12 @@ __all__ = ["CaseSolver", "Optimizer", "OptimizerCache", "Shape", "cases_of", "op
 
 
 def _release_memory():
-    """Hand freed heap back to the system (glibc malloc_trim; elsewhere nothing): the CasADi
-    graphs of an evicted Optimizer are freed, but glibc keeps the pages without it."""
+    """Hand freed heap back to the system (glibc malloc_trim, found in the running process;
+    elsewhere nothing): the CasADi graphs of an evicted Optimizer are freed, but glibc keeps the
+    pages without it."""
     import ctypes
-    import ctypes.util
     try:
-        ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6").malloc_trim(0)
+        ctypes.CDLL(None).malloc_trim(0)
     except (OSError, AttributeError):
         pass
 

@@ -44,3 +44,23 @@ def arrival_columns(cols, s, il):
     out = [np.broadcast_to(c, shape)[..., :1] for c in cols]
     out[il] = first_arrival(np.broadcast_to(cols[il], shape), s)[..., None]
     return out
+
+
+def join(evaluate, cols, res, il, lead, **kw):
+    """The grid's (X, objective, violation) with its first arrivals appended after the grid's
+    points. cols: the grid's columns (broadcastable to lead + (n_other, n_len)); res: evaluate's
+    outputs on it with signed=True (objective, violation, residual); evaluate(cols, shape): the
+    Optimizer's numpy evaluation. Returns X (lead + (points, nx)), objective and violation
+    (lead + (points,))."""
+    s = res[-1]
+    ac = arrival_columns(cols, s, il)
+    oa, va = evaluate(ac, s.shape[:-1] + (1,))
+
+    def points(cs, shape):
+        return np.stack([np.broadcast_to(c, shape).reshape(lead + (-1,)) for c in cs], axis=-1)
+
+    def cat(a, b):
+        return np.concatenate([a.reshape(lead + (-1,)), b.reshape(lead + (-1,))], axis=-1)
+
+    X = np.concatenate([points(cols, s.shape), points(ac, s.shape[:-1] + (1,))], axis=-2)
+    return X, cat(res[0], oa), cat(res[1], va)

@@ -103,15 +103,11 @@ class BatchSearch:
         cols[last] = lo[:, last, None, None] + (hi[:, last, None, None] - lo[:, last, None, None]) * fr[last][None, None, :]
         one = arrivals.covers(sh)
         res = self.opt.evaluate(cols, None, shape, pv=P.T[:, :, None, None], signed=one)
+        if one:                                   # the first arrivals join the grid
+            return arrivals.join(lambda c, shp: self.opt.evaluate(c, None, shp, pv=P.T[:, :, None, None]),
+                                 cols, res, last, (n,))
         X = np.stack([np.broadcast_to(c, shape).reshape(n, -1) for c in cols], axis=2)
-        obj, viol = res[0].reshape(n, -1), res[1].reshape(n, -1)
-        if not one:
-            return X, obj, viol
-        ac = arrivals.arrival_columns(cols, res[2], last)     # the first arrivals join the grid
-        oa, va = self.opt.evaluate(ac, None, (n, no, 1), pv=P.T[:, :, None, None])
-        Xa = np.stack([c.reshape(n, -1) for c in ac], axis=2)
-        return (np.concatenate([X, Xa], axis=1), np.concatenate([obj, oa.reshape(n, -1)], axis=1),
-                np.concatenate([viol, va.reshape(n, -1)], axis=1))
+        return X, res[0].reshape(n, -1), res[1].reshape(n, -1)
 
     def solve(self, scns, names, settings):
         """Rows of cases of this Shape (None where the IPOPT path must solve the case)."""

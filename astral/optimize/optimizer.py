@@ -279,14 +279,10 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
         cols.insert(il, axes[il][None, :])
         one = arrivals.covers(sh) and not with_n
         res = self.evaluate(cols, val, (no, len(axes[il])), with_n=with_n, signed=one)
+        if one:                                   # the first arrivals join the grid
+            return arrivals.join(lambda c, shape: self.evaluate(c, val, shape), cols, res, il, ())
         X = np.stack([np.broadcast_to(c, (no, len(axes[il]))).ravel() for c in cols], axis=1)
-        if not one:
-            return (X,) + tuple(r.ravel() for r in res)
-        ac = arrivals.arrival_columns(cols, res[2], il)       # the first arrivals join the grid
-        oa, va = self.evaluate(ac, val, (no, 1))
-        Xa = np.stack([c.ravel() for c in ac], axis=1)
-        return (np.vstack([X, Xa]), np.concatenate([res[0].ravel(), oa.ravel()]),
-                np.concatenate([res[1].ravel(), va.ravel()]))
+        return (X,) + tuple(r.ravel() for r in res)
 
     def evaluate(self, cols, val, shape=None, with_n=False, pv=None, signed=False):
         """numpy path: objective and scaled constraint violation at decision vectors given as

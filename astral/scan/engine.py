@@ -159,7 +159,7 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
                 callback(solved, len(todo))
 
         def items(chunk):
-            return [(c.id, c.payload) for c in chunk]
+            return [(c.id, c.scenario) for c in chunk]
 
         try:
             with _InterruptWatch() as watch:
@@ -173,7 +173,7 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
                         got: list[tuple[str, dict]] = []
                         try:
                             for c in chunk:
-                                row = _solve_one(solve, c.payload)
+                                row = _solve_one(solve, c.scenario)
                                 watch.check()      # a press swallowed inside the solver: not an answer
                                 got.append((c.id, row))
                         finally:   # on Ctrl-C keep the cases of this chunk already solved

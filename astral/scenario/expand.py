@@ -22,7 +22,8 @@ class Case:
     """One scan case: stable ``id``, position ``index``, ``scanned`` values. Its per-case
     scenario is not stored: ``scenario`` builds it on demand from the scan's shared base mapping
     and the case's ``items`` (dotted key, value), in order, so a scan of 10^6 cases holds 10^6
-    small records, never 10^6 scenarios."""
+    small records, never 10^6 scenarios. The scenario is what a solver receives (it validates it;
+    the load-time checks have validated every grid x zip combination and the dates' range)."""
     id: str
     index: int
     scanned: dict = dataclasses.field(compare=False, hash=False)
@@ -37,12 +38,6 @@ class Case:
         for k, v in self.items:
             _set_dotted(sc, k, v)
         return sc
-
-    @property
-    def payload(self):
-        """What a solver receives: the per-case scenario mapping (validated by the solver; the
-        load-time checks have validated every grid x zip combination and the dates' range)."""
-        return self.scenario
 
 
 _JSON = {"sort_keys": True, "separators": (",", ":"), "allow_nan": True}
@@ -148,7 +143,7 @@ def expand_cases(scenario: Mapping) -> list[Case]:
     if "departure" in keys:           # a whole departure mapping scanned: the plain way
         return _expand_plain(base, keys, gvals, zvals, dates)
     cases: list[Case] = []
-    seen: dict[str, int] = {}
+    seen: dict[bytes, int] = {}      # sha1 of a grid point's id text -> its first case
     cbase = _canon({k: v for k, v in base.items() if k not in ("name", "description", "scan")})
     # canonical JSON (as canonical_json) with the sections no case changes encoded once
     tops = {k.split(".", 1)[0] for k in keys} | ({"departure"} if dates[0] is not None else set())
