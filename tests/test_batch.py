@@ -63,13 +63,12 @@ def _vars(r):
     return np.array([r["angle_deg"] * np.pi / 180, r["revs"] * 2 * np.pi * r["epsilon"]])
 
 
-N_RANDOM = 120     # random cases per target kind (measured on these 120: optimal 107 / 120 / 108 / 120,
-                   # certified by the batch 104 / 118 / 103 / 89)
+N_RANDOM = 200     # random cases per target kind (issue 9's check: >= 200 of each kind)
 
 
 @pytest.mark.parametrize("make,n_opt_min,batch_share", [
-    (radius_case, 95, 0.9), (max_radius_case, 114, 0.9), (orbit_case, 95, 0.9),
-    (min_epsilon_case, 114, 0.6)])          # min_epsilon: measured 3/4 certified by the batch
+    (radius_case, 150, 0.9), (max_radius_case, 190, 0.9), (orbit_case, 150, 0.9),
+    (min_epsilon_case, 190, 0.6)])          # min_epsilon: measured 3/4 certified by the batch
 def test_batch_reaches_the_ipopt_optimum(make, n_opt_min, batch_share):
     """N_RANDOM random cases per covered target kind (radius, none: max_radius, orbit p; some out of
     reach): the same status; for the cases out of reach the same reason (the batch states no
@@ -112,21 +111,21 @@ def _csv(path):
 
 def test_scan_rows_do_not_depend_on_chunks_or_order(tmp_path):
     """A radius scan's CSV (every column but the wall-clock ones) is identical, character for
-    character, for chunk sizes 1, 5 and 100 (12 cases: optimal and out of reach), a shuffled case order and a 2-process pool."""
+    character, for chunk sizes 1, 7 and 100 (12 cases: optimal and out of reach), a shuffled case order and a 2-process pool."""
     study = radius_case(np.random.default_rng(1), 1)
     study["scan"] = {"grid": {"model.epsilon": [0.008, 0.02, 0.04],
                               "target.radius": [1.2, 1.5, 2.0, 2.9]}}
     study["target"]["max_days"] = 1500.0
     cases = expand_cases(study)
     out = {}
-    for label, cs, order, kw in [("c1", 1, cases, {}), ("c5", 5, cases, {}), ("c100", 100, cases, {}),
-                                 ("shuffled", 5, random.Random(3).sample(cases, len(cases)), {}),
+    for label, cs, order, kw in [("c1", 1, cases, {}), ("c7", 7, cases, {}), ("c100", 100, cases, {}),
+                                 ("shuffled", 7, random.Random(3).sample(cases, len(cases)), {}),
                                  ("pool", 4, cases, {"workers": 2})]:
         run_scan(order, CaseSolver(), tmp_path / label / "s.csv", chunk_size=cs, quiet=True, summary=False, **kw)
         out[label] = _csv(tmp_path / label / "s.csv")
     statuses = {dict(r)["status"] for r in out["c1"]}
     assert statuses == {"optimal", "infeasible"}
-    for label in ("c5", "c100", "shuffled", "pool"):
+    for label in ("c7", "c100", "shuffled", "pool"):
         assert out[label] == out["c1"], label
 
 

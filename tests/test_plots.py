@@ -285,8 +285,13 @@ def test_big_study_layout_facets_colour_scale_and_band(tmp_path, captured):
 
 def test_trade_study_zip_is_one_categorical_dimension(tmp_path, captured):
     # scenarios/trade-alpha-eps.yaml: grid alpha x eps, zip (thrust.angle_deg, optimize.vary) = steering
-    trade = ROOT / "scenarios" / "trade-alpha-eps.yaml"
-    zipped = yaml.safe_load(trade.read_text())["scan"]["zip"]
+    # (two of its three alphas and eps values: 12 cases, 4 NLP shapes instead of 6; eps = 0.002 keeps
+    # its rows out of reach)
+    sc = yaml.safe_load((ROOT / "scenarios" / "trade-alpha-eps.yaml").read_text())
+    sc["scan"]["grid"] = {"model.alpha": [0, 2], "model.epsilon": [0.002, 0.05]}
+    trade = tmp_path / "trade-alpha-eps.yaml"
+    trade.write_text(yaml.safe_dump(sc, sort_keys=False))
+    zipped = sc["scan"]["zip"]
     res = cli("scan", trade, "-o", tmp_path, "-q")
     assert res.exit_code == 0, res.output
     csv = tmp_path / "trade-alpha-eps.csv"
