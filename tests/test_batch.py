@@ -162,3 +162,19 @@ def test_batched_domain_checks_are_the_per_case_checks(method, min_warn):
         n_warn += d is not None and bool(d[0])
     assert n_warn >= min_warn    # flagged points (eps_local above the limits) are among them
     assert n_cov >= 150          # the rest (escapes, points off the domain) on the per-case path
+
+
+def test_the_nlp_solver_is_built_only_for_the_ipopt_path():
+    """A shape whose cases the batch certifies never builds its IPOPT solver (about 2 s of a
+    semi3 shape's build); a case sent to the IPOPT path builds it and gets the batch's optimum."""
+    rng = np.random.default_rng(9)
+    scns = [validate_mapping(radius_case(rng, i), "t") for i in range(8)]
+    scns = [scns[i] for i in (3, 4, 7)]           # min-time, in reach, certified by the batch (measured)
+    solver = CaseSolver()
+    rows = solver.solve_many(scns)
+    assert all(r["solver_status"].startswith("batch") for r in rows)
+    opt = solver.cache.for_scenario(scns[0])
+    assert not opt.nlp_built
+    q = opt.solve(scns[0], case=scns[0].name)
+    assert opt.nlp_built and q["status"] == "optimal"
+    assert abs(q["objective"] - rows[0]["objective"]) <= TOL * abs(q["objective"])

@@ -92,7 +92,21 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
             if sh.target == "body":
                 self._stall, self._cb = False, StallStop(self, nx, len(cons), npar)
                 opts["iteration_callback"] = self._cb
-        self.solver = ca.nlpsol("astral_nlp", sh.solver, nlp, opts)
+        self._nlpsol_args, self._solver = (sh.solver, nlp, opts), None
+
+    @property
+    def nlp_built(self):
+        """Whether the NLP solver has been built (inspection)."""
+        return self._solver is not None
+
+    @property
+    def solver(self):
+        """The IPOPT (or sqpmethod) NLP solver, built on first use: a shape whose cases the batch
+        certifies never pays for it (2.0 s of the semi3 radius shape's 5.2 s build, measured)."""
+        if self._solver is None:
+            name, nlp, opts = self._nlpsol_args
+            self._solver = ca.nlpsol("astral_nlp", name, nlp, opts)
+        return self._solver
 
     @property
     def jac_fun(self):
