@@ -496,3 +496,26 @@ def test_sigkill_of_a_pool_scan_leaves_no_process(tmp_path):
     p.wait()
     _gone, alive = psutil.wait_procs(kids, timeout=10)
     assert not alive, [(k.pid, k.cmdline()[:3]) for k in alive]
+
+
+def test_result_rows_are_kept_as_csv_records_and_read_back_the_same():
+    """scan.store.Rows (the store's compact table): rows of different columns, with commas,
+    quotes, line breaks and empty cells, read back as their cells, and each record under a
+    header is the line tables.csv_text writes for it."""
+    from astral.scan.store import Rows
+    from astral.tables import cell, csv_text
+    rows = [{"case": "a", "status": "optimal", "message": 'say "hi", then\nstop', "t_days": "1.5"},
+            {"case": "b", "status": "failed", "message": "", "t_days": ""},
+            {"case": "c", "status": "optimal", "x": "1,2", "t_days": None}]
+    st = Rows()
+    for r in rows:
+        st[r["case"]] = r
+    st["b"] = dict(rows[1], status="infeasible")                  # a newer row replaces, keeps its place
+    assert list(st) == ["a", "b", "c"] and len(st) == 3 and "c" in st and "z" not in st
+    want = [r if r["case"] != "b" else dict(r, status="infeasible") for r in rows]
+    for r in want:
+        assert st[r["case"]] == {k: cell(v) for k, v in r.items()}
+    header = ("case", "status", "t_days", "x", "message")
+    text = csv_text(want, list(header))
+    assert text.splitlines(keepends=True)[1:] == [st.record(c, header) for c in ("a", "b", "c")]
+    assert st.record("b", tuple(rows[1])) == csv_text([want[1]], list(rows[1])).splitlines(keepends=True)[1]

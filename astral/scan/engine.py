@@ -258,8 +258,7 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
         finally:
             store.unlock()
 
-    file_rows = list(store.rows.values())
-    counts, best = best_and_counts(file_rows)
+    counts, best = best_and_counts(store.rows.values())      # one row decoded at a time
     n_done = sum(1 for c in cases if c.id in store.rows)
     if interrupted or error is not None:
         why = "interrupted" if interrupted else f"stopped ({type(error).__name__}: {error})"

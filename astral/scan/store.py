@@ -10,12 +10,12 @@ import json
 import math
 import os
 import time
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, MutableMapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from ..errors import ScanError
-from ..tables import RESULT_COLUMNS, order_columns
+from ..tables import RESULT_COLUMNS, cell, order_columns
 from ..tables import csv_text as _csv_text
 from ..tables import write_atomic as _write_atomic
 
@@ -34,6 +34,58 @@ def _read_csv(path: Path) -> tuple[list[str], list[dict]]:
         return [], []
 
 
+def _line(values: Sequence[str]) -> str:
+    """One CSV record as tables.csv_text writes it (csv.writer, newline terminated)."""
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow(values)
+    return buf.getvalue()
+
+
+class Rows(MutableMapping):
+    """case id -> row (a dict of strings), in insertion order, each row kept as its CSV record
+    (one string) and its column tuple (shared by the rows that have the same columns): 1.47 KB per row
+    of the Mars window's 75 columns instead of 6.4 KB as a dict of strings (measured with
+    tracemalloc on 20 000 rows of distinct values), so a scan at the 1 000 000-case cap holds
+    its table in ~1.5 GB instead of ~6.4 GB. A row reads back as the dict of its cells
+    (tables.cell of each value: strings unchanged but for line breaks, None empty)."""
+
+    def __init__(self) -> None:
+        self._d: dict[str, tuple[tuple, str]] = {}
+        self._cols: dict[tuple, tuple] = {}
+
+    def __setitem__(self, cid: str, row: Mapping) -> None:
+        cols = tuple(row)
+        cols = self._cols.setdefault(cols, cols)
+        self._d[cid] = (cols, _line([cell(row[c]) for c in cols]))
+
+    def __getitem__(self, cid: str) -> dict:
+        cols, line = self._d[cid]
+        return dict(zip(cols, next(csv.reader([line]))))
+
+    def __delitem__(self, cid: str) -> None:
+        del self._d[cid]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._d)
+
+    def __len__(self) -> int:
+        return len(self._d)
+
+    def __contains__(self, cid: object) -> bool:
+        return cid in self._d
+
+    def columns(self, cid: str) -> tuple:
+        return self._d[cid][0]
+
+    def record(self, cid: str, header: tuple) -> str:
+        """The row's CSV record under `header` (missing columns empty), as csv_text writes it."""
+        cols, line = self._d[cid]
+        if cols == header:
+            return line
+        r = self[cid]
+        return _line([cell(r.get(c)) for c in header])
+
+
 def _paths(out_csv: Path) -> tuple[Path, Path]:
     """(parts dir, lock file) of an output CSV."""
     return (out_csv.with_name(f".{out_csv.name}.parts"), out_csv.with_name(f".{out_csv.name}.lock"))
@@ -50,7 +102,7 @@ class ResultStore:
         self.scanned_cols = list(scanned_cols)
         self._lock_fh = None
         self.header: list[str] = []
-        self.rows: dict[str, dict] = {}   # case id -> row (strings), file order
+        self.rows = Rows()                # case id -> row (strings), file order
         self.pending = 0
         self.seq = 0
         self.last_fold = time.monotonic()
@@ -112,7 +164,7 @@ class ResultStore:
         """Read the CSV and fold any leftover parts into it (crash recovery)."""
         self.header, rows = _read_csv(self.csv)
         self.loaded_header = list(self.header)
-        self.rows = {}
+        self.rows = Rows()
         for r in rows:
             if r.get("case"):
                 self.rows[r["case"]] = r
@@ -166,11 +218,17 @@ class ResultStore:
         # rows in case order and the header derived from them (after an existing file's own
         # header on resume): the same table whatever the executor or completion order
         big = len(self.order) + 1
-        rows = sorted(self.rows.values(), key=lambda r: self.order.get(r.get("case"), big))
-        header = order_columns(self.loaded_header + [k for r in rows for k in r] + list(RESULT_COLUMNS)
-                               + ["message"], self.scanned_cols)
+        ids = sorted(self.rows, key=lambda c: self.order.get(c, big))
+        seen, keys = set(), []
+        for c in ids:                      # the rows' columns in row order (each column tuple once)
+            cols = self.rows.columns(c)
+            if id(cols) not in seen:
+                seen.add(id(cols))
+                keys += cols
+        header = order_columns(self.loaded_header + keys + list(RESULT_COLUMNS) + ["message"], self.scanned_cols)
         self.header = header
-        _write_atomic(self.csv, _csv_text(rows, header))
+        hdr = tuple(header)
+        _write_atomic(self.csv, "".join([_line(header)] + [self.rows.record(c, hdr) for c in ids]))
         for p in parts:
             try:
                 p.unlink()
