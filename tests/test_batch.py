@@ -76,8 +76,9 @@ def test_batch_reaches_the_ipopt_optimum(make, n_opt_min, batch_share):
     objective (relative) or the variables (feasible: objective 0 = 0)."""
     rng = np.random.default_rng(9)
     scns = [validate_mapping(make(rng, i), "t") for i in range(N_RANDOM)]
-    rows = CaseSolver().solve_many(scns)
-    cache = OptimizerCache()
+    solver = CaseSolver()
+    rows = solver.solve_many(scns)
+    cache = solver.cache          # the same Optimizers (nothing is warm-started): one NLP build per shape
     # every batch row against its own IPOPT solve; a row the batch left to the IPOPT path is that
     # path's own answer, so only the first REPEAT of them are solved again (the fallback inside
     # solve_many gives what a lone solve gives), the rest are taken as they are
@@ -103,10 +104,10 @@ def test_batch_reaches_the_ipopt_optimum(make, n_opt_min, batch_share):
           f"{N_RANDOM - n_opt} out of reach, {n_inf} of them found by the batch")
 
 
-def _csv(path):
+def _csv(path, timing=TIMING):
     with open(path, newline="") as fh:
         rows = list(csv.DictReader(fh))
-    return sorted(tuple((k, v) for k, v in r.items() if k not in TIMING) for r in rows)
+    return sorted(tuple((k, v) for k, v in r.items() if k not in timing) for r in rows)
 
 
 def test_scan_rows_do_not_depend_on_chunks_or_order(tmp_path):
@@ -178,3 +179,23 @@ def test_the_nlp_solver_is_built_only_for_the_ipopt_path():
     q = opt.solve(scns[0], case=scns[0].name)
     assert opt.nlp_built and q["status"] == "optimal"
     assert abs(q["objective"] - rows[0]["objective"]) <= TOL * abs(q["objective"])
+
+
+def test_planet_window_rows_do_not_depend_on_executor_chunks_or_order(tmp_path):
+    """The README's Mars window (refine included) on 2030-07-31 and 08-10, the two dates that
+    turned infeasible with --workers 2 in issue 12: the same CSV, character for character but
+    the wall-clock columns, in-process in one chunk and on a 2-process pool with chunks of 1 in
+    the reverse order (executor, chunking and order changed at once)."""
+    import yaml
+    from pathlib import Path
+    sc = yaml.safe_load((Path(__file__).resolve().parent.parent / "scenarios" / "sep-mars-2030.yaml").read_text())
+    sc["scan"]["departure"] = {"start": "2030-07-31", "stop": "2030-08-10", "step_days": 10}
+    cases = expand_cases(sc)
+    assert len(cases) == 2
+    out = {}
+    for label, cs, order, kw in [("inproc", None, cases, {}), ("pool", 1, cases[::-1], {"workers": 2})]:
+        run_scan(order, CaseSolver(), tmp_path / label / "w.csv", chunk_size=cs, quiet=True, summary=False, **kw)
+        out[label] = _csv(tmp_path / label / "w.csv", TIMING + ("refine_ms",))
+    assert [dict(r)["status"] for r in out["inproc"]] == ["optimal", "optimal"]
+    assert all(dict(r)["valid_refined"] == "True" for r in out["inproc"])
+    assert out["pool"] == out["inproc"]
