@@ -168,11 +168,13 @@ def order_columns(columns, scanned=()):
     return head + extras + (["message"] if "message" in cols else [])
 
 
-def csv_text(rows, columns):
-    """Rows (mappings) -> CSV text with a header line; cells by `cell`."""
+def csv_record(values):
+    """One CSV record (strings) as csv_text writes it: csv.writer, newline terminated."""
     buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(columns)
-    for r in rows:
-        w.writerow([cell(r.get(c)) for c in columns])
+    csv.writer(buf, lineterminator="\n").writerow(values)
     return buf.getvalue()
+
+
+def csv_text(rows, columns):
+    """Rows (mappings) -> CSV text with a header line; cells by `cell`, records by csv_record."""
+    return "".join([csv_record(columns)] + [csv_record([cell(r.get(c)) for c in columns]) for r in rows])

@@ -3,6 +3,7 @@
 are its parts in planet.py, report.py and refine.py."""
 from __future__ import annotations
 
+import functools
 import math
 import time
 
@@ -18,16 +19,18 @@ from ..core.elements import (
 )
 from ..ephemeris import speed_unit_kms
 from ..problem import Direction
+from . import arrivals, claims
 from .model import (
-    constraints,
-    objective,
     _param_keys,
-    quantities,
+    constraints,
     endpoint,
     launch_state,
+    objective,
     planet_at,
+    quantities,
     refs_of,
 )
+from .model3d import bounds3d
 from .options import (
     ESC_MARGIN,
     FEAS_TOL,
@@ -39,14 +42,12 @@ from .options import (
     PROJ_TOL,
     SCREEN,
 )
-from . import arrivals, claims
 from .planet import PlanetTargets
-from .stallstop import StallStop
 from .refine import Refine
-from .model3d import bounds3d
-from .threed import ThreeDTargets
 from .report import Report, _iso_date, _row_fail, mark_outside_domain
-from .shape import eta_min, _vinf_bounds_kms
+from .shape import _vinf_bounds_kms, eta_min
+from .stallstop import StallStop
+from .threed import ThreeDTargets
 
 
 class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
@@ -92,21 +93,20 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
             if sh.target == "body":
                 self._stall, self._cb = False, StallStop(self, nx, len(cons), npar)
                 opts["iteration_callback"] = self._cb
-        self._nlpsol_args, self._solver = (sh.solver, nlp, opts), None
+        self._nlpsol_args = (sh.solver, nlp, opts)
 
     @property
     def nlp_built(self):
         """Whether the NLP solver has been built (inspection)."""
-        return self._solver is not None
+        return "solver" in self.__dict__
 
-    @property
+    @functools.cached_property
     def solver(self):
         """The IPOPT (or sqpmethod) NLP solver, built on first use: a shape whose cases the batch
-        certifies never pays for it (2.0 s of the semi3 radius shape's 5.2 s build, measured)."""
-        if self._solver is None:
-            name, nlp, opts = self._nlpsol_args
-            self._solver = ca.nlpsol("astral_nlp", name, nlp, opts)
-        return self._solver
+        certifies never pays for it (nlpsol: 1.4 of the semi3 radius shape's 2.9 s build on an
+        idle machine, 2.0 of 5.2 s under load; measured)."""
+        name, nlp, opts = self._nlpsol_args
+        return ca.nlpsol("astral_nlp", name, nlp, opts)
 
     @property
     def jac_fun(self):

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ScanError
-from ..tables import RESULT_COLUMNS, cell, order_columns
+from ..tables import RESULT_COLUMNS, cell, csv_record, order_columns
 from ..tables import csv_text as _csv_text
 from ..tables import write_atomic as _write_atomic
 
@@ -34,13 +34,6 @@ def _read_csv(path: Path) -> tuple[list[str], list[dict]]:
         return [], []
 
 
-def _line(values: Sequence[str]) -> str:
-    """One CSV record as tables.csv_text writes it (csv.writer, newline terminated)."""
-    buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerow(values)
-    return buf.getvalue()
-
-
 class Rows(MutableMapping):
     """case id -> row (a dict of strings), in insertion order, each row kept as its CSV record
     (one string) and its column tuple (shared by the rows that have the same columns): 1.47 KB per row
@@ -56,7 +49,7 @@ class Rows(MutableMapping):
     def __setitem__(self, cid: str, row: Mapping) -> None:
         cols = tuple(row)
         cols = self._cols.setdefault(cols, cols)
-        self._d[cid] = (cols, _line([cell(row[c]) for c in cols]))
+        self._d[cid] = (cols, csv_record([cell(row[c]) for c in cols]))
 
     def __getitem__(self, cid: str) -> dict:
         cols, line = self._d[cid]
@@ -83,7 +76,7 @@ class Rows(MutableMapping):
         if cols == header:
             return line
         r = self[cid]
-        return _line([cell(r.get(c)) for c in header])
+        return csv_record([cell(r.get(c)) for c in header])
 
 
 def _paths(out_csv: Path) -> tuple[Path, Path]:
@@ -228,7 +221,7 @@ class ResultStore:
         header = order_columns(self.loaded_header + keys + list(RESULT_COLUMNS) + ["message"], self.scanned_cols)
         self.header = header
         hdr = tuple(header)
-        _write_atomic(self.csv, "".join([_line(header)] + [self.rows.record(c, hdr) for c in ids]))
+        _write_atomic(self.csv, "".join([csv_record(header)] + [self.rows.record(c, hdr) for c in ids]))
         for p in parts:
             try:
                 p.unlink()
