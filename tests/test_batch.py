@@ -3,11 +3,13 @@ optimum on random cases of each covered target kind, and rows that do not depend
 chunk, the order or the batch a case is solved in."""
 import csv
 import random
+from contextlib import nullcontext
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from threadpoolctl import threadpool_limits
 
 from astral.optimize import CaseSolver, OptimizerCache
 from astral.scan import expand_cases, run_scan
@@ -183,22 +185,27 @@ def test_the_nlp_solver_is_built_only_for_the_ipopt_path():
     assert abs(q["objective"] - rows[0]["objective"]) <= TOL * abs(q["objective"])
 
 
-@pytest.mark.xfail(strict=False, reason="seen once on 2026-12-21: the in-process and pool rows of 2030-07-31 "
-                   "differed (objective 778.54 d equal, another column not isolated) when run beside other "
-                   "tests under load; passes alone and passed in a full CI run. Cause not found yet: issue 12")
 def test_planet_window_rows_do_not_depend_on_executor_chunks_or_order(tmp_path):
     """The README's Mars window (refine included) on 2030-07-31 and 08-10, the two dates that
     turned infeasible with --workers 2 in issue 12: the same CSV, character for character but
     the wall-clock columns, in-process in one chunk and on a 2-process pool with chunks of 1 in
-    the reverse order (executor, chunking and order changed at once)."""
+    the reverse order (executor, chunking and order changed at once). The in-process run has its
+    BLAS pools at one thread, the pool's fresh workers at the machine's default: the refine's
+    rows differed so (SLSQP took 40 vs 23 iterations on 07-31) until rows were computed under
+    astral.blas.one_thread(); a pytest worker had been left at one thread by a thread race."""
     sc = yaml.safe_load((Path(__file__).resolve().parent.parent / "scenarios" / "sep-mars-2030.yaml").read_text())
     sc["scan"]["departure"] = {"start": "2030-07-31", "stop": "2030-08-10", "step_days": 10}
     cases = expand_cases(sc)
     assert len(cases) == 2
     out = {}
     for label, cs, order, kw in [("inproc", None, cases, {}), ("pool", 1, cases[::-1], {"workers": 2})]:
-        run_scan(order, CaseSolver(), tmp_path / label / "w.csv", chunk_size=cs, quiet=True, summary=False, **kw)
-        out[label] = _csv(tmp_path / label / "w.csv", TIMING + ("refine_ms",))
-    assert [dict(r)["status"] for r in out["inproc"]] == ["optimal", "optimal"]
-    assert all(dict(r)["valid_refined"] == "True" for r in out["inproc"])
-    assert out["pool"] == out["inproc"]
+        with threadpool_limits(1, user_api="blas") if label == "inproc" else nullcontext():
+            run_scan(order, CaseSolver(), tmp_path / label / "w.csv", chunk_size=cs, quiet=True, summary=False,
+                     **kw)
+        out[label] = {dict(r)["departure"]: dict(r) for r in _csv(tmp_path / label / "w.csv", TIMING + ("refine_ms",))}
+    a, b = out["inproc"], out["pool"]
+    assert [r["status"] for r in a.values()] == ["optimal", "optimal"]
+    assert all(r["valid_refined"] == "True" for r in a.values())
+    assert sorted(b) == sorted(a)
+    diff = {d: {k: (v, b[d].get(k)) for k, v in a[d].items() if b[d].get(k) != v} for d in a}
+    assert diff == {d: {} for d in a}      # {date: {column: (in-process, pool)}} where they differ

@@ -32,12 +32,12 @@ measured on this machine at load 4, one thread 0.6 / 4.5 ms per 8192-column prod
 0.8-19 / 26-48 ms multithreaded, and the grid of a radius batch 80 -> 25 ms per case). One
 thread also gives the same bits whatever the block size (checked in tests/test_semi.py).
 """
-import functools
 from contextlib import nullcontext
 
 import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
+from ..blas import one_thread
 from ..core.kepler import kepler_periodic
 from . import averages as av
 from .common import ArcSolution
@@ -57,17 +57,11 @@ _A = tuple(tuple(float(a) for a in _dop.A[i, :i]) for i in range(_NS))
 _B = tuple(float(b) for b in _dop.B)
 
 
-@functools.lru_cache(maxsize=1)
-def _blas():
-    """The process's BLAS thread pools (threadpoolctl; inspected once)."""
-    from threadpoolctl import ThreadpoolController
-    return ThreadpoolController()
-
-
 def one_blas_thread(size):
     """Context: the BLAS pool limited to one thread for a numpy block of `size` elements
-    (nothing for small blocks, where the limit's ~0.1 ms would cost more than it saves)."""
-    return _blas().limit(limits=1, user_api="blas") if size >= BLAS_ONE_MIN else nullcontext()
+    (nothing for small blocks, where the limit's ~0.1 ms would cost more than it saves; a
+    scan's rows are computed under astral.blas.one_thread() whatever the size)."""
+    return one_thread() if size >= BLAS_ONE_MIN else nullcontext()
 
 
 def _is_sym(*xs):

@@ -57,6 +57,7 @@ import gc
 import time
 from collections import OrderedDict
 
+from ..blas import one_thread
 from ..errors import OptimizeInputError, ScenarioError
 from ..settings import DEFAULT
 from .optimizer import Optimizer
@@ -178,7 +179,12 @@ class CaseSolver:
         shapes the batch covers are solved together (astral.optimize.batch), the others and the
         cases the batch does not certify one by one on the IPOPT path, one shape after the other
         (so a bounded OptimizerCache builds each shape once per call). A row never depends on the
-        other cases of the call (no case starts from another's answer)."""
+        other cases of the call (no case starts from another's answer), nor on the process's
+        BLAS threads (computed under astral.blas.one_thread())."""
+        with one_thread():
+            return self._solve_many(payloads)
+
+    def _solve_many(self, payloads):
         from ..scenario import Scenario, validate_mapping
         n = len(payloads)
         rows, scns, groups = [None] * n, [None] * n, {}
