@@ -6,7 +6,9 @@ import copy
 import datetime as dt
 import math
 
+import pandas as pd
 import pytest
+import yaml
 from click.testing import CliRunner
 
 from astral import optimize as O
@@ -188,3 +190,50 @@ def test_venus_flyby_with_the_default_bounds():
     assert r["miss_numeric"] <= r["expected_error"] and r["valid"], r["validity"]
     assert r["valid_refined"] and r["miss_numeric_refined"] < options.REFINE_TOL
     assert r["t_days_refined"] == pytest.approx(r["t_days"], rel=1e-2)
+
+
+def test_a_fixed_arrival_date_is_the_time_of_flight_to_it(tmp_path):
+    """target.arrival with scan.departure: each date's row arrives on that date (t_days =
+    arrival - departure), and the 2030-10-29 row is, to the bit, the target.days = 600 case's."""
+    d = mars()
+    del d["target"]["days"]
+    d["target"]["arrival"] = "2032-06-20"
+    d["scan"] = dict(departure=dict(start="2030-10-19", stop="2030-10-29", step_days=10))
+    p = tmp_path / "arr.yaml"
+    p.write_text(yaml.safe_dump(d))
+    res = CliRunner().invoke(main, ["scan", str(p), "-o", str(tmp_path / "out")])
+    assert res.exit_code == 0, res.output
+    rows = pd.read_csv(tmp_path / "out" / "mars-fixed.csv").set_index("departure")
+    assert list(rows.index) == ["2030-10-19", "2030-10-29"]
+    assert (rows["arrival"] == "2032-06-20").all() and (rows["status"] == "optimal").all()
+    assert rows["t_days"].tolist() == pytest.approx([610.0, 600.0], rel=1e-9)
+    ref = O.solve_case(mars())
+    for k in ("epsilon", "angle_deg", "t_days", "vinf_angle_deg", "miss"):
+        assert rows.loc["2030-10-29", k] == pytest.approx(ref[k], rel=1e-12, abs=1e-15), k
+
+
+ARRIVAL_BAD = [
+    ("arrival: 2030-10-25", "target.arrival", "is not after the departure date departure.date (2030-10-29)"),
+    ("arrival: 2032-06-20, days: 300", "target.arrival", "target.arrival or target.days, not both"),
+    ("arrival: 2032-06-20, max_days: 500", "target.max_days", "below the fixed time of flight, 600 days"),
+    ("arrival: 2032-02-30", "target.arrival", "not a valid date"),
+]
+
+
+@pytest.mark.parametrize("extra,key,what", ARRIVAL_BAD)
+def test_bad_arrival_dates_are_refused_alike(tmp_path, extra, key, what):
+    """target.arrival before (or on) the departure, given with target.days, beyond max_days or
+    not a date: exit 2 from every command, the file, the key and the reason, no traceback."""
+    p = tmp_path / "bad.yaml"
+    p.write_text("name: bad\nmodel: {alpha: 1.4, epsilon: 0.03}\n"
+                 "thrust: {arcs: [{angle_deg: 0, revs: 0.3}, {coast: true, revs: 0.2}]}\n"
+                 "departure: {body: earth, date: 2030-10-29}\n"
+                 f"target: {{body: mars, mode: flyby, {extra}}}\noptimize: {{objective: min_epsilon}}\n")
+    outs = []
+    for cmd in (["validate", str(p)], ["optimize", str(p)], ["scan", str(p), "-o", str(tmp_path / "o")]):
+        res = CliRunner().invoke(main, cmd)
+        assert res.exit_code == 2 and "Traceback" not in res.output, (cmd, res.output)
+        outs.append(res.output)
+    assert f"{p}" in outs[0] and key in outs[0] and what in outs[0], outs[0]
+    assert all(o == outs[0] for o in outs), outs
+    assert not (tmp_path / "o").exists()

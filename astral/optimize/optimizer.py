@@ -160,8 +160,8 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
                            w_t=math.radians(o.omega_deg or 0.0))
             if tg.point is not None:
                 val.update(rf=tg.point.r, phi_t=math.radians(tg.point.phi_deg))
-            if tg.fixed_days is not None:
-                val["t_t"] = float(t_from_days(tg.fixed_days, r0_au))
+            if scn.model.fixed_days is not None:
+                val["t_t"] = float(t_from_days(scn.model.fixed_days, r0_au))
             if tg.max_days is not None:
                 val["tmax"] = float(t_from_days(tg.max_days, r0_au))
             if sh.target == "body":

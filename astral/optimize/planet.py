@@ -241,7 +241,7 @@ class PlanetTargets:
                 if sh.tmax:
                     lim.append(f"max_days = {scn.model.target.max_days:g}")
                 if sh.fixed_time:
-                    lim.append(f"the fixed time of flight {scn.model.target.fixed_days:g} days")
+                    lim.append(f"the fixed time of flight {scn.model.fixed_days:g} days")
                 row["status"] = "infeasible"
                 row["message"] = (f"{sh.mode} of {name} ({what}) not reachable within {', '.join(lim)}: the "
                                   f"closest grid point misses by {vmin:.3g} (scaled), the best solve by "

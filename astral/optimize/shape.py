@@ -138,7 +138,7 @@ def shape_of(scn, method=None):
         free = free3d(free, kinds, "vinf" in free or m.departure.vinf_kms > 0)
     return Shape(alpha=float(m.model.alpha), method=method, hybrid=hybrid, arcs=kinds, frame3d=frame3d,
                  free=free, start=start, objective=objective, target=target,
-                 orbit_keys=orbit_keys, fixed_time=bool(tg is not None and tg.fixed_days is not None),
+                 orbit_keys=orbit_keys, fixed_time=m.fixed_days is not None,
                  tmax=bool(tg is not None and tg.max_days is not None), solver=opt.solver if opt else "ipopt",
                  mode=mode)
 

@@ -46,6 +46,9 @@ Date = Annotated[_dt.date, BeforeValidator(_date)]
 NAME_PATTERN = r"^[A-Za-z0-9_\-][A-Za-z0-9_\-.]*$"
 
 
+MAX_DAYS = 36500     # the longest time of flight (target.days, max_days, target.arrival) [days]
+
+
 def _one_of(obj, names, where, required=True):
     present = [n for n in names if getattr(obj, n) is not None]
     if len(present) > 1:
@@ -206,11 +209,18 @@ class TargetSection(_M):
     point: Optional[PointTarget] = None
     body: Optional[Literal[BODIES]] = None
     mode: Optional[Literal["flyby", "rendezvous"]] = None
-    max_days: Optional[Annotated[float, Field(gt=0.0, le=36500.0, allow_inf_nan=False)]] = None
-    days: Optional[Annotated[float, Field(gt=0.0, le=36500.0, allow_inf_nan=False)]] = None
+    max_days: Optional[Annotated[float, Field(gt=0.0, le=MAX_DAYS, allow_inf_nan=False)]] = None
+    days: Optional[Annotated[float, Field(gt=0.0, le=MAX_DAYS, allow_inf_nan=False)]] = None
+    # a fixed arrival date (planet and point targets): the time of flight is arrival - departure.date
+    arrival: Optional[Date] = None
     # planet targets: true (the default) = the planet projected onto the ecliptic; false = its real
     # 3-D position (numeric re-check and refine in 3-D: astral/optimize/threed.py)
     planar: Optional[bool] = None
+
+    @field_validator("arrival")
+    @classmethod
+    def _span(cls, v):
+        return _in_ephemeris(v)
 
     @model_validator(mode="after")
     def _check(self):
@@ -224,7 +234,8 @@ class TargetSection(_M):
 
     @property
     def fixed_days(self):
-        """The fixed time of flight [days] (target.days, or a point target's t_days), or None."""
+        """The fixed time of flight [days] given as such (target.days, or a point target's t_days),
+        or None; ScenarioModel.fixed_days also converts target.arrival."""
         if self.days is not None:
             return self.days
         return self.point.t_days if self.point is not None else None
@@ -336,6 +347,18 @@ class ScenarioModel(_M):
     scan: Optional[ScanSection] = None
     spacecraft: Optional[SpacecraftSection] = None
 
+    @property
+    def fixed_days(self):
+        """The fixed time of flight [days]: target.days, a point target's t_days, or target.arrival
+        - departure.date (whole days, both dates at 0h as every departure date); None without
+        one (or, for target.arrival, before a scan gives the case its departure date)."""
+        tg = self.target
+        if tg is None:
+            return None
+        if tg.arrival is not None:
+            return float((tg.arrival - self.departure.date).days) if self.departure is not None else None
+        return tg.fixed_days
+
     @model_validator(mode="after")
     def _check(self):
         problems = []
@@ -377,6 +400,7 @@ class ScenarioModel(_M):
         if self.optimize is not None and self.target is None:
             problems.append(("target", "optimize needs a target (radius, orbit, point or body)"))
         problems += _fixed_time_problems(self)
+        problems += _arrival_problems(self)
         if self.scan is not None:      # (a scan over dates without departure departs from earth)
             for key in list(self.scan.grid) + list(self.scan.zip):
                 if not _known_path(key):
@@ -387,6 +411,40 @@ class ScenarioModel(_M):
         if problems:
             raise _Problems(problems)
         return self
+
+
+def _arrival_problems(m):
+    """(key, message) of target.arrival: it needs a departure date before it (the departure
+    section's, or every date of scan.departure) and a planet or point target."""
+    tg = m.target
+    if tg is None or tg.arrival is None:
+        return []
+    if tg.radius is not None or tg.orbit is not None:
+        return [("target.arrival", "a fixed arrival date goes with a planet (target.body) or a point "
+                 "(target.point) target, not with target.radius / target.orbit")]
+    if tg.days is not None or (tg.point is not None and tg.point.t_days is not None):
+        other = "target.days" if tg.days is not None else "target.point.t_days"
+        return [("target.arrival", f"give the time of flight once: target.arrival or {other}, not both")]
+    sd = m.scan.departure if m.scan is not None else None
+    if sd is not None:
+        last, where = sd.stop, "the last departure date scan.departure.stop"
+    elif m.departure is not None:
+        last, where = m.departure.date, "the departure date departure.date"
+    else:
+        return [("target.arrival", "a fixed arrival date needs a departure date (a departure section or "
+                 "scan.departure)")]
+    if tg.arrival <= last:
+        return [("target.arrival", f"{tg.arrival} is not after {where} ({last})")]
+    if m.scan is not None and any(k in ("target.days", "target.arrival") for k in list(m.scan.grid) + list(m.scan.zip)):
+        return [("target.arrival", "target.arrival fixes the time of flight: do not scan target.days with it")]
+    longest = (tg.arrival - (sd.start if sd is not None else m.departure.date)).days
+    if longest > MAX_DAYS:
+        return [("target.arrival", f"{tg.arrival} is {longest} days after the {'first ' if sd is not None else ''}"
+                 f"departure date: the time of flight is at most {MAX_DAYS} days (as target.days)")]
+    if tg.max_days is not None and tg.max_days < longest:
+        return [("target.max_days", f"{tg.max_days:g} is below the {'longest ' if sd is not None else ''}"
+                 f"fixed time of flight, {longest} days to target.arrival")]
+    return []
 
 
 def _fixed_time_problems(m):
