@@ -107,6 +107,34 @@ def test_3d_analytic_optimum_carries_the_planet_latitude(row3d):
     assert row["vinf_elevation_deg"] != 0.0 and row["arc0_elevation_deg"] != 0.0
 
 
+VENUS = dict(name="venus-3d", model=dict(alpha=1.4, epsilon=EPS),
+             thrust=dict(arcs=[dict(angle_deg=0, revs=0.3), dict(coast=True, revs=0.2)]),
+             departure=dict(body="earth", date="2030-01-01", vinf_kms=1.5),
+             target=dict(body="venus", mode="flyby", max_days=600, planar=False),
+             optimize=dict(objective="min_time", vary=["arcs[0].angle_deg", "arcs[0].revs", "vinf_kms",
+                                                       "vinf_angle_deg"], refine=True))
+
+
+def test_3d_refined_venus_flyby_reaches_the_real_planet():
+    """Venus (inclination 3.4 deg, inside Earth's orbit: the default bounds thrust against the
+    motion) in 3-D with the default bounds: the refined controls, propagated independently
+    (scipy DOP853, Cartesian), end within 1e-8 AU of ephemeris.state('venus') at the refined
+    arrival, 0.0124 AU below the ecliptic (measured); the analytic optimum's exact re-propagation
+    misses by 0.0035 AU, within semi3's expected error at eps = 0.03 (0.0041, measured), and its
+    flight time is within 0.1 % of the refined one (426.25 vs 426.37 d, measured). 15 s."""
+    row = O.solve_case(copy.deepcopy(VENUS))
+    assert row["status"] == "optimal" and row["frame"] == "3-D", row["message"]
+    assert row["valid"] and row["valid_refined"], row["validity"]
+    assert row["miss_numeric"] < row["expected_error"]
+    assert abs(row["t_days"] - row["t_days_refined"]) < 1e-3 * row["t_days_refined"]
+    pos, _vel, t_days, _pr = _independent_arrival(row, "scipy", scn=VENUS)
+    jd = ephemeris.julian_date(VENUS["departure"]["date"]) + t_days
+    assert float(jd) == pytest.approx(row["arrival_jd_refined"], abs=1e-7)
+    venus = ephemeris.state("venus", row["arrival_jd_refined"])[0]
+    assert np.linalg.norm(pos - venus) < 1e-8
+    assert row["z_end_au"] == pytest.approx(float(venus[2]), abs=1e-8) and abs(row["z_end_au"]) > 0.005
+
+
 def test_exact_3d_judges_agree_and_match_eq15_in_the_plane():
     """end_state_3d on heyoka and on DOP853 agree to 1e-10 with the thrust out of the plane; with
     it in the plane the Cartesian end is eq. (15)'s (taylor judge) to 1e-10, and eq. (15)'s
