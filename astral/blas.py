@@ -4,11 +4,14 @@ OpenBLAS's multithreaded kernels round differently from its one-thread kernels, 
 can depend on how many BLAS threads the process happens to run with. Measured (2026-12-21,
 scenarios/sep-mars-2030.yaml on 2030-07-31 and 08-10): the analytic columns are the same bits,
 but the refine (SLSQP and least squares on the numeric judge) took 40 vs 23 SLSQP iterations
-and ended 1e-6 d and 0.005 deg apart, with 2 BLAS threads vs 1. A pytest worker whose BLAS
-pool had been left at one thread by a thread race therefore wrote other rows than a fresh
-pool worker (issue 12: rows never depend on the executor). Every row is computed under
-`one_thread()`; one thread is also the faster choice for astral's small matrices
-(astral.analytic.semi's module doc has the measurements).
+and ended 1e-6 d and 0.005 deg apart, with 2 BLAS threads vs 1; so a process whose pools
+run at another thread count than a fresh pool worker's wrote other rows (issue 12: rows never
+depend on the executor; tests/test_batch.py runs the in-process leg at one thread to show it).
+Which of the suite's earlier tests left a pytest worker so, in the one failure seen, is not
+known (threadpoolctl limits entered from several threads at once can restore to the wrong
+count). Every row is now computed under `one_thread()`; one thread is also the faster choice
+for semi's large blocks (astral.analytic.semi's module doc has the measurements), and the
+Mars window job took 55 s with it against 58 s before (same machine, one run each).
 
 The BLAS pools belong to the process, so the guard does too: one per process (an lru_cache
 factory, like propagate.taylor.default_cache), reference-counted and locked, so threads that
