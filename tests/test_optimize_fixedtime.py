@@ -5,7 +5,9 @@ targets (Venus) with the default bounds."""
 import copy
 import datetime as dt
 import math
+from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 import yaml
@@ -15,6 +17,7 @@ from astral import optimize as O
 from astral.cli import main
 from astral.constants import G0_M_S2, kms_from_v
 from astral.optimize import options
+from astral.optimize.shooting import Memo, shoot_solve
 
 MARS = dict(name="mars-fixed", model=dict(alpha=1.4, epsilon=0.03),
             thrust=dict(arcs=[dict(angle_deg=0, revs=0.3), dict(coast=True, revs=0.2)]),
@@ -237,3 +240,32 @@ def test_bad_arrival_dates_are_refused_alike(tmp_path, extra, key, what):
     assert f"{p}" in outs[0] and key in outs[0] and what in outs[0], outs[0]
     assert all(o == outs[0] for o in outs), outs
     assert not (tmp_path / "o").exists()
+
+
+def test_shooting_says_when_slsqp_stops_at_its_iteration_limit():
+    """shoot_solve's `limited`: min z0^2 + z1^2 subject to z0 + 2 z1 = 1 (a residual, like the
+    planet match): 1 SLSQP iteration is not enough (limited, though the polish then satisfies
+    the match), the default limit reaches the optimum (0.2, 0.4) and is not limited."""
+    shot = Memo(lambda z: (np.array([z[0] + 2.0 * z[1] - 1.0]), ("end", float(z[0]))))
+    fobj = lambda z: z[0] ** 2 + z[1] ** 2
+    args = (shot, np.array([0.9, 0.9]), np.array([-2.0, -2.0]), np.array([2.0, 2.0]), 1, fobj, np.inf,
+            lambda end: 1.0)
+    z1, note1, lim1 = shoot_solve(*args, maxiter=1)
+    assert lim1 and "Iteration limit" in note1
+    assert abs(z1[0] + 2 * z1[1] - 1.0) < 1e-12                     # the match alone is exact
+    z, note, lim = shoot_solve(*args)
+    assert not lim and np.allclose(z, [0.2, 0.4], atol=1e-6), note
+
+
+def test_a_refine_that_needed_more_than_40_iterations_converges():
+    """2030-07-01 + 650 days of the porkchop scenario (min_epsilon): its refine failed at the old
+    40-iteration limit (numeric miss 2.1e-5 r0) and converges in 50 SLSQP iterations (measured)."""
+    d = yaml.safe_load((Path(__file__).resolve().parent.parent / "scenarios" /
+                        "sep-mars-2030-porkchop.yaml").read_text())
+    d.pop("scan")
+    d["target"]["days"] = 650
+    r = O.solve_case(d)
+    assert r["status"] == "optimal" and r["valid_refined"], r["message"]
+    assert r["miss_numeric_refined"] < options.REFINE_TOL
+    assert "not certified optimal" not in r["validity"]
+    assert r["epsilon_refined"] == pytest.approx(r["epsilon"], rel=0.01)    # 0.19902 vs 0.19941

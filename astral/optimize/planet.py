@@ -18,6 +18,7 @@ from .options import (
     N_FEAS,
     N_TRY,
     OUTER_MAX,
+    REFINE_MAXITER,
     REFINE_TOL,
     SCREEN_MARGIN,
 )
@@ -310,7 +311,7 @@ class PlanetTargets:
             self._refine_failed(row, f"numeric propagation of the analytic optimum: {shot(z0)[1]}")
             return
         tmax = val["tmax"] if sh.tmax else np.inf
-        z, r, end, note = shoot_refine(row, t_start, sh, shot, x0, s, zl, zu, n_match(sh), tmax,
+        z, r, end, note, limited = shoot_refine(row, t_start, sh, shot, x0, s, zl, zu, n_match(sh), tmax,
                                        lambda end: end[3])
         if r is None:
             self._refine_failed(row, f"numeric propagation: {end}; {note}")
@@ -318,9 +319,9 @@ class PlanetTargets:
         u, du, k, t, phi = end
         miss, dv_kms, jd = self.body_miss(u, du, k, t, phi, val)
         xyz = (math.cos(phi) / u, math.sin(phi) / u, 0.0)
-        self._refined_columns(row, z * s, val, scn, miss, dv_kms, jd, t, phi, 1.0 / u, xyz, note)
+        self._refined_columns(row, z * s, val, scn, miss, dv_kms, jd, t, phi, 1.0 / u, xyz, note, limited)
 
-    def _refined_columns(self, row, xr, val, scn, miss, dv_kms, jd, t, phi, r_end, xyz, note):
+    def _refined_columns(self, row, xr, val, scn, miss, dv_kms, jd, t, phi, r_end, xyz, note, limited=False):
         """The *_refined columns of a refined planet target (planar or 3-D: xyz the arrival position
         in the departure frame [r0]), the x/y/z_end_au of the refined trajectory, and the verdict."""
         sh = self.shape
@@ -352,5 +353,5 @@ class PlanetTargets:
             return
         row["refine_message"] = note
         row.update(end_xyz_columns(xyz, val))             # the refined trajectory's arrival
-        self._refine_done(row)
+        self._refine_done(row, f"SLSQP stopped at its iteration limit ({REFINE_MAXITER})" if limited else None)
 

@@ -14,11 +14,14 @@ class Refine:
     """Optimizer methods: Refine: polish an analytic optimum into an exact one by numeric shooting."""
 
     @staticmethod
-    def _refine_done(row):
+    def _refine_done(row, not_optimal=None):
         """A converged refine: `valid` keeps describing the analytic numbers of the contract columns;
-        validity names both, the refined trajectory (the *_refined columns) being exact."""
-        row["valid_refined"] = True
-        row["validity"] = f"analytic: {row.get('validity', 'ok')} ; refined: exact (numeric)"
+        validity names both, the refined trajectory (the *_refined columns) being exact. not_optimal:
+        why the refined objective is not certified optimal (the trajectory is still exact, but the
+        row is not valid_refined: objective_refined would overstate it)."""
+        row["valid_refined"] = not_optimal is None
+        row["validity"] = f"analytic: {row.get('validity', 'ok')} ; refined: exact (numeric)" + (
+            f" but not certified optimal: {not_optimal}" if not_optimal else "")
         row["message"] = ""
 
     def _refine_failed(self, row, why):

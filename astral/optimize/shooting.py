@@ -45,14 +45,16 @@ def shoot_solve(shot, z0, zl, zu, n_eq, fobj, tmax, time_of, maxiter=REFINE_MAXI
     Memo whose shot(z0) succeeded; time_of(end) the numeric flight time; n_eq the number of
     residuals; fobj: the objective minimized first (SLSQP, refine_objective) when the variables
     outnumber the equations (None: the match alone); tmax: the time limit (inf: none); maxiter:
-    each solver's iteration limit. Returns (z, note); the solvers' errors are in note."""
+    each solver's iteration limit. Returns (z, note, limited); the solvers' errors are in note;
+    limited: SLSQP stopped at its iteration limit (the match may be exact, its objective is not
+    certified optimal)."""
     from scipy.optimize import least_squares, minimize
 
     def res(z):
         r, _e = shot(z)
         return r if r is not None else np.full(n_eq, 1e3)
 
-    note, z = "", np.asarray(z0, float)
+    note, z, limited = "", np.asarray(z0, float), False
     t_ref = max(float(time_of(shot(z)[1])), 1e-3)
     if fobj is not None and len(z) > n_eq:
         cons = [{"type": "eq", "fun": res}]
@@ -65,6 +67,7 @@ def shoot_solve(shot, z0, zl, zu, n_eq, fobj, tmax, time_of, maxiter=REFINE_MAXI
             if np.all(np.isfinite(sol.x)) and shot(sol.x)[0] is not None:
                 z = sol.x
             note = f"SLSQP: {sol.message} ({sol.nit} iterations)"
+            limited = sol.status == 9              # scipy SLSQP: "Iteration limit reached"
         except Exception as exc:  # noqa: BLE001 -- reported in the row
             note = f"SLSQP: {type(exc).__name__}: {exc}"
     try:
@@ -74,17 +77,17 @@ def shoot_solve(shot, z0, zl, zu, n_eq, fobj, tmax, time_of, maxiter=REFINE_MAXI
         note = (note + "; " if note else "") + f"least squares: {ls.message}"
     except Exception as exc:  # noqa: BLE001
         note = (note + "; " if note else "") + f"least squares: {type(exc).__name__}: {exc}"
-    return z, note
+    return z, note, limited
 
 
 def shoot_refine(row, t_start, sh, shot, x0, s, zl, zu, n_eq, tmax, time_of):
     """A planet-target refine from the analytic optimum x0 (z = x / s, shot(x0 / s) succeeded):
     the refine's objective (refine_objective), shoot_solve in [zl, zu], and the row's refine_ms
     (since t_start, a perf_counter reading) and refine_propagations. Returns (z, residuals or
-    None, end or message, note)."""
+    None, end or message, note, limited: shoot_solve's)."""
     fobj = refine_objective(sh, x0, s, shot, time_of)
-    z, note = shoot_solve(shot, np.asarray(x0) / s, zl, zu, n_eq, fobj, tmax, time_of)
+    z, note, limited = shoot_solve(shot, np.asarray(x0) / s, zl, zu, n_eq, fobj, tmax, time_of)
     r, got = shot(z)
     row["refine_ms"] = 1e3 * (time.perf_counter() - t_start)
     row["refine_propagations"] = shot.count
-    return z, r, got, note
+    return z, r, got, note, limited

@@ -193,7 +193,7 @@ class ThreeDTargets:
             return
         n_eq = (6 if sh.mode == "rendezvous" else 3) + int(sh.fixed_time)
         tmax = val["tmax"] if sh.tmax else np.inf
-        z, r, got, note = shoot_refine(row, t_start, sh, shot, xe0, s, lb / s, ub / s, n_eq, tmax,
+        z, r, got, note, limited = shoot_refine(row, t_start, sh, shot, xe0, s, lb / s, ub / s, n_eq, tmax,
                                        lambda e: e[0].t)
         if r is None:
             self._refine_failed(row, f"3-D numeric propagation: {got}; {note}")
@@ -210,7 +210,7 @@ class ThreeDTargets:
         if "vdec" in q:
             row["vinf_elevation_deg_refined"] = math.degrees(q["vdec"])
         self._refined_columns(row, x, v, scn, miss, dv_kms, jd, end.t, end.phi,
-                              float(np.linalg.norm(end.r)), end.r, note)
+                              float(np.linalg.norm(end.r)), end.r, note, limited)
         row["z_planet_au_refined"] = float(planet_in_frame(v, jd)[0][2]) * val["r0_au"]
 
 
