@@ -267,5 +267,5 @@ def test_a_refine_that_needed_more_than_40_iterations_converges():
     r = O.solve_case(d)
     assert r["status"] == "optimal" and r["valid_refined"], r["message"]
     assert r["miss_numeric_refined"] < options.REFINE_TOL
-    assert "not certified optimal" not in r["validity"]
+    assert "not certified optimal" not in r["validity"]          # SLSQP converged (50 iterations)
     assert r["epsilon_refined"] == pytest.approx(r["epsilon"], rel=0.01)    # 0.19902 vs 0.19941

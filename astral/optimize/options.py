@@ -66,8 +66,10 @@ ERR_SEMI3_T = 1.0
 VALIDITY_POINTS = 64  # points of the analytic re-propagation that checks the domain of an optimum
 REFINE_TOL = 1e-8     # refined numeric miss [r0] accepted as exact
 REFINE_MAXITER = 200  # SLSQP iterations / least-squares evaluations of a planet refine. 40 before
-                      # 2026-12-21: on a 9 x 10 porkchop of sep-mars-2030-porkchop (min_epsilon at a
-                      # fixed time) 21 of 60 refines stopped at 40 SLSQP iterations, their refined
-                      # epsilon not an optimum, and 2030-07-01 + 650 d failed (miss 2e-5) where 50
-                      # iterations converge (measured). A refine still stopped by the limit is not
-                      # valid_refined (Refine._refine_done)
+                      # 2026-12-21; measured on a 9 x 10 porkchop of sep-mars-2030-porkchop
+                      # (min_epsilon at fixed times, same machine): 31 of 90 refines stopped at 40
+                      # SLSQP iterations and 7 cells failed (4 of them by the limit: misses 5e-8 ..
+                      # 3e-3 r0); at 200: 3 failed (not by the limit), 9 stop at 200, the refined
+                      # epsilon of the 83 cells refined both ways moves by at most 1e-7 (relative),
+                      # refine time 14 -> 25 s for the 90 cells. Still stopped by the limit: the
+                      # validity says the objective is not certified optimal (Refine._refine_done)

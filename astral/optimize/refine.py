@@ -17,11 +17,11 @@ class Refine:
     def _refine_done(row, not_optimal=None):
         """A converged refine: `valid` keeps describing the analytic numbers of the contract columns;
         validity names both, the refined trajectory (the *_refined columns) being exact. not_optimal:
-        why the refined objective is not certified optimal (the trajectory is still exact, but the
-        row is not valid_refined: objective_refined would overstate it)."""
-        row["valid_refined"] = not_optimal is None
+        why the refined objective is not certified optimal, said in validity (the trajectory is
+        exact, so the row stays valid_refined; objective_refined is an exact trajectory's value)."""
+        row["valid_refined"] = True
         row["validity"] = f"analytic: {row.get('validity', 'ok')} ; refined: exact (numeric)" + (
-            f" but not certified optimal: {not_optimal}" if not_optimal else "")
+            f", its objective not certified optimal: {not_optimal}" if not_optimal else "")
         row["message"] = ""
 
     def _refine_failed(self, row, why):
