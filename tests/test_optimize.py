@@ -447,3 +447,19 @@ def test_optimizer_cache_is_bounded_and_eviction_changes_no_row():
     assert {k: first[k] for k in keep} == {k: again[k] for k in keep}
     with pytest.raises(ValueError, match="max_shapes"):
         O.OptimizerCache(max_shapes=0)
+
+
+def test_on_bounds_names_the_variables_an_optimum_sits_on():
+    """on_bounds: a min-time radius case whose optimal angle (5.6 deg with bounds +-60, measured)
+    lies outside +-3 deg ends on the upper bound, and the row says so by the user's name; with
+    +-60 (the batch's certified optimum) the column is empty."""
+    d = {"name": "r", "model": {"alpha": 1.4, "epsilon": 0.02}, "thrust": {"angle_deg": 0},
+         "initial": {"circular": True}, "target": {"radius": 1.5, "max_days": 3000},
+         "optimize": {"objective": "min_time", "vary": ["angle_deg"], "bounds": {"angle_deg": [-60, 60]}}}
+    wide = O.solve_case(d)
+    assert wide["status"] == "optimal" and wide["on_bounds"] == ""
+    assert 5.0 < wide["angle_deg"] < 6.0
+    d["optimize"]["bounds"]["angle_deg"] = [-3, 3]
+    tight = O.solve_case(d)
+    assert tight["status"] == "optimal" and tight["on_bounds"] == "angle_deg (upper)"
+    assert tight["angle_deg"] == pytest.approx(3.0, abs=1e-6) and tight["t_days"] > wide["t_days"]

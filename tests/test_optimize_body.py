@@ -112,6 +112,7 @@ def test_vinf_as_a_variable_does_not_lengthen_the_flight(mars_row):
     assert row["status"] == "optimal", row["message"]
     assert row["t_days"] < row0["t_days"]
     assert 0.0 <= row["vinf_kms"] <= 2.0 + 1e-9
+    assert row["vinf_kms"] == pytest.approx(2.0, abs=1e-6) and "vinf_kms (upper)" in row["on_bounds"]
     # the launch enters the initial state: e0 moves off Earth's 0.0167
     assert abs(row["e0"] - 0.0167) > 0.01
 

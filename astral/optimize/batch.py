@@ -25,7 +25,7 @@ from . import arrivals
 from .batch_validity import domain_columns
 from .newton import KKTFunctions, newton
 from .options import FEAS_TOL, GRID_MAX
-from .report import describe_columns, miss_of, numeric_end_states
+from .report import describe_columns, miss_of, numeric_end_states, on_bounds
 
 # What the batch covers, measured against IPOPT on random cases (tests/test_batch.py):
 #  * radius targets: min_time, feasible, min_epsilon (within max_days; the batch certifies ~3/4 of
@@ -174,7 +174,8 @@ class BatchSearch:
             row.update({k: float(v[j]) for k, v in cols.items()})
             # iterations: projection + SQP steps; nlp_solve_ms: the batch's time per case
             row.update(iterations=int(its[sel[j]]), solver_status="batch_newton: converged",
-                       nlp_solve_ms=ms, starts=1, t_nlp_eval_ms=np.nan, status="optimal", message="")
+                       nlp_solve_ms=ms, starts=1, t_nlp_eval_ms=np.nan, status="optimal", message="",
+                       on_bounds=on_bounds(sh, Xs[j], lo[sel[j]], hi[sel[j]]))
             if got[j]:
                 row.update(miss_numeric=float(mn[j]), r_end_numeric=float(1.0 / NE[j, 0]),
                            t_days_numeric=float(tdn[j]))

@@ -44,7 +44,7 @@ from .options import (
 )
 from .planet import PlanetTargets
 from .refine import Refine
-from .report import Report, _iso_date, _row_fail, mark_outside_domain
+from .report import Report, _iso_date, _row_fail, mark_outside_domain, on_bounds
 from .shape import _vinf_bounds_kms, eta_min
 from .stallstop import StallStop
 from .threed import ThreeDTargets
@@ -386,6 +386,7 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
         row["nlp_solve_ms"] = 1e3 * t_nlp
         row["starts"] = len(starts)
         row["t_nlp_eval_ms"] = 1e3 * sum(float(vv) for kk, vv in st.items() if kk.startswith("t_proc_nlp"))
+        row["on_bounds"] = on_bounds(sh, xs, [bounds[k][0] for k in sh.free], [bounds[k][1] for k in sh.free])
         gv = np.array(self.g_fun(xs, pv)).ravel()
         viol_final = float(np.max(np.maximum(self.lbg - gv, 0) + np.maximum(gv - self.ubg, 0))) if len(gv) else 0.0
         if bad:

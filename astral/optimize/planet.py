@@ -23,7 +23,7 @@ from .options import (
     SCREEN_MARGIN,
 )
 from .claims import body_domain_limited, domain_message, rescue_starts
-from .report import _iso_date, _row_fail, mark_outside_domain
+from .report import _iso_date, _row_fail, mark_outside_domain, on_bounds
 from .shooting import Memo, shoot_refine
 from .threed import FRAME_3D, FRAME_PLANAR, analytic_miss3d, end_xyz_columns, is_3d
 
@@ -220,7 +220,7 @@ class PlanetTargets:
                    vinf_angle_deg=math.degrees(q["vang"]), planet_revs=N, conic_updates=outer,
                    projections=projections, iterations=int(st.get("iter_count", -1)),
                    solver_status=st.get("return_status", ""), nlp_solve_ms=t_nlp, starts=n_solves,
-                   screens=n_screen, grid_points=len(X))
+                   screens=n_screen, grid_points=len(X), on_bounds=on_bounds(sh, xs, lbx, ubx))
         if np.isfinite(e["u"]) and e["u"] > 0:        # the analytic arrival (planar: z = 0)
             cp, ps = math.cos(e["psi"]), e["psi"]
             row.update(end_xyz_columns((cp * math.cos(e["phi"]) / e["u"], cp * math.sin(e["phi"]) / e["u"],
