@@ -38,6 +38,7 @@ class Findings:
     best_refined: dict | None    # best optimal row with valid_refined True, when no row is valid
     objective_name: str | None
     scanned: tuple               # the table's scanned columns (before `case`)
+    on_bounds: tuple = ()        # ((variable (lower|upper), optimal rows on that bound), ...), most first
 
 
 def _true(s):
@@ -94,9 +95,13 @@ def summarize(df):
     if best is None and "valid_refined" in df:
         col = "objective_refined" if "objective_refined" in df else "objective"
         best_ref = best_of(ok & _true(df["valid_refined"]), col)
+    bounds = Counter()
+    if "on_bounds" in df:
+        for text in df.loc[ok, "on_bounds"].dropna().astype(str):
+            bounds.update({b.strip() for b in text.split(";") if b.strip()})
     return Findings(len(df), counts, int(ok.sum()), int(inval.sum()),
                     tuple(sorted(reasons.items(), key=lambda kv: (-kv[1], kv[0]))), best, best_ref, name,
-                    _scanned(df))
+                    _scanned(df), tuple(sorted(bounds.items(), key=lambda kv: (-kv[1], kv[0]))))
 
 
 def _objective_text(row, name, refined=False):
@@ -125,7 +130,7 @@ def _where(row, scanned, refined=False):
 
 def summary_lines(f):
     """The closing lines of a scan (list of str): statuses, the rows outside the analytic
-    domain and the most common reason, the best valid row. The line about invalid rows
+    domain and the most common reason, the optimal rows on a bound (on_bounds), the best valid row. The line about invalid rows
     starts with 'outside the analytic domain' (the CLI prints it as a warning)."""
     lines = ["statuses: " + (", ".join(f"{n} {s or '(none)'}" for s, n in f.counts.items()) or "no rows")]
     if f.invalid:
@@ -136,6 +141,9 @@ def summary_lines(f):
         lines.append(line)
     elif f.optimal:
         lines.append(f"outside the analytic domain: none of the {f.optimal} optimal rows")
+    if f.on_bounds:
+        lines.append("optimal rows on a bound of their box (on_bounds; wider optimize.bounds may do better): "
+                     + ", ".join(f"{b} {n}" for b, n in f.on_bounds) + f" of {f.optimal}")
     if f.best is not None:
         where = _where(f.best, f.scanned)
         lines.append(f"best valid row: {_objective_text(f.best, f.objective_name)}"

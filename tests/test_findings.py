@@ -110,3 +110,19 @@ def test_scan_cli_prints_what_it_found(tmp_path):
     assert js["optimal"] == ok.sum() and js["optimal_outside_domain"] == (ok & ~valid).sum()
     assert js["lines"][0] == err[1] and js["lines"][-1] == err[3]
     assert sum(r["rows"] for r in js["reasons"]) >= js["optimal_outside_domain"] > 0
+
+
+def test_summary_counts_the_optimal_rows_on_a_bound():
+    """on_bounds of optimal rows (not of the others) counted per variable and bound, most first."""
+    df = table()
+    df["on_bounds"] = ""
+    ok = df.index[df["status"] == "optimal"]
+    df.loc[ok[:3], "on_bounds"] = "vinf_kms (upper)"
+    df.loc[ok[3], "on_bounds"] = "vinf_angle_deg (lower); vinf_kms (upper)"
+    df.loc[df["status"] != "optimal", "on_bounds"] = "angle_deg (lower)"      # not counted
+    f = summarize(df)
+    assert f.on_bounds == (("vinf_kms (upper)", 4), ("vinf_angle_deg (lower)", 1))
+    line = [x for x in summary_lines(f) if x.startswith("optimal rows on a bound")]
+    assert line == ["optimal rows on a bound of their box (on_bounds; wider optimize.bounds may do better): "
+                    "vinf_kms (upper) 4, vinf_angle_deg (lower) 1 of 6"]
+    assert summary_lines(f)[-1].startswith("best valid row:")
