@@ -215,10 +215,10 @@ def _judge_planet(opt, val, bounds, scn, settings):
     """Planet flybys: the numeric miss minimized over the decision box (module doc)."""
     from scipy.optimize import minimize
 
+    from .optimize.shape import box
     from .propagate import end_state
     sh = opt.shape
-    lo = np.array([bounds[k][0] for k in sh.free])
-    hi = np.array([bounds[k][1] for k in sh.free])
+    lo, hi = box(sh, bounds)
     tmax = val["tmax"] if sh.tmax else np.inf
     thrust_len = [i for i, k in enumerate(sh.free) if k.startswith("len") and sh.arcs[int(k[3:])] == "thrust"]
     n = [0]

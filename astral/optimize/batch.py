@@ -26,6 +26,7 @@ from .batch_validity import domain_columns
 from .newton import KKTFunctions, newton
 from .options import FEAS_TOL, GRID_MAX
 from .report import describe_columns, miss_of, numeric_end_states, on_bounds
+from .shape import box
 
 # What the batch covers, measured against IPOPT on random cases (tests/test_batch.py):
 #  * radius targets: min_time, feasible, min_epsilon (within max_days; the batch certifies ~3/4 of
@@ -119,8 +120,9 @@ class BatchSearch:
         for scn in scns:
             val, bounds = opt.case_values(scn)
             vals.append(val)
-            lo.append([bounds[k][0] for k in sh.free])
-            hi.append([bounds[k][1] for k in sh.free])
+            lo_i, hi_i = box(sh, bounds)
+            lo.append(lo_i)
+            hi.append(hi_i)
         use = [i for i, s in enumerate(scns)
                if not (s.model.optimize and (s.model.optimize.multistart > 1 or s.model.optimize.refine))]
         if not use:

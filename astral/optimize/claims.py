@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .shape import box
+
 RESCUE_STARTS = 8      # extra starts of a solve whose best start did not converge
 CLAIM_VMIN = 0.05      # the grid's closest point misses by more than this: no rescue needed to claim
 BOUND_FRAC = 0.97      # the closest approach is "on the domain bound" beyond this fraction of it
@@ -74,8 +76,7 @@ def rescue(opt, val, bounds, X, viol, best, starts, t_nlp):
     """More starts for a solve whose best record did not converge (module doc) -> (best record,
     starts, NLP seconds); the record is (not converged, violation, objective, x, stats)."""
     sh = opt.shape
-    lbx = np.array([bounds[k][0] for k in sh.free])
-    ubx = np.array([bounds[k][1] for k in sh.free])
+    lbx, ubx = box(sh, bounds)
     extra = rescue_starts(sh, X, viol, starts)
     for x0 in extra:
         xs, ok, v, fo, st, ms = opt._nlp(x0, val, lbx, ubx)

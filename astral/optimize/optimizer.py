@@ -45,7 +45,7 @@ from .options import (
 from .planet import PlanetTargets
 from .refine import Refine
 from .report import Report, _iso_date, _row_fail, mark_outside_domain, on_bounds
-from .shape import _vinf_bounds_kms, eta_min
+from .shape import _vinf_bounds_kms, box, eta_min, on_bound
 from .stallstop import StallStop
 from .threed import ThreeDTargets
 
@@ -386,7 +386,7 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
         row["nlp_solve_ms"] = 1e3 * t_nlp
         row["starts"] = len(starts)
         row["t_nlp_eval_ms"] = 1e3 * sum(float(vv) for kk, vv in st.items() if kk.startswith("t_proc_nlp"))
-        row["on_bounds"] = on_bounds(sh, xs, [bounds[k][0] for k in sh.free], [bounds[k][1] for k in sh.free])
+        row["on_bounds"] = on_bounds(sh, xs, *box(sh, bounds))
         gv = np.array(self.g_fun(xs, pv)).ravel()
         viol_final = float(np.max(np.maximum(self.lbg - gv, 0) + np.maximum(gv - self.ubg, 0))) if len(gv) else 0.0
         if bad:
@@ -430,8 +430,7 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
             if all(np.max(np.abs(X[j] - s)) > 1e-9 for s in starts):
                 starts.append(X[j])
         self.set_refs(val, X[order[0]])
-        lbx = np.array([bounds[k][0] for k in sh.free])
-        ubx = np.array([bounds[k][1] for k in sh.free])
+        lbx, ubx = box(sh, bounds)
         best = None
         t_nlp = 0.0
         for x0 in starts:
@@ -485,8 +484,8 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
             np.abs(gg - self.ubg) < np.abs(gg - self.lbg), gg - self.ubg, gg - self.lbg))[act]
         if not act.any() or np.max(np.abs(res(g))) > PROJ_MAX:
             return None
-        span = np.maximum(ubx - lbx, 1e-12)
-        free = (x > lbx + 1e-7 * span) & (x < ubx - 1e-7 * span)
+        at_lo, at_hi = on_bound(x, lbx, ubx)
+        free = ~(at_lo | at_hi)
         for _ in range(PROJ_IT):
             r = res(g)
             if np.max(np.abs(r)) < PROJ_TOL:

@@ -24,6 +24,7 @@ from .options import (
 )
 from .claims import body_domain_limited, domain_message, rescue_starts
 from .report import _iso_date, _row_fail, mark_outside_domain, on_bounds
+from .shape import box
 from .shooting import Memo, shoot_refine
 from .threed import FRAME_3D, FRAME_PLANAR, analytic_miss3d, end_xyz_columns, is_3d
 
@@ -125,8 +126,7 @@ class PlanetTargets:
         cands = cands[:max(N_TRY, ms)]
         if start is not None:                        # a given start (threed: the planar optimum), N
             cands = [(0.0, float(start[1]), [np.asarray(start[0], float)])]
-        lbx = np.array([bounds[kk][0] for kk in sh.free])
-        ubx = np.array([bounds[kk][1] for kk in sh.free])
+        lbx, ubx = box(sh, bounds)
         unscaled = lambda v: {"min_time": v["t_ref"], "min_dv": v["dv_ref"], "min_vinf": v["vinf_ref"]}.get(
             sh.objective, 1.0)
         ranked = sh.objective in ("min_time", "min_dv")

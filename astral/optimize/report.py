@@ -2,6 +2,7 @@
 (miss_numeric), the domain of validity and the expected error."""
 from __future__ import annotations
 
+import re
 import time
 
 import numpy as np
@@ -21,7 +22,7 @@ from .options import (
     ERR_SECOND_E2,
     VALIDITY_POINTS,
 )
-from .shape import err_first
+from .shape import err_first, on_bound
 
 
 class Report:
@@ -294,13 +295,9 @@ def mark_outside_domain(row):
 #: internal decision-variable keys -> the optimize.vary / optimize.bounds names users give
 _VARY_NAMES = {"vinf": "vinf_kms", "vang": "vinf_angle_deg", "vdec": "vinf_elevation_deg", "eps": "epsilon",
                "e0": "e", "w0": "omega_deg", "f0": "f"}
-BOUND_REL = 1e-7      # a variable within this fraction of its box width of a bound is on it
-
-
 def vary_name(sh, key):
     """The user's name of a free variable (optimize.vary): beta{i} -> angle_deg (one arc) or
     arcs[i].angle_deg, gamma{i} -> elevation_deg, len{i} -> revs (the last arc) or arcs[i].revs."""
-    import re
     m = re.fullmatch(r"(beta|gamma|len)(\d+)", key)
     if m is None:
         return _VARY_NAMES.get(key, key)
@@ -313,8 +310,6 @@ def on_bounds(sh, x, lo, hi):
     'name (lower|upper)' joined by '; ' ('' for none). An optimum on a bound is the box's: a
     wider optimize.bounds entry (or, for an arc length, the analytic domain: see validity) may
     give a better objective."""
-    x, lo, hi = (np.asarray(a, float) for a in (x, lo, hi))
-    tol = BOUND_REL * np.maximum(hi - lo, 1e-12)
-    out = [f"{vary_name(sh, k)} ({'lower' if xi <= a + t else 'upper'})"
-           for k, xi, a, b, t in zip(sh.free, x, lo, hi, tol) if xi <= a + t or xi >= b - t]
-    return "; ".join(out)
+    at_lo, at_hi = on_bound(x, lo, hi)
+    return "; ".join(f"{vary_name(sh, k)} ({'lower' if a else 'upper'})"
+                     for k, a, b in zip(sh.free, at_lo, at_hi) if a or b)

@@ -6,6 +6,8 @@ import math
 import re
 from typing import NamedTuple
 
+import numpy as np
+
 from ..core.elements import elements_from_state
 from ..ephemeris import speed_unit_kms
 from ..analytic import method_for
@@ -141,6 +143,21 @@ def shape_of(scn, method=None):
                  orbit_keys=orbit_keys, fixed_time=m.fixed_days is not None,
                  tmax=bool(tg is not None and tg.max_days is not None), solver=opt.solver if opt else "ipopt",
                  mode=mode)
+
+
+def box(sh, bounds):
+    """(lower, upper) arrays of the free variables' bounds, in sh.free's order."""
+    return (np.array([bounds[k][0] for k in sh.free], float), np.array([bounds[k][1] for k in sh.free], float))
+
+
+BOUND_REL = 1e-7      # a variable within this fraction of its box width of a bound is on it
+
+
+def on_bound(x, lo, hi):
+    """(on the lower bound, on the upper bound) masks of x in [lo, hi] (BOUND_REL of the width)."""
+    x, lo, hi = (np.asarray(a, float) for a in (x, lo, hi))
+    tol = BOUND_REL * np.maximum(hi - lo, 1e-12)
+    return x <= lo + tol, x >= hi - tol
 
 
 def abs_cos_min(lo, hi):

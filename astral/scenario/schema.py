@@ -400,7 +400,6 @@ class ScenarioModel(_M):
         if self.optimize is not None and self.target is None:
             problems.append(("target", "optimize needs a target (radius, orbit, point or body)"))
         problems += _fixed_time_problems(self)
-        problems += _arrival_problems(self)
         if self.scan is not None:      # (a scan over dates without departure departs from earth)
             for key in list(self.scan.grid) + list(self.scan.zip):
                 if not _known_path(key):
@@ -413,18 +412,40 @@ class ScenarioModel(_M):
         return self
 
 
+def _fixed_time_problems(m):
+    """(key, message) of a fixed time of flight (target.days, or target.arrival: arrival -
+    departure.date) and of min_vinf, used where they mean nothing."""
+    out, tg, opt = [], m.target, m.optimize
+    given = [k for k in ("days", "arrival") if tg is not None and getattr(tg, k) is not None]
+    for k in given:
+        key, what = f"target.{k}", {"days": "a fixed time of flight", "arrival": "a fixed arrival date"}[k]
+        if tg.radius is not None or tg.orbit is not None:
+            out.append((key, f"{what} goes with a planet (target.body) or a point (target.point) target, "
+                        "not with target.radius / target.orbit"))
+        others = [o for o in ("target.days", "target.point.t_days") if o != key
+                  and (tg.days if o == "target.days" else tg.point and tg.point.t_days) is not None]
+        if others:
+            out.append((key, f"give the time of flight once: {key} or {others[0]}, not both"))
+    if "arrival" in given and not out:
+        out += _arrival_problems(m)
+    elif given == ["days"] and tg.max_days is not None and tg.max_days < tg.days:
+        out.append(("target.max_days", f"{tg.max_days:g} is below the fixed time of flight target.days "
+                    f"= {tg.days:g}"))
+    if opt is not None and opt.objective == "min_vinf":
+        if m.departure is None and (m.scan is None or m.scan.departure is None):
+            out.append(("optimize.objective", "min_vinf (the smallest launch excess speed) needs a departure "
+                        "section (a launch)"))
+        elif tg is not None and tg.body is None:
+            out.append(("optimize.objective", "min_vinf (the smallest launch excess speed) goes with a planet "
+                        "target (target.body) and a departure section"))
+    return out
+
+
 def _arrival_problems(m):
-    """(key, message) of target.arrival: it needs a departure date before it (the departure
-    section's, or every date of scan.departure) and a planet or point target."""
+    """(key, message) of target.arrival's dates: a departure date before it (the departure
+    section's, or every date of scan.departure), at most MAX_DAYS of flight, max_days not below
+    the longest flight, target.days not scanned beside it."""
     tg = m.target
-    if tg is None or tg.arrival is None:
-        return []
-    if tg.radius is not None or tg.orbit is not None:
-        return [("target.arrival", "a fixed arrival date goes with a planet (target.body) or a point "
-                 "(target.point) target, not with target.radius / target.orbit")]
-    if tg.days is not None or (tg.point is not None and tg.point.t_days is not None):
-        other = "target.days" if tg.days is not None else "target.point.t_days"
-        return [("target.arrival", f"give the time of flight once: target.arrival or {other}, not both")]
     sd = m.scan.departure if m.scan is not None else None
     if sd is not None:
         last, where = sd.stop, "the last departure date scan.departure.stop"
@@ -445,29 +466,6 @@ def _arrival_problems(m):
         return [("target.max_days", f"{tg.max_days:g} is below the {'longest ' if sd is not None else ''}"
                  f"fixed time of flight, {longest} days to target.arrival")]
     return []
-
-
-def _fixed_time_problems(m):
-    """(key, message) of target.days and min_vinf used where they mean nothing."""
-    out, tg, opt = [], m.target, m.optimize
-    if tg is not None and tg.days is not None:
-        if tg.radius is not None or tg.orbit is not None:
-            out.append(("target.days", "a fixed time of flight goes with a planet (target.body) or a "
-                        "point (target.point) target, not with target.radius / target.orbit"))
-        if tg.point is not None and tg.point.t_days is not None:
-            out.append(("target.days", "give the time of flight once: target.days or target.point.t_days, "
-                        "not both"))
-        if tg.max_days is not None and tg.max_days < tg.days:
-            out.append(("target.max_days", f"{tg.max_days:g} is below the fixed time of flight target.days "
-                        f"= {tg.days:g}"))
-    if opt is not None and opt.objective == "min_vinf":
-        if m.departure is None and (m.scan is None or m.scan.departure is None):
-            out.append(("optimize.objective", "min_vinf (the smallest launch excess speed) needs a departure "
-                        "section (a launch)"))
-        elif tg is not None and tg.body is None:
-            out.append(("optimize.objective", "min_vinf (the smallest launch excess speed) goes with a planet "
-                        "target (target.body) and a departure section"))
-    return out
 
 
 class _Problems(ValueError):
