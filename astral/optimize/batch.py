@@ -23,6 +23,7 @@ from ..constants import time_unit_days
 from .model import _param_keys, refs_of
 from . import arrivals
 from .batch_validity import domain_columns
+from .fdiff import FDFunctions, model_fg, model_scales
 from .newton import KKTFunctions, newton
 from .options import FEAS_TOL, GRID_MAX
 from .report import describe_columns, miss_of, numeric_end_states, on_bounds
@@ -76,7 +77,12 @@ class BatchSearch:
     def __init__(self, opt, jit=False):
         self.opt = opt
         self.shape = sh = opt.shape
-        self.F = KKTFunctions(opt._x, opt._p, opt._f, opt._g, feasible=sh.objective == "feasible", jit=jit)
+        # derivatives: finite differences of the numpy model (fdiff: the same formula, ~1e-11 of
+        # the exact ones, a fraction of the CasADi virtual machine's cost), or with jit the CasADi
+        # functions compiled to C (minutes of compilation per shape)
+        feas = sh.objective == "feasible"
+        self.F = KKTFunctions(opt._x, opt._p, opt._f, opt._g, feasible=feas, jit=True) if jit else \
+            FDFunctions(model_fg(sh), model_scales(sh), len(sh.free), len(opt.lbg), feasible=feas)
         self._ends = {}
 
     def ends(self, X, P):
