@@ -63,6 +63,11 @@ class FDFunctions:
     fg(X, P) by finite differences (module doc) with steps FD_REL scales(X, P). feasible: the
     objective is constant, the Hessian the identity (as KKTFunctions')."""
 
+    # a numpy call costs ~25 ms whatever its size plus ~45 us per point (semi3): when few cases
+    # are left, newton evaluates all step lengths of a line search in one call, up to this many
+    # (cases x step lengths); the results are those of trying them one at a time
+    spec_points = 64
+
     def __init__(self, fg, scales, nx, ng, feasible=False):
         self._f, self._scales, self.nx, self.ng, self.feasible = fg, scales, nx, ng, feasible
 

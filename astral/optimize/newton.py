@@ -107,6 +107,13 @@ def _step(H, J, gf, g, lam, act, side, fixed, lbg, ubg):
     return M, rhs, neg, np.sum(act, axis=1)
 
 
+def _spec(F, n, left):
+    """Step lengths of a line search tried in one call: all `left` ones when the n cases still
+    searching times `left` fit F.spec_points (a numpy call's fixed cost dominates; each case then
+    takes its first acceptable step length, exactly as when they are tried one per call), else 1."""
+    return left if n * left <= getattr(F, "spec_points", 0) else 1
+
+
 def newton(F, X0, P, lbx, ubx, lbg, ubg):
     """Vectorized Newton-SQP from X0 (n, nx) with parameters P (n, np), bounds lbx, ubx (n, nx)
     and constraint bounds lbg, ubg (ng,) -> (X, multipliers, converged mask, iterations, stalled
@@ -168,21 +175,29 @@ def project(F, X0, P, lbx, ubx, lbg, ubg, max_it, hold=None):
         alpha = np.ones(len(A))
         acc = np.zeros(len(A), bool)
         gn, Jn = g.copy(), J.copy()
-        for _ls in range(LS_RESTORE):
+        tried = 0
+        while tried < LS_RESTORE:
             r = np.nonzero(~acc & np.all(np.isfinite(dx), 1))[0]
             if not len(r):
                 break
-            xt = np.clip(X[A[r]] + alpha[r, None] * dx[r], lbx[A[r]], ubx[A[r]])
+            spec = _spec(F, len(r), LS_RESTORE - tried)
+            tried += spec
+            a = alpha[r][None, :] * 0.5 ** np.arange(spec)[:, None]              # (spec, len(r))
+            xt = np.clip(X[A[r]][None] + a[:, :, None] * dx[r][None], lbx[A[r]][None], ubx[A[r]][None])
             with np.errstate(all="ignore"):
-                gt, Jt = F.gj(xt, P[A[r]])
-            ht = hold[A[r]]
+                gt, Jt = F.gj(xt.reshape(-1, nx), np.tile(P[A[r]], (spec, 1)))
+            gt, Jt = gt.reshape(spec, len(r), ng), Jt.reshape(spec, len(r), ng, nx)
+            ht = hold[A[r]][None]
             with np.errstate(invalid="ignore"):
-                vt = _viol(gt, lbg, ubg) + np.sum(np.where(ht != 0, np.abs(gt - np.where(ht > 0, ubg, lbg)), 0.0), 1)
-            yes = np.isfinite(vt) & ((vt <= (1.0 - 1e-4 * alpha[r]) * v[r]) | (vt <= VIOL_TOL))
+                vt = _viol(gt, lbg, ubg) + np.sum(np.where(ht != 0, np.abs(gt - np.where(ht > 0, ubg, lbg)), 0.0), -1)
+            ok_k = np.isfinite(vt) & ((vt <= (1.0 - 1e-4 * a) * v[r][None]) | (vt <= VIOL_TOL))
+            first = np.argmax(ok_k, axis=0)
+            yes = ok_k[first, np.arange(len(r))]
             w = r[yes]
-            X[A[w]], gn[w], Jn[w] = xt[yes], gt[yes], Jt[yes]
+            kk = first[yes]
+            X[A[w]], gn[w], Jn[w] = xt[kk, yes], gt[kk, yes], Jt[kk, yes]
             acc[w] = True
-            alpha[r[~yes]] *= 0.5
+            alpha[r[~yes]] *= 0.5 ** spec
         its[A] += 1
         stalled[A[~acc]] = True
         A, g, J = A[acc], gn[acc], Jn[acc]
@@ -307,23 +322,31 @@ def _solve_kkt(H, J, gf, g, lam, act, side, fixed, finite, lbg, ubg):
 def _feasible_search(F, X, P, dx, f0, gf, lbx, ubx, lbg, ubg, hold):
     """Backtracking on the objective along the constraints: each trial point x + a dx is first
     brought back onto the constraints (minimum-norm Newton) -> (accepted mask, new points)."""
-    n = len(X)
+    n, nx = X.shape
     D = np.minimum(np.einsum("mi,mi->m", gf, dx), 0.0)
     alpha = np.ones(n)
     acc = np.max(np.abs(dx), 1) <= SMALL_STEP
     xnew = np.clip(X + dx, lbx, ubx)
-    for _ls in range(LS_MAX):
+    tried = 0
+    while tried < LS_MAX:
         r = np.nonzero(~acc)[0]
         if not len(r):
             break
-        xt = np.clip(X[r] + alpha[r, None] * dx[r], lbx[r], ubx[r])
-        xp, okp, _i, _s = project(F, xt, P[r], lbx[r], ubx[r], lbg, ubg, RESTORE_IT, hold[r])
+        spec = _spec(F, len(r), LS_MAX - tried)
+        tried += spec
+        a = alpha[r][None, :] * 0.5 ** np.arange(spec)[:, None]                  # (spec, len(r))
+        xt = np.clip(X[r][None] + a[:, :, None] * dx[r][None], lbx[r][None], ubx[r][None]).reshape(-1, nx)
+        t = lambda M: np.tile(M, (spec,) + (1,) * (M.ndim - 1))
+        xp, okp, _i, _s = project(F, xt, t(P[r]), t(lbx[r]), t(ubx[r]), lbg, ubg, RESTORE_IT, t(hold[r]))
         with np.errstate(all="ignore"):
-            ft, _g = F.fg(xp, P[r])
-        yes = okp & np.isfinite(ft) & (ft <= f0[r] + 1e-4 * alpha[r] * D[r])
-        xnew[r[yes]] = xp[yes]
+            ft, _g = F.fg(xp, t(P[r]))
+        ok_k = (okp & np.isfinite(ft)).reshape(spec, len(r)) & \
+            (ft.reshape(spec, len(r)) <= f0[r][None] + 1e-4 * a * D[r][None])
+        first = np.argmax(ok_k, axis=0)
+        yes = ok_k[first, np.arange(len(r))]
+        xnew[r[yes]] = xp.reshape(spec, len(r), nx)[first[yes], yes]
         acc[r[yes]] = True
-        alpha[r[~yes]] *= 0.5
+        alpha[r[~yes]] *= 0.5 ** spec
     return acc, xnew
 
 
