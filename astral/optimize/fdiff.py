@@ -47,20 +47,27 @@ def model_fg(sh):
 
 def model_scales(sh):
     """(X, P) -> (n, nx): each free variable's length scale for the steps: eps for a thrust arc's
-    length (its slow angle eps phi: the osculating radius oscillates once per 2 pi eps of it),
-    1 for the others (angles and coast lengths in radians, log eps, the initial elements)."""
+    length (its slow angle eps phi: the osculating radius oscillates once per 2 pi eps of it);
+    1 / (1 + phi) for log eps (the thrust arcs' total angle phi moves by -phi per unit of it at
+    fixed slow lengths); 1 for the others (angles and coast lengths in radians, the initial
+    elements)."""
     pk = _param_keys(sh)
     thrust_len = [k.startswith("len") and sh.arcs[int(k[3:])] == "thrust" for k in sh.free]
 
     def scales(X, P):
         eps = np.exp(X[:, sh.free.index("eps")]) if "eps" in sh.free else P[:, pk.index("eps")]
-        return np.where(np.array(thrust_len)[None, :], eps[:, None], 1.0)
+        S = np.where(np.array(thrust_len)[None, :], eps[:, None], 1.0)
+        if "eps" in sh.free:         # at fixed slow lengths L, phi = L / eps: dphi / dlog eps = -phi
+            lengths = [X[:, sh.free.index(f"len{i}")] if f"len{i}" in sh.free else P[:, pk.index(f"len{i}")]
+                       for i, kind in enumerate(sh.arcs) if kind == "thrust"]
+            S[:, sh.free.index("eps")] = 1.0 / (1.0 + np.abs(sum(lengths)) / eps)
+        return S
     return scales
 
 
 class FDFunctions:
     """newton.KKTFunctions' interface (fg, gj, kkt on (n, .) arrays of cases) from a numpy
-    fg(X, P) by finite differences (module doc) with steps FD_REL scales(X, P). feasible: the
+    fg(X, P) by finite differences (module doc) with steps rel scales(X, P) (gj: rel_gj). feasible: the
     objective is constant, the Hessian the identity (as KKTFunctions')."""
 
     # a numpy call costs ~25 ms whatever its size plus ~45 us per point (semi3): when few cases
@@ -68,8 +75,9 @@ class FDFunctions:
     # (cases x step lengths); the results are those of trying them one at a time
     spec_points = 64
 
-    def __init__(self, fg, scales, nx, ng, feasible=False):
+    def __init__(self, fg, scales, nx, ng, feasible=False, rel=FD_REL, rel_gj=FD_REL_GJ):
         self._f, self._scales, self.nx, self.ng, self.feasible = fg, scales, nx, ng, feasible
+        self.rel, self.rel_gj = rel, rel_gj
 
     def fg(self, X, P):
         return self._f(X, P)
@@ -84,7 +92,7 @@ class FDFunctions:
     def gj(self, X, P):
         """Constraints and their Jacobian (forward differences) -> (n, ng), (n, ng, nx)."""
         n, nx = X.shape
-        h = FD_REL_GJ * self._scales(X, P)
+        h = self.rel_gj * self._scales(X, P)
         off = np.zeros((nx + 1, n, nx))
         for i in range(nx):
             off[i + 1, :, i] = h[:, i]
@@ -96,7 +104,7 @@ class FDFunctions:
         """f, g, grad f and dg/dx (fourth-order central differences) and the Hessian of f + L.g
         (second-order: the diagonal from x +- h e_i, the mixed terms from x +- (h e_i + h e_j))."""
         n, nx = X.shape
-        h = FD_REL * self._scales(X, P)
+        h = self.rel * self._scales(X, P)
         pairs = [(i, j) for i in range(nx) for j in range(i + 1, nx)]
         E = np.eye(nx)[:, None, :] * h[None]                  # (nx, n, nx): h_i e_i per case
         off = [np.zeros((1, n, nx)), E, -E, 2 * E, -2 * E]
