@@ -93,7 +93,8 @@ class OptimizerCache:
     changes no row (nothing is warm-started); it costs the shape's NLP build if it comes back."""
 
     def __init__(self, settings=DEFAULT, ipopt_options=None, jit=False, max_shapes=MAX_SHAPES):
-        """jit: the batched search's derivative functions compiled to C (newton.KKTFunctions)."""
+        """jit: the batched search's derivatives from CasADi functions compiled to C (newton.KKTFunctions;
+        minutes of compilation per shape) instead of finite differences of the numpy model (fdiff)."""
         if isinstance(max_shapes, bool) or int(max_shapes) < 1:
             raise ValueError(f"max_shapes: expected an integer >= 1, got {max_shapes!r}")
         self.settings = settings

@@ -11,7 +11,9 @@ of a minimum), the analytic end states, the numeric re-check of every optimum
 A case the batch does not cover or does not certify (no convergence, a wrong inertia, the
 grid undefined, out of reach, refine, several starts) is solved by the IPOPT path (`Optimizer.solve`) alone;
 its status and reason are then exactly that path's. No case's numbers depend on the others
-in the batch (no warm start; CasADi map evaluates each case with the same code).
+in the batch (no warm start; the derivatives -- optimize.fdiff's finite differences of the
+numpy model, or with jit the compiled CasADi functions -- are computed per case from its own
+inputs).
 """
 from __future__ import annotations
 

@@ -13,9 +13,13 @@
 A case that does not converge is reported as such (per-case masks): it never slows or changes
 the others; the caller solves it on the IPOPT path.
 
-Derivatives: CasADi functions of (x, p) built once per Shape from the model's SX expressions
-(the one formula), evaluated over the cases with Function.map(n, "serial") -- the same
-compiled evaluation per case, so a case's numbers do not depend on the batch it is in."""
+Derivatives (F): by default finite differences of the model's numpy path (optimize.fdiff:
+the one formula, ~1e-10 of the exact derivatives, one numpy call for all cases and stencil
+points); with jit, KKTFunctions below -- CasADi functions of (x, p) built from the model's SX
+expressions, compiled to C and evaluated over the cases with Function.map(n, "serial"). Either
+way every value is computed from the case's own inputs only, so a case's numbers do not depend
+on the batch it is in; when few cases are left, a line search tries all its step lengths in
+one call (_spec), which gives each case the step length it would take trying them one by one."""
 from __future__ import annotations
 
 import casadi as ca

@@ -133,7 +133,7 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
         todo = [c for c in cases if c.id not in done]
         skipped = len(cases) - len(todo)
         cs = int(chunk_size) if chunk_size else default_chunk_size(
-            len(todo), workers if (workers or scheduler) else None)
+            len(todo), workers or (5 if scheduler else None))     # a cluster of unknown size: n/20
         chunks = [todo[i:i + cs] for i in range(0, len(todo), cs)]
 
         callback = progress if callable(progress) else None
