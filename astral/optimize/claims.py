@@ -22,6 +22,8 @@ so the two paths state the same claims.
 """
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from .shape import box
@@ -32,6 +34,7 @@ BOUND_FRAC = 0.97      # the closest approach is "on the domain bound" beyond th
 DENSE_PER_REV = 8      # arc lengths per revolution of the dense grid before a claim (dense_lengths)
 DENSE_MAX = 1200       # at most this many lengths (about 150 revolutions)
 N_LEN = 31             # the grid's own number of lengths (Optimizer.grid)
+STALL_BOUND_REL = 1e-6  # a projected start this close to a bound (fraction of its range) is on it
 
 
 def dense_lengths(sh, val, bounds):
@@ -72,19 +75,65 @@ def rescue_starts(sh, X, viol, tried):
     return out
 
 
+def project_starts(opt, val, lbx, ubx, extra):
+    """The rescue starts brought onto the constraints together (newton.project: minimum-norm
+    Newton steps, finite-difference derivatives of the numpy model, one call for all starts) ->
+    (projected points, feasible mask, interior-stall mask). An interior stall -- no clipped step
+    reduces the violation and no variable is on a bound -- is a local minimum of the violation
+    in the box (the clipping did not stop the step), the evidence IPOPT's restoration phase gives
+    for Infeasible_Problem_Detected; a stall on a bound is not (the clipping may hide a way on)."""
+    from .fdiff import FDFunctions, model_fg, model_scales
+    from .newton import RESTORE_START_IT, project
+    sh = opt.shape
+    n = len(extra)
+    F = FDFunctions(model_fg(sh), model_scales(sh), len(sh.free), len(opt.lbg))
+    P = np.tile(opt.param_vector(val), (n, 1))
+    lo, hi = np.tile(lbx, (n, 1)), np.tile(ubx, (n, 1))
+    xp, feas, _its, stalled = project(F, np.array(extra, float), P, lo, hi, opt.lbg, opt.ubg, RESTORE_START_IT)
+    tol = STALL_BOUND_REL * (hi - lo)
+    inside = np.all((xp > lo + tol) & (xp < hi - tol), axis=1)
+    return xp, feas, stalled & ~feas & inside
+
+
 def rescue(opt, val, bounds, X, viol, best, starts, t_nlp):
     """More starts for a solve whose best record did not converge (module doc) -> (best record,
-    starts, NLP seconds); the record is (not converged, violation, objective, x, stats)."""
+    starts, NLP seconds, what the extra starts gave); the record is (not converged, violation,
+    objective, x, stats). The starts are first projected onto the constraints together
+    (project_starts): IPOPT runs from the projected point of a start that became feasible, from
+    the start itself where the projection neither got there nor stalled inside the box, and not
+    at all from a start whose projection stalled inside the box (a local minimum of the violation:
+    that start gives no feasible point, as IPOPT's Infeasible_Problem_Detected from it would say;
+    measured on the radius benchmark's infeasible cases: 8 of 8 starts stalled at violations
+    within 1.05-2.3x of IPOPT's own, in 0.3 s against 2.5-4.2 s for the 8 IPOPT solves)."""
     sh = opt.shape
     lbx, ubx = box(sh, bounds)
     extra = rescue_starts(sh, X, viol, starts)
-    for x0 in extra:
-        xs, ok, v, fo, st, ms = opt._nlp(x0, val, lbx, ubx)
+    info = {"extra": len(extra), "ipopt": 0, "stalled": 0}
+    if not extra:
+        return best, list(starts), t_nlp, info
+    t0 = time.perf_counter()
+    xp, feas, stall = project_starts(opt, val, lbx, ubx, extra) if sh.target != "body" else \
+        (np.array(extra), np.zeros(len(extra), bool), np.zeros(len(extra), bool))
+    t_nlp += time.perf_counter() - t0
+    for j, x0 in enumerate(extra):
+        if stall[j]:
+            info["stalled"] += 1
+            continue
+        xs, ok, v, fo, st, ms = opt._nlp(xp[j] if feas[j] else x0, val, lbx, ubx)
+        info["ipopt"] += 1
         t_nlp += ms / 1e3
         rec = (not ok, 0.0 if ok else v, fo, xs, st)
         if rec[:3] < best[:3]:
             best = rec
-    return best, list(starts) + extra, t_nlp
+    return best, list(starts) + extra, t_nlp, info
+
+
+def rescue_note(info):
+    """The infeasible row's account of its rescue starts ('' without any)."""
+    if not info or not info["extra"]:
+        return ""
+    return (f"; {info['extra']} more start(s): IPOPT from {info['ipopt']}, {info['stalled']} projected onto "
+            "the constraints stalled inside the box (a local minimum of the violation)")
 
 
 def domain_limited(opt, val, bounds, X):

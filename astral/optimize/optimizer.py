@@ -347,6 +347,7 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
         if sh.target == "body":
             return self._solve_planet(scn, val, bounds, base, t0, refine)
         X, obj, viol = self.grid(val, bounds)
+        rescued = None                          # what the rescue starts gave (claims.rescue)
         if sh.target == "point":
             # the target's polar angle is fixed modulo whole revolutions: solve for each
             # revolution count the grid reaches (fewest first) and keep the best
@@ -375,7 +376,7 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
                 if np.isfinite(vd).any() and np.min(vd) <= claims.CLAIM_VMIN:
                     X, viol = Xd, vd
             if best[0] and np.min(viol) <= claims.CLAIM_VMIN:    # the grid nearly reaches it: more starts
-                best, starts, t_nlp = claims.rescue(self, val, bounds, X, viol, best, starts, t_nlp)
+                best, starts, t_nlp, rescued = claims.rescue(self, val, bounds, X, viol, best, starts, t_nlp)
         vmin = float(np.min(viol))
         pv = self.param_vector(val)
         bad, v, fo, xs, st = best
@@ -394,7 +395,8 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
             if status in ("Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility") \
                     or vmin > 0.05 or viol_final > 1e-3:
                 row["status"] = "infeasible"
-                row["message"] = self._infeasible_reason(scn, val, X, viol, vmin, status)
+                row["message"] = self._infeasible_reason(scn, val, X, viol, vmin, status) + \
+                    claims.rescue_note(rescued)
                 if claims.domain_limited(self, val, bounds, X):
                     row["status"] = "outside_domain"
                     row["message"] = claims.domain_message(self, val)
