@@ -146,3 +146,17 @@ def test_the_judge_finds_known_optima():
         assert abs(v.best - row["t_days"]) <= 0.01 * row["t_days"], (row["case"], v.best, row["t_days"])
         n += 1
     assert n >= 2
+
+
+def test_rescue_projection_stall_claim_confirmed_by_the_judge():
+    """An infeasible claim whose rescue starts stalled when projected onto the constraints (no
+    IPOPT from them, claims.rescue): the radius benchmark's eps 0.008, r 1.91795 within 3000 d
+    (the grid passes within 0.05, so the rescue runs). The row says what the extra starts gave,
+    both paths state the same claim, and the numeric judge cannot reach the target in the box."""
+    d = radius(1.4, 0.008, 1.91795, 3000.0)
+    rows = both_paths(d)
+    assert [r["status"] for r in rows] == ["infeasible", "infeasible"], [r["message"] for r in rows]
+    assert rows[0]["message"] == rows[1]["message"]
+    assert "projected onto the constraints stalled inside the box" in rows[0]["message"]
+    v = audit.judge(validate_mapping(d, "t"), OptimizerCache(), angles=JUDGE_ANGLES)
+    assert not v.reachable, v
