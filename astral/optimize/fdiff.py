@@ -89,16 +89,22 @@ class FDFunctions:
         f, g = self._f(pts, np.broadcast_to(P[None], (k,) + P.shape).reshape(k * n, -1))
         return f.reshape(k, n), g.reshape(k, n, self.ng)
 
-    def gj(self, X, P):
-        """Constraints and their Jacobian (forward differences) -> (n, ng), (n, ng, nx)."""
+    def fgj(self, X, P):
+        """Objective, constraints and the constraints' Jacobian (forward differences) -> (n,),
+        (n, ng), (n, ng, nx): one call (the objective is the stencil's centre value)."""
         n, nx = X.shape
         h = self.rel_gj * self._scales(X, P)
         off = np.zeros((nx + 1, n, nx))
         for i in range(nx):
             off[i + 1, :, i] = h[:, i]
-        _f, g = self._stencil(X, P, off)
+        f, g = self._stencil(X, P, off)
         J = (g[1:] - g[0][None]) / h.T[:, :, None]            # (nx, n, ng)
-        return g[0], J.transpose(1, 2, 0)
+        return f[0], g[0], J.transpose(1, 2, 0)
+
+    def gj(self, X, P):
+        """Constraints and their Jacobian (forward differences) -> (n, ng), (n, ng, nx)."""
+        _f, g, J = self.fgj(X, P)
+        return g, J
 
     def kkt(self, X, P, L):
         """f, g, grad f and dg/dx (fourth-order central differences) and the Hessian of f + L.g

@@ -134,18 +134,26 @@ def newton(F, X0, P, lbx, ubx, lbg, ubg):
     return X, lam, ok, its, stalled
 
 
-def project(F, X0, P, lbx, ubx, lbg, ubg, max_it, hold=None):
+def _fgj(F, X, P):
+    """f, g, dg/dx at X: one call where F has fgj (fdiff: f is the stencil's centre), else two."""
+    if hasattr(F, "fgj"):
+        return F.fgj(X, P)
+    return (F.fg(X, P)[0],) + tuple(F.gj(X, P))
+
+
+def project(F, X0, P, lbx, ubx, lbg, ubg, max_it, hold=None, with_f=False):
     """Minimum-norm Newton steps onto the constraints (equalities, violated inequalities),
     clipped to the bounds, backtracking on the violation -> (X, feasible mask, iterations,
-    stalled mask: no step reduced the violation). hold (n, ng): +1 / -1 where an inequality is
-    kept on its upper / lower bound (the SQP step's working set), 0 elsewhere."""
+    stalled mask: no step reduced the violation) and with_f the objective at X. hold (n, ng):
+    +1 / -1 where an inequality is kept on its upper / lower bound (the SQP step's working set),
+    0 elsewhere."""
     X = np.clip(np.array(X0, float), lbx, ubx)
     n, nx = X.shape
     ng = len(lbg)
     eq = lbg == ubg
     ok, its, stalled = np.zeros(n, bool), np.zeros(n, int), np.zeros(n, bool)
     with np.errstate(all="ignore"):
-        g, J = F.gj(X, P)
+        fx, g, J = _fgj(F, X, P) if with_f else (None,) + tuple(F.gj(X, P))
     A = np.arange(n)
     hold = np.zeros((n, ng), int) if hold is None else hold
     for _ in range(max_it + 1):
@@ -189,7 +197,11 @@ def project(F, X0, P, lbx, ubx, lbg, ubg, max_it, hold=None):
             a = alpha[r][None, :] * 0.5 ** np.arange(spec)[:, None]              # (spec, len(r))
             xt = np.clip(X[A[r]][None] + a[:, :, None] * dx[r][None], lbx[A[r]][None], ubx[A[r]][None])
             with np.errstate(all="ignore"):
-                gt, Jt = F.gj(xt.reshape(-1, nx), np.tile(P[A[r]], (spec, 1)))
+                if with_f:
+                    ft, gt, Jt = _fgj(F, xt.reshape(-1, nx), np.tile(P[A[r]], (spec, 1)))
+                    ft = ft.reshape(spec, len(r))
+                else:
+                    gt, Jt = F.gj(xt.reshape(-1, nx), np.tile(P[A[r]], (spec, 1)))
             gt, Jt = gt.reshape(spec, len(r), ng), Jt.reshape(spec, len(r), ng, nx)
             ht = hold[A[r]][None]
             with np.errstate(invalid="ignore"):
@@ -200,12 +212,14 @@ def project(F, X0, P, lbx, ubx, lbg, ubg, max_it, hold=None):
             w = r[yes]
             kk = first[yes]
             X[A[w]], gn[w], Jn[w] = xt[kk, yes], gt[kk, yes], Jt[kk, yes]
+            if with_f:
+                fx[A[w]] = ft[kk, yes]
             acc[w] = True
             alpha[r[~yes]] *= 0.5 ** spec
         its[A] += 1
         stalled[A[~acc]] = True
         A, g, J = A[acc], gn[acc], Jn[acc]
-    return X, ok, its, stalled
+    return (X, ok, its, stalled, fx) if with_f else (X, ok, its, stalled)
 
 
 def _iterate(F, X0, P, lbx, ubx, lbg, ubg, max_it=MAX_IT):
@@ -341,9 +355,8 @@ def _feasible_search(F, X, P, dx, f0, gf, lbx, ubx, lbg, ubg, hold):
         a = alpha[r][None, :] * 0.5 ** np.arange(spec)[:, None]                  # (spec, len(r))
         xt = np.clip(X[r][None] + a[:, :, None] * dx[r][None], lbx[r][None], ubx[r][None]).reshape(-1, nx)
         t = lambda M: np.tile(M, (spec,) + (1,) * (M.ndim - 1))
-        xp, okp, _i, _s = project(F, xt, t(P[r]), t(lbx[r]), t(ubx[r]), lbg, ubg, RESTORE_IT, t(hold[r]))
-        with np.errstate(all="ignore"):
-            ft, _g = F.fg(xp, t(P[r]))
+        xp, okp, _i, _s, ft = project(F, xt, t(P[r]), t(lbx[r]), t(ubx[r]), lbg, ubg, RESTORE_IT, t(hold[r]),
+                                      with_f=True)
         ok_k = (okp & np.isfinite(ft)).reshape(spec, len(r)) & \
             (ft.reshape(spec, len(r)) <= f0[r][None] + 1e-4 * a * D[r][None])
         first = np.argmax(ok_k, axis=0)
