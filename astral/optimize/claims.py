@@ -26,6 +26,8 @@ import time
 
 import numpy as np
 
+from .fdiff import FDFunctions, model_fg, model_scales
+from .newton import RESTORE_START_IT, project
 from .shape import box
 
 RESCUE_STARTS = 8      # extra starts of a solve whose best start did not converge
@@ -82,8 +84,6 @@ def project_starts(opt, val, lbx, ubx, extra):
     reduces the violation and no variable is on a bound -- is a local minimum of the violation
     in the box (the clipping did not stop the step), the evidence IPOPT's restoration phase gives
     for Infeasible_Problem_Detected; a stall on a bound is not (the clipping may hide a way on)."""
-    from .fdiff import FDFunctions, model_fg, model_scales
-    from .newton import RESTORE_START_IT, project
     sh = opt.shape
     n = len(extra)
     F = FDFunctions(model_fg(sh), model_scales(sh), len(sh.free), len(opt.lbg))
@@ -112,8 +112,7 @@ def rescue(opt, val, bounds, X, viol, best, starts, t_nlp):
     if not extra:
         return best, list(starts), t_nlp, info
     t0 = time.perf_counter()
-    xp, feas, stall = project_starts(opt, val, lbx, ubx, extra) if sh.target != "body" else \
-        (np.array(extra), np.zeros(len(extra), bool), np.zeros(len(extra), bool))
+    xp, feas, stall = project_starts(opt, val, lbx, ubx, extra)
     t_nlp += time.perf_counter() - t0
     for j, x0 in enumerate(extra):
         if stall[j]:
