@@ -6,7 +6,8 @@
   objective within 0.05 of the least violation, which on a nearly flat violation (a target the
   grid passes within 1e-3) may be far from the feasible set; IPOPT from there can end
   Infeasible_Problem_Detected while the target is reachable (the audit's false infeasibles,
-  docs/audit-infeasible.md).
+  docs/audit-infeasible.md). The starts are projected onto the constraints together first
+  (project_starts); a start whose projection stalls inside the box gets no IPOPT solve.
 * `domain_limited`: a case still out of reach whose arc ends on the arc-length bound that keeps
   the analytic expansion in its domain (the escape bound of the slow angle, not a user bound)
   within max_days, short of the target and still moving toward it, is not shown to be
