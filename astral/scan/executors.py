@@ -82,13 +82,15 @@ def _worker_init() -> None:
 
 
 def default_chunk_size(n: int, workers: int | None) -> int:
-    """Cases per task: ~n/(4*workers) (in-process: ~n/5), capped at 500, >= 1. In-process
-    chunks are large because the batched search pays a fixed cost per numpy call of its model
-    (~25 ms, optimize.fdiff): 1000 radius cases took 105 s in chunks of 50 and 73 s in chunks
-    of 250 (benchmarks/reports/search.md); a chunk's rows are written when it ends."""
+    """Cases per task: ~n/(2*workers) (in-process: ~n/5), capped at 500, >= 1. Chunks are large
+    because the batched search pays a fixed cost per numpy call of its model (~25 ms,
+    optimize.fdiff) and a chunk's Newton makes ~130 calls whatever its size: 1000 radius cases
+    took 105 s in chunks of 50 and 73 s in chunks of 250 (benchmarks/reports/search.md); with 2
+    workers, chunks of n/8 gave 1.18x the in-process rate (benchmarks/reports/scan.md). A
+    chunk's rows are written when it ends."""
     if not workers:
         return max(1, min(500, math.ceil(n / 5)))
-    return max(1, min(500, math.ceil(n / (4 * workers))))
+    return max(1, min(500, math.ceil(n / (2 * workers))))
 
 
 @contextlib.contextmanager
