@@ -269,3 +269,24 @@ def test_a_refine_that_needed_more_than_40_iterations_converges():
     assert r["miss_numeric_refined"] < options.REFINE_TOL
     assert "not certified optimal" not in r["validity"]          # SLSQP converged (50 iterations)
     assert r["epsilon_refined"] == pytest.approx(r["epsilon"], rel=0.01)    # 0.19902 vs 0.19941
+
+
+def test_arrival_given_and_scanned_is_refused_by_key(tmp_path):
+    """target.arrival given and also scanned: exit 2 naming scan.grid (it used to blame target.days)."""
+    from click.testing import CliRunner
+    from astral.cli import main
+    p = tmp_path / "a.yaml"
+    p.write_text("""name: a
+model: {alpha: 1.4, epsilon: 0.03}
+thrust: {arcs: [{angle_deg: 0, revs: 0.3}, {coast: true, revs: 0.2}]}
+departure: {body: earth, date: 2030-07-01, vinf_kms: 2.0}
+target: {body: mars, mode: flyby, arrival: 2031-06-01}
+optimize: {objective: min_epsilon, vary: ["arcs[0].angle_deg", "arcs[0].revs", vinf_angle_deg, epsilon]}
+scan:
+  departure: {start: 2030-07-01, stop: 2030-08-01, step_days: 30}
+  grid: {target.arrival: [2031-06-01, 2031-08-01]}
+""")
+    r = CliRunner().invoke(main, ["validate", str(p)])
+    assert r.exit_code == 2
+    assert "scan.grid: target.arrival is given and also scanned" in r.output
+    assert "target.days" not in r.output

@@ -87,7 +87,9 @@ def _combine(mat, basis):
         import casadi as ca
         v = ca.mtimes(ca.DM(mat), ca.vertcat(*[av.unwrap(b) for b in basis]))
         return [v[i] for i in range(mat.shape[0])]
-    B = np.stack(np.broadcast_arrays(*[np.asarray(b, float) for b in basis]))
+    shapes = {np.shape(b) for b in basis}
+    B = np.stack(basis) if len(shapes) == 1 and all(isinstance(b, np.ndarray) for b in basis) else \
+        np.stack(np.broadcast_arrays(*[np.asarray(b, float) for b in basis]))
     if B[0].size == 1:
         # one point: numpy's product becomes a matrix-vector product, whose sums round differently
         # from the matrix product of two or more points (measured: 3 of 3 values of a one-case batch
@@ -95,8 +97,7 @@ def _combine(mat, basis):
         # depend on how many cases share the call
         B2 = np.repeat(B.reshape(B.shape[0], 1), 2, axis=1)
         return list(np.tensordot(mat, B2, axes=1)[:, 0].reshape((mat.shape[0],) + B.shape[1:]))
-    out = np.tensordot(mat, B, axes=1)
-    return list(out)
+    return list(np.dot(mat, B.reshape(B.shape[0], -1)).reshape((mat.shape[0],) + B.shape[1:]))
 
 
 def _mono(eta, zeta, order=2):

@@ -456,7 +456,11 @@ def _arrival_problems(m):
                  "scan.departure)")]
     if tg.arrival <= last:
         return [("target.arrival", f"{tg.arrival} is not after {where} ({last})")]
-    if m.scan is not None and any(k in ("target.days", "target.arrival") for k in list(m.scan.grid) + list(m.scan.zip)):
+    scanned = set(m.scan.grid) | set(m.scan.zip) if m.scan is not None else set()
+    if "target.arrival" in scanned:
+        where = "scan.grid" if "target.arrival" in m.scan.grid else "scan.zip"
+        return [(where, "target.arrival is given and also scanned here: give it once")]
+    if "target.days" in scanned:
         return [("target.arrival", "target.arrival fixes the time of flight: do not scan target.days with it")]
     longest = (tg.arrival - (sd.start if sd is not None else m.departure.date)).days
     if longest > MAX_DAYS:
