@@ -290,3 +290,21 @@ scan:
     assert r.exit_code == 2
     assert "scan.grid: target.arrival is given and also scanned" in r.output
     assert "target.days" not in r.output
+
+
+def test_an_impossible_fixed_time_is_infeasible_not_outside_the_domain():
+    """A 14-day Earth -> Mars flyby (target.arrival two weeks after departure): the best solve ends
+    with the thrust arc on the slow-angle bound but 269 days long; "outside the analytic domain, a
+    longer arc may reach it" would be wrong for a fixed time it does not meet: infeasible, naming
+    the fixed time of flight."""
+    from astral.optimize import solve_scenario
+    from astral.scenario import validate_mapping
+    d = {"name": "d14", "model": {"alpha": 1.4, "epsilon": 0.03},
+         "thrust": {"arcs": [{"angle_deg": 0, "revs": 0.3}, {"coast": True, "revs": 0.2}]},
+         "departure": {"body": "earth", "date": "2030-07-01", "vinf_kms": 2.0},
+         "target": {"body": "mars", "mode": "flyby", "arrival": "2030-07-15"},
+         "optimize": {"objective": "min_epsilon",
+                      "vary": ["arcs[0].angle_deg", "arcs[0].revs", "vinf_kms", "vinf_angle_deg", "epsilon"]}}
+    row = solve_scenario(validate_mapping(d, "d14"))
+    assert row["status"] == "infeasible", row["message"]
+    assert "the fixed time of flight 14 days" in row["message"]
