@@ -9,7 +9,7 @@ import pandas as pd
 
 from . import plotstyle as ps
 from .errors import BadInput
-from .porkchop import DAYS, PorkchopError, porkchop
+from .porkchop import ARRIVAL, DAYS, PorkchopError, porkchop
 from .tradeplot import (  # noqa: F401
     LayoutError,
     choose_layout,
@@ -328,8 +328,9 @@ def plot_file(path, output=None, kind=None, x=None, color=None, facet=None, y=No
         raise PlotInputError(f"{p}: cannot read a CSV table: {exc}") from None
     is_results = "status" in df.columns and ("objective" in df.columns or "t_days" in df.columns)
     if kind is None:
-        kind = ("porkchop" if "departure" in df.columns and is_results and DAYS in df.columns
-                and df[DAYS].nunique() > 1 else "window" if "departure" in df.columns and is_results
+        two_d = any(k in df.columns and df[k].nunique() > 1 for k in (DAYS, ARRIVAL))
+        kind = ("porkchop" if "departure" in df.columns and is_results and two_d
+                else "window" if "departure" in df.columns and is_results
                 else "objective" if is_results else "trajectory" if "phi" in df.columns else None)
     if (x or facet) and kind != "objective":
         raise PlotInputError("--x and --facet apply to --kind objective (a trade-study plot)")
@@ -339,8 +340,8 @@ def plot_file(path, output=None, kind=None, x=None, color=None, facet=None, y=No
         raise PlotInputError("--y applies to --kind porkchop")
     if kind == "porkchop":
         if not is_results:
-            raise PlotInputError(f"{p}: a porkchop needs a departure x flight-time scan table "
-                                 "(columns departure, target.days, status, objective)")
+            raise PlotInputError(f"{p}: a porkchop needs a departure x flight-time (or x arrival-date) scan "
+                                 "table (columns departure, target.days or target.arrival, status, objective)")
         try:
             fig = porkchop(df, title=p.stem, y=y or "arrival", column=color)
         except PorkchopError as exc:

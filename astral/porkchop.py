@@ -1,5 +1,7 @@
 """Porkchop plots: a departure x flight-time scan (``scan.departure`` x ``scan.grid:
-{target.days: [...]}``, one row per cell) as a launch-period contour map.
+{target.days: [...]}``) or a departure x arrival-date scan (``scan.departure`` x ``scan.grid:
+{target.arrival: [...]}``; a pair whose arrival is not after its departure is a failed row, a
+blank cell), one row per cell, as a launch-period contour map.
 
     grid = porkchop_grid(df)                      # PorkchopError (a ValueError) on a table without
     fig = porkchop(df, title="mars", y="arrival")  # the departure x target.days structure
@@ -27,6 +29,7 @@ from .constants import accel_mm_s2_from_epsilon, kms_from_v
 from .tradeplot import counts_line, scanned_columns, valid_mask
 
 DAYS = "target.days"
+ARRIVAL = "target.arrival"      # a departure x arrival-date scan (scan.grid: {target.arrival: [...]})
 Y_AXES = ("arrival", "days")
 HATCH = "////"
 FEASIBLE_COLOR = "#9ecae1"      # the fill of a `feasible` map (no quantity to contour)
@@ -54,11 +57,15 @@ class Quantity:
 
 @dataclasses.dataclass(frozen=True)
 class PorkchopGrid:
-    """A scan as cells (departure i, flight time j): sorted axes and per-cell arrays."""
+    """A scan as cells (departure i, second axis j): sorted axes and per-cell arrays. The second
+    axis is the scanned flight time (axis "days": target.days) or arrival date (axis "arrival":
+    target.arrival); tof is every cell's flight time [days] either way."""
     departures: np.ndarray       # datetime64[D], sorted, unique
-    days: np.ndarray             # float, sorted, unique
-    value: np.ndarray            # (n_dep, n_days) shown value in the quantity's unit; NaN: none
-    status: np.ndarray           # (n_dep, n_days) object: the row's status, "" for a missing cell
+    second: np.ndarray           # float days or datetime64[D] arrival dates, sorted, unique
+    axis: str                    # "days" or "arrival": what `second` is
+    tof: np.ndarray              # (n_dep, n_second) flight time [days] of each cell
+    value: np.ndarray            # (n_dep, n_second) shown value in the quantity's unit; NaN: none
+    status: np.ndarray           # (n_dep, n_second) object: the row's status, "" for a missing cell
     feasible: np.ndarray         # optimal with a value (the contoured cells)
     outside: np.ndarray          # outside_domain, or optimal with valid False (the analytic numbers)
     trusted: np.ndarray          # feasible and valid (or refined exact)
@@ -123,36 +130,52 @@ def _truthy(s):
     return s.astype(str).str.lower().isin(["true", "1", "1.0"]).to_numpy()
 
 
+def _dates(col):
+    d = pd.to_datetime(col, errors="coerce")
+    return d, (d.dt.tz_localize(None) if d.dt.tz is not None else d)
+
+
 def porkchop_grid(df, column=None):
-    """The cells of a departure x target.days scan -> PorkchopGrid. Irregular grids (missing
-    cells of a partial scan, uneven steps) are cells of the union of the axes; a cell given
-    twice keeps its last row. Raises PorkchopError naming the missing or bad column."""
+    """The cells of a departure x target.days (or departure x target.arrival) scan ->
+    PorkchopGrid. Irregular grids (missing cells of a partial scan, uneven steps) are cells of
+    the union of the axes; a cell given twice keeps its last row. Raises PorkchopError naming the
+    missing or bad column."""
+    need = (f"a departure x flight-time scan (scan.departure x scan.grid: {{{DAYS}: [...]}}) or a departure x "
+            f"arrival-date scan (scan.departure x scan.grid: {{{ARRIVAL}: [...]}})")
     if "departure" not in df:
-        raise PorkchopError("no departure column: a porkchop needs a departure x flight-time scan "
-                            f"(scan.departure x scan.grid: {{{DAYS}: [...]}}; columns departure and {DAYS})")
-    if DAYS not in df:
-        raise PorkchopError(f"no {DAYS} column: a porkchop needs a departure x flight-time scan "
-                            f"(scan.departure x scan.grid: {{{DAYS}: [...]}}); this table has one row per "
-                            "departure date: use --kind window")
-    dep = pd.to_datetime(df["departure"], errors="coerce")
-    days = pd.to_numeric(df[DAYS], errors="coerce")
-    for col, bad in (("departure", dep.isna()), (DAYS, ~(days > 0))):
+        raise PorkchopError(f"no departure column: a porkchop needs {need}")
+    scanned = scanned_columns(df)
+    key = DAYS if DAYS in df else ARRIVAL if ARRIVAL in df and ARRIVAL in scanned else None
+    if key is None:
+        raise PorkchopError(f"no {DAYS} (or scanned {ARRIVAL}) column: a porkchop needs {need}; this table has "
+                            "one row per departure date: use --kind window")
+    dep, dep_naive = _dates(df["departure"])
+    if key == DAYS:
+        days = pd.to_numeric(df[DAYS], errors="coerce")
+        checks = (("departure", dep.isna(), "an ISO date"), (DAYS, ~(days > 0), "a flight time > 0 [days]"))
+    else:
+        arr, arr_naive = _dates(df[ARRIVAL])
+        checks = (("departure", dep.isna(), "an ISO date"), (ARRIVAL, arr.isna(), "an ISO date"))
+    for col, bad, what in checks:
         if bad.any():
             i = int(np.flatnonzero(bad.to_numpy())[0])
-            what = "an ISO date" if col == "departure" else "a flight time > 0 [days]"
             raise PorkchopError(f"column {col}, row {i + 2}: {df[col].iloc[i]!r} is not {what}")
-    other = [c for c in scanned_columns(df) if c != DAYS and df[c].astype(str).nunique() > 1]
+    other = [c for c in scanned if c != key and df[c].astype(str).nunique() > 1]
     if other:
-        raise PorkchopError(f"a porkchop is one departure x {DAYS} map; the table also scans "
+        raise PorkchopError(f"a porkchop is one departure x {key} map; the table also scans "
                             + ", ".join(f"{c} ({df[c].astype(str).nunique()} values)" for c in other)
                             + ": plot the rows of one value (or --kind objective)")
     q = choose_quantity(df, column)
-    dep = dep.dt.tz_localize(None).to_numpy().astype("datetime64[D]") if dep.dt.tz is not None \
-        else dep.to_numpy().astype("datetime64[D]")
+    dep = dep_naive.to_numpy().astype("datetime64[D]")
     deps, di = np.unique(dep, return_inverse=True)
-    tofs, ti = np.unique(days.to_numpy(float), return_inverse=True)
+    if key == DAYS:
+        tofs, ti = np.unique(days.to_numpy(float), return_inverse=True)
+        tof = np.broadcast_to(tofs[None, :], (len(deps), len(tofs))).astype(float)
+    else:
+        tofs, ti = np.unique(arr_naive.to_numpy().astype("datetime64[D]"), return_inverse=True)
+        tof = (tofs[None, :] - deps[:, None]).astype(float)          # days (arrival - departure)
     if len(deps) < 2 or len(tofs) < 2:
-        raise PorkchopError(f"a porkchop needs at least 2 departure dates and 2 values of {DAYS} "
+        raise PorkchopError(f"a porkchop needs at least 2 departure dates and 2 values of {key} "
                             f"(this table: {len(deps)} and {len(tofs)}); use --kind window")
     status = df["status"].astype(str).to_numpy()
     ok = status == "optimal"
@@ -179,7 +202,8 @@ def porkchop_grid(df, column=None):
     value = np.where(feasible, value, np.nan)
     outside = (st == "outside_domain") | (feasible & ~grid["valid"])
     trusted = feasible & (grid["valid"] | grid["exact"])
-    return PorkchopGrid(deps, tofs, value, st, feasible, outside, trusted, feasible & grid["exact"], q)
+    return PorkchopGrid(deps, tofs, "days" if key == DAYS else "arrival", tof, value, st, feasible, outside,
+                        trusted, feasible & grid["exact"], q)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -210,7 +234,7 @@ def launch_periods(grid):
         cur = [i] if f else []
     if cur:
         runs.append(cur)
-    score = grid.value if grid.quantity.column is not None else np.broadcast_to(grid.days, grid.value.shape)
+    score = grid.value if grid.quantity.column is not None else grid.tof
     out = []
     for run in runs:
         sub = np.zeros_like(grid.feasible)
@@ -247,8 +271,8 @@ def _fmt(v):
 
 
 def porkchop(df, title="", y="arrival", column=None):
-    """The porkchop figure of a departure x target.days scan (y: 'arrival' date or flight
-    time 'days'; column: the quantity, default the objective) -> matplotlib Figure."""
+    """The porkchop figure of a departure x target.days (or x target.arrival) scan (y: 'arrival'
+    date or flight time 'days'; column: the quantity, default the objective) -> matplotlib Figure."""
     if y not in Y_AXES:
         raise PorkchopError(f"--y {y}: one of {', '.join(Y_AXES)}")
     grid = porkchop_grid(df, column)
@@ -269,20 +293,24 @@ def _draw(df, grid, title, y):
     ax = fig.subplots()
     xd = date2num(grid.departures.astype("datetime64[s]"))
     arrival = y == "arrival"
-    X = np.repeat(xd[:, None], len(grid.days), axis=1)
-    T = np.repeat(grid.days[None, :], len(xd), axis=0)
+    X = np.repeat(xd[:, None], len(grid.second), axis=1)
+    T = grid.tof
     Y = X + T if arrival else T
     Z = np.ma.masked_invalid(grid.value)
     handles, marks = [], []                     # marks: drawn markers (data coordinates)
-    ex, et = _edges(xd), _edges(grid.days)      # cell edges (between centres)
+    # the scanned axis s (flight time, or arrival as a date number) and the shear that maps a
+    # cell's (x, s) corners to the plot: y = s + b x (a flight-time scan on the arrival map: b = 1;
+    # an arrival scan on the flight-time map: b = -1)
+    sv = grid.second.astype(float) if grid.axis == "days" else date2num(grid.second.astype("datetime64[s]"))
+    b = (1.0 if arrival else 0.0) if grid.axis == "days" else (0.0 if arrival else -1.0)
+    ex, es = _edges(xd), _edges(sv)             # cell edges (between centres)
 
     def cells(mask):
-        """Cell outlines (departure x flight time; parallelograms on the arrival map)."""
+        """Cell outlines (rectangles on the scanned axes, parallelograms on the other map)."""
         out = []
         for i, j in zip(*np.nonzero(mask)):
-            x0, x1, t0, t1 = ex[i], ex[i + 1], et[j], et[j + 1]
-            b = (x0, x1) if arrival else (0.0, 0.0)
-            out.append([(x0, t0 + b[0]), (x1, t0 + b[1]), (x1, t1 + b[1]), (x0, t1 + b[0])])
+            x0, x1, s0, s1 = ex[i], ex[i + 1], es[j], es[j + 1]
+            out.append([(x0, s0 + b * x0), (x1, s0 + b * x1), (x1, s1 + b * x1), (x0, s1 + b * x0)])
         return out
     if grid.feasible.any() and q.column is None:     # a feasible map: the feasible cells themselves
         ax.add_collection(PolyCollection(cells(grid.feasible), facecolors=FEASIBLE_COLOR, edgecolors="none",
@@ -329,10 +357,16 @@ def _draw(df, grid, title, y):
                                                                            else set()))
         handles.append(Patch(fc="white", ec="0.5", lw=0.6, label=f"blank: {' / '.join(what)} (no solution)"))
     ax.set_xlim(ex[0], ex[-1])
-    ax.set_ylim((ex[0] + et[0], ex[-1] + et[-1]) if arrival else (et[0], et[-1]))
+    corners = [s + b * x for s in (es[0], es[-1]) for x in (ex[0], ex[-1])]
+    if grid.axis == "arrival" and not arrival:   # a flight time of 0 or less is no cell
+        corners = [max(c, 0.0) for c in corners]
+    ax.set_ylim((es[0], es[-1]) if b == 0.0 else (min(corners), max(corners)))
     periods = launch_periods(grid)
     if arrival:
-        _flight_time_lines(ax, grid.days, ex, handles, marks + [(xd[p.best[0]], Y[p.best]) for p in periods])
+        tofs = np.unique(grid.tof[grid.feasible | grid.outside]) if (grid.feasible | grid.outside).any() \
+            else np.unique(grid.tof[grid.tof > 0])
+        tofs = grid.second if grid.axis == "days" else tofs
+        _flight_time_lines(ax, tofs, ex, handles, marks + [(xd[p.best[0]], Y[p.best]) for p in periods])
     for k, lp in enumerate(periods, start=1):
         i, j = lp.best
         px, py = xd[i], Y[i, j]
@@ -348,7 +382,7 @@ def _draw(df, grid, title, y):
         span = f"{lp.first}" if lp.first == lp.last else f"{lp.first} .. {lp.last}"
         handles.append(Line2D([], [], ls="none", marker="*", ms=10, mfc=style["c"], mec="k",
                               label=f"{k}: launch period {span}: best {what} (departure {grid.departures[i]}, "
-                                    f"{grid.days[j]:g} days{'' if lp.trusted else ', valid = False'})"))
+                                    f"{grid.tof[i, j]:g} days{'' if lp.trusted else ', valid = False'})"))
     loc = AutoDateLocator()
     ax.xaxis.set_major_locator(loc)
     ax.xaxis.set_major_formatter(ConciseDateFormatter(loc))
@@ -386,9 +420,14 @@ def _flight_time_lines(ax, days, ex, handles, avoid):
     x0, x1 = ex[0], ex[-1]
     y0, y1 = ax.get_ylim()
     for t in ts:
+        if x1 + t < y0 or x0 + t > y1:           # the whole line is off the map
+            continue
         ax.plot([x0, x1], [x0 + t, x1 + t], ls="--", color="0.25", lw=0.8, zorder=4)
-        for f in (0.06, 0.3, 0.55, 0.8):
-            xa = x0 + f * (x1 - x0)
+        inside = [x0 + f * (x1 - x0) for f in (0.06, 0.3, 0.55, 0.8)
+                  if y0 <= x0 + f * (x1 - x0) + t <= y1]
+        if not inside:                           # no label position on the map
+            continue
+        for xa in inside:
             clear = all(abs(px - xa) / (x1 - x0) > 0.12 or abs(py - xa - t) / (y1 - y0) > 0.05 for px, py in avoid)
             if clear:
                 break

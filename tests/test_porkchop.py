@@ -223,7 +223,7 @@ def test_porkchop_bad_input_is_exit_2_naming_file_and_column(tmp_path):
         return " ".join(res.stderr.split())
     window = synthetic()[lambda d: d["target.days"] == 400.0].drop(columns="target.days")
     err = run(window)
-    assert "no target.days column" in err and "departure x flight-time scan" in err and "--kind window" in err
+    assert "no target.days (or scanned target.arrival) column" in err and "departure x flight-time scan" in err and "--kind window" in err
     err = run(synthetic().drop(columns="departure"))
     assert "no departure column" in err
     bad = synthetic().astype({"target.days": object})
@@ -282,3 +282,56 @@ def test_porkchop_of_a_scan_written_by_run_scan(tmp_path, figs):
     x = date2num(np.datetime64(best["departure"]))
     np.testing.assert_allclose(stars(ax), [(x, x + best["target.days"])])
     assert best["departure"] == "2030-09-29" and best["target.days"] == 800
+
+
+ARRS = [D0 + dt.timedelta(days=100 + 40 * k) for k in range(8)]     # the first ones precede late departures
+
+
+def arrival_scan():
+    """A departure x target.arrival scan (as astral scan writes it): pairs whose arrival is not
+    after the departure are failed rows; eps smooth with its minimum at departure 5, arrival 5."""
+    rows = []
+    for i, d in enumerate(DEPS):
+        for k, a in enumerate(ARRS):
+            tof = (a - d).days
+            row = {"departure": d.isoformat(), "target.arrival": a.isoformat(), "case": f"a{i}_{k}",
+                   "status": "optimal", "objective": 0.01 + 0.002 * (i - 5) ** 2 + 0.003 * (k - 5) ** 2,
+                   "t_days": float(tof), "valid": True, "validity": "ok", "objective_name": "min_epsilon",
+                   "target_body": "mars", "arrival": a.isoformat()}
+            if tof <= 0:
+                row.update(status="failed", objective=np.nan, t_days=np.nan, valid=False,
+                           message=f"ScenarioError: target.arrival: {a} is not after the departure date")
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def test_porkchop_of_a_departure_x_arrival_scan(tmp_path, figs):
+    """scan.grid: {target.arrival: [...]}: the cells are departure x arrival date, each one's
+    flight time arrival - departure; on the arrival map the cells are rectangles (on the
+    flight-time map sheared), the failed pairs (arrival not after departure) blank, the best cell
+    marked with its flight time."""
+    df = arrival_scan()
+    g = porkchop_grid(df)
+    assert g.axis == "arrival" and g.tof.shape == (12, 8)
+    assert g.tof[3, 2] == (ARRS[2] - DEPS[3]).days
+    assert not g.feasible[g.tof <= 0].any() and g.feasible[g.tof > 0].all()
+    (lp,) = launch_periods(g)
+    assert lp.best == (5, 5)
+    csv = tmp_path / "arr.csv"
+    df.to_csv(csv, index=False)
+    for y, shear in (("arrival", 0.0), ("days", -1.0)):
+        figs.clear()
+        res = cli("plot", csv, "--y", y, "-o", tmp_path / f"arr_{y}.png")     # porkchop is the default kind
+        assert res.exit_code == 0, res.output
+        assert_png(tmp_path / f"arr_{y}.png")
+        ax = figs[0].axes[0]
+        x5, a5 = date2num(np.datetime64(DEPS[5])), date2num(np.datetime64(ARRS[5]))
+        np.testing.assert_allclose(stars(ax), [(x5, a5 if y == "arrival" else a5 - x5)])
+        (best,) = [t for t in legend(figs[0]) if "launch period" in t]
+        assert f"(departure {DEPS[5]}, {(ARRS[5] - DEPS[5]).days} days)" in best
+        assert filled_at(ax, *stars(ax)[0])
+        # a failed pair (arrival before departure) is not filled
+        x11, a0 = date2num(np.datetime64(DEPS[11])), date2num(np.datetime64(ARRS[0]))
+        assert not filled_at(ax, x11, a0 if y == "arrival" else a0 - x11)
+        assert any("blank: failed" in t for t in legend(figs[0]))
+        assert ax.get_ylabel() == ("arrival date [UTC]" if y == "arrival" else "time of flight (fixed) [days]")
