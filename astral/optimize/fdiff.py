@@ -3,20 +3,22 @@
 The NLP's f (objective) and g (scaled constraints) are one formula (optimize.model) for numpy and
 CasADi. Evaluated by CasADi's virtual machine, the semi3 radius shape's KKT function (f, g, their
 derivatives and the Lagrangian's Hessian: 1.1M SX instructions) costs about 5 ms per case; the
-numpy model costs about 45 us per point on a few thousand points (plus ~25 ms per call), so the
-stencil of a case's derivatives (1 + 2 nx + nx (nx - 1) / 2 points, all cases and points in one
+numpy model costs about 24 us per point on a few thousand points (plus ~25 ms per call), so the
+stencil of a case's derivatives (1 + 4 nx + nx (nx - 1) points, all cases and points in one
 numpy call) costs a fraction of one CasADi evaluation (benchmarks/reports/search.md). Compiling
 the CasADi functions to C instead takes 48 s (-O0) to 6 min (-O1) per shape (measured).
 
-Steps h_i = FD_REL (1 + |x_i|):
-* gradient of f and Jacobian of g in `kkt`: central differences, error ~ h^2 |f'''| / 6 +
-  eps_mach |f| / h ~ 1e-10 relative -- the stationary point the SQP converges to moves by that
-  much (well inside the 1e-8 agreement with the IPOPT path, tests/test_batch.py);
-* Hessian of the Lagrangian: second central differences on the diagonal, one-sided mixed ones
-  off it (x + h_i e_i + h_j e_j), error ~ 1e-5 relative: it shapes the steps (and the inertia
-  test), not the point they converge to;
-* `gj` (the projection's steps onto the constraints): forward differences, ~1e-5 relative --
-  the projection iterates on the exact g, to VIOL_TOL.
+Steps h_i = rel s_i, s_i the variable's scale (model_scales: eps for a thrust arc's slow length,
+1 / (1 + phi) for log eps, 1 otherwise), rel = FD_REL = 1e-3 in `kkt`, FD_REL_GJ = 1e-6 in `gj`:
+* gradient of f and Jacobian of g in `kkt`: fourth-order central differences (x +- h, x +- 2h),
+  measured 2e-11..2e-10 of the largest entry (tests/test_fdiff.py) -- the stationary point the
+  SQP converges to moves by that much (the optima agree with the CasADi path's to 5e-12 and
+  with IPOPT's to 1e-8, tests/test_batch.py);
+* Hessian of the Lagrangian: second central differences on the diagonal, the mixed terms from
+  x +- (h_i e_i + h_j e_j), measured 3e-6..8e-5: it shapes the steps (and the inertia test), not
+  the point they converge to;
+* `gj` / `fgj` (the projection's steps onto the constraints): forward differences, 2e-7..5e-7
+  -- the projection iterates on the exact g, to VIOL_TOL.
 Every value is computed from the case's own inputs only (the numpy kernels are elementwise over
 points, analytic.semi._combine included), so a case's numbers do not depend on its batch."""
 from __future__ import annotations
