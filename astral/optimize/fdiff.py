@@ -72,7 +72,7 @@ class FDFunctions:
     fg(X, P) by finite differences (module doc) with steps rel scales(X, P) (gj: rel_gj). feasible: the
     objective is constant, the Hessian the identity (as KKTFunctions')."""
 
-    # a numpy call costs ~25 ms whatever its size plus ~45 us per point (semi3): when few cases
+    # a numpy call costs ~25 ms whatever its size plus ~24 us per point (semi3): when few cases
     # are left, newton evaluates all step lengths of a line search in one call, up to this many
     # (cases x step lengths); the results are those of trying them one at a time
     spec_points = 64
