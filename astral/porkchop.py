@@ -73,6 +73,11 @@ class PorkchopGrid:
     quantity: Quantity
 
     @property
+    def days(self):
+        """The scanned flight times (a departure x target.days scan; None for an arrival scan)."""
+        return self.second if self.axis == "days" else None
+
+    @property
     def blank(self):
         """Cells with no solution drawn: infeasible, failed, missing (not computed)."""
         return ~self.feasible & ~self.outside
