@@ -368,9 +368,8 @@ def _draw(df, grid, title, y):
     ax.set_ylim((es[0], es[-1]) if b == 0.0 else (min(corners), max(corners)))
     periods = launch_periods(grid)
     if arrival:
-        tofs = np.unique(grid.tof[grid.feasible | grid.outside]) if (grid.feasible | grid.outside).any() \
-            else np.unique(grid.tof[grid.tof > 0])
-        tofs = grid.second if grid.axis == "days" else tofs
+        shown = grid.feasible | grid.outside
+        tofs = grid.second if grid.axis == "days" else np.unique(grid.tof[shown if shown.any() else grid.tof > 0])
         _flight_time_lines(ax, tofs, ex, handles, marks + [(xd[p.best[0]], Y[p.best]) for p in periods])
     for k, lp in enumerate(periods, start=1):
         i, j = lp.best

@@ -90,14 +90,13 @@ def _combine(mat, basis):
     shapes = {np.shape(b) for b in basis}
     B = np.stack(basis) if len(shapes) == 1 and all(isinstance(b, np.ndarray) for b in basis) else \
         np.stack(np.broadcast_arrays(*[np.asarray(b, float) for b in basis]))
-    if B[0].size == 1:
-        # one point: numpy's product becomes a matrix-vector product, whose sums round differently
-        # from the matrix product of two or more points (measured: 3 of 3 values of a one-case batch
-        # differed in the last bit) -- computed as two equal points, so that a case's bits do not
-        # depend on how many cases share the call
-        B2 = np.repeat(B.reshape(B.shape[0], 1), 2, axis=1)
-        return list(np.tensordot(mat, B2, axes=1)[:, 0].reshape((mat.shape[0],) + B.shape[1:]))
-    return list(np.dot(mat, B.reshape(B.shape[0], -1)).reshape((mat.shape[0],) + B.shape[1:]))
+    B2 = B.reshape(B.shape[0], -1)
+    # one point: numpy's product would be a matrix-vector product, whose sums round differently
+    # from the matrix product of two or more points (measured: 3 of 3 values of a one-case batch
+    # differed in the last bit) -- computed as two equal points, so that a case's bits do not
+    # depend on how many cases share the call
+    out = np.dot(mat, np.repeat(B2, 2, axis=1))[:, :1] if B2.shape[1] == 1 else np.dot(mat, B2)
+    return list(out.reshape((mat.shape[0],) + B.shape[1:]))
 
 
 def _mono(eta, zeta, order=2):

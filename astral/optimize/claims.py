@@ -29,7 +29,7 @@ import numpy as np
 
 from .fdiff import FDFunctions, model_fg, model_scales
 from .newton import RESTORE_START_IT, project
-from .shape import box
+from .shape import box, on_bound
 
 RESCUE_STARTS = 8      # extra starts of a solve whose best start did not converge
 CLAIM_VMIN = 0.05      # the grid's closest point misses by more than this: no rescue needed to claim
@@ -37,7 +37,7 @@ BOUND_FRAC = 0.97      # the closest approach is "on the domain bound" beyond th
 DENSE_PER_REV = 8      # arc lengths per revolution of the dense grid before a claim (dense_lengths)
 DENSE_MAX = 1200       # at most this many lengths (about 150 revolutions)
 N_LEN = 31             # the grid's own number of lengths (Optimizer.grid)
-STALL_BOUND_REL = 1e-6  # a projected start this close to a bound (fraction of its range) is on it
+FIXED_T_REL = 1e-2     # a fixed-time planet solve whose end time is this far off (relative) missed the time
 
 
 def dense_lengths(sh, val, bounds):
@@ -91,9 +91,8 @@ def project_starts(opt, val, lbx, ubx, extra):
     P = np.tile(opt.param_vector(val), (n, 1))
     lo, hi = np.tile(lbx, (n, 1)), np.tile(ubx, (n, 1))
     xp, feas, _its, stalled = project(F, np.array(extra, float), P, lo, hi, opt.lbg, opt.ubg, RESTORE_START_IT)
-    tol = STALL_BOUND_REL * (hi - lo)
-    inside = np.all((xp > lo + tol) & (xp < hi - tol), axis=1)
-    return xp, feas, stalled & ~feas & inside
+    at_lo, at_hi = on_bound(xp, lo, hi)
+    return xp, feas, stalled & ~feas & ~np.any(at_lo | at_hi, axis=1)
 
 
 def rescue(opt, val, bounds, X, viol, best, starts, t_nlp):
@@ -164,10 +163,15 @@ def domain_limited(opt, val, bounds, X):
     return False
 
 
-def body_domain_limited(opt, bounds, xs):
+def body_domain_limited(opt, bounds, xs, val):
     """Planet targets: a case out of reach whose final point has a thrust arc on the length
-    bound the analytic domain sets (>= BOUND_FRAC of it, not optimize.bounds' revs)."""
+    bound the analytic domain sets (>= BOUND_FRAC of it, not optimize.bounds' revs). Not at a
+    fixed time of flight the final point misses by more than FIXED_T_REL: the domain bound is not
+    what stops it there ("a longer arc may reach it" was said of a 14-day Earth-Mars flyby whose
+    best solve ended 269 days long)."""
     sh = opt.shape
+    if sh.fixed_time and not abs(opt.end_values(xs, val)["t"] - val["t_t"]) <= FIXED_T_REL * val["t_t"]:
+        return False
     for j, key in enumerate(sh.free):
         if key.startswith("len") and sh.arcs[int(key[3:])] == "thrust":
             hi = bounds[key][1]

@@ -45,6 +45,8 @@ class KKTFunctions:
     """(x, p) -> f, g and (x, p, lam) -> f, g, grad f, dg/dx, Hessian of f + lam.g, evaluated
     on (n, .) arrays of cases by cached Function.map(n, 'serial')."""
 
+    spec_points = 0      # per-case evaluations: a line search tries its step lengths one per call (_spec)
+
     def __init__(self, x, p, f, g, feasible=False, jit=False):
         """jit: compile the functions to C (CasADi jit, the system C compiler, -O1): seconds once
         per Shape, then each evaluation ~5x faster than CasADi's virtual machine (measured on the
@@ -75,6 +77,10 @@ class KKTFunctions:
         n, nx, ng = len(X), self.nx, self.ng
         g, J = self._map(self._gj, n)(X.T, P.T)
         return np.array(g).T.reshape(n, ng), np.array(J).reshape(ng, n, nx).transpose(1, 0, 2)
+
+    def fgj(self, X, P):
+        """Objective, constraints and their Jacobian (two evaluations)."""
+        return (self.fg(X, P)[0],) + tuple(self.gj(X, P))
 
     def kkt(self, X, P, L):
         n, nx, ng = len(X), self.nx, self.ng
@@ -115,7 +121,7 @@ def _spec(F, n, left):
     """Step lengths of a line search tried in one call: all `left` ones when the n cases still
     searching times `left` fit F.spec_points (a numpy call's fixed cost dominates; each case then
     takes its first acceptable step length, exactly as when they are tried one per call), else 1."""
-    return left if n * left <= getattr(F, "spec_points", 0) else 1
+    return left if n * left <= F.spec_points else 1
 
 
 def newton(F, X0, P, lbx, ubx, lbg, ubg):
@@ -134,13 +140,6 @@ def newton(F, X0, P, lbx, ubx, lbg, ubg):
     return X, lam, ok, its, stalled
 
 
-def _fgj(F, X, P):
-    """f, g, dg/dx at X: one call where F has fgj (fdiff: f is the stencil's centre), else two."""
-    if hasattr(F, "fgj"):
-        return F.fgj(X, P)
-    return (F.fg(X, P)[0],) + tuple(F.gj(X, P))
-
-
 def project(F, X0, P, lbx, ubx, lbg, ubg, max_it, hold=None, with_f=False):
     """Minimum-norm Newton steps onto the constraints (equalities, violated inequalities),
     clipped to the bounds, backtracking on the violation -> (X, feasible mask, iterations,
@@ -153,7 +152,7 @@ def project(F, X0, P, lbx, ubx, lbg, ubg, max_it, hold=None, with_f=False):
     eq = lbg == ubg
     ok, its, stalled = np.zeros(n, bool), np.zeros(n, int), np.zeros(n, bool)
     with np.errstate(all="ignore"):
-        fx, g, J = _fgj(F, X, P) if with_f else (None,) + tuple(F.gj(X, P))
+        fx, g, J = F.fgj(X, P) if with_f else (None,) + tuple(F.gj(X, P))
     A = np.arange(n)
     hold = np.zeros((n, ng), int) if hold is None else hold
     for _ in range(max_it + 1):
@@ -198,7 +197,7 @@ def project(F, X0, P, lbx, ubx, lbg, ubg, max_it, hold=None, with_f=False):
             xt = np.clip(X[A[r]][None] + a[:, :, None] * dx[r][None], lbx[A[r]][None], ubx[A[r]][None])
             with np.errstate(all="ignore"):
                 if with_f:
-                    ft, gt, Jt = _fgj(F, xt.reshape(-1, nx), np.tile(P[A[r]], (spec, 1)))
+                    ft, gt, Jt = F.fgj(xt.reshape(-1, nx), np.tile(P[A[r]], (spec, 1)))
                     ft = ft.reshape(spec, len(r))
                 else:
                     gt, Jt = F.gj(xt.reshape(-1, nx), np.tile(P[A[r]], (spec, 1)))

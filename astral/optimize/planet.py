@@ -26,8 +26,6 @@ from .claims import body_domain_limited, domain_message, rescue_starts
 from .report import _iso_date, _row_fail, mark_outside_domain, on_bounds
 from .shape import box
 from .shooting import Memo, shoot_refine
-
-FIXED_T_REL = 1e-2      # a fixed-time solve whose end time is this far off (relative) did not meet the time
 from .threed import FRAME_3D, FRAME_PLANAR, analytic_miss3d, end_xyz_columns, is_3d
 
 
@@ -249,10 +247,7 @@ class PlanetTargets:
                 row["message"] = (f"{sh.mode} of {name} ({what}) not reachable within {', '.join(lim)}: the "
                                   f"closest grid point misses by {vmin:.3g} (scaled), the best solve by "
                                   f"{viol_final:.3g}; {sh.solver}: {status or 'no feasible point'}")
-                # a fixed time of flight the best solve does not meet (a 14-day Mars flyby): the
-                # domain bound is not what stops it, and "a longer arc may reach it" would be wrong
-                t_off = sh.fixed_time and not abs(e["t"] - v["t_t"]) <= FIXED_T_REL * v["t_t"]
-                if body_domain_limited(self, bounds, xs) and not t_off:
+                if body_domain_limited(self, bounds, xs, v):
                     row["status"], row["message"] = "outside_domain", domain_message(self, v)
             else:
                 row["status"] = "failed"
