@@ -21,6 +21,7 @@ node graph walked once (keys, dates, expanded size).
 from __future__ import annotations
 
 import codecs
+import datetime as _dt
 from pathlib import Path
 
 import yaml
@@ -48,10 +49,11 @@ class YamlProblem(Exception):
 
 
 def excerpt(value, n=EXCERPT):
-    """repr of a value, cut to about n characters (and its length said) for messages."""
+    """repr of a value (a date as the YAML wrote it: 2031-03-01), cut to about n characters (and
+    its length said) for messages."""
     if isinstance(value, (str, bytes)) and len(value) > n:
         return f"{value[:n]!r}... ({len(value)} characters)"
-    text = repr(value)
+    text = value.isoformat() if isinstance(value, (_dt.date, _dt.datetime)) else repr(value)
     return text if len(text) <= n else text[:n] + "..."
 
 

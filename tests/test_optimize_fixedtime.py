@@ -308,3 +308,68 @@ def test_an_impossible_fixed_time_is_infeasible_not_outside_the_domain():
     row = solve_scenario(validate_mapping(d, "d14"))
     assert row["status"] == "infeasible", row["message"]
     assert "the fixed time of flight 14 days" in row["message"]
+
+
+ARRIVAL_SCAN = """name: arr
+model: {alpha: 1.4, epsilon: 0.03}
+thrust: {arcs: [{angle_deg: 0, revs: 0.3}, {coast: true, revs: 0.2}]}
+departure: {body: earth, date: 2030-07-01, vinf_kms: 2.0}
+target: {body: mars, mode: flyby}
+optimize: {objective: min_epsilon, vary: ["arcs[0].angle_deg", "arcs[0].revs", vinf_angle_deg, epsilon]}
+scan:
+  departure: {start: 2030-07-01, stop: 2030-09-01, step_days: 20}
+  arrival: {start: 2031-03-01, stop: 2031-06-01, step_days: 30}
+"""
+
+
+def _scan_file(tmp_path, text, name="a.yaml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_scan_arrival_is_the_grid_of_arrival_dates(tmp_path):
+    """scan.arrival {start, stop, step_days} gives exactly the cases of scan.grid: {target.arrival:
+    [its dates]} -- same ids, order and scanned values (so resume, the porkchop and the summary treat
+    both alike) -- and the case count says dates x arrival dates."""
+    from astral.scenario import load
+    from astral.scenario.expand import scan_cases
+    a = _scan_file(tmp_path, ARRIVAL_SCAN)
+    b = _scan_file(tmp_path, ARRIVAL_SCAN.replace(
+        "  arrival: {start: 2031-03-01, stop: 2031-06-01, step_days: 30}",
+        "  grid: {target.arrival: [2031-03-01, 2031-03-31, 2031-04-30, 2031-05-30]}"), "b.yaml")
+    sa, sb = load(a), load(b)
+    assert sa.n_cases == sb.n_cases == 4 * 4
+    ca_, cb = scan_cases(sa), scan_cases(sb)
+    assert [c.id for c in ca_] == [c.id for c in cb]
+    assert [c.scanned for c in ca_] == [c.scanned for c in cb]
+    assert ca_[5].scanned == {"departure": "2030-07-21", "target.arrival": dt.date(2031, 3, 31)}
+    assert ca_[5].scenario["target"]["arrival"] == dt.date(2031, 3, 31)
+    r = CliRunner().invoke(main, ["validate", str(a)])
+    assert r.exit_code == 0 and "16 cases" in r.output, r.output
+
+
+@pytest.mark.parametrize("edit, message", [
+    (("target: {body: mars, mode: flyby}", "target: {body: mars, mode: flyby, arrival: 2031-06-01}"),
+     "scan.arrival: target.arrival is given and also scanned here"),
+    (("  arrival: {", "  grid: {target.arrival: [2031-07-01]}\n  arrival: {"),
+     "scan.arrival: target.arrival is scanned twice (scan.arrival and scan.grid)"),
+    (("target: {body: mars, mode: flyby}", "target: {body: mars, mode: flyby, days: 200}"),
+     "scan.arrival: the arrival dates fix the time of flight: do not give target.days"),
+    (("target: {body: mars, mode: flyby}", "target: {radius: 1.5, max_days: 900}"),
+     "scan.arrival: arrival dates go with a planet (target.body) or a point (target.point) target"),
+    (("stop: 2031-06-01", "stop: 2030-06-01"), "scan.arrival: stop (2030-06-01) is before start"),
+    (("start: 2031-03-01", "start: 2030-06-01"),
+     "target.arrival: 2030-06-01 is not after the departure date departure.date (2030-07-01) (in the case "
+     "target.arrival=2030-06-01)"),
+    (("step_days: 30", "step_days: 0.5"), "scan.arrival.step_days: 0.5 is out of range"),
+    (("step_days: 30}", "step_days: 30, every: 2}"), "scan.arrival.every: unknown key"),
+])
+def test_scan_arrival_bad_input_names_the_key(tmp_path, edit, message):
+    """Bad scan.arrival: exit 2 from validate with the key and what is wrong (dates as written)."""
+    p = _scan_file(tmp_path, ARRIVAL_SCAN.replace(*edit))
+    assert p.read_text() != ARRIVAL_SCAN
+    r = CliRunner().invoke(main, ["validate", str(p)])
+    assert r.exit_code == 2, r.output
+    assert message in r.output, r.output
+    assert "Traceback" not in r.output

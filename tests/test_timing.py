@@ -58,3 +58,30 @@ def test_tau1_makes_45deg_circular_order_one(alpha):
     o0 = np.polyfit(np.log(EPS), np.log(without), 1)[0]
     assert 0.8 <= o1 <= 1.25, (o1, with_tau)
     assert o0 < 0.3 and without[0] > 10 * with_tau[0], (o0, without)
+
+
+def test_kepler_coast_exact_and_nan_on_an_open_orbit():
+    """kepler_coast from Python floats: an ellipse's (u, t) equal the numeric propagator's
+    unthrusted arc (1e-9); from an open orbit (e = 1.5) the time is a real NaN -- a Python float's
+    negative ** 1.5 used to make it complex, and analytic.propagate then warned "casting complex
+    values to real" on a launch scan's validity check -- and the arc says it left the domain."""
+    import warnings
+
+    from astral import analytic
+    from astral.core.kepler import kepler_coast
+    from astral.problem import Arc, Problem
+    f, e, w = 0.9, 0.3, 0.7
+    u0, du0, k0 = (float(v) for v in state_from_elements(f, e, w))
+    dphi = 2.5
+    u, du, k, dt = kepler_coast(u0, du0, k0, dphi)
+    tr = propagate(single_arc(2.0, 0.0, Direction(1.0, 0.0), State(u0, du0, k0), dphi), phi=np.array([0.0, dphi]))
+    assert abs(u - tr.u[-1]) < 1e-9 and abs(dt - tr.t[-1]) < 1e-9 * tr.t[-1]
+    u1, du1, k1 = (float(v) for v in state_from_elements(1.0, 1.5, 0.0))
+    with np.errstate(invalid="ignore"):
+        out = kepler_coast(u1, du1, k1, 0.3)
+    assert not any(np.iscomplexobj(v) for v in out) and np.isnan(out[3])
+    pr = Problem(alpha=1.4, eps=0.01, arcs=(Arc(1.0, None),), initial=State(u1, du1, k1), phi_end=1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        traj = analytic.propagate(pr, points=11, method="semi3")
+    assert traj.status == "escape" and len(traj.phi) == 0 and "table ends there" in traj.message

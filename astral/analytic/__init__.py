@@ -90,7 +90,8 @@ class _Arc:
         loc = np.asarray(loc, float)
         if self.arc.direction is None:         # coast: an exact Kepler arc
             e = elements_from_state(u0, du0, k0, 0.0)[1]
-            u, du, k, dt = kepler_coast(u0, du0, k0, loc)
+            with np.errstate(invalid="ignore"):     # an open orbit (e >= 1): NaN time, escape below
+                u, du, k, dt = kepler_coast(u0, du0, k0, loc)
             t = t0 + dt
             esc = np.zeros(loc.shape, bool) | (e >= 1.0)
             # psi'' + psi = 0 when no thrust (eq. (15c), small psi)

@@ -64,7 +64,9 @@ def kepler_periodic(f, C, S):
 
 def kepler_coast(u, du, k, dphi):
     """Exact Kepler arc (no thrust) over dphi from the state (u, du, k): (u, du, k, dt).
-    Numpy style, broadcasts, smooth at e = 0, evaluates on CasADi symbols; ellipses (e < 1)."""
+    Numpy style, broadcasts, smooth at e = 0, evaluates on CasADi symbols; ellipses (e < 1): an
+    open orbit's time is NaN (as on arrays; a Python float's negative ** 1.5 would be complex)."""
+    u, du, k = (np.float64(v) if isinstance(v, (float, int)) else v for v in (u, du, k))
     C0, S0 = anomaly_vector(u, du, k)            # e cos theta, e sin theta at the start
     c, s = np.cos(dphi), np.sin(dphi)
     C1, S1 = C0 * c - S0 * s, S0 * c + C0 * s

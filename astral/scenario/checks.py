@@ -12,6 +12,7 @@
 """
 from __future__ import annotations
 
+import datetime as _dt
 import itertools
 import json
 import math
@@ -35,9 +36,18 @@ def case_count(model):
     if scan.departure is not None:
         d = scan.departure
         dates = (d.stop - d.start).days // int(d.step_days) + 1
-    grid = math.prod(len(v) for v in scan.grid.values())
+    grid = math.prod(len(v) for v in scan.grid.values()) * len(arrival_dates(scan))
     zipped = len(next(iter(scan.zip.values()))) if scan.zip else 1
     return dates * grid * zipped, dates, grid, zipped
+
+
+def arrival_dates(scan):
+    """scan.arrival's dates (a validated ScanSection's; [None]: no arrival scan)."""
+    a = scan.arrival
+    if a is None:
+        return [None]
+    step = int(a.step_days)
+    return [a.start + _dt.timedelta(days=k * step) for k in range((a.stop - a.start).days // step + 1)]
 
 
 def _key(v):
@@ -103,6 +113,8 @@ def check_scenario(sc, max_cases=MAX_CASES):
             raise ScenarioError(sc.path, problems)
         base = _base(sc)
         factors = [[(k, v) for v in vals] for k, vals in scan.grid.items()]
+        if scan.arrival is not None:         # scan.arrival: scan.grid's last key target.arrival (expand)
+            factors.append([("target.arrival", d) for d in arrival_dates(scan)])
         if scan.zip:
             factors.append([list(zip(scan.zip, tup)) for tup in zip(*scan.zip.values())])
 

@@ -54,7 +54,7 @@ def case_id(scenario: Mapping) -> str:
     return hashlib.sha1(canonical_json(body).encode("utf-8")).hexdigest()[:16]
 
 
-def _to_datetime(v: Any, key: str) -> _dt.datetime:
+def _to_datetime(v: Any, key: str, name: str = "departure") -> _dt.datetime:
     """A YAML date (date, datetime or ISO string) -> naive datetime."""
     if isinstance(v, _dt.datetime):
         return v
@@ -65,7 +65,7 @@ def _to_datetime(v: Any, key: str) -> _dt.datetime:
             return _dt.datetime.fromisoformat(v.strip())
         except ValueError:
             pass
-    raise ValueError(f"scan.departure.{key}: expected an ISO date (YYYY-MM-DD), got {v!r}")
+    raise ValueError(f"scan.{name}.{key}: expected an ISO date (YYYY-MM-DD), got {v!r}")
 
 
 def _as_date_value(t: _dt.datetime) -> _dt.date | _dt.datetime:
@@ -73,23 +73,23 @@ def _as_date_value(t: _dt.datetime) -> _dt.date | _dt.datetime:
     return t.date() if t.time() == _dt.time(0) else t
 
 
-def departure_dates(spec: Any) -> list:
-    """``scan.departure`` ({start, stop, step_days} or a list) -> list of dates."""
+def departure_dates(spec: Any, name: str = "departure") -> list:
+    """``scan.departure`` (or ``scan.arrival``: name) ({start, stop, step_days} or a list) -> list of dates."""
     if isinstance(spec, (list, tuple)):
         if not spec:
-            raise ValueError("scan.departure: the list of dates is empty")
-        return [_as_date_value(_to_datetime(v, f"[{i}]")) for i, v in enumerate(spec)]
+            raise ValueError(f"scan.{name}: the list of dates is empty")
+        return [_as_date_value(_to_datetime(v, f"[{i}]", name)) for i, v in enumerate(spec)]
     if not isinstance(spec, Mapping):
-        raise ValueError("scan.departure: expected {start, stop, step_days} or a list of dates")
+        raise ValueError(f"scan.{name}: expected {{start, stop, step_days}} or a list of dates")
     missing = [k for k in ("start", "stop", "step_days") if k not in spec]
     if missing:
-        raise ValueError(f"scan.departure: missing {', '.join(missing)}")
-    start, stop = _to_datetime(spec["start"], "start"), _to_datetime(spec["stop"], "stop")
+        raise ValueError(f"scan.{name}: missing {', '.join(missing)}")
+    start, stop = _to_datetime(spec["start"], "start", name), _to_datetime(spec["stop"], "stop", name)
     step = spec["step_days"]
     if isinstance(step, bool) or not isinstance(step, (int, float)) or not step > 0 or not math.isfinite(step):
-        raise ValueError(f"scan.departure.step_days: expected a number > 0, got {step!r}")
+        raise ValueError(f"scan.{name}.step_days: expected a number > 0, got {step!r}")
     if stop < start:
-        raise ValueError("scan.departure: stop is before start")
+        raise ValueError(f"scan.{name}: stop is before start")
     out, k = [], 0
     while True:   # stop inclusive when hit exactly (k*step computed afresh: no drift)
         t = start + _dt.timedelta(days=k * step)
@@ -127,10 +127,10 @@ def expand_cases(scenario: Mapping) -> list[Case]:
     """Validated scenario mapping -> list of Case (grid x zip outer, dates inner)."""
     scan = scenario.get("scan") or {}
     base = copy.deepcopy({k: v for k, v in scenario.items() if k != "scan"})
-    unknown = set(scan) - {"departure", "grid", "zip", "chunk_size"}   # chunk_size: executor option
+    unknown = set(scan) - {"departure", "arrival", "grid", "zip", "chunk_size"}   # chunk_size: executor option
     if unknown:
-        raise ValueError(f"scan: unknown key(s) {sorted(unknown)}; allowed: departure, grid, zip, chunk_size")
-    gkeys, gvals = _factor(scan.get("grid"), "grid")
+        raise ValueError(f"scan: unknown key(s) {sorted(unknown)}; allowed: departure, arrival, grid, zip, chunk_size")
+    gkeys, gvals = _factor(_with_arrivals(scan), "grid")
     zkeys, zvals = _factor(scan.get("zip"), "zip")
     both = set(gkeys) & set(zkeys)
     if both:
@@ -183,6 +183,17 @@ def expand_cases(scenario: Mapping) -> list[Case]:
             cid = hashlib.sha1(text.encode("utf-8")).hexdigest()[:16]
             cases.append(Case(cid, len(cases), scanned, base, its))
     return cases
+
+
+def _with_arrivals(scan: Mapping) -> Any:
+    """scan.grid with scan.arrival's dates as its last key, target.arrival: scan.arrival is
+    scan.grid: {target.arrival: [the dates]} (the same cases, ids and order)."""
+    grid = scan.get("grid")
+    if "arrival" not in scan:
+        return grid
+    if "target.arrival" in (grid or {}):
+        raise ValueError("scan: target.arrival is scanned twice (scan.arrival and scan.grid)")
+    return {**(grid or {}), "target.arrival": departure_dates(scan["arrival"], "arrival")}
 
 
 _DATE_SLOT = "\x00astral: the departure date of each case\x00"

@@ -275,7 +275,7 @@ class ScanDeparture(_M):
     @classmethod
     def _whole(cls, v):
         if v != int(v):
-            raise ValueError(f"{v!r} is not a whole number of days (departure dates are dates)")
+            raise ValueError(f"{v!r} is not a whole number of days (scan dates are whole days)")
         return v
 
     @model_validator(mode="after")
@@ -287,6 +287,9 @@ class ScanDeparture(_M):
 
 class ScanSection(_M):
     departure: Optional[ScanDeparture] = None
+    # arrival dates {start, stop, step_days} (whole days): the same cases as
+    # scan.grid: {target.arrival: [the dates]} -- a departure x arrival-date porkchop with scan.departure
+    arrival: Optional[ScanDeparture] = None
     grid: dict[str, Annotated[list[Any], Field(min_length=1)]] = Field(default_factory=dict)
     zip: dict[str, Annotated[list[Any], Field(min_length=1)]] = Field(default_factory=dict)
     chunk_size: Optional[Annotated[int, Field(ge=1)]] = None
@@ -400,6 +403,8 @@ class ScenarioModel(_M):
         if self.optimize is not None and self.target is None:
             problems.append(("target", "optimize needs a target (radius, orbit, point or body)"))
         problems += _fixed_time_problems(self)
+        if self.scan is not None and self.scan.arrival is not None:
+            problems += _scan_arrival_problems(self)
         if self.scan is not None:      # (a scan over dates without departure departs from earth)
             for key in list(self.scan.grid) + list(self.scan.zip):
                 if not _known_path(key):
@@ -410,6 +415,34 @@ class ScenarioModel(_M):
         if problems:
             raise _Problems(problems)
         return self
+
+
+def _scan_arrival_problems(m):
+    """(key, message) of scan.arrival (the arrival dates scanned): a planet or point target, the
+    arrival not also given (target.arrival) or scanned (scan.grid / scan.zip), no other fixed time
+    of flight beside it, and an arrival after the first departure date (each case's own flight time
+    -- max_days, at most MAX_DAYS, a pair arriving before it departs -- is checked as the grid
+    form's: astral.scenario.checks)."""
+    sa, tg, sd = m.scan.arrival, m.target, m.scan.departure
+    if tg is None or (tg.body is None and tg.point is None):
+        return [("scan.arrival", "arrival dates go with a planet (target.body) or a point (target.point) target")]
+    if tg.arrival is not None:
+        return [("scan.arrival", "target.arrival is given and also scanned here: give it once")]
+    scanned = set(m.scan.grid) | set(m.scan.zip)
+    if "target.arrival" in scanned:
+        where = "scan.grid" if "target.arrival" in m.scan.grid else "scan.zip"
+        return [("scan.arrival", f"target.arrival is scanned twice (scan.arrival and {where})")]
+    fixed = [k for k in ("target.days", "target.point.t_days") if k in scanned
+             or (tg.days if k == "target.days" else tg.point and tg.point.t_days) is not None]
+    if fixed:
+        return [("scan.arrival", f"the arrival dates fix the time of flight: do not give {fixed[0]} beside them")]
+    first = sd.start if sd is not None else (m.departure.date if m.departure is not None else None)
+    if first is None:
+        return [("scan.arrival", "arrival dates need departure dates (scan.departure) or a departure date")]
+    if sa.stop <= first:
+        return [("scan.arrival", f"every arrival date (up to stop = {sa.stop}) is on or before the "
+                 f"first departure date ({first}): no case arrives after it departs")]
+    return []
 
 
 def _fixed_time_problems(m):
