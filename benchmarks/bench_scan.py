@@ -122,7 +122,8 @@ def main(n_eps=25, n_rf=40, n_base=20):
         f"Cases: {n} min-time radius targets from a circular 1 AU orbit, alpha = {ALPHA}, thrust angle "
         f"free in [{BOUNDS_DEG[0]:g}, {BOUNDS_DEG[1]:g}] deg, max_days = {MAX_DAYS:g}; grid of {n_eps} eps "
         f"(log-spaced 0.008 .. 0.04) x {n_rf} r_f (1.2 .. 2.0 AU). Solver: `astral.optimize.CaseSolver` "
-        "(IPOPT on the analytic second approximation, grid guess, numeric DOP853 re-check of every optimum). "
+        "(the default semi3 method: grid guess, the batched Newton-SQP with IPOPT for the cases it does not "
+        "certify, and the numeric re-check of every optimum by heyoka). "
         "Wall time of `run_scan` including NLP build (once per shape per process), pool / LocalCluster "
         "start-up, CSV streaming and the summary.", "",
         "| executor | wall s | cases / s (wall) | speed-up vs in-process | first chunk back after s | "

@@ -52,7 +52,7 @@ def _solve_kernel(kern, semi, alpha, eps, eta, zeta, u0, du0, k0, phi):
 
 
 def domain_columns(opt, q, settings):
-    """Per case (reasons list, e_max, eps_local_max) or None, for quantities q (arrays, one per
+    """Per case (reasons list, e_max, eps_local_max, end (r, t) at phi_end) or None, for quantities q (arrays, one per
     case: f0, e0, w0, eps, beta0, gamma0, len0) -- the numbers analytic.propagate and
     Report.validity give for the optimum's Problem."""
     sh = opt.shape
@@ -90,5 +90,6 @@ def domain_columns(opt, q, settings):
         report = DomainReport(settings)
         report.check_arc(sh.method, sh.alpha, float(eps[i, 0]), Direction(float(eta[i, 0]), float(zeta[i, 0])),
                          float(e0[i, 0]), U[i], E[i], ESC[i], phi[i], idx)
-        out[i] = (report.messages(), float(np.nanmax(e_pts[i])), float(np.nanmax(loc[i])))
+        out[i] = (report.messages(), float(np.nanmax(e_pts[i])), float(np.nanmax(loc[i])),
+                  (1.0 / float(U[i, -1]), float(T[i, -1])))
     return out

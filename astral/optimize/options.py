@@ -63,6 +63,11 @@ ERR_SEMI_T = 1.0
 # (eps^2 r) = 0.46 (2030-08-10, eps = 0.03), doubled
 ERR_SEMI3_R = 120.0
 ERR_SEMI3_T = 1.0
+MODEL_FRAC = 0.1      # the NLP's fixed-step analytic end may differ from the method's converged one by this
+                      # fraction of the expected error (Report.validity). Measured: 1e-11..3.3e-7 of it on 46
+                      # radius-benchmark optima, 3e-11..8e-10 on the Mars window's 19; 0.1 of it at alpha 0 with
+                      # a fixed 80-deg thrust over tau = 1.1; N_SEMI steps against converged ones within the
+                      # NLP's own arc bounds: up to 6 % in r (alpha 0, fixed 87 deg, tau 4.2; 3 % at alpha 1.4)
 VALIDITY_POINTS = 64  # points of the analytic re-propagation that checks the domain of an optimum
 REFINE_TOL = 1e-8     # refined numeric miss [r0] accepted as exact
 REFINE_MAXITER = 200  # SLSQP iterations / least-squares evaluations of a planet refine. 40 before

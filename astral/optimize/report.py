@@ -20,6 +20,7 @@ from .options import (
     ERR_LIN_E2,
     ERR_SECOND,
     ERR_SECOND_E2,
+    MODEL_FRAC,
     VALIDITY_POINTS,
 )
 from .shape import err_first, on_bound
@@ -47,9 +48,11 @@ class Report:
         return rel * scale
 
     def _domain(self, x, val, scn):
-        """(warnings, e_max, eps_local_max or None) of the optimum's analytic re-propagation."""
+        """(warnings, e_max, eps_local_max or None, end or None) of the optimum's analytic
+        re-propagation; end = (r, t) where it reached the optimum's phi_end (the method's own step
+        rule, not the NLP's fixed slow steps: validity compares the two)."""
         from .. import analytic
-        reasons, e_max, eps_local = [], 0.0, None
+        reasons, e_max, eps_local, end = [], 0.0, None, None
         try:
             pr = self.problem_at(x, val, scn)
             tr = analytic.propagate(pr, points=VALIDITY_POINTS, method=self.shape.method, settings=self.settings)
@@ -59,17 +62,23 @@ class Report:
             if len(tr.u):
                 e_max = float(np.nanmax(elements_from_state(tr.u, tr.du, tr.k, tr.phi)[1]))
                 eps_local = float(np.nanmax(tr.extra["eps_local"]))
+                if tr.phi[-1] == pr.phi_end:
+                    end = (1.0 / float(tr.u[-1]), float(tr.t[-1]))
         except Exception as exc:  # noqa: BLE001 -- a failed check is reported, not raised
             reasons.append(f"domain check failed: {type(exc).__name__}: {exc}")
-        return reasons, e_max, eps_local
+        return reasons, e_max, eps_local, end
 
     def validity(self, row, x, val, scn, domain=None):
         """Columns valid (bool) and validity (text) of an optimal row: the method's domain checks on
         the optimum (astral.analytic.propagate: local thrust/gravity ratio above Settings.local_eps_max,
         e^2 > eps for the linearized methods, analytic escape) and miss_numeric against the
         method's expected error (expected_error). The status stays optimal (the NLP converged).
-        domain: the domain checks' (warnings, e_max, eps_local_max) computed already for many
-        optima at once (batch_validity.domain_columns), instead of the re-propagation here."""
+        domain: the domain checks' (warnings, e_max, eps_local_max, end) computed already for many
+        optima at once (batch_validity.domain_columns), instead of the re-propagation here.
+        model_diff: the relative difference of the row's analytic end (r_end, t_end: the NLP's
+        model, its slow solution in a fixed number of steps, options.N_SEMI / N_FIRST) from the
+        re-propagation's (the method's own step rule); above MODEL_FRAC of the method's expected
+        error the row's analytic numbers are not the method's and the row is not valid."""
         sh = self.shape
         reasons = []
         if domain is None:
@@ -85,6 +94,15 @@ class Report:
         scale = max(float(scale), 1.0) if np.isfinite(scale) else 1.0
         exp = self.expected_error(float(row["epsilon"]), e_max, scale)
         row["expected_error"] = exp
+        end = domain[3] if len(domain) > 3 else None
+        if end is not None and np.isfinite(row.get("r_end", np.nan)) and np.isfinite(row.get("t_end", np.nan)):
+            d = max(abs(float(row["r_end"]) - end[0]) / scale, abs(float(row["t_end"]) - end[1]) / max(abs(end[1]), 1e-300))
+            row["model_diff"] = d
+            if not d <= MODEL_FRAC * exp / scale:
+                reasons.append(f"the NLP's analytic end (its slow solution in a fixed number of steps) differs "
+                               f"from the {sh.method} method's converged one by {d:.2g} (relative), more than "
+                               f"{MODEL_FRAC:g} of the method's expected error: the analytic numbers are not "
+                               f"the method's here (a long or near-escape thrust arc)")
         mn = row.get("miss_numeric", np.inf)
         big = not (mn <= exp)
         if big:
