@@ -102,3 +102,15 @@ class Batched:
             except ValueError as exc:
                 out.append(exc)
         return out
+
+
+class CountingSolver:
+    """solve_fast, with the worker's process id and how many cases this copy of the solver has
+    solved (a copy unpickled per chunk would restart the count at each chunk)."""
+
+    def __init__(self):
+        self.solved = 0
+
+    def __call__(self, sc):
+        self.solved += 1
+        return dict(solve_fast(sc), pid=os.getpid(), solved_by_copy=self.solved)

@@ -241,6 +241,24 @@ def test_executors_give_the_same_rows(tmp_path):
     assert _sorted_rows(tmp_path / "dask.csv") == ref
 
 
+@pytest.mark.parametrize("executor", [{"workers": 2}, {"scheduler": "local"}])
+def test_a_worker_keeps_its_solver_for_all_its_chunks(tmp_path, executor):
+    """The pool and the LocalCluster give every worker one copy of the solver for all the chunks
+    it runs (its caches -- one NLP build per shape -- are not rebuilt per chunk): per worker
+    process, the copy's count of solved cases runs 1, 2, ..., over its 21 chunks of 2 cases."""
+    cases = expand_cases(scenario(departure=DEP, grid=GRID))
+    run_scan(cases, dummy.CountingSolver(), tmp_path / "c.csv", quiet=True, chunk_size=2, **executor)
+    rows = read(tmp_path / "c.csv")
+    assert len(rows) == 42
+    by_pid = {}
+    for r in rows:
+        by_pid.setdefault(r["pid"], []).append(int(r["solved_by_copy"]))
+    assert 1 <= len(by_pid) <= 2
+    for counts in by_pid.values():
+        assert sorted(counts) == list(range(1, len(counts) + 1))
+    assert max(len(c) for c in by_pid.values()) > 2          # more than one chunk on a worker
+
+
 def test_existing_output_refused_force_and_lock(tmp_path):
     cases = expand_cases(scenario(departure=DEP, grid={"model.alpha": [2]}))
     out = tmp_path / "t.csv"

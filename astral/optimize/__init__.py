@@ -54,6 +54,7 @@ are cached by Shape in an `OptimizerCache` that the caller owns (no module state
 from __future__ import annotations
 
 import gc
+import threading
 import time
 from collections import OrderedDict
 
@@ -154,22 +155,27 @@ def solve_scenario(scn, method=None, refine=None, case=0, cache=None, settings=D
 
 class CaseSolver:
     """The scan's per-case solver: a Scenario (validated once by the scan) or a raw mapping
-    -> row dict. Picklable (workers get a copy with an empty cache of their own)."""
+    -> row dict. Picklable (workers get a copy with empty caches of their own, which then serve
+    all the chunks the worker runs: astral.scan.executors)."""
 
     def __init__(self, method=None, refine=None, settings=DEFAULT, jit=False):
         self.method, self.refine, self.settings, self.jit = method, refine, settings, jit
-        self._cache = None
+        self._caches = {}
 
     def __getstate__(self):
         return {"method": self.method, "refine": self.refine, "settings": self.settings, "jit": self.jit,
-                "_cache": None}
+                "_caches": {}}
 
     @property
     def cache(self):
-        """This solver's OptimizerCache (built on first use, never pickled)."""
-        if self._cache is None:
-            self._cache = OptimizerCache(self.settings, jit=self.jit)
-        return self._cache
+        """This solver's OptimizerCache for the calling thread (built on first use, never pickled):
+        a Dask worker with several threads runs chunks side by side on its one copy of the solver,
+        and an Optimizer (its NLP solver, its iteration callback) serves one call at a time."""
+        tid = threading.get_ident()
+        c = self._caches.get(tid)
+        if c is None:
+            c = self._caches[tid] = OptimizerCache(self.settings, jit=self.jit)
+        return c
 
     def __call__(self, scn):
         """One case -> row dict (the batch path with a batch of one: the same row as in any chunk)."""

@@ -180,7 +180,7 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
                             finish(got)
                 else:
                     if ex is None:
-                        ex = _Dask(scheduler, workers) if scheduler is not None else _Pool(int(workers))
+                        ex = _Dask(scheduler, workers) if scheduler is not None else _Pool(int(workers), solve)
                     n_exec = workers or 2
                     window = max(2, 2 * n_exec)
                     queue = list(reversed(chunks))
@@ -204,7 +204,7 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
                                     ch = suspects.queue.pop(0)
                                     running_alone[0] = ch
                                     try:
-                                        inflight[ex.submit(_solve_chunk, solve, items(ch))] = ch
+                                        inflight[ex.submit_chunk(solve, items(ch))] = ch
                                     except ex.broken:
                                         lose([ch], None)
                                         continue
@@ -213,7 +213,7 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
                                 while queue and len(inflight) < window:
                                     ch = queue.pop()
                                     try:
-                                        inflight[ex.submit(_solve_chunk, solve, items(ch))] = ch
+                                        inflight[ex.submit_chunk(solve, items(ch))] = ch
                                     except ex.broken as exc:     # the pool broke before we noticed
                                         lose([ch], exc)
                                         break

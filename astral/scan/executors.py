@@ -67,9 +67,12 @@ def _solve_chunk(solve: Callable, items: list[tuple[str, dict]]) -> list[tuple[s
     return [(cid, _solve_one(solve, sc)) for cid, sc in items]
 
 
-def _worker_init() -> None:
+def _worker_init(solve: Callable | None = None) -> None:
     """Pool workers ignore SIGINT (the parent alone handles Ctrl-C) and, on Linux, die with the
-    parent (prctl PR_SET_PDEATHSIG): a `kill -9` of the scan leaves no orphaned worker."""
+    parent (prctl PR_SET_PDEATHSIG): a `kill -9` of the scan leaves no orphaned worker. The
+    worker process keeps the pool's solver (unpickled once here) for all its chunks
+    (_worker_chunk)."""
+    multiprocessing.current_process().astral_solve = solve
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if sys.platform.startswith("linux"):
         try:
@@ -79,6 +82,15 @@ def _worker_init() -> None:
             pass
     if os.getppid() == 1:                    # the parent died before prctl took effect
         os._exit(1)
+
+
+def _worker_chunk(items: list[tuple[str, dict]]) -> list[tuple[str, dict]]:
+    """Pool task: a chunk solved by the worker process's own solver (_worker_init), so that its
+    caches -- the NLP and batch of each shape, astral.optimize.OptimizerCache -- serve every chunk
+    the worker runs: a solver pickled with each chunk arrives with an empty cache and rebuilds
+    them (measured 3.5-4 s per chunk on the radius benchmark's shape). No row depends on it
+    (nothing is warm-started from another case)."""
+    return _solve_chunk(multiprocessing.current_process().astral_solve, items)
 
 
 def default_chunk_size(n: int, workers: int | None) -> int:
@@ -113,10 +125,11 @@ class _Pool:
     """concurrent.futures spawn process pool."""
     broken = (BrokenProcessPool,)    # a worker process died: the pool must be rebuilt
 
-    def __init__(self, workers: int):
+    def __init__(self, workers: int, solve: Callable):
         ctx = multiprocessing.get_context("spawn")
-        self.workers = workers
-        self.ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
+        self.workers, self.solve = workers, solve
+        self.ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
+                                      initargs=(solve,))
 
     def rebuilt(self):
         """A fresh pool of the same size after a worker died (the broken one is shut down)."""
@@ -124,11 +137,17 @@ class _Pool:
             self.ex.shutdown(wait=False, cancel_futures=True)
         except Exception:  # noqa: BLE001
             pass
-        return _Pool(self.workers)
+        return _Pool(self.workers, self.solve)
 
     def submit(self, fn, *args):
         with _sigint_ignored():   # submit may spawn a worker process
             return self.ex.submit(fn, *args)
+
+    def submit_chunk(self, solve, items):
+        """A chunk for the workers' own solver (the pool's: `solve` is the one it was built with)."""
+        if solve is not self.solve:
+            raise ValueError("this pool's workers hold another solver")
+        return self.submit(_worker_chunk, items)
 
     def wait_any(self, futs):
         done, _ = _cf_wait(futs, timeout=0.5, return_when=FIRST_COMPLETED)
@@ -158,10 +177,11 @@ class _Dask:
 
         from distributed import Client, LocalCluster
         self.cluster = None
+        self._solve, self._shared = None, None     # the solver scattered to the workers (submit_chunk)
         if scheduler == "local":
-            with _sigint_ignored():
+            with _sigint_ignored():   # (its HTTP server on a free port: two scans side by side both start)
                 self.cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True,
-                                            dashboard_address=None, silence_logs=logging.ERROR)
+                                            dashboard_address=":0", silence_logs=logging.ERROR)
             self.client = Client(self.cluster)
         else:
             try:
@@ -176,6 +196,14 @@ class _Dask:
 
     def submit(self, fn, *args):
         return self.client.submit(fn, *args, pure=False)
+
+    def submit_chunk(self, solve, items):
+        """A chunk for the solver scattered once to every worker (Client.scatter, broadcast): each
+        worker keeps one copy, its caches serving every chunk it runs (as the pool's _worker_chunk)."""
+        if self._solve is not solve:
+            self._shared = self.client.scatter(solve, broadcast=True, hash=False)
+            self._solve = solve
+        return self.client.submit(_solve_chunk, self._shared, items, pure=False)
 
     def wait_any(self, futs):
         from distributed import wait
