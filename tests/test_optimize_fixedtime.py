@@ -373,3 +373,51 @@ def test_scan_arrival_bad_input_names_the_key(tmp_path, edit, message):
     assert r.exit_code == 2, r.output
     assert message in r.output, r.output
     assert "Traceback" not in r.output
+
+
+@pytest.fixture(scope="module")
+def window_min_time_row():
+    """The bundled Mars window's 2030-10-09 departure (min_time at eps = 0.03, no refine)."""
+    d = yaml.safe_load((Path(__file__).resolve().parent.parent / "scenarios" / "sep-mars-2030.yaml").read_text())
+    d.pop("scan")
+    d["optimize"]["refine"] = False
+    d["departure"]["date"] = dt.date(2030, 10, 9)
+    row = O.solve_case(d)
+    assert row["status"] == "optimal", row["message"]
+    return d, row
+
+
+def _min_epsilon_at(d, days):
+    d = copy.deepcopy(d)
+    d["target"]["days"] = days
+    d["optimize"]["objective"] = "min_epsilon"
+    d["optimize"]["vary"] = d["optimize"]["vary"] + ["epsilon"]
+    return O.solve_case(d)
+
+
+def test_min_epsilon_at_the_min_time_flight_time_is_the_min_time_trajectory(window_min_time_row):
+    """Duality on a window date: the min-time flyby at eps = 0.03 takes t*; the least thrust that
+    makes the flyby in exactly t* is eps = 0.03 again, on the same trajectory (measured 2e-10 in
+    epsilon, 1e-7 revs in the arcs; bounds 1e-6 and 1e-5 revs)."""
+    d, r0 = window_min_time_row
+    r = _min_epsilon_at(d, r0["t_days"])
+    assert r["status"] == "optimal" and r["valid"], r["message"] + r["validity"]
+    assert r["epsilon"] == pytest.approx(r0["epsilon"], rel=1e-6)
+    assert r["planet_revs"] == r0["planet_revs"]
+    for k in ("arc0_revs", "arc1_revs"):
+        assert r[k] == pytest.approx(r0[k], abs=1e-5), k
+
+
+def test_min_epsilon_decreases_with_the_flight_time_along_the_family(window_min_time_row):
+    """min_epsilon at t* (1 + d), d = 0, 5 %, 10 %, stays on the min-time row's family (same planet
+    revolutions, the thrust arc growing) and needs less thrust the longer the flight: measured
+    0.03, 0.02558, 0.02267 (each step 0.85-0.89 of the last; bounds 0.8-0.95)."""
+    d, r0 = window_min_time_row
+    rows = [_min_epsilon_at(d, r0["t_days"] * (1 + f)) for f in (0.0, 0.05, 0.10)]
+    assert all(r["status"] == "optimal" for r in rows), [r["message"] for r in rows]
+    assert {r["planet_revs"] for r in rows} == {r0["planet_revs"]}
+    arcs = [r["arc0_revs"] for r in rows]
+    assert arcs[0] < arcs[1] < arcs[2]
+    eps = [r["epsilon"] for r in rows]
+    for a, b in zip(eps, eps[1:]):
+        assert 0.8 < b / a < 0.95
