@@ -1,6 +1,7 @@
 """Benchmark (not a test): `astral scan` rate (cases per second) in-process, with a 2-worker
 process pool and on a Dask LocalCluster, against the same cases solved with numerical
-integration in the loop, in one run.  Writes benchmarks/reports/scan.md.
+integration in the loop, in one run.  Writes benchmarks/reports/scan.md (or the report name given
+after the three numbers, e.g. scan-10k.md for `100 100 20 scan-10k.md`).
 
 Cases: min-time radius target from a circular 1 AU orbit, alpha = 1.4, the thrust angle
 free in [-60, 60] deg, a grid of eps (log-spaced in [0.008, 0.04]) x r_f (1.2 .. 2.0).
@@ -74,7 +75,7 @@ def timed_scan(cases, out, **kw):
     return wall, s, steady, ta - t0
 
 
-def main(n_eps=25, n_rf=40, n_base=20):
+def main(n_eps=25, n_rf=40, n_base=20, report="scan.md"):
     cases = expand_cases(study(n_eps, n_rf))
     n = len(cases)
     tmp = Path(tempfile.mkdtemp(prefix="bench-scan-"))
@@ -157,14 +158,15 @@ def main(n_eps=25, n_rf=40, n_base=20):
         f"max {max(miss):.1e}; its t_days_numeric vs the baseline time: median {statistics.median(dnum):.1e}, "
         f"max {max(dnum):.1e} (t_days is the analytic model's time; refine: true makes it exact).",
         "",
-        f"Run: `python benchmarks/bench_scan.py {n_eps} {n_rf} {n_base}`.",
+        f"Run: `python benchmarks/bench_scan.py {n_eps} {n_rf} {n_base}"
+        + ("" if report == "scan.md" else f" {report}") + "`.",
     ]
     text = "\n".join(lines) + "\n"
-    rep = Path(__file__).parent / "reports" / "scan.md"
+    rep = Path(__file__).parent / "reports" / report
     rep.parent.mkdir(parents=True, exist_ok=True)
     rep.write_text(text)
     print(text)
 
 
 if __name__ == "__main__":
-    main(*(int(a) for a in sys.argv[1:4]))
+    main(*(int(a) for a in sys.argv[1:4]), *sys.argv[4:5])

@@ -12,7 +12,6 @@
 """
 from __future__ import annotations
 
-import datetime as _dt
 import itertools
 import json
 import math
@@ -42,12 +41,13 @@ def case_count(model):
 
 
 def arrival_dates(scan):
-    """scan.arrival's dates (a validated ScanSection's; [None]: no arrival scan)."""
+    """scan.arrival's dates (a validated ScanSection's; [None]: no arrival scan), by the one date
+    range of the expansion (expand.departure_dates)."""
+    from .expand import departure_dates
     a = scan.arrival
     if a is None:
         return [None]
-    step = int(a.step_days)
-    return [a.start + _dt.timedelta(days=k * step) for k in range((a.stop - a.start).days // step + 1)]
+    return departure_dates({"start": a.start, "stop": a.stop, "step_days": a.step_days}, "arrival")
 
 
 def _key(v):
