@@ -175,11 +175,17 @@ class _Dask:
     def __init__(self, scheduler: str, workers: int | None):
         import logging
 
+        import dask
         from distributed import Client, LocalCluster
         self.cluster = None
         self._solve, self._shared = None, None     # the solver scattered to the workers (submit_chunk)
         if scheduler == "local":
-            with _sigint_ignored():   # (its HTTP server on a free port: two scans side by side both start)
+            # the workers without Dask's MALLOC_TRIM_THRESHOLD_=65536 (distributed.nanny.pre-spawn-environ:
+            # it hands freed memory back at once, and the model's numpy temporaries then cost 17-24 %
+            # more: 200 radius cases in 8.0-8.4 s against 9.8-9.9 s with it, measured in one process);
+            # read once per nanny, so a restarted worker keeps it. Its HTTP server on a free port (two
+            # scans side by side both start).
+            with _sigint_ignored(), dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
                 self.cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True,
                                             dashboard_address=":0", silence_logs=logging.ERROR)
             self.client = Client(self.cluster)
