@@ -142,7 +142,8 @@ def summary_lines(f):
     elif f.optimal:
         lines.append(f"outside the analytic domain: none of the {f.optimal} optimal rows")
     if f.on_bounds:
-        lines.append("optimal rows on a bound of their box (on_bounds; wider optimize.bounds may do better): "
+        lines.append("optimal rows on a bound of their box (on_bounds; wider optimize.bounds may do better, "
+                     "but not on the analytic domain's): "
                      + ", ".join(f"{b} {n}" for b, n in f.on_bounds) + f" of {f.optimal}")
     if f.best is not None:
         where = _where(f.best, f.scanned)

@@ -123,6 +123,7 @@ def test_summary_counts_the_optimal_rows_on_a_bound():
     f = summarize(df)
     assert f.on_bounds == (("vinf_kms (upper)", 4), ("vinf_angle_deg (lower)", 1))
     line = [x for x in summary_lines(f) if x.startswith("optimal rows on a bound")]
-    assert line == ["optimal rows on a bound of their box (on_bounds; wider optimize.bounds may do better): "
+    assert line == ["optimal rows on a bound of their box (on_bounds; wider optimize.bounds may do better, "
+                    "but not on the analytic domain's): "
                     "vinf_kms (upper) 4, vinf_angle_deg (lower) 1 of 6"]
     assert summary_lines(f)[-1].startswith("best valid row:")

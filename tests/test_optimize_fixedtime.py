@@ -421,3 +421,24 @@ def test_min_epsilon_decreases_with_the_flight_time_along_the_family(window_min_
     eps = [r["epsilon"] for r in rows]
     for a, b in zip(eps, eps[1:]):
         assert 0.8 < b / a < 0.95
+
+
+def test_a_thrust_arc_on_the_domain_bound_is_said_to_be_on_it():
+    """An inward flyby (Earth -> Mercury, default bounds, min_time): the braking arc ends on the
+    slow-angle bound that keeps the expansion valid (for braking arcs the outward escape bound
+    mirrored), which no optimize.bounds widens: on_bounds says 'upper: analytic domain' there, and
+    plain 'upper' for the launch speed's user-visible bound (measured 699.8 days, valid). With the
+    arc capped by the user below the domain bound (3.3 revs) the bound is the user's ('upper')."""
+    d = dict(name="mercury", model=dict(alpha=1.4, epsilon=0.03),
+             thrust=dict(arcs=[dict(angle_deg=180, revs=0.5), dict(coast=True, revs=0.2)]),
+             departure=dict(body="earth", date="2031-03-01", vinf_kms=1.5),
+             target=dict(body="mercury", mode="flyby", max_days=1500),
+             optimize=dict(objective="min_time", vary=["arcs[0].angle_deg", "arcs[0].revs", "arcs[1].revs",
+                                                       "vinf_kms", "vinf_angle_deg"]))
+    r = O.solve_case(d)
+    assert r["status"] == "optimal" and r["valid"], r["message"] + r["validity"]
+    assert r["on_bounds"] == "arcs[0].revs (upper: analytic domain); vinf_kms (upper)"
+    d["optimize"]["bounds"] = {"arcs[0].revs": [0.1, 3.3]}        # a user bound below the domain's
+    r2 = O.solve_case(d)
+    assert r2["status"] == "optimal" and "arcs[0].revs (upper)" in r2["on_bounds"]
+    assert "analytic domain" not in r2["on_bounds"]

@@ -185,7 +185,7 @@ class BatchSearch:
             # iterations: projection + SQP steps; nlp_solve_ms: the batch's time per case
             row.update(iterations=int(its[sel[j]]), solver_status="batch_newton: converged",
                        nlp_solve_ms=ms, starts=1, t_nlp_eval_ms=np.nan, status="optimal", message="",
-                       on_bounds=on_bounds(sh, Xs[j], lo[sel[j]], hi[sel[j]]))
+                       on_bounds=on_bounds(sh, Xs[j], lo[sel[j]], hi[sel[j]], vals[i].get("domain_hi", ())))
             if got[j]:
                 row.update(miss_numeric=float(mn[j]), r_end_numeric=float(1.0 / NE[j, 0]),
                            t_days_numeric=float(tdn[j]))

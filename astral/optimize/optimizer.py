@@ -241,6 +241,7 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
             out["vinf"] = (lo / val["V_kms"], hi / val["V_kms"])
             out["vang"] = tuple(math.radians(v) for v in ub.get("vinf_angle_deg", ang))
             out.update(bounds3d(sh))
+        domain_hi = set()
         for i, kind in enumerate(sh.arcs):
             last = i == len(sh.arcs) - 1
             rb = None                                     # arc length bounds in radians of phi
@@ -254,9 +255,12 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
                 lo, hi = 1e-6, phit_arc[i]
                 if rb is not None and "eps" not in sh.free:
                     lo, hi = max(lo, rb[0] * val["eps"]), min(hi, rb[1] * val["eps"])
+                if hi == phit_arc[i]:         # the analytic domain's bound, not the user's (on_bounds)
+                    domain_hi.add(f"len{i}")
             else:        # a coast: up to a revolution, or (a fixed time t_t) the angle t_t swept at r >= 1
                 lo, hi = (0.0, max(two_pi, val["t_t"] if sh.fixed_time else 0.0)) if rb is None else (rb[0], rb[1])
             out[f"len{i}"] = (lo, hi)
+        val["domain_hi"] = frozenset(domain_hi)
         return out
 
     # -- grid guess ----------------------------------------------------------------
@@ -387,7 +391,7 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
         row["nlp_solve_ms"] = 1e3 * t_nlp
         row["starts"] = len(starts)
         row["t_nlp_eval_ms"] = 1e3 * sum(float(vv) for kk, vv in st.items() if kk.startswith("t_proc_nlp"))
-        row["on_bounds"] = on_bounds(sh, xs, *box(sh, bounds))
+        row["on_bounds"] = on_bounds(sh, xs, *box(sh, bounds), val.get("domain_hi", ()))
         gv = np.array(self.g_fun(xs, pv)).ravel()
         viol_final = float(np.max(np.maximum(self.lbg - gv, 0) + np.maximum(gv - self.ubg, 0))) if len(gv) else 0.0
         if bad:

@@ -323,11 +323,12 @@ def vary_name(sh, key):
     return what if len(sh.arcs) == 1 else f"arcs[{m.group(2)}].{what}"
 
 
-def on_bounds(sh, x, lo, hi):
+def on_bounds(sh, x, lo, hi, domain_hi=()):
     """The `on_bounds` column: the free variables on a bound of their box at x, as
     'name (lower|upper)' joined by '; ' ('' for none). An optimum on a bound is the box's: a
-    wider optimize.bounds entry (or, for an arc length, the analytic domain: see validity) may
-    give a better objective."""
+    wider optimize.bounds entry may give a better objective -- except on a thrust arc's upper
+    bound that is the analytic domain's (the escape bound of its slow angle, keys in domain_hi:
+    Optimizer._bounds), which no optimize.bounds widens: 'name (upper: analytic domain)'."""
     at_lo, at_hi = on_bound(x, lo, hi)
-    return "; ".join(f"{vary_name(sh, k)} ({'lower' if a else 'upper'})"
+    return "; ".join(f"{vary_name(sh, k)} ({'lower' if a else 'upper: analytic domain' if k in domain_hi else 'upper'})"
                      for k, a, b in zip(sh.free, at_lo, at_hi) if a or b)
