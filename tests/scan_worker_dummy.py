@@ -114,3 +114,9 @@ class CountingSolver:
     def __call__(self, sc):
         self.solved += 1
         return dict(solve_fast(sc), pid=os.getpid(), solved_by_copy=self.solved)
+
+
+def solve_env(sc):
+    """solve_fast, with the worker's MALLOC_TRIM_THRESHOLD_ and OMP_NUM_THREADS ('' when unset)."""
+    return dict(solve_fast(sc), malloc_trim=os.environ.get("MALLOC_TRIM_THRESHOLD_", ""),
+                omp=os.environ.get("OMP_NUM_THREADS", ""))

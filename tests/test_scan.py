@@ -259,6 +259,16 @@ def test_a_worker_keeps_its_solver_for_all_its_chunks(tmp_path, executor):
     assert max(len(c) for c in by_pid.values()) > 2          # more than one chunk on a worker
 
 
+def test_local_cluster_workers_do_not_trim_malloc(tmp_path, monkeypatch):
+    """LocalCluster workers start without Dask's MALLOC_TRIM_THRESHOLD_=65536 (the model's numpy
+    temporaries cost 17-24 % more with it, measured), keeping Dask's one BLAS thread."""
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    cases = expand_cases(scenario(departure=DEP, grid={"model.alpha": [2]}))
+    run_scan(cases, dummy.solve_env, tmp_path / "e.csv", quiet=True, scheduler="local", chunk_size=2)
+    rows = read(tmp_path / "e.csv")
+    assert rows and all(r["malloc_trim"] == "" and r["omp"] == "1" for r in rows)
+
+
 def test_existing_output_refused_force_and_lock(tmp_path):
     cases = expand_cases(scenario(departure=DEP, grid={"model.alpha": [2]}))
     out = tmp_path / "t.csv"
