@@ -244,8 +244,10 @@ def test_executors_give_the_same_rows(tmp_path):
 @pytest.mark.parametrize("executor", [{"workers": 2}, {"scheduler": "local"}])
 def test_a_worker_keeps_its_solver_for_all_its_chunks(tmp_path, executor):
     """The pool and the LocalCluster give every worker one copy of the solver for all the chunks
-    it runs (its caches -- one NLP build per shape -- are not rebuilt per chunk): per worker
-    process, the copy's count of solved cases runs 1, 2, ..., over its 21 chunks of 2 cases."""
+    it runs (its caches -- one NLP build per shape -- are not rebuilt per chunk): per pool worker
+    process, the copy's count of solved cases runs 1, 2, ..., over its 21 chunks of 2 cases. (Dask
+    may deserialize the scattered solver once more on a worker under load -- seen once in CI, a
+    count of 9 twice -- so there the test asks that copies serve several chunks: a count above 2.)"""
     cases = expand_cases(scenario(departure=DEP, grid=GRID))
     run_scan(cases, dummy.CountingSolver(), tmp_path / "c.csv", quiet=True, chunk_size=2, **executor)
     rows = read(tmp_path / "c.csv")
@@ -254,9 +256,10 @@ def test_a_worker_keeps_its_solver_for_all_its_chunks(tmp_path, executor):
     for r in rows:
         by_pid.setdefault(r["pid"], []).append(int(r["solved_by_copy"]))
     assert 1 <= len(by_pid) <= 2
-    for counts in by_pid.values():
-        assert sorted(counts) == list(range(1, len(counts) + 1))
-    assert max(len(c) for c in by_pid.values()) > 2          # more than one chunk on a worker
+    assert max(max(c) for c in by_pid.values()) > 2          # a copy served more than one chunk
+    if "workers" in executor:
+        for counts in by_pid.values():
+            assert sorted(counts) == list(range(1, len(counts) + 1))
 
 
 def test_local_cluster_workers_do_not_trim_malloc(tmp_path, monkeypatch):

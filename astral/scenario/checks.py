@@ -17,6 +17,7 @@ import json
 import math
 
 from ..errors import OptimizeInputError, ScenarioError
+from .dates import departure_dates
 from .dotted import _canon, _set_dotted
 from ..yamlread import EXCERPT, excerpt
 
@@ -42,8 +43,7 @@ def case_count(model):
 
 def arrival_dates(scan):
     """scan.arrival's dates (a validated ScanSection's; [None]: no arrival scan), by the one date
-    range of the expansion (expand.departure_dates)."""
-    from .expand import departure_dates
+    range (dates.departure_dates)."""
     a = scan.arrival
     if a is None:
         return [None]
