@@ -139,15 +139,12 @@ class _Pool:
             pass
         return _Pool(self.workers, self.solve)
 
-    def submit(self, fn, *args):
-        with _sigint_ignored():   # submit may spawn a worker process
-            return self.ex.submit(fn, *args)
-
     def submit_chunk(self, solve, items):
         """A chunk for the workers' own solver (the pool's: `solve` is the one it was built with)."""
         if solve is not self.solve:
             raise ValueError("this pool's workers hold another solver")
-        return self.submit(_worker_chunk, items)
+        with _sigint_ignored():   # submit may spawn a worker process
+            return self.ex.submit(_worker_chunk, items)
 
     def wait_any(self, futs):
         done, _ = _cf_wait(futs, timeout=0.5, return_when=FIRST_COMPLETED)
@@ -199,9 +196,6 @@ class _Dask:
                     c = re.sub(r"in <[^>]*>:\s*", "", " ".join(str(cause).split()))   # no object reprs
                     why += f" ({c})" if re.match(r"\w+Error: ", c) else f" ({type(cause).__name__}: {c})"
                 raise ScanError(f"cannot connect to the Dask scheduler at {scheduler}: {why}") from None
-
-    def submit(self, fn, *args):
-        return self.client.submit(fn, *args, pure=False)
 
     def submit_chunk(self, solve, items):
         """A chunk for the solver scattered once to every worker (Client.scatter, broadcast): each

@@ -7,6 +7,12 @@ from __future__ import annotations
 MAX_DAYS = 36500     # the longest time of flight (target.days, max_days, target.arrival) [days]
 
 
+def _times_given(tg):
+    """The fixed-time keys a target gives itself, of target.days and target.point.t_days."""
+    return [k for k, v in (("target.days", tg.days), ("target.point.t_days", tg.point and tg.point.t_days))
+            if v is not None]
+
+
 def _scan_arrival_problems(m):
     """(key, message) of scan.arrival (the arrival dates scanned): a planet or point target, the
     arrival not also given (target.arrival) or scanned (scan.grid / scan.zip), no other fixed time
@@ -22,8 +28,7 @@ def _scan_arrival_problems(m):
     if "target.arrival" in scanned:
         where = "scan.grid" if "target.arrival" in m.scan.grid else "scan.zip"
         return [("scan.arrival", f"target.arrival is scanned twice (scan.arrival and {where})")]
-    fixed = [k for k in ("target.days", "target.point.t_days") if k in scanned
-             or (tg.days if k == "target.days" else tg.point and tg.point.t_days) is not None]
+    fixed = [k for k in ("target.days", "target.point.t_days") if k in scanned or k in _times_given(tg)]
     if fixed:
         return [("scan.arrival", f"the arrival dates fix the time of flight: do not give {fixed[0]} beside them")]
     first = sd.start if sd is not None else (m.departure.date if m.departure is not None else None)
@@ -45,8 +50,7 @@ def _fixed_time_problems(m):
         if tg.radius is not None or tg.orbit is not None:
             out.append((key, f"{what} goes with a planet (target.body) or a point (target.point) target, "
                         "not with target.radius / target.orbit"))
-        others = [o for o in ("target.days", "target.point.t_days") if o != key
-                  and (tg.days if o == "target.days" else tg.point and tg.point.t_days) is not None]
+        others = [o for o in _times_given(tg) if o != key]
         if others:
             out.append((key, f"give the time of flight once: {key} or {others[0]}, not both"))
     if "arrival" in given and not out:
