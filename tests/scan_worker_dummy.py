@@ -120,3 +120,11 @@ def solve_env(sc):
     """solve_fast, with the worker's MALLOC_TRIM_THRESHOLD_ and OMP_NUM_THREADS ('' when unset)."""
     return dict(solve_fast(sc), malloc_trim=os.environ.get("MALLOC_TRIM_THRESHOLD_", ""),
                 omp=os.environ.get("OMP_NUM_THREADS", ""))
+
+
+class Unbatched(Batched):
+    """A Batched solver whose cases gain nothing from sharing a call (batches -> False, as
+    CaseSolver says of planet targets): the scan's default chunks hold one case each."""
+
+    def batches(self, sc):
+        return False

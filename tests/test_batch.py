@@ -185,10 +185,28 @@ def test_the_nlp_solver_is_built_only_for_the_ipopt_path():
     assert abs(q["objective"] - rows[0]["objective"]) <= TOL * abs(q["objective"])
 
 
+def test_the_solver_says_which_cases_it_solves_batched():
+    """CaseSolver.batches (the scan's default chunk size follows it): radius cases the batch
+    covers say True; a planet target, a refine or a multistart -- solved one case at a time --
+    say False, as does the solver with refine on; an unreadable case says True (it fails later,
+    as its own row)."""
+    rng = np.random.default_rng(3)
+    d = radius_case(rng, 1)
+    solver = CaseSolver()
+    assert solver.batches(d) and solver.batches(validate_mapping(d, "t"))
+    assert not CaseSolver(refine=True).batches(d)
+    for opt in ({"refine": True}, {"multistart": 3}):
+        assert not solver.batches(dict(d, optimize=dict(d["optimize"], **opt)))
+    mars = yaml.safe_load((Path(__file__).resolve().parent.parent / "scenarios" / "sep-mars-2030.yaml").read_text())
+    mars.pop("scan")
+    assert not solver.batches(mars)
+    assert solver.batches({"model": "nonsense"})
+
+
 def test_planet_window_rows_do_not_depend_on_executor_chunks_or_order(tmp_path):
     """The README's Mars window (refine included) on 2030-07-31 and 08-10, the two dates that
     turned infeasible with --workers 2 in issue 12: the same CSV, character for character but
-    the wall-clock columns, in-process in one chunk and on a 2-process pool with chunks of 1 in
+    the wall-clock columns, in-process in one chunk of 2 and on a 2-process pool with chunks of 1 in
     the reverse order (executor, chunking and order changed at once). The in-process run has its
     BLAS pools at one thread, the pool's fresh workers at the machine's default: the refine's
     rows differed so (SLSQP took 40 vs 23 iterations on 07-31) until rows were computed under
@@ -198,7 +216,7 @@ def test_planet_window_rows_do_not_depend_on_executor_chunks_or_order(tmp_path):
     cases = expand_cases(sc)
     assert len(cases) == 2
     out = {}
-    for label, cs, order, kw in [("inproc", None, cases, {}), ("pool", 1, cases[::-1], {"workers": 2})]:
+    for label, cs, order, kw in [("inproc", 2, cases, {}), ("pool", 1, cases[::-1], {"workers": 2})]:
         with threadpool_limits(1, user_api="blas") if label == "inproc" else nullcontext():
             run_scan(order, CaseSolver(), tmp_path / label / "w.csv", chunk_size=cs, quiet=True, summary=False,
                      **kw)

@@ -225,6 +225,24 @@ def test_solve_many_matches_per_case(tmp_path):
     pd.testing.assert_frame_equal(a, b)
 
 
+def test_default_chunks_of_one_when_no_case_is_batched(tmp_path):
+    """A solver that says none of the scan's cases gains from sharing a call (CaseSolver.batches:
+    planet targets, refine, multistart) gets one case per chunk by default -- long cases then
+    spread over the workers -- and the same rows; an explicit --chunk-size still rules."""
+    cases = expand_cases(scenario(departure=DEP, grid=GRID))
+    run_scan(cases, dummy.Batched(), tmp_path / "a.csv", quiet=True)
+    dummy.Unbatched.calls = 0
+    run_scan(cases, dummy.Unbatched(), tmp_path / "b.csv", quiet=True)
+    assert dummy.Unbatched.calls == 0          # chunks of one: solved one by one, never solve_many
+    run_scan(cases, dummy.Unbatched(), tmp_path / "c.csv", quiet=True, chunk_size=7)
+    assert dummy.Unbatched.calls == 6
+    assert scan.default_chunk_size(42, 2, batched=False) == 1 and scan.default_chunk_size(42, None) == 9
+    drop = ["solve_ms"]
+    a = pd.read_csv(tmp_path / "a.csv", dtype={"case": str}).drop(columns=drop)
+    for name in ("b.csv", "c.csv"):
+        pd.testing.assert_frame_equal(a, pd.read_csv(tmp_path / name, dtype={"case": str}).drop(columns=drop))
+
+
 def _sorted_rows(path):
     return sorted(({k: v for k, v in r.items() if k != "solve_ms"} for r in read(path)),
                   key=lambda r: r["case"])

@@ -177,6 +177,22 @@ class CaseSolver:
             c = self._caches[tid] = OptimizerCache(self.settings, jit=self.jit)
         return c
 
+    def batches(self, scn):
+        """Whether solve_many solves this case (a Scenario or raw mapping) together with others of
+        its shape (the batched search covers the shape; no refine, no multistart): the scan's
+        default chunk size follows from it (astral.scan.executors.default_chunk_size). A case
+        that cannot be read says True (it fails as its own row when solved)."""
+        from ..scenario import Scenario, validate_mapping
+        from .batch import covers
+        try:
+            if not isinstance(scn, Scenario):
+                scn = validate_mapping(scn, "<case>")
+            op = scn.model.optimize
+            return not self.refine and not (op and (op.multistart > 1 or op.refine)) and \
+                covers(shape_of(scn, self.method))
+        except Exception:  # noqa: BLE001
+            return True
+
     def __call__(self, scn):
         """One case -> row dict (the batch path with a batch of one: the same row as in any chunk)."""
         return self.solve_many([scn])[0]

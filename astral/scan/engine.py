@@ -16,6 +16,7 @@ from .executors import _Dask, _Pool, _solve_chunk, _solve_one, default_chunk_siz
 from .store import ScanSummary, best_and_counts, ResultStore, read_rows, write_summary
 
 
+BATCH_SAMPLE = 20  # cases asked whether the scan's cases are solved batched (_batched)
 WORKER_TRIES = 2    # a chunk lost with a dead worker is tried this often, then case by case
 
 
@@ -77,6 +78,20 @@ class _Suspects:
         return failed
 
 
+def _batched(solve: Callable, todo: list) -> bool:
+    """Whether cases of this scan gain from being solved together (the solver's `batches(case)`,
+    asked of up to BATCH_SAMPLE cases spread over the scan; True when it cannot say). Only the
+    default chunk size follows from it: no row depends on the chunking."""
+    ask = getattr(solve, "batches", None)
+    if ask is None or not todo:
+        return True
+    step = max(1, len(todo) // BATCH_SAMPLE)
+    try:
+        return any(ask(c.scenario) for c in todo[::step][:BATCH_SAMPLE])
+    except Exception:  # noqa: BLE001 -- a case the solver cannot read fails as its own row later
+        return True
+
+
 def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str | os.PathLike, *,
              workers: int | None = None, scheduler: str | None = None, resume: bool = False,
              force: bool = False, retry_failed: bool = False, chunk_size: int | None = None,
@@ -133,7 +148,8 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
         todo = [c for c in cases if c.id not in done]
         skipped = len(cases) - len(todo)
         cs = int(chunk_size) if chunk_size else default_chunk_size(
-            len(todo), workers or (5 if scheduler else None))     # a cluster of unknown size: n/20
+            len(todo), workers or (5 if scheduler else None),     # a cluster of unknown size: n/20
+            _batched(solve, todo))
         chunks = [todo[i:i + cs] for i in range(0, len(todo), cs)]
 
         callback = progress if callable(progress) else None

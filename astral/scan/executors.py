@@ -93,13 +93,21 @@ def _worker_chunk(items: list[tuple[str, dict]]) -> list[tuple[str, dict]]:
     return _solve_chunk(multiprocessing.current_process().astral_solve, items)
 
 
-def default_chunk_size(n: int, workers: int | None) -> int:
+def default_chunk_size(n: int, workers: int | None, batched: bool = True) -> int:
     """Cases per task: ~n/(2*workers) (in-process: ~n/5), capped at 500, >= 1. Chunks are large
     because the batched search pays a fixed cost per numpy call of its model (~25 ms,
     optimize.fdiff) and a chunk's Newton makes ~130 calls whatever its size: 1000 radius cases
     took 105 s in chunks of 50 and 73 s in chunks of 250 (benchmarks/reports/search.md); with 2
     workers, chunks of n/8 gave 1.18x the in-process rate (benchmarks/reports/scan.md). A
-    chunk's rows are written when it ends."""
+    chunk's rows are written when it ends.
+
+    batched=False (no case gains from sharing a call: planet targets, refine, multistart --
+    CaseSolver.batches): one case per task. Such a case costs seconds of its own solves, so
+    large chunks only unbalance the workers (the Mars window's 19 dates with 2 workers: 37 s in
+    chunks of 5, the 780-day family's five dates of 4-6 s each in the first chunk, against 31 s
+    in chunks of 1) and delay every row's write."""
+    if not batched:
+        return 1
     if not workers:
         return max(1, min(500, math.ceil(n / 5)))
     return max(1, min(500, math.ceil(n / (2 * workers))))
