@@ -56,8 +56,9 @@ def _window(df, title):
     name = (str(df["objective_name"].dropna().iloc[0]) if "objective_name" in df
             and df["objective_name"].notna().any() else None)
     obj = pd.to_numeric(df["objective"], errors="coerce").to_numpy(float) if "objective" in df else y
-    if name == "min_epsilon":       # drawn in the colour bar's unit (mm/s^2 at 1 AU)
-        obj = np.asarray(ps.display_values("epsilon", obj), float)
+    r0 = ps.table_r0(df)
+    if name == "min_epsilon":       # drawn in the colour bar's unit (mm/s^2 at the table's r0)
+        obj = np.asarray(ps.display_values("epsilon", obj, r0), float)
     # colour by the objective only when it is not the flight time already on the y axis
     colour_by = has_t and ok.any() and not np.allclose(obj[ok], y[ok], equal_nan=True)
     handles = []
@@ -124,7 +125,7 @@ def _window(df, title):
     ax.set_xlim(d0 - margin, d1 + margin)   # every date, also those without a solution (top band)
     if colour_by:
         from matplotlib.cm import ScalarMappable
-        fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, label=ps.label("objective", name))
+        fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, label=ps.bar_label(ps.label("objective", name, r0)))
     loc = AutoDateLocator()
     ax.xaxis.set_major_locator(loc)
     ax.xaxis.set_major_formatter(ConciseDateFormatter(loc))
@@ -298,7 +299,7 @@ def scenario_figure(path):
         if b in PLANET_A_AU and b not in planets:
             planets.append(b)
     planets.sort(key=PLANET_A_AU.get)
-    what = (f"alpha = {prob.alpha:g}, thrust {ps.format_value('epsilon', prob.eps)}, "
+    what = (f"alpha = {prob.alpha:g}, thrust {ps.format_value('epsilon', prob.eps, prob.r0_au)}, "
             f"{len(num.phi)} points to phi = {num.phi[-1]:.3g} rad")
     if sc.model.target is not None:
         what += "\nthe scenario's own thrust program as written (astral optimize finds the optimum)"

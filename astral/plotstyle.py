@@ -64,9 +64,9 @@ def nosolution_label(statuses):
 REFINED_LABEL = "refined optimum (exact, numeric shooting)"
 BAND = (0.90, 1.0)          # axes fraction of the top band holding the no-solution markers
 
-#: column -> (quantity, unit); unit "" for a pure number. Results tables do not carry r0: lengths in
-#: r0 units (target.radius) are labelled AU and epsilon is converted at 1 AU, i.e. r0 = 1 AU (the
-#: scenario default, and every bundled trade study).
+#: column -> (quantity, unit); unit "" for a pure number. Lengths in r0 units (target.radius) are
+#: labelled AU, i.e. r0 = 1 AU (the scenario default, and every bundled trade study); epsilon is
+#: drawn at the table's own r0 (eps_unit: optimize rows carry r0_au).
 COLUMNS = MappingProxyType({
     "model.alpha": ("power law alpha (thrust ~ r^-alpha)", ""),
     "alpha": ("power law alpha (thrust ~ r^-alpha)", ""),
@@ -110,23 +110,65 @@ OBJECTIVES = MappingProxyType({
     "feasible": ("flight time", "days"),
 })
 
-def display_values(column, values):
-    """Values of a column as drawn (its label's unit): epsilon -> mm/s^2 at 1 AU; others as they are."""
-    if column in ("model.epsilon", "epsilon", "min_epsilon"):
-        from .constants import accel_mm_s2_from_epsilon
-        return np.asarray(values, float) * accel_mm_s2_from_epsilon(1.0)
+EPS_COLUMNS = ("model.epsilon", "epsilon", "min_epsilon")   # drawn as a thrust acceleration (eps_unit)
+
+
+def table_r0(df):
+    """The one reference radius r0 [AU] of a results table: its rows' r0_au (optimize rows carry
+    it), else a scanned model.r0_au, else the default 1 AU; None when the rows differ."""
+    import pandas as pd
+    for col in ("r0_au", "model.r0_au"):
+        if df is not None and col in df:
+            r = pd.to_numeric(df[col], errors="coerce").dropna().unique()
+            if len(r) > 1:
+                return None
+            if len(r) == 1:
+                return float(r[0])
+    return 1.0
+
+
+def eps_unit(r0=1.0):
+    """(factor from eps, quantity, unit) of epsilon as drawn for a table of reference radius r0
+    [AU] (table_r0): the thrust acceleration at r0 in mm/s^2 (eps times the gravity mu/r0^2
+    there, labelled "at 1.524 AU"), or eps itself for r0 None (rows of different r0: no
+    one physical scale)."""
+    from .constants import accel_mm_s2_from_epsilon
+    if r0 is None:
+        return 1.0, "thrust/gravity ratio eps at r0 (r0 differs between rows)", ""
+    return float(accel_mm_s2_from_epsilon(1.0, r0)), f"thrust acceleration at {r0:g} AU", "mm/s^2"
+
+
+def display_values(column, values, r0=1.0):
+    """Values of a column as drawn (its label's unit): epsilon -> the thrust acceleration at the
+    table's r0 in mm/s^2 (eps_unit); others as they are."""
+    if column in EPS_COLUMNS:
+        return np.asarray(values, float) * eps_unit(r0)[0]
     return values
 
 
-def label(column, objective_name=None):
+def label(column, objective_name=None, r0=1.0):
     """Axis label 'quantity [unit]' of a table column (the objective by objective_name);
-    an unknown column is its own name."""
-    if column == "objective":
+    an unknown column is its own name; epsilon in the unit of a table of reference radius r0
+    (eps_unit)."""
+    if column in EPS_COLUMNS or (column == "objective" and objective_name == "min_epsilon"):
+        _f, q, u = eps_unit(r0)
+    elif column == "objective":
         q, u = OBJECTIVES.get(objective_name or "", (f"objective ({objective_name})" if objective_name
                                                      else "objective", ""))
     else:
         q, u = COLUMNS.get(column, (column, ""))
     return f"{q} [{u}]" if u else q
+
+
+def bar_label(text, width=36):
+    """A colour bar's label, broken before its last ' at ' when longer than `width` characters
+    (a vertical label longer than the bar leaves the figure): 'thrust acceleration at 1.524 AU
+    [mm/s^2]' -> 'thrust acceleration [mm/s^2]' over 'at 1.524 AU'."""
+    if len(text) <= width or " at " not in text:
+        return text
+    head, _sep, tail = text.rpartition(" at ")
+    where, _b, unit = tail.partition(" [")
+    return f"{head}{' [' + unit if unit else ''}\nat {where}"
 
 
 #: short names for facet titles and legends
@@ -140,8 +182,9 @@ def short_label(column):
     return SHORT.get(column) or COLUMNS.get(column, (column, ""))[0].split(" (")[0]
 
 
-def format_value(column, value):
-    """One value for a facet title or legend: numbers with %g and the unit (epsilon also as eps)."""
+def format_value(column, value, r0=1.0):
+    """One value for a facet title or legend: numbers with %g and the unit (epsilon also as eps,
+    in the table's unit: eps_unit)."""
     if column == "optimize.vary":
         free = str(value).strip("[] ").replace("'", "").replace('"', "")
         return free or "none"
@@ -150,7 +193,8 @@ def format_value(column, value):
     except (TypeError, ValueError):
         return str(value)
     if column in ("model.epsilon", "epsilon"):
-        return f"{float(display_values(column, [v])[0]):.3g} mm/s^2 (eps = {v:g})"
+        f, _q, unit = eps_unit(r0)
+        return f"{v * f:.3g} {unit} (eps = {v:g})" if unit else f"eps = {v:g}"
     u = COLUMNS.get(column, ("", ""))[1]
     return f"{v:g} {u}".strip() if u and u != "r0" else f"{v:g}"
 

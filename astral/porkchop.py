@@ -7,7 +7,7 @@ blank cell), one row per cell, as a launch-period contour map.
     fig = porkchop(df, title="mars", y="arrival")  # the departure x target.days structure
 
 Filled contours of the quantity (the objective in physical units: thrust acceleration
-[mm/s^2 at 1 AU] for min_epsilon, delta-v [km/s] or propellant [kg] for min_dv, launch
+[mm/s^2 at r0] for min_epsilon, delta-v [km/s] or propellant [kg] for min_dv, launch
 excess speed [km/s] for min_vinf, flight time [days] otherwise) over departure x arrival
 date (arrival = departure + target.days) or departure x flight time, with labelled contour
 lines, dashed lines of constant flight time (arrival map), infeasible / failed / missing
@@ -16,8 +16,9 @@ the analytic numbers) hatched, and the best cell of every launch period (a run o
 consecutive departure dates with a feasible cell) marked and numbered. Where a row was
 refined to an exact trajectory (valid_refined True) its refined value is drawn.
 
-Results tables do not carry r0: speeds and accelerations are converted at r0 = 1 AU (the
-scenario default), as everywhere in astral's plots (plotstyle).
+Speeds and accelerations are converted at the table's reference radius (its rows' r0_au:
+plotstyle.table_r0; 1 AU, the scenario default, labelled "at 1 AU"); a table whose rows have
+different r0 is drawn in the nondimensional eps (and dv) instead, saying so.
 """
 import dataclasses
 
@@ -25,7 +26,7 @@ import numpy as np
 import pandas as pd
 
 from . import plotstyle as ps
-from .constants import accel_mm_s2_from_epsilon, kms_from_v
+from .constants import kms_from_v
 from .tradeplot import counts_line, scanned_columns, valid_mask
 
 DAYS = "target.days"
@@ -95,8 +96,10 @@ def _objective_name(df):
 
 def choose_quantity(df, column=None):
     """The Quantity drawn for a table (``column``: a result column chosen by the user)."""
-    mm_s2 = float(accel_mm_s2_from_epsilon(1.0))
-    kms = float(kms_from_v(1.0))
+    r0 = ps.table_r0(df)                       # the table's r0: epsilon's and dv's physical scale
+    eps_factor, eps_label, eps_unit = ps.eps_unit(r0)
+    dv = ("delta-v", "km/s", float(kms_from_v(1.0, r0))) if r0 is not None else \
+        ("delta-v (in units of the circular speed at r0; r0 differs between rows)", "", 1.0)
     name = _objective_name(df)
     if column is not None:
         if column not in df or pd.to_numeric(df[column], errors="coerce").notna().sum() == 0:
@@ -105,22 +108,22 @@ def choose_quantity(df, column=None):
             raise PorkchopError(f"--color {column}: not a numeric column of this table (e.g. "
                                 f"{', '.join(numeric[:8])})")
         if column in ("epsilon", "model.epsilon") or (column == "objective" and name == "min_epsilon"):
-            return Quantity(column, "thrust acceleration at 1 AU", "mm/s^2", mm_s2)
+            return Quantity(column, eps_label, eps_unit, eps_factor)
         if column == "dv" or (column == "objective" and name == "min_dv"):
-            return Quantity(column, "delta-v", "km/s", kms)
+            return Quantity(column, *dv)
         if column == "objective":
             q, u = ps.OBJECTIVES.get(name or "", (f"objective ({name})" if name else "objective", ""))
             return Quantity(column, q, u)
         q, u = ps.COLUMNS.get(column, (column, ""))
         return Quantity(column, q, u)
     if name == "min_epsilon":
-        return Quantity("objective", "thrust acceleration at 1 AU", "mm/s^2", mm_s2)
+        return Quantity("objective", eps_label, eps_unit, eps_factor)
     if name == "min_dv":
         if "propellant_kg" in df:
             return Quantity("propellant_kg", "propellant", "kg")
         if "dv_kms" in df:
             return Quantity("dv_kms", "delta-v", "km/s")
-        return Quantity("objective", "delta-v", "km/s", kms)
+        return Quantity("objective", *dv)
     if name == "min_vinf":           # the objective is the launch excess speed in km/s
         return Quantity("vinf_kms" if "vinf_kms" in df else "objective", "launch excess speed", "km/s")
     if name == "feasible":
@@ -344,7 +347,7 @@ def _draw(df, grid, title, y):
                 t.set_bbox({"fc": "white", "ec": "none", "alpha": 0.7, "pad": 0.4})
                 t.set_gid("contour-label")
             handles.append(Line2D([], [], color="k", lw=0.6, label=f"contours of {q.label}, labelled in{unit}"))
-        fig.colorbar(cf, ax=ax, label=f"{q.label} [{q.unit}]" if q.unit else q.label, shrink=0.9)
+        fig.colorbar(cf, ax=ax, label=ps.bar_label(f"{q.label} [{q.unit}]" if q.unit else q.label), shrink=0.9)
         lone = grid.feasible & ~contoured(grid.feasible)
         if lone.any():   # feasible cells without enough feasible neighbours to be contoured
             marks += list(zip(xd[np.nonzero(lone)[0]], Y[lone]))

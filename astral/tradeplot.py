@@ -34,17 +34,18 @@ class Dimension:
     keys: tuple
     values: tuple               # tuples of cell values (one per key), first-appearance order
     numeric: bool               # one key whose values are all numbers
+    r0: float | None = 1.0      # the table's reference radius (plotstyle.table_r0: epsilon's unit)
 
     @property
     def name(self):
         return " + ".join(ps.short_label(k) for k in self.keys)
 
     def label(self):
-        return ps.label(self.keys[0]) if len(self.keys) == 1 else self.name
+        return ps.label(self.keys[0], r0=self.r0) if len(self.keys) == 1 else self.name
 
     def value_label(self, value):
-        return ", ".join(f"{ps.short_label(k)} {ps.format_value(k, v)}" if len(self.keys) > 1
-                         else ps.format_value(k, v) for k, v in zip(self.keys, value))
+        return ", ".join(f"{ps.short_label(k)} {ps.format_value(k, v, self.r0)}" if len(self.keys) > 1
+                         else ps.format_value(k, v, self.r0) for k, v in zip(self.keys, value))
 
     def codes(self, df):
         """Index into ``values`` of every row (array of int)."""
@@ -102,7 +103,7 @@ def dimensions(df):
         numeric = len(g) == 1 and _is_numeric(df[g[0]])
         if numeric:
             vals = tuple(sorted(vals, key=lambda t: float(t[0])))
-        out.append(Dimension(tuple(g), vals, numeric))
+        out.append(Dimension(tuple(g), vals, numeric, ps.table_r0(df)))
     return out
 
 
@@ -118,7 +119,7 @@ def _merge(dims, df):
     if len(dims) == 1:
         return dims[0]
     keys = tuple(k for d in dims for k in d.keys)
-    return Dimension(keys, tuple(dict.fromkeys(_tuples(df, keys))), False)
+    return Dimension(keys, tuple(dict.fromkeys(_tuples(df, keys))), False, ps.table_r0(df))
 
 
 def choose_layout(df, x=None, color=None, facet=None):
@@ -184,7 +185,7 @@ def _positions(dim, df):
     if dim is None:
         return np.arange(len(df), dtype=float), None
     if dim.numeric:
-        return np.asarray(ps.display_values(dim.keys[0], pd.to_numeric(df[dim.keys[0]])), float), None
+        return np.asarray(ps.display_values(dim.keys[0], pd.to_numeric(df[dim.keys[0]]), ps.table_r0(df)), float), None
     return dim.codes(df).astype(float), [dim.value_label(v) for v in dim.values]
 
 
@@ -197,9 +198,10 @@ def _y(df):
     obj = pd.to_numeric(df["objective"], errors="coerce") if "objective" in df else None
     if obj is not None and obj[ok].notna().any():
         y = obj.to_numpy(float)
+        r0 = ps.table_r0(df)
         if name == "min_epsilon":
-            y = ps.display_values("epsilon", y)
-        return y, ps.label("objective", name)
+            y = ps.display_values("epsilon", y, r0)
+        return y, ps.label("objective", name, r0)
     if "t_days" in df:
         return pd.to_numeric(df["t_days"], errors="coerce").to_numpy(float), ps.label("t_days")
     return np.full(len(df), np.nan), ps.label("objective", name)
@@ -228,8 +230,10 @@ def _fixed_target(df):
         return ""
     ok = (df["status"] == "optimal").to_numpy()
     r = pd.to_numeric(df["r_end"], errors="coerce")[ok].dropna()
+    r0 = ps.table_r0(df)
     if len(r) and np.ptp(r) <= 1e-6 * max(1.0, float(r.abs().max())):
-        return f"target radius {float(r.iloc[0]):.4g} AU (r0 = 1 AU)"
+        return (f"target radius {float(r.iloc[0]) * r0:.4g} AU (r0 = {r0:g} AU)" if r0 is not None else
+                f"target radius {float(r.iloc[0]):.4g} r0")
     return ""
 
 
@@ -327,7 +331,7 @@ def _draw(df, layout, title):
             ax0.xaxis.set_major_locator(FixedLocator(uniq))
             ax0.xaxis.set_minor_locator(NullLocator())
         if eps_key and len(uniq) <= 6:   # the scenario's own number under the physical one
-            per_eps = float(ps.display_values("epsilon", [1.0])[0])
+            per_eps = float(ps.display_values("epsilon", [1.0], layout.x.r0)[0])
             ax0.xaxis.set_major_formatter(FuncFormatter(lambda v, _p: f"{v:.3g}\neps {v / per_eps:.3g}"))
         else:
             ax0.xaxis.set_major_formatter(FuncFormatter(lambda v, _p: f"{v:.3g}"))
@@ -371,10 +375,10 @@ def _draw(df, layout, title):
         sm = ScalarMappable(norm=BoundaryNorm(np.arange(nc + 1) - 0.5, nc), cmap=ListedColormap(colors))
         cb = fig.colorbar(sm, ax=list(axes), ticks=range(nc), aspect=max(20, 4 * nc), shrink=0.95)
         k = cdim.keys[0]
-        cb.ax.set_yticklabels([f"{float(ps.display_values(k, [v[0]])[0]):.3g}"
+        cb.ax.set_yticklabels([f"{float(ps.display_values(k, [v[0]], cdim.r0)[0]):.3g}"
                                + (f" (eps {float(v[0]):g})" if k in ("model.epsilon", "epsilon") else "")
                                for v in cdim.values])
-        cb.set_label(cdim.label())
+        cb.set_label(ps.bar_label(cdim.label()))
     sub = [counts_line(df)]
     fixed = _fixed_target(df)
     if fixed:

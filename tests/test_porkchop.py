@@ -211,6 +211,37 @@ def test_porkchop_units_of_other_objectives():
     assert fig.axes[1].get_ylabel() == "thrust acceleration at 1 AU [mm/s^2]"
 
 
+def test_physical_units_follow_the_tables_r0(tmp_path, figs):
+    """Rows carry r0_au (optimize rows): at r0 = 1.524 AU the porkchop, the window plot and the
+    findings convert eps and dv at that r0 (gravity mu/r0^2 is 2.32x weaker than at 1 AU) and
+    say so; rows of different r0 have no one physical scale: drawn as eps, saying so."""
+    df = synthetic()
+    df["r0_au"] = 1.524
+    fig = _fig(df)
+    assert fig.axes[1].get_ylabel() == "thrust acceleration [mm/s^2]\nat 1.524 AU"
+    g = porkchop_grid(df)
+    np.testing.assert_allclose(np.nanmax(g.value), accel_mm_s2_from_epsilon(df["objective"].max(), 1.524))
+    assert np.nanmax(g.value) < np.nanmax(porkchop_grid(synthetic()).value) / 2.3
+    dv = synthetic("min_dv")
+    dv["r0_au"] = 1.524
+    np.testing.assert_allclose(np.nanmax(porkchop_grid(dv).value), kms_from_v(dv["objective"].max(), 1.524))
+    df.to_csv(tmp_path / "w.csv", index=False)
+    res = cli("plot", tmp_path / "w.csv", "--kind", "window", "-o", tmp_path / "w.png")
+    assert res.exit_code == 0, res.output
+    ax, cbar = figs[-1].axes
+    assert cbar.get_ylabel() == "thrust acceleration [mm/s^2]\nat 1.524 AU"
+    good = (df["status"] == "optimal") & df["valid"]
+    np.testing.assert_allclose(ax.collections[0].get_array(),
+                               accel_mm_s2_from_epsilon(df.loc[good, "objective"], 1.524))
+    from astral.findings import summarize, summary_lines
+    best = next(line for line in summary_lines(summarize(df)) if line.startswith("best valid row"))
+    assert "thrust acceleration at 1.524 AU" in best
+    df.loc[df.index[::2], "r0_au"] = 1.0                      # rows of two r0
+    g = porkchop_grid(df)
+    assert g.quantity.unit == "" and "r0 differs between rows" in g.quantity.label
+    assert np.nanmax(g.value) <= df["objective"].max()            # eps itself, not mm/s^2
+
+
 def test_porkchop_bad_input_is_exit_2_naming_file_and_column(tmp_path):
     png = tmp_path / "x.png"
 

@@ -167,8 +167,9 @@ class BatchSearch:
             q[key] = Xs[:, j]
         if "eps" in sh.free:
             q["eps"] = np.exp(q["eps"])
+        r0 = np.array([scns[i].model.model.r0_au for i in idx], float)
         day = np.array([time_unit_days(scns[i].model.model.r0_au) for i in idx])
-        cols = describe_columns(sh, q, E, day, miss_of(sh, E["u"], E["du"], E["k"], E["phi"], q))
+        cols = describe_columns(sh, q, E, day, miss_of(sh, E["u"], E["du"], E["k"], E["phi"], q), r0)
         # numeric re-check of every optimum (one judge call for the batch)
         probs = [opt.problem_at(Xs[j], vals[i], scns[i]) for j, i in enumerate(idx)]
         num = numeric_end_states(probs, settings)

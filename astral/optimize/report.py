@@ -165,7 +165,8 @@ class Report:
         q = self.values(x, val)
         e = self.end_values(x, val)
         miss = self._miss(e["u"], e["du"], e["k"], e["t"], e["phi"], val)
-        row = {k: float(v) for k, v in describe_columns(sh, q, e, time_unit_days(scn.model.model.r0_au), miss).items()}
+        row = {k: float(v) for k, v in describe_columns(sh, q, e, time_unit_days(scn.model.model.r0_au), miss,
+                                                                 scn.model.model.r0_au).items()}
         sc, r0_au = scn.model.spacecraft, scn.model.model.r0_au
         if sh.objective == "min_dv" and sc is not None:      # the propellant of the thrust's delta-v
             row["dv_kms"] = float(kms_from_v(row["dv"], r0_au))
@@ -216,10 +217,11 @@ def miss_of(sh, u, du, k, phi, q):
         return 0.0 * u
 
 
-def describe_columns(sh, q, e, day, miss):
+def describe_columns(sh, q, e, day, miss, r0_au):
     """The row's numbers of optima (numbers or arrays, one per case): q the quantities (values),
     e the analytic end states (u, du, k, t, phi, dv), day the time unit in days
-    (constants.time_unit_days of r0), miss (miss_of)."""
+    (constants.time_unit_days of r0), miss (miss_of), r0_au the reference radius (the row's
+    r0_au column: the physical scale of every nondimensional column, e.g. for plots)."""
     first = next(i for i, k in enumerate(sh.arcs) if k == "thrust") if "thrust" in sh.arcs else None
     b = q.get(f"beta{first}", 0.0 * e["u"])
     g = q.get(f"gamma{first}", 0.0 * e["u"])
@@ -234,7 +236,7 @@ def describe_columns(sh, q, e, day, miss):
            "phi_end": e["phi"], "revs": e["phi"] / (2 * np.pi), "t_end": e["t"],
            "t_days": t_days, "r_end": 1.0 / e["u"], "miss": miss,
            "elevation_deg": np.degrees(g), "p_end": 1.0 / f_end, "e_end": e_end,
-           "omega_end_deg": np.degrees(w_end),
+           "omega_end_deg": np.degrees(w_end), "r0_au": r0_au + 0.0 * e["u"],
            # the thrust's delta-v is part of the model only for min_dv; otherwise not computed
            "dv": e["dv"] if sh.objective == "min_dv" else np.nan + 0.0 * e["u"]}
     if len(sh.arcs) > 1:
