@@ -200,13 +200,17 @@ def test_out_of_plane_domain_is_in_validity():
     assert not row["valid"] and "neither e small" in row["validity"] and "section VII" in row["validity"]
 
 
-def test_3d_rendezvous_refine_matches_position_and_velocity():
-    """A 3-D Mars rendezvous (thrust-coast-thrust, eps = 0.05, launch up to 1 km/s): the planar NLP's
-    optimum (its 3-D miss is Mars' distance from the ecliptic, said in validity) refined by shooting
-    on the exact 3-D propagation with the arcs' and the launch's elevations free. Checked by an
-    independent DOP853 propagation of the row's refined variables: the position within 1e-8 AU of
-    Mars' real one, the velocity within 1e-7 km/s of the central difference (h = 0.25 d) of the
-    ephemeris positions the refine matches (itself within 1e-4 km/s of their exact derivative)."""
+def test_3d_rendezvous_nlp_and_refine_match_position_and_velocity():
+    """A 3-D Mars rendezvous (thrust-coast-thrust, eps = 0.05, launch up to 1 km/s). The NLP is
+    3-D: the arcs' and the launch's elevations free, psi at arrival on Mars' latitude and dpsi/dphi
+    on its rate (the out-of-plane velocity). Its analytic optimum's 3-D numeric miss (exact 3-D
+    propagation against the real ephemeris) is within the method's expected error -- measured
+    0.016 AU against 0.024 AU at this eps (eps_local above 0.05: `valid` is False there) -- and
+    below Mars' distance from the ecliptic, which the planar NLP's optimum (the continuation's
+    start) misses by at least. Then refined by shooting on the exact 3-D propagation, checked by
+    an independent DOP853 propagation of the row's refined variables: the position within 1e-8 AU
+    of Mars' real one, the velocity within 1e-7 km/s of the central difference (h = 0.25 d) of
+    the ephemeris positions the refine matches (itself within 1e-4 km/s of their exact derivative)."""
     d = dict(name="rdv-3d", model=dict(alpha=1.4, epsilon=0.05),
              thrust=dict(arcs=[dict(angle_deg=0, revs=0.3), dict(coast=True, revs=0.2), dict(angle_deg=0, revs=0.2)]),
              departure=dict(body="earth", date="2030-10-01", vinf_kms=1.0),
@@ -216,7 +220,12 @@ def test_3d_rendezvous_refine_matches_position_and_velocity():
                                  "arcs[2].revs", "vinf_kms", "vinf_angle_deg"]))
     row = O.solve_case(d)
     assert row["status"] == "optimal", row["message"]
-    assert row["frame"] == "3-D" and "the analytic optimum is planar" in row["validity"]
+    assert row["frame"] == "3-D" and "miss_numeric_planar" not in row
+    assert {"arc0_elevation_deg", "arc2_elevation_deg", "vinf_elevation_deg"} <= set(row)
+    assert row["miss"] < 1e-6 and row["miss_v_kms"] < 0.01          # the NLP's own match (its model)
+    lat = math.degrees(math.asin(row["z_planet_au"] / math.dist((0, 0, 0), ephemeris.state("mars", row["arrival_jd"])[0])))
+    assert abs(row["psi_end_deg"] - lat) < 0.05                     # psi on Mars' latitude (model vs exact)
+    assert row["miss_numeric"] < row["expected_error"] and row["miss_numeric"] < abs(row["z_planet_au"])
     assert row["miss_numeric_refined"] < 1e-8 and row["miss_v_kms_numeric_refined"] < 1e-7
     pos, vel, _t, _pr = _independent_arrival(row, "scipy", d, ("thrust", "coast", "thrust"))
     jd = row["arrival_jd_refined"]

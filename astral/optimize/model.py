@@ -142,6 +142,8 @@ def constraints(sh, q, z):
             vc = np.sqrt(q["pmu"] / rp)
             out.append(((-z["du"] / sk - vrp) / vc, 0.0, 0.0))               # v_r = v_r,planet
             out.append(((z["u"] / sk - vtp) / vc, 0.0, 0.0))                 # v_t = v_t,planet
+            if sh.frame3d:                                                   # the out-of-plane velocity
+                out.append((z["dpsi"] - model3d.planet_latitude_rate(q, php), 0.0, 0.0))
     if sh.fixed_time:                                                        # t = target.days
         out.append((z["t"] / q["t_t"] - 1.0, 0.0, 0.0))
     if sh.tmax:

@@ -1,7 +1,8 @@
-"""The NLP's out-of-plane part for 3-D flybys (Shape.frame3d, target.planar: false): the
+"""The NLP's out-of-plane part for 3-D planet targets (Shape.frame3d, target.planar: false): the
 out-of-plane angle psi at arrival from section VII (analytic.outofplane.psi, the same function
 on numpy and CasADi), chained over the arcs, and the constraint psi(arrival) = the planet's
-ecliptic latitude seen from the departure frame.
+ecliptic latitude seen from the departure frame; a rendezvous also matches dpsi/dphi to the
+latitude's rate along the planet's orbit (planet_latitude_rate: the out-of-plane velocity).
 
 Variables added to a planar flyby's: the elevation gamma{i} of every thrust arc and, for a
 launch with an excess speed, the elevation 'vdec' of that velocity out of the ecliptic (its
@@ -52,6 +53,14 @@ def psi_coast(psi, dpsi, L):
 def planet_latitude(q, php):
     """The planet's ecliptic latitude at its unwrapped polar angle php (from the departure radius)."""
     return np.arctan(q["ptan_i"] * np.sin(php + q["pnode"]))
+
+
+def planet_latitude_rate(q, php):
+    """d(latitude)/d(polar angle) of the planet at php: a rendezvous matches the spacecraft's
+    dpsi/dphi to it (with r, v_r, v_t and psi matched, the same out-of-plane velocity to O(i^2))."""
+    s, c = np.sin(php + q["pnode"]), np.cos(php + q["pnode"])
+    T = q["ptan_i"]
+    return T * c / (1.0 + T * T * s * s)
 
 
 def latitude_params(r_au, v_au_d, mu, lon0):

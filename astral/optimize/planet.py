@@ -73,13 +73,13 @@ class PlanetTargets:
         a 3-D flyby's analytic state (psi given, Shape.frame3d): from the planet's real position."""
         from .. import ephemeris
         jd = val["jd_dep"] + float(days_from_t(t, val["r0_au"]))
-        if psi is not None and self.shape.frame3d:
-            return analytic_miss3d(u, phi, psi, val, jd), float("nan"), jd
         tp = ephemeris.target_polar(val["body"], jd, val["lon0"])
-        r, rp = 1.0 / u, float(tp.r_au) / val["r0_au"]
-        d2 = (r - rp) ** 2 + 4.0 * r * rp * math.sin(0.5 * (phi - float(tp.phi))) ** 2   # no cancellation
         _r, vr, vt = physical_from_state(u, du, k)
         dv = math.hypot(vr * val["V_kms"] - float(tp.vr_kms), vt * val["V_kms"] - float(tp.vt_kms))
+        if psi is not None and self.shape.frame3d:       # the in-plane velocity miss (the NLP's model)
+            return analytic_miss3d(u, phi, psi, val, jd), dv, jd
+        r, rp = 1.0 / u, float(tp.r_au) / val["r0_au"]
+        d2 = (r - rp) ** 2 + 4.0 * r * rp * math.sin(0.5 * (phi - float(tp.phi))) ** 2   # no cancellation
         return math.sqrt(max(d2, 0.0)), dv, jd
 
     def _solve_body(self, scn, val, bounds, base, t0, refine, start=None):

@@ -47,7 +47,8 @@ class Shape(NamedTuple):
     solver: str
     start: tuple = ()           # circular fixed start (f0, 0, 0): numbers, so CasADi folds the e = 0 averages
     mode: str = ""              # body targets: flyby | rendezvous
-    frame3d: bool = False       # a 3-D flyby (target.planar: false): psi at arrival = the planet's latitude
+    frame3d: bool = False       # a 3-D planet target (target.planar: false): psi at arrival = the planet's
+                                # latitude (a rendezvous: dpsi/dphi = its rate too)
 
 
 def _arc_kinds(m):
@@ -135,7 +136,7 @@ def shape_of(scn, method=None):
         f0_, e0_, _w = (float(v) for v in elements_from_state(st.u, st.du, st.k))
         if e0_ == 0.0:
             start = (f0_, 0.0, 0.0)
-    frame3d = target == "body" and mode == "flyby" and tg.planar is False
+    frame3d = target == "body" and tg.planar is False
     if frame3d:                        # the out-of-plane variables (optimize/model3d.py)
         free = free3d(free, kinds, "vinf" in free or m.departure.vinf_kms > 0)
     return Shape(alpha=float(m.model.alpha), method=method, hybrid=hybrid, arcs=kinds, frame3d=frame3d,

@@ -3,9 +3,8 @@ refine against the planet's real (inclined) ephemeris position.
 
 The departure is the ecliptic projection of the departure body (its z <= 1e-4 AU), so the
 departure frame -- x along the departure radius vector, z the ecliptic normal -- is the
-ecliptic rotated by the departure longitude lon0. A 3-D flyby's NLP carries psi (model3d.py);
-a rendezvous' stays planar, so its 3-D numeric miss includes the planet's distance from the
-ecliptic, and `validity` says so. The judge is the exact 3-D propagation
+ecliptic rotated by the departure longitude lon0. A 3-D flyby's or rendezvous' NLP carries psi
+(model3d.py; a rendezvous also its rate). The judge is the exact 3-D propagation
 (propagate.end_state_3d: Cartesian, no small-psi approximation; eq. (15) with psi is off by
 O(psi^2) ~ 1e-3 relative at a planet's latitude). The refine's free variables are the NLP's
 plus the elevation gamma of every thrust arc whose elevation is not free already (bounds
