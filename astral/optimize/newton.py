@@ -9,7 +9,9 @@
    gradient pushes out), inertia correction (H + delta I until the KKT matrix has exactly one
    negative eigenvalue per active constraint: a minimum, not a saddle), the step capped at
    STEP_CAP of the box, then backtracking on the objective along the constraints (every trial
-   point projected back onto them), and its own convergence test.
+   point projected back onto them), and its own convergence test (a small step, or a step the
+   line search rejects that could not change the objective by more than STALL_OBJ: the noise
+   floor of the finite-difference derivatives on a flat optimum).
 A case that does not converge is reported as such (per-case masks): it never slows or changes
 the others; the caller solves it on the IPOPT path.
 
@@ -35,6 +37,8 @@ FLAT_STEP = 1e-6     # converged also: a step below FLAT_STEP whose model decrea
 OBJ_TOL = 1e-14      # OBJ_TOL |f| (a flat objective whose gradient's rounding fixes x to ~1e-8 only)
 VIOL_TOL = 1e-12     # converged: scaled constraint violation (the IPOPT path accepts FEAS_TOL = 1e-7)
 SMALL_STEP = 1e-8    # a full step this small is taken without the descent test (quadratic region)
+STALL_STEP = 1e-5    # converged also: a step of at most this (relative) that the line search rejects
+STALL_OBJ = 1e-12    # and whose first-order change of the objective is at most STALL_OBJ |f| (_iterate)
 RESTORE_START_IT = 30  # minimum-norm Newton steps from the grid's start to a feasible point
 RESTORE_IT = 6       # minimum-norm Newton steps that bring a trial point back onto the constraints
 ACT_TOL = 1e-7       # an inequality within this of its bound (or beyond) is in the working set (scaled;
@@ -299,7 +303,16 @@ def _iterate(F, X0, P, lbx, ubx, lbg, ubg, max_it=MAX_IT):
         lam[B[acc]] = lam_new[mv][acc]
         wact[B[acc]] = act[mv][acc] & (lam_new[mv][acc] != 0.0)
         its[B] += 1
-        done[B[~acc]] = True                 # no descent: not converged (the caller falls back)
+        # no descent along a step that could change the objective by at most STALL_OBJ |f|: the
+        # optimum to the derivatives' noise (the step is their rounding: it stays ~1e-7..2e-6 rad
+        # on a flat min-time optimum where IPOPT's lies within 1e-9 rad), certified where it
+        # stands; any other step without descent: not converged (the caller falls back)
+        stall = ~acc & (v0[mv] <= VIOL_TOL) & (delta[mv] == 0.0) & ~wrong_sign[mv] & \
+            (np.max(np.abs(dx[mv]) / (1.0 + np.abs(x[mv])), 1) <= STALL_STEP) & \
+            (np.abs(np.einsum("mi,mi->m", gf[mv], dx[mv])) <= STALL_OBJ * np.maximum(1.0, np.abs(f[mv])))
+        lam[B[stall]] = lam_new[mv][stall]
+        ok[B[stall]] = True
+        done[B[~acc]] = True
     return X, lam, ok, its
 
 
