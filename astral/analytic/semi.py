@@ -20,9 +20,8 @@ docs/errata.md): r O(eps^3), absolute t O(eps^2), at about 2x the cost and 2.5x 
 The rates, w1 and v1 come from per-alpha tables (semi_tables.tables: notes §6, written in
 z = rho exp(i theta), smooth at e = 0); v0 is Kepler's periodic time term in closed form
 (elements.kepler_periodic; it is A[G] exactly). The same code runs on numpy arrays (cases x
-points, in cache-sized chunks) and on CasADi SX/MX 1x1 symbols (only the table lookup's
-primitives branch on the backend: the matrix product, the stacking of rows -- a numpy array
-or an SX column -- and their sums); alpha is a Python float.
+points, in cache-sized chunks) and on CasADi SX/MX 1x1 symbols (only the matrix product of
+the table lookup branches on the backend); alpha is a Python float.
 
 Cost (numpy, 1e5 vectorized endpoints, OMP_NUM_THREADS=1): 8.4-10 us per endpoint, flat in
 revolutions (scripts/semi_measure.py cost). The table lookup is a small matrix product (BLAS):
@@ -34,7 +33,6 @@ measured on this machine at load 4, one thread 0.6 / 4.5 ms per 8192-column prod
 thread also gives the same bits whatever the block size (checked in tests/test_semi.py).
 """
 from contextlib import nullcontext
-from typing import NamedTuple
 
 import functools
 
@@ -74,20 +72,10 @@ def _is_sym(*xs):
 
 # ----------------------------------------------------------------------------- table lookup
 def _cheb(W, degree):
-    """Chebyshev basis T_0..T_degree at x = 2 W/W_MAX - 1: numpy, rows of one array (filled in
-    place by the recurrence: the same operations as on symbols); CasADi, a list."""
+    """Chebyshev basis T_0..T_degree at x = 2 W/W_MAX - 1 (list; numpy or SX)."""
     x = W * (2.0 / W_MAX) - 1.0
-    x2 = 2.0 * x
-    if not _is_sym(W):
-        x = np.asarray(x, float)
-        T = np.empty((degree + 1,) + x.shape)
-        T[0] = 1.0
-        T[1] = x
-        for k in range(2, degree + 1):
-            np.multiply(x2, T[k - 1], out=T[k])
-            T[k] -= T[k - 2]
-        return T
     T = [1.0 + 0.0 * x, x]
+    x2 = 2.0 * x
     for _ in range(degree - 1):
         T.append(x2 * T[-1] - T[-2])
     return T[:degree + 1]
@@ -95,106 +83,29 @@ def _cheb(W, degree):
 
 def _combine(mat, basis):
     """Rows of mat (constant) times the first mat.shape[1] basis functions: the one
-    backend-dependent product -> the rows stacked (numpy (rows, *point shape), CasADi a column)."""
+    backend-dependent primitive."""
     basis = basis[:mat.shape[1]]
-    if not isinstance(basis, np.ndarray):
+    if _is_sym(*basis):
         import casadi as ca
-        return ca.mtimes(ca.DM(mat), ca.vertcat(*[av.unwrap(b) for b in basis]))
-    B = basis
+        v = ca.mtimes(ca.DM(mat), ca.vertcat(*[av.unwrap(b) for b in basis]))
+        return [v[i] for i in range(mat.shape[0])]
+    shapes = {np.shape(b) for b in basis}
+    B = np.stack(basis) if len(shapes) == 1 and all(isinstance(b, np.ndarray) for b in basis) else \
+        np.stack(np.broadcast_arrays(*[np.asarray(b, float) for b in basis]))
     B2 = B.reshape(B.shape[0], -1)
     # one point: numpy's product would be a matrix-vector product, whose sums round differently
     # from the matrix product of two or more points (measured: 3 of 3 values of a one-case batch
     # differed in the last bit) -- computed as two equal points, so that a case's bits do not
     # depend on how many cases share the call
     out = np.dot(mat, np.repeat(B2, 2, axis=1))[:, :1] if B2.shape[1] == 1 else np.dot(mat, B2)
-    return out.reshape((mat.shape[0],) + B.shape[1:])
-
-
-def _stack(xs):
-    """Values (numpy arrays or scalars; CasADi scalars) stacked as rows: numpy (len(xs), *their
-    broadcast shape), CasADi a column."""
-    if _is_sym(*xs):
-        import casadi as ca
-        return ca.vertcat(*[av.unwrap(x) for x in xs])
-    if all(isinstance(x, np.ndarray) for x in xs) and len({x.shape for x in xs}) == 1:
-        return np.stack(xs)
-    return np.stack(np.broadcast_arrays(*[np.asarray(x, float) for x in xs]))
-
-
-def _take(x, idx):
-    """Rows idx (an integer array) of a stacked value."""
-    return x[idx] if isinstance(x, np.ndarray) else x[idx.tolist()]
-
-
-def _sequential_sum(x, rows):
-    """x[rows[0]] + x[rows[1]] + ... (rows of a stacked value, added one by one: a quantity of
-    the rates has 1-4 table rows, for which this is cheaper than a reduction)."""
-    v = x[int(rows[0])]
-    for r in rows[1:]:
-        v = v + x[int(r)]
-    return v
-
-
-def _rowsum(x):
-    """Sum of the rows of a stacked value, in row order (numpy: point by point, so a point's
-    bits do not depend on the others; CasADi: sum1)."""
-    if isinstance(x, np.ndarray):
-        return np.sum(x, axis=0)
-    import casadi as ca
-    return ca.sum1(x)
-
-
-MONOMIALS = ("e", "z", "ee", "zz", "ez", "eee", "eez", "ezz", "zzz")   # eta, zeta, eta^2, ...
+    return list(out.reshape((mat.shape[0],) + B.shape[1:]))
 
 
 def _mono(eta, zeta, order=2):
-    """The (eta, zeta) monomials of the tables stacked in MONOMIALS order (order 2: the first 5)."""
-    m = [eta, zeta, eta * eta, zeta * zeta, eta * zeta]
+    m = {"e": eta, "z": zeta, "ee": eta * eta, "zz": zeta * zeta, "ez": eta * zeta}
     if order >= 3:
-        m += [m[2] * eta, m[2] * zeta, m[3] * eta, m[3] * zeta]
-    return _stack(m)
-
-
-class _Plan(NamedTuple):
-    """Row indices of one table for the stacked evaluation (a few array operations per table
-    instead of a few per row: the numpy path's fixed cost per call of the semi3 endpoint went
-    from 23.6 to 17.5 ms, 256 points from 27.8 to 22.6 ms, 4096 points unchanged at 100.8 ms;
-    the same sums in the same order, so the same bits and the same CasADi graph -- checked
-    against the row-by-row form on 30 000 arcs): each row's monomial, and the row groups (rates:
-    per quantity; periodic: the factor of z^m each row's real and imaginary parts take, as
-    indices into [Re z^m, Im z^m, -Im z^m] for m = 0..M)."""
-    mono: np.ndarray
-    groups: tuple = ()           # rates: ((quantity, row indices), ...)
-    re: np.ndarray = None        # periodic: index of each row's factor in the real part
-    im: np.ndarray = None        # and in the imaginary part
-
-
-def _rate_plan(tab):
-    names = list(dict.fromkeys(n for n, _m in tab.rate_rows))
-    groups = tuple((n, np.array([i for i, (q, _m) in enumerate(tab.rate_rows) if q == n])) for n in names)
-    return _Plan(np.array([MONOMIALS.index(m) for _n, m in tab.rate_rows]), groups)
-
-
-def _periodic_plan(rows, M):
-    """c z^m (real c, part 0) adds c Re z^m to Re and c Im z^m to Im; i c z^m (part 1) adds
-    -c Im z^m and c Re z^m; conj(z)^|m| (m < 0) flips the sign of Im z^|m|."""
-    re, im = [], []
-    for _mon, m, part in rows:
-        k, neg = abs(m), m < 0
-        zi, mzi = (2 * (M + 1) + k, M + 1 + k) if neg else (M + 1 + k, 2 * (M + 1) + k)
-        re.append(k if part == 0 else mzi)
-        im.append(zi if part == 0 else k)
-    return _Plan(np.array([MONOMIALS.index(mon) for mon, _m, _p in rows], int), (), np.array(re, int),
-                 np.array(im, int))
-
-
-@functools.lru_cache(maxsize=16)
-def _plans(alpha, harmonics, order):
-    """The tables of (alpha, harmonics, order) with their plans: (tab, rate plan, {name: plan},
-    highest harmonic M)."""
-    tab = tables(alpha, harmonics, order=order)
-    M = max([abs(m) for _n, _mat, rows in tab.periodic for _mon, m, _p in rows] or [1])
-    return tab, _rate_plan(tab), {n: _periodic_plan(rows, M) for n, _mat, rows in tab.periodic}, M
+        m.update(eee=m["ee"] * eta, eez=m["ee"] * zeta, ezz=m["zz"] * eta, zzz=m["zz"] * zeta)
+    return m
 
 
 class _Elements:
@@ -215,15 +126,17 @@ class _Elements:
         self.T = _cheb(self.W, degree)
 
 
-def rates(prov, eps, eta, zeta, el):
+def rates(tab, eps, eta, zeta, el):
     """dZ/dtau = (G1 + eps G2, H0/eps + H1) from the tables (notes §6):
     G1_f = f^(a-1) eta a1, G1_E = f^(a-2) E (eta b1 + i zeta c1),
     G2_f = f^(2a-3) eta zeta a2, G2_E = f^(2a-4) E (eta zeta b2 + i (eta^2 c2 + zeta^2 d2)),
-    H0 = f^(-3/2) (1-e^2)^(-3/2), H1 = f^(a-7/2) zeta h1 (a = alpha, E = ec + i es).
-    Each quantity is the sum of its table rows times their monomials, in row order."""
-    tab, plan = prov.tab, prov.rate_plan
-    terms = _take(_mono(eta, zeta, tab.order), plan.mono) * _combine(tab.rates, el.T)
-    acc = {n: _sequential_sum(terms, rows) for n, rows in plan.groups}
+    H0 = f^(-3/2) (1-e^2)^(-3/2), H1 = f^(a-7/2) zeta h1 (a = alpha, E = ec + i es)."""
+    vals = _combine(tab.rates, el.T)
+    mono = _mono(eta, zeta, tab.order)
+    acc = {}
+    for (name, mon), v in zip(tab.rate_rows, vals):
+        term = mono[mon] * v
+        acc[name] = term if name not in acc else acc[name] + term
     g = lambda n: acc.get(n, 0.0)
     fa2, f, ec, es = el.fa2, el.f, el.ec, el.es
     p1, p2 = fa2, (eps * fa2) * fa2                      # f^(a-2), eps f^(2a-4)
@@ -241,51 +154,58 @@ def rates(prov, eps, eta, zeta, el):
 
 
 def _zpowers(z, M):
-    """[Re z^m, Im z^m, -Im z^m] for m = 0..M, stacked (the factors _periodic_plan indexes)."""
+    """[(Re z^m, Im z^m)] for m = 0..M."""
     zr, zi = z
     P = [(1.0 + 0.0 * zr, 0.0 * zr), (zr, zi)]
     for _ in range(M - 1):
         a, c = P[-1]
         P.append((a * zr - c * zi, a * zi + c * zr))
-    return _stack([p[0] for p in P] + [p[1] for p in P] + [-p[1] for p in P])
+    return P
 
 
-def _series(prov, name, mono, el, Z):
-    """sum over the rows of one periodic table, in row order: (Re, Im) of sum D_m z^m
-    (+ conj(z)^|m|, m < 0)."""
-    mat, rows = prov.tab.periodic_table(name)
+def _series(tab, name, mono, el, Z):
+    """sum over the rows of one periodic table: (Re, Im) of sum D_m z^m (+ conj(z)^|m|, m < 0)."""
+    mat, rows = tab.periodic_table(name)
+    re = im = 0.0
     if not rows:                        # vanishes identically (w1_f at alpha = 3: F_f = -2 eta f^2)
-        return 0.0, 0.0
-    plan = prov.periodic_plans[name]
-    c = _take(mono, plan.mono) * _combine(mat, el.T)
-    return _rowsum(c * _take(Z, plan.re)), _rowsum(c * _take(Z, plan.im))
+        return re, im
+    vals = _combine(mat, el.T)
+    for (mon, m, part), v in zip(rows, vals):
+        c = mono[mon] * v
+        zr, zi = Z[abs(m)]
+        if m < 0:
+            zi = -zi
+        if part == 0:                   # real coefficient c: c z^m
+            re, im = re + c * zr, im + c * zi
+        else:                           # imaginary coefficient i c: i c z^m
+            re, im = re - c * zi, im + c * zr
+    return re, im
 
 
-def periodic(prov, eps, eta, zeta, el, phi, time=True):
+def periodic(tab, eps, eta, zeta, el, phi, time=True):
     """w1 (and v0, v1 when time) at the mean elements el and phi (notes §6):
     w1_f = f^(a-1) Re P_f, w1_E = f^(a-2) exp(i phi) P_E, v1 = f^(a-7/2) Re P_1, each P a series
     in z = rho exp(i theta) = b (C + i S); v0 = kepler_periodic (closed form of A[G])."""
     c, s = np.cos(phi), np.sin(phi)
     C = el.ec * c + el.es * s                  # e cos(theta)
     S = el.ec * s - el.es * c                  # e sin(theta)
-    Z = _zpowers((el.b * C, el.b * S), prov.harmonic_max)
-    tab = prov.tab
+    Z = _zpowers((el.b * C, el.b * S), max(abs(m) for _, _, rows in tab.periodic for _, m, _ in rows))
     mono = _mono(eta, zeta, tab.order)
     fa2 = el.fa2
-    wf = (el.f * fa2) * _series(prov, "w1f", mono, el, Z)[0]
-    Pr, Pi = _series(prov, "w1E", mono, el, Z)
+    wf = (el.f * fa2) * _series(tab, "w1f", mono, el, Z)[0]
+    Pr, Pi = _series(tab, "w1E", mono, el, Z)
     if tab.order >= 3:                  # w1 + eps w2: w2_f ~ f^(2a-3), w2_E ~ f^(2a-4) exp(i phi) P2
         p = eps * fa2
-        wf = wf + (p * el.f * fa2) * _series(prov, "w2f", mono, el, Z)[0]
-        P2r, P2i = _series(prov, "w2E", mono, el, Z)
+        wf = wf + (p * el.f * fa2) * _series(tab, "w2f", mono, el, Z)[0]
+        P2r, P2i = _series(tab, "w2E", mono, el, Z)
         Pr, Pi = Pr + p * P2r, Pi + p * P2i
     wh, wg = fa2 * (c * Pr - s * Pi), fa2 * (s * Pr + c * Pi)
     if not time:
         return (wf, wh, wg), None, None
     v0 = kepler_periodic(el.f, C, S)
-    v1 = _series(prov, "v1", mono, el, Z)[0]
+    v1 = _series(tab, "v1", mono, el, Z)[0]
     if tab.order >= 3:                  # v1 + eps v2, v2 ~ f^(2a-11/2)
-        v1 = v1 + (eps * fa2) * _series(prov, "v2", mono, el, Z)[0]
+        v1 = v1 + (eps * fa2) * _series(tab, "v2", mono, el, Z)[0]
     return (wf, wh, wg), v0, (fa2 * el.f15) * v1
 
 
@@ -305,8 +225,7 @@ class TableProvider:
         self.alpha = float(alpha)
         self.harmonics = HARMONICS if harmonics is None else int(harmonics)
         self.order = int(order)
-        self.tab, self.rate_plan, self.periodic_plans, self.harmonic_max = \
-            _plans(self.alpha, self.harmonics, self.order)
+        self.tab = tables(self.alpha, self.harmonics, order=self.order)
         self.degree = self.tab.rates.shape[1] - 1
         self.clip = clip
 
@@ -316,14 +235,14 @@ class TableProvider:
     def rates(self, eps, eta, zeta, f, ec, es):
         if not self.clip and _is_sym(eps, eta, zeta, f, ec, es):
             return tuple(_symbolic(self.alpha, self.harmonics, self.order, "rates")(eps, eta, zeta, f, ec, es))
-        return rates(self, eps, eta, zeta, self._el(f, ec, es))
+        return rates(self.tab, eps, eta, zeta, self._el(f, ec, es))
 
     def periodic(self, eps, eta, zeta, f, ec, es, phi, time=True):
         if not self.clip and _is_sym(eps, eta, zeta, f, ec, es, phi):
             out = _symbolic(self.alpha, self.harmonics, self.order, "periodic" if time else "w")(
                 eps, eta, zeta, f, ec, es, phi)
             return (tuple(out[:3]), out[3], out[4]) if time else (tuple(out), None, None)
-        return periodic(self, eps, eta, zeta, self._el(f, ec, es), phi, time)
+        return periodic(self.tab, eps, eta, zeta, self._el(f, ec, es), phi, time)
 
 
 @functools.lru_cache(maxsize=32)
@@ -337,9 +256,9 @@ def _symbolic(alpha, harmonics, order, what):
     prov = TableProvider(alpha, harmonics, clip=False, order=order)
     el = prov._el(*x[3:6])
     if what == "rates":
-        out = rates(prov, *x[:3], el)
+        out = rates(prov.tab, *x[:3], el)
     else:
-        w, v0, v1 = periodic(prov, *x[:3], el, x[6], time=what == "periodic")
+        w, v0, v1 = periodic(prov.tab, *x[:3], el, x[6], time=what == "periodic")
         out = list(w) + ([v0, v1] if what == "periodic" else [])
     return ca.Function(f"semi_{what}", x, [ca.SX(av.unwrap(o)) for o in out])
 
