@@ -105,7 +105,7 @@ def summarize(df):
 
 
 def _objective_text(row, name, refined=False):
-    from .plotstyle import OBJECTIVES, eps_unit
+    from .plotstyle import OBJECTIVES, eps_unit, table_r0
     col = "objective_refined" if refined and "objective_refined" in row else "objective"
     v = row.get(col)
     try:
@@ -114,11 +114,7 @@ def _objective_text(row, name, refined=False):
         return f"objective {v}"
     q, u = OBJECTIVES.get(name or "", (f"objective ({name})" if name else "objective", ""))
     if name == "min_epsilon":                  # at the row's own r0 (optimize rows carry r0_au)
-        try:
-            r0 = float(row.get("r0_au", 1.0))
-        except (TypeError, ValueError):
-            r0 = 1.0
-        f, q, u = eps_unit(r0 if r0 == r0 else 1.0)
+        f, q, u = eps_unit(table_r0(pd.DataFrame([row])))
         v *= f
     return f"{q} {v:.4g} {u}".strip()
 

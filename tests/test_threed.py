@@ -222,9 +222,13 @@ def test_3d_rendezvous_nlp_and_refine_match_position_and_velocity():
     assert row["status"] == "optimal", row["message"]
     assert row["frame"] == "3-D" and "miss_numeric_planar" not in row
     assert {"arc0_elevation_deg", "arc2_elevation_deg", "vinf_elevation_deg"} <= set(row)
-    assert row["miss"] < 1e-6 and row["miss_v_kms"] < 0.01          # the NLP's own match (its model)
-    lat = math.degrees(math.asin(row["z_planet_au"] / math.dist((0, 0, 0), ephemeris.state("mars", row["arrival_jd"])[0])))
-    assert abs(row["psi_end_deg"] - lat) < 0.05                     # psi on Mars' latitude (model vs exact)
+    # the NLP's own match at its arrival (the planet's conic re-osculated there): position to its
+    # convergence (measured 2.4e-9); velocity to the ephemeris' own inconsistency, plan94's velocity
+    # against the derivative of its positions the conic is built from, up to 3.6 m/s (set_conic;
+    # measured 1.8 m/s); psi on Mars' real latitude at that epoch (measured 1.5e-9 deg)
+    assert row["miss"] < 1e-7 and row["miss_v_kms"] < 0.0036
+    p = ephemeris.state("mars", row["arrival_jd"])[0]
+    assert abs(row["psi_end_deg"] - math.degrees(math.asin(p[2] / np.linalg.norm(p)))) < 1e-6
     assert row["miss_numeric"] < row["expected_error"] and row["miss_numeric"] < abs(row["z_planet_au"])
     assert row["miss_numeric_refined"] < 1e-8 and row["miss_v_kms_numeric_refined"] < 1e-7
     pos, vel, _t, _pr = _independent_arrival(row, "scipy", d, ("thrust", "coast", "thrust"))

@@ -183,13 +183,11 @@ class CaseSolver:
         default chunk size follows from it (astral.scan.executors.default_chunk_size). A case
         that cannot be read says True (it fails as its own row when solved)."""
         from ..scenario import Scenario, validate_mapping
-        from .batch import covers
+        from .batch import covers, takes
         try:
             if not isinstance(scn, Scenario):
                 scn = validate_mapping(scn, "<case>")
-            op = scn.model.optimize
-            return not self.refine and not (op and (op.multistart > 1 or op.refine)) and \
-                covers(shape_of(scn, self.method))
+            return not self.refine and takes(scn) and covers(shape_of(scn, self.method))
         except Exception:  # noqa: BLE001
             return True
 

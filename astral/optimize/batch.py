@@ -55,6 +55,13 @@ def covers(sh):
         and not (sh.objective in ("max_radius", "min_epsilon") and not sh.tmax)
 
 
+def takes(scn):
+    """Whether the batch solves this case of a Shape it covers: not with optimize.multistart > 1
+    or optimize.refine (those take the IPOPT path)."""
+    op = scn.model.optimize
+    return not (op and (op.multistart > 1 or op.refine))
+
+
 def grid_fractions(sh, n_len=31):
     """Per free variable, the grid's points as fractions of its bounds (Optimizer.grid's axes:
     the last arc's length 0.02 .. 1 in n_len points, the others evenly, thinned to GRID_MAX)."""
@@ -131,8 +138,7 @@ class BatchSearch:
             lo_i, hi_i = box(sh, bounds)
             lo.append(lo_i)
             hi.append(hi_i)
-        use = [i for i, s in enumerate(scns)
-               if not (s.model.optimize and (s.model.optimize.multistart > 1 or s.model.optimize.refine))]
+        use = [i for i, s in enumerate(scns) if takes(s)]
         if not use:
             return rows
         pkeys = _param_keys(sh)

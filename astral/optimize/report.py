@@ -83,10 +83,10 @@ class Report:
         reasons = []
         if domain is None:
             domain = self._domain(x, val, scn)
-        reasons += domain[0]
-        e_max = domain[1]
-        if domain[2] is not None:
-            row["eps_local_max"] = domain[2]
+        warnings, e_max, eps_local, end = domain
+        reasons += warnings
+        if eps_local is not None:
+            row["eps_local_max"] = eps_local
         if sh.method == "second" and not sh.hybrid and e_max ** 2 > row["epsilon"]:
             reasons.append(f"eccentricity too large for the linearized U0 of the second approximation: "
                            f"e^2 > eps (e up to {e_max:.3g}, eps = {row['epsilon']:.3g}); use --method first")
@@ -94,7 +94,6 @@ class Report:
         scale = max(float(scale), 1.0) if np.isfinite(scale) else 1.0
         exp = self.expected_error(float(row["epsilon"]), e_max, scale)
         row["expected_error"] = exp
-        end = domain[3] if len(domain) > 3 else None
         if end is not None and np.isfinite(row.get("r_end", np.nan)) and np.isfinite(row.get("t_end", np.nan)):
             d = max(abs(float(row["r_end"]) - end[0]) / scale, abs(float(row["t_end"]) - end[1]) / max(abs(end[1]), 1e-300))
             row["model_diff"] = d
