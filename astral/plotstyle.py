@@ -65,8 +65,8 @@ REFINED_LABEL = "refined optimum (exact, numeric shooting)"
 BAND = (0.90, 1.0)          # axes fraction of the top band holding the no-solution markers
 
 #: column -> (quantity, unit); unit "" for a pure number. Lengths in r0 units (target.radius) are
-#: labelled AU, i.e. r0 = 1 AU (the scenario default, and every bundled trade study); epsilon is
-#: drawn at the table's own r0 (eps_unit: optimize rows carry r0_au).
+#: drawn in AU and epsilon as a thrust acceleration, both at the table's own r0 (table_r0:
+#: optimize rows carry r0_au; display_values, eps_unit).
 COLUMNS = MappingProxyType({
     "model.alpha": ("power law alpha (thrust ~ r^-alpha)", ""),
     "alpha": ("power law alpha (thrust ~ r^-alpha)", ""),
@@ -111,6 +111,7 @@ OBJECTIVES = MappingProxyType({
 })
 
 EPS_COLUMNS = ("model.epsilon", "epsilon", "min_epsilon")   # drawn as a thrust acceleration (eps_unit)
+R0_LENGTHS = ("target.radius",)     # lengths in r0 units, drawn in AU at the table's r0 (display_values)
 
 
 def table_r0(df):
@@ -140,9 +141,12 @@ def eps_unit(r0=1.0):
 
 def display_values(column, values, r0=1.0):
     """Values of a column as drawn (its label's unit): epsilon -> the thrust acceleration at the
-    table's r0 in mm/s^2 (eps_unit); others as they are."""
+    table's r0 in mm/s^2 (eps_unit); a length in r0 units (R0_LENGTHS) -> AU (r0 None: as it
+    is, labelled r0); others as they are."""
     if column in EPS_COLUMNS:
         return np.asarray(values, float) * eps_unit(r0)[0]
+    if column in R0_LENGTHS and r0 is not None:           # r0 units -> AU
+        return np.asarray(values, float) * r0
     return values
 
 
@@ -157,6 +161,8 @@ def label(column, objective_name=None, r0=1.0):
                                                      else "objective", ""))
     else:
         q, u = COLUMNS.get(column, (column, ""))
+        if column in R0_LENGTHS and r0 is None:          # rows of different r0: drawn in r0 units
+            u = "r0"
     return f"{q} [{u}]" if u else q
 
 
@@ -195,6 +201,8 @@ def format_value(column, value, r0=1.0):
     if column in ("model.epsilon", "epsilon"):
         f, _q, unit = eps_unit(r0)
         return f"{v * f:.3g} {unit} (eps = {v:g})" if unit else f"eps = {v:g}"
+    if column in R0_LENGTHS:
+        return f"{float(display_values(column, [v], r0)[0]):.4g} AU" if r0 is not None else f"{v:g} r0"
     u = COLUMNS.get(column, ("", ""))[1]
     return f"{v:g} {u}".strip() if u and u != "r0" else f"{v:g}"
 

@@ -236,6 +236,17 @@ def test_physical_units_follow_the_tables_r0(tmp_path, figs):
     from astral.findings import summarize, summary_lines
     best = next(line for line in summary_lines(summarize(df)) if line.startswith("best valid row"))
     assert "thrust acceleration at 1.524 AU" in best
+    # a trade study at that r0: target radii (r0 units) drawn in AU, facets and legends too
+    from astral import plots
+    rows = [{"model.epsilon": e, "target.radius": r, "case": f"{e}-{r}", "status": "optimal", "valid": True,
+             "objective_name": "min_time", "objective": 100 * r / e, "t_days": 100 * r / e, "r0_au": 1.524}
+            for e in (0.01, 0.02) for r in (1.2, 1.5, 1.8)]
+    tfig = plots.trade(pd.DataFrame(rows))
+    readable(tfig)
+    tax = tfig.axes[0]
+    assert tax.get_xlabel() == "target radius [AU]"
+    np.testing.assert_allclose(sorted(set(np.concatenate([ln.get_xdata() for ln in tax.lines]))),
+                               [1.2 * 1.524, 1.5 * 1.524, 1.8 * 1.524])
     df.loc[df.index[::2], "r0_au"] = 1.0                      # rows of two r0
     g = porkchop_grid(df)
     assert g.quantity.unit == "" and "r0 differs between rows" in g.quantity.label
