@@ -105,12 +105,16 @@ def temp_beside(path, suffix=".tmp"):
 def write_atomic(path, text):
     """Replace `path` with `text` atomically: a temporary file in the same directory,
     fsync, os.replace, fsync of the directory. A reader (or a SIGKILL at any instant)
-    sees the old or the new complete file, never a torn one."""
+    sees the old or the new complete file, never a torn one. `text` may also be a callable
+    that writes the content to the open text file it is given (streamed, never held whole)."""
     path = Path(path)
     fd, tmp = temp_beside(path)
     try:
         with os.fdopen(fd, "w", newline="") as fh:
-            fh.write(text)
+            if callable(text):
+                text(fh)
+            else:
+                fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)

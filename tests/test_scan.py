@@ -568,3 +568,63 @@ def test_result_rows_are_kept_as_csv_records_and_read_back_the_same():
     text = csv_text(want, list(header))
     assert text.splitlines(keepends=True)[1:] == [st.record(c, header) for c in ("a", "b", "c")]
     assert st.record("b", tuple(rows[1])) == csv_text([want[1]], list(rows[1])).splitlines(keepends=True)[1]
+
+
+def test_the_store_holds_an_index_not_the_table(tmp_path):
+    """ResultStore keeps a small index and at most max_pending unfolded rows in memory, never
+    the table: 4000 rows of 75 columns (1.43 KB each on disk) arriving in shuffled chunks of
+    100. Measured (tracemalloc): 111-123 B per row held after the scan; peak 0.57 of the file
+    here, 5.5 MB at 20 000 rows (0.19 of the file: it does not grow with the table). The store
+    before this change held 1645 B per row and peaked at 91.5 MB at 20 000 rows (3.2x the file:
+    the fold's whole text). Bounds: held < 250 B per row, peak < the file's size. The CSV is
+    the rows in case order, every row once, as tables.csv_text writes them; a resume with a
+    newer row for some cases replaces them in place."""
+    import gc
+    import random
+    import tracemalloc
+    from astral.tables import RESULT_COLUMNS, csv_text
+    n = 4000
+    cols = scan.order_columns(list(RESULT_COLUMNS) + [f"x{i}" for i in range(74 - len(RESULT_COLUMNS))] + ["message"])
+    ids = [f"{i:016x}" for i in range(n)]
+    order = {c: i for i, c in enumerate(ids)}
+    rnd = random.Random(0)
+    shuffled = list(range(n))
+    rnd.shuffle(shuffled)
+    status = {}
+
+    def row(i, st=None):                 # the same row from i every time: nothing kept by the test
+        st = status.get(i, "optimal") if st is None else st
+        return {c: (ids[i] if c == "case" else st if c == "status" else repr((i * 7919 + j * 104729) % 1000003 / 7.0))
+                for j, c in enumerate(cols)}
+    out = tmp_path / "t.csv"
+    gc.collect()
+    tracemalloc.start()
+    try:
+        base = tracemalloc.get_traced_memory()[0]
+        st = scan.ResultStore(out, [], order, max_pending=500)
+        st.lock()
+        st.load()
+        for k in range(0, n, 100):
+            st.add([row(i) for i in shuffled[k:k + 100]])
+        st.fold(force=True)
+        st.unlock()
+        gc.collect()
+        held, peak = (m - base for m in tracemalloc.get_traced_memory())
+    finally:
+        tracemalloc.stop()
+    size = out.stat().st_size
+    assert out.read_text() == csv_text([row(i) for i in range(n)], cols)
+    print(f"held {held / n:.0f} B/row, peak {peak / size:.2f} of the file")
+    assert held / n < 250, held / n
+    assert peak < size, (peak, size)
+    # resume: newer rows for two cases (another status) replace theirs, in case order
+    st = scan.ResultStore(out, [], order)
+    st.lock()
+    st.load()
+    assert len(st) == n and st.statuses()[ids[7]] == "optimal"
+    status.update({7: "failed", 3: "infeasible"})
+    st.add([row(7), row(3)])
+    st.fold(force=True)
+    st.unlock()
+    assert out.read_text() == csv_text([row(i) for i in range(n)], cols)
+    assert [r["status"] for r in scan.read_rows(out)][:8] == ["optimal"] * 3 + ["infeasible"] + ["optimal"] * 3 + ["failed"]

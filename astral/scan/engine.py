@@ -13,7 +13,7 @@ from typing import Any
 from ..errors import ScanError
 from ..scenario.expand import Case
 from .executors import _Dask, _Pool, _solve_chunk, _solve_one, default_chunk_size
-from .store import ScanSummary, best_and_counts, ResultStore, read_rows, write_summary
+from .store import ScanSummary, best_and_counts, ResultStore, iter_case_ids, write_summary
 
 
 BATCH_SAMPLE = 20  # cases asked whether the scan's cases are solved batched (_batched)
@@ -134,7 +134,7 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
             store.remove()
         if resume and store.exists():
             # before load() (which folds leftover parts): a refusal leaves the files untouched
-            foreign = {r["case"] for r in read_rows(out_csv)} - set(by_id)
+            foreign = set(iter_case_ids(out_csv)) - set(by_id)
             if foreign:
                 raise ScanError(
                     f"{out_csv} holds {len(foreign)} row(s) of cases that are not in this scan "
@@ -142,9 +142,9 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
                     f"to replace the table or another -o directory")
         store.load()
         if retry_failed:
-            done = {cid for cid, r in store.rows.items() if r.get("status") != "failed"}
+            done = {cid for cid, st in store.statuses().items() if st != "failed"}
         else:
-            done = set(store.rows)
+            done = set(store.index)
         todo = [c for c in cases if c.id not in done]
         skipped = len(cases) - len(todo)
         cs = int(chunk_size) if chunk_size else default_chunk_size(
@@ -269,13 +269,13 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
             except Exception:  # noqa: BLE001
                 pass
         try:
-            if store.header or store.rows:
+            if store.header or store.index:
                 store.fold(force=True)
         finally:
             store.unlock()
 
-    counts, best = best_and_counts(store.rows.values())      # one row decoded at a time
-    n_done = sum(1 for c in cases if c.id in store.rows)
+    counts, best = best_and_counts(store.iter_rows())      # streamed from the CSV, one row at a time
+    n_done = sum(1 for c in cases if c.id in store)
     if interrupted or error is not None:
         why = "interrupted" if interrupted else f"stopped ({type(error).__name__}: {error})"
         message = (f"scan {why}: {n_done} of {len(cases)} cases done, saved in {out_csv}; "

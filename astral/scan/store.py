@@ -21,6 +21,7 @@ from ..tables import write_atomic as _write_atomic
 
 FLUSH_S = 2.0          # fold parts into the CSV at least this often (s) ...
 FLUSH_FRACTION = 0.25  # ... or when pending rows >= this fraction of the file
+MAX_PENDING = 20000    # ... or when this many rows wait in memory (whatever the fold's cost)
 
 
 def _read_csv(path: Path) -> tuple[list[str], list[dict]]:
@@ -85,22 +86,69 @@ def _paths(out_csv: Path) -> tuple[Path, Path]:
 
 
 class ResultStore:
-    """The output CSV + its part files: durable per-chunk writes, atomic folding."""
+    """The output CSV + its part files: durable per-chunk writes, atomic folding, in bounded
+    memory. The CSV on disk holds the folded rows in case order; memory holds only an index
+    (case id -> a small int naming its status and column tuple: ~0.1 KB per row, measured in
+    tests/test_scan.py) and the rows not folded yet (at most MAX_PENDING, also on disk as part
+    files). A fold streams the CSV and the pending rows, merged in case order, into a new file
+    (write-and-rename), so a scan at the 10^6-case cap never holds its table in memory."""
 
-    def __init__(self, out_csv: Path, scanned_cols: Sequence[str], order: Mapping[str, int] | None = None):
+    def __init__(self, out_csv: Path, scanned_cols: Sequence[str], order: Mapping[str, int] | None = None,
+                 max_pending: int = MAX_PENDING):
         self.csv = out_csv
+        self.max_pending = int(max_pending)
         self.order = dict(order or {})    # case id -> case index: the table is in case order
         self.loaded_header: list[str] = []
         self.parts, self.lockfile = _paths(out_csv)
         self.scanned_cols = list(scanned_cols)
         self._lock_fh = None
-        self.header: list[str] = []
-        self.rows = Rows()                # case id -> row (strings), file order
+        self.header: list[str] = []       # the header of the CSV on disk (after load / a fold)
+        self.index: dict[str, int] = {}   # case id -> kind (self._kinds), insertion order
+        self._kinds: dict[tuple, int] = {}   # (status, column tuple) -> kind
+        self._new = Rows()                # rows not yet in the CSV (newest wins)
+        self._file_in_order = True        # the CSV on disk is in case order (streamed by a fold)
         self.pending = 0
         self.seq = 0
         self.last_fold = time.monotonic()
         self.fold_cost = 0.0
 
+    # -------------------------------------------------------------- the index
+    def _note(self, cid: str, status: str, cols: tuple) -> None:
+        key = (status, cols)
+        kind = self._kinds.get(key)
+        if kind is None:
+            kind = self._kinds[key] = len(self._kinds)
+        self.index[cid] = kind
+
+    def __contains__(self, cid: object) -> bool:
+        return cid in self.index
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def statuses(self) -> dict[str, str]:
+        """case id -> status of every row (file and pending)."""
+        status = {k: st for (st, _c), k in self._kinds.items()}
+        return {cid: status[k] for cid, k in self.index.items()}
+
+    def iter_rows(self) -> Iterator[dict]:
+        """Every row (dict of strings), one at a time: the CSV's (replaced by a pending newer
+        row) in file order, then the pending rows that are not in the CSV."""
+        seen = set()
+        for r in _iter_csv(self.csv):
+            cid = r.get("case")
+            if not cid:
+                continue
+            if cid in self._new:
+                seen.add(cid)
+                yield self._new[cid]
+            else:
+                yield {k: ("" if v is None else v) for k, v in r.items()}
+        for cid in self._new:
+            if cid not in seen:
+                yield self._new[cid]
+
+    # -------------------------------------------------------------- lock
     def lock(self) -> None:
         """Take the output's exclusive lock or raise ScanError. The lock file is removed when
         the scan ends (unlock), so a lock taken on a file that was just unlinked by the scan
@@ -153,29 +201,47 @@ class ResultStore:
         if self.csv.exists():
             self.csv.unlink()
 
+    # -------------------------------------------------------------- reading and writing
+    def _key(self, cid: str) -> int:
+        return self.order.get(cid, len(self.order) + 1)
+
     def load(self) -> None:
-        """Read the CSV and fold any leftover parts into it (crash recovery)."""
-        self.header, rows = _read_csv(self.csv)
+        """Index the CSV (one streamed pass) and fold any leftover parts into it (crash
+        recovery). A case twice in the CSV keeps its last row; a CSV out of case order (not
+        written by a scan) is read into memory once and rewritten in order."""
+        self.header = _csv_header(self.csv)
         self.loaded_header = list(self.header)
-        self.rows = Rows()
-        for r in rows:
-            if r.get("case"):
-                self.rows[r["case"]] = r
+        self.index, self._kinds, self._new = {}, {}, Rows()
+        hdr = tuple(self.header)
+        last, in_order = -1, True
+        for r in _iter_csv(self.csv):
+            cid = r.get("case")
+            if not cid:
+                continue
+            k = self._key(cid)
+            in_order = in_order and k >= last and cid not in self.index
+            last = max(last, k)
+            self._note(cid, r.get("status") or "", hdr)
+        self._file_in_order = in_order
+        if not in_order:                  # the old way, once: every row into memory
+            for r in _iter_csv(self.csv):
+                if r.get("case"):
+                    self._new[r["case"]] = r
         leftovers = sorted(self.parts.glob("part-*.csv")) if self.parts.is_dir() else []
         for p in leftovers:
-            hdr, prow = _read_csv(p)
-            self._merge(hdr, prow)
-        if leftovers or len(rows) != len(self.rows):
+            phdr, prow = _read_csv(p)
+            self._merge(phdr, prow)
+        if leftovers or not in_order:
             self.fold(force=True, remove=leftovers)
 
     def _merge(self, hdr: Sequence[str], rows: Iterable[Mapping]) -> None:
-        """Merge string rows into memory (newest wins, first position kept)."""
-        self.header = order_columns(list(self.header) + list(hdr) + ["case", "status", "message"],
-                                    self.scanned_cols)
+        """Merge string rows into the pending rows and the index (newest wins)."""
         for r in rows:
             cid = r.get("case")
             if cid:
-                self.rows[cid] = {k: ("" if v is None else v) for k, v in r.items()}
+                row = {k: ("" if v is None else v) for k, v in r.items()}
+                self._new[cid] = row
+                self._note(cid, row.get("status") or "", self._new.columns(cid))
 
     def add(self, rows: Sequence[dict]) -> None:
         """Durably record finished rows (a part file), then fold if due."""
@@ -193,13 +259,29 @@ class ResultStore:
         _write_atomic(part, text)
         self.fold()
 
+    def _header(self) -> list[str]:
+        """The table's header, a function of its rows alone: the loaded file's header, then the
+        rows' column tuples in the case order of their first row (each once), then the
+        contract's columns (tables.order_columns)."""
+        cols = {k: c for (_s, c), k in self._kinds.items()}
+        first: dict[tuple, tuple] = {}
+        for pos, (cid, k) in enumerate(self.index.items()):
+            c = cols[k]
+            key = (self._key(cid), pos)
+            if c not in first or key < first[c]:
+                first[c] = key
+        keys = [col for c in sorted(first, key=first.get) for col in c]
+        return order_columns(self.loaded_header + keys + list(RESULT_COLUMNS) + ["message"], self.scanned_cols)
+
     def fold(self, force: bool = False, remove: Sequence[Path] | None = None) -> None:
-        """Rewrite-and-rename the CSV with all rows, then delete the folded parts."""
+        """Stream the CSV and the pending rows, merged in case order, into a new CSV
+        (write-and-rename), then delete the folded parts."""
         now = time.monotonic()
         if not force:
             if self.pending == 0:
                 return
-            due = self.pending >= FLUSH_FRACTION * max(1, len(self.rows) - self.pending)
+            due = self.pending >= FLUSH_FRACTION * max(1, len(self.index) - self.pending)
+            due = due or len(self._new) >= self.max_pending
             due = due or (now - self.last_fold >= max(FLUSH_S, 20 * self.fold_cost))
             if not due:
                 return
@@ -208,48 +290,110 @@ class ResultStore:
         if not parts and not force:
             return
         t0 = time.perf_counter()
-        # rows in case order and the header derived from them (after an existing file's own
-        # header on resume): the same table whatever the executor or completion order
-        big = len(self.order) + 1
-        ids = sorted(self.rows, key=lambda c: self.order.get(c, big))
-        seen, keys = set(), []
-        for c in ids:                      # the rows' columns in row order (each column tuple once)
-            cols = self.rows.columns(c)
-            if id(cols) not in seen:
-                seen.add(id(cols))
-                keys += cols
-        header = order_columns(self.loaded_header + keys + list(RESULT_COLUMNS) + ["message"], self.scanned_cols)
-        self.header = header
+        header = self._header()
         hdr = tuple(header)
-        _write_atomic(self.csv, "".join([csv_record(header)] + [self.rows.record(c, hdr) for c in ids]))
+        new_ids = sorted(self._new, key=self._key)
+        old_hdr = tuple(self.header)
+        stream = self._file_in_order
+
+        def write(fh) -> None:
+            w = csv.writer(fh, lineterminator="\n")
+            w.writerow(header)
+            i = 0
+            rd = _iter_records(self.csv) if stream else iter(())
+            for rec in rd:
+                d = dict(zip(old_hdr, rec))
+                cid = d.get("case")
+                if not cid or cid in self._new:
+                    continue
+                k = self._key(cid)
+                while i < len(new_ids) and self._key(new_ids[i]) < k:
+                    fh.write(self._new.record(new_ids[i], hdr))
+                    i += 1
+                if hdr == old_hdr and len(rec) == len(hdr) and not any("\n" in v or "\r" in v for v in rec):
+                    w.writerow(rec)
+                else:
+                    w.writerow([cell(d.get(c)) for c in hdr])
+            for cid in new_ids[i:]:
+                fh.write(self._new.record(cid, hdr))
+
+        _write_atomic(self.csv, write)
         for p in parts:
             try:
                 p.unlink()
             except FileNotFoundError:
                 pass
+        self.header = header
+        self._new = Rows()
+        self._file_in_order = True
         self.fold_cost = time.perf_counter() - t0
         self.last_fold = time.monotonic()
         self.pending = 0
 
 
-def read_rows(out_csv: str | os.PathLike) -> list[dict]:
-    """All rows of a scan output (CSV + unfolded parts, newest row per case) as string dicts."""
-    out_csv = Path(out_csv)
-    st = ResultStore(out_csv, ())
-    st.header, rows = _read_csv(out_csv)
-    for r in rows:
-        if r.get("case"):
-            st.rows[r["case"]] = r
+def _csv_header(path: Path) -> list[str]:
+    try:
+        with open(path, encoding="utf-8", newline="") as fh:
+            return next(csv.reader(fh), [])
+    except FileNotFoundError:
+        return []
+
+
+def _iter_records(path: Path) -> Iterator[list[str]]:
+    """The records of a CSV after its header (lists of strings), streamed; missing file: none."""
+    try:
+        fh = open(path, encoding="utf-8", newline="")
+    except FileNotFoundError:
+        return
+    with fh:
+        rd = csv.reader(fh)
+        next(rd, None)
+        yield from rd
+
+
+def _iter_csv(path: Path) -> Iterator[dict]:
+    """The rows of a CSV as dicts (csv.DictReader), streamed; missing file: none."""
+    try:
+        fh = open(path, encoding="utf-8", newline="")
+    except FileNotFoundError:
+        return
+    with fh:
+        yield from csv.DictReader(fh)
+
+
+def _files(out_csv: Path) -> list[Path]:
+    """The CSV, then its unfolded part files (oldest first)."""
     parts_dir, _ = _paths(out_csv)
-    for p in sorted(parts_dir.glob("part-*.csv")) if parts_dir.is_dir() else []:
-        st._merge(*_read_csv(p))
-    return list(st.rows.values())
+    return [out_csv] + (sorted(parts_dir.glob("part-*.csv")) if parts_dir.is_dir() else [])
+
+
+def iter_case_ids(out_csv: str | os.PathLike) -> Iterator[str]:
+    """The case ids of a scan output (CSV and unfolded parts), streamed (a case may repeat)."""
+    for f in _files(Path(out_csv)):
+        for r in _iter_csv(f):
+            if r.get("case"):
+                yield r["case"]
+
+
+def read_rows(out_csv: str | os.PathLike) -> list[dict]:
+    """All rows of a scan output (CSV + unfolded parts, newest row per case) as string dicts
+    (the whole table in memory: for reading a result, not inside a scan)."""
+    rows = Rows()
+    for f in _files(Path(out_csv)):
+        for r in _iter_csv(f):
+            if r.get("case"):
+                rows[r["case"]] = {k: ("" if v is None else v) for k, v in r.items()}
+    return list(rows.values())
 
 
 def done_ids(out_csv: str | os.PathLike, *, include_failed: bool = True) -> set[str]:
-    """Case ids already in a scan output (optionally without status 'failed')."""
-    return {r["case"] for r in read_rows(out_csv)
-            if include_failed or r.get("status") != "failed"}
+    """Case ids already in a scan output (optionally without status 'failed': the newest row's)."""
+    status: dict[str, str] = {}
+    for f in _files(Path(out_csv)):
+        for r in _iter_csv(f):
+            if r.get("case"):
+                status[r["case"]] = r.get("status") or ""
+    return {c for c, st in status.items() if include_failed or st != "failed"}
 
 
 @dataclasses.dataclass
@@ -300,6 +444,11 @@ def best_and_counts(rows: Sequence[Mapping]) -> tuple[dict, dict | None]:
     return dict(sorted(counts.items())), best
 
 
+FINDINGS_COLUMNS = ("case", "status", "valid", "validity", "objective", "objective_name", "valid_refined",
+                    "objective_refined", "on_bounds", "r0_au")     # what astral.findings reads
+SUMMARY_CHUNK = 100_000     # rows per pandas chunk when looking up the best row
+
+
 def _findings(df) -> dict:
     """astral.findings.summarize of the table, as JSON values (the lines astral scan prints)."""
     from ..findings import summarize, summary_lines
@@ -320,24 +469,33 @@ def write_summary(csv_path: str | os.PathLike, *, parquet: bool = False) -> dict
     import pandas as pd
 
     csv_path = Path(csv_path)
-    df = pd.read_csv(csv_path, dtype={"case": str})
-    str_rows = [{k: ("" if (isinstance(v, float) and math.isnan(v)) else v) for k, v in r.items()}
-                for r in df.to_dict("records")]
-    counts, best = best_and_counts([{k: str(v) for k, v in r.items()} for r in str_rows])
+    header = _csv_header(csv_path)
+    # the findings need the scanned columns and a few others: the table is never read whole
+    # (a 10^6-row scan's 75 columns would be ~1 GB as a DataFrame); the best row is read in full
+    scanned = header[:header.index("case")] if "case" in header else []
+    want = set(scanned) | set(FINDINGS_COLUMNS) | {c for c in header if c.endswith("_refined")}
+    df = pd.read_csv(csv_path, dtype={"case": str}, usecols=lambda c: c in want)
+    counts, best = best_and_counts(_iter_csv(csv_path))
+    best_row = None
+    if best is not None:
+        for part in pd.read_csv(csv_path, dtype={"case": str}, chunksize=SUMMARY_CHUNK):
+            hit = part[part["case"] == best["case"]]
+            if len(hit):
+                best_row = {k: _jsonable(v) for k, v in hit.iloc[0].items()}
+                break
     out = {
         "csv": str(csv_path),
         "rows": int(len(df)),
         "unique_cases": int(df["case"].nunique()) if "case" in df else 0,
         "counts": counts,
-        "best": None if best is None else {k: _jsonable(v) for k, v in
-                                           df[df["case"] == best["case"]].iloc[0].items()},
-        "columns": list(df.columns),
+        "best": best_row,
+        "columns": list(header),
         "findings": _findings(df),
     }
     if parquet:
         pq = csv_path.with_suffix(".parquet")
         try:
-            df.to_parquet(pq)
+            pd.read_csv(csv_path, dtype={"case": str}).to_parquet(pq)     # the whole table
             out["parquet"] = str(pq)
         except ImportError as exc:
             out["parquet"] = f"not written: {exc}".splitlines()[0]
