@@ -53,9 +53,11 @@ For ``out_csv = D/name.csv``:
 * Each finished chunk is first written as its own part file
   (``D/.name.csv.parts/part-*.csv``, temp + fsync + rename), so nothing finished
   is lost; parts are folded into ``name.csv`` (rewrite-and-rename) after a chunk
-  when the pending rows are >= 25 % of the file or ``FLUSH_S`` seconds passed
-  (and always at the end, on error and on Ctrl-C).  The rewrite cost stays
-  amortised O(rows).  Folding de-duplicates by ``case`` (the newest row wins),
+  when the pending rows are >= 25 % of the file, ``FLUSH_S`` seconds passed or
+  ``MAX_PENDING`` rows wait (and always at the end, on error and on Ctrl-C).  The
+  rewrite cost stays amortised O(rows).  A fold streams the CSV and the pending rows,
+  merged in case order, into the new file: memory holds an index of the cases
+  (~0.12 KB per row) and the pending rows, never the table.  Folding de-duplicates by ``case`` (the newest row wins),
   so a kill between the rename and the deletion of the parts is harmless.
 * ``D/.name.csv.lock`` (flock) keeps two scans from writing the same file; it and an empty
   parts folder are removed when the scan ends (while the lock is held).

@@ -39,8 +39,8 @@ class Rows(MutableMapping):
     """case id -> row (a dict of strings), in insertion order, each row kept as its CSV record
     (one string) and its column tuple (shared by the rows that have the same columns): 1.47 KB per row
     of the Mars window's 75 columns instead of 6.4 KB as a dict of strings (measured with
-    tracemalloc on 20 000 rows of distinct values), so a scan at the 1 000 000-case cap holds
-    its table in ~1.5 GB instead of ~6.4 GB. A row reads back as the dict of its cells
+    tracemalloc on 20 000 rows of distinct values). The store's pending rows (at most
+    max_pending) and read_rows use it. A row reads back as the dict of its cells
     (tables.cell of each value: strings unchanged but for line breaks, None empty)."""
 
     def __init__(self) -> None:
