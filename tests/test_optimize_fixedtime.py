@@ -442,3 +442,25 @@ def test_a_thrust_arc_on_the_domain_bound_is_said_to_be_on_it():
     r2 = O.solve_case(d)
     assert r2["status"] == "optimal" and "arcs[0].revs (upper)" in r2["on_bounds"]
     assert "analytic domain" not in r2["on_bounds"]
+
+
+def test_multistart_searches_a_planet_targets_arc_lengths_densely():
+    """The Earth-Mercury flyby above ends at 699.8 days with the default search: a local optimum
+    (its grid is thinned to 3 thrust-arc lengths). optimize.multistart >= 2 keeps the arc lengths
+    dense in the grid and tries each revolution count's farther, faster family: measured 644.36
+    days, valid, numeric miss of the analytic optimum 2.2e-4 AU, refined by numeric shooting to
+    644.364 days (2.3e-6 relative). Bounds: at least 7 % shorter than the default (644 vs 700),
+    the refined time within 1e-4 of the analytic one (the semi3 method's error at eps 0.03,
+    measured 2e-6..5e-6 on four dates), valid and valid_refined."""
+    d = dict(name="mercury", model=dict(alpha=1.4, epsilon=0.03),
+             thrust=dict(arcs=[dict(angle_deg=180, revs=0.5), dict(coast=True, revs=0.2)]),
+             departure=dict(body="earth", date="2031-03-01", vinf_kms=1.5),
+             target=dict(body="mercury", mode="flyby", max_days=1500),
+             optimize=dict(objective="min_time", vary=["arcs[0].angle_deg", "arcs[0].revs", "arcs[1].revs",
+                                                       "vinf_kms", "vinf_angle_deg"]))
+    r1 = O.solve_case(d)
+    d["optimize"].update(multistart=2, refine=True)
+    r2 = O.solve_case(d)
+    assert r1["status"] == r2["status"] == "optimal" and r1["valid"] and r2["valid"]
+    assert r2["t_days"] < 0.93 * r1["t_days"], (r1["t_days"], r2["t_days"])
+    assert r2["valid_refined"] and abs(r2["t_days_refined"] / r2["t_days"] - 1.0) < 1e-4, r2["t_days_refined"]

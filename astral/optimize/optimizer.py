@@ -265,10 +265,12 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
 
     # -- grid guess ----------------------------------------------------------------
 
-    def grid(self, val, bounds, n_len=31, with_n=False):
+    def grid(self, val, bounds, n_len=31, with_n=False, dense_lengths=False):
         """Vectorized grid over the free variables (numpy path of the same model, all points in
         one call; the last arc's length is the 'points' axis, so the slow solution is integrated
-        once per combination of the other variables): (X (N, nx), objective (N,), violation (N,))."""
+        once per combination of the other variables): (X (N, nx), objective (N,), violation (N,)).
+        Past GRID_MAX points the largest axis is halved, the last arc's length never;
+        dense_lengths: the other arcs' lengths count half (thinned after the angles and speeds)."""
         sh = self.shape
         last = f"len{len(sh.arcs) - 1}"
         axes = []
@@ -285,8 +287,12 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
                 axes.append(np.linspace(lo, hi, {"eps": 9, "e0": 4, "f0": 5, "w0": 8, "vinf": 4,
                                                  "vang": 5}.get(key, 9)))
         while np.prod([len(a) for a in axes]) > GRID_MAX:
-            j = int(np.argmax([len(a) if k != last else 0 for a, k in zip(axes, sh.free)]))
-            if len(axes[j]) <= 3:
+            w = [0.0 if k == last else len(a) * (0.5 if dense_lengths and k.startswith("len") else 1.0)
+                 for a, k in zip(axes, sh.free)]
+            if dense_lengths:
+                w = [x if len(a) > 3 else 0.0 for x, a in zip(w, axes)]
+            j = int(np.argmax(w))
+            if len(axes[j]) <= 3 or w[j] == 0.0:
                 break
             axes[j] = axes[j][::2]
         il = sh.free.index(last)

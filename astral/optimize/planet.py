@@ -16,6 +16,9 @@ from .options import (
     HOPELESS_VIOL,
     MISS_TOL,
     N_FEAS,
+    NEAR_VIOL,
+    LOOSE_GAIN,
+    LOOSE_VIOL,
     N_TRY,
     OUTER_MAX,
     REFINE_MAXITER,
@@ -106,26 +109,33 @@ class PlanetTargets:
                              f"but only {len(sh.free)} variable(s) are free ({', '.join(sh.free)}); "
                              f"free more in optimize.vary, e.g. {hint}", t0)
         pre = self._pre()
-        X, obj, viol, Ns = self.grid(val, bounds, with_n=True)
+        ms = scn.model.optimize.multistart if scn.model.optimize else 1
+        X, obj, viol, Ns = self.grid(val, bounds, with_n=True, dense_lengths=ms > 1)
         if not np.isfinite(viol).any():
             return _row_fail(base, "failed", "the analytic model is undefined on the whole grid "
                              "(check bounds and the departure)", t0)
         vmin = float(np.min(viol))
-        near = viol <= vmin + 0.05
-        ms = scn.model.optimize.multistart if scn.model.optimize else 1
-        cands = []                                   # per N: its best-objective and its closest grid point
-        for N in np.unique(Ns[near]):
+        near = viol <= vmin + NEAR_VIOL
+        loose = viol <= vmin + (LOOSE_VIOL if ms > 1 else NEAR_VIOL)
+        cands = []            # per N: its best-objective and its closest grid point near the least violation,
+        for N in np.unique(Ns[near]):                # and its best-objective point a little farther
             j = np.nonzero(near & (Ns == N))[0]
             jo, jv = j[np.argmin(obj[j])], j[np.argmin(viol[j])]
             if sh.objective == "feasible":           # no objective to rank by: the closest grid points
                 j = j[np.argsort(viol[j])][:max(N_FEAS, ms)]
-                cands.append((float(viol[j[0]]), float(N), [X[i] for i in j]))
+                cands.append((float(viol[j[0]]), float(N), [X[i] for i in j], {}))
             else:
-                cands.append((float(obj[jo]), float(N), [X[jo]] + ([X[jv]] if jv != jo else [])))
+                jl = np.nonzero(loose & (Ns == N))[0]
+                jl = jl[np.argmin(obj[jl])]
+                starts, extra = [X[jo]] + ([X[jv]] if jv != jo else []), {}
+                if obj[jl] < LOOSE_GAIN * obj[jo]:   # start k: its grid objective (a much faster family)
+                    extra[len(starts)] = float(obj[jl])
+                    starts.append(X[jl])
+                cands.append((float(obj[jo]), float(N), starts, extra))
         cands.sort(key=lambda c: c[0])
         cands = cands[:max(N_TRY, ms)]
         if start is not None:                        # a given start (threed: the planar optimum), N
-            cands = [(0.0, float(start[1]), [np.asarray(start[0], float)])]
+            cands = [(0.0, float(start[1]), [np.asarray(start[0], float)], {})]
         lbx, ubx = box(sh, bounds)
         unscaled = lambda v: {"min_time": v["t_ref"], "min_dv": v["dv_ref"], "min_vinf": v["vinf_ref"]}.get(
             sh.objective, 1.0)
@@ -147,13 +157,15 @@ class PlanetTargets:
             if ok:
                 solved_n.add(N)
 
-        for o_grid, N, starts in cands:
+        for o_grid, N, starts, extra in cands:
             have = best is not None and not best[0]
             if have and ranked and o_grid > 1.5 * best[2]:
                 continue                             # this N's grid best is clearly worse than an optimum found
             v = dict(val, pN=2 * np.pi * N)
             self.set_refs(v, starts[0])
-            for x0 in starts:
+            for k, x0 in enumerate(starts):
+                if k in extra and best is not None and not best[0] and ranked and extra[k] >= best[2]:
+                    continue                         # a farther start that promises nothing better
                 if pre is not None:                  # screen with the cheap model (ms), then the method's NLP
                     xl, okl, _vl, fl, _stl, dl = pre._nlp(x0, v, lbx, ubx)
                     t_nlp, n_screen = t_nlp + dl, n_screen + 1
@@ -176,7 +188,7 @@ class PlanetTargets:
                 self.set_refs(v, x0)
                 solve_from(x0, v, float(Ns[i0]))
         if best is None:                             # every start screened out: the grid's closest point, once
-            o_grid, N, starts = min(cands, key=lambda c: c[0]) if cands else (0.0, 0.0, [X[int(np.argmin(viol))]])
+            o_grid, N, starts, _x = min(cands, key=lambda c: c[0]) if cands else (0.0, 0.0, [X[int(np.argmin(viol))]], {})
             v = dict(val, pN=2 * np.pi * N)
             self.set_refs(v, starts[-1])
             solve_from(starts[-1], v, N)
