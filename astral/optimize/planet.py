@@ -128,8 +128,8 @@ class PlanetTargets:
                 jl = np.nonzero(loose & (Ns == N))[0]
                 jl = jl[np.argmin(obj[jl])]
                 starts, extra = [X[jo]] + ([X[jv]] if jv != jo else []), {}
-                if obj[jl] < LOOSE_GAIN * obj[jo]:   # start k: its grid objective (a much faster family)
-                    extra[len(starts)] = float(obj[jl])
+                if ms > 1 and obj[jl] < obj[jo] - (1.0 - LOOSE_GAIN) * abs(obj[jo]):   # a much better family:
+                    extra[len(starts)] = float(obj[jl])                      # start k's grid objective
                     starts.append(X[jl])
                 cands.append((float(obj[jo]), float(N), starts, extra))
         cands.sort(key=lambda c: c[0])
