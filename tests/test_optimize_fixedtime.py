@@ -427,7 +427,7 @@ def test_a_thrust_arc_on_the_domain_bound_is_said_to_be_on_it():
     """An inward flyby (Earth -> Mercury, default bounds, min_time): the braking arc ends on the
     slow-angle bound that keeps the expansion valid (for braking arcs the outward escape bound
     mirrored), which no optimize.bounds widens: on_bounds says 'upper: analytic domain' there, and
-    plain 'upper' for the launch speed's user-visible bound (measured 699.8 days, valid). With the
+    plain 'upper' for the launch speed's user-visible bound (measured 644.4 days, valid). With the
     arc capped by the user below the domain bound (3.3 revs) the bound is the user's ('upper')."""
     d = dict(name="mercury", model=dict(alpha=1.4, epsilon=0.03),
              thrust=dict(arcs=[dict(angle_deg=180, revs=0.5), dict(coast=True, revs=0.2)]),
@@ -444,23 +444,38 @@ def test_a_thrust_arc_on_the_domain_bound_is_said_to_be_on_it():
     assert "analytic domain" not in r2["on_bounds"]
 
 
-def test_multistart_searches_a_planet_targets_arc_lengths_densely():
-    """The Earth-Mercury flyby above ends at 699.8 days with the default search: a local optimum
-    (its grid is thinned to 3 thrust-arc lengths). optimize.multistart >= 2 keeps the arc lengths
-    dense in the grid and tries each revolution count's farther, faster family: measured 644.36
-    days, valid, numeric miss of the analytic optimum 2.2e-4 AU, refined by numeric shooting to
-    644.364 days (2.3e-6 relative). Bounds: at least 7 % shorter than the default (644 vs 700),
-    the refined time within 1e-4 of the analytic one (the semi3 method's error at eps 0.03,
-    measured 2e-6..5e-6 on four dates), valid and valid_refined."""
-    d = dict(name="mercury", model=dict(alpha=1.4, epsilon=0.03),
+def test_inward_planet_targets_keep_the_arc_lengths_dense():
+    """Inward flybys (the target inside the departure orbit: a braking arc) thin their initial-guess
+    grid's angles and launch speeds before the thrust arc's length. Before, the grid kept 3 arc
+    lengths and the search ended in local optima: Earth-Mercury 2031-03-01 699.8 days (now 644.36,
+    refined by numeric shooting to 644.364: 2.3e-6 relative; numeric miss of the analytic optimum
+    2.2e-4 AU), Earth-Venus 2031-07-01 1207.6 days (now 416.35, refined 416.37). Bounds: below 650
+    and 420 days (the old answers 7 % and 3x longer), valid and valid_refined, refined time within
+    1e-4 of the analytic one (the semi3 error at eps 0.03: 2e-6..5e-5 measured)."""
+    d = dict(name="inward", model=dict(alpha=1.4, epsilon=0.03),
              thrust=dict(arcs=[dict(angle_deg=180, revs=0.5), dict(coast=True, revs=0.2)]),
              departure=dict(body="earth", date="2031-03-01", vinf_kms=1.5),
              target=dict(body="mercury", mode="flyby", max_days=1500),
-             optimize=dict(objective="min_time", vary=["arcs[0].angle_deg", "arcs[0].revs", "arcs[1].revs",
-                                                       "vinf_kms", "vinf_angle_deg"]))
+             optimize=dict(objective="min_time", refine=True, vary=["arcs[0].angle_deg", "arcs[0].revs",
+                                                                    "arcs[1].revs", "vinf_kms", "vinf_angle_deg"]))
+    for body, date, most in (("mercury", "2031-03-01", 650.0), ("venus", "2031-07-01", 420.0)):
+        d["target"]["body"], d["departure"]["date"] = body, date
+        r = O.solve_case(d)
+        assert r["status"] == "optimal" and r["valid"] and r["t_days"] < most, (body, r["t_days"], r["message"])
+        assert r["valid_refined"] and abs(r["t_days_refined"] / r["t_days"] - 1.0) < 1e-4, (body, r["t_days_refined"])
+
+
+def test_multistart_on_a_planet_target_keeps_the_faster_family():
+    """optimize.multistart >= 2 also keeps an outward target's arc lengths dense. On the Mars
+    window's 2030-09-09 the denser grid alone brings an 888-day flyby closest to Mars (scaled miss
+    0.05 on the grid) and the search ended there (measured 887.8 days); the farther start of each
+    revolution count (within 0.3 of the least miss, promising >= 25 % shorter) keeps the 345-day
+    family the default finds: the same optimum to 1e-6 relative."""
+    d = yaml.safe_load(open(Path(__file__).parent.parent / "scenarios" / "sep-mars-2030.yaml"))
+    d.pop("scan")
+    d["departure"]["date"], d["optimize"]["refine"] = "2030-09-09", False
     r1 = O.solve_case(d)
-    d["optimize"].update(multistart=2, refine=True)
+    d["optimize"]["multistart"] = 2
     r2 = O.solve_case(d)
-    assert r1["status"] == r2["status"] == "optimal" and r1["valid"] and r2["valid"]
-    assert r2["t_days"] < 0.93 * r1["t_days"], (r1["t_days"], r2["t_days"])
-    assert r2["valid_refined"] and abs(r2["t_days_refined"] / r2["t_days"] - 1.0) < 1e-4, r2["t_days_refined"]
+    assert r1["status"] == r2["status"] == "optimal" and r1["t_days"] < 350.0, r1["t_days"]
+    assert abs(r2["t_days"] / r1["t_days"] - 1.0) < 1e-6, (r1["t_days"], r2["t_days"])

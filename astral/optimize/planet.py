@@ -110,7 +110,9 @@ class PlanetTargets:
                              f"free more in optimize.vary, e.g. {hint}", t0)
         pre = self._pre()
         ms = scn.model.optimize.multistart if scn.model.optimize else 1
-        X, obj, viol, Ns = self.grid(val, bounds, with_n=True, dense_lengths=ms > 1)
+        # dense arc lengths with multistart, and for inward transfers (their braking arc's length
+        # picks the family: Earth-Mercury 2031 flybys 8-23 % shorter, docs/scenario.md)
+        X, obj, viol, Ns = self.grid(val, bounds, with_n=True, dense_lengths=ms > 1 or bool(val.get("inward")))
         if not np.isfinite(viol).any():
             return _row_fail(base, "failed", "the analytic model is undefined on the whole grid "
                              "(check bounds and the departure)", t0)
