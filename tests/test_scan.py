@@ -628,3 +628,31 @@ def test_the_store_holds_an_index_not_the_table(tmp_path):
     st.unlock()
     assert out.read_text() == csv_text([row(i) for i in range(n)], cols)
     assert [r["status"] for r in scan.read_rows(out)][:8] == ["optimal"] * 3 + ["infeasible"] + ["optimal"] * 3 + ["failed"]
+
+
+def test_a_case_record_is_small():
+    """A Case keeps the scan's shared key tuple, its grid point's values and its date, not a
+    dict of scanned values and a tuple of (key, value) pairs of its own: 20 000 cases of a
+    3-key grid hold 254 B per case (tracemalloc; 631 B before), bound 350. Its scanned values,
+    items and scenario read back as before (departure first), and it pickles (pool workers)."""
+    import gc
+    import pickle
+    import tracemalloc
+    sc = scenario(grid={"model.alpha": [0, 1, 1.4, 2], "model.epsilon": [0.01 + 1e-4 * i for i in range(50)],
+                                        "target.radius": [1.1 + 0.01 * i for i in range(100)]})
+    gc.collect()
+    tracemalloc.start()
+    try:
+        base = tracemalloc.get_traced_memory()[0]
+        cases = expand_cases(sc)
+        held = tracemalloc.get_traced_memory()[0] - base
+    finally:
+        tracemalloc.stop()
+    assert len(cases) == 20000 and held / len(cases) < 350, held / len(cases)
+    c = cases[123]
+    assert c.scanned == {"model.alpha": 0, "model.epsilon": c.scanned["model.epsilon"], "target.radius": 1.1 + 0.01 * 23}
+    assert c.scenario["target"]["radius"] == c.scanned["target.radius"] and "scan" not in c.scenario
+    assert pickle.loads(pickle.dumps(c)).scanned == c.scanned
+    dated = expand_cases(scenario(departure=DEP, grid={"model.alpha": [2]}))
+    assert list(dated[1].scanned) == ["departure", "model.alpha"]
+    assert dated[1].items[-1] == ("departure.date", scan.departure_dates(DEP)[1])

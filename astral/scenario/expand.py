@@ -16,18 +16,41 @@ from .dotted import EXCLUSIVE, _canon, _set_dotted  # noqa: F401 -- EXCLUSIVE: a
 
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, slots=True)
 class Case:
     """One scan case: stable ``id``, position ``index``, ``scanned`` values. Its per-case
     scenario is not stored: ``scenario`` builds it on demand from the scan's shared base mapping
-    and the case's ``items`` (dotted key, value), in order, so a scan of 10^6 cases holds 10^6
-    small records, never 10^6 scenarios. The scenario is what a solver receives (it validates it;
-    the load-time checks have validated every grid x zip combination and the dates' range)."""
+    and the case's items (dotted key, value), in order, so a scan of 10^6 cases holds 10^6
+    small records, never 10^6 scenarios. A record keeps the scan's shared key tuple, its grid
+    point's value tuple (shared by the point's departure dates) and its date: ~0.2 KB per case
+    (measured in tests/test_scan.py; 0.63 KB with a dict of scanned values and a tuple of
+    pairs per case). The scenario is what a solver receives (it validates it; the load-time
+    checks have validated every grid x zip combination and the dates' range)."""
     id: str
     index: int
-    scanned: dict = dataclasses.field(compare=False, hash=False)
     base: dict = dataclasses.field(compare=False, hash=False, repr=False)
-    items: tuple = dataclasses.field(default=(), compare=False, hash=False, repr=False)
+    keys: tuple = dataclasses.field(default=(), compare=False, hash=False, repr=False)
+    values: tuple = dataclasses.field(default=(), compare=False, hash=False, repr=False)
+    date: Any = dataclasses.field(default=None, compare=False, hash=False, repr=False)   # scan.departure's
+    date_first: bool = dataclasses.field(default=False, compare=False, hash=False, repr=False)
+
+    @property
+    def items(self) -> tuple:
+        """(dotted key, value) pairs in the order they are applied (scan.departure's date as
+        departure.date)."""
+        its = tuple(zip(self.keys, self.values))
+        if self.date is None:
+            return its
+        dep = (("departure.date", self.date),)
+        return dep + its if self.date_first else its + dep
+
+    @property
+    def scanned(self) -> dict:
+        """The scanned values by column name: ``departure`` (ISO date) first when the scan has
+        departure dates, then the grid and zip keys."""
+        out: dict[str, Any] = {} if self.date is None else {"departure": _iso(self.date)}
+        out.update(zip(self.keys, self.values))
+        return out
 
     @property
     def scenario(self) -> dict:
@@ -107,11 +130,12 @@ def expand_cases(scenario: Mapping) -> list[Case]:
         return "{" + ",".join(f"{enc(k)}:{fixed[k] if k in fixed else enc(body[k])}"
                               for k in sorted(body)) + "}"
 
+    keys = tuple(keys)
     for g, z in itertools.product(gvals, zvals):
         # one grid x zip point: its id text built once (on the canonical base, copy on write),
         # the dates put in per case (ids as case_id)
-        items = tuple(zip(keys, g + z))
-        scanned0 = dict(items)
+        values = g + z
+        items = tuple(zip(keys, values))
         body = dict(cbase)
         for k, v in items:
             _set_dotted(body, k, _canon(v))
@@ -127,14 +151,9 @@ def expand_cases(scenario: Mapping) -> list[Case]:
         if dates[0] is not None and template.count(_DATE_JSON) != 1:
             return _expand_plain(base, keys, gvals, zvals, dates)
         for d in dates:
-            if d is None:
-                scanned, text, its = dict(scanned0), template, items
-            else:
-                scanned = {"departure": _iso(d), **scanned0}
-                text = template.replace(_DATE_JSON, json.dumps(_iso(d)))
-                its = items + (("departure.date", d),)
+            text = template if d is None else template.replace(_DATE_JSON, json.dumps(_iso(d)))
             cid = hashlib.sha1(text.encode("utf-8")).hexdigest()[:16]
-            cases.append(Case(cid, len(cases), scanned, base, its))
+            cases.append(Case(cid, len(cases), base, keys, values, d))
     return cases
 
 
@@ -158,16 +177,10 @@ def _expand_plain(base, keys, gvals, zvals, dates):
     scanned key)."""
     cases: list[Case] = []
     seen: dict[str, int] = {}
+    keys = tuple(keys)
     for g, z in itertools.product(gvals, zvals):
         for d in dates:
-            items: tuple = ()
-            scanned: dict[str, Any] = {}
-            if d is not None:
-                items = (("departure.date", d),)
-                scanned["departure"] = _iso(d)
-            items += tuple(zip(keys, g + z))
-            scanned.update(zip(keys, g + z))
-            c = Case("", len(cases), scanned, base, items)
+            c = Case("", len(cases), base, keys, g + z, d, True)
             cid = case_id(c.scenario)
             if cid in seen:
                 raise ValueError(f"scan: cases {seen[cid]} and {len(cases)} are identical "
