@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import dataclasses
 import fcntl
-import io
 import json
 import math
 import os
@@ -16,7 +15,6 @@ from typing import Any
 
 from ..errors import ScanError
 from ..tables import RESULT_COLUMNS, cell, csv_record, order_columns
-from ..tables import csv_text as _csv_text
 from ..tables import write_atomic as _write_atomic
 
 FLUSH_S = 2.0          # fold parts into the CSV at least this often (s) ...
@@ -71,13 +69,17 @@ class Rows(MutableMapping):
     def columns(self, cid: str) -> tuple:
         return self._d[cid][0]
 
+    def set_record(self, cid: str, cols: tuple, line: str) -> None:
+        """Store a row given as its record `line` (csv_record of its cells) under `cols`."""
+        self._d[cid] = (self._cols.setdefault(cols, cols), line)
+
     def record(self, cid: str, header: tuple) -> str:
         """The row's CSV record under `header` (missing columns empty), as csv_text writes it."""
         cols, line = self._d[cid]
         if cols == header:
             return line
-        r = self[cid]
-        return csv_record([cell(r.get(c)) for c in header])
+        r = self[cid]                       # its cells (strings, already one line each)
+        return csv_record([r.get(c, "") for c in header])
 
 
 def _paths(out_csv: Path) -> tuple[Path, Path]:
@@ -107,6 +109,7 @@ class ResultStore:
         self._kinds: dict[tuple, int] = {}   # (status, column tuple) -> kind
         self._new = Rows()                # rows not yet in the CSV (newest wins)
         self._file_in_order = True        # the CSV on disk is in case order (streamed by a fold)
+        self._one_per_line = True         # ... and one record per line (copied line by line)
         self.pending = 0
         self.seq = 0
         self.last_fold = time.monotonic()
@@ -223,6 +226,7 @@ class ResultStore:
             last = max(last, k)
             self._note(cid, r.get("status") or "", hdr)
         self._file_in_order = in_order
+        self._one_per_line = _records_are_lines(self.csv)
         if not in_order:                  # the old way, once: every row into memory
             for r in _iter_csv(self.csv):
                 if r.get("case"):
@@ -247,14 +251,21 @@ class ResultStore:
         """Durably record finished rows (a part file), then fold if due."""
         if not rows:
             return
-        cols = order_columns([c for r in rows for c in r], self.scanned_cols)
-        text = _csv_text(rows, cols)
+        cols = tuple(order_columns([c for r in rows for c in r], self.scanned_cols))
+        cells = [[cell(r.get(c)) for c in cols] for r in rows]
+        lines = [csv_record(v) for v in cells]               # as tables.csv_text writes them
+        text = csv_record(cols) + "".join(lines)
         self.parts.mkdir(exist_ok=True)
         self.seq += 1
         part = self.parts / f"part-{time.time_ns():020d}-{os.getpid()}-{self.seq:06d}.csv"
         # rows into memory before the part is on disk: a Ctrl-C (KeyboardInterrupt) between
         # the two must not leave a part that the final fold deletes without its rows
-        self._merge(cols, (dict(zip(cols, rec)) for rec in list(csv.reader(io.StringIO(text)))[1:]))
+        kc, ks = cols.index("case") if "case" in cols else None, cols.index("status") if "status" in cols else None
+        for v, line in zip(cells, lines):
+            cid = v[kc] if kc is not None else ""
+            if cid:
+                self._new.set_record(cid, cols, line)
+                self._note(cid, v[ks] if ks is not None else "", self._new.columns(cid))
         self.pending += len(rows)
         _write_atomic(part, text)
         self.fold()
@@ -300,19 +311,20 @@ class ResultStore:
             w = csv.writer(fh, lineterminator="\n")
             w.writerow(header)
             i = 0
-            rd = _iter_records(self.csv) if stream else iter(())
-            for rec in rd:
-                d = dict(zip(old_hdr, rec))
-                cid = d.get("case")
+            raw = stream and hdr == old_hdr and self._one_per_line and "case" in old_hdr
+            rd = (_iter_lines(self.csv, old_hdr.index("case")) if raw else
+                  ((dict(zip(old_hdr, rec)).get("case"), rec) for rec in _iter_records(self.csv)) if stream else ())
+            for cid, rec in rd:
                 if not cid or cid in self._new:
                     continue
                 k = self._key(cid)
                 while i < len(new_ids) and self._key(new_ids[i]) < k:
                     fh.write(self._new.record(new_ids[i], hdr))
                     i += 1
-                if hdr == old_hdr and len(rec) == len(hdr) and not any("\n" in v or "\r" in v for v in rec):
-                    w.writerow(rec)
+                if raw:                          # the line as it is (the header did not change)
+                    fh.write(rec)
                 else:
+                    d = dict(zip(old_hdr, rec))
                     w.writerow([cell(d.get(c)) for c in hdr])
             for cid in new_ids[i:]:
                 fh.write(self._new.record(cid, hdr))
@@ -325,7 +337,7 @@ class ResultStore:
                 pass
         self.header = header
         self._new = Rows()
-        self._file_in_order = True
+        self._file_in_order = self._one_per_line = True
         self.fold_cost = time.perf_counter() - t0
         self.last_fold = time.monotonic()
         self.pending = 0
@@ -349,6 +361,37 @@ def _iter_records(path: Path) -> Iterator[list[str]]:
         rd = csv.reader(fh)
         next(rd, None)
         yield from rd
+
+
+def _records_are_lines(path: Path) -> bool:
+    """Whether every record of the CSV is one line (as the store writes them: tables.cell puts
+    no line break in a value): then a fold copies its lines as they are."""
+    try:
+        with open(path, encoding="utf-8", newline="") as fh:
+            lines = sum(1 for _ in fh)
+    except FileNotFoundError:
+        return True
+    with open(path, encoding="utf-8", newline="") as fh:
+        records = sum(1 for _ in csv.reader(fh))
+    return lines == records
+
+
+def _iter_lines(path: Path, k: int) -> Iterator[tuple[str | None, str]]:
+    """(case id, line) of each record of a CSV written one record per line, after its header:
+    the id is field k, split off without parsing the line (parsed when a quote precedes it)."""
+    try:
+        fh = open(path, encoding="utf-8", newline="")
+    except FileNotFoundError:
+        return
+    with fh:
+        next(fh, None)
+        for line in fh:
+            head = line.split(",", k + 1)
+            if len(head) <= k or any('"' in h for h in head[:k + 1]):
+                rec = next(csv.reader([line]), [])
+                yield (rec[k] if len(rec) > k else None), line
+            else:
+                yield head[k].rstrip("\r\n"), line
 
 
 def _iter_csv(path: Path) -> Iterator[dict]:
@@ -446,7 +489,7 @@ def best_and_counts(rows: Sequence[Mapping]) -> tuple[dict, dict | None]:
 
 FINDINGS_COLUMNS = ("case", "status", "valid", "validity", "objective", "objective_name", "valid_refined",
                     "objective_refined", "on_bounds", "r0_au")     # what astral.findings reads
-SUMMARY_CHUNK = 100_000     # rows per pandas chunk when looking up the best row
+SUMMARY_CHUNK = 5000        # rows per pandas chunk when looking up the best row (~4 MB of a wide table)
 
 
 def _findings(df) -> dict:
