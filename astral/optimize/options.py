@@ -28,7 +28,7 @@ MISS_TOL = 1e-8       # analytic miss from the true planet position (r0) that en
 N_TRY = 3             # revolution counts N tried (best by the grid's objective first)
 NEAR_VIOL = 0.05      # planet targets: starts from grid points within this of the least scaled violation;
 LOOSE_VIOL = 0.3      # with multistart >= 2 also, per revolution count, the best-objective point within this
-LOOSE_GAIN = 0.75     # when its grid objective is below this fraction of the near points' best (a faster
+LOOSE_GAIN = 0.75     # when its grid objective beats the near points' best by 1 - LOOSE_GAIN of it (a faster
                       # family a little farther from the target on the grid: with the dense arc-length grid,
                       # Mars 2030-09-09's 345-day flyby lies at 0.30 while an 888-day one reaches 0.05)
 N_FEAS = 4            # objective feasible: starts per N, the grid points closest to the target (a fixed
