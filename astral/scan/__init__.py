@@ -84,7 +84,8 @@ from ..scenario.expand import (
 from ..tables import RESULT_COLUMNS, order_columns
 from .engine import run_scan
 from .executors import DASK_CONNECT_TIMEOUT_S, default_chunk_size
-from .store import ResultStore, ScanSummary, best_and_counts, done_ids, read_rows, write_summary
+from .store import ResultStore, done_ids, read_rows
+from .summary import ScanSummary, best_and_counts, write_summary
 
 __all__ = [
     "Case", "ResultStore", "ScanSummary", "ScanError", "best_and_counts", "expand_cases", "case_id", "canonical_json",

@@ -13,7 +13,8 @@ from typing import Any
 from ..errors import ScanError
 from ..scenario.expand import Case
 from .executors import _Dask, _Pool, _solve_chunk, _solve_one, default_chunk_size
-from .store import ScanSummary, best_and_counts, ResultStore, iter_case_ids, write_summary
+from .store import ResultStore, iter_case_ids
+from .summary import ScanSummary, best_and_counts, write_summary
 
 
 BATCH_SAMPLE = 20  # cases asked whether the scan's cases are solved batched (_batched)
