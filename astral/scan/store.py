@@ -16,7 +16,8 @@ from ..tables import write_atomic as _write_atomic
 
 FLUSH_S = 2.0          # fold parts into the CSV at least this often (s) ...
 FLUSH_FRACTION = 0.25  # ... or when pending rows >= this fraction of the file
-MAX_PENDING = 20000    # ... or when this many rows wait in memory (whatever the fold's cost)
+MAX_PENDING = 50000    # ... or when this many rows wait in memory (~75 MB of 75-column rows at 1.47 KB),
+                       # whatever the fold costs (the time rule folds at most once per 20 fold costs)
 
 
 def _read_csv(path: Path) -> tuple[list[str], list[dict]]:
