@@ -97,13 +97,13 @@ def dimensions(df):
                 break
         else:
             groups.append([c])
-    out = []
+    out, r0 = [], ps.table_r0(df)
     for g in groups:
         vals = tuple(dict.fromkeys(_tuples(df, g)))
         numeric = len(g) == 1 and _is_numeric(df[g[0]])
         if numeric:
             vals = tuple(sorted(vals, key=lambda t: float(t[0])))
-        out.append(Dimension(tuple(g), vals, numeric, ps.table_r0(df)))
+        out.append(Dimension(tuple(g), vals, numeric, r0))
     return out
 
 
@@ -119,7 +119,7 @@ def _merge(dims, df):
     if len(dims) == 1:
         return dims[0]
     keys = tuple(k for d in dims for k in d.keys)
-    return Dimension(keys, tuple(dict.fromkeys(_tuples(df, keys))), False, ps.table_r0(df))
+    return Dimension(keys, tuple(dict.fromkeys(_tuples(df, keys))), False, dims[0].r0)
 
 
 def choose_layout(df, x=None, color=None, facet=None):
@@ -185,7 +185,7 @@ def _positions(dim, df):
     if dim is None:
         return np.arange(len(df), dtype=float), None
     if dim.numeric:
-        return np.asarray(ps.display_values(dim.keys[0], pd.to_numeric(df[dim.keys[0]]), ps.table_r0(df)), float), None
+        return np.asarray(ps.display_values(dim.keys[0], pd.to_numeric(df[dim.keys[0]]), dim.r0), float), None
     return dim.codes(df).astype(float), [dim.value_label(v) for v in dim.values]
 
 

@@ -287,12 +287,10 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
                 axes.append(np.linspace(lo, hi, {"eps": 9, "e0": 4, "f0": 5, "w0": 8, "vinf": 4,
                                                  "vang": 5}.get(key, 9)))
         while np.prod([len(a) for a in axes]) > GRID_MAX:
-            w = [0.0 if k == last else len(a) * (0.5 if dense_lengths and k.startswith("len") else 1.0)
-                 for a, k in zip(axes, sh.free)]
-            if dense_lengths:
-                w = [x if len(a) > 3 else 0.0 for x, a in zip(w, axes)]
+            w = [len(a) * (0.5 if dense_lengths and k.startswith("len") else 1.0) if k != last and len(a) > 3
+                 else 0.0 for a, k in zip(axes, sh.free)]      # axes of 3 points or fewer stay whole
             j = int(np.argmax(w))
-            if len(axes[j]) <= 3 or w[j] == 0.0:
+            if w[j] == 0.0:
                 break
             axes[j] = axes[j][::2]
         il = sh.free.index(last)

@@ -118,21 +118,21 @@ class PlanetTargets:
                              "(check bounds and the departure)", t0)
         vmin = float(np.min(viol))
         near = viol <= vmin + NEAR_VIOL
-        loose = viol <= vmin + (LOOSE_VIOL if ms > 1 else NEAR_VIOL)
-        cands = []            # per N: its best-objective and its closest grid point near the least violation,
-        for N in np.unique(Ns[near]):                # and its best-objective point a little farther
+        cands = []            # per N: its best-objective and its closest grid point near the least violation
+        for N in np.unique(Ns[near]):                # (multistart: and its best-objective point a little farther)
             j = np.nonzero(near & (Ns == N))[0]
             jo, jv = j[np.argmin(obj[j])], j[np.argmin(viol[j])]
             if sh.objective == "feasible":           # no objective to rank by: the closest grid points
                 j = j[np.argsort(viol[j])][:max(N_FEAS, ms)]
                 cands.append((float(viol[j[0]]), float(N), [X[i] for i in j], {}))
             else:
-                jl = np.nonzero(loose & (Ns == N))[0]
-                jl = jl[np.argmin(obj[jl])]
                 starts, extra = [X[jo]] + ([X[jv]] if jv != jo else []), {}
-                if ms > 1 and obj[jl] < obj[jo] - (1.0 - LOOSE_GAIN) * abs(obj[jo]):   # a much better family:
-                    extra[len(starts)] = float(obj[jl])                      # start k's grid objective
-                    starts.append(X[jl])
+                if ms > 1:
+                    jl = np.nonzero((viol <= vmin + LOOSE_VIOL) & (Ns == N))[0]
+                    jl = jl[np.argmin(obj[jl])]
+                    if obj[jl] < obj[jo] - (1.0 - LOOSE_GAIN) * abs(obj[jo]):   # a much better family:
+                        extra[len(starts)] = float(obj[jl])                  # start k's grid objective
+                        starts.append(X[jl])
                 cands.append((float(obj[jo]), float(N), starts, extra))
         cands.sort(key=lambda c: c[0])
         cands = cands[:max(N_TRY, ms)]

@@ -285,7 +285,7 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
         message = f"scan complete: {n_done} of {len(cases)} cases in {out_csv} ({solved} solved now)"
     js = None
     if summary and out_csv.exists():
-        js = write_summary(out_csv, parquet=parquet)["path"]
+        js = write_summary(out_csv, parquet=parquet, counts_best=(counts, best))["path"]
     res = ScanSummary(str(out_csv), len(cases), skipped, solved, counts,
                       None if best is None else dict(best), interrupted,
                       time.perf_counter() - t_start, message, js)

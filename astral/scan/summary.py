@@ -76,10 +76,12 @@ def _findings(df) -> dict:
             "lines": summary_lines(f)}
 
 
-def write_summary(csv_path: str | os.PathLike, *, parquet: bool = False) -> dict:
+def write_summary(csv_path: str | os.PathLike, *, parquet: bool = False,
+                  counts_best: tuple[dict, dict | None] | None = None) -> dict:
     """Write ``<stem>.summary.json`` (rows, counts by status, best case, and the findings the
     scan prints: optimal rows outside the analytic domain and why, astral.findings) beside the
-    CSV -> dict.
+    CSV -> dict. ``counts_best``: best_and_counts of the same table when the caller has it
+    (run_scan), so the table is not read once more for it.
 
     ``parquet=True`` also writes ``<stem>.parquet`` when pyarrow or fastparquet
     is installed (``summary['parquet']`` is the path, or the reason it was not).
@@ -93,7 +95,7 @@ def write_summary(csv_path: str | os.PathLike, *, parquet: bool = False) -> dict
     scanned = header[:header.index("case")] if "case" in header else []
     want = set(scanned) | set(FINDINGS_COLUMNS) | {c for c in header if c.endswith("_refined")}
     df = pd.read_csv(csv_path, dtype={"case": str}, usecols=lambda c: c in want)
-    counts, best = best_and_counts(_iter_csv(csv_path))
+    counts, best = best_and_counts(_iter_csv(csv_path)) if counts_best is None else counts_best
     best_row = None
     if best is not None:
         for part in pd.read_csv(csv_path, dtype={"case": str}, chunksize=SUMMARY_CHUNK):
