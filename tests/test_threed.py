@@ -187,17 +187,25 @@ def test_planar_key_needs_a_planet_target(tmp_path):
 
 
 def test_out_of_plane_domain_is_in_validity():
-    """Where section VII leaves its domain (e^2 > eps with |xi| > eps: a 5 km/s launch, e up to 0.3,
-    the thrust elevation held at >= 20 deg by its bounds) the 3-D optimum stays optimal but is
-    valid = False with outofplane.psi_domain's reason (with the elevation free the optimizer keeps
-    |xi| < eps here: measured -0.7 deg, valid)."""
+    """Where section VII's psi leaves its domain (e^2 > eps with |xi| > eps: a 5 km/s launch, e up
+    to 0.18, the thrust elevation held at >= 20 deg by its bounds) a `second` optimum stays optimal
+    but is valid = False with outofplane.psi_domain's reason. The default method (semi3) takes psi
+    from the all-e averaged solution (semi_psi), where that clause does not apply: the same case
+    carries no section-VII reason (its row is invalid for its numeric miss, 0.0100 AU against the
+    expected 0.0064 AU at eps = 0.03, the same as with section VII's psi: 0.0096 AU; the
+    out-of-plane part is not what limits it)."""
     d = mars(planar=False)
     d["departure"]["vinf_kms"] = 5.0
     d["optimize"]["bounds"] = {"vinf_kms": [0, 5], "elevation_deg": [20, 60]}
-    row = O.solve_case(d)
-    assert row["status"] == "optimal", row["message"]
-    assert row["arc0_elevation_deg"] == pytest.approx(20.0, abs=1e-6)
-    assert not row["valid"] and "neither e small" in row["validity"] and "section VII" in row["validity"]
+    old = copy.deepcopy(d)
+    old["optimize"]["method"] = "second"
+    for scn, method in ((old, "second"), (d, "semi3")):
+        row = O.solve_case(scn)
+        assert row["status"] == "optimal", row["message"]
+        assert row["arc0_elevation_deg"] == pytest.approx(20.0, abs=1e-6)
+        assert row["method"] == method
+        assert not row["valid"]
+        assert ("neither e small" in row["validity"]) == (method == "second"), row["validity"]
 
 
 def test_3d_rendezvous_nlp_and_refine_match_position_and_velocity():

@@ -64,6 +64,9 @@ def default_method(problem):
     return method_for(float(elements_from_state(problem.initial.u, problem.initial.du, problem.initial.k)[1]))
 
 
+SEMI_PSI = ("semi", "semi3")     # methods whose kernel carries psi (semi_psi); the others use outofplane.psi
+
+
 def method_for(e0):
     """The default analytic method for an arc starting at eccentricity e0 (default_method's rule;
     the optimizer uses it too): semi inside its table domain, else second."""
@@ -79,6 +82,7 @@ class _Arc:
         self.index, self.a, self.b = index, phi_a, phi_b
         self.state = state                   # (u, du, k, t, psi, dpsi) at phi_a
         self.problem = problem
+        self.method = method
         u0, du0, k0 = state[:3]
         self.f0, self.e0, _ = elements_from_state(u0, du0, k0, 0.0)
         if self.arc.direction is not None:
@@ -99,13 +103,20 @@ class _Arc:
             dpsi = -psi0 * np.sin(loc) + dpsi0 * np.cos(loc)
             return u, du, k, t, np.broadcast_to(e, loc.shape), esc, psi, dpsi
         d, p = self.arc.direction, self.problem
-        sol = self.kern(p.alpha, p.eps, d.eta, d.zeta, u0, du0, k0, loc)
+        out_of_plane = d.xi != 0.0 or psi0 != 0.0 or dpsi0 != 0.0
+        if out_of_plane and self.method in SEMI_PSI:       # psi from the same averaged solution
+            sol = self.kern(p.alpha, p.eps, d.eta, d.zeta, u0, du0, k0, loc, psi=(d.xi, psi0, dpsi0))
+        else:
+            sol = self.kern(p.alpha, p.eps, d.eta, d.zeta, u0, du0, k0, loc)
         u, du, k = (np.broadcast_to(np.asarray(x, float), loc.shape) for x in (sol.u, sol.du, sol.k))
         # t(0) = 0 exactly (the Kepler terms P(theta0) - P(theta0) leave rounding residue)
         t = t0 + np.where(loc == 0.0, 0.0, np.broadcast_to(np.asarray(sol.t, float), loc.shape))
         e = np.broadcast_to(np.asarray(sol.e, float), loc.shape)
         esc = np.broadcast_to(np.asarray(sol.escape, bool), loc.shape)
-        if d.xi != 0.0 or psi0 != 0.0 or dpsi0 != 0.0:
+        if sol.psi is not None:
+            psi = np.broadcast_to(np.asarray(sol.psi, float), loc.shape)
+            dpsi = np.broadcast_to(np.asarray(sol.dpsi, float), loc.shape)
+        elif out_of_plane:
             from .outofplane import psi as psi_fn
             ps = psi_fn(p.alpha, p.eps, d.eta, d.zeta, d.xi, u0, du0, k0, psi0, dpsi0, loc)
             psi = np.broadcast_to(np.asarray(ps.psi, float), loc.shape)
@@ -173,7 +184,7 @@ def propagate(problem, phi=None, points=400, method=None, settings=DEFAULT):
                 from .outofplane import psi_domain
                 u0, du0, k0, _t0, psi0, dpsi0 = arc.state
                 psi_check = psi_domain(problem.alpha, problem.eps, d.eta, d.zeta, d.xi, u0, du0, k0,
-                                       psi0, dpsi0, arc.b - arc.a)
+                                       psi0, dpsi0, arc.b - arc.a, all_e=method in SEMI_PSI)
             report.check_arc(method, problem.alpha, problem.eps, d, arc.e0, u, e, esc, phi[sel], sel,
                              psi_check)
     status, message = "ok", ""

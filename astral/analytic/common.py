@@ -5,7 +5,8 @@ from typing import NamedTuple, Any
 class ArcSolution(NamedTuple):
     """One analytic arc evaluated at phi (measured from the arc start), arrays that
     broadcast over cases x points. t from the arc start; omega relative to the
-    arc-start radius vector; escape: the analytic solution left its domain (f <= 0)."""
+    arc-start radius vector; escape: the analytic solution left its domain (f <= 0).
+    psi, dpsi: None unless the kernel was asked for them (arc_semi(psi=...))."""
     u: Any
     du: Any
     k: Any
@@ -14,3 +15,5 @@ class ArcSolution(NamedTuple):
     e: Any
     omega: Any
     escape: Any = False
+    psi: Any = None          # out-of-plane angle and dpsi/dphi (kernels that carry them: semi)
+    dpsi: Any = None

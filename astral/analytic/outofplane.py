@@ -88,10 +88,13 @@ def psi(alpha, eps, eta, zeta, xi, u0, du0, k0, psi0, dpsi0, phi, u1_forcing=Tru
     return PsiSolution(ps, dps, A1, A2)
 
 
-def psi_domain(alpha, eps, eta, zeta, xi, u0, du0, k0, psi0, dpsi0, phi_end):
+def psi_domain(alpha, eps, eta, zeta, xi, u0, du0, k0, psi0, dpsi0, phi_end, all_e=False):
     """(ok, reason): section VII holds when e is small (e^2 <= eps, eq. (72)) or xi = O(eps)
     (|xi| <= eps), and psi stays small enough that the neglected (dpsi/dphi)^2 coupling of
-    eq. (15a) is below the first approximation's O(eps): amplitude^2 <= eps. Scalars."""
+    eq. (15a) is below the first approximation's O(eps): amplitude^2 <= eps. Scalars.
+    all_e: psi from the all-e averaged solution (semi_psi), where the e condition does not
+    apply; the coupling condition does (measured: the coupling's psi error does not shrink
+    with eps, tests/test_semi_psi.py)."""
     alpha = float(alpha)
     f0, ec0, es0 = ecc_vector(u0, du0, k0)
     phit = eps * phi_end
@@ -102,7 +105,7 @@ def psi_domain(alpha, eps, eta, zeta, xi, u0, du0, k0, psi0, dpsi0, phi_end):
     why = []
     if bool(esc) or not np.isfinite(float(I)):
         why.append("the analytic solution escapes (f -> 0) before phi_end")
-    if e_max * e_max > eps and abs(xi) > eps:
+    if not all_e and e_max * e_max > eps and abs(xi) > eps:
         why.append(f"neither e small (e up to {e_max:.3g}, e^2 > eps = {eps:.3g}) nor xi = O(eps) "
                    f"(|xi| = {abs(xi):.3g}): the out-of-plane torques do not cancel over a revolution")
     if amp * amp > eps:

@@ -244,6 +244,27 @@ class TableProvider:
             return (tuple(out[:3]), out[3], out[4]) if time else (tuple(out), None, None)
         return periodic(self.tab, eps, eta, zeta, self._el(f, ec, es), phi, time)
 
+    @functools.cached_property
+    def psi_tab(self):
+        from .semi_psi import psi_tables
+        return psi_tables(self.alpha, self.harmonics)
+
+    def psi_rates(self, eps, eta, zeta, xi, f, ec, es, Br, Bi):
+        """dBm/dtau of the mean out-of-plane amplitude (semi_psi.psi_rates)."""
+        if not self.clip and _is_sym(eps, eta, zeta, xi, f, ec, es, Br, Bi):
+            return tuple(_symbolic(self.alpha, self.harmonics, self.order, "psi_rates")(
+                eps, eta, zeta, xi, f, ec, es, Br, Bi))
+        from .semi_psi import psi_rates
+        return psi_rates(self.psi_tab, _combine, _mono(eta, zeta), eps, xi, self._el(f, ec, es), Br, Bi)
+
+    def psi_periodic(self, eta, xi, f, ec, es, phi, Br, Bi):
+        """Q = w1_B e^(i phi) (semi_psi.psi_periodic)."""
+        if not self.clip and _is_sym(eta, xi, f, ec, es, phi, Br, Bi):
+            return tuple(_symbolic(self.alpha, self.harmonics, self.order, "psi_periodic")(
+                eta, xi, f, ec, es, phi, Br, Bi))
+        from .semi_psi import psi_periodic
+        return psi_periodic(self.psi_tab, _combine, _zpowers, eta, xi, self._el(f, ec, es), phi, Br, Bi)
+
 
 @functools.lru_cache(maxsize=32)
 def _symbolic(alpha, harmonics, order, what):
@@ -251,9 +272,22 @@ def _symbolic(alpha, harmonics, order, what):
     periodic parts (..., phi) -> (w_f, w_h, w_g, v0, v1) ("periodic") or (w_f, w_h, w_g) ("w"),
     traced once from SX symbols (TableProvider)."""
     import casadi as ca
+    prov = TableProvider(alpha, harmonics, clip=False, order=order)
+    if what.startswith("psi"):
+        from . import semi_psi as SP
+        names = (["eps", "eta", "zeta", "xi", "f", "ec", "es"] if what == "psi_rates" else
+                 ["eta", "xi", "f", "ec", "es", "phi"]) + ["Br", "Bi"]
+        x = {n: ca.SX.sym(n) for n in names}
+        el = prov._el(x["f"], x["ec"], x["es"])
+        if what == "psi_rates":
+            out = SP.psi_rates(prov.psi_tab, _combine, _mono(x["eta"], x["zeta"]), x["eps"], x["xi"], el,
+                               x["Br"], x["Bi"])
+        else:
+            out = SP.psi_periodic(prov.psi_tab, _combine, _zpowers, x["eta"], x["xi"], el, x["phi"],
+                                  x["Br"], x["Bi"])
+        return ca.Function(f"semi_{what}", list(x.values()), [ca.SX(av.unwrap(o)) for o in out])
     names = ["eps", "eta", "zeta", "f", "ec", "es"] + ([] if what == "rates" else ["phi"])
     x = [ca.SX.sym(n) for n in names]
-    prov = TableProvider(alpha, harmonics, clip=False, order=order)
     el = prov._el(*x[3:6])
     if what == "rates":
         out = rates(prov.tab, *x[:3], el)
@@ -264,16 +298,18 @@ def _symbolic(alpha, harmonics, order, what):
 
 
 # ----------------------------------------------------------------------------- the scheme
-def _step(prov, eps, eta, zeta, Z, H):
-    """One DOP853 step (8th order, 12 stages) of dZ/dtau; T enters no rate."""
+def _step(rate, Z, H):
+    """One DOP853 step (8th order, 12 stages) of dZ/dtau = rate(Z); T (Z[3]) enters no rate."""
     K = []
+    n = len(Z)
     for i in range(_NS):
         if i:
-            ys = [Z[j] + H * sum(a * k[j] for a, k in zip(_A[i], K) if a != 0.0) for j in range(3)]
+            ys = [Z[j] if j == 3 else Z[j] + H * sum(a * k[j] for a, k in zip(_A[i], K) if a != 0.0)
+                  for j in range(n)]
         else:
-            ys = Z[:3]
-        K.append(prov.rates(eps, eta, zeta, *ys))
-    return [Z[j] + H * sum(b * k[j] for b, k in zip(_B, K) if b != 0.0) for j in range(4)]
+            ys = Z
+        K.append(rate(ys))
+    return [Z[j] + H * sum(b * k[j] for b, k in zip(_B, K) if b != 0.0) for j in range(n)]
 
 
 def _escaped(Z, f0):
@@ -293,7 +329,7 @@ def mean_initial(prov, eps, eta, zeta, f0, ec0, es0, iterations=2):
     return y
 
 
-def _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n_steps, iterations, sym):
+def _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n_steps, iterations, sym, psi=None):
     f0, ec0, es0 = k0, u0 / k0 - 1.0, du0 / k0          # osculating elements at phi = 0
     y0 = mean_initial(prov, eps, eta, zeta, f0, ec0, es0, iterations)
     w00, v00, v10 = prov.periodic(eps, eta, zeta, *y0, 0.0)
@@ -301,16 +337,24 @@ def _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n_steps, iterations, sym):
     # that the arc starts exactly at (u0, du0, k0) (the kernel contract) at no asymptotic cost
     d0 = (f0 - y0[0] - eps * w00[0], ec0 - y0[1] - eps * w00[1], es0 - y0[2] - eps * w00[2])
     Z = [y0[0], y0[1], y0[2], -v00 - eps * v10]          # T(0) = t0 - v0(y0, 0) - eps v1(y0, 0)
+    if psi is None:
+        rate = lambda ys: prov.rates(eps, eta, zeta, *ys[:3])
+    else:                                                # + the mean out-of-plane amplitude (semi_psi)
+        xi, psi0, dpsi0 = psi
+        B0, dB = mean_amplitude(prov, eps, eta, zeta, xi, y0, psi0, dpsi0, iterations)
+        Z += list(B0)
+        rate = lambda ys: (*prov.rates(eps, eta, zeta, *ys[:3]),
+                           *prov.psi_rates(eps, eta, zeta, xi, *ys[:3], ys[4], ys[5]))
     H = eps * phi / n_steps
     esc = False
     for _ in range(n_steps):
-        Zn = _step(prov, eps, eta, zeta, Z, H)
+        Zn = _step(rate, Z, H)
         if sym:
             Z = Zn
         else:
-            esc = esc | _escaped(Zn, f0)
+            esc = esc | _escaped(Zn[:4], f0)
             Z = [np.where(esc, zo, zn) for zo, zn in zip(Z, Zn)]
-    f, ec, es, T = Z
+    f, ec, es, T = Z[:4]
     w, v0, v1 = prov.periodic(eps, eta, zeta, f, ec, es, phi)
     fx, ecx, esx = (y + eps * wi + d for y, wi, d in zip((f, ec, es), w, d0))   # osculating elements at phi
     c, s = np.cos(phi), np.sin(phi)
@@ -318,11 +362,30 @@ def _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n_steps, iterations, sym):
     du = fx * (esx * c - ecx * s)                        # u' = f qp
     t = T + v0 + eps * v1
     e = np.sqrt(ec * ec + es * es)
-    return u, du, fx, t, f, e, np.arctan2(es, ec), esc
+    out = (u, du, fx, t, f, e, np.arctan2(es, ec), esc)
+    if psi is None:
+        return out
+    Qr, Qi = prov.psi_periodic(eta, xi, f, ec, es, phi, Z[4], Z[5])
+    Br, Bi = Z[4] + dB[0], Z[5] + dB[1]
+    Pr, Pi = Br * c - Bi * s + eps * Qr, Br * s + Bi * c + eps * Qi     # B e^(i phi) + eps Q
+    return out + (Pr, -Pi)
+
+
+def mean_amplitude(prov, eps, eta, zeta, xi, y0, psi0, dpsi0, iterations):
+    """Bm(0) from B(0) = A1 - i A2 = psi0 - i dpsi0 = Bm + eps w1_B(y0, Bm, 0) by fixed-point
+    iteration (w1_B(0) = Q(0) at phi = 0), and the residual carried as a constant offset (so
+    that psi, dpsi at phi = 0 are psi0, dpsi0 exactly, as for the in-plane state)."""
+    Br, Bi = psi0 + 0.0 * y0[0], -dpsi0 + 0.0 * y0[0]
+    mr, mi = Br, Bi
+    for _ in range(iterations):
+        Qr, Qi = prov.psi_periodic(eta, xi, *y0, 0.0, mr, mi)
+        mr, mi = Br - eps * Qr, Bi - eps * Qi
+    Qr, Qi = prov.psi_periodic(eta, xi, *y0, 0.0, mr, mi)
+    return (mr, mi), (Br - mr - eps * Qr, Bi - mi - eps * Qi)
 
 
 def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=None,
-             iterations=None, provider=None, order=2):
+             iterations=None, provider=None, order=2, psi=None):
     """Second-order averaging on one arc (contract of docs/architecture.md) -> ArcSolution.
 
     u, du, k (= osculating f) and t at phi (from the arc start); f, e, omega are the MEAN
@@ -335,13 +398,15 @@ def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=No
     eps^3 G3, time to eps^2 v2, H2; r O(eps^3), absolute t O(eps^2)); iterations of the initial
     fixed point default to the order (its residual is carried as a constant offset of x, so
     u, du, k at phi = 0 equal u0, du0, k0 exactly; more iterations change the errors by < 1 %
-    at eps <= 0.01, measured). eps, eta, zeta, u0, du0, k0, phi may be CasADi 1x1 symbols."""
+    at eps <= 0.01, measured). eps, eta, zeta, u0, du0, k0, phi may be CasADi 1x1 symbols.
+    psi = (xi, psi0, dpsi0): also the out-of-plane angle and dpsi/dphi (semi_psi: second order
+    for all e, the amplitude a slow state of the same steps), returned as .psi, .dpsi."""
     alpha = float(alpha)
     order = int(order)
     if order not in (2, 3):
         raise ValueError(f"semi: order must be 2 or 3, not {order}")
     iterations = order if iterations is None else int(iterations)
-    sym = _is_sym(eps, eta, zeta, u0, du0, k0, phi)
+    sym = _is_sym(eps, eta, zeta, u0, du0, k0, phi, *(psi or ()))
     if n_steps is not None:
         n = int(n_steps)
     elif sym:
@@ -351,11 +416,11 @@ def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=No
         n = max(N_MIN, int(np.ceil(tau / H_TAU)))
     if sym:
         prov = provider or TableProvider(alpha, harmonics, clip=False, order=order)
-        out = _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n, iterations, True)
-        u, du, k, t, f, e, om, _ = (av.unwrap(v) for v in out)
-        return ArcSolution(u=u, du=du, k=k, t=t, f=f, e=e, omega=om, escape=False)
+        out = _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n, iterations, True, psi)
+        u, du, k, t, f, e, om, _, *ps = (av.unwrap(v) for v in out)
+        return ArcSolution(u, du, k, t, f, e, om, False, *ps)
     prov = provider or TableProvider(alpha, harmonics, order=order)
-    args = [np.asarray(v, float) for v in (eps, eta, zeta, u0, du0, k0, phi)]
+    args = [np.asarray(v, float) for v in (eps, eta, zeta, u0, du0, k0, phi, *(psi or ()))]
     full = np.broadcast_shapes(*[a.shape for a in args])
     flat = [np.broadcast_to(a, full).ravel() for a in args]
     size = int(np.prod(full))
@@ -364,10 +429,10 @@ def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=No
         for i in range(0, max(size, 1), CHUNK):
             sl = [a[i:i + CHUNK] for a in flat]
             parts.append([np.broadcast_to(np.asarray(v), sl[0].shape)
-                          for v in _solve(prov, *sl, n, iterations, False)])
-    cols = [np.concatenate([p[j] for p in parts]).reshape(full) for j in range(8)]
-    u, du, k, t, f, e, om, esc = cols
-    return ArcSolution(u=u, du=du, k=k, t=t, f=f, e=e, omega=om, escape=esc.astype(bool))
+                          for v in _solve(prov, *sl[:7], n, iterations, False, sl[7:] or None)])
+    cols = [np.concatenate([p[j] for p in parts]).reshape(full) for j in range(len(parts[0]))]
+    u, du, k, t, f, e, om, esc, *ps = cols
+    return ArcSolution(u, du, k, t, f, e, om, esc.astype(bool), *ps)
 
 
 def endpoint_function(alpha, n_steps=N_STEPS_SYM, order=2, name="semi_endpoint"):

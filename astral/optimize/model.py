@@ -24,7 +24,7 @@ def _kernel(sh):
         return lambda *a: linear.arc_second(*a, hybrid=sh.hybrid)
     if sh.method in ("semi", "semi3"):
         order = 3 if sh.method == "semi3" else 2
-        return lambda *a: semi.arc_semi(*a, n_steps=N_SEMI, order=order)
+        return lambda *a, **kw: semi.arc_semi(*a, n_steps=N_SEMI, order=order, **kw)
     raise OptimizeInputError("method", f"unknown method {sh.method!r}; expected one of {', '.join(METHODS)}")
 
 
@@ -93,9 +93,13 @@ def endpoint(sh, q):
         eta, zeta, xi = direction_cosines(b, g)
         if sh.objective == "min_dv":
             dv = dv + _dv_arc(sh, eta, zeta, u, du, k, L)
-        if sh.frame3d:
-            psi, dpsi = model3d.psi_thrust(sh, eps, eta, zeta, xi, u, du, k, psi, dpsi, L / eps)
-        sol = kern(sh.alpha, eps, eta, zeta, u, du, k, L / eps)
+        if sh.frame3d and sh.method in ("semi", "semi3"):        # psi from the same averaged solution
+            sol = kern(sh.alpha, eps, eta, zeta, u, du, k, L / eps, psi=(xi, psi, dpsi))
+            psi, dpsi = sol.psi, sol.dpsi
+        else:
+            if sh.frame3d:
+                psi, dpsi = model3d.psi_thrust(sh, eps, eta, zeta, xi, u, du, k, psi, dpsi, L / eps)
+            sol = kern(sh.alpha, eps, eta, zeta, u, du, k, L / eps)
         u, du, k, t, phi = sol.u, sol.du, sol.k, t + sol.t, phi + L / eps
     z = end_values(u, du, k, t, phi, dv)
     if sh.frame3d:
