@@ -1,6 +1,7 @@
 """The NLP's out-of-plane part for 3-D planet targets (Shape.frame3d, target.planar: false): the
-out-of-plane angle psi at arrival from section VII (analytic.outofplane.psi, the same function
-on numpy and CasADi), chained over the arcs, and the constraint psi(arrival) = the planet's
+out-of-plane angle psi at arrival (semi, semi3: carried by the arc kernel, analytic.semi_psi;
+the other methods: section VII, psi_thrust = analytic.outofplane.psi; each the same function on
+numpy and CasADi), chained over the arcs, and the constraint psi(arrival) = the planet's
 ecliptic latitude seen from the departure frame; a rendezvous also matches dpsi/dphi to the
 latitude's rate along the planet's orbit (planet_latitude_rate: the out-of-plane velocity).
 
