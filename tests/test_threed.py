@@ -248,3 +248,20 @@ def test_3d_rendezvous_nlp_and_refine_match_position_and_velocity():
     v_rich = (4 * v_cd - (ephemeris.state("mars", jd + 2 * h)[0] - ephemeris.state("mars", jd - 2 * h)[0])
               / (4 * h) * ephemeris.AU_PER_DAY_KMS) / 3
     assert np.linalg.norm(v_cd - v_rich) < 1e-4
+
+
+def test_3d_window_date_of_the_780_day_family_is_found():
+    """sep-mars-2030-3d on 2030-08-20: the 780-day family in 3-D is an ill-conditioned NLP (IPOPT's
+    dual infeasibility reaches 1e10-1e20 from most grid starts, with either psi). With semi_psi's
+    psi every grid start failed there (a false 'infeasible', best solve 9.6e-4 off), while IPOPT
+    from the section-VII optimum converges at once (787.08 d): a failed 3-D start is retried with
+    its elevation set onto the planet's latitude (ThreeDTargets._fit_latitude), which finds it.
+    Measured: 787.08 d analytic, 788.69 d refined (section VII's psi: 788.05 / 788.69)."""
+    d = mars(planar=False)
+    d["departure"]["date"] = "2030-08-20"
+    d["model"]["epsilon"] = 0.03
+    d["thrust"] = dict(arcs=[dict(angle_deg=0, revs=0.3), dict(coast=True, revs=0.2)])
+    d["optimize"]["bounds"] = {"vinf_kms": [0, 2], "vinf_angle_deg": [-90, 90]}
+    row = O.solve_case(d)
+    assert row["status"] == "optimal", row["message"]
+    assert row["t_days"] == pytest.approx(787.08, abs=0.5)

@@ -63,6 +63,7 @@ class PlanetTargets:
                    pmu=mu, pt_ref=float(t_from_days(jd_ref - val["jd_dep"], r0_au)), jd_ref=jd_ref)
         if self.shape.frame3d:                    # the latitude of the planet's real orbit (model3d)
             val.update(latitude_params(r, v, ephemeris.MU_SUN_AU3_D2, val["lon0"]))
+            val["ptan_i"] *= val.get("incl_scale", 1.0)      # < 1 only in threed's homotopy
         if keep is None:
             ph = float(planet_at(val, 0.0)[1])
             val["pw"] -= 2 * math.pi * math.floor(ph / (2 * math.pi))
@@ -153,6 +154,13 @@ class PlanetTargets:
                                 keep=(e0["t"], float(planet_at(v, e0["t"])[1])))
             x, ok, viol_x, fo, st, dt = self._nlp(x0, v, lbx, ubx)
             t_nlp, n_solves = t_nlp + dt, n_solves + 1
+            if sh.frame3d and not ok:            # again with the start's elevation on the latitude
+                xf = self._fit_latitude(x0, v, lbx, ubx)
+                if xf is not x0:
+                    xr, okr, viol_r, fr, str_, dr = self._nlp(xf, v, lbx, ubx)
+                    t_nlp, n_solves = t_nlp + dr, n_solves + 1
+                    if okr or viol_r < viol_x:
+                        x, ok, viol_x, fo, st = xr, okr, viol_r, fr, str_
             rec = (not ok, viol_x if not ok else 0.0, fo * unscaled(v), x, st, v, N)
             if best is None or rec[:3] < best[:3]:
                 best = rec

@@ -23,10 +23,14 @@ import time
 import numpy as np
 
 from ..constants import days_from_t
+from . import model3d
+from .model import planet_at
 from .shooting import Memo, shoot_refine
 
 FRAME_3D, FRAME_PLANAR = "3-D", "planar"
 H_DAYS = 0.25       # central-difference step of the planet's velocity (as PlanetTargets.set_conic)
+FIT_ITERATIONS = 8    # secant steps of a 3-D start's elevation onto the planet's latitude (_fit_latitude)
+HOMOTOPY = (0.5, 0.75)   # the 3-D continuation's intermediate planet inclinations (tan i, fraction of the real)
 
 
 def is_3d(scn):
@@ -120,7 +124,56 @@ class ThreeDTargets:
         if again["status"] == "optimal":
             again["start"] = "planar optimum"
             return again
+        # homotopy in the planet's inclination: the flyby of the planet with tan(i) scaled by each
+        # of HOMOTOPY (planet.set_conic: incl_scale), each from the previous optimum, then the real one
+        x, revs = x0, prow["planet_revs"]
+        for scale in HOMOTOPY:
+            mid = self._solve_body(scn, dict(val, incl_scale=scale), bounds, dict(base), t0, False, start=(x, revs))
+            if mid["status"] != "optimal":
+                return row
+            x, revs = self.cache.last_optimum[sh], mid["planet_revs"]
+        again = self._solve_body(scn, dict(val), bounds, base, t0, refine, start=(x, revs))
+        if again["status"] == "optimal":
+            again["start"] = "planar optimum, inclination homotopy"
+            return again
         return row
+
+    def _fit_latitude(self, x0, val, lbx, ubx):
+        """A 3-D start with its first thrust arc's elevation (else the launch elevation) set so that
+        psi at arrival is the planet's latitude, the other variables held (secant steps on the
+        model's own end state; at most FIT_ITERATIONS). A grid start has elevations 0, psi 0 at
+        arrival, so IPOPT starts off the latitude constraint by the planet's full latitude (1.8 deg at
+        Mars); on the ill-conditioned 780-day Mars family that is where starts fail."""
+        sh = self.shape
+        keys = [k for k in sh.free if k.startswith("gamma")] + (["vdec"] if "vdec" in sh.free else [])
+        if not keys:
+            return x0
+        j = sh.free.index(keys[0])
+
+        def res(g):
+            x = np.array(x0, float)
+            x[j] = g
+            e = self.end_values(x, val)
+            if not (np.isfinite(e["t"]) and np.isfinite(e["psi"])):
+                return np.nan
+            php = planet_at(val, e["t"])[1]
+            return e["psi"] - float(model3d.planet_latitude(val, float(php)))
+
+        a, fa = float(x0[j]), res(float(x0[j]))
+        b = min(max(a + 0.05, lbx[j]), ubx[j]) if a + 0.05 <= ubx[j] else a - 0.05
+        fb = res(b)
+        for _ in range(FIT_ITERATIONS):
+            if not (np.isfinite(fa) and np.isfinite(fb)) or fb == fa:
+                break
+            c = min(max(b - fb * (b - a) / (fb - fa), lbx[j]), ubx[j])
+            a, fa, b, fb = b, fb, c, res(c)
+            if np.isfinite(fb) and abs(fb) < 1e-10:
+                break
+        if not np.isfinite(fb) or not abs(fb) < abs(res(float(x0[j]))):
+            return x0
+        x = np.array(x0, float)
+        x[j] = b
+        return x
 
     def _added3d(self):
         """The free keys model3d.free3d added to the planar flyby's (the user's own elevations stay)."""
