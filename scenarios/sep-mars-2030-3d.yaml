@@ -3,10 +3,10 @@ description: >
   The sep-mars-2030 launch window (Earth departures July 2030 - January 2031 every 10 days,
   eps = 0.03, alpha = 1.4, thrust arc then coast, launch excess speed up to 2 km/s) against
   Mars' real, inclined position (target.planar: false): the NLP carries the out-of-plane angle
-  psi (section VII) with the thrust arc's elevation and the launch velocity's elevation free,
+  psi (semi3's all-e averaging) with the thrust arc's elevation and the launch velocity's elevation free,
   miss_numeric is the exact 3-D re-propagation's miss from the real Mars, and refine shoots in
-  3-D to < 1e-8 AU (x/y/z_end_au, *_refined columns). Measured: 17 of 19 dates optimal (11
-  valid), 2 infeasible in the August family switch (docs/scenario.md, "Planet targets in 3-D").
+  3-D to < 1e-8 AU (x/y/z_end_au, *_refined columns). Measured: 19 of 19 dates optimal (11
+  valid) (docs/scenario.md, "Planet targets in 3-D").
 model:
   alpha: 1.4
   epsilon: 0.03
