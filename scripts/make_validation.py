@@ -100,7 +100,11 @@ def main():
               "Max |psi error| [rad] over phi in [0, 0.25/eps] against eq. (15), psi0 = dpsi0 = 0, "
               "eps = " + ", ".join(map(str, EPS)) + ". semi and semi3 carry psi in their averaging "
               "(analytic.semi_psi, second order for every e); the other methods use section VII's "
-              "(analytic.outofplane: linear in e, second order only for e0 = O(eps)).", "",
+              "(analytic.outofplane: linear in e, second order only for e0 = O(eps)). semi's orders below 2 "
+              "here are the (dpsi/dphi)^2 coupling of eq. (15a), which neither psi models (measured up to "
+              "8.2 max|psi|^3, not shrinking with eps), and alpha = 0.7 reaching its asymptotic order below "
+              "eps = 0.005; on eq. (15c) with the planar eq. (16) semi's psi fits orders 1.75-2.00 "
+              "(tests/test_semi_psi.py).", "",
               "| alpha | angle | elevation | e0 | max abs psi at 0.0025 | semi: err at 0.0025 | order | "
               "section VII: err at 0.0025 | order |", "|---|---|---|---|---|---|---|---|---|"]
     lines += psi_rows()
