@@ -67,6 +67,11 @@ def run(n_cases=100_000, out="benchmarks/reports/analytic.md", alpha=1.4):
                                                                                              du0, k0, phi),
         "semi order=3 (3rd-order averaging)": lambda eps, phi: semi.arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi,
                                                                              order=3),
+        # + the out-of-plane amplitude as a slow state (semi_psi): its cost; xi = 0 and psi0 = 1e-3
+        # keep the case planar to O(1e-6) so the r and t columns stay comparable (the in-plane
+        # values are bit for bit those without psi: tests/test_semi_psi.py)
+        "semi order=3 + psi (out-of-plane carried)": lambda eps, phi: semi.arc_semi(
+            alpha, eps, eta, zeta, u0, du0, k0, phi, order=3, psi=(0.0, 1e-3, 0.0)),
     }
     rows = []
     for N in REVS:
@@ -108,7 +113,8 @@ def run(n_cases=100_000, out="benchmarks/reports/analytic.md", alpha=1.4):
     lines += ["", "Per-case costs are from this one run on a shared machine; compare ratios, not seconds.",
               "Targets (issue 3): flat with revolutions, <= 1 us per case for the closed forms with time, "
               "<= 5 us for `first`; issue 10: <= 20 us for `semi` (O(eps^2) in r and O(eps) in absolute t "
-              "for every e; its tables are built once per alpha before the timing).",
+              "for every e; its tables are built once per alpha before the timing). The psi row's r and t "
+              "columns are the in-plane values, bit for bit semi3's (psi is checked in tests/test_semi_psi.py).",
               "The closed time (T0 to O(e0^2) and tau1 in closed form along the linearized elements) has an "
               "extra O(e0^4/eps) error: negligible inside the linearized methods' domain e0^2 << eps, visible "
               "here at 1000 revs where e0 <= 0.1 gives e0^4/eps up to 2 (outside that domain; time='all-e' "

@@ -249,6 +249,24 @@ class TableProvider:
         from .semi_psi import psi_tables
         return psi_tables(self.alpha, self.harmonics)
 
+    def rates_psi(self, eps, eta, zeta, xi, f, ec, es, Br, Bi):
+        """rates() and psi_rates() at one point, the elements computed once (numpy)."""
+        if not self.clip and _is_sym(eps, eta, zeta, xi, f, ec, es, Br, Bi):
+            return self.rates(eps, eta, zeta, f, ec, es) + self.psi_rates(eps, eta, zeta, xi, f, ec, es, Br, Bi)
+        from .semi_psi import psi_rates
+        el = self._el(f, ec, es)
+        return rates(self.tab, eps, eta, zeta, el) + psi_rates(self.psi_tab, _combine, _mono(eta, zeta), eps, xi, el,
+                                                             Br, Bi)
+
+    def periodic_psi(self, eps, eta, zeta, xi, f, ec, es, phi, Br, Bi):
+        """periodic() and psi_periodic() at one point, the elements computed once (numpy)."""
+        if not self.clip and _is_sym(eps, eta, zeta, xi, f, ec, es, phi, Br, Bi):
+            return self.periodic(eps, eta, zeta, f, ec, es, phi), self.psi_periodic(eta, xi, f, ec, es, phi, Br, Bi)
+        from .semi_psi import psi_periodic
+        el = self._el(f, ec, es)
+        return (periodic(self.tab, eps, eta, zeta, el, phi),
+                psi_periodic(self.psi_tab, _combine, _zpowers, eta, xi, el, phi, Br, Bi))
+
     def psi_rates(self, eps, eta, zeta, xi, f, ec, es, Br, Bi):
         """dBm/dtau of the mean out-of-plane amplitude (semi_psi.psi_rates)."""
         if not self.clip and _is_sym(eps, eta, zeta, xi, f, ec, es, Br, Bi):
@@ -343,8 +361,7 @@ def _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n_steps, iterations, sym, psi
         xi, psi0, dpsi0 = psi
         B0, dB = mean_amplitude(prov, eps, eta, zeta, xi, y0, psi0, dpsi0, iterations)
         Z += list(B0)
-        rate = lambda ys: (*prov.rates(eps, eta, zeta, *ys[:3]),
-                           *prov.psi_rates(eps, eta, zeta, xi, *ys[:3], ys[4], ys[5]))
+        rate = lambda ys: tuple(prov.rates_psi(eps, eta, zeta, xi, *ys[:3], ys[4], ys[5]))
     H = eps * phi / n_steps
     esc = False
     for _ in range(n_steps):
@@ -355,7 +372,10 @@ def _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n_steps, iterations, sym, psi
             esc = esc | _escaped(Zn[:4], f0)
             Z = [np.where(esc, zo, zn) for zo, zn in zip(Z, Zn)]
     f, ec, es, T = Z[:4]
-    w, v0, v1 = prov.periodic(eps, eta, zeta, f, ec, es, phi)
+    if psi is None:
+        w, v0, v1 = prov.periodic(eps, eta, zeta, f, ec, es, phi)
+    else:
+        (w, v0, v1), (Qr, Qi) = prov.periodic_psi(eps, eta, zeta, xi, f, ec, es, phi, Z[4], Z[5])
     fx, ecx, esx = (y + eps * wi + d for y, wi, d in zip((f, ec, es), w, d0))   # osculating elements at phi
     c, s = np.cos(phi), np.sin(phi)
     u = fx * (1.0 + ecx * c + esx * s)                   # u = f q (notes §1)
@@ -365,23 +385,25 @@ def _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n_steps, iterations, sym, psi
     out = (u, du, fx, t, f, e, np.arctan2(es, ec), esc)
     if psi is None:
         return out
-    Qr, Qi = prov.psi_periodic(eta, xi, f, ec, es, phi, Z[4], Z[5])
     Br, Bi = Z[4] + dB[0], Z[5] + dB[1]
     Pr, Pi = Br * c - Bi * s + eps * Qr, Br * s + Bi * c + eps * Qi     # B e^(i phi) + eps Q
     return out + (Pr, -Pi)
 
 
-def mean_amplitude(prov, eps, eta, zeta, xi, y0, psi0, dpsi0, iterations):
-    """Bm(0) from B(0) = A1 - i A2 = psi0 - i dpsi0 = Bm + eps w1_B(y0, Bm, 0) by fixed-point
-    iteration (w1_B(0) = Q(0) at phi = 0), and the residual carried as a constant offset (so
-    that psi, dpsi at phi = 0 are psi0, dpsi0 exactly, as for the in-plane state)."""
-    Br, Bi = psi0 + 0.0 * y0[0], -dpsi0 + 0.0 * y0[0]
-    mr, mi = Br, Bi
-    for _ in range(iterations):
-        Qr, Qi = prov.psi_periodic(eta, xi, *y0, 0.0, mr, mi)
-        mr, mi = Br - eps * Qr, Bi - eps * Qi
-    Qr, Qi = prov.psi_periodic(eta, xi, *y0, 0.0, mr, mi)
-    return (mr, mi), (Br - mr - eps * Qr, Bi - mi - eps * Qi)
+def mean_amplitude(prov, eps, eta, zeta, xi, y0, psi0, dpsi0, iterations=None):
+    """Bm(0) from B(0) = A1 - i A2 = psi0 - i dpsi0 = Bm + eps w1_B(y0, Bm, 0): Q = w1_B at phi = 0
+    is affine in Bm (Q(0) + L Bm, L from Q(1) and Q(i)), so the 2 x 2 real system
+    (I + eps L) Bm = B(0) - eps Q(0) is solved exactly (no fixed-point residual; -> (Bm, offset 0)).
+    iterations: unused (the in-plane fixed point's count; kept for the call's symmetry)."""
+    z = 0.0 * y0[0]
+    q0 = prov.psi_periodic(eta, xi, *y0, 0.0, z, z)
+    q1 = prov.psi_periodic(eta, xi, *y0, 0.0, z + 1.0, z)
+    qi = prov.psi_periodic(eta, xi, *y0, 0.0, z, z + 1.0)
+    a, c = 1.0 + eps * (q1[0] - q0[0]), eps * (q1[1] - q0[1])        # (I + eps L), columns B = 1, i
+    b, d = eps * (qi[0] - q0[0]), 1.0 + eps * (qi[1] - q0[1])
+    r1, r2 = psi0 - eps * q0[0], -dpsi0 - eps * q0[1]
+    det = a * d - b * c
+    return ((d * r1 - b * r2) / det, (a * r2 - c * r1) / det), (z, z)
 
 
 def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=None,

@@ -51,6 +51,7 @@ class PsiTables(NamedTuple):
     rates: np.ndarray
     rows: tuple
     fit_error: float
+    stack: np.ndarray = None     # gamma_0..2 rows over the rates rows: the one lookup of psi_rates
 
 
 def _cmean(x):
@@ -125,8 +126,9 @@ def psi_tables(alpha, harmonics=HARMONICS, degree=DEGREE, N=N_SPECTRAL):
                 err = max(err, r)
     gamma = np.array(G)
     rates = np.array(mats).reshape(len(mats), degree + 1)
-    gamma.flags.writeable = rates.flags.writeable = False
-    return PsiTables(alpha, gamma, rates, tuple(rows), err)
+    stack = np.vstack([gamma[:3], rates])
+    gamma.flags.writeable = rates.flags.writeable = stack.flags.writeable = False
+    return PsiTables(alpha, gamma, rates, tuple(rows), err, stack)
 
 
 def _cmul(a, b):
@@ -136,8 +138,8 @@ def _cmul(a, b):
 def psi_rates(tab, combine, mono, eps, xi, el, Br, Bi):
     """dBm/dtau = f^(a-2) [xi Ra Eb + Rb B + Rc Eb^2 conj(B)] as (re, im) at the mean elements el
     (semi._Elements) and Bm = Br + i Bi; combine(mat, basis): semi._combine; mono: semi._mono."""
-    gm = combine(tab.gamma[:3], el.T)
-    v = combine(tab.rates, el.T)
+    vals = combine(tab.stack, el.T)
+    gm, v = vals[:3], vals[3:]
     acc = {}
     for (name, mon, part), val in zip(tab.rows, v):
         key = (name, part)
