@@ -1,3 +1,28 @@
 import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+
+@pytest.fixture
+def backends_agree():
+    """check(build, num, vals): one formula on two backends. build(x) -> CasADi expression of the
+    SX vector x, num(v) -> the same as a numpy array; values agree to rounding (1e-13) and the
+    Jacobian matches central differences (h = 1e-6, error ~1e-10 relative; asserted 1e-8)."""
+    import casadi as ca
+
+    def check(build, num, vals):
+        vals = np.asarray(vals, float)
+        n = len(vals)
+        x = ca.SX.sym("x", n)
+        out = build(x)
+        F = ca.Function("F", [x], [out, ca.jacobian(out, x)])
+        val, jac = (np.array(v) for v in F(vals))
+        assert np.max(np.abs(val.ravel() - num(vals))) < 1e-13
+        h = 1e-6
+        fd = np.column_stack([(num(vals + h * np.eye(n)[i]) - num(vals - h * np.eye(n)[i])) / (2 * h)
+                              for i in range(n)])
+        assert np.max(np.abs(jac - fd) / (1 + np.abs(fd))) < 1e-8
+    return check

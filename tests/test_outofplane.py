@@ -83,22 +83,16 @@ def test_domain_xi_small():
     assert ok, why
 
 
-def test_psi_casadi_matches_numpy():
+def test_psi_casadi_matches_numpy(backends_agree):
     # one formula, two backends (rounding-level agreement); Jacobian vs central differences
     # (h = 1e-6, error ~1e-10 relative)
-    x = ca.SX.sym("x", 9)
-    vals = np.array([0.01, 0.8, 0.5, 0.33, 1.02, 0.01, 1.0, 0.003, 0.001])
     phi = 20.0
 
     def num(v):
         s = O.psi(1.4, v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], phi)
         return np.array([s.psi, s.dpsi], float)
-    s = O.psi(1.4, *[x[i] for i in range(9)], phi)
-    out = ca.vertcat(s.psi, s.dpsi)
-    F = ca.Function("F", [x], [out, ca.jacobian(out, x)])
-    val, jac = (np.array(v) for v in F(vals))
-    assert np.max(np.abs(val.ravel() - num(vals))) < 1e-13
-    h = 1e-6
-    fd = np.column_stack([(num(vals + h * np.eye(9)[i]) - num(vals - h * np.eye(9)[i])) / (2 * h)
-                          for i in range(9)])
-    assert np.max(np.abs(jac - fd) / (1 + np.abs(fd))) < 1e-8
+
+    def build(x):
+        s = O.psi(1.4, *[x[i] for i in range(9)], phi)
+        return ca.vertcat(s.psi, s.dpsi)
+    backends_agree(build, num, [0.01, 0.8, 0.5, 0.33, 1.02, 0.01, 1.0, 0.003, 0.001])

@@ -111,21 +111,14 @@ def test_psi_starts_exactly_and_leaves_the_plane_alone():
     assert b.psi is None
 
 
-def test_psi_casadi_matches_numpy():
+def test_psi_casadi_matches_numpy(backends_agree):
     """One formula, two backends: values to rounding, the Jacobian against central differences
     (h = 1e-6: measured 3.8e-10 relative)."""
-    x = ca.SX.sym("x", 10)
-    vals = np.array([0.01, 0.8, 0.5, 1.1, 0.05, 1.0, 0.33, 0.003, 0.001, 20.0])
-
     def num(v):
         s = S.arc_semi(1.4, *v[:6], v[9], n_steps=4, psi=(v[6], v[7], v[8]))
         return np.array([s.psi, s.dpsi, s.u], float).ravel()
-    s = S.arc_semi(1.4, *[x[i] for i in range(6)], x[9], n_steps=4, psi=(x[6], x[7], x[8]))
-    out = ca.vertcat(s.psi, s.dpsi, s.u)
-    F = ca.Function("F", [x], [out, ca.jacobian(out, x)])
-    val, jac = (np.array(v) for v in F(vals))
-    assert np.max(np.abs(val.ravel() - num(vals))) < 1e-13
-    h = 1e-6
-    fd = np.column_stack([(num(vals + h * np.eye(10)[i]) - num(vals - h * np.eye(10)[i])) / (2 * h)
-                          for i in range(10)])
-    assert np.max(np.abs(jac - fd) / (1 + np.abs(fd))) < 1e-8
+
+    def build(x):
+        s = S.arc_semi(1.4, *[x[i] for i in range(6)], x[9], n_steps=4, psi=(x[6], x[7], x[8]))
+        return ca.vertcat(s.psi, s.dpsi, s.u)
+    backends_agree(build, num, [0.01, 0.8, 0.5, 1.1, 0.05, 1.0, 0.33, 0.003, 0.001, 20.0])
