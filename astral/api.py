@@ -60,7 +60,7 @@ def compare_problem(problem, methods=None, points=400, settings=DEFAULT):
              "phi_end": float(num.phi[-1]), "r_end": float(num.r[-1]),
              "t_days_end": float(days_from_t(num.t[-1], problem.r0_au)),
              "max_rel_err_r": 0.0, "rms_rel_err_r": 0.0, "err_t_end_days": 0.0,
-             "rel_err_t_end": 0.0, "valid_fraction": 1.0, "message": num.message}]
+             "rel_err_t_end": 0.0, "max_abs_err_psi_deg": 0.0, "valid_fraction": 1.0, "message": num.message}]
     for m in methods:
         tr = propagate_problem(problem, method=m, phi=num.phi, settings=settings)
         # compare at the phi both tables share (an analytic event row has its own phi)
@@ -81,6 +81,7 @@ def compare_problem(problem, methods=None, points=400, settings=DEFAULT):
             "max_rel_err_r": float(rel.max()), "rms_rel_err_r": float(np.sqrt(np.mean(rel ** 2))),
             "err_t_end_days": float(days_from_t(dt, problem.r0_au)),
             "rel_err_t_end": abs(dt) / t_ref if t_ref else 0.0,
+            "max_abs_err_psi_deg": float(np.degrees(np.max(np.abs(tr.psi[ia] - num.psi[ib])))),
             "valid_fraction": float(np.mean(tr.valid)),
             "message": "; ".join(msg),
         })

@@ -115,11 +115,14 @@ def main():
         if "optimize" in raw or "scan" in raw or "departure" in raw:
             continue
         df = compare_scenario(str(path))
+        psi = bool((df["max_abs_err_psi_deg"] > 0).any())      # out of the ecliptic: the psi column too
         lines += [f"### {path.name}", "", "| method | status | max rel err r | rms rel err r | "
-                  "t error at end [days] | rel t error | valid fraction |", "|---|---|---|---|---|---|---|"]
+                  "t error at end [days] | rel t error | " + ("max psi error [deg] | " if psi else "") +
+                  "valid fraction |", "|---|---|---|---|---|---|---|" + ("---|" if psi else "")]
         for _, r in df.iterrows():
             lines.append(f"| {r['method']} | {r['status']} | {r['max_rel_err_r']:.3g} | {r['rms_rel_err_r']:.3g} | "
-                         f"{r['err_t_end_days']:.3g} | {r['rel_err_t_end']:.3g} | {r['valid_fraction']:.2f} |")
+                         f"{r['err_t_end_days']:.3g} | {r['rel_err_t_end']:.3g} | " +
+                         (f"{r['max_abs_err_psi_deg']:.3g} | " if psi else "") + f"{r['valid_fraction']:.2f} |")
         msgs = [f"* {r['method']}: {r['message']}" for _, r in df.iterrows() if r["message"]]
         lines += [""] + msgs + [""]
         print(path.name, flush=True)

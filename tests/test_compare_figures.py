@@ -29,6 +29,24 @@ def test_compare_fig8_reproduces_thesis_check_errors(tmp_path):
     assert df.loc["semi3", "max_rel_err_r"] < 0.0018 and df.loc["semi3", "rel_err_t_end"] < 0.0029
 
 
+def test_compare_shows_semis_psi_beside_section_seven(tmp_path):
+    """scenarios/out-of-plane.yaml (alpha 1.4, eps 0.01, e0 0.2, 10 deg out of the ecliptic): section
+    VII's psi (first, linear, second) is outside its domain there and says so (valid 0); semi's
+    all-e psi is inside it. Measured max |psi error|: 0.0256 deg (section VII), 0.0025 deg (semi),
+    0.0027 deg (semi3: psi is second order in both; the rest is eq. (15a)'s (dpsi/dphi)^2 coupling,
+    about 8 max|psi|^3). Asserted: semi's and semi3's below 0.004 deg and 5x below section VII's."""
+    out = tmp_path / "cmp.csv"
+    res = CliRunner().invoke(main, ["compare", str(ROOT / "scenarios" / "out-of-plane.yaml"), "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    df = pd.read_csv(out).set_index("method")
+    old = df.loc[["first", "linear", "second"], "max_abs_err_psi_deg"]
+    for m in ("semi", "semi3"):
+        assert df.loc[m, "max_abs_err_psi_deg"] < 0.004
+        assert 5 * df.loc[m, "max_abs_err_psi_deg"] < old.min()
+        assert df.loc[m, "valid_fraction"] == 1.0
+    assert (df.loc[["first", "second"], "valid_fraction"] == 0.0).all()
+
+
 def test_compare_prints_table_to_terminal():
     res = CliRunner().invoke(main, ["compare", str(ROOT / "scenarios" / "thesis-fig8.yaml"), "--points", "50"])
     assert res.exit_code == 0, res.output
