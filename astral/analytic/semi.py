@@ -359,7 +359,7 @@ def _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n_steps, iterations, sym, psi
         rate = lambda ys: prov.rates(eps, eta, zeta, *ys[:3])
     else:                                                # + the mean out-of-plane amplitude (semi_psi)
         xi, psi0, dpsi0 = psi
-        B0, dB = mean_amplitude(prov, eps, eta, zeta, xi, y0, psi0, dpsi0, iterations)
+        B0 = mean_amplitude(prov, eps, eta, zeta, xi, y0, psi0, dpsi0)
         Z += list(B0)
         rate = lambda ys: tuple(prov.rates_psi(eps, eta, zeta, xi, *ys[:3], ys[4], ys[5]))
     H = eps * phi / n_steps
@@ -385,16 +385,16 @@ def _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n_steps, iterations, sym, psi
     out = (u, du, fx, t, f, e, np.arctan2(es, ec), esc)
     if psi is None:
         return out
-    Br, Bi = Z[4] + dB[0], Z[5] + dB[1]
+    Br, Bi = Z[4], Z[5]
     Pr, Pi = Br * c - Bi * s + eps * Qr, Br * s + Bi * c + eps * Qi     # B e^(i phi) + eps Q
     return out + (Pr, -Pi)
 
 
-def mean_amplitude(prov, eps, eta, zeta, xi, y0, psi0, dpsi0, iterations=None):
+def mean_amplitude(prov, eps, eta, zeta, xi, y0, psi0, dpsi0):
     """Bm(0) from B(0) = A1 - i A2 = psi0 - i dpsi0 = Bm + eps w1_B(y0, Bm, 0): Q = w1_B at phi = 0
     is affine in Bm (Q(0) + L Bm, L from Q(1) and Q(i)), so the 2 x 2 real system
-    (I + eps L) Bm = B(0) - eps Q(0) is solved exactly (no fixed-point residual; -> (Bm, offset 0)).
-    iterations: unused (the in-plane fixed point's count; kept for the call's symmetry)."""
+    (I + eps L) Bm = B(0) - eps Q(0) is solved exactly (no fixed-point residual, so psi and dpsi
+    start at psi0, dpsi0 to rounding) -> (Re Bm, Im Bm)."""
     z = 0.0 * y0[0]
     q0 = prov.psi_periodic(eta, xi, *y0, 0.0, z, z)
     q1 = prov.psi_periodic(eta, xi, *y0, 0.0, z + 1.0, z)
@@ -403,7 +403,7 @@ def mean_amplitude(prov, eps, eta, zeta, xi, y0, psi0, dpsi0, iterations=None):
     b, d = eps * (qi[0] - q0[0]), 1.0 + eps * (qi[1] - q0[1])
     r1, r2 = psi0 - eps * q0[0], -dpsi0 - eps * q0[1]
     det = a * d - b * c
-    return ((d * r1 - b * r2) / det, (a * r2 - c * r1) / det), (z, z)
+    return (d * r1 - b * r2) / det, (a * r2 - c * r1) / det
 
 
 def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=None,

@@ -159,8 +159,9 @@ class ThreeDTargets:
             php = planet_at(val, e["t"])[1]
             return e["psi"] - float(model3d.planet_latitude(val, float(php)))
 
-        a, fa = float(x0[j]), res(float(x0[j]))
-        b = min(max(a + 0.05, lbx[j]), ubx[j]) if a + 0.05 <= ubx[j] else a - 0.05
+        a = float(x0[j])
+        fa = f0 = res(a)
+        b = a + 0.05 if a + 0.05 <= ubx[j] else max(a - 0.05, lbx[j])
         fb = res(b)
         for _ in range(FIT_ITERATIONS):
             if not (np.isfinite(fa) and np.isfinite(fb)) or fb == fa:
@@ -169,7 +170,7 @@ class ThreeDTargets:
             a, fa, b, fb = b, fb, c, res(c)
             if np.isfinite(fb) and abs(fb) < 1e-10:
                 break
-        if not np.isfinite(fb) or not abs(fb) < abs(res(float(x0[j]))):
+        if not np.isfinite(fb) or not abs(fb) < abs(f0):
             return x0
         x = np.array(x0, float)
         x[j] = b
