@@ -11,6 +11,7 @@ from scipy.integrate import solve_ivp
 
 from astral.analytic import outofplane as O
 from astral.analytic import semi as S
+from astral.analytic import semi_tables as ST
 from astral.core.elements import state_from_elements
 from astral.problem import Direction, State, single_arc
 from astral.propagate.numeric import propagate
@@ -109,6 +110,8 @@ def test_psi_starts_exactly_and_leaves_the_plane_alone():
     for name in ("u", "du", "k", "t"):
         assert np.array_equal(getattr(a, name), getattr(b, name))
     assert b.psi is None
+    with pytest.raises(ValueError, match="table provider"):
+        S.arc_semi(1.4, 0.02, d.eta, d.zeta, u0, du0, k0, phi, psi=(d.xi, 0.0, 0.0), provider=ST.Spectral(1.4))
 
 
 def test_psi_casadi_matches_numpy(backends_agree):

@@ -428,6 +428,8 @@ def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=No
     if order not in (2, 3):
         raise ValueError(f"semi: order must be 2 or 3, not {order}")
     iterations = order if iterations is None else int(iterations)
+    if psi is not None and provider is not None and not hasattr(provider, "rates_psi"):
+        raise ValueError(f"semi: psi needs the table provider (TableProvider), not {type(provider).__name__}")
     sym = _is_sym(eps, eta, zeta, u0, du0, k0, phi, *(psi or ()))
     if n_steps is not None:
         n = int(n_steps)
