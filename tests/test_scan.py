@@ -650,7 +650,8 @@ def test_a_case_record_is_small():
         tracemalloc.stop()
     assert len(cases) == 20000 and held / len(cases) < 350, held / len(cases)
     c = cases[123]
-    assert c.scanned == {"model.alpha": 0, "model.epsilon": c.scanned["model.epsilon"], "target.radius": 1.1 + 0.01 * 23}
+    # case 123 of the alpha x epsilon x radius product (4 x 50 x 100): alpha[0], epsilon[1], radius[23]
+    assert c.scanned == {"model.alpha": 0, "model.epsilon": 0.01 + 1e-4 * 1, "target.radius": 1.1 + 0.01 * 23}
     assert c.scenario["target"]["radius"] == c.scanned["target.radius"] and "scan" not in c.scenario
     assert pickle.loads(pickle.dumps(c)).scanned == c.scanned
     dated = expand_cases(scenario(departure=DEP, grid={"model.alpha": [2]}))

@@ -15,7 +15,7 @@ from ..core.elements import elements_from_state
 from ..core.kepler import kepler_coast
 from ..problem import Trajectory
 from ..settings import DEFAULT
-from .methods import METHODS
+from .methods import METHODS, SEMI_PSI
 from .validity import DomainReport
 
 
@@ -62,9 +62,6 @@ def default_method(problem):
     optimize, semi is the default everywhere in its table domain.
     """
     return method_for(float(elements_from_state(problem.initial.u, problem.initial.du, problem.initial.k)[1]))
-
-
-SEMI_PSI = ("semi", "semi3")     # methods whose kernel carries psi (semi_psi); the others use outofplane.psi
 
 
 def method_for(e0):

@@ -1,4 +1,4 @@
-"""Shared types for the analytic arc kernels (docs/architecture.md)."""
+"""Shared types and helpers of the analytic arc kernels (docs/architecture.md)."""
 from typing import NamedTuple, Any
 
 
@@ -17,3 +17,8 @@ class ArcSolution(NamedTuple):
     escape: Any = False
     psi: Any = None          # out-of-plane angle and dpsi/dphi (kernels that carry them: semi)
     dpsi: Any = None
+
+
+def cmul(a, b):
+    """Product of two complex numbers given as (re, im) pairs (numpy or CasADi: one formula)."""
+    return a[0] * b[0] - a[1] * b[1], a[0] * b[1] + a[1] * b[0]

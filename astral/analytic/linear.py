@@ -35,6 +35,7 @@ import numpy as np
 from . import averages as av
 from ..core.elements import ecc_vector
 from .common import ArcSolution
+from .common import cmul as _cmul
 
 import casadi as _ca
 
@@ -96,10 +97,6 @@ def linear_rates(alpha, eta, zeta, f, ec, es):
 
 
 # --- complex helpers on (re, im) pairs, so that one formula also runs on CasADi ---------
-
-def _cmul(a, b):
-    return a[0] * b[0] - a[1] * b[1], a[0] * b[1] + a[1] * b[0]
-
 
 def _cexp(a):
     m = np.exp(a[0])

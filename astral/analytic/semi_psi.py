@@ -37,6 +37,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .common import cmul as _cmul
 from .semi_tables import DEGREE, HARMONICS, N_NODES, N_SPECTRAL, _fit, _monomials, _nodes, antiderivative, spectral_terms
 
 RATE_ROWS = (("Ra2", "lin", 1), ("Rb2", "bil", 0), ("Rc2", "bil", 2))
@@ -129,10 +130,6 @@ def psi_tables(alpha, harmonics=HARMONICS, degree=DEGREE, N=N_SPECTRAL):
     stack = np.vstack([gamma[:3], rates])
     gamma.flags.writeable = rates.flags.writeable = stack.flags.writeable = False
     return PsiTables(alpha, gamma, rates, tuple(rows), err, stack)
-
-
-def _cmul(a, b):
-    return a[0] * b[0] - a[1] * b[1], a[0] * b[1] + a[1] * b[0]
 
 
 def psi_rates(tab, combine, mono, eps, xi, el, Br, Bi):

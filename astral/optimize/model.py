@@ -9,7 +9,7 @@ from ..analytic import averages as av
 from ..core.elements import (add_excess_velocity, anomaly_vector, direction_cosines, ecc_vector, state_from_elements,
                              state_from_physical)
 from ..core.kepler import eccentric_anomaly, kepler_coast, true_anomaly
-from ..analytic.methods import METHODS
+from ..analytic.methods import METHODS, SEMI_PSI
 from ..errors import OptimizeInputError
 from . import model3d
 from .options import N_FIRST, N_GAUSS, N_SEMI
@@ -93,7 +93,7 @@ def endpoint(sh, q):
         eta, zeta, xi = direction_cosines(b, g)
         if sh.objective == "min_dv":
             dv = dv + _dv_arc(sh, eta, zeta, u, du, k, L)
-        if sh.frame3d and sh.method in ("semi", "semi3"):        # psi from the same averaged solution
+        if sh.frame3d and sh.method in SEMI_PSI:        # psi from the same averaged solution
             sol = kern(sh.alpha, eps, eta, zeta, u, du, k, L / eps, psi=(xi, psi, dpsi))
             psi, dpsi = sol.psi, sol.dpsi
         else:
