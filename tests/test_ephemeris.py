@@ -11,7 +11,7 @@ import datetime as dt
 import erfa
 import numpy as np
 
-from astral.core.kepler import solve_kepler
+from astral.core.kepler import coast_angle, kepler_coast, solve_kepler
 import pytest
 
 from astral import ephemeris as E
@@ -193,6 +193,21 @@ def test_solve_kepler():
     assert np.abs(Ek - e * np.sin(Ek) - M).max() < 1e-13
     with pytest.raises(ValueError):
         solve_kepler(1.0, 1.0)
+
+
+def test_coast_angle_inverts_the_coast_time():
+    """coast_angle is kepler_coast's time law inverted: random ellipses (e up to 0.9, any
+    anomaly), coasts of 0-30 rad (several revolutions) -> the angle back from the time to
+    3e-13 (measured; bound 1e-10); a circle: dphi = k^(3/2) dt exactly; an open orbit or a
+    negative time: NaN."""
+    rng = np.random.default_rng(1)
+    k, e, th = rng.uniform(0.3, 2.0, 2000), rng.uniform(0.0, 0.9, 2000), rng.uniform(-np.pi, np.pi, 2000)
+    u, du = k * (1.0 + e * np.cos(th)), -k * e * np.sin(th)
+    dphi = rng.uniform(0.0, 30.0, 2000)
+    dt = kepler_coast(u, du, k, dphi)[3]
+    assert np.abs(coast_angle(u, du, k, dt) - dphi).max() < 1e-10
+    assert coast_angle(1.2, 0.0, 1.2, 2.0) == pytest.approx(1.2 ** 1.5 * 2.0, rel=1e-14)
+    assert np.isnan(coast_angle(1.0, 0.0, 1.0, -1.0)) and np.isnan(coast_angle(1.0, 2.0, 0.5, 1.0))
 
 
 def test_mean_elements_round_trip():

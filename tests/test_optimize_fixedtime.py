@@ -257,9 +257,13 @@ def test_shooting_says_when_slsqp_stops_at_its_iteration_limit():
     assert not lim and np.allclose(z, [0.2, 0.4], atol=1e-6), note
 
 
-def test_a_refine_that_needed_more_than_40_iterations_converges():
-    """2030-07-01 + 650 days of the porkchop scenario (min_epsilon): its refine failed at the old
-    40-iteration limit (numeric miss 2.1e-5 r0) and converges in 50 SLSQP iterations (measured)."""
+def test_the_650_day_porkchop_cell_finds_the_low_thrust_family_and_refines_it():
+    """2030-07-01 + 650 days of the porkchop scenario (min_epsilon). With a grid of coast lengths
+    (before the grid met the time: Optimizer._coast_for_time) it ended in a family at eps 0.199
+    whose refine needed 50 SLSQP iterations (it failed at the old 40-iteration limit); every grid
+    point now meets the time, and the search finds a family 2.8x lower: analytic 0.0741, refined
+    exactly 0.0713 in 16 iterations (measured). The analytic eps is outside the domain there
+    (eps_local 0.095 > 0.05, valid False, and said so) and within 4 % of the refined one."""
     d = yaml.safe_load((Path(__file__).resolve().parent.parent / "scenarios" /
                         "sep-mars-2030-porkchop.yaml").read_text())
     d.pop("scan")
@@ -267,8 +271,32 @@ def test_a_refine_that_needed_more_than_40_iterations_converges():
     r = O.solve_case(d)
     assert r["status"] == "optimal" and r["valid_refined"], r["message"]
     assert r["miss_numeric_refined"] < options.REFINE_TOL
-    assert "not certified optimal" not in r["validity"]          # SLSQP converged (50 iterations)
-    assert r["epsilon_refined"] == pytest.approx(r["epsilon"], rel=0.01)    # 0.19902 vs 0.19941
+    assert "not certified optimal" not in r["validity"]          # SLSQP converged
+    assert r["epsilon_refined"] < 0.08                            # not the 0.199 family
+    assert r["epsilon"] == pytest.approx(r["epsilon_refined"], rel=0.05)    # 0.0741 vs 0.0713
+    assert not r["valid"] and "eps_local" in r["validity"]
+
+
+def test_a_fixed_time_grid_meets_the_time_at_its_points():
+    """A fixed time of flight ending in a coast: the grid's coast length comes from the time
+    (no axis of coast lengths), and with eps free the thrust arc's slow length is spread within
+    what the time allows at each eps, so most grid points (1577 of 2025 measured; 608 before the
+    second rule, when 70 % of the points' thrust arcs outlasted the time) end at target.days:
+    checked on 60 of them through the CasADi model (the NLP's end state)."""
+    from astral.optimize import OptimizerCache, shape_of
+    from astral.scenario import validate_mapping
+    scn = validate_mapping(mars(target=dict(days=700)), "t")
+    opt = OptimizerCache().get(shape_of(scn))
+    val, bounds = opt.case_values(scn)
+    X, _obj, viol, _N = opt.grid(val, bounds, with_n=True)
+    last = f"len{len(opt.shape.arcs) - 1}"
+    j = opt.shape.free.index(last)
+    lo, hi = bounds[last]
+    inside = np.nonzero(np.isfinite(viol) & (X[:, j] > lo) & (X[:, j] < hi))[0]
+    assert len(inside) > 0.6 * len(X)
+    for i in inside[:: max(1, len(inside) // 60)]:
+        val_i = dict(val, pN=0.0)
+        assert opt.end_values(X[i], val_i)["t"] == pytest.approx(val["t_t"], rel=1e-9)
 
 
 def test_arrival_given_and_scanned_is_refused_by_key(tmp_path):

@@ -73,3 +73,23 @@ def kepler_coast(u, du, k, dphi):
     n = k ** 1.5 * (1.0 - C0 * C0 - S0 * S0) ** 1.5
     dt = dphi / n + kepler_periodic(k, C1, S1) - kepler_periodic(k, C0, S0)
     return k * (1.0 + C1), -k * S1, k + 0.0 * dphi, dt
+
+
+def coast_angle(u, du, k, dt):
+    """The angle dphi of an exact Kepler coast from the state (u, du, k) that lasts dt: the inverse
+    of kepler_coast's time law (numpy arrays; ellipses; dt >= 0). The mean anomaly advances by
+    n dt; Kepler's equation (solve_kepler) gives the eccentric, then the true anomaly, unwrapped,
+    so dphi grows through whole revolutions. NaN where the orbit is open or dt < 0."""
+    u, du, k, dt = (np.asarray(v, float) for v in (u, du, k, dt))
+    C0, S0 = anomaly_vector(u, du, k)
+    e2 = C0 * C0 + S0 * S0
+    ok = (e2 < 1.0) & (k > 0.0) & (dt >= 0.0) & np.isfinite(dt)
+    e2 = np.where(ok, e2, 0.0)
+    e = np.sqrt(e2)
+    r = np.sqrt(1.0 - e2)
+    b = 1.0 / (1.0 + r)
+    th0 = np.arctan2(S0, C0)
+    E0 = th0 - 2.0 * np.arctan(b * S0 / (1.0 + b * C0))         # eccentric anomaly (kepler_periodic's X)
+    n = np.where(ok, k, 1.0) ** 1.5 * r ** 3
+    E1 = solve_kepler(E0 - e * np.sin(E0) + n * np.where(ok, dt, 0.0), e)
+    return np.where(ok, true_anomaly(E1, e) - th0, np.nan)

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..analytic import averages as av
 from ..constants import days_from_t, t_from_days
+from ..core.kepler import coast_angle
 from ..core.elements import (
     elements_from_state,
     physical_from_state,
@@ -273,14 +274,12 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
         dense_lengths: the other arcs' lengths count half (thinned after the angles and speeds)."""
         sh = self.shape
         last = f"len{len(sh.arcs) - 1}"
+        timed = sh.fixed_time and sh.arcs[-1] == "coast"     # the last coast's length follows from the time
         axes = []
         for key in sh.free:
             lo, hi = bounds[key]
             if key == last:
-                # the same density per revolution when a fixed time lets the last coast exceed one
-                n = max(n_len, int(round(n_len * (hi - lo) / (2 * np.pi)))) \
-                    if sh.fixed_time and sh.arcs[-1] == "coast" else n_len
-                axes.append(lo + (hi - lo) * np.linspace(0.02, 1.0, n))
+                axes.append(np.zeros(1) if timed else lo + (hi - lo) * np.linspace(0.02, 1.0, n_len))
             elif sh.frame3d and (key.startswith("gamma") or key == "vdec"):
                 axes.append(np.array([min(max(0.0, lo), hi)]))       # 3-D: planar starts, IPOPT tilts
             else:
@@ -299,12 +298,51 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
         cols = [m.ravel()[:, None] for m in mesh]
         no = cols[0].shape[0] if cols else 1
         cols.insert(il, axes[il][None, :])
+        if timed and "eps" in sh.free:        # a thrust arc's slow length within what the time allows
+            self._thrust_within_time(cols, val, bounds)
+        if timed:
+            cols[il] = self._coast_for_time(cols, val, il, (no, 1), bounds[last])
         one = arrivals.covers(sh) and not with_n
         res = self.evaluate(cols, val, (no, len(axes[il])), with_n=with_n, signed=one)
         if one:                                   # the first arrivals join the grid
             return arrivals.join(lambda c, shape: self.evaluate(c, val, shape), cols, res, il, ())
         X = np.stack([np.broadcast_to(c, (no, len(axes[il]))).ravel() for c in cols], axis=1)
         return (X,) + tuple(r.ravel() for r in res)
+
+    def _thrust_within_time(self, cols, val, bounds):
+        """A fixed time with eps free: the grid's thrust-arc slow lengths L = eps phi are spread
+        over [lo, min(hi, eps phi_T)] at each grid eps instead of the box's [lo, hi], phi_T the
+        largest angle the time allows (t_t at the mean motion of the smallest radius: the
+        departure's or the planet's perihelion, 10 % over): at eps = 1e-5 a slow length of 0.68
+        would be 68 000 rad, and 70 % of a 700-day cell's grid lasted longer than its time."""
+        sh = self.shape
+        eps = np.exp(cols[sh.free.index("eps")])
+        r_min = min(val.get("r_d", 1.0), val["pa"] * (1.0 - val["pe"])) if sh.target == "body" else \
+            min(val.get("rf", 1.0), 1.0 / max(val["f0"] * (1.0 + val["e0"]), 1e-9))
+        phi_t = 1.1 * val["t_t"] / r_min ** 1.5
+        for i, kind in enumerate(sh.arcs[:-1]):
+            key = f"len{i}"
+            if kind == "thrust" and key in sh.free:
+                j = sh.free.index(key)
+                lo, hi = bounds[key]
+                frac = (cols[j] - lo) / (hi - lo) if hi > lo else 0.0 * cols[j]
+                cols[j] = lo + frac * (np.clip(eps * phi_t, lo, hi) - lo)
+
+    def _coast_for_time(self, cols, val, il, shape, box_len):
+        """A fixed time of flight ending in a coast: per grid point, the coast angle that ends the
+        trajectory at the fixed time (core.kepler.coast_angle from the state and time where the
+        coast starts), clipped to its bounds (the violation then shows the time missed); NaN where
+        the earlier arcs already last longer. So every grid point meets the time (the grid needs
+        no axis of coast lengths) and the other variables get the points (a 700-day porkchop cell
+        had 2-3 values per variable beside 68 coast lengths)."""
+        sh = self.shape
+        pv = self.param_vector(val)
+        c0 = list(cols)
+        c0[il] = np.zeros(shape)
+        with np.errstate(all="ignore"):
+            z = endpoint(sh, quantities(sh, c0, list(pv)))     # the last coast of length 0: its start
+            L = coast_angle(z["u"], z["du"], z["k"], val["t_t"] - z["t"])
+        return np.broadcast_to(np.clip(L, *box_len), shape)
 
     def evaluate(self, cols, val, shape=None, with_n=False, pv=None, signed=False):
         """numpy path: objective and scaled constraint violation at decision vectors given as
