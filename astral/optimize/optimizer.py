@@ -12,7 +12,6 @@ import numpy as np
 
 from ..analytic import averages as av
 from ..constants import days_from_t, t_from_days
-from ..core.kepler import coast_angle
 from ..core.elements import (
     elements_from_state,
     physical_from_state,
@@ -20,14 +19,13 @@ from ..core.elements import (
 )
 from ..ephemeris import speed_unit_kms
 from ..problem import Direction
-from . import arrivals, claims
+from . import claims
 from .model import (
     _param_keys,
     constraints,
     endpoint,
     launch_state,
     objective,
-    planet_at,
     quantities,
     refs_of,
 )
@@ -35,7 +33,6 @@ from .model3d import bounds3d
 from .options import (
     ESC_MARGIN,
     FEAS_TOL,
-    GRID_MAX,
     PHIT_MAX_A2,
     POINT_REVS_MAX,
     PROJ_IT,
@@ -43,6 +40,7 @@ from .options import (
     PROJ_TOL,
     SCREEN,
 )
+from .grid import GridGuess
 from .planet import PlanetTargets
 from .refine import Refine
 from .report import Report, _iso_date, _row_fail, mark_outside_domain, on_bounds
@@ -51,7 +49,7 @@ from .stallstop import StallStop
 from .threed import ThreeDTargets
 
 
-class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
+class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
     """One NLP for one Shape, built once; `solve(scenario)` for each case (a row dict)."""
     def __init__(self, shape, cache, ipopt_options=None):
         """cache: the OptimizerCache that owns this Optimizer (its settings, the screening
@@ -262,117 +260,6 @@ class Optimizer(PlanetTargets, ThreeDTargets, Report, Refine):
                 lo, hi = (0.0, max(two_pi, val["t_t"] if sh.fixed_time else 0.0)) if rb is None else (rb[0], rb[1])
             out[f"len{i}"] = (lo, hi)
         val["domain_hi"] = frozenset(domain_hi)
-        return out
-
-    # -- grid guess ----------------------------------------------------------------
-
-    def grid(self, val, bounds, n_len=31, with_n=False, dense_lengths=False):
-        """Vectorized grid over the free variables (numpy path of the same model, all points in
-        one call; the last arc's length is the 'points' axis, so the slow solution is integrated
-        once per combination of the other variables): (X (N, nx), objective (N,), violation (N,)).
-        Past GRID_MAX points the largest axis is halved, the last arc's length never;
-        dense_lengths: the other arcs' lengths count half (thinned after the angles and speeds)."""
-        sh = self.shape
-        last = f"len{len(sh.arcs) - 1}"
-        timed = sh.fixed_time and sh.arcs[-1] == "coast"     # the last coast's length follows from the time
-        axes = []
-        for key in sh.free:
-            lo, hi = bounds[key]
-            if key == last:
-                axes.append(np.zeros(1) if timed else lo + (hi - lo) * np.linspace(0.02, 1.0, n_len))
-            elif sh.frame3d and (key.startswith("gamma") or key == "vdec"):
-                axes.append(np.array([min(max(0.0, lo), hi)]))       # 3-D: planar starts, IPOPT tilts
-            else:
-                axes.append(np.linspace(lo, hi, {"eps": 9, "e0": 4, "f0": 5, "w0": 8, "vinf": 4,
-                                                 "vang": 5}.get(key, 9)))
-        while np.prod([len(a) for a in axes]) > GRID_MAX:
-            w = [len(a) * (0.5 if dense_lengths and k.startswith("len") else 1.0) if k != last and len(a) > 3
-                 else 0.0 for a, k in zip(axes, sh.free)]      # axes of 3 points or fewer stay whole
-            j = int(np.argmax(w))
-            if w[j] == 0.0:
-                break
-            axes[j] = axes[j][::2]
-        il = sh.free.index(last)
-        others = [a for k, a in zip(sh.free, axes) if k != last]
-        mesh = np.meshgrid(*others, indexing="ij") if others else []
-        cols = [m.ravel()[:, None] for m in mesh]
-        no = cols[0].shape[0] if cols else 1
-        cols.insert(il, axes[il][None, :])
-        if timed and "eps" in sh.free:        # a thrust arc's slow length within what the time allows
-            self._thrust_within_time(cols, val, bounds)
-        if timed:
-            cols[il] = self._coast_for_time(cols, val, il, (no, 1), bounds[last])
-        one = arrivals.covers(sh) and not with_n
-        res = self.evaluate(cols, val, (no, len(axes[il])), with_n=with_n, signed=one)
-        if one:                                   # the first arrivals join the grid
-            return arrivals.join(lambda c, shape: self.evaluate(c, val, shape), cols, res, il, ())
-        X = np.stack([np.broadcast_to(c, (no, len(axes[il]))).ravel() for c in cols], axis=1)
-        return (X,) + tuple(r.ravel() for r in res)
-
-    def _thrust_within_time(self, cols, val, bounds):
-        """A fixed time with eps free: the grid's thrust-arc slow lengths L = eps phi are spread
-        over [lo, min(hi, eps phi_T)] at each grid eps instead of the box's [lo, hi], phi_T the
-        largest angle the time allows (t_t at the mean motion of the smallest radius: the
-        departure's or the planet's perihelion, 10 % over): at eps = 1e-5 a slow length of 0.68
-        would be 68 000 rad, and 70 % of a 700-day cell's grid lasted longer than its time."""
-        sh = self.shape
-        eps = np.exp(cols[sh.free.index("eps")])
-        r_min = min(val.get("r_d", 1.0), val["pa"] * (1.0 - val["pe"])) if sh.target == "body" else \
-            min(val.get("rf", 1.0), 1.0 / max(val["f0"] * (1.0 + val["e0"]), 1e-9))
-        phi_t = 1.1 * val["t_t"] / r_min ** 1.5
-        for i, kind in enumerate(sh.arcs[:-1]):
-            key = f"len{i}"
-            if kind == "thrust" and key in sh.free:
-                j = sh.free.index(key)
-                lo, hi = bounds[key]
-                frac = (cols[j] - lo) / (hi - lo) if hi > lo else 0.0 * cols[j]
-                cols[j] = lo + frac * (np.clip(eps * phi_t, lo, hi) - lo)
-
-    def _coast_for_time(self, cols, val, il, shape, box_len):
-        """A fixed time of flight ending in a coast: per grid point, the coast angle that ends the
-        trajectory at the fixed time (core.kepler.coast_angle from the state and time where the
-        coast starts), clipped to its bounds (the violation then shows the time missed); NaN where
-        the earlier arcs already last longer. So every grid point meets the time (the grid needs
-        no axis of coast lengths) and the other variables get the points (a 700-day porkchop cell
-        had 2-3 values per variable beside 68 coast lengths)."""
-        sh = self.shape
-        pv = self.param_vector(val)
-        c0 = list(cols)
-        c0[il] = np.zeros(shape)
-        with np.errstate(all="ignore"):
-            z = endpoint(sh, quantities(sh, c0, list(pv)))     # the last coast of length 0: its start
-            L = coast_angle(z["u"], z["du"], z["k"], val["t_t"] - z["t"])
-        return np.broadcast_to(np.clip(L, *box_len), shape)
-
-    def evaluate(self, cols, val, shape=None, with_n=False, pv=None, signed=False):
-        """numpy path: objective and scaled constraint violation at decision vectors given as
-        broadcastable columns (one per free variable) or an (N, nx) array. Body targets: the
-        planet's revolution offset N is the nearest one per point (returned with with_n).
-        pv: the parameter vector (default param_vector(val)); rows of arrays evaluate many cases.
-        signed: the first constraint's value (the target residual) is returned last too."""
-        sh = self.shape
-        if isinstance(cols, np.ndarray):
-            shape = (len(cols),)
-            cols = [cols[:, i] for i in range(cols.shape[1])]
-        pv = self.param_vector(val) if pv is None else pv
-        with np.errstate(all="ignore"):
-            q = quantities(sh, cols, list(pv))
-            z = endpoint(sh, q)
-            if sh.target == "body":
-                N = np.broadcast_to(np.round((z["phi"] - planet_at(q, z["t"])[1]) / (2 * np.pi)), shape)
-                q["pN"] = 2 * np.pi * N
-            cons = constraints(sh, q, z)
-            obj = np.broadcast_to(objective(sh, q, z), shape).astype(float)
-            viol = np.zeros(shape)
-            for g, lo, hi in cons:
-                g = np.broadcast_to(g, shape)
-                viol = np.maximum(viol, np.maximum(lo - g, 0.0) + np.maximum(g - hi, 0.0))
-        bad = ~np.isfinite(obj) | ~np.isfinite(viol)
-        out = (np.where(bad, np.inf, obj), np.where(bad, np.inf, viol))
-        if with_n:
-            out += (np.where(bad, 0.0, N) if sh.target == "body" else np.zeros(shape),)
-        if signed:
-            out += (np.broadcast_to(cons[0][0], shape).astype(float),)
         return out
 
     def param_vector(self, val):
