@@ -180,16 +180,17 @@ def write_report(df, wall, n, n_dates, n_days, base, bt):
          f"baseline lower {lower_b}, astral lower {higher_b}; solved only by astral {only_a}, only by the "
          f"baseline {only_b}.", "",
          "## What the numbers say", "",
-         "astral is slower per cell than the plain baseline on this map (the ratio above). A min_epsilon cell "
-         "at a fixed time is a search over five variables that astral runs from a grid of about 2500 analytic "
-         "end points, with IPOPT on the analytic model for up to three planet-revolution counts and the "
-         "planet's conic re-osculated at the arrival, then re-checks and refines on heyoka anyway; the "
-         "baseline's 6 SLSQP starts cost about 1600 heyoka propagations of well under a millisecond each. "
-         "What astral adds on this map is coverage and the analytic check: it solves many cells the 6-start "
-         "baseline does not (the counts above), and where both solve, either can land on the lower of "
-         "several minima (the map has several families). A 100 x 100 map with astral as it is takes hours "
-         "(extrapolated above), not minutes: planet targets are not in the batched search of issue 7 "
-         "(`astral.optimize.batch.covers`), which is the way to make it practical.", "",
+         f"astral is {'slower' if ms_cell > b_ms else 'faster'} per cell than the plain baseline on this map "
+         "(the ratio above). A min_epsilon cell at a fixed time is a search over five variables that astral "
+         "runs from a grid of about 2000 analytic end points, each of which meets the fixed time (the last "
+         "coast's length from Kepler's time law, the thrust arc's slow length within what the time allows at "
+         "each eps: `astral.optimize.grid`), with IPOPT on the analytic model for up to three "
+         "planet-revolution counts and the planet's conic re-osculated at the arrival, then re-checks and "
+         "refines on heyoka; the baseline's 6 SLSQP starts cost about 1500 heyoka propagations of well under "
+         "a millisecond each. What astral adds on this map is coverage and the analytic check: it solves "
+         "cells the 6-start baseline does not (the counts above), and where both solve, either can land on "
+         "the lower of several minima (the map has several families). Planet targets are not in the "
+         "batched search of issue 7 (`astral.optimize.batch.covers`): their cells are solved one by one.", "",
          f"Command: `python benchmarks/bench_porkchop.py {n_dates} {n_days} {len(b)}`.", ""]
     REPORT.parent.mkdir(exist_ok=True)
     REPORT.write_text("\n".join(L))
