@@ -1,5 +1,5 @@
 """Regenerate the README's example images under docs/img/ (about 15 s on one core, plus
-about 3 min for the porkchop's scan).
+the porkchop's scan: 91 cases at about 1.4 s each, benchmarks/reports/porkchop.md).
 
     python scripts/make_docs_images.py [--porkchop SCENARIO.yaml | --no-porkchop]
 
@@ -9,7 +9,7 @@ scenarios/sep-mars-2030.yaml` (numeric and analytic trajectories, Earth at depar
 at the trajectory's end); docs/img/porkchop.png: the porkchop scenario
 (scenarios/sep-mars-2030-porkchop.yaml: min_epsilon at fixed times of flight) scanned on a
 denser grid than the scenario's own (PORKCHOP_GRID: departures every 15 days x target.days
-500..800 by 50, 91 cases, about 2 s each) then `astral plot --kind porkchop`. Images are
+500..800 by 50, 91 cases) then `astral plot --kind porkchop`. Images are
 written at 80 dpi as palette PNGs to stay small (< 200 kB).
 """
 import sys
