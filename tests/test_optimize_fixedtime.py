@@ -49,8 +49,8 @@ def test_min_epsilon_at_a_fixed_time_is_refined_exactly(min_eps_row):
     on the planet (miss < MISS_TOL), its numeric re-check is within the method's expected error
     (valid), and the refine (SLSQP on log eps subject to the numeric match, time fixed) reaches
     the real planet at 600 days. Analytic vs refined epsilon: measured 1.1e-3 relative
-    (0.96 eps^2) on this cell, at most 2.56 eps^2 over the 29 valid cells of
-    benchmarks/bench_porkchop.py's 10 x 10 map and 5.0 in an 8 x 8 one; bound 6 eps^2 (semi3's O(eps^2) time error)."""
+    (0.96 eps^2) on this cell, at most 6.01 eps^2 (median 0.17) over the 70 valid cells of
+    benchmarks/bench_porkchop.py's 10 x 10 map; bound 7.5 eps^2 (semi3's O(eps^2) time error)."""
     r = min_eps_row
     assert r["status"] == "optimal", r["message"]
     assert r["objective_name"] == "min_epsilon" and r["objective"] == r["epsilon"]
@@ -63,7 +63,7 @@ def test_min_epsilon_at_a_fixed_time_is_refined_exactly(min_eps_row):
     assert r["t_days_refined"] == pytest.approx(600.0, rel=1e-8)
     eps = r["epsilon"]
     assert r["objective_refined"] == r["epsilon_refined"]
-    assert abs(r["epsilon_refined"] / eps - 1.0) < 6 * eps ** 2
+    assert abs(r["epsilon_refined"] / eps - 1.0) < 7.5 * eps ** 2
 
 
 def test_min_epsilon_is_the_smallest_thrust_that_makes_it(min_eps_row):

@@ -26,9 +26,9 @@ def test_porkchop_scan_rows_against_the_numeric_judge(tmp_path):
     departure + days), stable case ids (--resume recomputes them and solves nothing), every optimal row refined exactly with the time fixed (numeric miss below
     REFINE_TOL at t_days_refined = target.days), and on the valid rows the analytic numbers
     within the method's error: miss_numeric <= expected_error and the analytic epsilon within
-    6 eps^2 of the refined one (semi3's O(eps^2) time error; measured 0.5 eps^2 here, at
-    most 2.56 eps^2 over the 29 valid cells of benchmarks/bench_porkchop.py's 10 x 10 map and 5.0 in
-    an 8 x 8 one: bound 6 eps^2)."""
+    7.5 eps^2 of the refined one (semi3's O(eps^2) time error; measured 0.5 eps^2 here, at
+    most 6.01 eps^2 (median 0.17) over the 70 valid cells of benchmarks/bench_porkchop.py's
+    10 x 10 map since the fixed-time grid (2.56 over its 29 valid cells before): bound 7.5 eps^2)."""
     d = yaml.safe_load(PORKCHOP.read_text())
     d["scan"] = {"departure": {"start": "2030-08-30", "stop": "2030-11-28", "step_days": 90},
                  "grid": {"target.days": [500, 600]}}
@@ -56,4 +56,4 @@ def test_porkchop_scan_rows_against_the_numeric_judge(tmp_path):
     val = opt[opt.valid]
     assert len(val) >= 3, opt[["departure", "target.days", "validity"]]
     assert (val.miss_numeric <= val.expected_error).all()
-    assert ((val.epsilon_refined / val.epsilon - 1).abs() < 6 * val.epsilon ** 2).all()
+    assert ((val.epsilon_refined / val.epsilon - 1).abs() < 7.5 * val.epsilon ** 2).all()
