@@ -277,6 +277,22 @@ def test_the_650_day_porkchop_cell_finds_the_low_thrust_family_and_refines_it():
     assert not r["valid"] and "eps_local" in r["validity"]
 
 
+def test_the_porkchop_cell_once_called_infeasible_is_reached():
+    """2030-12-28 + 700 days of the bundled porkchop was `infeasible` (10 IPOPT starts at their
+    150-iteration limit from a grid of coast lengths): a false claim. From the grid that meets the
+    time it is optimal at eps 0.0246 (numeric miss 1.3e-4 AU) and refined to an exact trajectory
+    (measured), the evidence that the target is reachable."""
+    d = yaml.safe_load((Path(__file__).resolve().parent.parent / "scenarios" /
+                        "sep-mars-2030-porkchop.yaml").read_text())
+    d.pop("scan")
+    d["departure"]["date"] = "2030-12-28"
+    d["target"]["days"] = 700
+    r = O.solve_case(d)
+    assert r["status"] == "optimal", r["message"]
+    assert r["valid_refined"] and r["miss_numeric_refined"] < options.REFINE_TOL
+    assert r["epsilon_refined"] == pytest.approx(0.0246, rel=0.02)
+
+
 def test_a_fixed_time_grid_meets_the_time_at_its_points():
     """A fixed time of flight ending in a coast: the grid's coast length comes from the time
     (no axis of coast lengths), and with eps free the thrust arc's slow length is spread within
