@@ -45,7 +45,7 @@ class GridGuess:
         cols = [m.ravel()[:, None] for m in mesh]
         no = cols[0].shape[0] if cols else 1
         cols.insert(il, axes[il][None, :])
-        if timed and "eps" in sh.free:        # a thrust arc's slow length within what the time allows
+        if timed:                             # a thrust arc's slow length within what the time allows
             self._thrust_within_time(cols, val, bounds)
         if timed:
             cols[il] = self._coast_for_time(cols, val, il, (no, 1), bounds[last])
@@ -57,13 +57,13 @@ class GridGuess:
         return (X,) + tuple(r.ravel() for r in res)
 
     def _thrust_within_time(self, cols, val, bounds):
-        """A fixed time with eps free: the grid's thrust-arc slow lengths L = eps phi are spread
-        over [lo, min(hi, eps phi_T)] at each grid eps instead of the box's [lo, hi], phi_T the
-        largest angle the time allows (t_t at the mean motion of the smallest radius: the
-        departure's or the planet's perihelion, 10 % over): at eps = 1e-5 a slow length of 0.68
+        """A fixed time: the grid's thrust-arc slow lengths L = eps phi are spread over
+        [lo, min(hi, eps phi_T)] (at each grid eps when eps is free) instead of the box's [lo, hi],
+        phi_T the largest angle the time allows (t_t at the mean motion of the smallest radius:
+        the departure's or the planet's perihelion, 10 % over): at eps = 1e-5 a slow length of 0.68
         would be 68 000 rad, and 70 % of a 700-day cell's grid lasted longer than its time."""
         sh = self.shape
-        eps = np.exp(cols[sh.free.index("eps")])
+        eps = np.exp(cols[sh.free.index("eps")]) if "eps" in sh.free else val["eps"]
         r_min = min(val.get("r_d", 1.0), val["pa"] * (1.0 - val["pe"])) if sh.target == "body" else \
             min(val.get("rf", 1.0), 1.0 / max(val["f0"] * (1.0 + val["e0"]), 1e-9))
         phi_t = 1.1 * val["t_t"] / r_min ** 1.5
