@@ -12,9 +12,9 @@ The judge (`judge`):
 * orbit p targets: the same angles, each propagated on a dense phi grid (PHI_POINTS per
   revolution); reachable when k p_t - 1 changes sign before max_days.
 * planet targets: the numeric miss from the planet's true (ecliptic-projected) position at
-  the arrival epoch, minimized over the decision box (scipy L-BFGS-B from the best MULTI of
-  a random sample of SAMPLE points, the time limit as a penalty); reachable when the miss is
-  below PLANET_REACH.
+  the arrival epoch, minimized over the decision box (scipy Powell from the best MULTI of
+  a random sample of SAMPLE points, the time limit -- or a fixed time's offset, kind "timed" --
+  as a penalty); reachable when the miss is below PLANET_REACH.
 Each judgement is made twice: in the optimizer's box (the user's bounds and the arc length's
 upper bound that keeps the analytic expansion inside its domain) and in the extended box
 (the arc length up to EXT times that bound): reachable only in the extended box is a case the
@@ -33,6 +33,7 @@ PHI_POINTS = 64       # orbit targets: judge points per revolution of the flight
 EXT = 3.0             # extended box: the arc-length bound times EXT
 SAMPLE = 256          # planet targets: random points of the box ...
 MULTI = 6             # ... the best of which start a bounded local search of the numeric miss
+LSQ_NFEV = 200        # fixed-time planet targets: residual evaluations of each least-squares polish
 PLANET_REACH = 1e-6   # planet miss [r0] accepted as reached (the optimizer's numeric misses of
                       # analytic optima are 1e-4 .. 1e-2: a judge this strict cannot pass a miss)
 T_TOL = 1e-9          # relative slack on max_days
@@ -119,7 +120,31 @@ def planet_case(rng, i, alphas=ALPHAS):
                          "bounds": {"arcs[0].angle_deg": ang}}}
 
 
-MAKERS = {"radius": radius_case, "orbit": orbit_case, "planet": planet_case}
+def timed_case(rng, i, alphas=ALPHAS):
+    """A random Earth -> Mars / Venus flyby at a fixed time of flight (target.days, a porkchop
+    cell) with the thrust level fixed (objective feasible): a thrust arc then a coast (angle and
+    both lengths free) and a launch angle, departures 2026-2036."""
+    body = ("mars", "venus")[i % 2]
+    day = int(rng.integers(0, 3650))
+    date = str(np.datetime64("2026-01-01") + np.timedelta64(day, "D"))
+    alpha = float(rng.choice(alphas)) if rng.random() < 0.5 else 1.4
+    eps = float(rng.uniform(0.02, 0.08))
+    inward = body == "venus"
+    days = float(round(rng.uniform(*{"mars": (200, 900), "venus": (120, 600)}[body])))
+    ang = [100.0, 180.0] if inward else [-60.0, 60.0]
+    return {"name": f"t{i}", "model": {"alpha": alpha, "epsilon": eps},
+            "thrust": {"arcs": [{"angle_deg": 150.0 if inward else 0.0, "revs": 0.3},
+                                {"coast": True, "revs": 0.2}]},
+            "departure": {"body": "earth", "date": date, "vinf_kms": 2.0, "vinf_angle_deg": 0.0},
+            "target": {"body": body, "mode": "flyby", "days": days},
+            "optimize": {"objective": "feasible",
+                         "vary": ["arcs[0].angle_deg", "arcs[0].revs", "arcs[1].revs", "vinf_angle_deg"],
+                         "bounds": {"arcs[0].angle_deg": ang}}}
+
+
+# "timed" sorts last: the random streams of the other kinds (seeded by their sorted index) are
+# those of the audits before it was added
+MAKERS = {"radius": radius_case, "orbit": orbit_case, "planet": planet_case, "timed": timed_case}
 
 
 def random_cases(n_by_kind, seed=12, alphas=ALPHAS):
@@ -215,6 +240,7 @@ def _judge_planet(opt, val, bounds, scn, settings):
     """Planet flybys: the numeric miss minimized over the decision box (module doc)."""
     from scipy.optimize import minimize
 
+    from .core.kepler import coast_angle
     from .optimize.shape import box
     from .propagate import end_state
     sh = opt.shape
@@ -223,9 +249,27 @@ def _judge_planet(opt, val, bounds, scn, settings):
     thrust_len = [i for i, k in enumerate(sh.free) if k.startswith("len") and sh.arcs[int(k[3:])] == "thrust"]
     n = [0]
 
+    timed = sh.fixed_time and sh.arcs[-1] == "coast"
+    last = sh.free.index(f"len{len(sh.arcs) - 1}")
+
+    def at_time(x):
+        """A fixed time ending in a coast: the coast's angle that ends the numeric flight at the
+        fixed time (the exact Kepler coast from the numeric state where it starts), so the
+        search is over the position miss alone (a time penalty left Powell short of optima)."""
+        x0 = np.array(x, float)
+        x0[last] = 0.0
+        u, du, k, t, _p, _d, _phi, status = end_state(opt.problem_at(x0, val, scn), settings=settings)
+        L = float(coast_angle(u, du, k, val["t_t"] - t)) if status == "ok" else np.nan
+        x0[last] = L
+        return x0
+
     def miss(x):
         n[0] += 1
         try:
+            if timed:
+                x = at_time(x)
+                if not lo[last] <= x[last] <= hi[last]:         # NaN, or the coast outside its box
+                    return 10.0
             pr = opt.problem_at(x, val, scn)
             u, du, k, t, _p, _d, phi, status = end_state(pr, settings=settings)
             if status != "ok" or not np.isfinite(u):
@@ -233,17 +277,42 @@ def _judge_planet(opt, val, bounds, scn, settings):
             m = opt.body_miss(u, du, k, t, phi, val)[0]
         except Exception:  # noqa: BLE001 -- a point the judge cannot propagate is far off
             return 10.0
-        return float(m + 10.0 * max(t / tmax - 1.0, 0.0))
+        off = abs(t / val["t_t"] - 1.0) if sh.fixed_time else max(t / tmax - 1.0, 0.0)
+        return float(m + 10.0 * off)
+
+    def shot(x):
+        """The refine's numeric residuals (Cartesian position [r0], t / t_t - 1) at x."""
+        n[0] += 1
+        try:
+            r, _end = opt._shoot(np.asarray(x, float), val, scn)
+        except Exception:  # noqa: BLE001
+            r = None
+        return np.full(3, 10.0) if r is None or not np.all(np.isfinite(r)) else np.asarray(r, float)
+
+    def polish(x0, lo_, hi_):
+        """A fixed time: bounded least squares on the residuals from x0 (on the time) -> (miss, x)."""
+        from scipy.optimize import least_squares
+        x1 = at_time(x0)
+        if not np.isfinite(x1[last]):                   # no coast ends on the time from there
+            x1[last] = 0.5 * (lo_[last] + hi_[last])
+        r = least_squares(shot, np.clip(x1, lo_, hi_), bounds=(lo_, hi_), xtol=1e-15, ftol=1e-15,
+                          gtol=1e-15, max_nfev=LSQ_NFEV)
+        res = shot(r.x)
+        return float(np.hypot(res[0], res[1]) + 10.0 * abs(res[2])), r.x
 
     def search(lo_, hi_, rng):
         X = lo_ + (hi_ - lo_) * rng.random((SAMPLE, len(lo_)))
         m = np.array([miss(x) for x in X])
-        best, bx = float(np.min(m)), X[int(np.argmin(m))]
+        best, bx = float(np.min(m)), (at_time(X[int(np.argmin(m))]) if timed else X[int(np.argmin(m))])
         for j in np.argsort(m)[:MULTI]:
-            r = minimize(miss, X[j], bounds=list(zip(lo_, hi_)), method="Powell",
-                         options={"xtol": 1e-10, "ftol": 1e-14, "maxfev": 1500})
-            if r.fun < best:
-                best, bx = float(r.fun), r.x
+            if timed:                       # the position miss alone, then the residuals' least squares
+                fo, xo = polish(X[j], lo_, hi_)
+            else:
+                r = minimize(miss, X[j], bounds=list(zip(lo_, hi_)), method="Powell",
+                             options={"xtol": 1e-10, "ftol": 1e-14, "maxfev": 1500})
+                fo, xo = float(r.fun), r.x
+            if fo < best:
+                best, bx = fo, xo
             if best < PLANET_REACH:
                 break
         return best, bx
@@ -251,12 +320,13 @@ def _judge_planet(opt, val, bounds, scn, settings):
     rng = np.random.default_rng(0)
     best, bx = search(lo, hi, rng)
     reach = best < PLANET_REACH
+    where = (lambda x: tuple(map(float, x)))
     if reach:
-        return Verdict(True, True, best, tuple(map(float, bx)), n[0])
+        return Verdict(True, True, best, where(bx), n[0])
     hi_ext = hi.copy()
     hi_ext[thrust_len] *= EXT
     be, bxe = search(lo, hi_ext, rng)
-    return Verdict(False, be < PLANET_REACH, min(best, be), tuple(map(float, bxe if be < best else bx)), n[0])
+    return Verdict(False, be < PLANET_REACH, min(best, be), where(bxe if be < best else bx), n[0])
 
 
 # --------------------------------------------------------------------------- the audit
@@ -302,7 +372,8 @@ def run(cases, chunk=25, settings=DEFAULT, log=None, angles=ANGLES, sink=None):
             rec = {"kind": kind, "case": m["name"], "status": row["status"], "row": row, "mapping": m,
                    "solve_s": ts, "class": "bad_optimal" if bad_optimal(row) else "", "verdict": None,
                    "judge_s": 0.0}
-            if row["status"] in ("infeasible", "outside_domain") and kind != "planet" or row["status"] == "infeasible":
+            if row["status"] in ("infeasible", "outside_domain") and kind not in ("planet", "timed") \
+                    or row["status"] == "infeasible":
                 t1 = time.perf_counter()
                 v = judge(scn, cache, settings, angles)
                 cls = classify(row, v) if row["status"] == "infeasible" else \

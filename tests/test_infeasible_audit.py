@@ -160,3 +160,20 @@ def test_rescue_projection_stall_claim_confirmed_by_the_judge():
     assert "projected onto the constraints stalled inside the box" in rows[0]["message"]
     v = audit.judge(validate_mapping(d, "t"), OptimizerCache(), angles=JUDGE_ANGLES)
     assert not v.reachable, v
+
+
+def test_timed_porkchop_cells_judged_alpha_1_4():
+    """Fixed-time flybys (the audit's "timed" kind: porkchop cells at a fixed thrust level, Mars
+    and Venus, alpha 1.4): every infeasible row is judged and none is reachable, and the judge
+    itself reaches the optimal rows' targets (its search is over the position miss with the
+    coast on the time, then the residuals' least squares: a time penalty under Powell had left
+    it short on 8 of 8 optima, measured). The subset has both kinds of row."""
+    cases = audit.random_cases({"timed": 8}, seed=15, alphas=(1.4,))
+    recs = audit.run(cases, chunk=50)
+    c = audit.counts(recs)["timed"]
+    assert c["infeasible"] >= 2 and c["optimal"] >= 2, c
+    assert [r["case"] for r in recs if r["class"] == "false"] == [], c
+    cache = OptimizerCache()
+    for r in [r for r in recs if r["status"] == "optimal"][:2]:
+        v = audit.judge(validate_mapping(r["mapping"], r["case"]), cache)
+        assert v.reachable and v.best < audit.PLANET_REACH, (r["case"], v)
