@@ -258,9 +258,11 @@ def _judge_planet(opt, val, bounds, scn, settings):
         search is over the position miss alone (a time penalty left Powell short of optima)."""
         x0 = np.array(x, float)
         x0[last] = 0.0
-        u, du, k, t, _p, _d, _phi, status = end_state(opt.problem_at(x0, val, scn), settings=settings)
-        L = float(coast_angle(u, du, k, val["t_t"] - t)) if status == "ok" else np.nan
-        x0[last] = L
+        try:
+            u, du, k, t, _p, _d, _phi, status = end_state(opt.problem_at(x0, val, scn), settings=settings)
+            x0[last] = float(coast_angle(u, du, k, val["t_t"] - t)) if status == "ok" else np.nan
+        except Exception:  # noqa: BLE001 -- a start the judge cannot propagate: no coast on the time
+            x0[last] = np.nan
         return x0
 
     def miss(x):
@@ -320,13 +322,12 @@ def _judge_planet(opt, val, bounds, scn, settings):
     rng = np.random.default_rng(0)
     best, bx = search(lo, hi, rng)
     reach = best < PLANET_REACH
-    where = (lambda x: tuple(map(float, x)))
     if reach:
-        return Verdict(True, True, best, where(bx), n[0])
+        return Verdict(True, True, best, tuple(map(float, bx)), n[0])
     hi_ext = hi.copy()
     hi_ext[thrust_len] *= EXT
     be, bxe = search(lo, hi_ext, rng)
-    return Verdict(False, be < PLANET_REACH, min(best, be), where(bxe if be < best else bx), n[0])
+    return Verdict(False, be < PLANET_REACH, min(best, be), tuple(map(float, bxe if be < best else bx)), n[0])
 
 
 # --------------------------------------------------------------------------- the audit

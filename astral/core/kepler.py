@@ -50,14 +50,19 @@ def true_anomaly(E, e):
     return E + 2.0 * np.arctan2(beta * np.sin(E), 1.0 - beta * np.cos(E))
 
 
+def eccentric_minus_true(C, S):
+    """E - theta (eccentric minus true anomaly) from C = e cos(theta), S = e sin(theta), and
+    sqrt(1 - e^2): -2 atan[b S / (1 + b C)], b = 1/(1 + sqrt(1-e^2)) (smooth at e = 0, CasADi-safe)."""
+    r = np.sqrt(1.0 - (C * C + S * S))
+    b = 1.0 / (1.0 + r)
+    return -2.0 * np.arctan(b * S / (1.0 + b * C)), r
+
+
 def kepler_periodic(f, C, S):
     """Bounded part of Kepler's time law P(theta) = [E - e sin E - theta]/n at (f, e), from
     C = e cos(theta), S = e sin(theta) (smooth at e = 0, CasADi-safe): odd in theta, zero mean.
     n = f^(3/2) (1-e^2)^(3/2); E - theta = -2 atan[b S / (1 + b C)], b = 1/(1 + sqrt(1-e^2))."""
-    e2 = C * C + S * S
-    r = np.sqrt(1.0 - e2)
-    b = 1.0 / (1.0 + r)
-    X = -2.0 * np.arctan(b * S / (1.0 + b * C))          # E - theta (eccentric minus true anomaly)
+    X, r = eccentric_minus_true(C, S)
     n = f ** 1.5 * r ** 3                                # mean motion
     return (X - (S * np.cos(X) + C * np.sin(X))) / n     # [E - e sin E - theta]/n
 
@@ -84,12 +89,11 @@ def coast_angle(u, du, k, dt):
     C0, S0 = anomaly_vector(u, du, k)
     e2 = C0 * C0 + S0 * S0
     ok = (e2 < 1.0) & (k > 0.0) & (dt >= 0.0) & np.isfinite(dt)
-    e2 = np.where(ok, e2, 0.0)
-    e = np.sqrt(e2)
-    r = np.sqrt(1.0 - e2)
-    b = 1.0 / (1.0 + r)
+    C0, S0 = np.where(ok, C0, 0.0), np.where(ok, S0, 0.0)
+    e = np.sqrt(C0 * C0 + S0 * S0)
     th0 = np.arctan2(S0, C0)
-    E0 = th0 - 2.0 * np.arctan(b * S0 / (1.0 + b * C0))         # eccentric anomaly (kepler_periodic's X)
+    X, r = eccentric_minus_true(C0, S0)
+    E0 = th0 + X                                                # the eccentric anomaly
     n = np.where(ok, k, 1.0) ** 1.5 * r ** 3
     E1 = solve_kepler(E0 - e * np.sin(E0) + n * np.where(ok, dt, 0.0), e)
     return np.where(ok, true_anomaly(E1, e) - th0, np.nan)

@@ -45,9 +45,8 @@ class GridGuess:
         cols = [m.ravel()[:, None] for m in mesh]
         no = cols[0].shape[0] if cols else 1
         cols.insert(il, axes[il][None, :])
-        if timed:                             # a thrust arc's slow length within what the time allows
+        if timed:             # the thrust arcs' slow lengths within what the time allows, the coast on it
             self._thrust_within_time(cols, val, bounds)
-        if timed:
             cols[il] = self._coast_for_time(cols, val, il, (no, 1), bounds[last])
         one = arrivals.covers(sh) and not with_n
         res = self.evaluate(cols, val, (no, len(axes[il])), with_n=with_n, signed=one)
@@ -64,7 +63,7 @@ class GridGuess:
         would be 68 000 rad, and 70 % of a 700-day cell's grid lasted longer than its time."""
         sh = self.shape
         eps = np.exp(cols[sh.free.index("eps")]) if "eps" in sh.free else val["eps"]
-        r_min = min(val.get("r_d", 1.0), val["pa"] * (1.0 - val["pe"])) if sh.target == "body" else \
+        r_min = min(val["r_d"], val["pa"] * (1.0 - val["pe"])) if sh.target == "body" else \
             min(val.get("rf", 1.0), 1.0 / max(val["f0"] * (1.0 + val["e0"]), 1e-9))
         phi_t = 1.1 * val["t_t"] / r_min ** 1.5
         for i, kind in enumerate(sh.arcs[:-1]):
