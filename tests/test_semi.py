@@ -330,3 +330,14 @@ def test_a_case_does_not_depend_on_its_block(order):
         own = S.arc_semi(1.4, *(np.full(16, a[i]) for a in args), n_steps=4, order=order)
         for name in ("u", "du", "k", "t", "e"):
             assert np.all(getattr(own, name) == getattr(big, name)[i]), (name, i)
+
+
+def test_heap_thresholds_taken_on_glibc():
+    # astral.heap: semi's large stacks come from the heap, not fresh pages (the thresholds are
+    # the measured fix of their page-fault cost); glibc must accept both settings
+    import platform
+
+    from astral.heap import keep_large_blocks
+    if platform.libc_ver()[0] != "glibc":
+        pytest.skip("mallopt is glibc's")
+    assert keep_large_blocks() is True

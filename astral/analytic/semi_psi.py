@@ -134,13 +134,14 @@ def psi_tables(alpha, harmonics=HARMONICS, degree=DEGREE, N=N_SPECTRAL):
 
 def psi_rates(tab, combine, mono, eps, xi, el, Br, Bi):
     """dBm/dtau = f^(a-2) [xi Ra Eb + Rb B + Rc Eb^2 conj(B)] as (re, im) at the mean elements el
-    (semi._Elements) and Bm = Br + i Bi; combine(mat, basis): semi._combine; mono: semi._mono."""
+    (semi_lookup.Elements) and Bm = Br + i Bi; combine(mat, basis): semi_lookup.combine (a stack, indexed by
+    row); mono: semi_lookup.monomials."""
     vals = combine(tab.stack, el.T)
     gm, v = vals[:3], vals[3:]
     acc = {}
-    for (name, mon, part), val in zip(tab.rows, v):
+    for i, (name, mon, part) in enumerate(tab.rows):
         key = (name, part)
-        term = mono[mon] * val
+        term = mono[mon] * v[i]
         acc[key] = term if key not in acc else acc[key] + term
     p = eps * el.fa2
     R = lambda n: (p * acc.get((n, 0), 0.0), p * acc.get((n, 1), 0.0))
@@ -159,7 +160,7 @@ def psi_rates(tab, combine, mono, eps, xi, el, Br, Bi):
 
 def psi_periodic(tab, combine, zpowers, eta, xi, el, phi, Br, Bi):
     """Q = w1_B e^(i phi) as (re, im) at the mean elements el, Bm = Br + i Bi and phi (module doc);
-    zpowers: semi._zpowers."""
+    zpowers: semi_lookup.zpowers."""
     M = tab.gamma.shape[0] - 1
     gm = combine(tab.gamma, el.T)                          # gamma_m / rho^m
     c, s = np.cos(phi), np.sin(phi)

@@ -20,7 +20,7 @@ Steps h_i = rel s_i, s_i the variable's scale (model_scales: eps for a thrust ar
 * `gj` / `fgj` (the projection's steps onto the constraints): forward differences, 2e-7..5e-7
   -- the projection iterates on the exact g, to VIOL_TOL.
 Every value is computed from the case's own inputs only (the numpy kernels are elementwise over
-points, analytic.semi._combine included), so a case's numbers do not depend on its batch."""
+points, analytic.semi_lookup.combine included), so a case's numbers do not depend on its batch."""
 from __future__ import annotations
 
 import numpy as np
