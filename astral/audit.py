@@ -9,7 +9,7 @@ The judge (`judge`):
   up to the largest arc the box allows; the first crossing's flight time t(angle) is then
   minimized (bounded scalar search) around the best grid angles. Reachable when some angle's
   crossing comes before max_days.
-* orbit p targets: the same angles, each propagated on a dense phi grid (PHI_POINTS per
+* orbit p targets: the same angles, each propagated on a dense phi grid (reach.PHI_POINTS per
   revolution); reachable when k p_t - 1 changes sign before max_days.
 * planet targets: the numeric miss from the planet's true (ecliptic-projected) position at
   the arrival epoch, minimized over the decision box (scipy Powell from the best MULTI of
@@ -26,17 +26,15 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .optimize.reach import EXT
 from .settings import DEFAULT
 
 ANGLES = 121          # grid angles over the bounds (0.5 deg at +-30 .. 1.5 deg at +-90)
-PHI_POINTS = 64       # orbit targets: judge points per revolution of the flight angle
-EXT = 3.0             # extended box: the arc-length bound times EXT
 SAMPLE = 256          # planet targets: random points of the box ...
 MULTI = 6             # ... the best of which start a bounded local search of the numeric miss
 LSQ_NFEV = 200        # fixed-time planet targets: residual evaluations of each least-squares polish
 PLANET_REACH = 1e-6   # planet miss [r0] accepted as reached (the optimizer's numeric misses of
                       # analytic optima are 1e-4 .. 1e-2: a judge this strict cannot pass a miss)
-T_TOL = 1e-9          # relative slack on max_days
 JUDGE_TOL = 1e-10     # the judge's integration tolerance (reachability is decided at 1e-6 or coarser)
 ALPHAS = (0.0, 0.4, 0.8, 1.2, 1.4, 1.7, 2.0, 2.3, 2.6)
 
@@ -181,59 +179,10 @@ def judge(scn, cache, settings=DEFAULT, angles=ANGLES):
 
 
 def _judge_angle(opt, val, bounds, scn, settings, angles=ANGLES):
-    """Radius and orbit-p targets with one thrust arc and its angle free (module doc)."""
-    from scipy.optimize import minimize_scalar
-
-    from .constants import time_unit_days
-    from .propagate import end_state, propagate
-    sh = opt.shape
-    if sh.free != ("beta0", "len0"):
-        raise ValueError(f"the audit's angle judge needs free (beta0, len0), not {sh.free}")
-    blo, bhi = bounds["beta0"]
-    llo, lhi = bounds["len0"]
-    ext = EXT * lhi
-    tmax = val["tmax"] if sh.tmax else np.inf
-    day = float(time_unit_days(scn.model.model.r0_au))
-    n = [0]
-
-    def first(beta):
-        """(t, slow angle) of the first arrival at the target along the thrust arc (inf if none)."""
-        n[0] += 1
-        pr = opt.problem_at(np.array([beta, ext]), val, scn)
-        if sh.target == "radius":
-            pr = pr.with_(stop_radius=float(val["rf"]))
-            u, _du, _k, t, _p, _d, phi, status = end_state(pr, settings=settings)
-            return (t, phi * val["eps"]) if status == "stop_radius" else (np.inf, np.inf)
-        npt = max(64, int(PHI_POINTS * pr.phi_end / (2 * np.pi)))
-        tr = propagate(pr, phi=np.linspace(0.0, pr.phi_end, npt), settings=settings)
-        c = tr.k * val["p_t"] - 1.0
-        s = np.nonzero(np.sign(c[1:]) != np.sign(c[:-1]))[0]
-        if not len(s):
-            return np.inf, np.inf
-        j = s[0]
-        w = c[j] / (c[j] - c[j + 1])
-        return tr.t[j] + w * (tr.t[j + 1] - tr.t[j]), (tr.phi[j] + w * (tr.phi[j + 1] - tr.phi[j])) * val["eps"]
-
-    betas = np.linspace(blo, bhi, angles)
-    res = [first(b) for b in betas]
-    T = np.array([r[0] for r in res])
-    L = np.array([r[1] for r in res])
-    inbox = lambda t, ln: t <= tmax * (1 + T_TOL) and ln <= lhi * (1 + 1e-12) and ln >= llo
-    best_box = [(t, b) for t, ln, b in zip(T, L, betas) if inbox(t, ln)]
-    # the smallest arrival time over the angle: bounded searches around the best grid angles
-    for j in np.argsort(T)[:3]:
-        if not np.isfinite(T[j]):
-            break
-        a, b = betas[max(j - 1, 0)], betas[min(j + 1, angles - 1)]
-        r = minimize_scalar(lambda x: first(x)[0], bounds=(a, b), method="bounded",
-                            options={"xatol": 1e-7})
-        t, ln = first(r.x)
-        T, L, betas = np.append(T, t), np.append(L, ln), np.append(betas, r.x)
-        if inbox(t, ln):
-            best_box.append((t, r.x))
-    jb = int(np.argmin(T))
-    reach_ext = bool(T[jb] <= tmax * (1 + T_TOL))
-    return Verdict(bool(best_box), reach_ext, float(T[jb] * day), (float(betas[jb]), float(L[jb])), n[0])
+    """Radius and orbit-p targets with one thrust arc and its angle free (module doc;
+    astral.optimize.reach.by_angle, also the IPOPT path's numeric certificate)."""
+    from .optimize.reach import by_angle
+    return Verdict(*by_angle(opt, val, bounds, scn, settings, angles, ext=EXT))
 
 
 def _judge_planet(opt, val, bounds, scn, settings):

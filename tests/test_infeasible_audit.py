@@ -148,18 +148,47 @@ def test_the_judge_finds_known_optima():
     assert n >= 2
 
 
-def test_rescue_projection_stall_claim_confirmed_by_the_judge():
-    """An infeasible claim whose rescue starts stalled when projected onto the constraints (no
-    IPOPT from them, claims.rescue): the radius benchmark's eps 0.008, r 1.91795 within 3000 d
-    (the grid passes within 0.05, so the rescue runs). The row says what the extra starts gave,
-    both paths state the same claim, and the numeric judge cannot reach the target in the box."""
+def test_near_miss_claim_is_certified_numerically_and_its_rescue_starts_stall():
+    """The radius benchmark's eps 0.008, r 1.91795 within 3000 d: the grid passes within 0.05, so
+    IPOPT is tried from its start and ends without a solution. The claim is then the numeric
+    certificate's (claims.certify_unreachable: no thrust angle reaches r 1.91795 within max_days,
+    even on the extended arc), stated the same on both paths, without the rescue starts; the
+    audit's judge agrees. The rescue starts' projection onto the constraints (claims.rescue's
+    evidence for shapes the certificate does not cover) stalls inside the box for every start."""
+    import numpy as np
+
+    from astral.optimize import claims
+    from astral.optimize.shape import box
     d = radius(1.4, 0.008, 1.91795, 3000.0)
     rows = both_paths(d)
     assert [r["status"] for r in rows] == ["infeasible", "infeasible"], [r["message"] for r in rows]
     assert rows[0]["message"] == rows[1]["message"]
-    assert "projected onto the constraints stalled inside the box" in rows[0]["message"]
-    v = audit.judge(validate_mapping(d, "t"), OptimizerCache(), angles=JUDGE_ANGLES)
-    assert not v.reachable, v
+    assert "numeric judge (heyoka, 41 thrust angles" in rows[0]["message"], rows[0]["message"]
+    assert rows[0]["solver_status"].startswith("numeric certificate (IPOPT: ")
+    scn = validate_mapping(d, "t")
+    v = audit.judge(scn, OptimizerCache(), angles=JUDGE_ANGLES)
+    assert not v.reachable and not v.reachable_ext, v
+    opt = OptimizerCache().for_scenario(scn)
+    val, bounds = opt.case_values(scn)
+    X, _obj, viol = opt.grid(val, bounds)
+    assert 0 < np.min(viol) <= claims.CLAIM_VMIN
+    extra = claims.rescue_starts(opt.shape, X, viol, [])
+    opt.set_refs(val, X[int(np.argmin(viol))])
+    _xp, feas, stalled = claims.project_starts(opt, val, *box(opt.shape, bounds), extra)
+    assert len(extra) == claims.RESCUE_STARTS and not feas.any() and stalled.all(), (feas, stalled)
+
+
+def test_far_miss_claim_needs_no_nlp_solve():
+    """A target the grid misses by more than CLAIM_VMIN (big-study's alpha 1.4, eps 0.005, r 2.5):
+    the numeric certificate alone, before any NLP solve (no starts, no iterations), on both paths;
+    the row describes the grid's closest point, numerically re-checked (its numeric end is short
+    of the target)."""
+    d = radius(1.4, 0.005, 2.5, 3000.0)
+    rows = both_paths(d)
+    for r in rows:
+        assert r["status"] == "infeasible" and r["solver_status"] == "numeric certificate (IPOPT: not run)", r
+        assert r["starts"] == 0 and r["iterations"] == 0 and r["r_end_numeric"] < 2.5
+    assert rows[0]["message"] == rows[1]["message"]
 
 
 def test_timed_porkchop_cells_judged_alpha_1_4():

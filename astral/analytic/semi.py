@@ -43,7 +43,7 @@ from ..blas import one_thread
 from ..heap import keep_large_blocks
 from . import averages as av
 from .common import ArcSolution
-from .semi_lookup import Elements, combine, is_sym, monomials, periodic, rate_monomials, rates, stack, table_plans, zpowers
+from .semi_lookup import Elements, is_sym, monomials, periodic, rate_monomials, rates, stack, table_plans
 from .semi_tables import E_TABLE, tables
 
 H_TAU = 0.1          # DOP853 step in tau = eps phi (numpy default: ceil(max|tau|/H_TAU) steps, >= 2).
@@ -122,7 +122,7 @@ class TableProvider:
             return self.rates(eps, eta, zeta, f, ec, es) + self.psi_rates(eps, eta, zeta, xi, f, ec, es, Br, Bi)
         from .semi_psi import psi_rates
         el = self._el(f, ec, es)
-        return rates(self.tab, eps, eta, zeta, el, self.plans[0]) + psi_rates(self.psi_tab, combine, monomials(eta, zeta), eps, xi, el,
+        return rates(self.tab, eps, eta, zeta, el, self.plans[0]) + psi_rates(self.psi_tab, monomials(eta, zeta), eps, xi, el,
                                                              Br, Bi)
 
     def periodic_psi(self, eps, eta, zeta, xi, f, ec, es, phi, Br, Bi):
@@ -132,7 +132,7 @@ class TableProvider:
         from .semi_psi import psi_periodic
         el = self._el(f, ec, es)
         return (periodic(self.tab, eps, eta, zeta, el, phi, self.plans),
-                psi_periodic(self.psi_tab, combine, zpowers, eta, xi, el, phi, Br, Bi))
+                psi_periodic(self.psi_tab, eta, xi, el, phi, Br, Bi))
 
     def psi_rates(self, eps, eta, zeta, xi, f, ec, es, Br, Bi):
         """dBm/dtau of the mean out-of-plane amplitude (semi_psi.psi_rates)."""
@@ -140,7 +140,7 @@ class TableProvider:
             return tuple(_symbolic(self.alpha, self.harmonics, self.order, "psi_rates")(
                 eps, eta, zeta, xi, f, ec, es, Br, Bi))
         from .semi_psi import psi_rates
-        return psi_rates(self.psi_tab, combine, monomials(eta, zeta), eps, xi, self._el(f, ec, es), Br, Bi)
+        return psi_rates(self.psi_tab, monomials(eta, zeta), eps, xi, self._el(f, ec, es), Br, Bi)
 
     def psi_periodic(self, eta, xi, f, ec, es, phi, Br, Bi):
         """Q = w1_B e^(i phi) (semi_psi.psi_periodic)."""
@@ -148,7 +148,7 @@ class TableProvider:
             return tuple(_symbolic(self.alpha, self.harmonics, self.order, "psi_periodic")(
                 eta, xi, f, ec, es, phi, Br, Bi))
         from .semi_psi import psi_periodic
-        return psi_periodic(self.psi_tab, combine, zpowers, eta, xi, self._el(f, ec, es), phi, Br, Bi)
+        return psi_periodic(self.psi_tab, eta, xi, self._el(f, ec, es), phi, Br, Bi)
 
 
 @functools.lru_cache(maxsize=32)
@@ -165,10 +165,10 @@ def _symbolic(alpha, harmonics, order, what):
         x = {n: ca.SX.sym(n) for n in names}
         el = prov._el(x["f"], x["ec"], x["es"])
         if what == "psi_rates":
-            out = SP.psi_rates(prov.psi_tab, combine, monomials(x["eta"], x["zeta"]), x["eps"], x["xi"], el,
+            out = SP.psi_rates(prov.psi_tab, monomials(x["eta"], x["zeta"]), x["eps"], x["xi"], el,
                                x["Br"], x["Bi"])
         else:
-            out = SP.psi_periodic(prov.psi_tab, combine, zpowers, x["eta"], x["xi"], el, x["phi"],
+            out = SP.psi_periodic(prov.psi_tab, x["eta"], x["xi"], el, x["phi"],
                                   x["Br"], x["Bi"])
         return ca.Function(f"semi_{what}", list(x.values()), [ca.SX(av.unwrap(o)) for o in out])
     names = ["eps", "eta", "zeta", "f", "ec", "es"] + ([] if what == "rates" else ["phi"])

@@ -3,7 +3,7 @@ per-alpha tables of semi_tables, on numpy arrays and on CasADi SX symbols alike.
 
 Every lookup is written once on "stacks" -- a column of per-point values: on numpy a (k, n)
 array (points on the last axis), on CasADi an SX k x 1 column -- with four backend primitives
-(stack, combine, _take, _colsum), so the numpy path makes a few array calls per table instead
+(stack, combine, take, colsum), so the numpy path makes a few array calls per table instead
 of a few per table row (575 rows at order 3). Measured (2026-12-22, one process, best of 5, a
 semi3 arc at alpha 1.4 over tau <= 0.45): 6.2 ms for 2 points against 13.9 ms with the row
 loops, 9.5 against 18.8 ms for 50, 17.5 against 21.3 us per point for 20000 (with astral.heap's
@@ -35,12 +35,20 @@ def stack(xs):
     return np.stack(np.broadcast_arrays(*[np.asarray(x, float) for x in xs]))
 
 
-def _take(S, idx):
+def take(S, idx):
     """Rows idx (a constant index array) of a stack."""
     return S[list(map(int, idx))] if not isinstance(S, np.ndarray) else S[idx]
 
 
-def _colsum(S):
+def weighted(S, w):
+    """The stack's rows times the constant weights w (one per row)."""
+    if not isinstance(S, np.ndarray):
+        import casadi as ca
+        return S * ca.DM(w)
+    return S * np.reshape(w, (-1,) + (1,) * (S.ndim - 1))
+
+
+def colsum(S):
     """Sum of a stack's rows (in row order)."""
     if not isinstance(S, np.ndarray):
         import casadi as ca
@@ -184,7 +192,7 @@ def rates(tab, eps, eta, zeta, el, plans, row_mono=None):
     if row_mono is None:
         row_mono = rate_monomials(tab, plans, eta, zeta, el.W)
     terms = combine(tab.rates, el.T) * row_mono
-    acc = {name: terms[a] if b == a + 1 else _colsum(terms[a:b]) for name, a, b in plan.groups}
+    acc = {name: terms[a] if b == a + 1 else colsum(terms[a:b]) for name, a, b in plan.groups}
     g = lambda n: acc.get(n, 0.0)
     fa2, f, ec, es = el.fa2, el.f, el.ec, el.es
     p1, p2 = fa2, (eps * fa2) * fa2                      # f^(a-2), eps f^(2a-4)
@@ -204,7 +212,7 @@ def rates(tab, eps, eta, zeta, el, plans, row_mono=None):
 def rate_monomials(tab, plans, eta, zeta, like):
     """The (eta, zeta) monomial of each rate table row, at the points of `like` (a stack: it
     depends on the thrust direction only, so an arc computes it once for all its rate calls)."""
-    return _take(_mono_stack(monomials(eta, zeta, tab.order), like), plans["rates"].mono)
+    return take(_mono_stack(monomials(eta, zeta, tab.order), like), plans["rates"].mono)
 
 
 def zpowers(z, M):
@@ -217,7 +225,7 @@ def zpowers(z, M):
     return P
 
 
-def _zfull(z, M):
+def zfull(z, M):
     """The z powers for m = -M..M as two stacks (row m + M): Re z^|m| and s Im z^|m|, s = sign(m)
     (conj(z)^|m| for m < 0). numpy: by doubling, z^(k+j) = z^k z^j for j = 1..k, a few array
     calls for all M powers."""
@@ -243,7 +251,7 @@ def _zfull(z, M):
 
 def _series(tab, name, mono, el, Z, plans):
     """sum over the rows of one periodic table: (Re, Im) of sum D_m z^m (+ conj(z)^|m|, m < 0);
-    mono: monomials, Z: _zfull. A row's coefficient c (part 0) or i c (part 1) adds
+    mono: monomials, Z: zfull. A row's coefficient c (part 0) or i c (part 1) adds
     part 0: (c Re z^m, c Im z^m), part 1: (-c Im z^m, c Re z^m); the sums of each monomial's
     blocks are multiplied by the monomial once."""
     if name not in plans:               # vanishes identically (w1_f at alpha = 3: F_f = -2 eta f^2)
@@ -258,9 +266,9 @@ def _series(tab, name, mono, el, Z, plans):
         for part, a, b, lo in parts:
             Vb, zr, zi = V[a:b], ZR[lo + M:lo + M + b - a], ZI[lo + M:lo + M + b - a]
             if part == 0:
-                rk, ik = rk + _colsum(Vb * zr), ik + _colsum(Vb * zi)
+                rk, ik = rk + colsum(Vb * zr), ik + colsum(Vb * zi)
             else:
-                rk, ik = rk - _colsum(Vb * zi), ik + _colsum(Vb * zr)
+                rk, ik = rk - colsum(Vb * zi), ik + colsum(Vb * zr)
         re, im = re + mono[mon] * rk, im + mono[mon] * ik
     return re, im
 
@@ -274,7 +282,7 @@ def periodic(tab, eps, eta, zeta, el, phi, plans, time=True):
     c, s = np.cos(phi), np.sin(phi)
     C = el.ec * c + el.es * s                  # e cos(theta)
     S = el.ec * s - el.es * c                  # e sin(theta)
-    Zs = _zfull((el.b * C, el.b * S), M)
+    Zs = zfull((el.b * C, el.b * S), M)
     mono = monomials(eta, zeta, tab.order)
     fa2 = el.fa2
     wf = (el.f * fa2) * _series(tab, "w1f", mono, el, Zs, plans)[0]

@@ -38,6 +38,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .common import cmul as _cmul
+from .semi_lookup import colsum, combine, take, weighted, zfull
 from .semi_tables import DEGREE, HARMONICS, N_NODES, N_SPECTRAL, _fit, _monomials, _nodes, antiderivative, spectral_terms
 
 RATE_ROWS = (("Ra2", "lin", 1), ("Rb2", "bil", 0), ("Rc2", "bil", 2))
@@ -132,10 +133,9 @@ def psi_tables(alpha, harmonics=HARMONICS, degree=DEGREE, N=N_SPECTRAL):
     return PsiTables(alpha, gamma, rates, tuple(rows), err, stack)
 
 
-def psi_rates(tab, combine, mono, eps, xi, el, Br, Bi):
+def psi_rates(tab, mono, eps, xi, el, Br, Bi):
     """dBm/dtau = f^(a-2) [xi Ra Eb + Rb B + Rc Eb^2 conj(B)] as (re, im) at the mean elements el
-    (semi_lookup.Elements) and Bm = Br + i Bi; combine(mat, basis): semi_lookup.combine (a stack, indexed by
-    row); mono: semi_lookup.monomials."""
+    (semi_lookup.Elements) and Bm = Br + i Bi; mono: semi_lookup.monomials."""
     vals = combine(tab.stack, el.T)
     gm, v = vals[:3], vals[3:]
     acc = {}
@@ -158,30 +158,39 @@ def psi_rates(tab, combine, mono, eps, xi, el, Br, Bi):
     return (el.fa2 * (xi * ta[0] + tb[0] + tc[0]), el.fa2 * (xi * ta[1] + tb[1] + tc[1]))
 
 
-def psi_periodic(tab, combine, zpowers, eta, xi, el, phi, Br, Bi):
-    """Q = w1_B e^(i phi) as (re, im) at the mean elements el, Bm = Br + i Bi and phi (module doc);
-    zpowers: semi_lookup.zpowers."""
+def psi_periodic(tab, eta, xi, el, phi, Br, Bi):
+    """Q = w1_B e^(i phi) as (re, im) at the mean elements el, Bm = Br + i Bi and phi (module doc):
+    the three sums over m = -M..M of gamma_m e^(i m theta) with the weights -1/(m-1), 1/(i m),
+    1/(i (m-2)) (a term left out where its weight's denominator vanishes), on semi_lookup's
+    stacks (a few array calls on numpy, not a few per m)."""
     M = tab.gamma.shape[0] - 1
-    gm = combine(tab.gamma, el.T)                          # gamma_m / rho^m
+    gm = combine(tab.gamma, el.T)                          # gamma_m / rho^m, m = 0..M
     c, s = np.cos(phi), np.sin(phi)
     C = el.ec * c + el.es * s
     S = el.ec * s - el.es * c
-    Z = zpowers((el.b * C, el.b * S), M)                   # z^m = rho^m e^(i m theta)
-    q0r = q0i = s0r = s0i = s2r = s2i = 0.0
-    for m in range(-M, M + 1):
-        zr, zi = Z[abs(m)]
-        if m < 0:
-            zi = -zi
-        gr, gi = gm[abs(m)] * zr, gm[abs(m)] * zi          # gamma_m e^(i m theta)
-        if m != 1:
-            q0r, q0i = q0r - gr / (m - 1.0), q0i - gi / (m - 1.0)
-        if m != 0:                                         # / (i m) = -i/m
-            s0r, s0i = s0r + gi / m, s0i - gr / m
-        if m != 2:
-            s2r, s2i = s2r + gi / (m - 2.0), s2i - gr / (m - 2.0)
+    ZR, ZI = zfull((el.b * C, el.b * S), M)                # z^m = rho^m e^(i m theta), m = -M..M
+    G = take(gm, np.abs(np.arange(-M, M + 1)))
+    gr, gi = G * ZR, G * ZI                                # gamma_m e^(i m theta)
+    w1, w0, w2 = _psi_weights(M)
+    q0r, q0i = -colsum(weighted(gr, w1)), -colsum(weighted(gi, w1))
+    s0r, s0i = colsum(weighted(gi, w0)), -colsum(weighted(gr, w0))     # / (i m) = -i/m
+    s2r, s2i = colsum(weighted(gi, w2)), -colsum(weighted(gr, w2))
     Be = _cmul((Br, Bi), (c, s))                           # B e^(i phi)
     Bce = (Br * c - Bi * s, -(Br * s + Bi * c))            # conj(B) e^(-i phi)
     t0 = _cmul(Be, (s0r, s0i))
     t2 = _cmul(Bce, (s2r, s2i))
     h = 0.5 * eta
     return (el.fa2 * (xi * q0r + h * (t2[0] - t0[0])), el.fa2 * (xi * q0i + h * (t2[1] - t0[1])))
+
+
+@functools.lru_cache(maxsize=8)
+def _psi_weights(M):
+    """1/(m - 1), 1/m, 1/(m - 2) for m = -M..M, 0 where the denominator vanishes (read-only)."""
+    m = np.arange(-M, M + 1, dtype=float)
+    out = []
+    for k in (1.0, 0.0, 2.0):
+        d = m - k
+        w = np.divide(1.0, d, out=np.zeros_like(d), where=d != 0)
+        w.flags.writeable = False
+        out.append(w)
+    return tuple(out)

@@ -302,6 +302,9 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
             if not np.isfinite(viol).any():
                 return _row_fail(base, "failed", "the analytic model is undefined on the whole grid "
                                  "(check bounds and the initial orbit)", t0)
+            cert = claims.certify_unreachable(self, val, bounds, X, viol, scn)
+            if cert is not None:
+                return self._certified_row(base, scn, val, bounds, *cert, t0)
             best, starts, t_nlp = self._solve_starts(val, bounds, X, obj, viol, scn)
             n_dense = claims.dense_lengths(sh, val, bounds) if best[0] and np.min(viol) > claims.CLAIM_VMIN else 0
             if n_dense:                       # before a claim: the revolutions resolved (claims doc)
@@ -309,6 +312,9 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
                 if np.isfinite(vd).any() and np.min(vd) <= claims.CLAIM_VMIN:
                     X, viol = Xd, vd
             if best[0] and np.min(viol) <= claims.CLAIM_VMIN:    # the grid nearly reaches it: more starts
+                cert = claims.certify_unreachable(self, val, bounds, X, viol, scn, near=True)
+                if cert is not None:
+                    return self._certified_row(base, scn, val, bounds, *cert, t0, (best, starts, t_nlp))
                 best, starts, t_nlp, rescued = claims.rescue(self, val, bounds, X, viol, best, starts, t_nlp)
         vmin = float(np.min(viol))
         pv = self.param_vector(val)
@@ -347,6 +353,31 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
             row.update(valid=False, validity=f"no solution ({row['status']})")
         if refine and row["status"] == "optimal":
             self._refine(row, xs, val, scn, pv)
+        row["solve_ms"] = (time.perf_counter() - t0) * 1e3
+        return row
+
+    def _certified_row(self, base, scn, val, bounds, X, viol, note, t0, solved=None):
+        """The infeasible row of a numerically certified out-of-reach case (claims.certify_unreachable):
+        the closest point described -- the grid's, or IPOPT's where a start was solved (solved =
+        (best record, starts, NLP seconds) of _solve_starts) -- and no rescue starts."""
+        sh = self.shape
+        j = int(np.nanargmin(viol))
+        if solved is None:
+            xs, st, n_starts, t_nlp = X[j], {}, 0, 0.0
+            self.set_refs(val, xs)
+        else:
+            (_bad, _v, _fo, xs, st), starts, t_nlp = solved
+            n_starts = len(starts)
+        status = st.get("return_status", "not run")
+        row = dict(base)
+        row.update(self._describe(xs, val, scn))
+        row.update(iterations=int(st.get("iter_count", 0)), solver_status=f"numeric certificate (IPOPT: {status})",
+                   nlp_solve_ms=1e3 * t_nlp, starts=n_starts,
+                   t_nlp_eval_ms=1e3 * sum(float(v) for k, v in st.items() if k.startswith("t_proc_nlp")),
+                   on_bounds=on_bounds(sh, xs, *box(sh, bounds), val.get("domain_hi", ())), status="infeasible")
+        row["message"] = self._infeasible_reason(scn, val, X, viol, float(viol[j]), status, solver="IPOPT") + note
+        self._numeric_check(row, xs, val, scn)
+        row.update(valid=False, validity="no solution (infeasible)")
         row["solve_ms"] = (time.perf_counter() - t0) * 1e3
         return row
 
