@@ -19,15 +19,17 @@
   lengths over tens of revolutions step over: the audit's r25); if it comes within CLAIM_VMIN,
   the rescue starts come from it.
 * `certify_unreachable`: a radius target with one thrust arc and its angle free whose grid
-  (dense lengths included) misses by more than CLAIM_VMIN is judged numerically first
+  misses by more than CERT_VMIN is judged numerically first
   (optimize.reach.by_angle: CERT_ANGLES thrust angles over the bounds, heyoka, the stop at the
   target radius, the arc up to reach.EXT times the domain's bound): if no angle arrives within
   max_days even on the extended arc, the row is `infeasible` on that evidence -- the exact
   equations' verdict, stronger than a local NLP's -- with no IPOPT solve (measured on big-study's
   104 out-of-reach cases: ~12 ms per case against 213-3760 ms for IPOPT's
-  Infeasible_Problem_Detected; docs/audit-infeasible.md). A grid within CLAIM_VMIN is judged
-  the same way once IPOPT's start has not converged, before the rescue starts. Any arrival
-  sends the case on to IPOPT and the claims above, as before.
+  Infeasible_Problem_Detected; docs/audit-infeasible.md). CERT_VMIN: the radius benchmark's
+  1000 cases have grid misses of 0-0.0094 where optimal and 0.0024-0.089 where infeasible, so
+  about one feasible case in ten pays the judge's ~12-40 ms before its IPOPT solve. A grid
+  within CERT_VMIN is judged the same way once IPOPT's start has not converged, before the
+  rescue starts. Any arrival sends the case on to IPOPT and the claims above, as before.
 Both are used by the batch too (its unconverged and out-of-reach cases take the IPOPT path),
 so the two paths state the same claims.
 """
@@ -49,6 +51,7 @@ DENSE_MAX = 1200       # at most this many lengths (about 150 revolutions)
 N_LEN = 31             # the grid's own number of lengths (Optimizer.grid)
 FIXED_T_REL = 1e-2     # a fixed-time planet solve whose end time is this far off (relative) missed the time
 CERT_ANGLES = 41       # thrust angles of the numeric certificate (the audit judges it with 121)
+CERT_VMIN = 2e-3       # ... tried before any NLP solve when the grid misses by more (module doc)
 CERT_TOL = 1e-10       # its integration tolerance (the audit judge's)
 
 
@@ -74,21 +77,19 @@ def certifiable(sh):
 def certify_unreachable(opt, val, bounds, X, viol, scn, near=False):
     """The numeric certificate of an out-of-reach radius target (module doc) -> None (not
     certified: solve on) or (X, viol, note): the grid the row describes (the dense one where it
-    was built) and the note its message ends with. near: the grid comes within CLAIM_VMIN and
-    IPOPT's start did not converge (judged before the rescue starts); else only a grid that
-    misses by more than CLAIM_VMIN, dense lengths included, is judged (before any NLP solve)."""
+    was built) and the note its message ends with. Before any NLP solve (near False) only a grid
+    missing by more than CERT_VMIN is judged (the dense lengths first where it misses by more
+    than CLAIM_VMIN); near: after IPOPT's start did not converge, whatever the grid's miss."""
     from dataclasses import replace
 
     from .reach import EXT, by_angle
     sh = opt.shape
-    if not certifiable(sh) or not np.isfinite(viol).any() or (not near and np.min(viol) <= CLAIM_VMIN):
+    if not certifiable(sh) or not np.isfinite(viol).any() or (not near and np.min(viol) <= CERT_VMIN):
         return None
-    n_dense = 0 if near else dense_lengths(sh, val, bounds)
+    n_dense = dense_lengths(sh, val, bounds) if not near and np.min(viol) > CLAIM_VMIN else 0
     if n_dense:
         Xd, _od, vd = opt.grid(val, bounds, n_len=n_dense)
         if np.isfinite(vd).any():
-            if np.min(vd) <= CLAIM_VMIN:
-                return None
             X, viol = Xd, vd
     settings = replace(opt.settings, rtol=CERT_TOL, atol=CERT_TOL)
     reach, reach_ext, best, _where, evals = by_angle(opt, val, bounds, scn, settings, CERT_ANGLES, ext=EXT)

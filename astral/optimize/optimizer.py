@@ -302,6 +302,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
             if not np.isfinite(viol).any():
                 return _row_fail(base, "failed", "the analytic model is undefined on the whole grid "
                                  "(check bounds and the initial orbit)", t0)
+            judged = claims.certifiable(sh) and np.nanmin(viol) > claims.CERT_VMIN   # by the next call
             cert = claims.certify_unreachable(self, val, bounds, X, viol, scn)
             if cert is not None:
                 return self._certified_row(base, scn, val, bounds, *cert, t0)
@@ -312,7 +313,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
                 if np.isfinite(vd).any() and np.min(vd) <= claims.CLAIM_VMIN:
                     X, viol = Xd, vd
             if best[0] and np.min(viol) <= claims.CLAIM_VMIN:    # the grid nearly reaches it: more starts
-                cert = claims.certify_unreachable(self, val, bounds, X, viol, scn, near=True)
+                cert = None if judged else claims.certify_unreachable(self, val, bounds, X, viol, scn, near=True)
                 if cert is not None:
                     return self._certified_row(base, scn, val, bounds, *cert, t0, (best, starts, t_nlp))
                 best, starts, t_nlp, rescued = claims.rescue(self, val, bounds, X, viol, best, starts, t_nlp)
