@@ -18,10 +18,11 @@
   last arc (an eccentric start reaches a radius only at its perihelion passages, which 31
   lengths over tens of revolutions step over: the audit's r25); if it comes within CLAIM_VMIN,
   the rescue starts come from it.
-* `certify_unreachable`: a radius target with one thrust arc and its angle free whose grid
-  misses by more than CERT_VMIN is judged numerically first
+* `certify_unreachable`: a radius (or orbit-p) target with one thrust arc and its angle free
+  whose grid misses by more than CERT_VMIN is judged numerically first
   (optimize.reach.by_angle: CERT_ANGLES thrust angles over the bounds, heyoka, the stop at the
-  target radius, the arc up to reach.EXT times the domain's bound): if no angle arrives within
+  target radius (p: the first crossing on a dense phi grid), the arc up to reach.EXT times the
+  domain's bound): if no angle arrives within
   max_days even on the extended arc, the row is `infeasible` on that evidence -- the exact
   equations' verdict, stronger than a local NLP's -- with no IPOPT solve (measured on big-study's
   104 out-of-reach cases: ~12 ms per case against 213-3760 ms for IPOPT's
@@ -68,14 +69,16 @@ def dense_lengths(sh, val, bounds):
 
 
 def certifiable(sh):
-    """Whether certify_unreachable applies to the Shape: a radius target within max_days, one
-    thrust arc, the angle and the arc's length the free variables, min_time or feasible."""
-    return sh.target == "radius" and bool(sh.tmax) and tuple(sh.arcs) == ("thrust",) \
+    """Whether certify_unreachable applies to the Shape: a radius target or an orbit target of p
+    alone, within max_days, one thrust arc, the angle and the arc's length the free variables,
+    min_time or feasible."""
+    return (sh.target == "radius" or (sh.target == "orbit" and tuple(sh.orbit_keys) == ("p",))) \
+        and bool(sh.tmax) and tuple(sh.arcs) == ("thrust",) \
         and tuple(sh.free) == ("beta0", "len0") and sh.objective in ("min_time", "feasible")
 
 
 def certify_unreachable(opt, val, bounds, X, viol, scn, near=False):
-    """The numeric certificate of an out-of-reach radius target (module doc) -> None (not
+    """The numeric certificate of an out-of-reach radius or orbit-p target (module doc) -> None (not
     certified: solve on) or (X, viol, note): the grid the row describes (the dense one where it
     was built) and the note its message ends with. Before any NLP solve (near False) only a grid
     missing by more than CERT_VMIN is judged (the dense lengths first where it misses by more
