@@ -191,6 +191,28 @@ def test_far_miss_claim_needs_no_nlp_solve():
     assert rows[0]["message"] == rows[1]["message"]
 
 
+ORBIT_LATE = {"name": "o3", "model": {"alpha": 0.0, "epsilon": 0.006508368468157914, "r0_au": 0.760276347731642},
+              "thrust": {"angle_deg": 0}, "initial": {"circular": True},
+              "optimize": {"objective": "feasible", "vary": ["angle_deg"],
+                           "bounds": {"angle_deg": [-92.83759125141795, 87.16240874858205]}},
+              "target": {"orbit": {"p": 1.427428262781352}, "max_days": 926.9425107420366}}
+
+
+def test_orbit_p_claim_is_certified_and_confirmed():
+    """An orbit-p target (the audit's seed-15 o3) that every thrust angle reaches only after max_days
+    (the judge: at 965.5 d against 926.9): certified numerically on both paths, the same message,
+    no NLP solve; the audit's judge confirms (not reachable, not even on the extended arc) and
+    would reach it with max_days 5 % longer (so the certificate is about the time limit)."""
+    rows = both_paths(ORBIT_LATE)
+    for r in rows:
+        assert r["status"] == "infeasible" and r["solver_status"] == "numeric certificate (IPOPT: not run)", r
+    assert rows[0]["message"] == rows[1]["message"] and "after max_days" in rows[0]["message"]
+    v = audit.judge(validate_mapping(ORBIT_LATE, "t"), OptimizerCache(), angles=JUDGE_ANGLES)
+    assert not v.reachable and not v.reachable_ext and 926.94 < v.best < 975.0, v
+    longer = dict(ORBIT_LATE, target=dict(ORBIT_LATE["target"], max_days=1.05 * 926.9425107420366))
+    assert audit.judge(validate_mapping(longer, "t"), OptimizerCache(), angles=JUDGE_ANGLES).reachable_ext
+
+
 def test_timed_porkchop_cells_judged_alpha_1_4():
     """Fixed-time flybys (the audit's "timed" kind: porkchop cells at a fixed thrust level, Mars
     and Venus, alpha 1.4): every infeasible row is judged and none is reachable, and the judge
