@@ -37,11 +37,13 @@ so the two paths state the same claims.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from .fdiff import FDFunctions, model_fg, model_scales
 from .newton import RESTORE_START_IT, project
+from .reach import EXT, by_angle
 from .shape import box, on_bound
 
 RESCUE_STARTS = 8      # extra starts of a solve whose best start did not converge
@@ -83,9 +85,6 @@ def certify_unreachable(opt, val, bounds, X, viol, scn, near=False):
     was built) and the note its message ends with. Before any NLP solve (near False) only a grid
     missing by more than CERT_VMIN is judged (the dense lengths first where it misses by more
     than CLAIM_VMIN); near: after IPOPT's start did not converge, whatever the grid's miss."""
-    from dataclasses import replace
-
-    from .reach import EXT, by_angle
     sh = opt.shape
     if not certifiable(sh) or not np.isfinite(viol).any() or (not near and np.min(viol) <= CERT_VMIN):
         return None
