@@ -182,7 +182,7 @@ def _judge_angle(opt, val, bounds, scn, settings, angles=ANGLES):
     """Radius and orbit-p targets with one thrust arc and its angle free (module doc;
     astral.optimize.reach.by_angle, also the IPOPT path's numeric certificate)."""
     from .optimize.reach import by_angle
-    return Verdict(*by_angle(opt, val, bounds, scn, settings, angles, ext=EXT))
+    return Verdict(*by_angle(opt, val, bounds, scn, settings, angles, ext=EXT)[:5])
 
 
 def _judge_planet(opt, val, bounds, scn, settings):

@@ -213,6 +213,28 @@ def test_orbit_p_claim_is_certified_and_confirmed():
     assert audit.judge(validate_mapping(longer, "t"), OptimizerCache(), angles=JUDGE_ANGLES).reachable_ext
 
 
+# the audit's false infeasible on seed 16 (2026-12-22, after the numeric certificate): an eccentric
+# start (e0 0.18) spiralling inward at alpha 2.3 to r 0.648; IPOPT from the grid's start and 8
+# rescue starts found no feasible point, while the judge arrives inside the box (2538 d at the
+# 180 deg bound). Fixed by IPOPT from the judge's arrival (claims.judge_start).
+R89 = radius(2.3, 0.007764242072795529, 0.6481011880580588, 2846.8905270049836, r0=1.3088177573541064,
+             bounds=(126.66775362142424, 180.0), name="r89",
+             initial={"elements": {"f": 0.8586819098566797, "e": 0.18488071747577287, "omega_deg": 95.10335922734993}})
+R89["optimize"]["objective"] = "feasible"
+
+
+def test_judge_arrival_starts_the_nlp_where_the_grid_starts_fail():
+    """r89: optimal on both paths (the same row), a feasible point the numeric propagator confirms
+    (miss_numeric 9.4e-7 measured; asserted < 1e-4, semi3's error at eps 0.0078 over 2600 d) within
+    max_days; the judge agrees that the target is reachable inside the box."""
+    rows = both_paths(R89)
+    for r in rows:
+        assert r["status"] == "optimal", r["message"]
+        assert r["miss_numeric"] < 1e-4 and r["t_days"] <= 2846.8905270049836, r
+    assert rows[0]["t_days"] == rows[1]["t_days"]
+    assert audit.judge(validate_mapping(R89, "t"), OptimizerCache(), angles=JUDGE_ANGLES).reachable
+
+
 def test_timed_porkchop_cells_judged_alpha_1_4():
     """Fixed-time flybys (the audit's "timed" kind: porkchop cells at a fixed thrust level, Mars
     and Venus, alpha 1.4): every infeasible row is judged and none is reachable, and the judge

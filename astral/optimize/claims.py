@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -79,12 +80,24 @@ def certifiable(sh):
         and tuple(sh.free) == ("beta0", "len0") and sh.objective in ("min_time", "feasible")
 
 
+class Judged(NamedTuple):
+    """certify_unreachable's verdict. unreachable: no arrival within max_days, even on the
+    extended arc (X, viol: the grid the row describes; note: its message's end). Otherwise
+    in_box: the decision vector (beta0, len0) of the judge's earliest arrival inside the box
+    (None: it arrives only on the extended arc); best: that arrival's time [days]."""
+    unreachable: bool
+    X: np.ndarray = None
+    viol: np.ndarray = None
+    note: str = ""
+    in_box: tuple = None
+    best: float = np.inf
+
+
 def certify_unreachable(opt, val, bounds, X, viol, scn, near=False):
-    """The numeric certificate of an out-of-reach radius or orbit-p target (module doc) -> None (not
-    certified: solve on) or (X, viol, note): the grid the row describes (the dense one where it
-    was built) and the note its message ends with. Before any NLP solve (near False) only a grid
-    missing by more than CERT_VMIN is judged (the dense lengths first where it misses by more
-    than CLAIM_VMIN); near: after IPOPT's start did not converge, whatever the grid's miss."""
+    """The numeric judge of a radius or orbit-p target out of the grid's reach (module doc) ->
+    None (not judged) or Judged. Before any NLP solve (near False) only a grid missing by more
+    than CERT_VMIN is judged (the dense lengths first where it misses by more than CLAIM_VMIN);
+    near: after IPOPT's start did not converge, whatever the grid's miss."""
     sh = opt.shape
     if not certifiable(sh) or not np.isfinite(viol).any() or (not near and np.min(viol) <= CERT_VMIN):
         return None
@@ -94,14 +107,38 @@ def certify_unreachable(opt, val, bounds, X, viol, scn, near=False):
         if np.isfinite(vd).any():
             X, viol = Xd, vd
     settings = replace(opt.settings, rtol=CERT_TOL, atol=CERT_TOL)
-    reach, reach_ext, best, _where, evals = by_angle(opt, val, bounds, scn, settings, CERT_ANGLES, ext=EXT)
+    reach, reach_ext, best, _where, evals, in_box = by_angle(opt, val, bounds, scn, settings, CERT_ANGLES,
+                                                             ext=EXT)
+    what = (f"numeric judge (heyoka, {CERT_ANGLES} thrust angles over the bounds, the arc up to {EXT:g} x the "
+            f"domain's bound, {evals} propagations)")
     if reach or reach_ext:
-        return None
+        return Judged(False, note=what, in_box=in_box if reach else None, best=best)
     how = (f"the earliest arrival, at {best:.6g} d, is after max_days" if np.isfinite(best)
            else "no angle arrives at all")
-    note = (f"; numeric judge (heyoka, {CERT_ANGLES} thrust angles over the bounds, the arc up to {EXT:g} x the "
-            f"domain's bound, {evals} propagations): {how}")
-    return X, viol, note
+    return Judged(True, X, viol, f"; {what}: {how}")
+
+
+def judge_start(opt, val, bounds, judged, best, starts, t_nlp):
+    """IPOPT from the judge's arrival inside the box (Judged.in_box), for a solve whose starts did
+    not converge -> (best record, starts, NLP seconds); the record is (not converged, violation,
+    objective, x, stats) as in rescue."""
+    lbx, ubx = box(opt.shape, bounds)
+    x0 = np.clip(np.asarray(judged.in_box, float), lbx, ubx)
+    xs, ok, v, fo, st, ms = opt._nlp(x0, val, lbx, ubx)
+    rec = (not ok, 0.0 if ok else v, fo, xs, st)
+    return (rec if rec[:3] < best[:3] else best), list(starts) + [x0], t_nlp + ms / 1e3
+
+
+def judge_message(opt, val, judged, n_starts):
+    """The outside_domain row's message of a target the judge reaches inside the box where the
+    analytic optimizer found no feasible point."""
+    sh = opt.shape
+    what = {"radius": f"radius {val['rf']:g}", "orbit": "orbit " + ", ".join(sh.orbit_keys)}.get(sh.target, "target")
+    b, ln = judged.in_box
+    return (f"{what} not reached by the analytic model from {n_starts} start(s) (the judge's arrival among them), "
+            f"but reached numerically inside the box: {judged.note} arrives at {judged.best:.6g} d with the thrust "
+            f"angle {np.degrees(b):.6g} deg (slow length {ln:.6g}): the case is outside the analytic method's "
+            "accuracy (check with the numeric propagator)")
 
 
 def rescue_starts(sh, X, viol, tried):

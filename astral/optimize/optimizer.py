@@ -281,6 +281,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
             return self._solve_planet(scn, val, bounds, base, t0, refine)
         X, obj, viol = self.grid(val, bounds)
         rescued = None                          # what the rescue starts gave (claims.rescue)
+        judged = None                           # the numeric judge's verdict (claims.certify_unreachable)
         if sh.target == "point":
             # the target's polar angle is fixed modulo whole revolutions: solve for each
             # revolution count the grid reaches (fewest first) and keep the best
@@ -302,10 +303,9 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
             if not np.isfinite(viol).any():
                 return _row_fail(base, "failed", "the analytic model is undefined on the whole grid "
                                  "(check bounds and the initial orbit)", t0)
-            judged = claims.certifiable(sh) and np.nanmin(viol) > claims.CERT_VMIN   # by the next call
-            cert = claims.certify_unreachable(self, val, bounds, X, viol, scn)
-            if cert is not None:
-                return self._certified_row(base, scn, val, bounds, *cert, t0)
+            judged = claims.certify_unreachable(self, val, bounds, X, viol, scn)     # the numeric judge
+            if judged is not None and judged.unreachable:
+                return self._certified_row(base, scn, val, bounds, judged, t0)
             best, starts, t_nlp = self._solve_starts(val, bounds, X, obj, viol, scn)
             n_dense = claims.dense_lengths(sh, val, bounds) if best[0] and np.min(viol) > claims.CLAIM_VMIN else 0
             if n_dense:                       # before a claim: the revolutions resolved (claims doc)
@@ -313,10 +313,13 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
                 if np.isfinite(vd).any() and np.min(vd) <= claims.CLAIM_VMIN:
                     X, viol = Xd, vd
             if best[0] and np.min(viol) <= claims.CLAIM_VMIN:    # the grid nearly reaches it: more starts
-                cert = None if judged else claims.certify_unreachable(self, val, bounds, X, viol, scn, near=True)
-                if cert is not None:
-                    return self._certified_row(base, scn, val, bounds, *cert, t0, (best, starts, t_nlp))
+                if judged is None:
+                    judged = claims.certify_unreachable(self, val, bounds, X, viol, scn, near=True)
+                    if judged is not None and judged.unreachable:
+                        return self._certified_row(base, scn, val, bounds, judged, t0, (best, starts, t_nlp))
                 best, starts, t_nlp, rescued = claims.rescue(self, val, bounds, X, viol, best, starts, t_nlp)
+            if best[0] and judged is not None and judged.in_box is not None:   # the judge arrives: from there
+                best, starts, t_nlp = claims.judge_start(self, val, bounds, judged, best, starts, t_nlp)
         vmin = float(np.min(viol))
         pv = self.param_vector(val)
         bad, v, fo, xs, st = best
@@ -340,6 +343,9 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
                 if claims.domain_limited(self, val, bounds, X):
                     row["status"] = "outside_domain"
                     row["message"] = claims.domain_message(self, val)
+                if judged is not None and judged.in_box is not None:     # never infeasible where it arrives
+                    row["status"] = "outside_domain"
+                    row["message"] = claims.judge_message(self, val, judged, len(starts))
             else:
                 row["status"] = "failed"
                 row["message"] = f"{sh.solver}: {status or 'no convergence'} (constraint violation {viol_final:.2e})"
@@ -357,11 +363,12 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         row["solve_ms"] = (time.perf_counter() - t0) * 1e3
         return row
 
-    def _certified_row(self, base, scn, val, bounds, X, viol, note, t0, solved=None):
+    def _certified_row(self, base, scn, val, bounds, judged, t0, solved=None):
         """The infeasible row of a numerically certified out-of-reach case (claims.certify_unreachable):
         the closest point described -- the grid's, or IPOPT's where a start was solved (solved =
         (best record, starts, NLP seconds) of _solve_starts) -- and no rescue starts."""
         sh = self.shape
+        X, viol, note = judged.X, judged.viol, judged.note
         j = int(np.nanargmin(viol))
         if solved is None:
             xs, st, n_starts, t_nlp = X[j], {}, 0, 0.0

@@ -22,8 +22,10 @@ T_TOL = 1e-9          # relative slack on max_days
 
 
 def by_angle(opt, val, bounds, scn, settings, angles, ext=EXT):
-    """(reachable, reachable_ext, best [days], where, evals) of a radius or orbit-p target with one
-    thrust arc and its angle free (module doc); settings: the judge's (its tolerances)."""
+    """(reachable, reachable_ext, best [days], where, evals, in_box) of a radius or orbit-p target
+    with one thrust arc and its angle free (module doc); where: (angle, slow length) of the best
+    arrival; in_box: that of the earliest arrival inside the box (None without one) -- decision
+    vectors (beta0, len0); settings: the judge's (its tolerances)."""
     from scipy.optimize import minimize_scalar
 
     from ..constants import time_unit_days
@@ -61,7 +63,7 @@ def by_angle(opt, val, bounds, scn, settings, angles, ext=EXT):
     T = np.array([r[0] for r in res])
     L = np.array([r[1] for r in res])
     inbox = lambda t, ln: t <= tmax * (1 + T_TOL) and ln <= lhi * (1 + 1e-12) and ln >= llo
-    best_box = [(t, b) for t, ln, b in zip(T, L, betas) if inbox(t, ln)]
+    best_box = [(t, b, ln) for t, ln, b in zip(T, L, betas) if inbox(t, ln)]
     # the smallest arrival time over the angle: bounded searches around the best grid angles
     for j in np.argsort(T)[:3]:
         if not np.isfinite(T[j]):
@@ -72,7 +74,9 @@ def by_angle(opt, val, bounds, scn, settings, angles, ext=EXT):
         t, ln = first(r.x)
         T, L, betas = np.append(T, t), np.append(L, ln), np.append(betas, r.x)
         if inbox(t, ln):
-            best_box.append((t, r.x))
+            best_box.append((t, r.x, ln))
     jb = int(np.argmin(T))
     reach_ext = bool(T[jb] <= tmax * (1 + T_TOL))
-    return bool(best_box), reach_ext, float(T[jb] * day), (float(betas[jb]), float(L[jb])), n[0]
+    in_box = min(best_box)[1:] if best_box else None
+    return bool(best_box), reach_ext, float(T[jb] * day), (float(betas[jb]), float(L[jb])), n[0], \
+        None if in_box is None else (float(in_box[0]), float(in_box[1]))
