@@ -225,7 +225,8 @@ R89["optimize"]["objective"] = "feasible"
 
 def test_judge_arrival_starts_the_nlp_where_the_grid_starts_fail():
     """r89: optimal on both paths (the same row), a feasible point the numeric propagator confirms
-    (miss_numeric 9.4e-7 measured; asserted < 1e-4, semi3's error at eps 0.0078 over 2600 d) within
+    (miss_numeric 9.4e-7 measured; asserted < 1e-4, just above semi3's r error bound 120 eps^3 =
+    5.6e-5 at eps 0.0078, the expected-error model's r term, options.ERR_SEMI3_R) within
     max_days; the judge agrees that the target is reachable inside the box."""
     rows = both_paths(R89)
     for r in rows:

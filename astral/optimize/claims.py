@@ -45,6 +45,7 @@ import numpy as np
 from .fdiff import FDFunctions, model_fg, model_scales
 from .newton import RESTORE_START_IT, project
 from .reach import EXT, by_angle
+from .report import target_label
 from .shape import box, on_bound
 
 RESCUE_STARTS = 8      # extra starts of a solve whose best start did not converge
@@ -84,7 +85,8 @@ class Judged(NamedTuple):
     """certify_unreachable's verdict. unreachable: no arrival within max_days, even on the
     extended arc (X, viol: the grid the row describes; note: its message's end). Otherwise
     in_box: the decision vector (beta0, len0) of the judge's earliest arrival inside the box
-    (None: it arrives only on the extended arc); best: that arrival's time [days]."""
+    (None: it arrives only on the extended arc); best: that arrival's time [days] (else the
+    earliest arrival's, on the extended arc)."""
     unreachable: bool
     X: np.ndarray = None
     viol: np.ndarray = None
@@ -111,8 +113,10 @@ def certify_unreachable(opt, val, bounds, X, viol, scn, near=False):
                                                              ext=EXT)
     what = (f"numeric judge (heyoka, {CERT_ANGLES} thrust angles over the bounds, the arc up to {EXT:g} x the "
             f"domain's bound, {evals} propagations)")
-    if reach or reach_ext:
-        return Judged(False, note=what, in_box=in_box if reach else None, best=best)
+    if reach:
+        return Judged(False, note=what, in_box=in_box[:2], best=in_box[2])
+    if reach_ext:
+        return Judged(False, note=what, best=best)
     how = (f"the earliest arrival, at {best:.6g} d, is after max_days" if np.isfinite(best)
            else "no angle arrives at all")
     return Judged(True, X, viol, f"; {what}: {how}")
@@ -132,11 +136,9 @@ def judge_start(opt, val, bounds, judged, best, starts, t_nlp):
 def judge_message(opt, val, judged, n_starts):
     """The outside_domain row's message of a target the judge reaches inside the box where the
     analytic optimizer found no feasible point."""
-    sh = opt.shape
-    what = {"radius": f"radius {val['rf']:g}", "orbit": "orbit " + ", ".join(sh.orbit_keys)}.get(sh.target, "target")
     b, ln = judged.in_box
-    return (f"{what} not reached by the analytic model from {n_starts} start(s) (the judge's arrival among them), "
-            f"but reached numerically inside the box: {judged.note} arrives at {judged.best:.6g} d with the thrust "
+    return (f"{target_label(opt.shape, val)} not reached by the analytic model from {n_starts} start(s) (the judge's "
+            f"arrival among them), but reached numerically inside the box: {judged.note} arrives at {judged.best:.6g} d with the thrust "
             f"angle {np.degrees(b):.6g} deg (slow length {ln:.6g}): the case is outside the analytic method's "
             "accuracy (check with the numeric propagator)")
 
@@ -272,8 +274,7 @@ def body_domain_limited(opt, bounds, xs, val):
 def domain_message(opt, val):
     """The outside_domain row's message of a domain-limited case."""
     sh = opt.shape
-    what = {"radius": f"radius {val['rf']:g}", "orbit": "orbit " + ", ".join(sh.orbit_keys),
-            "body": f"{sh.mode} of {val.get('body')}"}.get(sh.target, "target")
+    what = target_label(sh, val)
     how = ("the best solve ends with a thrust arc on" if sh.target == "body" else
            "the arc ends within max_days, short of the target and still approaching it, on")
     return (f"{what} not reached inside the analytic domain: {how} the slow-angle bound eps*phi <= "

@@ -325,12 +325,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         bad, v, fo, xs, st = best
         row = dict(base)
         row.update(self._describe(xs, val, scn))
-        row["iterations"] = int(st.get("iter_count", -1))
-        row["solver_status"] = st.get("return_status", "")
-        row["nlp_solve_ms"] = 1e3 * t_nlp
-        row["starts"] = len(starts)
-        row["t_nlp_eval_ms"] = 1e3 * sum(float(vv) for kk, vv in st.items() if kk.startswith("t_proc_nlp"))
-        row["on_bounds"] = on_bounds(sh, xs, *box(sh, bounds), val.get("domain_hi", ()))
+        row.update(self._solver_columns(xs, val, bounds, st, t_nlp, len(starts)))
         gv = np.array(self.g_fun(xs, pv)).ravel()
         viol_final = float(np.max(np.maximum(self.lbg - gv, 0) + np.maximum(gv - self.ubg, 0))) if len(gv) else 0.0
         if bad:
@@ -363,11 +358,17 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         row["solve_ms"] = (time.perf_counter() - t0) * 1e3
         return row
 
+    def _solver_columns(self, xs, val, bounds, st, t_nlp, n_starts):
+        """The row's solver columns of the final point xs (st: IPOPT's stats, {} if not run)."""
+        return {"iterations": int(st.get("iter_count", -1)), "solver_status": st.get("return_status", ""),
+                "nlp_solve_ms": 1e3 * t_nlp, "starts": n_starts,
+                "t_nlp_eval_ms": 1e3 * sum(float(v) for k, v in st.items() if k.startswith("t_proc_nlp")),
+                "on_bounds": on_bounds(self.shape, xs, *box(self.shape, bounds), val.get("domain_hi", ()))}
+
     def _certified_row(self, base, scn, val, bounds, judged, t0, solved=None):
         """The infeasible row of a numerically certified out-of-reach case (claims.certify_unreachable):
         the closest point described -- the grid's, or IPOPT's where a start was solved (solved =
         (best record, starts, NLP seconds) of _solve_starts) -- and no rescue starts."""
-        sh = self.shape
         X, viol, note = judged.X, judged.viol, judged.note
         j = int(np.nanargmin(viol))
         if solved is None:
@@ -379,10 +380,9 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         status = st.get("return_status", "not run")
         row = dict(base)
         row.update(self._describe(xs, val, scn))
-        row.update(iterations=int(st.get("iter_count", 0)), solver_status=f"numeric certificate (IPOPT: {status})",
-                   nlp_solve_ms=1e3 * t_nlp, starts=n_starts,
-                   t_nlp_eval_ms=1e3 * sum(float(v) for k, v in st.items() if k.startswith("t_proc_nlp")),
-                   on_bounds=on_bounds(sh, xs, *box(sh, bounds), val.get("domain_hi", ())), status="infeasible")
+        row.update(self._solver_columns(xs, val, bounds, st, t_nlp, n_starts),
+                   iterations=int(st.get("iter_count", 0)), solver_status=f"numeric certificate (IPOPT: {status})",
+                   status="infeasible")
         row["message"] = self._infeasible_reason(scn, val, X, viol, float(viol[j]), status, solver="IPOPT") + note
         self._numeric_check(row, xs, val, scn)
         row.update(valid=False, validity="no solution (infeasible)")

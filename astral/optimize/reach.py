@@ -24,8 +24,9 @@ T_TOL = 1e-9          # relative slack on max_days
 def by_angle(opt, val, bounds, scn, settings, angles, ext=EXT):
     """(reachable, reachable_ext, best [days], where, evals, in_box) of a radius or orbit-p target
     with one thrust arc and its angle free (module doc); where: (angle, slow length) of the best
-    arrival; in_box: that of the earliest arrival inside the box (None without one) -- decision
-    vectors (beta0, len0); settings: the judge's (its tolerances)."""
+    arrival; in_box: (angle, slow length, time [days]) of the earliest arrival inside the box
+    (None without one) -- (angle, slow length) are decision vectors (beta0, len0); settings: the
+    judge's (its tolerances)."""
     from scipy.optimize import minimize_scalar
 
     from ..constants import time_unit_days
@@ -77,6 +78,6 @@ def by_angle(opt, val, bounds, scn, settings, angles, ext=EXT):
             best_box.append((t, r.x, ln))
     jb = int(np.argmin(T))
     reach_ext = bool(T[jb] <= tmax * (1 + T_TOL))
-    in_box = min(best_box)[1:] if best_box else None
+    tb = min(best_box) if best_box else None
     return bool(best_box), reach_ext, float(T[jb] * day), (float(betas[jb]), float(L[jb])), n[0], \
-        None if in_box is None else (float(in_box[0]), float(in_box[1]))
+        None if tb is None else (float(tb[1]), float(tb[2]), float(tb[0] * day))

@@ -121,8 +121,7 @@ class Report:
         """A user-readable reason why the target is out of reach (solver: who found it; the
         Shape's NLP solver by default)."""
         sh = self.shape
-        what = {"radius": f"radius {val['rf']:g}", "point": f"point r = {val['rf']:g}",
-                "orbit": "orbit " + ", ".join(sh.orbit_keys)}.get(sh.target, "target")
+        what = target_label(sh, val)
         lim = [f"the free variables' bounds ({', '.join(sh.free)})",
                "the analytic domain (slow angle eps*phi below the analytic escape, "
                f"eta*phit <= {self.phit_esc:.4g}, phit <= {self.phit_max:.4g})"]
@@ -188,6 +187,15 @@ class Report:
         row["miss_numeric"] = self._miss(u, du, k, t, phi, val)
         row["r_end_numeric"] = 1.0 / u
         row["t_days_numeric"] = float(days_from_t(t, scn.model.model.r0_au))
+
+
+def target_label(sh, val):
+    """The target as the rows' messages name it ("radius 1.5", "orbit p", "flyby of mars", ...)."""
+    if sh.target in ("radius", "point"):
+        return f"radius {val['rf']:g}" if sh.target == "radius" else f"point r = {val['rf']:g}"
+    if sh.target == "orbit":
+        return "orbit " + ", ".join(sh.orbit_keys)
+    return f"{sh.mode} of {val.get('body')}" if sh.target == "body" else "target"
 
 
 def miss_of(sh, u, du, k, phi, q):
