@@ -29,13 +29,25 @@ def test_model_diff_is_negligible_where_the_steps_resolve_the_arc(case):
     assert row["model_diff"] <= 1e-5 * rel_exp
 
 
-def test_model_diff_sees_the_fixed_steps_on_a_long_near_escape_arc():
+def test_a_long_near_escape_arc_is_solved_again_with_finer_slow_steps():
     """alpha = 0, a fixed 80-degree thrust over tau = eps phi = 1.1 (near its escape bound): the
-    NLP's 6 slow steps are measurably off the converged solution (1.35e-4 relative, ~0.1 of the
-    semi3 expected error there)."""
-    row = solve_case(radius(alpha=0.0, eps=0.02, rf=4.1371, angle=80))
-    assert row["status"] == "optimal"
-    assert 3e-5 < row["model_diff"] < 1e-3
+    NLP's 6 slow steps are off the converged solution by 1.46e-4 relative, above MODEL_FRAC of the
+    semi3 expected error (1.36e-4 there), so the optimum is solved again by the 12-step NLP, whose
+    end is the method's to 7.4e-6 (measured). The 6-step optimum's flight time differs by 3.7e-3 d."""
+    d = radius(alpha=0.0, eps=0.02, rf=4.1371, angle=80)
+    row = solve_case(d)
+    assert row["status"] == "optimal" and row["nlp_slow_steps"] == 2 * options.N_SEMI
+    limit = options.MODEL_FRAC * row["expected_error"] / row["r_end"]
+    assert row["model_diff"] <= 0.1 * limit
+    scn = validate_mapping(d, "md.yaml")
+    opt = OptimizerCache().for_scenario(scn)
+    val, bounds = opt.case_values(scn)
+    x = np.array([{"beta0": math.radians(row["angle_deg"]), "len0": row["epsilon"] * row["phi_end"]}[k]
+                  for k in opt.shape.free])                        # the finer optimum on the 6-step NLP
+    e = opt.end_values(x, val)
+    coarse = dict(row, r_end=1.0 / e["u"], t_end=e["t"])
+    opt.validity(coarse, x, val, scn)
+    assert opt.steps_short(coarse) and coarse["model_diff"] > limit
 
 
 def test_validity_says_when_the_analytic_end_is_not_the_methods():

@@ -135,6 +135,25 @@ def test_slow_steps_converged():
     assert np.max(np.abs(s4.t - s16.t)) < 0.01 * et
 
 
+@pytest.mark.parametrize("alpha,eps,tau,e0", [(0.0, 0.005, 0.19, 0.0), (0.0, 0.005, 0.22, 0.0),
+                                              (0.7, 0.005, 0.34, 0.0), (1.0, 0.01, 0.4, 0.3)])
+def test_slow_steps_follow_the_arc(alpha, eps, tau, e0):
+    # toward the escape the local thrust/gravity ratio grows by s = 4-8.5 along the arc: the tau
+    # rule's steps alone (2-4) are off 128 steps by 0.11-1.1 of the method error 120 eps^3
+    # (measured 1.7e-6 .. 2.8e-5), the default rule (slow_steps, S_FREE) by 0.02-0.9 % of it
+    u0, du0, k0 = state_from_elements(1.0, e0, 0.3)
+    phi = np.array([tau / eps])
+    ref = S.arc_semi(alpha, eps, 1.0, 0.0, u0, du0, k0, phi, n_steps=128, order=3)
+
+    def off(n):
+        a = S.arc_semi(alpha, eps, 1.0, 0.0, u0, du0, k0, phi, n_steps=n, order=3)
+        return max(abs(a.u[0] / ref.u[0] - 1.0), abs(a.t[0] / ref.t[0] - 1.0))
+    bound = 120.0 * eps ** 3
+    assert (ref.f[0] / k0) ** (alpha - 2.0) > 4.0                           # the ratio grew by s > 4
+    assert off(S.slow_steps(alpha, eps, phi)) > 0.1 * bound                # the tau rule alone
+    assert off(None) < 0.01 * bound
+
+
 @pytest.mark.parametrize("alpha,angle", [(1.4, 0.0), (2.6, 45.0)])
 def test_agrees_with_second_at_small_e(alpha, angle):
     # e0 = 2 eps: the corrected second approximation is O(eps^2) in r there (tests/test_second.py),

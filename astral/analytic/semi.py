@@ -51,6 +51,15 @@ H_TAU = 0.1          # DOP853 step in tau = eps phi (numpy default: ceil(max|tau
                      # method error in r and <= 4.4e-5 in t (alpha 0.7-2.6, e0 0-0.5, eps 1.25e-3..1e-2;
                      # the step error goes like (tau/n)^8/eps); tests/test_semi.py::test_slow_steps_converged
 N_MIN = 2
+S_FREE = 3.0         # the step rule follows the arc: the slow flow's rate scales like the local thrust/gravity
+                     # ratio, (f/f0)^(alpha-2) of its start, and the step error like (rate h)^8, so where the
+                     # ratio grows by s > S_FREE along the arc (toward the escape at alpha < 2, inward at
+                     # alpha > 2) the steps shrink by s/S_FREE. Measured (order 3, against 128 steps): the tau
+                     # rule alone is off by 0.1-1.1x the method error 120 eps^3 at s = 4-8.5 (alpha 0, 0.7,
+                     # 1.0 toward the escape), the rule with S_FREE = 3 by 0.02-0.9 % of it (S_FREE^8 = 6561
+                     # times the tau rule's measured step error, 2e-6 of the method's (H_TAU), is 1.3 %).
+                     # tests/test_semi.py::test_slow_steps_follow_the_arc
+N_MAX = 400          # most default steps (an arc past the escape is flagged, not resolved)
 N_STEPS_SYM = 4      # CasADi default (tau is symbolic): enough for tau <= 0.4; pass n_steps for longer arcs
 F_STOP = 1e-2        # escape flag once f < F_STOP f0 (the averaged f reaches 0 at finite tau)
 CHUNK = 4096         # cases x points per block on the numpy path (measured: 4096 is 10-20 % faster than 8192 or 2048)
@@ -280,8 +289,8 @@ def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=No
     u, du, k (= osculating f) and t at phi (from the arc start); f, e, omega are the MEAN
     elements y at phi (omega from the arc-start radius vector); escape: the mean flow reached
     f < F_STOP f0 or e > E_TABLE (0.9, the table domain) before phi (values frozen there).
-    n_steps: DOP853 steps over [0, eps phi] (default: ceil(max|eps phi|/H_TAU), at least N_MIN;
-    N_STEPS_SYM on symbols -- pass n_steps >= tau_max/H_TAU there); harmonics: table harmonics
+    n_steps: DOP853 steps over [0, eps phi] (default: slow_steps -- ceil(max|eps phi|/H_TAU), at
+    least N_MIN, more where the local thrust/gravity ratio grows along the arc (S_FREE); N_STEPS_SYM on symbols -- pass n_steps >= tau_max/H_TAU there); harmonics: table harmonics
     (default semi_tables.HARMONICS); provider: semi_tables.Spectral(alpha, N, order) for the slow
     spectral reference. order 3: third-order averaging (x = y + eps w1 + eps^2 w2, rates to
     eps^3 G3, time to eps^2 v2, H2; r O(eps^3), absolute t O(eps^2)); iterations of the initial
@@ -303,8 +312,7 @@ def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=No
     elif sym:
         n = N_STEPS_SYM
     else:
-        tau = np.max(np.abs(np.asarray(eps, float) * np.asarray(phi, float)), initial=0.0)
-        n = max(N_MIN, int(np.ceil(tau / H_TAU)))
+        n = slow_steps(alpha, eps, phi)
     if sym:
         prov = provider or TableProvider(alpha, harmonics, clip=False, order=order)
         out = _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n, iterations, True, psi)
@@ -315,6 +323,32 @@ def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=No
     args = [np.asarray(v, float) for v in (eps, eta, zeta, u0, du0, k0, phi, *(psi or ()))]
     full = np.broadcast_shapes(*[a.shape for a in args])
     flat = [np.broadcast_to(a, full).ravel() for a in args]
+    cols = _solve_numpy(prov, flat, full, n, iterations)
+    if n_steps is None:                  # the rule follows the arc (S_FREE): more steps where the ratio grew
+        need = slow_steps(alpha, eps, phi, np.where(cols[7], np.nan, cols[4] / np.broadcast_to(args[5], full)))
+        if need > n:
+            cols = _solve_numpy(prov, flat, full, need, iterations)
+    u, du, k, t, f, e, om, esc, *ps = cols
+    return ArcSolution(u, du, k, t, f, e, om, esc.astype(bool), *ps)
+
+
+def slow_steps(alpha, eps, phi, f_ratio=None):
+    """The default number of slow steps of arc_semi for points phi (one count for all of them):
+    ceil(max|eps phi| / H_TAU), at least N_MIN, times s/S_FREE where the local thrust/gravity ratio
+    grows along the arc by s = max (f/f0)^(alpha-2) > S_FREE (f_ratio: the mean f over the
+    osculating f0 at the points, from a first solve; NaN ignored), at most N_MAX."""
+    tau = np.max(np.abs(np.asarray(eps, float) * np.asarray(phi, float)), initial=0.0)
+    grow = 1.0
+    if f_ratio is not None:
+        with np.errstate(all="ignore"):
+            s = np.asarray(f_ratio, float) ** (float(alpha) - 2.0)
+        s = s[np.isfinite(s)]
+        grow = max(1.0, float(np.max(s, initial=0.0)) / S_FREE)
+    return int(min(N_MAX, max(N_MIN, np.ceil(tau / H_TAU * grow))))
+
+
+def _solve_numpy(prov, flat, full, n, iterations):
+    """_solve on flat numpy arguments in CHUNK blocks -> the output columns, shaped full."""
     size = int(np.prod(full))
     parts = []
     with np.errstate(all="ignore"), one_blas_thread(size):
@@ -325,9 +359,7 @@ def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=No
                 sl = [np.repeat(a, 2) for a in sl]    # would round differently (pairwise)
             parts.append([np.broadcast_to(np.asarray(v), sl[0].shape)[:m[0]]
                           for v in _solve(prov, *sl[:7], n, iterations, False, sl[7:] or None)])
-    cols = [np.concatenate([p[j] for p in parts]).reshape(full) for j in range(len(parts[0]))]
-    u, du, k, t, f, e, om, esc, *ps = cols
-    return ArcSolution(u, du, k, t, f, e, om, esc.astype(bool), *ps)
+    return [np.concatenate([p[j] for p in parts]).reshape(full) for j in range(len(parts[0]))]
 
 
 def endpoint_function(alpha, n_steps=N_STEPS_SYM, order=2, name="semi_endpoint"):

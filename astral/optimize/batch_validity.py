@@ -5,8 +5,8 @@ and semi3 methods. Returns None for a case it does not reproduce exactly (other 
 beyond the analytic domain or an escape): `Report.validity` then checks that case alone.
 
 A case's numbers never depend on the others: semi/semi3 take their number of slow steps from
-each case's own end point (analytic.semi's default rule, as the per-case path), so the cases
-are evaluated in groups of equal step count."""
+each case's own points (analytic.semi's default rule, slow_steps, as the per-case path), so the
+cases are evaluated in groups of equal step count."""
 from __future__ import annotations
 
 from types import SimpleNamespace
@@ -14,7 +14,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from ..analytic import kernel
-from ..analytic.semi import H_TAU, N_MIN
+from ..analytic.semi import slow_steps
 from ..analytic.validity import DomainReport
 from ..problem import Direction
 from ..core.elements import direction_cosines, elements_from_state, state_from_elements
@@ -26,28 +26,38 @@ def covers(sh):
         and "gamma0" not in sh.free and sh.target != "body"
 
 
-def _semi_steps(eps, phi_end):
-    """Per case, the slow steps arc_semi takes by default for points up to phi_end (its rule)."""
-    tau = np.abs(np.asarray(eps, float) * np.asarray(phi_end, float))
-    return np.maximum(N_MIN, np.ceil(tau / H_TAU)).astype(int)
-
-
 def _solve_kernel(kern, semi, alpha, eps, eta, zeta, u0, du0, k0, phi):
-    """The kernel on (case, point) arrays; semi kernels per group of equal step count."""
+    """The kernel on (case, point) arrays; semi kernels per group of equal step count, each case's
+    count by analytic.semi's default rule on its own points (slow_steps: from the tau of its end,
+    then from the growth of its local thrust/gravity ratio along the first solve)."""
     if not semi:
         return kern(alpha, eps, eta, zeta, u0, du0, k0, phi)
-    steps = _semi_steps(eps[:, 0], phi[:, -1])
+    m = len(eps)
+    full = [np.broadcast_to(a, (m,) + a.shape[1:]) for a in (eps, eta, zeta, u0, du0, k0)]
+    steps = np.array([slow_steps(alpha, eps[i, 0], phi[i]) for i in range(m)])
     out = None
-    for n in np.unique(steps):
-        i = np.nonzero(steps == n)[0]
-        part = kern(alpha, *(np.broadcast_to(a, (len(eps),) + a.shape[1:])[i] for a in (eps, eta, zeta, u0, du0, k0)),
-                    phi[i], n_steps=int(n))
-        cols = {k: np.broadcast_to(np.asarray(getattr(part, k)), phi[i].shape) for k in ("u", "du", "k", "t", "e")}
-        cols["escape"] = np.broadcast_to(np.asarray(part.escape, bool), phi[i].shape)
-        if out is None:
-            out = {k: np.empty(phi.shape, v.dtype) for k, v in cols.items()}
-        for k, v in cols.items():
-            out[k][i] = v
+    todo = np.arange(m)
+    for final in (False, True):
+        grown = []
+        for n in np.unique(steps[todo]):
+            i = todo[steps[todo] == n]
+            part = kern(alpha, *(a[i] for a in full), phi[i], n_steps=int(n))
+            cols = {k: np.broadcast_to(np.asarray(getattr(part, k)), phi[i].shape) for k in ("u", "du", "k", "t", "e")}
+            cols["escape"] = np.broadcast_to(np.asarray(part.escape, bool), phi[i].shape)
+            if out is None:
+                out = {k: np.empty(phi.shape, v.dtype) for k, v in cols.items()}
+            for k, v in cols.items():
+                out[k][i] = v
+            if not final:
+                ratio = np.where(cols["escape"], np.nan, np.asarray(part.f) / np.asarray(full[5][i]))
+                for j, c in enumerate(i):
+                    need = slow_steps(alpha, eps[c, 0], phi[c], ratio[j])
+                    if need > n:
+                        steps[c] = need
+                        grown.append(c)
+        todo = np.array(sorted(grown), int)
+        if not len(todo):
+            break
     return SimpleNamespace(**out)
 
 

@@ -3,6 +3,10 @@
 N_FIRST = 24          # RK6 steps of the `first` slow solution inside the NLP (numpy path too)
 N_SEMI = 6           # DOP853 steps of the `semi` slow solution inside the NLP: tau <= 0.6 at its
                      # 0.1 step (analytic.semi.H_TAU); the grid uses the same count (one model)
+N_SLOW_MAX = 48       # most slow steps of an NLP re-solved with finer ones (Optimizer._finer_steps): 8 N_SEMI,
+                      # tau <= 4.8 at analytic.semi's 0.1 step (the longest arcs of the NLP's own bounds:
+                      # tau 4.2 at alpha 0 with a fixed 87-deg thrust); the semi3 radius NLP builds in
+                      # 0.4-0.9 s + nlpsol 1.4-2.8 s at 12-24 steps (measured)
 N_GAUSS = 12          # Gauss-Legendre nodes of the min_dv slow quadrature
 ESC_MARGIN = 0.9      # fraction of the analytic escape phit allowed as the upper bound
 PHIT_MAX_A2 = 3.0     # alpha = 2 (no finite escape): f/f0 >= exp(-6)
