@@ -262,3 +262,24 @@ def test_mars_window_analytic_flight_times_within_half_a_percent_of_the_refined(
         assert row["status"] == "optimal" and row["valid"], (date, row["message"], row["validity"])
         assert abs(row["t_days"] / row["t_days_refined"] - 1.0) < 0.005, (date, row["t_days"], row["t_days_refined"])
         assert row["miss_numeric"] < 0.01, (date, row["miss_numeric"])
+
+
+def test_mars_2030_07_21_refine_is_certified_optimal():
+    """The main job's 2030-07-21 refine: SLSQP's own test never held there (the match sits on
+    heyoka's 3-5e-12 floor and the finite differences' noise keeps its steps at 1e-8), so it ran
+    to its 200-iteration limit (1641 propagations) and the row said "not certified optimal",
+    although the objective was stationary to 1e-14 from iteration ~30. Now SLSQP stops on the
+    floor and the first-order conditions certify the point (measured residual 1.8e-6, tolerance
+    KKT_TOL); the refined flight time is the 200-iteration run's, 779.920589810 d, to 1e-8."""
+    import yaml
+    from pathlib import Path
+    raw = yaml.safe_load((Path(__file__).resolve().parents[1] / "scenarios" / "sep-mars-2030.yaml").read_text())
+    raw.pop("scan")
+    raw["departure"]["date"] = "2030-07-21"
+    row = O.solve_case(raw)
+    assert row["status"] == "optimal" and row["valid_refined"], row["validity"]
+    assert "not certified optimal" not in row["validity"], row["validity"]
+    assert "noise floor" in row["refine_message"] and "first-order conditions hold" in row["refine_message"]
+    assert row["miss_numeric_refined"] < 1e-8
+    assert abs(row["t_days_refined"] / 779.920589810 - 1.0) < 1e-8
+    assert row["refine_propagations"] < 1000

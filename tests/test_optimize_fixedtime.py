@@ -17,7 +17,7 @@ from astral import optimize as O
 from astral.cli import main
 from astral.constants import G0_M_S2, kms_from_v
 from astral.optimize import options
-from astral.optimize.shooting import Memo, shoot_solve
+from astral.optimize.shooting import Memo, kkt_residual, shoot_solve
 
 MARS = dict(name="mars-fixed", model=dict(alpha=1.4, epsilon=0.03),
             thrust=dict(arcs=[dict(angle_deg=0, revs=0.3), dict(coast=True, revs=0.2)]),
@@ -523,3 +523,44 @@ def test_multistart_on_a_planet_target_keeps_the_faster_family():
     r2 = O.solve_case(d)
     assert r1["status"] == r2["status"] == "optimal" and r1["t_days"] < 350.0, r1["t_days"]
     assert abs(r2["t_days"] / r1["t_days"] - 1.0) < 1e-6, (r1["t_days"], r2["t_days"])
+
+
+def _noisy_match(z):
+    """The residual z0 + 2 z1 - 1 with a deterministic 5e-12 noise (a propagator's floor)."""
+    noise = 5e-12 * math.sin(1e11 * z[0] + 3e10 * z[1])
+    return np.array([z[0] + 2.0 * z[1] - 1.0 + noise]), ("end", float(z[0]))
+
+
+def test_shooting_stops_on_the_noise_floor_and_checks_the_first_order_conditions():
+    """A match with a 5e-12 noise (a propagator's floor): SLSQP alone takes 64 iterations and 632
+    evaluations to meet its own test (a step below ftol while the noise drives its steps; on Mars
+    2030-07-21 it never did, see test_optimize_body); shoot_solve stops once the objective is
+    stationary on the floor (NoiseFloor: 23 iterations, measured) and certifies the point by the
+    first-order conditions (kkt_residual): the optimum (0.2, 0.4) to the noise's 1e-6."""
+    from scipy.optimize import minimize
+    fobj = lambda z: z[0] ** 2 + z[1] ** 2
+    z0 = np.array([0.9, 0.9])
+    alone = minimize(fobj, z0, method="SLSQP", constraints=[{"type": "eq", "fun": lambda z: _noisy_match(z)[0]}],
+                     bounds=[(-2.0, 2.0)] * 2, options={"ftol": 1e-12, "maxiter": options.REFINE_MAXITER})
+    shot = Memo(_noisy_match)
+    z, note, lim = shoot_solve(shot, z0, np.array([-2.0, -2.0]), np.array([2.0, 2.0]), 1, fobj, np.inf,
+                               lambda end: 1.0)
+    assert not lim and "noise floor" in note and "first-order conditions hold" in note, note
+    assert np.allclose(z, [0.2, 0.4], atol=1e-5)
+    assert shot.count < 0.5 * alone.nfev
+
+
+def test_first_order_residual_of_known_optima():
+    """kkt_residual: 0 at the optimum of min z0 + z1 on the circle z0^2 + z1^2 = 2, (-1, -1), and
+    the gradient's tangential part (1) at (sqrt 2, 0); with the lower bound z0 >= 1 active, 0 for
+    min z0 (the bound's multiplier has the right sign) and the wrong-signed gradient (1) for
+    min -z0."""
+    circle = lambda z: np.array([z[0] ** 2 + z[1] ** 2 - 2.0])
+    lo, hi = np.array([-5.0, -5.0]), np.array([5.0, 5.0])
+    assert kkt_residual(lambda z: z[0] + z[1], circle, [], np.array([-1.0, -1.0]), lo, hi) < 1e-8
+    assert kkt_residual(lambda z: z[0] + z[1], circle, [], np.array([math.sqrt(2.0), 0.0]), lo, hi) == \
+        pytest.approx(1.0, rel=1e-6)
+    line = lambda z: np.array([z[1] - 1.0])
+    lo, hi = np.array([1.0, -5.0]), np.array([2.0, 5.0])
+    assert kkt_residual(lambda z: z[0], line, [], np.array([1.0, 1.0]), lo, hi) < 1e-8
+    assert kkt_residual(lambda z: -z[0], line, [], np.array([1.0, 1.0]), lo, hi) == pytest.approx(1.0, rel=1e-6)

@@ -78,6 +78,14 @@ MODEL_FRAC = 0.1      # the NLP's fixed-step analytic end may differ from the me
                       # a fixed 80-deg thrust over tau = 1.1; N_SEMI steps against converged ones within the
                       # NLP's own arc bounds: up to 6 % in r (alpha 0, fixed 87 deg, tau 4.2; 3 % at alpha 1.4)
 VALIDITY_POINTS = 64  # points of the analytic re-propagation that checks the domain of an optimum
+STALL_DF = 1e-13      # the refine's SLSQP ends on the noise floor (shooting.NoiseFloor): its scaled objective
+STALL_ITERS = 10      # changed by < STALL_DF for STALL_ITERS iterations with the match summing below
+STALL_VIOL_SUM = 1e-10  # STALL_VIOL_SUM (heyoka at 1e-12: the match's floor is 3-5e-12 r0 over 780 days)
+KKT_TOL = 1e-4        # ... and is then certified optimal only if the first-order conditions hold to this
+                      # (shooting.kkt_residual: 1.4e-7 .. 4e-5 at the Mars window's 18 optima SLSQP
+                      # certified itself, 2.3e-4 at the analytic start it improves on 2030-07-21)
+KKT_STEP = 1e-6       # central-difference step of those conditions (scaled variables; 1e-7 .. 1e-5 agree
+                      # to 15 % on 2030-07-21)
 REFINE_TOL = 1e-8     # refined numeric miss [r0] accepted as exact
 REFINE_MAXITER = 200  # SLSQP iterations / least-squares evaluations of a planet refine. 40 before
                       # 2026-12-21; measured on a 9 x 10 porkchop of sep-mars-2030-porkchop

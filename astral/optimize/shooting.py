@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 
-from .options import REFINE_MAXITER
+from .options import KKT_STEP, KKT_TOL, REFINE_MAXITER, STALL_DF, STALL_ITERS, STALL_VIOL_SUM
 
 
 class Memo:
@@ -24,6 +24,63 @@ class Memo:
             self.count += 1
             self.memo[key] = self.shoot(np.asarray(z, float))
         return self.memo[key]
+
+
+class NoiseFloor:
+    """SLSQP callback that ends the run once its iterates sit on the propagator's noise floor: the
+    objective changed by less than STALL_DF for STALL_ITERS iterations in a row with the match's
+    residuals summing below STALL_VIOL_SUM. scipy's SLSQP also asks for a step below ftol, which
+    steps driven by the finite differences' noise never give (measured on Mars 2030-07-21: the
+    objective stationary to 1e-14 and the match at 5e-12 from iteration ~30, then 170 iterations
+    of 1e-8 steps up to the iteration limit)."""
+
+    def __init__(self, fobj, res):
+        self.fobj, self.res = fobj, res
+        self.it, self.calm, self.last, self.stopped = 0, 0, None, False
+
+    def __call__(self, zk):
+        self.it += 1
+        f = float(self.fobj(zk))
+        calm = self.last is not None and abs(f - self.last) < STALL_DF and \
+            float(np.sum(np.abs(self.res(zk)))) < STALL_VIOL_SUM
+        self.calm = self.calm + 1 if calm else 0
+        self.last = f
+        if self.calm >= STALL_ITERS:
+            self.stopped = True
+            raise StopIteration
+
+
+def _central_jacobian(fun, z, h):
+    f0 = np.atleast_1d(np.asarray(fun(z), float))
+    J = np.empty((len(f0), len(z)))
+    for i in range(len(z)):
+        e = np.zeros(len(z))
+        e[i] = h
+        J[:, i] = (np.atleast_1d(np.asarray(fun(z + e), float)) - np.atleast_1d(np.asarray(fun(z - e), float))) / (2 * h)
+    return J
+
+
+def kkt_residual(fobj, res, ineq, z, zl, zu, h=KKT_STEP):
+    """The first-order optimality residual of min fobj(z) s.t. res(z) = 0, the active ones of
+    the inequalities ineq (SLSQP's dicts, >= 0) and the bounds [zl, zu], at z: the largest
+    component of the Lagrangian's gradient over the free variables after least-squares
+    multipliers, plus the wrong-signed parts at active bounds and inequalities (central
+    differences of step h). Measured on the Mars window's refines: 1.4e-7 .. 4e-5 at the 18
+    optima SLSQP certified itself, 1.8e-6 at 2030-07-21's, 2.3e-4 at its analytic start."""
+    z = np.asarray(z, float)
+    g = _central_jacobian(fobj, z, h)[0]
+    blocks = [_central_jacobian(res, z, h)]
+    act = [c for c in ineq if np.all(np.asarray(c["fun"](z)) < 1e-9)]
+    for c in act:
+        blocks.append(_central_jacobian(c["fun"], z, h))
+    J = np.vstack(blocks)
+    n_eq = len(blocks[0])
+    at_u, at_l = z >= zu - 1e-9, z <= zl + 1e-9
+    free = ~(at_u | at_l)
+    lam = np.linalg.lstsq(J[:, free].T, g[free], rcond=None)[0] if free.any() else np.zeros(len(J))
+    L = g - J.T @ lam
+    parts = [L[free], np.maximum(L[at_u], 0.0), np.maximum(-L[at_l], 0.0), np.maximum(-lam[n_eq:], 0.0)]
+    return float(np.max(np.abs(np.concatenate(parts)), initial=0.0))
 
 
 def refine_objective(sh, x0, s, shot, time_of):
@@ -61,13 +118,21 @@ def shoot_solve(shot, z0, zl, zu, n_eq, fobj, tmax, time_of, maxiter=REFINE_MAXI
         if np.isfinite(tmax):
             cons.append({"type": "ineq", "fun": lambda zz: np.array([
                 (tmax - time_of(shot(zz)[1])) / t_ref if shot(zz)[0] is not None else -1.0])})
+        floor = NoiseFloor(fobj, res)
         try:
             sol = minimize(fobj, z, method="SLSQP", bounds=list(zip(zl, zu)), constraints=cons,
-                           options={"ftol": 1e-12, "maxiter": maxiter})
+                           options={"ftol": 1e-12, "maxiter": maxiter}, callback=floor)
             if np.all(np.isfinite(sol.x)) and shot(sol.x)[0] is not None:
                 z = sol.x
             note = f"SLSQP: {sol.message} ({sol.nit} iterations)"
             limited = sol.status == 9              # scipy SLSQP: "Iteration limit reached"
+            if floor.stopped:
+                note = (f"SLSQP: stopped on the numeric noise floor after {floor.it} iterations (the objective "
+                        f"stationary to {STALL_DF:g} over {STALL_ITERS}, the match to {STALL_VIOL_SUM:g})")
+            if floor.stopped or limited:           # not SLSQP's own test: the first-order conditions
+                kkt = kkt_residual(fobj, res, cons[1:], z, zl, zu)
+                limited = not kkt <= KKT_TOL
+                note += f"; first-order conditions {'hold' if not limited else 'fail'} to {kkt:.2g} (tolerance {KKT_TOL:g})"
         except Exception as exc:  # noqa: BLE001 -- reported in the row
             note = f"SLSQP: {type(exc).__name__}: {exc}"
     try:
