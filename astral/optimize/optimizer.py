@@ -324,11 +324,10 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
             if best[0] and judged is not None and judged.in_box is not None:   # the judge arrives: from there
                 best, starts, t_nlp = claims.judge_start(self, val, bounds, judged, best, starts, t_nlp)
         row = self._finish(base, scn, val, bounds, best, starts, t_nlp, X, viol, rescued, judged)
+        opt = self
         if row["status"] == "optimal" and self.steps_short(row):     # the NLP's slow steps: finer ones
-            row, best = self._finer_steps(row, base, scn, val, bounds, best, starts, t_nlp, X, viol)
+            row, best, opt = self._finer_steps(row, base, scn, val, bounds, best, starts, t_nlp, X, viol)
         if refine and row["status"] == "optimal":
-            opt = self.cache.get(self.shape._replace(n_slow=row["nlp_slow_steps"])) \
-                if row.get("nlp_slow_steps", 0) != self.slow_steps else self
             opt._refine(row, best[3], val, scn, self.param_vector(val))
         row["solve_ms"] = (time.perf_counter() - t0) * 1e3
         return row
@@ -376,20 +375,19 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         """An optimum whose analytic end is off the method's converged one (steps_short: a long or
         near-escape thrust arc, where the NLP's fixed slow steps are too coarse) solved again from
         there by the NLP of the same shape with twice the slow steps, up to N_SLOW_MAX -> (row, best
-        record). The row of the finest NLP that converged is kept (column nlp_slow_steps)."""
-        sh, n = self.shape, self.slow_steps
+        record, its Optimizer). The row of the finest NLP that converged is kept (its column
+        nlp_slow_steps)."""
+        sh, opt = self.shape, self
         lbx, ubx = box(sh, bounds)
-        while self.steps_short(row) and n < N_SLOW_MAX:
-            n = min(2 * n, N_SLOW_MAX)
-            finer = self.cache.get(sh._replace(n_slow=n))
+        while self.steps_short(row) and opt.slow_steps < N_SLOW_MAX:
+            finer = self.cache.get(sh._replace(n_slow=min(2 * opt.slow_steps, N_SLOW_MAX)))
             xs, ok, v, fo, st, ms = finer._nlp(best[3], val, lbx, ubx)
             if not ok:
                 break
             t_nlp += ms / 1e3
-            best = (False, 0.0, fo, xs, st)
-            row = finer._finish(base, scn, val, bounds, best, starts + [best[3]], t_nlp, X, viol)
-            row["nlp_slow_steps"] = n
-        return row, best
+            best, opt = (False, 0.0, fo, xs, st), finer
+            row = finer._finish(base, scn, val, bounds, best, starts + [xs], t_nlp, X, viol)
+        return row, best, opt
 
     def _solver_columns(self, xs, val, bounds, st, t_nlp, n_starts):
         """The row's solver columns of the final point xs (st: IPOPT's stats, {} if not run)."""
