@@ -29,25 +29,16 @@ def test_model_diff_is_negligible_where_the_steps_resolve_the_arc(case):
     assert row["model_diff"] <= 1e-5 * rel_exp
 
 
-def test_a_long_near_escape_arc_is_solved_again_with_finer_slow_steps():
+def test_model_diff_sees_the_fixed_steps_on_a_long_near_escape_arc():
     """alpha = 0, a fixed 80-degree thrust over tau = eps phi = 1.1 (near its escape bound): the
-    NLP's 6 slow steps are off the converged solution by 1.46e-4 relative, above MODEL_FRAC of the
-    semi3 expected error (1.36e-4 there), so the optimum is solved again by the 12-step NLP, whose
-    end is the method's to 7.4e-6 (measured). The 6-step optimum's flight time differs by 3.7e-3 d."""
-    d = radius(alpha=0.0, eps=0.02, rf=4.1371, angle=80)
-    row = solve_case(d)
-    assert row["status"] == "optimal" and row["nlp_slow_steps"] == 2 * options.N_SEMI
-    limit = options.MODEL_FRAC * row["expected_error"] / row["r_end"]
-    assert row["model_diff"] <= 0.1 * limit
-    scn = validate_mapping(d, "md.yaml")
-    opt = OptimizerCache().for_scenario(scn)
-    val, bounds = opt.case_values(scn)
-    x = np.array([{"beta0": math.radians(row["angle_deg"]), "len0": row["epsilon"] * row["phi_end"]}[k]
-                  for k in opt.shape.free])                        # the finer optimum on the 6-step NLP
-    e = opt.end_values(x, val)
-    coarse = dict(row, r_end=1.0 / e["u"], t_end=e["t"])
-    opt.validity(coarse, x, val, scn)
-    assert opt.steps_short(coarse) and coarse["model_diff"] > limit
+    NLP's 6 slow steps are measurably off the method's converged solution (1.46e-4 relative;
+    the method's own step rule follows the arc there: analytic.semi.slow_steps). The arc is far
+    outside the local-ratio domain (eps_local_max 0.34), so the expected error in that ratio is
+    large and the difference stays below MODEL_FRAC of it."""
+    row = solve_case(radius(alpha=0.0, eps=0.02, rf=4.1371, angle=80))
+    assert row["status"] == "optimal"
+    assert 3e-5 < row["model_diff"] < 1e-3
+    assert row["eps_local_max"] > 0.05 and "local thrust/gravity ratio" in row["validity"]
 
 
 def test_validity_says_when_the_analytic_end_is_not_the_methods():
@@ -68,3 +59,33 @@ def test_validity_says_when_the_analytic_end_is_not_the_methods():
     bad = dict(row, r_end=row["r_end"] + 2 * options.MODEL_FRAC * row["expected_error"])
     opt.validity(bad, x, val, scn)
     assert not bad["valid"] and "differs from the semi3 method's converged one" in bad["validity"]
+
+
+@pytest.mark.parametrize("alpha,eps,e0,angle,tau", [(0.0, 0.01, 0.2, 45, 0.2), (0.0, 0.005, 0.0, 0, 0.2),
+                                                    (0.7, 0.01, 0.0, 0, 0.3)])
+def test_semi_expected_error_follows_the_local_ratio(alpha, eps, e0, angle, tau):
+    """The semi3 r error over an arc is bounded by ERR_SEMI3_R lam^3, lam the arc's largest local
+    thrust/gravity ratio eps r^(2-alpha) (the validity's eps_local_max): at alpha 0 and 0.7 the
+    measured errors are 2-40 ERR_SEMI3_R eps^3 (the model in eps before), below 0.45 ERR_SEMI3_R
+    lam^3 (scripts/semi_error_sweep.py: <= 52.5 lam^3 over 528 arcs)."""
+    from astral import analytic
+    from astral.api import compare_problem
+    init = {"circular": True} if e0 == 0 else {"elements": {"f": 1.0, "e": e0, "omega_deg": 30}}
+    d = {"name": "lam", "model": {"alpha": alpha, "epsilon": eps}, "thrust": {"angle_deg": angle},
+         "initial": init, "propagate": {"phi_end": tau / eps}}
+    pr = validate_mapping(d, "lam.yaml").to_problem()
+    err = {r["method"]: r for r in compare_problem(pr, methods=["semi3"], points=200)}["semi3"]["max_rel_err_r"]
+    lam = float(np.nanmax(analytic.propagate(pr, points=200, method="semi3").extra["eps_local"]))
+    assert lam <= 0.05                                        # inside the local-ratio check
+    assert err > 2.0 * options.ERR_SEMI3_R * eps ** 3         # the eps model would call it out of bounds
+    assert err < 0.45 * options.ERR_SEMI3_R * lam ** 3
+
+
+def test_nuclear_electric_radius_optimum_is_valid_within_its_error():
+    """big-study's alpha = 0, eps = 0.007, r_f = 2.35 (min time, angle free): inside the local-ratio
+    domain (eps_local_max 0.039), miss_numeric 4.1e-3; with the expected error in eps (2.1e-4) the
+    row was invalid, in the local ratio it is valid with the miss at about 0.2 of it."""
+    row = solve_case(radius(alpha=0.0, eps=0.007, rf=2.35))
+    assert row["status"] == "optimal" and row["valid"], row["validity"]
+    assert 1e-3 < row["miss_numeric"] < 0.5 * row["expected_error"]
+    assert row["eps_local_max"] < 0.05

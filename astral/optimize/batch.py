@@ -191,8 +191,7 @@ class BatchSearch:
             row.update({k: float(v[j]) for k, v in cols.items()})
             # iterations: projection + SQP steps; nlp_solve_ms: the batch's time per case
             row.update(iterations=int(its[sel[j]]), solver_status="batch_newton: converged",
-                       nlp_solve_ms=ms, starts=1, nlp_slow_steps=opt.slow_steps, t_nlp_eval_ms=np.nan,
-                       status="optimal", message="",
+                       nlp_solve_ms=ms, starts=1, t_nlp_eval_ms=np.nan, status="optimal", message="",
                        on_bounds=on_bounds(sh, Xs[j], lo[sel[j]], hi[sel[j]], vals[i].get("domain_hi", ())))
             if got[j]:
                 row.update(miss_numeric=float(mn[j]), r_end_numeric=float(1.0 / NE[j, 0]),
@@ -201,6 +200,5 @@ class BatchSearch:
                 row["miss_numeric"] = np.inf
                 row["message"] = f"numeric re-propagation: {num[j][1]}"
             opt.validity(row, Xs[j], vals[i], scns[i], domain=dom[j])
-            if not opt.steps_short(row):    # else the IPOPT path solves it again with finer slow steps
-                rows[i] = row
+            rows[i] = row
         return rows

@@ -15,24 +15,16 @@ from . import model3d
 from .options import N_FIRST, N_GAUSS, N_SEMI
 
 
-def slow_steps(sh):
-    """The slow steps of the Shape's kernel in the NLP (0: a closed form)."""
-    if sh.method == "first":
-        return sh.n_slow or N_FIRST
-    return (sh.n_slow or N_SEMI) if sh.method in ("semi", "semi3") else 0
-
-
 def _kernel(sh):
-    n = slow_steps(sh)
     if sh.method == "first":
-        return lambda *a: averaged.arc(*a, n_steps=n)
+        return lambda *a: averaged.arc(*a, n_steps=N_FIRST)
     if sh.method == "linear":
         return linear.arc_linear
     if sh.method == "second":
         return lambda *a: linear.arc_second(*a, hybrid=sh.hybrid)
     if sh.method in ("semi", "semi3"):
         order = 3 if sh.method == "semi3" else 2
-        return lambda *a, **kw: semi.arc_semi(*a, n_steps=n, order=order, **kw)
+        return lambda *a, **kw: semi.arc_semi(*a, n_steps=N_SEMI, order=order, **kw)
     raise OptimizeInputError("method", f"unknown method {sh.method!r}; expected one of {', '.join(METHODS)}")
 
 

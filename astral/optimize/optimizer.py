@@ -28,13 +28,11 @@ from .model import (
     objective,
     quantities,
     refs_of,
-    slow_steps,
 )
 from .model3d import bounds3d
 from .options import (
     ESC_MARGIN,
     FEAS_TOL,
-    N_SLOW_MAX,
     PHIT_MAX_A2,
     POINT_REVS_MAX,
     PROJ_IT,
@@ -58,7 +56,6 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         optimizer of planet shapes); build Optimizers through it."""
         self.cache, self.settings = cache, cache.settings
         self.shape = sh = shape
-        self.slow_steps = slow_steps(sh)          # of the NLP's kernel (model.slow_steps)
         nx, npar = len(sh.free), len(_param_keys(sh))
         x = ca.SX.sym("x", nx)
         p = ca.SX.sym("p", npar)
@@ -323,19 +320,6 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
                 best, starts, t_nlp, rescued = claims.rescue(self, val, bounds, X, viol, best, starts, t_nlp)
             if best[0] and judged is not None and judged.in_box is not None:   # the judge arrives: from there
                 best, starts, t_nlp = claims.judge_start(self, val, bounds, judged, best, starts, t_nlp)
-        row = self._finish(base, scn, val, bounds, best, starts, t_nlp, X, viol, rescued, judged)
-        opt = self
-        if row["status"] == "optimal" and self.steps_short(row):     # the NLP's slow steps: finer ones
-            row, best, opt = self._finer_steps(row, base, scn, val, bounds, best, starts, t_nlp, X, viol)
-        if refine and row["status"] == "optimal":
-            opt._refine(row, best[3], val, scn, self.param_vector(val))
-        row["solve_ms"] = (time.perf_counter() - t0) * 1e3
-        return row
-
-    def _finish(self, base, scn, val, bounds, best, starts, t_nlp, X, viol, rescued=None, judged=None):
-        """The row of the best record of the starts: status and reason, the numeric re-check and
-        the validity (no refine)."""
-        sh = self.shape
         vmin = float(np.min(viol))
         pv = self.param_vector(val)
         bad, v, fo, xs, st = best
@@ -369,30 +353,15 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
             self.validity(row, xs, val, scn)
         else:
             row.update(valid=False, validity=f"no solution ({row['status']})")
+        if refine and row["status"] == "optimal":
+            self._refine(row, xs, val, scn, pv)
+        row["solve_ms"] = (time.perf_counter() - t0) * 1e3
         return row
-
-    def _finer_steps(self, row, base, scn, val, bounds, best, starts, t_nlp, X, viol):
-        """An optimum whose analytic end is off the method's converged one (steps_short: a long or
-        near-escape thrust arc, where the NLP's fixed slow steps are too coarse) solved again from
-        there by the NLP of the same shape with twice the slow steps, up to N_SLOW_MAX -> (row, best
-        record, its Optimizer). The row of the finest NLP that converged is kept (its column
-        nlp_slow_steps)."""
-        sh, opt = self.shape, self
-        lbx, ubx = box(sh, bounds)
-        while self.steps_short(row) and opt.slow_steps < N_SLOW_MAX:
-            finer = self.cache.get(sh._replace(n_slow=min(2 * opt.slow_steps, N_SLOW_MAX)))
-            xs, ok, v, fo, st, ms = finer._nlp(best[3], val, lbx, ubx)
-            if not ok:
-                break
-            t_nlp += ms / 1e3
-            best, opt = (False, 0.0, fo, xs, st), finer
-            row = finer._finish(base, scn, val, bounds, best, starts + [xs], t_nlp, X, viol)
-        return row, best, opt
 
     def _solver_columns(self, xs, val, bounds, st, t_nlp, n_starts):
         """The row's solver columns of the final point xs (st: IPOPT's stats, {} if not run)."""
         return {"iterations": int(st.get("iter_count", -1)), "solver_status": st.get("return_status", ""),
-                "nlp_solve_ms": 1e3 * t_nlp, "starts": n_starts, "nlp_slow_steps": self.slow_steps,
+                "nlp_solve_ms": 1e3 * t_nlp, "starts": n_starts,
                 "t_nlp_eval_ms": 1e3 * sum(float(v) for k, v in st.items() if k.startswith("t_proc_nlp")),
                 "on_bounds": on_bounds(self.shape, xs, *box(self.shape, bounds), val.get("domain_hi", ()))}
 

@@ -3,10 +3,6 @@
 N_FIRST = 24          # RK6 steps of the `first` slow solution inside the NLP (numpy path too)
 N_SEMI = 6           # DOP853 steps of the `semi` slow solution inside the NLP: tau <= 0.6 at its
                      # 0.1 step (analytic.semi.H_TAU); the grid uses the same count (one model)
-N_SLOW_MAX = 48       # most slow steps of an NLP re-solved with finer ones (Optimizer._finer_steps): 8 N_SEMI,
-                      # tau <= 4.8 at analytic.semi's 0.1 step (the longest arcs of the NLP's own bounds:
-                      # tau 4.2 at alpha 0 with a fixed 87-deg thrust); the semi3 radius NLP builds in
-                      # 0.4-0.9 s + nlpsol 1.4-2.8 s at 12-24 steps (measured)
 N_GAUSS = 12          # Gauss-Legendre nodes of the min_dv slow quadrature
 ESC_MARGIN = 0.9      # fraction of the analytic escape phit allowed as the upper bound
 PHIT_MAX_A2 = 3.0     # alpha = 2 (no finite escape): f/f0 >= exp(-6)
@@ -59,17 +55,21 @@ ERR_LIN_E2 = 14.0     # linearized e: O(e0^2) floor, 1.3-14 % at e0 = 0.1 (docs/
 ERR_SECOND = 30.0     # second, e0 = O(eps): 1.7e-4 at eps = 0.0025 (alpha 1.4, 0 deg) = 27 eps^2 (section 5.2)
 ERR_SECOND_E2 = 2.5   # second, linearized U0 at finite e: 2.3e-2 at e0 = 0.1 (section 5.2)
 ERR_HYBRID_EPS_E = 8.0  # hybrid U0: O(eps e), 1.8e-3 at eps = 0.0025, e0 = 0.1 = 7.2 eps e (section 5.2)
-# semi (second-order averaging, all e): r error O(eps^2), absolute time error O(eps) -> a position
-# miss of about (ERR_SEMI_R eps^2 + ERR_SEMI_T eps) r. ERR_SEMI_R: max r error / eps^2 measured by
-# tests/test_semi.py at alpha 1.4-2.6 (16-23; alpha 0.7 near the escape reaches 85, flagged by the
-# local-ratio check); ERR_SEMI_T: the Mars-2030 window's largest analytic miss_numeric / (eps r) is
-# 0.78 (eps = 0.03; scripts in the issue-10 note), rounded up to 1
+# semi (second-order averaging, all e): r error O(lam^2), absolute time error O(lam) -> a position miss
+# of about (ERR_SEMI_R lam^2 + ERR_SEMI_T lam) r, lam the largest local thrust/gravity ratio
+# eps r^(2-alpha) on the arc (the column eps_local_max: the expansion's small parameter; eps itself at
+# r = 1). semi3 (third-order averaging): (ERR_SEMI3_R lam^3 + ERR_SEMI3_T lam^2) r. Measured by
+# scripts/semi_error_sweep.py (528 arcs against the numeric judge: alpha 0, 0.7, 1.0, 1.4, 2.0, 2.6,
+# e0 0 and 0.2, 0 and 45 deg, tau 0.1-0.3, eps 0.0025-0.02, lam <= 0.05): the largest max-over-arc r
+# error / lam^p per alpha is 12.8, 7.5, 4.6, 1.9, 8.1, 9.7 (semi) and 52.5, 19.5, 13.5, 4.8, 4.6, 21.8
+# (semi3), where per eps^p it is 960, 264, 37, 4.5, 8.1, 12 and 140919, 1847, 98, 14, 4.6, 27: in eps
+# the alpha-0 (nuclear-electric) optima exceeded their expected error as soon as r grew (69 of 126
+# of big-study's were invalid for it). ERR_SEMI_R, ERR_SEMI3_R (kept): above those maxima and above
+# tests/test_semi.py's cases at alpha 0.7-2.6 (16-23 and 41-111 per eps^p; lam >= eps there).
+# ERR_SEMI_T / ERR_SEMI3_T: the Mars-2030 window's largest analytic miss_numeric / (eps r) is 0.78
+# (semi, eps = 0.03) and / (eps^2 r) 0.46 (semi3, 2030-08-10), rounded up to 1 (lam >= eps there)
 ERR_SEMI_R = 25.0
 ERR_SEMI_T = 1.0
-# semi3 (third-order averaging): r error O(eps^3), absolute time O(eps^2). ERR_SEMI3_R: the largest
-# r error / eps^3 of tests/test_semi.py's third-order cases (111 at alpha 0.7 near the escape; 41-80
-# elsewhere), rounded up; ERR_SEMI3_T: the Mars-2030 window's largest analytic miss_numeric /
-# (eps^2 r) = 0.46 (2030-08-10, eps = 0.03), doubled
 ERR_SEMI3_R = 120.0
 ERR_SEMI3_T = 1.0
 MODEL_FRAC = 0.1      # the NLP's fixed-step analytic end may differ from the method's converged one by this

@@ -242,7 +242,6 @@ class PlanetTargets:
                    vinf_angle_deg=math.degrees(q["vang"]), planet_revs=N, conic_updates=outer,
                    projections=projections, iterations=int(st.get("iter_count", -1)),
                    solver_status=st.get("return_status", ""), nlp_solve_ms=t_nlp, starts=n_solves,
-                   nlp_slow_steps=self.slow_steps,
                    screens=n_screen, grid_points=len(X), on_bounds=on_bounds(sh, xs, lbx, ubx, v.get("domain_hi", ())))
         if np.isfinite(e["u"]) and e["u"] > 0:        # the analytic arrival (planar: z = 0)
             cp, ps = math.cos(e["psi"]), e["psi"]

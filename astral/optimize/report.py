@@ -29,10 +29,14 @@ from .shape import err_first, on_bound
 class Report:
     """Optimizer methods: The report step: a solved decision vector -> the row's numbers, the numeric re-check"""
 
-    def expected_error(self, eps, e_max, scale):
+    def expected_error(self, eps, e_max, scale, eps_local=None):
         """The method's expected numeric miss [target units] at eps with eccentricity up to e_max on
-        the arc, at distance scale `scale` (module constants ERR_*; docs/notes/thesis-check.md §4, 5.2)."""
+        the arc, at distance scale `scale` (module constants ERR_*; docs/notes/thesis-check.md §4, 5.2).
+        semi and semi3 scale with the largest local thrust/gravity ratio eps r^(2-alpha) on the arc
+        (eps_local; eps where unknown), the expansion's own small parameter (options.ERR_SEMI3_R)."""
         m = self.shape.method
+        if m in ("semi", "semi3") and eps_local is not None and np.isfinite(eps_local):
+            eps = float(eps_local)
         if m == "first":
             rel = err_first(e_max) * eps
         elif m == "linear":
@@ -68,17 +72,6 @@ class Report:
             reasons.append(f"domain check failed: {type(exc).__name__}: {exc}")
         return reasons, e_max, eps_local, end
 
-    def _distance_scale(self, row):
-        """The distance the row's errors are relative to: max(r_end, 1) for targets at a radius."""
-        scale = row.get("r_end", 1.0) if self.shape.target in ("radius", "point", "body") else 1.0
-        return max(float(scale), 1.0) if np.isfinite(scale) else 1.0
-
-    def steps_short(self, row):
-        """Whether the row's analytic end (the NLP's model) is off the method's converged one by
-        more than MODEL_FRAC of the expected error (model_diff; validity sets both columns)."""
-        d, exp = row.get("model_diff"), row.get("expected_error")
-        return d is not None and exp is not None and not d <= MODEL_FRAC * exp / self._distance_scale(row)
-
     def validity(self, row, x, val, scn, domain=None):
         """Columns valid (bool) and validity (text) of an optimal row: the method's domain checks on
         the optimum (astral.analytic.propagate: local thrust/gravity ratio above Settings.local_eps_max,
@@ -101,13 +94,14 @@ class Report:
         if sh.method == "second" and not sh.hybrid and e_max ** 2 > row["epsilon"]:
             reasons.append(f"eccentricity too large for the linearized U0 of the second approximation: "
                            f"e^2 > eps (e up to {e_max:.3g}, eps = {row['epsilon']:.3g}); use --method first")
-        scale = self._distance_scale(row)
-        exp = self.expected_error(float(row["epsilon"]), e_max, scale)
+        scale = row.get("r_end", 1.0) if sh.target in ("radius", "point", "body") else 1.0
+        scale = max(float(scale), 1.0) if np.isfinite(scale) else 1.0
+        exp = self.expected_error(float(row["epsilon"]), e_max, scale, eps_local)
         row["expected_error"] = exp
         if end is not None and np.isfinite(row.get("r_end", np.nan)) and np.isfinite(row.get("t_end", np.nan)):
             d = max(abs(float(row["r_end"]) - end[0]) / scale, abs(float(row["t_end"]) - end[1]) / max(abs(end[1]), 1e-300))
             row["model_diff"] = d
-            if self.steps_short(row):
+            if not d <= MODEL_FRAC * exp / scale:
                 reasons.append(f"the NLP's analytic end (its slow solution in a fixed number of steps) differs "
                                f"from the {sh.method} method's converged one by {d:.2g} (relative), more than "
                                f"{MODEL_FRAC:g} of the method's expected error: the analytic numbers are not "

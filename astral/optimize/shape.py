@@ -49,8 +49,6 @@ class Shape(NamedTuple):
     mode: str = ""              # body targets: flyby | rendezvous
     frame3d: bool = False       # a 3-D planet target (target.planar: false): psi at arrival = the planet's
                                 # latitude (a rendezvous: dpsi/dphi = its rate too)
-    n_slow: int = 0             # slow steps of the first/semi kernels in the NLP (0: options.N_FIRST / N_SEMI);
-                                # more where an optimum's arc needs them (Optimizer._finer_steps)
 
 
 def _arc_kinds(m):
