@@ -14,13 +14,13 @@ from astral import analytic
 from astral.api import compare_problem
 from astral.scenario import validate_mapping
 
-ALPHAS = (0.0, 0.7, 1.0, 1.4, 2.0, 2.6)
+ALPHAS = (0.0, 0.7, 1.0, 1.4, 2.0, 2.6, 3.0, 4.0)
 LAM_MAX = 0.05             # the local-ratio check's limit (Settings.local_eps_max): beyond it the row says so
 
 
 def sweep():
     rows = []
-    for alpha, e0, ang, tau, eps in itertools.product(ALPHAS, (0.0, 0.2), (0, 45), (0.1, 0.2, 0.3),
+    for alpha, e0, ang, tau, eps in itertools.product(ALPHAS, (0.0, 0.2, 0.4), (0, 45), (0.1, 0.2, 0.3),
                                                       (0.0025, 0.005, 0.01, 0.02)):
         init = {"circular": True} if e0 == 0 else {"elements": {"f": 1.0, "e": e0, "omega_deg": 30}}
         d = {"name": "sweep", "model": {"alpha": alpha, "epsilon": eps}, "thrust": {"angle_deg": ang},

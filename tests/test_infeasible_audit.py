@@ -225,9 +225,9 @@ R89["optimize"]["objective"] = "feasible"
 
 def test_judge_arrival_starts_the_nlp_where_the_grid_starts_fail():
     """r89: optimal on both paths (the same row), a feasible point the numeric propagator confirms
-    (miss_numeric 9.4e-7 measured; asserted < 1e-4, just above semi3's r error bound 120 eps^3 =
-    5.6e-5 at eps 0.0078, the expected-error model's r term, options.ERR_SEMI3_R) within
-    max_days; the judge agrees that the target is reachable inside the box."""
+    (miss_numeric 9.4e-7 measured; asserted < 1e-4, the order of semi3's r error bound
+    120 eps^3 = 5.6e-5 at eps 0.0078 that held when the test was written) within max_days; the
+    judge agrees that the target is reachable inside the box."""
     rows = both_paths(R89)
     for r in rows:
         assert r["status"] == "optimal", r["message"]

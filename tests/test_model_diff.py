@@ -62,14 +62,16 @@ def test_validity_says_when_the_analytic_end_is_not_the_methods():
 
 
 @pytest.mark.parametrize("alpha,eps,e0,angle,tau", [(0.0, 0.01, 0.2, 45, 0.2), (0.0, 0.005, 0.0, 0, 0.2),
-                                                    (0.7, 0.01, 0.0, 0, 0.3)])
+                                                    (0.7, 0.01, 0.0, 0, 0.3), (4.0, 0.01, 0.4, 45, 0.3)])
 def test_semi_expected_error_follows_the_local_ratio(alpha, eps, e0, angle, tau):
-    """The semi3 r error over an arc is bounded by ERR_SEMI3_R lam^3, lam the arc's largest local
-    thrust/gravity ratio eps r^(2-alpha) (the validity's eps_local_max): at alpha 0 and 0.7 the
-    measured errors are 2-40 ERR_SEMI3_R eps^3 (the model in eps before), below 0.45 ERR_SEMI3_R
-    lam^3 (scripts/semi_error_sweep.py: <= 52.5 lam^3 over 528 arcs)."""
+    """The semi3 r error over an arc is bounded by c3(alpha) lam^3 (shape.err_semi: twice the
+    largest measured by scripts/semi_error_sweep.py), lam the arc's largest local thrust/gravity
+    ratio eps r^(2-alpha) (the validity's eps_local_max). Measured: 8-29 times 120 eps^3 (the single
+    constant in eps used before) at alpha 0 and 0.7, 1.4 times it at alpha 4 with e0 = 0.4; 0.06-0.35
+    of c3 lam^3."""
     from astral import analytic
     from astral.api import compare_problem
+    from astral.optimize.shape import err_semi
     init = {"circular": True} if e0 == 0 else {"elements": {"f": 1.0, "e": e0, "omega_deg": 30}}
     d = {"name": "lam", "model": {"alpha": alpha, "epsilon": eps}, "thrust": {"angle_deg": angle},
          "initial": init, "propagate": {"phi_end": tau / eps}}
@@ -77,8 +79,16 @@ def test_semi_expected_error_follows_the_local_ratio(alpha, eps, e0, angle, tau)
     err = {r["method"]: r for r in compare_problem(pr, methods=["semi3"], points=200)}["semi3"]["max_rel_err_r"]
     lam = float(np.nanmax(analytic.propagate(pr, points=200, method="semi3").extra["eps_local"]))
     assert lam <= 0.05                                        # inside the local-ratio check
-    assert err > 2.0 * options.ERR_SEMI3_R * eps ** 3         # the eps model would call it out of bounds
-    assert err < 0.45 * options.ERR_SEMI3_R * lam ** 3
+    assert err > 1.2 * 120.0 * eps ** 3                       # the old model would call it out of bounds
+    assert err <= 0.5 * err_semi(3, alpha) * lam ** 3         # within the measured maximum (c3 is twice it)
+
+
+def test_expected_error_coefficients_by_alpha():
+    """err_semi is the measured table at its alphas and the larger neighbour between them."""
+    from astral.optimize.shape import err_semi
+    assert err_semi(3, 1.4) == options.ERR_SEMI3_R[3] and err_semi(2, 0.0) == options.ERR_SEMI_R[0]
+    assert err_semi(3, 1.9) == max(options.ERR_SEMI3_R[3], options.ERR_SEMI3_R[4])
+    assert err_semi(3, 4.0) == options.ERR_SEMI3_R[-1]
 
 
 def test_nuclear_electric_radius_optimum_is_valid_within_its_error():
