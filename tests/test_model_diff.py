@@ -86,9 +86,9 @@ def test_semi_expected_error_follows_the_local_ratio(alpha, eps, e0, angle, tau)
 def test_expected_error_coefficients_by_alpha():
     """err_semi is the measured table at its alphas and the larger neighbour between them."""
     from astral.optimize.shape import err_semi
-    assert err_semi(3, 1.4) == options.ERR_SEMI3_R[3] and err_semi(2, 0.0) == options.ERR_SEMI_R[0]
-    assert err_semi(3, 1.9) == max(options.ERR_SEMI3_R[3], options.ERR_SEMI3_R[4])
-    assert err_semi(3, 4.0) == options.ERR_SEMI3_R[-1]
+    assert err_semi(3, 1.4) == options.ERR_SEMI3_R_LAM[3] and err_semi(2, 0.0) == options.ERR_SEMI_R_LAM[0]
+    assert err_semi(3, 1.9) == max(options.ERR_SEMI3_R_LAM[3], options.ERR_SEMI3_R_LAM[4])
+    assert err_semi(3, 4.0) == options.ERR_SEMI3_R_LAM[-1]
 
 
 def test_nuclear_electric_radius_optimum_is_valid_within_its_error():

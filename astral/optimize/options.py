@@ -55,24 +55,33 @@ ERR_LIN_E2 = 14.0     # linearized e: O(e0^2) floor, 1.3-14 % at e0 = 0.1 (docs/
 ERR_SECOND = 30.0     # second, e0 = O(eps): 1.7e-4 at eps = 0.0025 (alpha 1.4, 0 deg) = 27 eps^2 (section 5.2)
 ERR_SECOND_E2 = 2.5   # second, linearized U0 at finite e: 2.3e-2 at e0 = 0.1 (section 5.2)
 ERR_HYBRID_EPS_E = 8.0  # hybrid U0: O(eps e), 1.8e-3 at eps = 0.0025, e0 = 0.1 = 7.2 eps e (section 5.2)
-# semi (second-order averaging, all e): r error O(lam^2), absolute time error O(lam) -> a position miss
-# of about (c2(alpha) lam^2 + ERR_SEMI_T lam) r, lam the largest local thrust/gravity ratio
-# eps r^(2-alpha) on the arc (the column eps_local_max: the expansion's small parameter; eps itself at
-# r = 1). semi3 (third-order averaging): (c3(alpha) lam^3 + ERR_SEMI3_T lam^2) r. c2, c3 (shape.err_semi,
-# the upper envelope over ERR_SEMI_ALPHA): twice the largest max-over-arc r error / lam^p measured by
-# scripts/semi_error_sweep.py (1042 arcs against the numeric judge: the alphas below, e0 0 / 0.2 / 0.4,
-# 0 and 45 deg, tau 0.1-0.3, eps 0.0025-0.02, lam <= 0.05), rounded up. Measured per lam^p: semi 12.8,
-# 7.5, 4.6, 2.6, 13.9, 13.2, 12.1, 19.4 and semi3 52.5, 19.5, 13.5, 6.7, 12.4, 21.8, 52.7, 198.9; per
-# eps^p (the model before 2026-12-24, one constant 25 / 120 for every alpha) semi 960, 264, 94, 10, 14,
-# 20, 24, 40 and semi3 140919, 1847, 482, 39, 12, 38, 96, 457: the alpha-0 (nuclear-electric) optima
-# were invalid as soon as r grew (69 of big-study's 126) and alpha 4's errors were above the constant.
-# ERR_SEMI_T / ERR_SEMI3_T: the Mars-2030 window's largest analytic miss_numeric / (lam r) is 0.59
-# (semi) and / (lam^2 r) 0.28 (semi3), doubled (same rows per eps: 2.33 and 0.44)
+# semi (second-order averaging, all e): r error O(eps^2), absolute time error O(eps) -> a position
+# miss of about (ERR_SEMI_R eps^2 + ERR_SEMI_T eps) r. ERR_SEMI_R: max r error / eps^2 measured by
+# tests/test_semi.py at alpha 1.4-2.6 (16-23; alpha 0.7 near the escape reaches 85, flagged by the
+# local-ratio check); ERR_SEMI_T: the Mars-2030 window's largest analytic miss_numeric / (eps r) is
+# 0.78 (eps = 0.03; scripts in the issue-10 note), rounded up to 1
+# semi3 (third-order averaging): r error O(eps^3), absolute time O(eps^2). ERR_SEMI3_R: the largest
+# r error / eps^3 of tests/test_semi.py's third-order cases (111 at alpha 0.7 near the escape; 41-80
+# elsewhere), rounded up; ERR_SEMI3_T: the Mars-2030 window's largest analytic miss_numeric /
+# (eps^2 r) = 0.46 (2030-08-10, eps = 0.03), doubled
+ERR_SEMI_R = 25.0
+ERR_SEMI_T = 1.0
+ERR_SEMI3_R = 120.0
+ERR_SEMI3_T = 1.0
+# ... and the r term is at least c lam^p (shape.err_semi), lam the arc's largest local thrust/gravity
+# ratio eps r^(2-alpha) (the column eps_local_max: the expansion's own small parameter), c twice the
+# largest max-over-arc r error / lam^p measured by scripts/semi_error_sweep.py (1042 arcs against the
+# numeric judge: the alphas of ERR_SEMI_ALPHA, e0 0 / 0.2 / 0.4, 0 and 45 deg, tau 0.1-0.3, eps
+# 0.0025-0.02, lam <= 0.05), rounded up, the larger neighbour between grid alphas. Measured per lam^p:
+# semi 12.8, 7.5, 4.6, 2.6, 13.9, 13.2, 12.1, 19.4, semi3 52.5, 19.5, 13.5, 6.7, 12.4, 21.8, 52.7, 198.9;
+# per eps^p semi 960, 264, 94, 10, 14, 20, 24, 40 and semi3 140919, 1847, 482, 39, 12, 38, 96, 457: the
+# eps terms alone were below the errors at alpha 0-1 (nuclear-electric optima invalid as soon as r
+# grew: 69 of big-study's 126) and at alpha 3-4. The eps terms stay as the floor: their slack is what
+# covers the along-track and 3-D parts the sweep does not measure (a 3-D Venus flyby's miss 3.5e-3 AU
+# at eps 0.03, tests/test_threed.py, is 3.8 eps^2)
 ERR_SEMI_ALPHA = (0.0, 0.7, 1.0, 1.4, 2.0, 2.6, 3.0, 4.0)
-ERR_SEMI_R = (26.0, 15.0, 10.0, 6.0, 28.0, 27.0, 25.0, 39.0)
-ERR_SEMI3_R = (105.0, 39.0, 27.0, 14.0, 25.0, 44.0, 106.0, 398.0)
-ERR_SEMI_T = 1.2
-ERR_SEMI3_T = 0.6
+ERR_SEMI_R_LAM = (26.0, 15.0, 10.0, 6.0, 28.0, 27.0, 25.0, 39.0)
+ERR_SEMI3_R_LAM = (105.0, 39.0, 27.0, 14.0, 25.0, 44.0, 106.0, 398.0)
 MODEL_FRAC = 0.1      # the NLP's fixed-step analytic end may differ from the method's converged one by this
                       # fraction of the expected error (Report.validity). Measured: 1e-11..3.3e-7 of it on 46
                       # radius-benchmark optima, 3e-11..8e-10 on the Mars window's 19; 0.1 of it at alpha 0 with

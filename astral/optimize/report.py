@@ -12,7 +12,9 @@ from ..core.elements import direction_cosines, elements_from_state, state_from_e
 from ..problem import Arc, Direction, Problem, State
 from .model3d import launch_psi
 from .options import (
+    ERR_SEMI3_R,
     ERR_SEMI3_T,
+    ERR_SEMI_R,
     ERR_SEMI_T,
     ERR_HYBRID_EPS_E,
     ERR_LIN_E2,
@@ -30,20 +32,19 @@ class Report:
     def expected_error(self, eps, e_max, scale, eps_local=None):
         """The method's expected numeric miss [target units] at eps with eccentricity up to e_max on
         the arc, at distance scale `scale` (module constants ERR_*; docs/notes/thesis-check.md §4, 5.2).
-        semi and semi3 scale with the largest local thrust/gravity ratio eps r^(2-alpha) on the arc
-        (eps_local; eps where unknown), the expansion's own small parameter, with coefficients
-        measured per alpha (shape.err_semi, options.ERR_SEMI3_R)."""
+        semi and semi3's r term is at least its measure in the largest local thrust/gravity ratio
+        eps r^(2-alpha) on the arc (eps_local; eps where unknown), the expansion's own small
+        parameter, with coefficients measured per alpha (shape.err_semi, options.ERR_SEMI3_R_LAM)."""
         m = self.shape.method
-        if m in ("semi", "semi3") and eps_local is not None and np.isfinite(eps_local):
-            eps = float(eps_local)
+        lam = float(eps_local) if eps_local is not None and np.isfinite(eps_local) else eps
         if m == "first":
             rel = err_first(e_max) * eps
         elif m == "linear":
             rel = err_first(e_max) * eps + ERR_LIN_E2 * e_max ** 2
         elif m == "semi":
-            rel = err_semi(2, self.shape.alpha) * eps ** 2 + ERR_SEMI_T * eps
+            rel = max(ERR_SEMI_R * eps ** 2, err_semi(2, self.shape.alpha) * lam ** 2) + ERR_SEMI_T * eps
         elif m == "semi3":
-            rel = err_semi(3, self.shape.alpha) * eps ** 3 + ERR_SEMI3_T * eps ** 2
+            rel = max(ERR_SEMI3_R * eps ** 3, err_semi(3, self.shape.alpha) * lam ** 3) + ERR_SEMI3_T * eps ** 2
         elif self.shape.hybrid:
             rel = ERR_SECOND * eps ** 2 + ERR_HYBRID_EPS_E * eps * e_max
         else:

@@ -16,9 +16,9 @@ from .model3d import free3d
 from .options import (
     ERR_FIRST,
     ERR_FIRST_FIT,
-    ERR_SEMI3_R,
+    ERR_SEMI3_R_LAM,
     ERR_SEMI_ALPHA,
-    ERR_SEMI_R,
+    ERR_SEMI_R_LAM,
     ETA_FLOOR_FIXED,
     ETA_FLOOR_FREE,
     VARY_HELP,
@@ -35,9 +35,9 @@ def err_first(e):
 
 def err_semi(order, alpha):
     """Coefficient c of semi's (order 2) or semi3's (order 3) expected r error c lam^order, lam the
-    arc's largest local thrust/gravity ratio: the larger of the measured values (options.ERR_SEMI_R,
-    ERR_SEMI3_R) at the grid alphas on either side of alpha (the end values outside the grid)."""
-    table = ERR_SEMI3_R if order == 3 else ERR_SEMI_R
+    arc's largest local thrust/gravity ratio: the larger of the measured values (options.ERR_SEMI_R_LAM,
+    ERR_SEMI3_R_LAM) at the grid alphas on either side of alpha (the end values outside the grid)."""
+    table = ERR_SEMI3_R_LAM if order == 3 else ERR_SEMI_R_LAM
     a = float(alpha)
     j = int(np.searchsorted(ERR_SEMI_ALPHA, a))
     if j < len(ERR_SEMI_ALPHA) and ERR_SEMI_ALPHA[j] == a:
