@@ -290,7 +290,8 @@ def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=No
     elements y at phi (omega from the arc-start radius vector); escape: the mean flow reached
     f < F_STOP f0 or e > E_TABLE (0.9, the table domain) before phi (values frozen there).
     n_steps: DOP853 steps over [0, eps phi] (default: slow_steps -- ceil(max|eps phi|/H_TAU), at
-    least N_MIN, more where the local thrust/gravity ratio grows along the arc (S_FREE); N_STEPS_SYM on symbols -- pass n_steps >= tau_max/H_TAU there); harmonics: table harmonics
+    least N_MIN, more where the local thrust/gravity ratio grows along the arc (S_FREE);
+    N_STEPS_SYM on symbols -- pass n_steps >= tau_max/H_TAU there); harmonics: table harmonics
     (default semi_tables.HARMONICS); provider: semi_tables.Spectral(alpha, N, order) for the slow
     spectral reference. order 3: third-order averaging (x = y + eps w1 + eps^2 w2, rates to
     eps^3 G3, time to eps^2 v2, H2; r O(eps^3), absolute t O(eps^2)); iterations of the initial

@@ -60,12 +60,12 @@ ERR_HYBRID_EPS_E = 8.0  # hybrid U0: O(eps e), 1.8e-3 at eps = 0.0025, e0 = 0.1 
 # tests/test_semi.py at alpha 1.4-2.6 (16-23; alpha 0.7 near the escape reaches 85, flagged by the
 # local-ratio check); ERR_SEMI_T: the Mars-2030 window's largest analytic miss_numeric / (eps r) is
 # 0.78 (eps = 0.03; scripts in the issue-10 note), rounded up to 1
+ERR_SEMI_R = 25.0
+ERR_SEMI_T = 1.0
 # semi3 (third-order averaging): r error O(eps^3), absolute time O(eps^2). ERR_SEMI3_R: the largest
 # r error / eps^3 of tests/test_semi.py's third-order cases (111 at alpha 0.7 near the escape; 41-80
 # elsewhere), rounded up; ERR_SEMI3_T: the Mars-2030 window's largest analytic miss_numeric /
 # (eps^2 r) = 0.46 (2030-08-10, eps = 0.03), doubled
-ERR_SEMI_R = 25.0
-ERR_SEMI_T = 1.0
 ERR_SEMI3_R = 120.0
 ERR_SEMI3_T = 1.0
 # ... and the r term is at least c lam^p (shape.err_semi), lam the arc's largest local thrust/gravity
