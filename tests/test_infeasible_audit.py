@@ -251,3 +251,20 @@ def test_timed_porkchop_cells_judged_alpha_1_4():
     for r in [r for r in recs if r["status"] == "optimal"][:2]:
         v = audit.judge(validate_mapping(r["mapping"], r["case"]), cache)
         assert v.reachable and v.best < audit.PLANET_REACH, (r["case"], v)
+
+
+def test_judge_arrival_the_nlp_cannot_follow_is_outside_domain():
+    """big-study's alpha 0, eps 0.022, r_f 2.5 (local ratio eps r^2 = 0.14, far beyond the analytic
+    method's accuracy): the numeric judge arrives inside the box (1016.46 d at 8.12 deg, measured)
+    but IPOPT finds no feasible point even from that arrival. The row is outside_domain, never
+    infeasible, on both paths, with the judge's arrival in the message; the brute-force judge
+    confirms the target is reachable within max_days."""
+    d = radius(0.0, 0.022, 2.5, 3000.0)
+    rows = both_paths(d)
+    for r in rows:
+        assert r["status"] == "outside_domain", r["message"]
+        assert "reached numerically inside the box" in r["message"] and "the judge's arrival among them" in r["message"]
+        assert "arrives at 1016.46 d" in r["message"], r["message"]
+    assert rows[0]["message"] == rows[1]["message"]
+    v = audit.judge(validate_mapping(d, "t"), OptimizerCache(), angles=JUDGE_ANGLES)
+    assert v.reachable and v.best <= 3000.0
