@@ -333,19 +333,21 @@ def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=No
     return ArcSolution(u, du, k, t, f, e, om, esc.astype(bool), *ps)
 
 
-def slow_steps(alpha, eps, phi, f_ratio=None):
-    """The default number of slow steps of arc_semi for points phi (one count for all of them):
-    ceil(max|eps phi| / H_TAU), at least N_MIN, times s/S_FREE where the local thrust/gravity ratio
-    grows along the arc by s = max (f/f0)^(alpha-2) > S_FREE (f_ratio: the mean f over the
-    osculating f0 at the points, from a first solve; NaN ignored), at most N_MAX."""
-    tau = np.max(np.abs(np.asarray(eps, float) * np.asarray(phi, float)), initial=0.0)
+def slow_steps(alpha, eps, phi, f_ratio=None, axis=None):
+    """The default number of slow steps of arc_semi for points phi: ceil(max|eps phi| / H_TAU), at
+    least N_MIN, times s/S_FREE where the local thrust/gravity ratio grows along the arc by
+    s = max (f/f0)^(alpha-2) > S_FREE (f_ratio: the mean f over the osculating f0 at the points,
+    from a first solve; NaN ignored), at most N_MAX. One count for all the points (axis None:
+    an int), or one per row of (case, point) arrays (axis -1: an int array)."""
+    tau = np.max(np.abs(np.asarray(eps, float) * np.asarray(phi, float)), axis=axis, initial=0.0)
     grow = 1.0
     if f_ratio is not None:
         with np.errstate(all="ignore"):
             s = np.asarray(f_ratio, float) ** (float(alpha) - 2.0)
-        s = s[np.isfinite(s)]
-        grow = max(1.0, float(np.max(s, initial=0.0)) / S_FREE)
-    return int(min(N_MAX, max(N_MIN, np.ceil(tau / H_TAU * grow))))
+        s = np.where(np.isfinite(s), s, 0.0)
+        grow = np.maximum(1.0, np.max(s, axis=axis, initial=0.0) / S_FREE)
+    n = np.minimum(N_MAX, np.maximum(N_MIN, np.ceil(tau / H_TAU * grow))).astype(int)
+    return int(n) if axis is None else n
 
 
 def _solve_numpy(prov, flat, full, n, iterations):

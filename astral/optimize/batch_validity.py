@@ -34,7 +34,7 @@ def _solve_kernel(kern, semi, alpha, eps, eta, zeta, u0, du0, k0, phi):
         return kern(alpha, eps, eta, zeta, u0, du0, k0, phi)
     m = len(eps)
     full = [np.broadcast_to(a, (m,) + a.shape[1:]) for a in (eps, eta, zeta, u0, du0, k0)]
-    steps = np.array([slow_steps(alpha, eps[i, 0], phi[i]) for i in range(m)])
+    steps = slow_steps(alpha, full[0], phi, axis=-1)
     out = None
     todo = np.arange(m)
     for final in (False, True):
@@ -50,12 +50,10 @@ def _solve_kernel(kern, semi, alpha, eps, eta, zeta, u0, du0, k0, phi):
                 out[k][i] = v
             if not final:
                 ratio = np.where(cols["escape"], np.nan, np.asarray(part.f) / np.asarray(full[5][i]))
-                for j, c in enumerate(i):
-                    need = slow_steps(alpha, eps[c, 0], phi[c], ratio[j])
-                    if need > n:
-                        steps[c] = need
-                        grown.append(c)
-        todo = np.array(sorted(grown), int)
+                need = slow_steps(alpha, full[0][i], phi[i], ratio, axis=-1)
+                steps[i] = np.maximum(steps[i], need)
+                grown.append(i[need > n])
+        todo = np.concatenate(grown) if grown else np.zeros(0, int)
         if not len(todo):
             break
     return SimpleNamespace(**out)

@@ -64,7 +64,7 @@ def kkt_residual(fobj, res, ineq, z, zl, zu, h=KKT_STEP):
     """The first-order optimality residual of min fobj(z) s.t. res(z) = 0, the active ones of
     the inequalities ineq (SLSQP's dicts, >= 0) and the bounds [zl, zu], at z: the largest
     component of the Lagrangian's gradient over the free variables after least-squares
-    multipliers, plus the wrong-signed parts at active bounds and inequalities (central
+    multipliers, plus the wrong-signed parts at active bounds and inequalities (within 1e-9; central
     differences of step h). Measured on the Mars window's refines: 1.4e-7 .. 4e-5 at the 18
     optima SLSQP certified itself, 1.8e-6 at 2030-07-21's, 2.3e-4 at its analytic start."""
     z = np.asarray(z, float)
