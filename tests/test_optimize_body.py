@@ -270,7 +270,11 @@ def test_mars_2030_07_21_refine_is_certified_optimal():
     to its 200-iteration limit (1641 propagations) and the row said "not certified optimal",
     although the objective was stationary to 1e-14 from iteration ~30. Now SLSQP stops on the
     floor and the first-order conditions certify the point (measured residual 1.8e-6, tolerance
-    KKT_TOL); the refined flight time is the 200-iteration run's, 779.920589810 d, to 1e-8."""
+    KKT_TOL); the refined flight time is the 200-iteration run's, 779.920589810 d, to 1e-8. Which
+    of the two stops ends the run depends on the machine's rounding (heyoka compiles for the host
+    CPU): on an AMD EPYC host SLSQP's own test holds after 30 iterations (256 propagations, 779.92059065
+    d); either way the row must be certified, exact and at that time (the noise-floor stop itself:
+    tests/test_optimize_fixedtime.py::test_shooting_stops_on_the_noise_floor_and_checks_the_first_order_conditions)."""
     import yaml
     from pathlib import Path
     raw = yaml.safe_load((Path(__file__).resolve().parents[1] / "scenarios" / "sep-mars-2030.yaml").read_text())
@@ -279,7 +283,9 @@ def test_mars_2030_07_21_refine_is_certified_optimal():
     row = O.solve_case(raw)
     assert row["status"] == "optimal" and row["valid_refined"], row["validity"]
     assert "not certified optimal" not in row["validity"], row["validity"]
-    assert "noise floor" in row["refine_message"] and "first-order conditions hold" in row["refine_message"]
+    msg = row["refine_message"]
+    assert ("noise floor" in msg and "first-order conditions hold" in msg) or \
+        msg.startswith("SLSQP: Optimization terminated successfully"), msg
     assert row["miss_numeric_refined"] < 1e-8
     assert abs(row["t_days_refined"] / 779.920589810 - 1.0) < 1e-8
     assert row["refine_propagations"] < 1000

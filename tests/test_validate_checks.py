@@ -47,19 +47,21 @@ scan:
 def test_huge_scan_refused_fast_unless_max_cases(tmp_path):
     p = tmp_path / "huge.yaml"
     p.write_text(HUGE % ", ".join(f"{0.001 * (i + 1):.3f}" for i in range(200)))   # 14.6 million cases
-    t0 = time.perf_counter()
+    # the bound is on this process's CPU time (the CLI runs in-process), so a loaded machine
+    # (CI runs the suite on 2 workers) does not fail it: 3.5 s of wall alone, 7.5 s beside another suite
+    t0 = time.process_time()
     res = run("validate", str(p))
-    assert time.perf_counter() - t0 < 5
+    assert time.process_time() - t0 < 5
     assert res.exit_code == 2
     assert f"scan: 14609800 cases (73049 dates x 200 grid points x 1 zip tuples) is more than the limit of " \
            f"{MAX_CASES}; give --max-cases 14609800 to run it" in res.output
     for cmd in (["scan", str(p), "-o", str(tmp_path / "o")], ["optimize", str(p)]):
         out = run(*cmd)
         assert out.exit_code == 2 and out.output == res.output
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     ok = run("validate", "--max-cases", "20000000", str(p))
     assert ok.exit_code == 0 and ok.output == f"{p}: ok (14609800 cases)\n", ok.output
-    assert time.perf_counter() - t0 < 10
+    assert time.process_time() - t0 < 10
 
 
 def test_bad_grid_combination_found_before_running(tmp_path):
