@@ -404,11 +404,13 @@ print(s.message, file=sys.stderr)
 
 @pytest.mark.parametrize("workers", [None, 2])
 def test_sigkill_then_resume(tmp_path, workers):
-    sc = scenario(departure={**DEP, "step_days": 1}, grid={"model.alpha": [1.4, 2]})
-    cases = expand_cases(sc)          # 31 dates x 2 = 62 cases, 0.03 s each
+    # 31 dates x 4 = 124 cases, 0.05 s each: 3-6 s to the end, so the kills (after 4 and 20 rows,
+    # polled every 10 ms) land mid-way on a loaded machine too
+    sc = scenario(departure={**DEP, "step_days": 1}, grid={"model.alpha": [1.4, 1.7, 2, 2.3]})
+    cases = expand_cases(sc)
     out = tmp_path / "k.csv"
     code = KILL_SCRIPT.format(here=str(HERE), sc=sc, out=str(out), workers=workers)
-    env = {**os.environ, "SCAN_DUMMY_SLEEP": "0.03"}
+    env = {**os.environ, "SCAN_DUMMY_SLEEP": "0.05"}
     counts = []
     for kill_after in (4, 20):        # rows seen on disk before the kill
         p = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, env=env, start_new_session=True)
@@ -437,8 +439,11 @@ def test_sigkill_then_resume(tmp_path, workers):
 
 def test_ctrl_c_with_process_pool(tmp_path):
     # a terminal Ctrl-C sends SIGINT to the whole process group: workers ignore it,
-    # the parent stops submitting, keeps finished rows, exits 0 with the message
-    sc = scenario(departure={**DEP, "step_days": 1}, grid={"model.alpha": [1.4, 2]})
+    # the parent stops submitting, keeps finished rows, exits 0 with the message. 124 cases at
+    # 0.08 s on 2 workers take 5 s, the interrupt comes after 6 rows (with 62 cases, 2.5 s, a full
+    # suite run with -n 2 once failed here on stderr starting "sc...": most likely the scan had
+    # ended, "scan complete", before the interrupt)
+    sc = scenario(departure={**DEP, "step_days": 1}, grid={"model.alpha": [1.4, 1.7, 2, 2.3]})
     cases = expand_cases(sc)
     out = tmp_path / "k.csv"
     code = KILL_SCRIPT.format(here=str(HERE), sc=sc, out=str(out), workers=2) + "print('DONE', flush=True)\n"
