@@ -293,6 +293,33 @@ def test_third_order_orders(alpha, e0, angle, tau, cr, ct):
     assert max(np.array(er) / E3 ** 3) <= cr and max(np.array(et) / E3 ** 2) <= ct, (er, et)
 
 
+# Issue 10's target grid for the default method (semi3): e0 = 0.1, 0.3, 0.5 x alpha 0.7, 1.4, 2.6
+# x thrust angle 0 and 35 deg (a radial component), tau and eps as above. Measured (r order, t order;
+# max err_r/eps^3, max err_t/eps^2 per alpha): alpha 0.7: r 2.33-2.99, t 1.62-3.27, C_r <= 468,
+# C_t <= 129 (e0 = 0.5 near the escape: r -> 3.3, the order lowest there); alpha 1.4: r 2.85-2.92,
+# t 2.15-2.49, 81, 108; alpha 2.6: r 3.06-3.14, t 2.42-2.73, 76, 126. The target is r order >= 1.8,
+# absolute t order >= 0.9; asserted: 2.1 <= r order <= 3.5, 1.4 <= t order <= 3.5, coefficients
+# <= 1.5x the measured maximum per alpha.
+C3_MAX = {0.7: (703.0, 194.0), 1.4: (122.0, 162.0), 2.6: (115.0, 190.0)}
+
+
+@pytest.mark.parametrize("alpha", [0.7, 1.4, 2.6])
+@pytest.mark.parametrize("e0", [0.1, 0.3, 0.5])
+@pytest.mark.parametrize("angle", [0.0, 35.0])
+def test_third_order_orders_on_the_target_grid(alpha, e0, angle):
+    tau = 0.15 if alpha < 1.0 else 0.3
+    E3 = np.array((0.00625, 0.0125, 0.025))
+    er, et = [], []
+    for eps in E3:
+        d, st, phi, tr = run(alpha, eps, angle, e0, tau, per_rad=4)
+        r_err, t_err = errors(S.arc_semi(alpha, eps, d.eta, d.zeta, *st, phi, order=3), tr)
+        er.append(r_err), et.append(t_err)
+    assert 2.1 <= order(E3, er) <= 3.5, er
+    assert 1.4 <= order(E3, et) <= 3.5, et
+    cr, ct = C3_MAX[alpha]
+    assert max(np.array(er) / E3 ** 3) <= cr and max(np.array(et) / E3 ** 2) <= ct, (er, et)
+
+
 def test_third_order_tables_equal_spectral():
     # order-3 tables against the order-3 spectral provider at random mean elements (e <= 0.85):
     # rates to 1e-8 relative (the 45-degree complex step of D2F carries ~1e-12; fits 6e-9
