@@ -1,8 +1,12 @@
-"""The expected-error constants of semi and semi3 (astral/optimize/options.py ERR_SEMI_R,
-ERR_SEMI3_R): on a sweep of single thrust arcs, the largest relative r error over the arc
-against the numeric judge, per the arc's largest local thrust/gravity ratio
-lam = max eps u^(alpha-2) (the validity's eps_local_max, from the method's own propagation) to
-the method's order, and per eps to the order (the model before 2026-12-24), by alpha.
+"""The expected-error constants of semi and semi3 (astral/optimize/options.py ERR_SEMI_*): on a
+sweep of single thrust arcs, against the numeric judge,
+
+* r: the largest relative r error over the arc, per the arc's largest local thrust/gravity ratio
+  lam = max eps u^(alpha-2) (the validity's eps_local_max, from the method's own propagation) to
+  the method's order p, and per eps^p (the model before 2026-12-24), by alpha;
+* t: the position miss relative to r that the time error at the arc's end makes at circular speed,
+  |dt| r^-1.5 (T1 units: the along-track offset v |dt| over r, v = r^-0.5), per lam^(p-1) and per
+  eps^(p-1), by alpha.
 
 Run from the repository root:  python scripts/semi_error_sweep.py
 """
@@ -12,6 +16,7 @@ import numpy as np
 
 from astral import analytic
 from astral.api import compare_problem
+from astral.constants import t_from_days
 from astral.scenario import validate_mapping
 
 ALPHAS = (0.0, 0.7, 1.0, 1.4, 2.0, 2.6, 3.0, 4.0)
@@ -19,6 +24,7 @@ LAM_MAX = 0.05             # the local-ratio check's limit (Settings.local_eps_m
 
 
 def sweep():
+    """Rows (method, alpha, r / lam^p, r / eps^p, t / lam^(p-1), t / eps^(p-1))."""
     rows = []
     for alpha, e0, ang, tau, eps in itertools.product(ALPHAS, (0.0, 0.2, 0.4), (0, 45), (0.1, 0.2, 0.3),
                                                       (0.0025, 0.005, 0.01, 0.02)):
@@ -34,7 +40,9 @@ def sweep():
                 continue
             lam = float(np.nanmax(analytic.propagate(pr, points=200, method=m).extra["eps_local"]))
             if lam <= LAM_MAX:
-                rows.append((m, alpha, cmp[m]["max_rel_err_r"] / lam ** p, cmp[m]["max_rel_err_r"] / eps ** p))
+                er = cmp[m]["max_rel_err_r"]
+                et = abs(float(t_from_days(cmp[m]["err_t_end_days"], pr.r0_au))) * cmp["numeric"]["r_end"] ** -1.5
+                rows.append((m, alpha, er / lam ** p, er / eps ** p, et / lam ** (p - 1), et / eps ** (p - 1)))
     return rows
 
 
@@ -42,10 +50,10 @@ def main():
     rows = sweep()
     print(f"{len(rows)} arcs with lam <= {LAM_MAX}")
     for m in ("semi", "semi3"):
-        per_lam = {a: max(r[2] for r in rows if r[0] == m and r[1] == a) for a in ALPHAS}
-        per_eps = {a: max(r[3] for r in rows if r[0] == m and r[1] == a) for a in ALPHAS}
-        print(m, "max r error / lam^p by alpha:", {a: round(v, 1) for a, v in per_lam.items()})
-        print(m, "max r error / eps^p by alpha:", {a: round(v, 1) for a, v in per_eps.items()})
+        for j, what in ((2, "r error / lam^p"), (3, "r error / eps^p"), (4, "t term / lam^(p-1)"),
+                        (5, "t term / eps^(p-1)")):
+            worst = {a: max(r[j] for r in rows if r[0] == m and r[1] == a) for a in ALPHAS}
+            print(m, f"max {what} by alpha:", {a: round(v, 1) for a, v in worst.items()})
 
 
 if __name__ == "__main__":

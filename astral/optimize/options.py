@@ -68,6 +68,14 @@ ERR_SEMI_T = 1.0
 # (eps^2 r) = 0.46 (2030-08-10, eps = 0.03), doubled
 ERR_SEMI3_R = 120.0
 ERR_SEMI3_T = 1.0
+# The time terms stay the Mars window's, not a worst case: scripts/semi_error_sweep.py measures the
+# end's time error as a miss over r at circular speed, |dt| r^-1.5: at alpha 1.4 up to 3.3 eps (semi)
+# and 9.4 eps^2 = 2.6 lam^2 (semi3), on eccentric starts with a radial component
+# (e0 0.4, 45 deg, tau 0.3); such rows are flagged (their miss exceeds the budget), never passed. A
+# per-alpha budget at twice those maxima (semi3 6-119 lam^2) was tried on 2026-12-24: the planar
+# Mars window's budget became 80x its largest miss, and the 3-D window's 780-day family (misses
+# 0.013-0.022 AU, flight times 0.3-0.8 % off the refined, from the 3-D approximation, not the
+# averaging: the same dates planar miss 2e-4 AU) turned valid, a confident wrong number; reverted
 # ... and the r term is at least c lam^p (shape.err_semi), lam the arc's largest local thrust/gravity
 # ratio eps r^(2-alpha) (the column eps_local_max: the expansion's own small parameter), c twice the
 # largest max-over-arc r error / lam^p measured by scripts/semi_error_sweep.py (1042 arcs against the
