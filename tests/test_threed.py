@@ -265,3 +265,35 @@ def test_3d_window_date_of_the_780_day_family_is_found():
     row = O.solve_case(d)
     assert row["status"] == "optimal", row["message"]
     assert row["t_days"] == pytest.approx(787.08, abs=0.5)
+
+
+def test_3d_launch_in_the_orbit_plane():
+    """model3d.plane_state / longitude against the exact 3-D judge on a coast after a launch 2 km/s
+    out of the ecliptic (i = 3.8 deg, e ~ 0.1): eq. (15)'s in-plane part (cos psi = 1, H_z only) is off
+    by 7.0e-3 in r and 0.048 T1 in t after 4 rad, 9.1e-3 and 0.14 T1 after 2.5 revolutions (measured);
+    the conic of the orbit-plane H, read at the in-plane angle of the judge's longitude, by 2.2e-7 /
+    2.9e-6 (the O(i^4) of longitude()) and to rounding where sin 2w = 0. Asserted: 10x those, and the
+    old model still that far off (so the test sees the correction)."""
+    from astral.core.elements import state_from_physical
+    from astral.core.kepler import kepler_coast
+    from astral.optimize import model3d
+    from astral.problem import Arc, Problem, State
+    from astral.propagate import end_state_3d
+    vn = 2.0 / 29.78                         # 2 km/s normal to the ecliptic, in circular speeds at 1 AU
+    u0, du0, k0 = (float(v) for v in state_from_physical(1.0, 0.02, 1.05))
+    dpsi0 = vn / (u0 / k0 ** 0.5)
+    for lam, r_tol, t_tol in ((4.0, 2.2e-6, 2.9e-5), (5.0 * np.pi, 1e-10, 1e-9)):
+        pr = Problem(alpha=1.4, eps=0.01, arcs=(Arc(lam, None),), initial=State(u0, du0, k0, 0.0, 0.0, dpsi0),
+                     phi_end=lam)
+        ex = end_state_3d(pr)
+        assert ex.status == "ok"
+        r_ex = float(np.linalg.norm(ex.r))
+        uo, _, _, to = kepler_coast(u0, du0, k0, lam)
+        assert abs(1.0 / uo / r_ex - 1.0) > 3e-3 and abs(to - ex.t) > 0.03     # eq. (15)'s in-plane part
+        u, du, k, psi, dpsi = model3d.plane_state(u0, du0, k0, 0.0, dpsi0)
+        L = lam
+        for _ in range(4):                   # the in-plane angle whose longitude is the judge's stop
+            p, dp = model3d.psi_coast(psi, dpsi, L)
+            L = lam + 0.5 * p * dp
+        un, _, _, tn = kepler_coast(u, du, k, L)
+        assert abs(1.0 / un / r_ex - 1.0) < r_tol and abs(tn - ex.t) < t_tol, (lam, 1.0 / un / r_ex - 1.0, tn - ex.t)

@@ -43,7 +43,7 @@ from .shape import box
 COVERED_TARGETS = ("radius", "none", "orbit")
 COVERED_OBJECTIVES = ("min_time", "max_radius", "feasible", "min_epsilon")
 COVERED_ORBITS = (("p",),)
-END_KEYS = ("u", "du", "k", "t", "phi", "dv", "h", "kk", "psi")   # Optimizer.end_fun (psi: 3-D flybys, else 0)
+END_KEYS = ("u", "du", "k", "t", "phi", "dv", "h", "kk", "psi", "lon")   # Optimizer.end_fun (psi: 3-D flybys, else 0)
 
 
 def covers(sh):

@@ -105,7 +105,7 @@ class GridGuess:
             q = quantities(sh, cols, list(pv))
             z = endpoint(sh, q)
             if sh.target == "body":
-                N = np.broadcast_to(np.round((z["phi"] - planet_at(q, z["t"])[1]) / (2 * np.pi)), shape)
+                N = np.broadcast_to(np.round((z["lon"] - planet_at(q, z["t"])[1]) / (2 * np.pi)), shape)
                 q["pN"] = 2 * np.pi * N
             cons = constraints(sh, q, z)
             obj = np.broadcast_to(objective(sh, q, z), shape).astype(float)

@@ -81,6 +81,7 @@ def endpoint(sh, q):
     kern = _kernel(sh)
     if sh.frame3d:
         psi, dpsi = model3d.launch_psi(q, u / np.sqrt(k))
+        u, du, k, psi, dpsi = model3d.plane_state(u, du, k, psi, dpsi)
     for i, kind in enumerate(sh.arcs):
         L = q[f"len{i}"]
         if kind == "coast":
@@ -102,8 +103,9 @@ def endpoint(sh, q):
             sol = kern(sh.alpha, eps, eta, zeta, u, du, k, L / eps)
         u, du, k, t, phi = sol.u, sol.du, sol.k, t + sol.t, phi + L / eps
     z = end_values(u, du, k, t, phi, dv)
-    if sh.frame3d:
-        z.update(psi=psi, dpsi=dpsi)
+    z["lon"] = phi                          # the ecliptic longitude from the departure radius
+    if sh.frame3d:                          # phi is the in-plane angle (model3d.plane_state)
+        z.update(psi=psi, dpsi=dpsi, lon=model3d.longitude(phi, psi, dpsi))
     return z
 
 
@@ -140,7 +142,7 @@ def constraints(sh, q, z):
             out.append((z["psi"] - model3d.planet_latitude(q, php), 0.0, 0.0))
         else:
             out.append((z["u"] * rp - 1.0, 0.0, 0.0))                        # r = r_planet
-        out.append(((z["phi"] - php - q["pN"]) / (2 * np.pi), 0.0, 0.0))     # phi = phi_planet + 2 pi N
+        out.append(((z["lon"] - php - q["pN"]) / (2 * np.pi), 0.0, 0.0))     # longitude = the planet's + 2 pi N
         if sh.mode == "rendezvous":
             sk = np.sqrt(z["k"])
             vc = np.sqrt(q["pmu"] / rp)

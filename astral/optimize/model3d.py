@@ -39,6 +39,30 @@ def launch_psi(q, vt):
     return 0.0 * vt, q["vinf"] * np.sin(q["vdec"]) / vt if "vdec" in q else 0.0 * vt
 
 
+def plane_state(u, du, k, psi, dpsi):
+    """The launch state in the orbit's own plane (numpy or CasADi): eq. (15)'s in-plane part with
+    cos psi = 1 keeps only the angular momentum about the ecliptic pole, H_z = r v_t, and drops the
+    out-of-plane velocity's r^2 psi_dot^2 from the centrifugal term, so its conic is that of
+    H_z = H cos i: p short by i^2 (0.45 % at a 2 km/s launch 3.8 deg out of the ecliptic), the period
+    and the arrival drift with it. In the orbit plane the planar equations are exact (a coast: a
+    conic in the in-plane angle; the thrust elevation only turns the plane), so the arc kernels take
+    H^2 = H_z^2 (1 + dpsi^2) (k / s^2, du / s, dpsi / s, s^2 = 1 + dpsi^2: psi0 = 0 at a launch),
+    and their flight angle is the in-plane one (longitude() maps it back). Measured on the 3-D Mars
+    window (scenarios/sep-mars-2030-3d.yaml) against the exact 3-D judge: the analytic optima's
+    misses 0.0135-0.0199 AU -> 0.0058-0.0086 AU on the 780-day family, 0.0084 -> 0.0011 AU on
+    2030-09-09 (tests/test_threed.py::test_3d_launch_in_the_orbit_plane)."""
+    s2 = 1.0 + dpsi * dpsi
+    s = np.sqrt(s2)
+    return u, du / s, k / s2, psi, dpsi / s
+
+
+def longitude(phi, psi, dpsi):
+    """The ecliptic longitude (from the departure, a node: psi0 = 0) of in-plane angle phi on an
+    orbit of small inclination i: atan2(cos i sin w, cos w) = w - (i^2 / 4) sin 2w + O(i^4), with
+    psi = i sin w, dpsi = i cos w: phi - psi dpsi / 2 (numpy or CasADi)."""
+    return phi - 0.5 * psi * dpsi
+
+
 def psi_thrust(sh, eps, eta, zeta, xi, u, du, k, psi, dpsi, phi):
     """psi, dpsi at the end of a thrust arc of flight angle phi from the arc-start state (section VII)."""
     s = outofplane.psi(sh.alpha, eps, eta, zeta, xi, u, du, k, psi, dpsi, phi)

@@ -64,7 +64,8 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         cons = constraints(sh, q, z)
         g = ca.vertcat(*[c[0] for c in cons]) if cons else ca.SX(0, 1)
         f = objective(sh, q, z)
-        ends = ca.vertcat(z["u"], z["du"], z["k"], z["t"], z["phi"], z["dv"], z["ec"], z["es"], z.get("psi", 0.0))
+        ends = ca.vertcat(z["u"], z["du"], z["k"], z["t"], z["phi"], z["dv"], z["ec"], z["es"], z.get("psi", 0.0),
+                          z["lon"])
         self._x, self._p, self._f, self._g, self._jf, self._jg = x, p, f, g, None, None
         self.lbg = np.array([c[1] for c in cons], float)
         self.ubg = np.array([c[2] for c in cons], float)
@@ -490,7 +491,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
 
     def end_values(self, x, val):
         v = np.array(self.end_fun(x, self.param_vector(val))).ravel()
-        return dict(zip(("u", "du", "k", "t", "phi", "dv", "ec", "es", "psi"), v))
+        return dict(zip(("u", "du", "k", "t", "phi", "dv", "ec", "es", "psi", "lon"), v))
 
     def values(self, x, val):
         """All quantities (numbers) at the decision vector x."""

@@ -209,7 +209,7 @@ class PlanetTargets:
         v = dict(v)
         while ok and outer < OUTER_MAX:
             e = self.end_values(x, v)
-            miss, _dv, jd = self.body_miss(e["u"], e["du"], e["k"], e["t"], e["phi"], v, psi=e["psi"])
+            miss, _dv, jd = self.body_miss(e["u"], e["du"], e["k"], e["t"], e["lon"], v, psi=e["psi"])
             if miss < MISS_TOL:
                 break
             self.set_conic(v, jd, keep=(e["t"], float(planet_at(v, e["t"])[1])))
@@ -228,7 +228,7 @@ class PlanetTargets:
             e = self.end_values(xs, v)       # describe the grid's closest point instead
             try:
                 ok_end = bool(np.isfinite(e["t"]) and e["t"] > 0) and np.isfinite(
-                    self.body_miss(e["u"], e["du"], e["k"], e["t"], e["phi"], v, psi=e["psi"])[0])
+                    self.body_miss(e["u"], e["du"], e["k"], e["t"], e["lon"], v, psi=e["psi"])[0])
             except ValueError:
                 ok_end = False
             if not ok_end:
@@ -237,7 +237,7 @@ class PlanetTargets:
         row.update(self._describe(xs, v, scn))
         q = self.values(xs, v)
         e = self.end_values(xs, v)
-        miss, dv_kms, jd = self.body_miss(e["u"], e["du"], e["k"], e["t"], e["phi"], v, psi=e["psi"])
+        miss, dv_kms, jd = self.body_miss(e["u"], e["du"], e["k"], e["t"], e["lon"], v, psi=e["psi"])
         row.update(arrival=_iso_date(jd), arrival_jd=jd, vinf_kms=q["vinf"] * v["V_kms"],
                    vinf_angle_deg=math.degrees(q["vang"]), planet_revs=N, conic_updates=outer,
                    projections=projections, iterations=int(st.get("iter_count", -1)),
@@ -245,7 +245,7 @@ class PlanetTargets:
                    screens=n_screen, grid_points=len(X), on_bounds=on_bounds(sh, xs, lbx, ubx, v.get("domain_hi", ())))
         if np.isfinite(e["u"]) and e["u"] > 0:        # the analytic arrival (planar: z = 0)
             cp, ps = math.cos(e["psi"]), e["psi"]
-            row.update(end_xyz_columns((cp * math.cos(e["phi"]) / e["u"], cp * math.sin(e["phi"]) / e["u"],
+            row.update(end_xyz_columns((cp * math.cos(e["lon"]) / e["u"], cp * math.sin(e["lon"]) / e["u"],
                                         math.sin(ps) / e["u"]), v))
         if sh.frame3d:
             self._describe3d(row, xs, v, miss)

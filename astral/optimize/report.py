@@ -2,6 +2,7 @@
 (miss_numeric), the domain of validity and the expected error."""
 from __future__ import annotations
 
+import dataclasses
 import re
 import time
 
@@ -10,7 +11,7 @@ import numpy as np
 from ..constants import days_from_t, kms_from_v, propellant_kg, time_unit_days
 from ..core.elements import direction_cosines, elements_from_state, state_from_elements
 from ..problem import Arc, Direction, Problem, State
-from .model3d import launch_psi
+from .model3d import launch_psi, plane_state
 from .options import (
     ERR_SEMI3_R,
     ERR_SEMI3_T,
@@ -59,6 +60,10 @@ class Report:
         reasons, e_max, eps_local, end = [], 0.0, None, None
         try:
             pr = self.problem_at(x, val, scn)
+            if self.shape.frame3d:           # the NLP's launch in the orbit plane (model3d.plane_state)
+                s0 = pr.initial
+                u, du, k, psi, dpsi = plane_state(s0.u, s0.du, s0.k, s0.psi, s0.dpsi)
+                pr = dataclasses.replace(pr, initial=dataclasses.replace(s0, du=du, k=k, dpsi=dpsi))
             tr = analytic.propagate(pr, points=VALIDITY_POINTS, method=self.shape.method, settings=self.settings)
             reasons += list(tr.warnings)
             if tr.status == "escape":
@@ -166,7 +171,7 @@ class Report:
         sh = self.shape
         q = self.values(x, val)
         e = self.end_values(x, val)
-        miss = self._miss(e["u"], e["du"], e["k"], e["t"], e["phi"], val)
+        miss = self._miss(e["u"], e["du"], e["k"], e["t"], e["lon"] if self.shape.target == "body" else e["phi"], val)
         row = {k: float(v) for k, v in describe_columns(sh, q, e, time_unit_days(scn.model.model.r0_au), miss,
                                                                  scn.model.model.r0_au).items()}
         sc, r0_au = scn.model.spacecraft, scn.model.model.r0_au
