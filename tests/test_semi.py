@@ -35,6 +35,16 @@ def order(eps, errs):
     return np.polyfit(np.log(eps), np.log(errs), 1)[0]
 
 
+def fitted(alpha, e0, angle, tau, eps_list, order_=2, per_rad=8):
+    """(r order, t order, r errors, t errors) of arc_semi at order_ against the numeric propagator."""
+    er, et = [], []
+    for eps in eps_list:
+        d, st, phi, tr = run(alpha, eps, angle, e0, tau, per_rad=per_rad)
+        r_err, t_err = errors(S.arc_semi(alpha, eps, d.eta, d.zeta, *st, phi, order=order_), tr)
+        er.append(r_err), et.append(t_err)
+    return order(eps_list, er), order(eps_list, et), np.array(er), np.array(et)
+
+
 # Measured (fit over eps = 0.00125..0.01, max over the arc, 8 points per radian):
 # (alpha, e0, angle): r order, max err_r/eps^2, t order, max err_t/eps
 #   alpha 0.7 (tau = 0.15: prograde thrust at alpha < 1 nears the analytic escape, r -> 3.3 at
@@ -50,18 +60,12 @@ C_MAX = {0.7: (130.0, 23.0), 1.4: (25.0, 22.0), 2.6: (35.0, 40.0)}
 @pytest.mark.parametrize("e0", [0.1, 0.3, 0.5])
 @pytest.mark.parametrize("angle", [0.0, 35.0])
 def test_orders_in_r_and_time(alpha, e0, angle):
-    tau = 0.15 if alpha < 1.0 else 0.3
-    er, et = [], []
-    for eps in EPS:
-        d, st, phi, tr = run(alpha, eps, angle, e0, tau)
-        r_err, t_err = errors(S.arc_semi(alpha, eps, d.eta, d.zeta, *st, phi), tr)
-        er.append(r_err), et.append(t_err)
-    o_r, o_t = order(EPS, er), order(EPS, et)
+    o_r, o_t, er, et = fitted(alpha, e0, angle, 0.15 if alpha < 1.0 else 0.3, EPS)
     assert 1.8 <= o_r <= 2.3, (o_r, er)
     assert 0.8 <= o_t <= 1.5, (o_t, et)
     cr, ct = C_MAX[alpha]
-    assert max(np.array(er) / EPS ** 2) <= cr, er
-    assert max(np.array(et) / EPS) <= ct, et
+    assert max(er / EPS ** 2) <= cr, er
+    assert max(et / EPS) <= ct, et
 
 
 @pytest.mark.parametrize("order", [2, 3])
@@ -283,14 +287,10 @@ ORDER3 = [(1.4, 0.1, 30.0, 0.5, 61.0, 45.0), (2.6, 0.5, 0.0, 0.3, 115.0, 190.0),
 @pytest.mark.parametrize("alpha,e0,angle,tau,cr,ct", ORDER3)
 def test_third_order_orders(alpha, e0, angle, tau, cr, ct):
     E3 = np.array((0.00625, 0.0125, 0.025))
-    er, et = [], []
-    for eps in E3:
-        d, st, phi, tr = run(alpha, eps, angle, e0, tau, per_rad=4)
-        r_err, t_err = errors(S.arc_semi(alpha, eps, d.eta, d.zeta, *st, phi, order=3), tr)
-        er.append(r_err), et.append(t_err)
-    assert 2.7 <= order(E3, er) <= 3.5, er
-    assert 1.8 <= order(E3, et) <= 2.8, et
-    assert max(np.array(er) / E3 ** 3) <= cr and max(np.array(et) / E3 ** 2) <= ct, (er, et)
+    o_r, o_t, er, et = fitted(alpha, e0, angle, tau, E3, order_=3, per_rad=4)
+    assert 2.7 <= o_r <= 3.5, er
+    assert 1.8 <= o_t <= 2.8, et
+    assert max(er / E3 ** 3) <= cr and max(et / E3 ** 2) <= ct, (er, et)
 
 
 # Issue 10's target grid for the default method (semi3): e0 = 0.1, 0.3, 0.5 x alpha 0.7, 1.4, 2.6
@@ -307,17 +307,12 @@ C3_MAX = {0.7: (703.0, 194.0), 1.4: (122.0, 162.0), 2.6: (115.0, 190.0)}
 @pytest.mark.parametrize("e0", [0.1, 0.3, 0.5])
 @pytest.mark.parametrize("angle", [0.0, 35.0])
 def test_third_order_orders_on_the_target_grid(alpha, e0, angle):
-    tau = 0.15 if alpha < 1.0 else 0.3
     E3 = np.array((0.00625, 0.0125, 0.025))
-    er, et = [], []
-    for eps in E3:
-        d, st, phi, tr = run(alpha, eps, angle, e0, tau, per_rad=4)
-        r_err, t_err = errors(S.arc_semi(alpha, eps, d.eta, d.zeta, *st, phi, order=3), tr)
-        er.append(r_err), et.append(t_err)
-    assert 2.1 <= order(E3, er) <= 3.5, er
-    assert 1.4 <= order(E3, et) <= 3.5, et
+    o_r, o_t, er, et = fitted(alpha, e0, angle, 0.15 if alpha < 1.0 else 0.3, E3, order_=3, per_rad=4)
+    assert 2.1 <= o_r <= 3.5, er
+    assert 1.4 <= o_t <= 3.5, et
     cr, ct = C3_MAX[alpha]
-    assert max(np.array(er) / E3 ** 3) <= cr and max(np.array(et) / E3 ** 2) <= ct, (er, et)
+    assert max(er / E3 ** 3) <= cr and max(et / E3 ** 2) <= ct, (er, et)
 
 
 def test_third_order_tables_equal_spectral():
