@@ -313,3 +313,21 @@ def test_3d_mars_flyby_in_the_orbit_plane_is_within_its_error():
     row = O.solve_case(raw)
     assert row["status"] == "optimal" and row["frame"] == "3-D" and row["valid"], row["validity"]
     assert row["miss_numeric"] < 1.2e-3 < row["expected_error"], (row["miss_numeric"], row["expected_error"])
+
+
+def test_multistart_never_worse_on_a_3d_flyby():
+    """optimize.multistart runs the single start's search first (its candidates and rescue starts),
+    then the dense grid's other starts (PlanetTargets._solve_body). Before, the dense grid's own
+    window replaced the single start's: on sep-mars-2030-3d's 2030-09-19 one start gives 320.4 days
+    and multistart 3 gave 390.2 (measured; 08-10 / 08-20: 789 / 787 against 826 / 830)."""
+    import yaml
+    from pathlib import Path
+    raw = yaml.safe_load((Path(__file__).resolve().parents[1] / "scenarios" / "sep-mars-2030-3d.yaml").read_text())
+    raw.pop("scan")
+    raw["optimize"]["refine"] = False
+    raw["departure"]["date"] = "2030-09-19"
+    one = O.solve_case(copy.deepcopy(raw))
+    raw["optimize"]["multistart"] = 3
+    many = O.solve_case(raw)
+    assert one["status"] == many["status"] == "optimal" and one["t_days"] < 330.0, one["t_days"]
+    assert many["t_days"] <= one["t_days"] * (1.0 + 1e-9) and many["starts"] > one["starts"], (one["t_days"], many["t_days"])

@@ -113,32 +113,36 @@ class PlanetTargets:
         ms = scn.model.optimize.multistart if scn.model.optimize else 1
         # dense arc lengths with multistart, and for inward transfers (their braking arc's length
         # picks the family: Earth-Mercury 2031 flybys 8-23 % shorter, docs/scenario.md)
-        X, obj, viol, Ns = self.grid(val, bounds, with_n=True, dense_lengths=ms > 1 or bool(val.get("inward")))
+        inward = bool(val.get("inward"))
+        X, obj, viol, Ns = self.grid(val, bounds, with_n=True, dense_lengths=ms > 1 or inward)
         if not np.isfinite(viol).any():
             return _row_fail(base, "failed", "the analytic model is undefined on the whole grid "
                              "(check bounds and the departure)", t0)
         vmin = float(np.min(viol))
-        near = viol <= vmin + NEAR_VIOL
-        cands = []            # per N: its best-objective and its closest grid point near the least violation
-        for N in np.unique(Ns[near]):                # (multistart: and its best-objective point a little farther)
-            j = np.nonzero(near & (Ns == N))[0]
-            jo, jv = j[np.argmin(obj[j])], j[np.argmin(viol[j])]
-            if sh.objective == "feasible":           # no objective to rank by: the closest grid points
-                j = j[np.argsort(viol[j])][:max(N_FEAS, ms)]
-                cands.append((float(viol[j[0]]), float(N), [X[i] for i in j], {}))
-            else:
-                starts, extra = [X[jo]] + ([X[jv]] if jv != jo else []), {}
-                if ms > 1:
-                    jl = np.nonzero((viol <= vmin + LOOSE_VIOL) & (Ns == N))[0]
-                    jl = jl[np.argmin(obj[jl])]
-                    if obj[jl] < obj[jo] - (1.0 - LOOSE_GAIN) * abs(obj[jo]):   # a much better family:
-                        extra[len(starts)] = float(obj[jl])                  # start k's grid objective
-                        starts.append(X[jl])
-                cands.append((float(obj[jo]), float(N), starts, extra))
-        cands.sort(key=lambda c: c[0])
-        cands = cands[:max(N_TRY, ms)]
+        cands = self._candidates(X, obj, viol, Ns, ms)
+        stages = [(cands, X, viol, Ns)]              # (starts, and the grid their rescue starts come from)
+        if ms > 1 and not inward and start is None:
+            # multistart first runs the single start's search (its candidates and, when none of them
+            # converges, its rescue starts), then the dense grid's other starts: more starts never end
+            # worse than one. (The dense grid's least violation is lower, so its window can leave out
+            # the family the default grid starts in, and a worse dense start that converges skipped
+            # the rescue that finds it: the 3-D Mars window's 2030-08-10 / 08-20 / 09-19 went from 789 /
+            # 787 / 320 days with one start to 826 / 830 / 390 with multistart 3, measured)
+            X1, obj1, viol1, Ns1 = self.grid(val, bounds, with_n=True)
+            if np.isfinite(viol1).any():
+                single = self._candidates(X1, obj1, viol1, Ns1, 1)
+                seen = [x for c in single for x in c[2]]
+                more = []
+                for o, N, starts, extra in cands:    # the dense grid's starts not among them
+                    keep = [k for k, x in enumerate(starts) if not any(np.array_equal(x, y) for y in seen)]
+                    if keep:
+                        more.append((o, N, [starts[k] for k in keep],
+                                     {i: extra[k] for i, k in enumerate(keep) if k in extra}))
+                stages = [(single, X1, viol1, Ns1), (more, X, viol, Ns)]
+                cands = single + more
         if start is not None:                        # a given start (threed: the planar optimum), N
             cands = [(0.0, float(start[1]), [np.asarray(start[0], float)], {})]
+            stages = [(cands, X, viol, Ns)]
         lbx, ubx = box(sh, bounds)
         unscaled = lambda v: {"min_time": v["t_ref"], "min_dv": v["dv_ref"], "min_vinf": v["vinf_ref"]}.get(
             sh.objective, 1.0)
@@ -167,36 +171,38 @@ class PlanetTargets:
             if ok:
                 solved_n.add(N)
 
-        for o_grid, N, starts, extra in cands:
-            have = best is not None and not best[0]
-            if have and ranked and o_grid > 1.5 * best[2]:
-                continue                             # this N's grid best is clearly worse than an optimum found
-            v = dict(val, pN=2 * np.pi * N)
-            self.set_refs(v, starts[0])
-            for k, x0 in enumerate(starts):
-                if k in extra and best is not None and not best[0] and ranked and extra[k] >= best[2]:
-                    continue                         # a farther start that promises nothing better
-                if pre is not None:                  # screen with the cheap model (ms), then the method's NLP
-                    xl, okl, _vl, fl, _stl, dl = pre._nlp(x0, v, lbx, ubx)
-                    t_nlp, n_screen = t_nlp + dl, n_screen + 1
-                    have = best is not None and not best[0]
-                    if okl:
-                        if have and ranked and fl * unscaled(v) > (1.0 + SCREEN_MARGIN) * best[2]:
-                            continue
-                        x0 = xl                      # (the linear model fails where second succeeds: no skip otherwise)
-                    elif not have and vmin > HOPELESS_VIOL:
-                        continue                     # far from the target on the whole grid and unreachable by the screen
-                # exploratory start: stop early when it stalls off the target (the expensive methods;
-                # semi's NLP is cheap, and stopping its slow starts lost the 770-817-day family)
-                self._stall = sh.method not in ("semi", "semi3")
-                solve_from(x0, v, N)
-                self._stall = False
-        if (best is None or best[0]) and vmin <= HOPELESS_VIOL:   # no start converged, the grid nearly reaches
-            for x0 in rescue_starts(sh, X, viol, [s for c in cands for s in c[2]]):   # it: more starts
-                i0 = int(np.argmin(np.max(np.abs(X - x0), axis=1)))
-                v = dict(val, pN=2 * np.pi * float(Ns[i0]))
-                self.set_refs(v, x0)
-                solve_from(x0, v, float(Ns[i0]))
+        for cands_g, Xg, viol_g, Ns_g in stages:
+            vmin_g = float(np.min(viol_g))
+            for o_grid, N, starts, extra in cands_g:
+                have = best is not None and not best[0]
+                if have and ranked and o_grid > 1.5 * best[2]:
+                    continue                         # this N's grid best is clearly worse than an optimum found
+                v = dict(val, pN=2 * np.pi * N)
+                self.set_refs(v, starts[0])
+                for k, x0 in enumerate(starts):
+                    if k in extra and best is not None and not best[0] and ranked and extra[k] >= best[2]:
+                        continue                     # a farther start that promises nothing better
+                    if pre is not None:              # screen with the cheap model (ms), then the method's NLP
+                        xl, okl, _vl, fl, _stl, dl = pre._nlp(x0, v, lbx, ubx)
+                        t_nlp, n_screen = t_nlp + dl, n_screen + 1
+                        have = best is not None and not best[0]
+                        if okl:
+                            if have and ranked and fl * unscaled(v) > (1.0 + SCREEN_MARGIN) * best[2]:
+                                continue
+                            x0 = xl                  # (the linear model fails where second succeeds: no skip otherwise)
+                        elif not have and vmin_g > HOPELESS_VIOL:
+                            continue                 # far from the target on the whole grid and unreachable by the screen
+                    # exploratory start: stop early when it stalls off the target (the expensive methods;
+                    # semi's NLP is cheap, and stopping its slow starts lost the 770-817-day family)
+                    self._stall = sh.method not in ("semi", "semi3")
+                    solve_from(x0, v, N)
+                    self._stall = False
+            if (best is None or best[0]) and vmin_g <= HOPELESS_VIOL:   # no start converged, the grid nearly
+                for x0 in rescue_starts(sh, Xg, viol_g, [s for c in cands_g for s in c[2]]):   # reaches it:
+                    i0 = int(np.argmin(np.max(np.abs(Xg - x0), axis=1)))                     # more starts
+                    v = dict(val, pN=2 * np.pi * float(Ns_g[i0]))
+                    self.set_refs(v, x0)
+                    solve_from(x0, v, float(Ns_g[i0]))
         if best is None:                             # every start screened out: the grid's closest point, once
             o_grid, N, starts, _x = min(cands, key=lambda c: c[0]) if cands else (0.0, 0.0, [X[int(np.argmin(viol))]], {})
             v = dict(val, pN=2 * np.pi * N)
@@ -295,6 +301,33 @@ class PlanetTargets:
                 self._refine_body(row, xs, v, scn, lbx, ubx)
         row["solve_ms"] = (time.perf_counter() - t0) * 1e3
         return row
+
+    def _candidates(self, X, obj, viol, Ns, ms):
+        """The grid's starts [(grid objective, N, starts, extra)], best first, at most max(N_TRY, ms)
+        revolution counts: per N its best-objective and its closest grid point near the least
+        violation (multistart: and its best-objective point a little farther, extra: {start index:
+        its grid objective}); objective feasible: the closest grid points."""
+        sh = self.shape
+        vmin = float(np.min(viol))
+        near = viol <= vmin + NEAR_VIOL
+        cands = []
+        for N in np.unique(Ns[near]):
+            j = np.nonzero(near & (Ns == N))[0]
+            jo, jv = j[np.argmin(obj[j])], j[np.argmin(viol[j])]
+            if sh.objective == "feasible":           # no objective to rank by: the closest grid points
+                j = j[np.argsort(viol[j])][:max(N_FEAS, ms)]
+                cands.append((float(viol[j[0]]), float(N), [X[i] for i in j], {}))
+            else:
+                starts, extra = [X[jo]] + ([X[jv]] if jv != jo else []), {}
+                if ms > 1:
+                    jl = np.nonzero((viol <= vmin + LOOSE_VIOL) & (Ns == N))[0]
+                    jl = jl[np.argmin(obj[jl])]
+                    if obj[jl] < obj[jo] - (1.0 - LOOSE_GAIN) * abs(obj[jo]):   # a much better family:
+                        extra[len(starts)] = float(obj[jl])                  # start k's grid objective
+                        starts.append(X[jl])
+                cands.append((float(obj[jo]), float(N), starts, extra))
+        cands.sort(key=lambda c: c[0])
+        return cands[:max(N_TRY, ms)]
 
     # -- honesty: domain of validity, expected error, refine for planet targets -----------
 
