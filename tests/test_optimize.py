@@ -463,3 +463,20 @@ def test_on_bounds_names_the_variables_an_optimum_sits_on():
     tight = O.solve_case(d)
     assert tight["status"] == "optimal" and tight["on_bounds"] == "angle_deg (upper)"
     assert tight["angle_deg"] == pytest.approx(3.0, abs=1e-6) and tight["t_days"] > wide["t_days"]
+
+
+def test_multistart_never_worse_than_the_batch_single_start():
+    """A radius case the batch covers (alpha 1.4, eps 0.00456, e0 0.1, r 1.154, angle in +-60 deg):
+    one start is the batch's Newton, 977.96 days at -52.2 deg; IPOPT's multistart from the same best
+    grid point ends at the -60 deg bound, 1115.40 days (measured, 1 of 2 such cases in 60 random
+    radius cases). With optimize.multistart the batch's single-start optimum is kept where it is
+    better (optimize.better_row), so more starts never give a slower answer."""
+    d = {"name": "ms", "model": {"alpha": 1.4, "epsilon": 0.004563715764590159}, "thrust": {"angle_deg": 0.0},
+         "initial": {"elements": {"f": 1.0, "e": 0.1, "omega_deg": 70.25742777491504}},
+         "target": {"radius": 1.153706028651121, "max_days": 3000},
+         "optimize": {"objective": "min_time", "vary": ["angle_deg"], "bounds": {"angle_deg": [-60, 60]}}}
+    one = O.solve_case(copy.deepcopy(d))
+    d["optimize"]["multistart"] = 3
+    many = O.solve_case(d)
+    assert one["status"] == many["status"] == "optimal" and one["t_days"] < 1000.0, one["t_days"]
+    assert many["t_days"] <= one["t_days"] * (1.0 + 1e-9), (one["t_days"], many["t_days"])

@@ -207,6 +207,7 @@ class CaseSolver:
 
     def _solve_many(self, payloads):
         from ..scenario import Scenario, validate_mapping
+        from .batch import takes
         n = len(payloads)
         rows, scns, groups = [None] * n, [None] * n, {}
         t0 = [time.perf_counter()] * n
@@ -232,11 +233,16 @@ class CaseSolver:
                     r["solve_ms"] = ms
                     rows[i] = r
             for i in idx:      # the shape's other cases now, while its Optimizer is in the cache
-                if rows[i] is None:
+                single = rows[i] if rows[i] is not None and not takes(scns[i]) else None
+                if rows[i] is None or single is not None:
                     t = time.perf_counter()
                     try:
                         rows[i] = solve_scenario(scns[i], method=self.method, refine=self.refine,
                                                  case=scns[i].name, cache=self.cache)
+                        if single is not None:          # multistart: never worse than the single start
+                            spent = single["solve_ms"] + rows[i].get("solve_ms", 0.0)
+                            rows[i] = better_row(rows[i], single, sh.objective)
+                            rows[i]["solve_ms"] = spent
                     except Exception as exc:  # noqa: BLE001
                         rows[i] = self._failed(scns[i], exc, t)
         return rows
@@ -247,6 +253,21 @@ class CaseSolver:
         if isinstance(exc, OptimizeInputError):
             return _row_fail({"case": name}, "failed", f"{exc.key}: {exc}", t0)
         return _row_fail({"case": name}, "failed", f"{type(exc).__name__}: {exc}", t0)
+
+
+def better_row(row, single, objective):
+    """The multistart row, or the batch's single-start optimum where that is strictly better (an
+    optimum where the multistart found none, or a better objective by more than 1e-9 relative).
+    Measured on 60 random radius cases: IPOPT's multistart from the batch's own best grid point
+    ended at a worse local optimum on 2 (977.96 against 1115.40 days, 2959.73 against 2970.38)."""
+    if single.get("status") != "optimal":
+        return row
+    if row.get("status") != "optimal":
+        return single
+    a, b = float(single["objective"]), float(row["objective"])
+    if objective == "max_radius":
+        a, b = -a, -b
+    return single if a < b - 1e-9 * abs(b) else row
 
 
 def solve_case(scn, method=None, refine=None, settings=DEFAULT):

@@ -56,10 +56,17 @@ def covers(sh):
 
 
 def takes(scn):
-    """Whether the batch solves this case of a Shape it covers: not with optimize.multistart > 1
-    or optimize.refine (those take the IPOPT path)."""
+    """Whether the batch alone solves this case of a Shape it covers: not with optimize.multistart
+    > 1 or optimize.refine (those take the IPOPT path)."""
     op = scn.model.optimize
     return not (op and (op.multistart > 1 or op.refine))
+
+
+def baseline(scn):
+    """Whether the batch solves this case at all: also with optimize.multistart > 1, as the single
+    start's answer that the IPOPT path's multistart must beat (CaseSolver keeps the better row)."""
+    op = scn.model.optimize
+    return not (op and op.refine)
 
 
 def grid_fractions(sh, n_len=31):
@@ -138,7 +145,7 @@ class BatchSearch:
             lo_i, hi_i = box(sh, bounds)
             lo.append(lo_i)
             hi.append(hi_i)
-        use = [i for i, s in enumerate(scns) if takes(s)]
+        use = [i for i, s in enumerate(scns) if baseline(s)]
         if not use:
             return rows
         pkeys = _param_keys(sh)
