@@ -64,7 +64,7 @@ from ..settings import DEFAULT
 from .optimizer import Optimizer
 from .options import MAX_SHAPES
 from .report import _row_fail
-from .shape import Shape, shape_of
+from .shape import Shape, sense, shape_of
 
 __all__ = ["CaseSolver", "Optimizer", "OptimizerCache", "Shape", "cases_of", "optimize_table",
            "result_table", "shape_of", "solve_case", "solve_scenario"]
@@ -264,9 +264,7 @@ def better_row(row, single, objective):
         return row
     if row.get("status") != "optimal":
         return single
-    a, b = float(single["objective"]), float(row["objective"])
-    if objective == "max_radius":
-        a, b = -a, -b
+    a, b = (sense(objective) * float(r["objective"]) for r in (single, row))
     return single if a < b - 1e-9 * abs(b) else row
 
 

@@ -44,7 +44,7 @@ from .grid import GridGuess
 from .planet import PlanetTargets
 from .refine import Refine
 from .report import Report, _iso_date, _row_fail, mark_outside_domain, on_bounds
-from .shape import _vinf_bounds_kms, box, eta_min, on_bound
+from .shape import _vinf_bounds_kms, box, eta_min, on_bound, sense
 from .stallstop import StallStop
 from .threed import ThreeDTargets
 
@@ -297,7 +297,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
             if not tries:
                 return _row_fail(base, "failed", "the analytic model is undefined on the whole grid "
                                  "(check bounds and the initial orbit)", t0)
-            sign = -1.0 if sh.objective == "max_radius" else 1.0
+            sign = sense(sh.objective)
             val, obj, viol, best, starts, t_nlp = min(
                 tries, key=lambda tr: (tr[3][0], sign * self._describe(tr[3][3], tr[0], scn)["objective"]))
         else:

@@ -62,7 +62,7 @@ class Report:
             pr = self.problem_at(x, val, scn)
             if self.shape.frame3d:           # the NLP's launch in the orbit plane (model3d.plane_state)
                 s0 = pr.initial
-                u, du, k, psi, dpsi = plane_state(s0.u, s0.du, s0.k, s0.psi, s0.dpsi)
+                _u, du, k, _psi, dpsi = plane_state(s0.u, s0.du, s0.k, s0.psi, s0.dpsi)
                 pr = dataclasses.replace(pr, initial=dataclasses.replace(s0, du=du, k=k, dpsi=dpsi))
             tr = analytic.propagate(pr, points=VALIDITY_POINTS, method=self.shape.method, settings=self.settings)
             reasons += list(tr.warnings)
@@ -171,7 +171,7 @@ class Report:
         sh = self.shape
         q = self.values(x, val)
         e = self.end_values(x, val)
-        miss = self._miss(e["u"], e["du"], e["k"], e["t"], e["lon"] if self.shape.target == "body" else e["phi"], val)
+        miss = self._miss(e["u"], e["du"], e["k"], e["t"], e["lon"], val)     # lon: phi unless 3-D
         row = {k: float(v) for k, v in describe_columns(sh, q, e, time_unit_days(scn.model.model.r0_au), miss,
                                                                  scn.model.model.r0_au).items()}
         sc, r0_au = scn.model.spacecraft, scn.model.model.r0_au

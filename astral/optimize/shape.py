@@ -33,6 +33,11 @@ def err_first(e):
     return max(ERR_FIRST, c0 + c1 * e + c2 * e * e)
 
 
+def sense(objective):
+    """+1 where a row's objective column is minimized, -1 where it is maximized (max_radius)."""
+    return -1.0 if objective == "max_radius" else 1.0
+
+
 def err_semi(order, alpha):
     """Coefficient c of semi's (order 2) or semi3's (order 3) expected r error c lam^order, lam the
     arc's largest local thrust/gravity ratio: the larger of the measured values (options.ERR_SEMI_R_LAM,
