@@ -79,7 +79,7 @@ def test_semi_expected_error_follows_the_local_ratio(alpha, eps, e0, angle, tau)
     err = {r["method"]: r for r in compare_problem(pr, methods=["semi3"], points=200)}["semi3"]["max_rel_err_r"]
     lam = float(np.nanmax(analytic.propagate(pr, points=200, method="semi3").extra["eps_local"]))
     assert lam <= 0.05                                        # inside the local-ratio check
-    assert err > 1.2 * 120.0 * eps ** 3                       # the old model would call it out of bounds
+    assert err > 1.2 * options.ERR_SEMI3_R * eps ** 3         # the eps model alone would call it out of bounds
     assert err <= 0.5 * err_semi(3, alpha) * lam ** 3         # within the measured maximum (c3 is twice it)
 
 
