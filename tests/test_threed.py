@@ -299,17 +299,23 @@ def test_3d_launch_in_the_orbit_plane():
         assert abs(1.0 / un / r_ex - 1.0) < r_tol and abs(tn - ex.t) < t_tol, (lam, 1.0 / un / r_ex - 1.0, tn - ex.t)
 
 
-def test_3d_mars_flyby_in_the_orbit_plane_is_within_its_error():
-    """sep-mars-2030-3d on 2030-09-19 (refine off): with the arcs started in the orbit's own plane
-    (model3d.plane_state) the analytic optimum misses the real Mars by 4.8e-4 AU in the exact 3-D
-    judge, against 3.5e-3 AU with eq. (15)'s ecliptic-plane start (measured before the change); semi3's
-    expected error there is 6.0e-3. Asserted: 2.5x the measured miss, so the old model fails it."""
+def mars3d_window_date(date):
+    """scenarios/sep-mars-2030-3d.yaml as one case on date, refine off."""
     import yaml
     from pathlib import Path
     raw = yaml.safe_load((Path(__file__).resolve().parents[1] / "scenarios" / "sep-mars-2030-3d.yaml").read_text())
     raw.pop("scan")
     raw["optimize"]["refine"] = False
-    raw["departure"]["date"] = "2030-09-19"
+    raw["departure"]["date"] = date
+    return raw
+
+
+def test_3d_mars_flyby_in_the_orbit_plane_is_within_its_error():
+    """sep-mars-2030-3d on 2030-09-19 (refine off): with the arcs started in the orbit's own plane
+    (model3d.plane_state) the analytic optimum misses the real Mars by 4.8e-4 AU in the exact 3-D
+    judge, against 3.5e-3 AU with eq. (15)'s ecliptic-plane start (measured before the change); semi3's
+    expected error there is 6.0e-3. Asserted: 2.5x the measured miss, so the old model fails it."""
+    raw = mars3d_window_date("2030-09-19")
     row = O.solve_case(raw)
     assert row["status"] == "optimal" and row["frame"] == "3-D" and row["valid"], row["validity"]
     assert row["miss_numeric"] < 1.2e-3 < row["expected_error"], (row["miss_numeric"], row["expected_error"])
@@ -320,12 +326,7 @@ def test_multistart_never_worse_on_a_3d_flyby():
     then the dense grid's other starts (PlanetTargets._solve_body). Before, the dense grid's own
     window replaced the single start's: on sep-mars-2030-3d's 2030-09-19 one start gives 320.4 days
     and multistart 3 gave 390.2 (measured; 08-10 / 08-20: 789 / 787 against 826 / 830)."""
-    import yaml
-    from pathlib import Path
-    raw = yaml.safe_load((Path(__file__).resolve().parents[1] / "scenarios" / "sep-mars-2030-3d.yaml").read_text())
-    raw.pop("scan")
-    raw["optimize"]["refine"] = False
-    raw["departure"]["date"] = "2030-09-19"
+    raw = mars3d_window_date("2030-09-19")
     one = O.solve_case(copy.deepcopy(raw))
     raw["optimize"]["multistart"] = 3
     many = O.solve_case(raw)
