@@ -293,7 +293,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
                 vn = dict(val, phi_t=val["phi_t"] + 2 * np.pi * n)
                 on, gn = self.evaluate(X, vn)
                 if np.isfinite(gn).any():
-                    tries.append((vn, on, gn) + self._solve_starts(vn, bounds, X, on, gn, scn))
+                    tries.append((vn, on, gn) + self._solve_starts(vn, bounds, X, on, gn, scn)[:3])
             if not tries:
                 return _row_fail(base, "failed", "the analytic model is undefined on the whole grid "
                                  "(check bounds and the initial orbit)", t0)
@@ -307,20 +307,28 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
             judged = claims.certify_unreachable(self, val, bounds, X, viol, scn)     # the numeric judge
             if judged is not None and judged.unreachable:
                 return self._certified_row(base, scn, val, bounds, judged, t0)
-            best, starts, t_nlp = self._solve_starts(val, bounds, X, obj, viol, scn)
-            n_dense = claims.dense_lengths(sh, val, bounds) if best[0] and np.min(viol) > claims.CLAIM_VMIN else 0
+            best, starts, t_nlp, one = self._solve_starts(val, bounds, X, obj, viol, scn)
+            # `one`: what a single start has so far (the first start's record). The claims' steps
+            # below run when it has not converged, whatever the other starts gave, and their best
+            # joins the multistart's: more starts never end worse than one (a radius case measured:
+            # one start failed, its rescue found 2511.6 days; with multistart 3 a second start
+            # converged to 2529.2 days and no rescue ran)
+            n_dense = claims.dense_lengths(sh, val, bounds) if one[0] and np.min(viol) > claims.CLAIM_VMIN else 0
             if n_dense:                       # before a claim: the revolutions resolved (claims doc)
                 Xd, _od, vd = self.grid(val, bounds, n_len=n_dense)
                 if np.isfinite(vd).any() and np.min(vd) <= claims.CLAIM_VMIN:
                     X, viol = Xd, vd
-            if best[0] and np.min(viol) <= claims.CLAIM_VMIN:    # the grid nearly reaches it: more starts
+            if one[0] and np.min(viol) <= claims.CLAIM_VMIN:    # the grid nearly reaches it: more starts
                 if judged is None:
                     judged = claims.certify_unreachable(self, val, bounds, X, viol, scn, near=True)
-                    if judged is not None and judged.unreachable:
+                    if judged is not None and judged.unreachable and best[0]:
                         return self._certified_row(base, scn, val, bounds, judged, t0, (best, starts, t_nlp))
-                best, starts, t_nlp, rescued = claims.rescue(self, val, bounds, X, viol, best, starts, t_nlp)
-            if best[0] and judged is not None and judged.in_box is not None:   # the judge arrives: from there
-                best, starts, t_nlp = claims.judge_start(self, val, bounds, judged, best, starts, t_nlp)
+                one, more, t_nlp, rescued = claims.rescue(self, val, bounds, X, viol, one, starts[:1], t_nlp)
+                starts = starts + more[1:]
+            if one[0] and judged is not None and judged.in_box is not None:   # the judge arrives: from there
+                one, more, t_nlp = claims.judge_start(self, val, bounds, judged, one, starts, t_nlp)
+                starts = more
+            best = min(best, one, key=lambda rec: rec[:3])
         vmin = float(np.min(viol))
         pv = self.param_vector(val)
         bad, v, fo, xs, st = best
@@ -391,8 +399,9 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         return row
 
     def _solve_starts(self, val, bounds, X, obj, viol, scn):
-        """IPOPT from the best grid points (multistart) -> (best record, starts, NLP seconds);
-        record = (not converged, violation, scaled objective, x, solver stats). Sets val's scales."""
+        """IPOPT from the best grid points (multistart) -> (best record, starts, NLP seconds, the
+        first start's record: a single start's answer); record = (not converged, violation, scaled
+        objective, x, solver stats). Sets val's scales."""
         sh = self.shape
         vmin = float(np.min(viol))
         cand = np.nonzero(viol <= vmin + 0.05)[0]
@@ -406,15 +415,16 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
                 starts.append(X[j])
         self.set_refs(val, X[order[0]])
         lbx, ubx = box(sh, bounds)
-        best = None
+        best = first = None
         t_nlp = 0.0
         for x0 in starts:
             xs, ok, v, fo, st, ms = self._nlp(x0, val, lbx, ubx)
             t_nlp += ms / 1e3
             rec = (not ok, 0.0 if ok else v, fo, xs, st)
+            first = rec if first is None else first
             if best is None or rec[:3] < best[:3]:
                 best = rec
-        return best, starts, t_nlp
+        return best, starts, t_nlp, first
 
     # -- planet targets ------------------------------------------------------------
 
