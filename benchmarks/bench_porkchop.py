@@ -39,8 +39,9 @@ REPORT = Path(__file__).resolve().parent / "reports" / "porkchop.md"
 ALPHA, VINF_KMS, RES_TOL = 1.4, 2.0, 1e-8
 
 
-def study(n_dates, n_days):
+def study(n_dates, n_days, hessian="exact"):
     d = yaml.safe_load(SCENARIO.read_text())
+    d.setdefault("optimize", {})["hessian"] = hessian
     step = max(1, 180 // max(n_dates - 1, 1))                     # July .. December 2030
     start = dt.date(2030, 7, 1)
     d["scan"] = {"departure": {"start": start.isoformat(),
@@ -113,17 +114,37 @@ def baseline_cell(end, dep_date, days):
     return (math.exp(best) if best is not None else np.nan), time.perf_counter() - t0, n[0]
 
 
-def main(n_dates=10, n_days=10, n_base=100):
-    cases = study(n_dates, n_days)
-    n = len(cases)
+def build_seconds(scn_map):
+    """(CasADi graph, nlpsol) build seconds of the cell's shape, on a fresh cache."""
+    from astral.optimize import OptimizerCache
+    from astral.scenario import validate_mapping
+    t0 = time.perf_counter()
+    opt = OptimizerCache().for_scenario(validate_mapping(scn_map, "<cell>"))
+    t1 = time.perf_counter()
+    opt.solver                                                    # noqa: B018 -- built on first use
+    return t1 - t0, time.perf_counter() - t1
+
+
+def astral_map(cases):
+    """(rows by case id, wall seconds, statuses, build seconds) of the scan in-process."""
     out = Path(tempfile.mkdtemp(prefix="bench-porkchop-")) / "p.csv"
+    build = build_seconds(cases[0].scenario)
     solver = CaseSolver()
     solver(cases[0].scenario)                                     # NLPs built (once per process)
     t0 = time.perf_counter()
     s = run_scan(cases, solver, out, quiet=True, summary=False)
     wall = time.perf_counter() - t0
-    df = pd.read_csv(out, dtype={"case": str}).set_index("case")
-    print(f"astral: {n} cells in {wall:.1f} s ({s.counts})", flush=True)
+    return pd.read_csv(out, dtype={"case": str}).set_index("case"), wall, s.counts, build
+
+
+def main(n_dates=10, n_days=10, n_base=100):
+    cases = study(n_dates, n_days)
+    n = len(cases)
+    df, wall, counts, build = astral_map(cases)
+    print(f"astral: {n} cells in {wall:.1f} s ({counts})", flush=True)
+    lm_cases = study(n_dates, n_days, "limited-memory")
+    lm = astral_map(lm_cases)
+    print(f"astral, limited-memory Hessian: {n} cells in {lm[1]:.1f} s ({lm[2]})", flush=True)
     end = heyoka_shooter()
     pick = [cases[i] for i in np.unique(np.linspace(0, n - 1, min(n_base, n)).round().astype(int))]
     base = []
@@ -132,10 +153,33 @@ def main(n_dates=10, n_days=10, n_base=100):
         base.append((c.id, eps, sec, nprop))
     bt = sum(b[2] for b in base)
     print(f"baseline: {len(pick)} cells in {bt:.1f} s", flush=True)
-    write_report(df, wall, n, n_dates, n_days, base, bt)
+    write_report(df, wall, n, n_dates, n_days, base, bt, build, (lm[0], lm[1], lm[3]),
+                 [c.id for c in cases], [c.id for c in lm_cases])
 
 
-def write_report(df, wall, n, n_dates, n_days, base, bt):
+def lm_lines(df, lm, ids, lm_ids, ms_cell, b_ms, build, n):
+    """The report's limited-memory section: its time, build and answers against the exact run's."""
+    dl, wall_l, build_l = lm
+    ms_l = 1e3 * wall_l / n
+    a = df.loc[ids, "epsilon"].to_numpy(float)
+    b = dl.loc[lm_ids, "epsilon"].to_numpy(float)
+    ok = (df.loc[ids, "status"].to_numpy() == "optimal") & (dl.loc[lm_ids, "status"].to_numpy() == "optimal")
+    rel = b[ok] / a[ok] - 1.0
+    va, vb = int(df.valid.astype(bool).sum()), int(dl.valid.astype(bool).sum())
+    ra = int(df.valid_refined.fillna(False).astype(bool).sum())
+    rb = int(dl.valid_refined.fillna(False).astype(bool).sum())
+    return ["## astral with `optimize.hessian: limited-memory` (IPOPT's L-BFGS Hessian; the same cells, same run)", "",
+            f"- {n} cells in {wall_l:.1f} s = **{ms_l:.0f} ms per cell**: {ms_l / b_ms:.2f}x the baseline's time "
+            f"per cell, {ms_l / ms_cell:.2f}x the exact Hessian's (statuses: {dl.status.value_counts().to_dict()}).",
+            f"- NLP build of the cell's shape (CasADi graph + nlpsol, fresh cache): {build_l[0]:.2f} + "
+            f"{build_l[1]:.2f} s, against {build[0]:.2f} + {build[1]:.2f} s with the exact Hessian.",
+            f"- analytic minima against the exact Hessian's (cells optimal in both: {int(ok.sum())}): the same "
+            f"(eps to 1e-6) {int((abs(rel) < 1e-6).sum())}, lower {int((rel < -1e-6).sum())}, higher "
+            f"{int((rel > 1e-6).sum())} (local minima of a map with several families); valid {vb} (exact: {va}), "
+            f"refined exactly {rb} (exact: {ra}).", ""]
+
+
+def write_report(df, wall, n, n_dates, n_days, base, bt, build=None, lm=None, ids=None, lm_ids=None):
     ms_cell = 1e3 * wall / n
     opt = df[df.status == "optimal"]
     ref_ok = opt[opt.valid_refined.astype(bool)] if "valid_refined" in opt else opt.iloc[:0]
@@ -179,6 +223,7 @@ def write_report(df, wall, n, n_dates, n_days, base, bt):
          f"both solved {len(both)}: the same minimum (eps to 1e-6) {same}, the "
          f"baseline lower {lower_b}, astral lower {higher_b}; solved only by astral {only_a}, only by the "
          f"baseline {only_b}.", "",
+         *lm_lines(df, lm, ids, lm_ids, ms_cell, b_ms, build, n),
          "## What the numbers say", "",
          f"astral is {'slower' if ms_cell > b_ms else 'faster'} per cell than the plain baseline on this map "
          "(the ratio above). A min_epsilon cell at a fixed time is a search over five variables that astral "
@@ -190,7 +235,10 @@ def write_report(df, wall, n, n_dates, n_days, base, bt):
          "a millisecond each. What astral adds on this map is coverage and the analytic check: it solves "
          "cells the 6-start baseline does not (the counts above), and where both solve, either can land on "
          "the lower of several minima (the map has several families). Planet targets are not in the "
-         "batched search of issue 7 (`astral.optimize.batch.covers`): their cells are solved one by one.", "",
+         "batched search of issue 7 (`astral.optimize.batch.covers`): their cells are solved one by one. "
+         "Most of a cell's IPOPT time is the exact Hessian of the semi3 model (its graph and its "
+         "evaluations): `optimize.hessian: limited-memory` drops it (the section above), at the price of a "
+         "different local search, whose minimum differs on some cells in either direction.", "",
          f"Command: `python benchmarks/bench_porkchop.py {n_dates} {n_days} {len(b)}`.", ""]
     REPORT.parent.mkdir(exist_ok=True)
     REPORT.write_text("\n".join(L))

@@ -77,6 +77,26 @@ def test_min_epsilon_is_the_smallest_thrust_that_makes_it(min_eps_row):
     assert days_between(lo["departure"], lo["arrival"]) == 600
 
 
+def test_a_limited_memory_hessian_finds_the_same_minimum_without_second_derivatives(min_eps_row):
+    """optimize.hessian: limited-memory: IPOPT's L-BFGS approximation, so the NLP builds no
+    Hessian of the Lagrangian (no nlp_hess_l function; its build took 0.45 s against 1.04 s on the
+    porkchop shape, measured), and on this cell it ends at the exact Hessian's analytic minimum
+    (measured 9e-13 relative, 0.74 s against 1.6 s). It is a local search like the exact one, not
+    the same one: on benchmarks/bench_porkchop.py's 10 x 10 map 91 of 100 cells end at the same
+    minimum, and where they differ either one can be lower (the report) -- hence tol 1e-9 on this
+    cell, and the default stays exact."""
+    from astral.scenario import validate_mapping
+    d = mars(hessian="limited-memory")
+    opt = O.OptimizerCache().for_scenario(validate_mapping(copy.deepcopy(d), "<lm>"))
+    assert opt.shape.hessian == "limited-memory"
+    assert not opt.solver.has_function("nlp_hess_l") and opt.solver.has_function("nlp_grad")
+    r = O.solve_case(d)
+    assert r["status"] == "optimal" and r["valid"], r["message"]
+    assert r["epsilon"] == pytest.approx(min_eps_row["epsilon"], rel=1e-9)
+    exact = O.OptimizerCache().for_scenario(validate_mapping(mars(), "<exact>"))
+    assert exact.solver.has_function("nlp_hess_l")                  # the default: exact second derivatives
+
+
 def test_fixed_time_at_the_min_time_flight_time_is_the_min_time_trajectory():
     """A min-time Mars flyby (2 free variables and the last arc: 3 unknowns for r, phi) gives t*;
     the feasible case with target.days = t* (1 + 1e-5) (3 equations) is the same trajectory. t*
@@ -154,6 +174,8 @@ BAD = [
     ("target: {point: {r: 1.3, phi_deg: 20, t_days: 300}, days: 300}", "target.days", "not both"),
     ("target: {radius: 1.5, max_days: 900}\noptimize: {objective: min_vinf}", "optimize.objective",
      "needs a departure section"),
+    ("target: {radius: 1.5, max_days: 900}\noptimize: {hessian: lbfgs}", "optimize.hessian",
+     "expected 'exact' or 'limited-memory'"),
 ]
 
 

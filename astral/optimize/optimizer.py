@@ -81,12 +81,16 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
                                                                                "error_on_fail": False},
                     "convexify_strategy": "regularize",   # exact Hessian is indefinite here
                     "max_iter": 100, "tol_pr": 1e-10, "tol_du": 1e-8, "error_on_fail": False}
+            if sh.hessian == "limited-memory":
+                opts["hessian_approximation"] = "limited-memory"
         else:
             io = {"print_level": 0, "sb": "yes", "tol": 1e-10, "acceptable_tol": 1e-7,
                   "max_iter": 300, "constr_viol_tol": 1e-10, "bound_relax_factor": 0.0,
                   "nlp_scaling_method": "gradient-based"}
             if sh.target == "body":
                 io["max_iter"] = 150          # planet targets: several starts per case, fail fast
+            if sh.hessian == "limited-memory":   # optimize.hessian: L-BFGS, no second derivatives built
+                io["hessian_approximation"] = "limited-memory"
             io.update(ipopt_options or {})
             # NaN trial points off the analytic domain are expected: IPOPT backs off (no stderr noise)
             opts = {"print_time": False, "error_on_fail": False, "ipopt": io, "show_eval_warnings": False}

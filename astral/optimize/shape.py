@@ -69,6 +69,7 @@ class Shape(NamedTuple):
     mode: str = ""              # body targets: flyby | rendezvous
     frame3d: bool = False       # a 3-D planet target (target.planar: false): psi at arrival = the planet's
                                 # latitude (a rendezvous: dpsi/dphi = its rate too)
+    hessian: str = "exact"      # IPOPT's Hessian: exact | limited-memory (optimize.hessian)
 
 
 def _arc_kinds(m):
@@ -163,7 +164,7 @@ def shape_of(scn, method=None):
                  free=free, start=start, objective=objective, target=target,
                  orbit_keys=orbit_keys, fixed_time=m.fixed_days is not None,
                  tmax=bool(tg is not None and tg.max_days is not None), solver=opt.solver if opt else "ipopt",
-                 mode=mode)
+                 mode=mode, hessian=opt.hessian if opt else "exact")
 
 
 def box(sh, bounds):

@@ -247,6 +247,9 @@ class OptimizeSection(_M):
     bounds: dict[str, Annotated[list[Finite], Field(min_length=2, max_length=2)]] = Field(default_factory=dict)
     method: Optional[Literal[ANALYTIC_METHODS]] = None
     solver: Literal["ipopt", "sqpmethod"] = "ipopt"
+    # IPOPT's Hessian of the Lagrangian: exact (CasADi's second derivatives) or limited-memory
+    # (L-BFGS from the first derivatives: no Hessian graph to build or evaluate; docs/scenario.md)
+    hessian: Literal["exact", "limited-memory"] = "exact"
     multistart: Annotated[int, Field(ge=1, le=100)] = 1
     refine: bool = False
 
