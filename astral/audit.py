@@ -140,9 +140,35 @@ def timed_case(rng, i, alphas=ALPHAS):
                          "bounds": {"arcs[0].angle_deg": ang}}}
 
 
-# "timed" sorts last: the random streams of the other kinds (seeded by their sorted index) are
-# those of the audits before it was added
-MAKERS = {"radius": radius_case, "orbit": orbit_case, "planet": planet_case, "timed": timed_case}
+def free_case(rng, i, alphas=ALPHAS):
+    """A random radius target (radius_case's) with more free variables than the thrust angle:
+    the initial orbit's e, omega or f (an elements start), or a thrust-coast-thrust schedule with
+    both thrust angles and the first two arcs' lengths free (the last arc's length always is)."""
+    d = radius_case(rng, i, alphas)
+    d["name"] = f"f{i}"
+    pick = i % 4
+    if pick < 3:
+        el = d["initial"].get("elements") or {"f": 1.0, "e": float(rng.uniform(0.0, 0.2)),
+                                               "omega_deg": float(rng.uniform(-180, 180))}
+        d["initial"] = {"elements": el}
+        key, b = (("e", [0.0, 0.3]), ("omega_deg", [-180.0, 180.0]), ("f", [0.85, 1.15]))[pick]
+        d["optimize"]["vary"] = ["angle_deg", key]
+        d["optimize"]["bounds"][key] = b
+    else:
+        a = d["optimize"]["bounds"]["angle_deg"]
+        mid = 0.5 * (a[0] + a[1])
+        d["thrust"] = {"arcs": [{"angle_deg": mid, "revs": 0.5}, {"coast": True, "revs": 0.3},
+                                {"angle_deg": mid, "revs": 1.0}]}
+        d["optimize"]["vary"] = ["arcs[0].angle_deg", "arcs[0].revs", "arcs[1].revs", "arcs[2].angle_deg"]
+        d["optimize"]["bounds"] = {"arcs[0].angle_deg": a, "arcs[2].angle_deg": a}
+    return d
+
+
+MAKERS = {"radius": radius_case, "orbit": orbit_case, "planet": planet_case, "timed": timed_case,
+          "free": free_case}
+# each kind's random stream is seeded by its index here: the first four in the order of the audits
+# before "timed" and "free" were added (their sorted order), so those runs' cases stay the same
+STREAMS = ("orbit", "planet", "radius", "timed", "free")
 
 
 def random_cases(n_by_kind, seed=12, alphas=ALPHAS):
@@ -151,7 +177,7 @@ def random_cases(n_by_kind, seed=12, alphas=ALPHAS):
     (one NLP is built per alpha and start kind: a continuous alpha would build one per case)."""
     per = {}
     for kind, n in sorted(n_by_kind.items()):
-        rng = np.random.default_rng([seed, sorted(MAKERS).index(kind)])
+        rng = np.random.default_rng([seed, STREAMS.index(kind)])
         per[kind] = [(kind, MAKERS[kind](rng, i, alphas)) for i in range(n)]
     # interleaved (kinds in proportion) so that a partial run covers every kind
     n_all = sum(len(v) for v in per.values())
@@ -175,6 +201,8 @@ def judge(scn, cache, settings=DEFAULT, angles=ANGLES):
     settings = replace(settings, rtol=JUDGE_TOL, atol=JUDGE_TOL)
     if opt.shape.target == "body":
         return _judge_planet(opt, val, bounds, scn, settings)
+    if opt.shape.target == "radius" and opt.shape.free != ("beta0", "len0"):
+        return _judge_free(opt, val, bounds, scn, settings)
     return _judge_angle(opt, val, bounds, scn, settings, angles)
 
 
@@ -183,6 +211,122 @@ def _judge_angle(opt, val, bounds, scn, settings, angles=ANGLES):
     astral.optimize.reach.by_angle, also the IPOPT path's numeric certificate)."""
     from .optimize.reach import by_angle
     return Verdict(*by_angle(opt, val, bounds, scn, settings, angles, ext=EXT)[:5])
+
+
+def _judge_free(opt, val, bounds, scn, settings):
+    """Radius targets with more free variables than the angle (free_case): the last thrust arc
+    runs EXT times its box's upper bound with the stop at the target radius, from SAMPLE random
+    settings of the other free variables; the first arrival's time and the last arc's slow length
+    at it decide (reachable in the box: before max_days with that length within its bound; in the
+    extended box: within EXT times it). Where no sample is reachable in the box, Powell from the
+    best MULTI minimizes the excess (over max_days and the bound, or the radius short of the
+    target where it never arrives) over the other variables."""
+    from scipy.optimize import minimize
+
+    from .constants import time_unit_days
+    from .optimize.shape import box
+    from .propagate import end_state
+    sh = opt.shape
+    lo, hi = box(sh, bounds)
+    last = sh.free.index(f"len{len(sh.arcs) - 1}")
+    if sh.arcs[-1] != "thrust":
+        raise ValueError("the free judge needs a last thrust arc")
+    others = [j for j in range(len(sh.free)) if j != last]
+    cap = float(hi[last])
+    tmax = val["tmax"] if sh.tmax else np.inf
+    rf = float(val["rf"])
+    day = float(time_unit_days(scn.model.model.r0_au))
+    n = [0]
+    best = {"in": (np.inf, None), "ext": (np.inf, None)}
+
+    def shot(y):
+        """(time [T], slow length of the last arc at the arrival, r short of the target) at y (the
+        other variables)."""
+        n[0] += 1
+        x = np.empty(len(sh.free))
+        x[others] = y
+        x[last] = EXT * cap
+        try:
+            pr = opt.problem_at(x, val, scn)
+            before = sum(a.phi_len for a in pr.arcs[:-1])
+            u, _du, _k, t, _p, _d, phi, status = end_state(pr.with_(stop_radius=rf), settings=settings)
+        except Exception:  # noqa: BLE001 -- a point the judge cannot propagate reaches nothing
+            return np.inf, np.inf, np.inf
+        if status == "stop_radius":
+            slow = (phi - before) * val["eps"]
+            for key, bound in (("in", cap), ("ext", EXT * cap)):
+                if t <= tmax and slow <= bound * (1 + 1e-9) and t < best[key][0]:
+                    best[key] = (t, tuple(map(float, x)))
+            return t, slow, 0.0
+        return np.inf, np.inf, abs(1.0 / u - rf) / rf if np.isfinite(u) and u > 0 else 1.0
+
+    def excess(y):
+        t, slow, short = shot(np.clip(y, lo[others], hi[others]))
+        if not np.isfinite(t):
+            return 10.0 + short
+        return max(t / tmax - 1.0, 0.0) + max(slow / cap - 1.0, 0.0)
+
+    rng = np.random.default_rng(0)
+    Y = lo[others] + (hi[others] - lo[others]) * rng.random((SAMPLE, len(others)))
+    m = np.array([excess(y) for y in Y])
+    for j in np.argsort(m)[:MULTI]:
+        if best["in"][1] is not None:
+            break
+        minimize(excess, Y[j], bounds=list(zip(lo[others], hi[others])), method="Powell",
+                 options={"xtol": 1e-8, "ftol": 1e-12, "maxfev": 600})
+    t_in, x_in = best["in"]
+    t_ext, x_ext = best["ext"]
+    where = x_in if x_in is not None else x_ext
+    return Verdict(x_in is not None, x_ext is not None, float(min(t_in, t_ext)) * day,
+                   where if where is not None else (), n[0])
+
+
+def earliest_arrival(scn, cache, settings=DEFAULT, sample=128, multi=3):
+    """A radius target's earliest numeric arrival [days] inside the optimizer's box (inf if none):
+    the min-time check of an optimum (free_case's shapes, or one arc with its angle free). The
+    last thrust arc runs to its box bound with the stop at the target radius; its first arrival
+    within max_days (the last arc's slow length inside its bound) is minimized over the other free
+    variables: `sample` random points, then Powell from the best `multi`."""
+    from scipy.optimize import minimize
+
+    from .constants import time_unit_days
+    from .optimize.shape import box
+    from .propagate import end_state
+    opt, val, bounds = _opt_and_box(scn, cache)
+    settings = replace(settings, rtol=JUDGE_TOL, atol=JUDGE_TOL)
+    sh = opt.shape
+    if sh.target != "radius" or sh.arcs[-1] != "thrust":
+        raise ValueError("earliest_arrival needs a radius target reached on a thrust arc")
+    lo, hi = box(sh, bounds)
+    last = sh.free.index(f"len{len(sh.arcs) - 1}")
+    others = [j for j in range(len(sh.free)) if j != last]
+    tmax = val["tmax"] if sh.tmax else np.inf
+    day = float(time_unit_days(scn.model.model.r0_au))
+
+    def t_of(y):
+        x = np.empty(len(sh.free))
+        x[others] = np.clip(y, lo[others], hi[others])
+        x[last] = hi[last]
+        try:
+            pr = opt.problem_at(x, val, scn)
+            before = sum(a.phi_len for a in pr.arcs[:-1])
+            _u, _du, _k, t, _p, _d, phi, status = end_state(pr.with_(stop_radius=float(val["rf"])), settings=settings)
+        except Exception:  # noqa: BLE001 -- a point the judge cannot propagate arrives nowhere
+            return np.inf
+        ok = status == "stop_radius" and t <= tmax and (phi - before) * val["eps"] <= hi[last] * (1 + 1e-9)
+        return float(t * day) if ok else np.inf
+
+    rng = np.random.default_rng(0)
+    Y = lo[others] + (hi[others] - lo[others]) * rng.random((sample, len(others)))
+    T = np.array([t_of(y) for y in Y])
+    best = float(np.min(T))
+    for j in np.argsort(T)[:multi]:
+        if not np.isfinite(T[j]):
+            break
+        r = minimize(lambda y: min(t_of(y), 1e12), Y[j], method="Powell", bounds=list(zip(lo[others], hi[others])),
+                     options={"xtol": 1e-7, "ftol": 1e-10, "maxfev": 300})
+        best = min(best, float(r.fun))
+    return best
 
 
 def _judge_planet(opt, val, bounds, scn, settings):

@@ -67,6 +67,8 @@ def main(argv=None):
     ap.add_argument("--orbit", type=int, default=300)
     ap.add_argument("--planet", type=int, default=150)
     ap.add_argument("--timed", type=int, default=0, help="fixed-time planet flybys (porkchop cells)")
+    ap.add_argument("--free", type=int, default=0, help="radius targets with free initial elements or "
+                    "a thrust-coast-thrust schedule")
     ap.add_argument("--seed", type=int, default=12)
     ap.add_argument("--chunk", type=int, default=25)
     ap.add_argument("-o", "--out", default=str(ROOT / "docs" / "audit-infeasible.md"))
@@ -84,7 +86,8 @@ def main(argv=None):
             r["verdict"] = None if r["verdict"] is None else audit.Verdict(**r["verdict"])
         wall = sum(r["solve_s"] + r["judge_s"] for r in recs)
     else:
-        cases = audit.random_cases({"radius": a.radius, "orbit": a.orbit, "planet": a.planet, "timed": a.timed},
+        cases = audit.random_cases({"radius": a.radius, "orbit": a.orbit, "planet": a.planet, "timed": a.timed,
+                                    "free": a.free},
                                    seed=a.seed)
         cases = cases[a.skip:]
         sink = None
@@ -101,7 +104,7 @@ def main(argv=None):
     judge = sum(r["judge_s"] for r in recs)
     n_inf = max(tot["infeasible"], 1)
     cmd = (f"PYTHONPATH=. python scripts/audit_infeasible.py --radius {a.radius} --orbit {a.orbit} "
-           f"--planet {a.planet} --timed {a.timed} --seed {a.seed}")
+           f"--planet {a.planet} --timed {a.timed} --free {a.free} --seed {a.seed}")
     text = [f"## Audit run ({a.label}): {len(recs)} cases, seed {a.seed}", "", table, "",
             f"Time {wall:.0f} s (2 cores shared with other jobs): optimizer {solve:.0f} s "
             f"({1e3 * solve / len(recs):.0f} ms per case, NLP builds included), judge {judge:.0f} s "

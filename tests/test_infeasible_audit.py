@@ -224,15 +224,19 @@ R89["optimize"]["objective"] = "feasible"
 
 
 def test_judge_arrival_starts_the_nlp_where_the_grid_starts_fail():
-    """r89: optimal on both paths (the same row), a feasible point the numeric propagator confirms
-    (miss_numeric 9.4e-7 measured; asserted < 1e-4, the order of semi3's r error bound
-    120 eps^3 = 5.6e-5 at eps 0.0078 that held when the test was written) within max_days; the
-    judge agrees that the target is reachable inside the box."""
+    """r89: optimal on both paths, a feasible point the numeric propagator confirms (miss_numeric
+    9.3e-7 and 9.4e-7 measured; asserted < 1e-4, the order of semi3's r error bound 120 eps^3 =
+    5.6e-5 at eps 0.0078 that held when the test was written) within max_days; the judge agrees
+    that the target is reachable inside the box. Its grid starts had all failed, and the judge's
+    arrival (claims.judge_start) was the start that reached it (2603.7 d). Since the grid has its
+    apsis arrivals (optimize.arrivals.apsis_columns: this eccentric inward spiral crosses the
+    target around a periapsis) one grid start reaches it on either path; the objective is
+    `feasible`, so the batch's Newton (2679.9 d) and IPOPT (2603.7 d) may end at different points
+    of the target, both answers."""
     rows = both_paths(R89)
     for r in rows:
         assert r["status"] == "optimal", r["message"]
         assert r["miss_numeric"] < 1e-4 and r["t_days"] <= 2846.8905270049836, r
-    assert rows[0]["t_days"] == rows[1]["t_days"]
     assert audit.judge(validate_mapping(R89, "t"), OptimizerCache(), angles=JUDGE_ANGLES).reachable
 
 

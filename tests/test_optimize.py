@@ -467,21 +467,21 @@ def test_on_bounds_names_the_variables_an_optimum_sits_on():
 
 def test_multistart_never_worse_than_one_start_on_the_ipopt_path():
     """A radius case on the IPOPT path (optimize.refine: the batch does not take it): alpha 1.4,
-    eps 0.00632, e0 0.235, r 1.967. One start does not converge; its rescue starts (claims.rescue)
-    find 2511.6 days at -21.2 deg. With multistart 3 a second start converged to 2529.2 days at
-    +24.2 deg, so no rescue ran and more starts gave a slower answer (measured: 1 of 60 random
-    such cases). The claims' steps now follow the single start's record, and their best joins the
-    multistart's (Optimizer.solve)."""
-    d = {"name": "ms-ipopt", "model": {"alpha": 1.4, "epsilon": 0.006319332208135598}, "thrust": {"angle_deg": 0.0},
-         "initial": {"elements": {"f": 1.0, "e": 0.23482814037785055, "omega_deg": 90.45632814158945}},
-         "target": {"radius": 1.966578120598905, "max_days": 3000},
+    eps 0.0233, e0 0.291, r 1.466. One start does not converge; its rescue starts (claims.rescue)
+    find 466.75 days at -43.1 deg. With multistart 3, under the old rule (rescue only when no
+    start converged) a second start converged to 1828.29 days, no rescue ran, and more starts gave
+    a 3.9x slower answer (measured: 1 of 140 random such cases). The claims' steps now follow the
+    single start's record, and their best joins the multistart's (Optimizer.solve)."""
+    d = {"name": "ms-ipopt", "model": {"alpha": 1.4, "epsilon": 0.023311146473502783}, "thrust": {"angle_deg": 0.0},
+         "initial": {"elements": {"f": 1.0, "e": 0.29090966942962404, "omega_deg": 242.54368650123996}},
+         "target": {"radius": 1.4655328453121492, "max_days": 3000},
          "optimize": {"objective": "min_time", "vary": ["angle_deg"], "bounds": {"angle_deg": [-60, 60]},
                       "refine": True}}
     one = O.solve_case(copy.deepcopy(d))
     d["optimize"]["multistart"] = 3
     many = O.solve_case(d)
     assert one["status"] == many["status"] == "optimal"
-    assert one["starts"] > 1 and one["t_days"] < 2520.0, (one["starts"], one["t_days"])    # rescued
+    assert one["starts"] > 1 and one["t_days"] < 500.0, (one["starts"], one["t_days"])    # rescued
     assert many["t_days"] <= one["t_days"] * (1.0 + 1e-9), (one["t_days"], many["t_days"])
 
 

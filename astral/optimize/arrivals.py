@@ -46,15 +46,98 @@ def arrival_columns(cols, s, il):
     return out
 
 
+E_APSIS = 0.02        # osculating eccentricity from which a grid line is searched for apsis arrivals
+APSIS_PASSES = 4      # apsis passages tried after the osculating apsis first reaches the target
+APSIS_BISECT = 14     # bisections of the half revolution before the reaching apsis (2^-14 of pi)
+
+
+def apsis_columns(evaluate, cols, s, ends, il):
+    """Radius targets: the arrivals at an apsis passage, which the grid's lengths step over on
+    an eccentric orbit (the target is crossed for a short time around the apoapsis of an outward
+    arc, the periapsis of an inward one, at the first passages that reach it: an eccentric start
+    with e free reached r 1.569 at 559 days by the analytic model and the judge, the grid's first
+    arrivals only at 968 days, measured). Per grid line: the first length at which the osculating
+    apsis (k (1 -+ e) from the end state u, du, k: e cos theta = u/k - 1, e sin theta = -du'/k)
+    reaches the target; from the grid length before it, the next passages of that apsis (phi
+    advancing by the angle to it; the length by dphi / (dphi/dL), read off the line) until one is
+    beyond the target, at most APSIS_PASSES; then bisection on the residual's sign over the half
+    revolution before it. Returns the columns of these points (lead + (n_other, 1); NaN length
+    where a line has none), or None when no line is eccentric enough (E_APSIS) to need it."""
+    u, du, k, phi = ends
+    shape = s.shape
+    L = np.broadcast_to(cols[il], shape)
+    with np.errstate(all="ignore"):
+        ec, es = u / k - 1.0, -du / k
+        e = np.hypot(ec, es)
+        s0 = s[..., :1]
+        inward = s0 < 0.0                                       # u rf - 1 < 0: the target inside
+        u_aps = np.where(inward, k * (1.0 + e), k * (1.0 - e))
+        rf_u = (s + 1.0) / u                                    # rf, from the residual u rf - 1
+        reach = ((u_aps * rf_u - 1.0) * s0 <= 0.0) & np.isfinite(u_aps) & (e >= E_APSIS)
+    has = reach.any(axis=-1)
+    if not has.any():
+        return None
+    j0 = np.argmax(reach, axis=-1)
+    j = np.maximum(j0 - 1, 0)[..., None]
+    base = [np.broadcast_to(c, shape)[..., :1] for c in cols]
+    # from the grid length before the first that reaches -- or, where the first does, from the
+    # arc's start (the passages before the grid's first length: a short arc to the first apsis)
+    Lp = np.where(j0 > 0, np.take_along_axis(L, j, -1)[..., 0], 1e-3 * L[..., 0])
+    c = list(base)
+    c[il] = Lp[..., None]
+    up, dup, kp, _phip = (a[..., 0] for a in evaluate(c, shape[:-1] + (1,), ends=True)[-1])
+    with np.errstate(all="ignore"):
+        rate = np.take_along_axis(np.diff(phi, axis=-1) / np.diff(L, axis=-1), np.minimum(j, shape[-1] - 2), -1)[..., 0]
+        th = np.arctan2(-dup / kp, up / kp - 1.0)
+        aim = np.where(inward[..., 0], 0.0, np.pi)
+        Lc = Lp + np.mod(aim - th, 2 * np.pi) / rate
+    l_max = L[..., -1]
+    s_in = s0[..., 0]
+
+    def beyond(Lx):
+        c = list(base)
+        c[il] = Lx[..., None]
+        r = evaluate(c, shape[:-1] + (1,), signed=True)[-1][..., 0]
+        with np.errstate(invalid="ignore"):
+            return r * s_in <= 0.0
+
+    got = np.zeros(shape[:-1], bool)
+    for _ in range(APSIS_PASSES):
+        live = has & ~got & (Lc <= l_max)
+        if not live.any():
+            break
+        b = beyond(np.where(live, Lc, L[..., 0]))
+        got |= live & b
+        Lc = np.where(live & ~b, Lc + 2 * np.pi / rate, Lc)
+    got &= Lc <= l_max
+    if not got.any():
+        return None
+    lo, hi = np.maximum(Lc - np.pi / rate, L[..., 0]), Lc.copy()
+    for _ in range(APSIS_BISECT):
+        mid = 0.5 * (lo + hi)
+        b = beyond(np.where(got, mid, L[..., 0]))
+        hi, lo = np.where(b, mid, hi), np.where(b, lo, mid)
+    base[il] = np.where(got, hi, np.nan)[..., None]
+    return base
+
+
 def join(evaluate, cols, res, il, lead, **kw):
     """The grid's (X, objective, violation) with its first arrivals appended after the grid's
-    points. cols: the grid's columns (broadcastable to lead + (n_other, n_len)); res: evaluate's
-    outputs on it with signed=True (objective, violation, residual); evaluate(cols, shape): the
-    Optimizer's numpy evaluation. Returns X (lead + (points, nx)), objective and violation
-    (lead + (points,))."""
-    s = res[-1]
+    points, and on eccentric lines of radius targets its apsis arrivals (apsis_columns). cols: the
+    grid's columns (broadcastable to lead + (n_other, n_len)); res: evaluate's outputs on it with
+    signed=True and ends=True (objective, violation, residual, end states); evaluate(cols, shape,
+    signed=): the Optimizer's numpy evaluation. Returns X (lead + (points, nx)), objective and
+    violation (lead + (points,))."""
+    s, ends = res[2], res[3]
     ac = arrival_columns(cols, s, il)
     oa, va = evaluate(ac, s.shape[:-1] + (1,))
+    if kw.get("apsis"):
+        pc = apsis_columns(evaluate, cols, s, ends, il)
+        if pc is not None:
+            op, vp = evaluate(pc, s.shape[:-1] + (1,))
+            ac = [np.concatenate([np.broadcast_to(a, s.shape[:-1] + (1,)), np.broadcast_to(b, s.shape[:-1] + (1,))],
+                                 axis=-1) for a, b in zip(ac, pc)]
+            oa, va = np.concatenate([oa, op], axis=-1), np.concatenate([va, vp], axis=-1)
 
     def points(cs, shape):
         return np.stack([np.broadcast_to(c, shape).reshape(lead + (-1,)) for c in cs], axis=-1)
@@ -62,5 +145,26 @@ def join(evaluate, cols, res, il, lead, **kw):
     def cat(a, b):
         return np.concatenate([a.reshape(lead + (-1,)), b.reshape(lead + (-1,))], axis=-1)
 
-    X = np.concatenate([points(cols, s.shape), points(ac, s.shape[:-1] + (1,))], axis=-2)
+    X = np.concatenate([points(cols, s.shape), points(ac, s.shape[:-1] + (ac[il].shape[-1],))], axis=-2)
     return X, cat(res[0], oa), cat(res[1], va)
+
+
+def better_start(sh, X, t_grid, viol, t_opt, tried=()):
+    """The grid point to start once more from, or None: a min_time radius / orbit-p target whose
+    optimum found (time t_opt) is later than a grid point on the target (violation <= ARRIVE_VIOL,
+    its first arrivals included) by more than ARRIVE_GAIN of it -- the earliest such point, if it
+    is not among the starts tried. (The start rule -- lowest objective within 0.05 of the least
+    violation -- can pick a short arc off the target, from which the solve converges to a later
+    arrival: an eccentric start with e free, 1406.6 days where the grid's arrivals and the judge
+    give 559 days, measured.) t_grid and t_opt: times in the same units."""
+    from .options import ARRIVE_GAIN, ARRIVE_VIOL
+    if sh.objective != "min_time" or not covers(sh) or not np.isfinite(t_opt):
+        return None
+    with np.errstate(invalid="ignore"):
+        good = (viol <= ARRIVE_VIOL) & (t_grid > 0) & (t_grid < (1.0 - ARRIVE_GAIN) * t_opt)
+    if not good.any():
+        return None
+    x0 = X[int(np.argmin(np.where(good, t_grid, np.inf)))]
+    if any(np.max(np.abs(x0 - s)) <= 1e-9 for s in tried):
+        return None
+    return x0

@@ -125,12 +125,39 @@ class BatchSearch:
             cols[i] = lo[:, i, None, None] + (hi[:, i, None, None] - lo[:, i, None, None]) * m.ravel()[None, :, None]
         cols[last] = lo[:, last, None, None] + (hi[:, last, None, None] - lo[:, last, None, None]) * fr[last][None, None, :]
         one = arrivals.covers(sh)
-        res = self.opt.evaluate(cols, None, shape, pv=P.T[:, :, None, None], signed=one)
+        res = self.opt.evaluate(cols, None, shape, pv=P.T[:, :, None, None], signed=one, ends=one)
         if one:                                   # the first arrivals join the grid
-            return arrivals.join(lambda c, shp: self.opt.evaluate(c, None, shp, pv=P.T[:, :, None, None]),
-                                 cols, res, last, (n,))
+            return arrivals.join(lambda c, shp, **kw: self.opt.evaluate(c, None, shp, pv=P.T[:, :, None, None], **kw),
+                                 cols, res, last, (n,), apsis=sh.target == "radius")
         X = np.stack([np.broadcast_to(c, shape).reshape(n, -1) for c in cols], axis=2)
         return X, res[0].reshape(n, -1), res[1].reshape(n, -1)
+
+    def _later_arrivals(self, Xs, ok, its, X, obj, viol, X0, P, lo, hi):
+        """Certified optima later than an arrival on the grid (arrivals.better_start; obj is the
+        grid's time, t_ref 1): one more Newton start from it, kept where it converges earlier --
+        as the IPOPT path's extra start (in place: Xs, its)."""
+        sh = self.shape
+        if sh.objective != "min_time" or not arrivals.covers(sh) or not ok.any():
+            return
+        t_opt = np.where(ok, self.ends(Xs, P)["t"], np.nan)
+        more = []
+        for i in np.nonzero(ok)[0]:
+            x0 = arrivals.better_start(sh, X[i], obj[i], viol[i], t_opt[i], (X0[i],))
+            if x0 is not None:
+                more.append((i, x0))
+        if not more:
+            return
+        idx = np.array([i for i, _x in more])
+        Xm, _lam, okm, itsm, _stalled = newton(self.F, np.array([x for _i, x in more]), P[idx], lo[idx], hi[idx],
+                                               self.opt.lbg, self.opt.ubg)
+        _f, g = self.F.fg(Xm, P[idx])
+        with np.errstate(invalid="ignore"):
+            vf = np.max(np.maximum(self.opt.lbg - g, 0) + np.maximum(g - self.opt.ubg, 0), axis=1, initial=0.0)
+        tm = self.ends(Xm, P[idx])["t"]
+        for j, i in enumerate(idx):
+            if okm[j] and vf[j] < FEAS_TOL and tm[j] < t_opt[i]:
+                Xs[i] = Xm[j]
+                its[i] += itsm[j]
 
     def solve(self, scns, names, settings):
         """Rows of cases of this Shape (None where the IPOPT path must solve the case)."""
@@ -166,6 +193,7 @@ class BatchSearch:
         with np.errstate(invalid="ignore"):
             vf = np.max(np.maximum(lbg - g, 0) + np.maximum(g - ubg, 0), axis=1, initial=0.0)
         ok &= finite & (vf < FEAS_TOL)
+        self._later_arrivals(Xs, ok, its, X, obj, viol, X0, P, lo, hi)
         # a case the batch does not certify -- out of reach included -- takes the IPOPT path, whose
         # claims are earned there (more starts, the domain bound: optimize.claims): the batch states
         # no infeasibility of its own, so both paths give every case the same status and reason

@@ -49,9 +49,10 @@ class GridGuess:
             self._thrust_within_time(cols, val, bounds)
             cols[il] = self._coast_for_time(cols, val, il, (no, 1), bounds[last])
         one = arrivals.covers(sh) and not with_n
-        res = self.evaluate(cols, val, (no, len(axes[il])), with_n=with_n, signed=one)
+        res = self.evaluate(cols, val, (no, len(axes[il])), with_n=with_n, signed=one, ends=one)
         if one:                                   # the first arrivals join the grid
-            return arrivals.join(lambda c, shape: self.evaluate(c, val, shape), cols, res, il, ())
+            return arrivals.join(lambda c, shape, **kw: self.evaluate(c, val, shape, **kw), cols, res, il, (),
+                                 apsis=sh.target == "radius")
         X = np.stack([np.broadcast_to(c, (no, len(axes[il]))).ravel() for c in cols], axis=1)
         return (X,) + tuple(r.ravel() for r in res)
 
@@ -90,12 +91,13 @@ class GridGuess:
             L = coast_angle(z["u"], z["du"], z["k"], val["t_t"] - z["t"])
         return np.broadcast_to(np.clip(L, *box_len), shape)
 
-    def evaluate(self, cols, val, shape=None, with_n=False, pv=None, signed=False):
+    def evaluate(self, cols, val, shape=None, with_n=False, pv=None, signed=False, ends=False):
         """numpy path: objective and scaled constraint violation at decision vectors given as
         broadcastable columns (one per free variable) or an (N, nx) array. Body targets: the
         planet's revolution offset N is the nearest one per point (returned with with_n).
         pv: the parameter vector (default param_vector(val)); rows of arrays evaluate many cases.
-        signed: the first constraint's value (the target residual) is returned last too."""
+        signed: the first constraint's value (the target residual) is returned last too;
+        ends: then also the end states (u, du, k, phi), each of the shape."""
         sh = self.shape
         if isinstance(cols, np.ndarray):
             shape = (len(cols),)
@@ -119,5 +121,7 @@ class GridGuess:
             out += (np.where(bad, 0.0, N) if sh.target == "body" else np.zeros(shape),)
         if signed:
             out += (np.broadcast_to(cons[0][0], shape).astype(float),)
+        if ends:
+            out += (tuple(np.broadcast_to(z[k], shape).astype(float) for k in ("u", "du", "k", "phi")),)
         return out
 

@@ -19,7 +19,7 @@ from ..core.elements import (
 )
 from ..ephemeris import speed_unit_kms
 from ..problem import Direction
-from . import claims
+from . import arrivals, claims
 from .model import (
     _param_keys,
     constraints,
@@ -311,6 +311,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
             judged = claims.certify_unreachable(self, val, bounds, X, viol, scn)     # the numeric judge
             if judged is not None and judged.unreachable:
                 return self._certified_row(base, scn, val, bounds, judged, t0)
+            Xg, tg, vg = X, obj, viol                # the grid's times (t_ref 1 before set_refs) for arrivals
             best, starts, t_nlp, one = self._solve_starts(val, bounds, X, obj, viol, scn)
             # `one`: what a single start has so far (the first start's record). The claims' steps
             # below run when it has not converged, whatever the other starts gave, and their best
@@ -333,6 +334,11 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
                 one, more, t_nlp = claims.judge_start(self, val, bounds, judged, one, starts, t_nlp)
                 starts = more
             best = min(best, one, key=lambda rec: rec[:3])
+            if not best[0]:                   # a later arrival than the grid's: one more start
+                x0 = arrivals.better_start(sh, Xg, tg, vg, best[2] * val["t_ref"], starts)
+                if x0 is not None:
+                    rec, starts, t_nlp = self._one_start(x0, val, bounds, starts, t_nlp)
+                    best = min(best, rec, key=lambda r: r[:3])
         vmin = float(np.min(viol))
         pv = self.param_vector(val)
         bad, v, fo, xs, st = best
@@ -429,6 +435,11 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
             if best is None or rec[:3] < best[:3]:
                 best = rec
         return best, starts, t_nlp, first
+
+    def _one_start(self, x0, val, bounds, starts, t_nlp):
+        """One more IPOPT start -> (its record, starts, NLP seconds)."""
+        xs, ok, v, fo, st, ms = self._nlp(x0, val, *box(self.shape, bounds))
+        return (not ok, 0.0 if ok else v, fo, xs, st), list(starts) + [x0], t_nlp + ms / 1e3
 
     # -- planet targets ------------------------------------------------------------
 

@@ -1,0 +1,53 @@
+"""Min-time radius targets from eccentric starts with free initial elements: the apsis arrivals
+on the initial-guess grid (optimize.arrivals.apsis_columns) and the extra start where the grid
+promises an earlier arrival than the optimum found (arrivals.better_start), checked against the
+judge's earliest numeric arrival inside the box (astral.audit.earliest_arrival: heyoka, the stop
+at the target radius, random starts and Powell over the other free variables).
+
+The cases are the free-element audit's (scripts/audit_infeasible.py --free 120 --seed 20: f76,
+f92, f1). Before, their optima were later arrivals -- 1406.61, 815.88 and 1295.31 days where the
+judge arrives at 558.5, 187.3 and 339.7 days: the grid's 31 arc lengths step over the short
+crossings around an apsis, and the start rule picked a short arc off the target. Bounds: the
+optimum within 1 % of the judge's earliest arrival (semi3's time error is ~1e-4 relative here;
+the judge's local search ends within 0.1 % of its minimum, measured), and the judge's earliest
+below 0.6x the old answer, so each case tells the two apart."""
+import copy
+
+import pytest
+
+from astral import audit
+from astral import optimize as O
+from astral.optimize import OptimizerCache
+from astral.scenario import validate_mapping
+
+
+def radius_case(name, alpha, eps, r0, e, w, vary, bounds, rf, max_days):
+    return {"name": name, "model": {"alpha": alpha, "epsilon": eps, "r0_au": r0}, "thrust": {"angle_deg": 0},
+            "initial": {"elements": {"f": 1.0, "e": e, "omega_deg": w}},
+            "optimize": {"objective": "min_time", "vary": ["angle_deg", vary],
+                         "bounds": {"angle_deg": bounds[0], vary: bounds[1]}},
+            "target": {"radius": rf, "max_days": max_days}}
+
+
+CASES = [
+    # outward to an apoapsis crossing, e free (analytic 558.08 d, judge 558.5 d; before 1406.61 d)
+    (radius_case("f76", 0.8, 0.008238403272377955, 0.9017913699347888, 0.1118131896643833, 15.003422164541064,
+                 "e", ([-29.225390530514957, 10.774609469485041], [0.0, 0.3]), 1.56917015643776,
+                 3526.2768195625354), 1406.61),
+    # inward to the first periapsis passage, e free (187.14 d, judge 187.31 d; before 815.88 d)
+    (radius_case("f92", 2.0, 0.011542584618500865, 1.0, 0.04255894302759416, 177.961185408743,
+                 "e", ([111.13600716623318, 180.0], [0.0, 0.3]), 0.748616661198998, 3124.930872131328), 815.88),
+    # inward, omega free (339.70 d, judge 339.7 d; before 1295.31 d)
+    (radius_case("f1", 1.4, 0.004957359193380965, 1.3751561583432323, 0.1589745000699326, 109.79827720726348,
+                 "omega_deg", ([102.89556521875426, 180.0], [-180.0, 180.0]), 0.8300379540995241,
+                 1820.7239011215254), 1295.31),
+]
+
+
+@pytest.mark.parametrize("d,before", CASES, ids=[c[0]["name"] for c in CASES])
+def test_min_time_from_an_eccentric_start_is_the_earliest_arrival(d, before):
+    r = O.solve_case(copy.deepcopy(d))
+    assert r["status"] == "optimal" and r["valid"], (r["message"], r["validity"])
+    earliest = audit.earliest_arrival(validate_mapping(copy.deepcopy(d), d["name"]), OptimizerCache())
+    assert earliest < 0.6 * before, earliest
+    assert 0.99 * earliest <= r["t_days"] <= 1.01 * earliest, (r["t_days"], earliest)
