@@ -440,16 +440,16 @@ def test_sigkill_then_resume(tmp_path, workers):
 def test_ctrl_c_with_process_pool(tmp_path):
     # a terminal Ctrl-C sends SIGINT to the whole process group: workers ignore it,
     # the parent stops submitting, keeps finished rows, exits 0 with the message. 124 cases at
-    # 0.08 s on 2 workers take 5 s, the interrupt comes after 6 rows (with 62 cases, 2.5 s, a full
-    # suite run with -n 2 once failed here on stderr starting "sc...": most likely the scan had
-    # ended, "scan complete", before the interrupt)
+    # 0.25 s on 2 workers take 15 s, the interrupt comes after 6 rows, about 1 s in (at 0.08 s
+    # per case, 5 s, a full suite run with -n 2 on a loaded machine once ended "scan complete:
+    # 124 of 124" before the interrupt; with 62 cases, 2.5 s, once too)
     sc = scenario(departure={**DEP, "step_days": 1}, grid={"model.alpha": [1.4, 1.7, 2, 2.3]})
     cases = expand_cases(sc)
     out = tmp_path / "k.csv"
     code = KILL_SCRIPT.format(here=str(HERE), sc=sc, out=str(out), workers=2) + "print('DONE', flush=True)\n"
     p = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, start_new_session=True, text=True,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         env={**os.environ, "SCAN_DUMMY_SLEEP": "0.08"})   # margin on a loaded machine
+                         env={**os.environ, "SCAN_DUMMY_SLEEP": "0.25"})   # margin on a loaded machine
     t0 = time.monotonic()
     while time.monotonic() - t0 < 30 and len(scan.read_rows(out)) < 6 and p.poll() is None:
         time.sleep(0.01)
