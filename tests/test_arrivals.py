@@ -51,3 +51,20 @@ def test_min_time_from_an_eccentric_start_is_the_earliest_arrival(d, before):
     earliest = audit.earliest_arrival(validate_mapping(copy.deepcopy(d), d["name"]), OptimizerCache())
     assert earliest < 0.6 * before, earliest
     assert 0.99 * earliest <= r["t_days"] <= 1.01 * earliest, (r["t_days"], earliest)
+
+
+def test_an_angle_on_the_seam_of_its_whole_turn_box_crosses_it():
+    """omega_deg free over a whole turn (the default box [-180, 180]): the min-time optimum had
+    ended on the box's seam, omega -180 deg, 160.43 days (free audit f77), where omega = 145.7 deg
+    arrives in 149.98 days. An angle on a bound of a whole-turn box now gets one more start on the
+    opposite bound, the same trajectory (optimize.shape.seam_start), on either path. Bounds: the
+    judge's earliest arrival (154.5 d: its random starts and Powell end above the optimum here)
+    plus 1 %, and below the seam's 160.43 d."""
+    d = radius_case("f77", 2.3, 0.013364983330201006, 1.0, 0.06094011570268403, -130.43513504435984,
+                    "omega_deg", ([106.2701009406426, 180.0], [-180.0, 180.0]), 0.8886750209930531,
+                    1940.2521575329367)
+    r = O.solve_case(copy.deepcopy(d))
+    assert r["status"] == "optimal" and r["valid"], (r["message"], r["validity"])
+    assert "omega_deg" not in r["on_bounds"], r["on_bounds"]
+    earliest = audit.earliest_arrival(validate_mapping(copy.deepcopy(d), d["name"]), OptimizerCache())
+    assert r["t_days"] <= min(1.01 * earliest, 0.99 * 160.43), (r["t_days"], earliest)

@@ -29,7 +29,7 @@ from .fdiff import FDFunctions, model_fg, model_scales
 from .newton import KKTFunctions, newton
 from .options import FEAS_TOL, GRID_MAX
 from .report import describe_columns, miss_of, numeric_end_states, on_bounds
-from .shape import box
+from .shape import box, seam_start
 
 # What the batch covers, measured against IPOPT on random cases (tests/test_batch.py):
 #  * radius targets: min_time, feasible, min_epsilon (within max_days; the batch certifies ~3/4 of
@@ -140,24 +140,29 @@ class BatchSearch:
         if sh.objective != "min_time" or not arrivals.covers(sh) or not ok.any():
             return
         t_opt = np.where(ok, self.ends(Xs, P)["t"], np.nan)
-        more = []
-        for i in np.nonzero(ok)[0]:
-            x0 = arrivals.better_start(sh, X[i], obj[i], viol[i], t_opt[i], (X0[i],))
-            if x0 is not None:
-                more.append((i, x0))
-        if not more:
-            return
-        idx = np.array([i for i, _x in more])
-        Xm, _lam, okm, itsm, _stalled = newton(self.F, np.array([x for _i, x in more]), P[idx], lo[idx], hi[idx],
-                                               self.opt.lbg, self.opt.ubg)
-        _f, g = self.F.fg(Xm, P[idx])
+        more = [(i, x0) for i in np.nonzero(ok)[0]
+                if (x0 := arrivals.better_start(sh, X[i], obj[i], viol[i], t_opt[i], (X0[i],))) is not None]
+        if more:
+            self._more_starts(Xs, its, np.array([i for i, _x in more]), np.array([x for _i, x in more]), P, lo, hi)
+
+    def _more_starts(self, Xs, its, idx, X1, P, lo, hi):
+        """Newton from X1 for the cases idx, kept where it converges to a lower objective (in place)."""
+        f0 = self.F.fg(Xs[idx], P[idx])[0]
+        Xm, _lam, okm, itsm, _stalled = newton(self.F, X1, P[idx], lo[idx], hi[idx], self.opt.lbg, self.opt.ubg)
+        f, g = self.F.fg(Xm, P[idx])
         with np.errstate(invalid="ignore"):
             vf = np.max(np.maximum(self.opt.lbg - g, 0) + np.maximum(g - self.opt.ubg, 0), axis=1, initial=0.0)
-        tm = self.ends(Xm, P[idx])["t"]
         for j, i in enumerate(idx):
-            if okm[j] and vf[j] < FEAS_TOL and tm[j] < t_opt[i]:
+            if okm[j] and vf[j] < FEAS_TOL and f[j] < f0[j]:
                 Xs[i] = Xm[j]
                 its[i] += itsm[j]
+
+    def _across_seams(self, Xs, ok, its, P, lo, hi):
+        """Certified optima with an angle on the seam of its whole-turn box (shape.seam_start): one
+        more Newton start across it, kept where lower -- as the IPOPT path's (in place)."""
+        more = [(i, x0) for i in np.nonzero(ok)[0] if (x0 := seam_start(self.shape, Xs[i], lo[i], hi[i])) is not None]
+        if more:
+            self._more_starts(Xs, its, np.array([i for i, _x in more]), np.array([x for _i, x in more]), P, lo, hi)
 
     def solve(self, scns, names, settings):
         """Rows of cases of this Shape (None where the IPOPT path must solve the case)."""
@@ -194,6 +199,7 @@ class BatchSearch:
             vf = np.max(np.maximum(lbg - g, 0) + np.maximum(g - ubg, 0), axis=1, initial=0.0)
         ok &= finite & (vf < FEAS_TOL)
         self._later_arrivals(Xs, ok, its, X, obj, viol, X0, P, lo, hi)
+        self._across_seams(Xs, ok, its, P, lo, hi)
         # a case the batch does not certify -- out of reach included -- takes the IPOPT path, whose
         # claims are earned there (more starts, the domain bound: optimize.claims): the batch states
         # no infeasibility of its own, so both paths give every case the same status and reason

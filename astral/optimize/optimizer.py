@@ -44,7 +44,7 @@ from .grid import GridGuess
 from .planet import PlanetTargets
 from .refine import Refine
 from .report import Report, _iso_date, _row_fail, mark_outside_domain, on_bounds
-from .shape import _vinf_bounds_kms, box, eta_min, on_bound, sense
+from .shape import _vinf_bounds_kms, box, eta_min, on_bound, seam_start, sense
 from .stallstop import StallStop
 from .threed import ThreeDTargets
 
@@ -339,6 +339,10 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
                 if x0 is not None:
                     rec, starts, t_nlp = self._one_start(x0, val, bounds, starts, t_nlp)
                     best = min(best, rec, key=lambda r: r[:3])
+            x0 = seam_start(sh, best[3], *box(sh, bounds)) if not best[0] else None
+            if x0 is not None:                # an angle on the seam of its whole-turn box: across it
+                rec, starts, t_nlp = self._one_start(x0, val, bounds, starts, t_nlp)
+                best = min(best, rec, key=lambda r: r[:3])
         vmin = float(np.min(viol))
         pv = self.param_vector(val)
         bad, v, fo, xs, st = best

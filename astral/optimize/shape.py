@@ -182,6 +182,26 @@ def on_bound(x, lo, hi):
     return x <= lo + tol, x >= hi - tol
 
 
+def seam_start(sh, x, lo, hi):
+    """A start across the seam of a periodic free variable, or None: where an angle whose box is
+    a whole turn (omega_deg [-180, 180], the default; a launch or thrust angle given one) ends on
+    a bound of it, the same point with that angle on the opposite bound -- the same trajectory
+    (the model is periodic in it), from which the solve can move on past the seam that the box
+    cut. (A min-time radius case with omega free ended at omega -180 deg, 160.4 days, where the
+    judge arrives in 154.5 days, measured.)"""
+    x, lo, hi = (np.asarray(a, float) for a in (x, lo, hi))
+    at_lo, at_hi = on_bound(x, lo, hi)
+    out = x.copy()
+    moved = False
+    for j, key in enumerate(sh.free):
+        if (key == "w0" or key == "vang" or key.startswith("beta")) and hi[j] - lo[j] >= 2 * math.pi * (1 - 1e-12):
+            if at_lo[j]:
+                out[j], moved = hi[j], True
+            elif at_hi[j]:
+                out[j], moved = lo[j], True
+    return out if moved else None
+
+
 def abs_cos_min(lo, hi):
     """min |cos x| over x in [lo, hi] (rad): 0 when the interval holds an odd multiple of pi/2."""
     if math.floor((hi - math.pi / 2) / math.pi) >= math.ceil((lo - math.pi / 2) / math.pi):
