@@ -46,9 +46,10 @@ def arrival_columns(cols, s, il):
     return out
 
 
-E_APSIS = 0.02        # osculating eccentricity from which a grid line is searched for apsis arrivals
-APSIS_PASSES = 4      # apsis passages tried after the osculating apsis first reaches the target
-APSIS_BISECT = 14     # bisections of the half revolution before the reaching apsis (2^-14 of pi)
+E_APSIS = 0.02        # osculating eccentricity from which a grid line is searched for apsis arrivals ...
+APSIS_SWING = 0.5     # ... when its radial swing e p exceeds this fraction of p's growth per revolution
+APSIS_PASSES = 4      # apsis passages tried, from 1.5 revolutions before the first grid length that reaches
+APSIS_BISECT = 10     # bisections of the half revolution before the reaching apsis (2^-10 of pi: a start)
 
 
 def apsis_columns(evaluate, cols, s, ends, il):
@@ -58,10 +59,10 @@ def apsis_columns(evaluate, cols, s, ends, il):
     with e free reached r 1.569 at 559 days by the analytic model and the judge, the grid's first
     arrivals only at 968 days, measured). Per grid line: the first length at which the osculating
     apsis (k (1 -+ e) from the end state u, du, k: e cos theta = u/k - 1, e sin theta = -du'/k)
-    reaches the target; from the grid length before it, the next passages of that apsis (phi
-    advancing by the angle to it; the length by dphi / (dphi/dL), read off the line) until one is
-    beyond the target, at most APSIS_PASSES; then bisection on the residual's sign over the half
-    revolution before it. Returns the columns of these points (lead + (n_other, 1); NaN length
+    reaches the target; from 1.5 revolutions before it (the osculating apsis varies along a
+    revolution), the next passages of that apsis (phi advancing by the angle to it; the length by
+    dphi / (dphi/dL), read off the line) until one is beyond the target, at most APSIS_PASSES;
+    then bisection on the residual's sign over the half revolution before it. Returns the columns of these points (lead + (n_other, 1); NaN length
     where a line has none), or None when no line is eccentric enough (E_APSIS) to need it."""
     u, du, k, phi = ends
     shape = s.shape
@@ -77,17 +78,28 @@ def apsis_columns(evaluate, cols, s, ends, il):
     has = reach.any(axis=-1)
     if not has.any():
         return None
-    j0 = np.argmax(reach, axis=-1)
-    j = np.maximum(j0 - 1, 0)[..., None]
+    j0 = np.argmax(reach, axis=-1)[..., None]
     base = [np.broadcast_to(c, shape)[..., :1] for c in cols]
-    # from the grid length before the first that reaches -- or, where the first does, from the
-    # arc's start (the passages before the grid's first length: a short arc to the first apsis)
-    Lp = np.where(j0 > 0, np.take_along_axis(L, j, -1)[..., 0], 1e-3 * L[..., 0])
+    with np.errstate(all="ignore"):
+        jd = np.minimum(j0, shape[-1] - 2)
+        rate = np.take_along_axis(np.diff(phi, axis=-1) / np.diff(L, axis=-1), jd, -1)[..., 0]
+        # the passages matter where the radial swing e p outgrows the semi-latus rectum's growth per
+        # revolution (a spiral from a near-circular start crosses over whole turns: none searched)
+        grow = np.abs(np.take_along_axis(np.diff(1.0 / k, axis=-1) / np.diff(L, axis=-1), jd, -1)[..., 0]) \
+            * 2 * np.pi / rate
+        swing = np.take_along_axis(e / k, j0, -1)[..., 0]
+        has &= swing > APSIS_SWING * grow
+    if not has.any():
+        return None
+    with np.errstate(all="ignore"):
+        # from 1.5 revolutions before the first grid length that reaches (the osculating apsis
+        # varies along a revolution: f76's first arrival lies before the first grid point whose
+        # apsis reaches the target), or the arc's start
+        Lp = np.maximum(np.take_along_axis(L, j0, -1)[..., 0] - 3 * np.pi / rate, 1e-3 * L[..., 0])
     c = list(base)
     c[il] = Lp[..., None]
-    up, dup, kp, _phip = (a[..., 0] for a in evaluate(c, shape[:-1] + (1,), ends=True)[-1])
+    up, dup, kp = (a[..., 0] for a in evaluate(c, shape[:-1] + (1,), ends=True)[-1][:3])
     with np.errstate(all="ignore"):
-        rate = np.take_along_axis(np.diff(phi, axis=-1) / np.diff(L, axis=-1), np.minimum(j, shape[-1] - 2), -1)[..., 0]
         th = np.arctan2(-dup / kp, up / kp - 1.0)
         aim = np.where(inward[..., 0], 0.0, np.pi)
         Lc = Lp + np.mod(aim - th, 2 * np.pi) / rate
@@ -112,7 +124,7 @@ def apsis_columns(evaluate, cols, s, ends, il):
     got &= Lc <= l_max
     if not got.any():
         return None
-    lo, hi = np.maximum(Lc - np.pi / rate, L[..., 0]), Lc.copy()
+    lo, hi = np.maximum(Lc - np.pi / rate, 1e-3 * L[..., 0]), Lc.copy()
     for _ in range(APSIS_BISECT):
         mid = 0.5 * (lo + hi)
         b = beyond(np.where(got, mid, L[..., 0]))
@@ -123,21 +135,23 @@ def apsis_columns(evaluate, cols, s, ends, il):
 
 def join(evaluate, cols, res, il, lead, **kw):
     """The grid's (X, objective, violation) with its first arrivals appended after the grid's
-    points, and on eccentric lines of radius targets its apsis arrivals (apsis_columns). cols: the
-    grid's columns (broadcastable to lead + (n_other, n_len)); res: evaluate's outputs on it with
-    signed=True and ends=True (objective, violation, residual, end states); evaluate(cols, shape,
-    signed=): the Optimizer's numpy evaluation. Returns X (lead + (points, nx)), objective and
-    violation (lead + (points,))."""
+    points. cols: the grid's columns (broadcastable to lead + (n_other, n_len)); res: evaluate's
+    outputs on it with signed=True and ends=True (objective, violation, residual, end states);
+    evaluate(cols, shape, signed=, ends=): the Optimizer's numpy evaluation. Returns X (lead +
+    (points, nx)), objective and violation (lead + (points,)). With apsis=True (radius targets)
+    and a list extra=, the apsis arrivals of the eccentric lines (apsis_columns) are appended to
+    it as (X, objective, violation), not to the grid: the start rule's choice is the grid's own,
+    and they are more starts only where they promise an earlier arrival."""
     s, ends = res[2], res[3]
     ac = arrival_columns(cols, s, il)
     oa, va = evaluate(ac, s.shape[:-1] + (1,))
-    if kw.get("apsis"):
+    extra = kw.get("extra")
+    if kw.get("apsis") and extra is not None:
         pc = apsis_columns(evaluate, cols, s, ends, il)
-        if pc is not None:
+        if pc is not None:           # kept apart: more starts where they promise better (better_start)
             op, vp = evaluate(pc, s.shape[:-1] + (1,))
-            ac = [np.concatenate([np.broadcast_to(a, s.shape[:-1] + (1,)), np.broadcast_to(b, s.shape[:-1] + (1,))],
-                                 axis=-1) for a, b in zip(ac, pc)]
-            oa, va = np.concatenate([oa, op], axis=-1), np.concatenate([va, vp], axis=-1)
+            extra.append((np.stack([np.broadcast_to(c, s.shape[:-1] + (1,)).reshape(lead + (-1,)) for c in pc],
+                                   axis=-1), op.reshape(lead + (-1,)), vp.reshape(lead + (-1,))))
 
     def points(cs, shape):
         return np.stack([np.broadcast_to(c, shape).reshape(lead + (-1,)) for c in cs], axis=-1)
@@ -145,15 +159,17 @@ def join(evaluate, cols, res, il, lead, **kw):
     def cat(a, b):
         return np.concatenate([a.reshape(lead + (-1,)), b.reshape(lead + (-1,))], axis=-1)
 
-    X = np.concatenate([points(cols, s.shape), points(ac, s.shape[:-1] + (ac[il].shape[-1],))], axis=-2)
+    X = np.concatenate([points(cols, s.shape), points(ac, s.shape[:-1] + (1,))], axis=-2)
     return X, cat(res[0], oa), cat(res[1], va)
 
 
 def better_start(sh, X, t_grid, viol, t_opt, tried=()):
     """The grid point to start once more from, or None: a min_time radius / orbit-p target whose
     optimum found (time t_opt) is later than a grid point on the target (violation <= ARRIVE_VIOL,
-    its first arrivals included) by more than ARRIVE_GAIN of it -- the earliest such point, if it
-    is not among the starts tried. (The start rule -- lowest objective within 0.05 of the least
+    its first and apsis arrivals included) by more than ARRIVE_GAIN of it -- the earliest such
+    point, if it is not among the starts tried. (ARRIVE_GAIN 5 %: a spiral's grid point 1 % short
+    of the radius is 2-3 % early, and on the radius benchmark a 2 % gain sent many optima to a
+    second Newton that found nothing better: +1.1 ms per case, measured.) (The start rule -- lowest objective within 0.05 of the least
     violation -- can pick a short arc off the target, from which the solve converges to a later
     arrival: an eccentric start with e free, 1406.6 days where the grid's arrivals and the judge
     give 559 days, measured.) t_grid and t_opt: times in the same units."""

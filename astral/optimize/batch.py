@@ -46,6 +46,14 @@ COVERED_ORBITS = (("p",),)
 END_KEYS = ("u", "du", "k", "t", "phi", "dv", "h", "kk", "psi", "lon")   # Optimizer.end_fun (psi: 3-D flybys, else 0)
 
 
+def with_extra(X, obj, viol, extra):
+    """The grid's (X, objective, violation) with the extra points of arrivals.join (if any) appended."""
+    for Xe, oe, ve in extra:
+        X, obj, viol = (np.concatenate([a, b], axis=-2 if a.ndim == X.ndim else -1)
+                        for a, b in ((X, Xe), (obj, oe), (viol, ve)))
+    return X, obj, viol
+
+
 def covers(sh):
     """Whether the batch solves this Shape (else every case goes to the IPOPT path)."""
     return sh.target in COVERED_TARGETS and sh.solver == "ipopt" and sh.objective in COVERED_OBJECTIVES \
@@ -110,8 +118,9 @@ class BatchSearch:
         E = np.array(m(X.T, P.T)).reshape(len(END_KEYS), n)
         return dict(zip(END_KEYS, E))
 
-    def grid(self, P, lo, hi):
-        """All cases' grids at once: (X (n, N, nx), objective (n, N), violation (n, N))."""
+    def grid(self, P, lo, hi, extra=None):
+        """All cases' grids at once: (X (n, N, nx), objective (n, N), violation (n, N)); extra:
+        a list that gets the radius targets' apsis arrivals (arrivals.join)."""
         sh = self.shape
         fr = grid_fractions(sh)
         n = len(P)
@@ -128,7 +137,7 @@ class BatchSearch:
         res = self.opt.evaluate(cols, None, shape, pv=P.T[:, :, None, None], signed=one, ends=one)
         if one:                                   # the first arrivals join the grid
             return arrivals.join(lambda c, shp, **kw: self.opt.evaluate(c, None, shp, pv=P.T[:, :, None, None], **kw),
-                                 cols, res, last, (n,), apsis=sh.target == "radius")
+                                 cols, res, last, (n,), apsis=sh.target == "radius", extra=extra)
         X = np.stack([np.broadcast_to(c, shape).reshape(n, -1) for c in cols], axis=2)
         return X, res[0].reshape(n, -1), res[1].reshape(n, -1)
 
@@ -183,7 +192,8 @@ class BatchSearch:
         pkeys = _param_keys(sh)
         P = np.array([[float(vals[i][k]) for k in pkeys] for i in use])
         lo, hi = np.array(lo, float)[use], np.array(hi, float)[use]
-        X, obj, viol = self.grid(P, lo, hi)
+        extra = []
+        X, obj, viol = self.grid(P, lo, hi, extra)
         finite = np.isfinite(viol).any(axis=1)
         vmin = np.min(viol, axis=1)
         cand = viol <= vmin[:, None] + 0.05
@@ -198,7 +208,7 @@ class BatchSearch:
         with np.errstate(invalid="ignore"):
             vf = np.max(np.maximum(lbg - g, 0) + np.maximum(g - ubg, 0), axis=1, initial=0.0)
         ok &= finite & (vf < FEAS_TOL)
-        self._later_arrivals(Xs, ok, its, X, obj, viol, X0, P, lo, hi)
+        self._later_arrivals(Xs, ok, its, *with_extra(X, obj, viol, extra), X0, P, lo, hi)
         self._across_seams(Xs, ok, its, P, lo, hi)
         # a case the batch does not certify -- out of reach included -- takes the IPOPT path, whose
         # claims are earned there (more starts, the domain bound: optimize.claims): the batch states

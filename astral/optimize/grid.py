@@ -13,12 +13,13 @@ from .options import GRID_MAX
 class GridGuess:
     """Optimizer methods: the grid over the box, its fixed-time rules, and the numpy evaluation."""
 
-    def grid(self, val, bounds, n_len=31, with_n=False, dense_lengths=False):
+    def grid(self, val, bounds, n_len=31, with_n=False, dense_lengths=False, extra=None):
         """Vectorized grid over the free variables (numpy path of the same model, all points in
         one call; the last arc's length is the 'points' axis, so the slow solution is integrated
         once per combination of the other variables): (X (N, nx), objective (N,), violation (N,)).
         Past GRID_MAX points the largest axis is halved, the last arc's length never;
-        dense_lengths: the other arcs' lengths count half (thinned after the angles and speeds)."""
+        dense_lengths: the other arcs' lengths count half (thinned after the angles and speeds);
+        extra: a list that gets a radius target's apsis arrivals (arrivals.join)."""
         sh = self.shape
         last = f"len{len(sh.arcs) - 1}"
         timed = sh.fixed_time and sh.arcs[-1] == "coast"     # the last coast's length follows from the time
@@ -52,7 +53,7 @@ class GridGuess:
         res = self.evaluate(cols, val, (no, len(axes[il])), with_n=with_n, signed=one, ends=one)
         if one:                                   # the first arrivals join the grid
             return arrivals.join(lambda c, shape, **kw: self.evaluate(c, val, shape, **kw), cols, res, il, (),
-                                 apsis=sh.target == "radius")
+                                 apsis=sh.target == "radius", extra=extra)
         X = np.stack([np.broadcast_to(c, (no, len(axes[il]))).ravel() for c in cols], axis=1)
         return (X,) + tuple(r.ravel() for r in res)
 

@@ -20,6 +20,7 @@ from ..core.elements import (
 from ..ephemeris import speed_unit_kms
 from ..problem import Direction
 from . import arrivals, claims
+from .batch import with_extra
 from .model import (
     _param_keys,
     constraints,
@@ -284,7 +285,8 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         refine = scn.model.optimize.refine if refine is None and scn.model.optimize else bool(refine)
         if sh.target == "body":
             return self._solve_planet(scn, val, bounds, base, t0, refine)
-        X, obj, viol = self.grid(val, bounds)
+        extra = []                              # the apsis arrivals (arrivals.join): more starts only
+        X, obj, viol = self.grid(val, bounds, extra=extra)
         rescued = None                          # what the rescue starts gave (claims.rescue)
         judged = None                           # the numeric judge's verdict (claims.certify_unreachable)
         if sh.target == "point":
@@ -311,7 +313,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
             judged = claims.certify_unreachable(self, val, bounds, X, viol, scn)     # the numeric judge
             if judged is not None and judged.unreachable:
                 return self._certified_row(base, scn, val, bounds, judged, t0)
-            Xg, tg, vg = X, obj, viol                # the grid's times (t_ref 1 before set_refs) for arrivals
+            Xg, tg, vg = with_extra(X, obj, viol, extra)   # the grid's times (t_ref 1 before set_refs)
             best, starts, t_nlp, one = self._solve_starts(val, bounds, X, obj, viol, scn)
             # `one`: what a single start has so far (the first start's record). The claims' steps
             # below run when it has not converged, whatever the other starts gave, and their best

@@ -19,7 +19,7 @@ MAX_SHAPES = 6        # Optimizers an OptimizerCache keeps (each 100-250 MB of C
 GRID_MAX = 3000       # initial-guess grid points (all evaluated at once, numpy)
 POINT_REVS_MAX = 4    # point targets: revolution counts tried (fewest first)
 ARRIVE_VIOL = 0.01    # min_time radius / orbit-p targets: a grid point (its first arrivals included) this close to
-ARRIVE_GAIN = 0.02    # the target whose time beats the optimum found by this fraction is one more start
+ARRIVE_GAIN = 0.05    # the target whose time beats the optimum found by this fraction is one more start
                       # (optimize.arrivals.better_start: a later arrival found from the start rule's point)
 VARY_HELP = ("angle_deg, elevation_deg, revs (or phi_end), e, omega_deg, f, epsilon, "
              "arcs[i].angle_deg, arcs[i].elevation_deg, arcs[i].revs, "
