@@ -443,10 +443,23 @@ def bad_optimal(row):
     return row["status"] == "optimal" and bool(row.get("valid")) and not mn <= BAD_MISS
 
 
-def run(cases, chunk=25, settings=DEFAULT, log=None, angles=ANGLES, sink=None):
+LATE_REL = 0.01      # a valid min-time optimum this much later than the judge's earliest arrival is late
+LATE_DAYS = 0.1      # (and by this many days: a start on the target radius arrives at t = 0 or 0.02 d)
+
+
+def late_optimal(row, earliest):
+    """A valid min-time radius optimum later than the judge's earliest numeric arrival in the box
+    by more than LATE_REL (and LATE_DAYS): a local optimum of a later family, stated as valid."""
+    return row["status"] == "optimal" and bool(row.get("valid")) and \
+        float(row["t_days"]) > (1.0 + LATE_REL) * earliest + LATE_DAYS
+
+
+def run(cases, chunk=25, settings=DEFAULT, log=None, angles=ANGLES, sink=None, min_time=False):
     """Solve cases [(kind, mapping)] (grouped by shape) in chunks with CaseSolver.solve_many,
     judge every infeasible (and radius/orbit outside_domain) row -> list of dicts (kind, case, status, class, verdict,
-    row); sink(records of a chunk) after each chunk (a partial run's records are kept)."""
+    row); sink(records of a chunk) after each chunk (a partial run's records are kept).
+    min_time: also check every optimal min-time radius row against earliest_arrival
+    (record earliest_days; class late_optimal where late_optimal says so)."""
     import time
 
     from .optimize import CaseSolver, OptimizerCache, shape_of
@@ -473,6 +486,13 @@ def run(cases, chunk=25, settings=DEFAULT, log=None, angles=ANGLES, sink=None):
                 cls = classify(row, v) if row["status"] == "infeasible" else \
                     ("od_reachable" if v.reachable or v.reachable_ext else "od_unreachable")
                 rec.update(verdict=v, judge_s=time.perf_counter() - t1, **{"class": cls})
+            if min_time and row["status"] == "optimal" and row["objective_name"] == "min_time" \
+                    and "radius" in m.get("target", {}) and cache.for_scenario(scn).shape.arcs[-1] == "thrust":
+                t1 = time.perf_counter()
+                rec["earliest_days"] = earliest_arrival(scn, cache, settings)
+                rec["judge_s"] += time.perf_counter() - t1
+                if not rec["class"] and late_optimal(row, rec["earliest_days"]):
+                    rec["class"] = "late_optimal"
             out.append(rec)
         if sink is not None:
             sink(out[-len(part):])
@@ -489,8 +509,9 @@ def counts(records):
     for r in records:
         c = out.setdefault(r["kind"], {k: 0 for k in ("cases", "optimal", "infeasible", "confirmed", "false",
                                                        "domain", "outside_domain", "od_reachable", "od_unreachable", "failed",
-                                                       "bad_optimal")})
+                                                       "bad_optimal", "min_time_checked", "late_optimal")})
         c["cases"] += 1
+        c["min_time_checked"] += int("earliest_days" in r)
         if r["status"] in c:
             c[r["status"]] += 1
         if r["class"]:

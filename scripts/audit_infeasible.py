@@ -25,7 +25,7 @@ from astral import audit  # noqa: E402
 
 def _table(c):
     keys = ("cases", "optimal", "bad_optimal", "failed", "infeasible", "confirmed", "false", "domain",
-            "outside_domain", "od_reachable", "od_unreachable")
+            "outside_domain", "od_reachable", "od_unreachable", "min_time_checked", "late_optimal")
     lines = ["| kind | " + " | ".join(keys) + " |", "|" + "---|" * (len(keys) + 1)]
     tot = {k: 0 for k in keys}
     for kind in sorted(c):
@@ -44,6 +44,8 @@ def _case_lines(recs, cls):
         m, v = r["mapping"], r["verdict"]
         tg = {k: v_ for k, v_ in m.get("target", {}).items()}
         judge = "" if v is None else f"; judge best {v.best:.6g} at {tuple(round(x, 5) for x in v.where)}"
+        if "earliest_days" in r:
+            judge += f"; t_days {r['row']['t_days']:.6g}, the judge's earliest arrival {r['earliest_days']:.6g} d"
         out.append(f"- `{r['case']}` ({r['kind']}): model {m['model']}, target {tg}, bounds "
                    f"{m['optimize'].get('bounds')}, start {m.get('initial', m.get('departure'))}: "
                    f"row `{r['status']}` ({r['row'].get('solver_status', '')}){judge}")
@@ -57,7 +59,8 @@ def _append(path, part):
             row = {k: v for k, v in r["row"].items() if isinstance(v, (str, int, float, bool, type(None)))}
             fh.write(json.dumps({"kind": r["kind"], "case": r["case"], "status": r["status"], "class": r["class"],
                                  "mapping": r["mapping"], "solve_s": r["solve_s"], "judge_s": r["judge_s"],
-                                 "row": row, "verdict": None if r["verdict"] is None else vars(r["verdict"])},
+                                 "row": row, "verdict": None if r["verdict"] is None else vars(r["verdict"]),
+                                 **({"earliest_days": r["earliest_days"]} if "earliest_days" in r else {})},
                                 default=float) + "\n")
 
 
@@ -69,6 +72,8 @@ def main(argv=None):
     ap.add_argument("--timed", type=int, default=0, help="fixed-time planet flybys (porkchop cells)")
     ap.add_argument("--free", type=int, default=0, help="radius targets with free initial elements or "
                     "a thrust-coast-thrust schedule")
+    ap.add_argument("--min-time", action="store_true", help="also check every optimal min-time radius row "
+                    "against the judge's earliest arrival (astral.audit.earliest_arrival)")
     ap.add_argument("--seed", type=int, default=12)
     ap.add_argument("--chunk", type=int, default=25)
     ap.add_argument("-o", "--out", default=str(ROOT / "docs" / "audit-infeasible.md"))
@@ -95,7 +100,7 @@ def main(argv=None):
             if not a.skip:
                 Path(a.json).write_text("")
             sink = lambda part: _append(a.json, part)
-        recs = audit.run(cases, chunk=a.chunk, sink=sink,
+        recs = audit.run(cases, chunk=a.chunk, sink=sink, min_time=a.min_time,
                          log=lambda s: print(s, f"{time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True))
         wall = time.perf_counter() - t0
     c = audit.counts(recs)
@@ -104,7 +109,7 @@ def main(argv=None):
     judge = sum(r["judge_s"] for r in recs)
     n_inf = max(tot["infeasible"], 1)
     cmd = (f"PYTHONPATH=. python scripts/audit_infeasible.py --radius {a.radius} --orbit {a.orbit} "
-           f"--planet {a.planet} --timed {a.timed} --free {a.free} --seed {a.seed}")
+           f"--planet {a.planet} --timed {a.timed} --free {a.free} --seed {a.seed}" + (" --min-time" if a.min_time else ""))
     text = [f"## Audit run ({a.label}): {len(recs)} cases, seed {a.seed}", "", table, "",
             f"Time {wall:.0f} s (2 cores shared with other jobs): optimizer {solve:.0f} s "
             f"({1e3 * solve / len(recs):.0f} ms per case, NLP builds included), judge {judge:.0f} s "
@@ -112,7 +117,9 @@ def main(argv=None):
     for cls, title in (("false", "False infeasible (the judge reaches the target inside the box)"),
                        ("domain", "Infeasible rows the analytic domain explains (reachable past the arc bound)"),
                        ("bad_optimal", "Valid optimal rows whose numeric re-check misses by more than "
-                                       f"{audit.BAD_MISS}")):
+                                       f"{audit.BAD_MISS}"),
+                       ("late_optimal", "Valid min-time optima later than the judge's earliest arrival by more "
+                                        f"than {100 * audit.LATE_REL:g} %")):
         lines = _case_lines(recs, cls)
         text += [f"### {title}: {len(lines)}", ""] + (lines or ["none"]) + [""]
     Path(a.out).write_text("\n".join(text))

@@ -37,6 +37,12 @@ CASES = [
     # inward to the first periapsis passage, e free (187.14 d, judge 187.31 d; before 815.88 d)
     (radius_case("f92", 2.0, 0.011542584618500865, 1.0, 0.04255894302759416, 177.961185408743,
                  "e", ([111.13600716623318, 180.0], [0.0, 0.3]), 0.748616661198998, 3124.930872131328), 815.88),
+    # an eccentric inward spiral with the angle alone free (the seed-16 radius audit's r50: 1083.95 d,
+    # judge 1083.95 d; before 1150.64 d, a line whose swing is 0.42 of its growth per revolution)
+    ({"name": "r50", "model": {"alpha": 2.3, "epsilon": 0.012629406247319001, "r0_au": 1.0}, "thrust": {"angle_deg": 0},
+      "initial": {"elements": {"f": 0.9053913199158276, "e": 0.14133854367019766, "omega_deg": 31.337723852364235}},
+      "optimize": {"objective": "min_time", "vary": ["angle_deg"], "bounds": {"angle_deg": [138.67697106230514, 180.0]}},
+      "target": {"radius": 0.5439471770807797, "max_days": 2446.566304585314}}, 1150.64),
     # inward, omega free (339.70 d, judge 339.7 d; before 1295.31 d)
     (radius_case("f1", 1.4, 0.004957359193380965, 1.3751561583432323, 0.1589745000699326, 109.79827720726348,
                  "omega_deg", ([102.89556521875426, 180.0], [-180.0, 180.0]), 0.8300379540995241,
@@ -49,7 +55,7 @@ def test_min_time_from_an_eccentric_start_is_the_earliest_arrival(d, before):
     r = O.solve_case(copy.deepcopy(d))
     assert r["status"] == "optimal" and r["valid"], (r["message"], r["validity"])
     earliest = audit.earliest_arrival(validate_mapping(copy.deepcopy(d), d["name"]), OptimizerCache())
-    assert earliest < 0.6 * before, earliest
+    assert 1.01 * earliest < before, earliest                  # the old answer fails the bound
     assert 0.99 * earliest <= r["t_days"] <= 1.01 * earliest, (r["t_days"], earliest)
 
 

@@ -272,3 +272,17 @@ def test_judge_arrival_the_nlp_cannot_follow_is_outside_domain():
     assert rows[0]["message"] == rows[1]["message"]
     v = audit.judge(validate_mapping(d, "t"), OptimizerCache(), angles=JUDGE_ANGLES)
     assert v.reachable and v.best <= 3000.0
+
+
+def test_free_kind_subset_no_false_infeasible_and_no_late_optimum():
+    """The audit's `free` kind (radius targets with free e, omega, f or a thrust-coast-thrust
+    schedule; astral.audit.free_case and its judge): on a fixed-seed subset no infeasible row is
+    reachable by the judge, and no valid min-time optimum is later than the judge's earliest
+    numeric arrival by more than 1 % (audit.late_optimal). The subset has infeasible rows and
+    checked optima; on the full run (120 cases, docs/audit-infeasible.md) 10 of 52 optima were
+    later by 3.8-336 % before the apsis arrivals, the later-arrival and the seam starts, none after."""
+    cases = audit.random_cases({"free": 14}, seed=20)
+    recs = audit.run(cases, chunk=50, min_time=True)
+    c = audit.counts(recs)["free"]
+    assert c["infeasible"] >= 2 and c["min_time_checked"] >= 4, c
+    assert [r["case"] for r in recs if r["class"] in ("false", "late_optimal", "bad_optimal")] == [], c

@@ -47,7 +47,8 @@ def arrival_columns(cols, s, il):
 
 
 E_APSIS = 0.02        # osculating eccentricity from which a grid line is searched for apsis arrivals ...
-APSIS_SWING = 0.5     # ... when its radial swing e p exceeds this fraction of p's growth per revolution
+APSIS_SWING = 0.4     # ... when its radial swing e p exceeds this fraction of p's growth per revolution
+                      # (the radius benchmark's spirals: at most 0.39; the seed-16 audit's r50 needs 0.42)
 APSIS_PASSES = 4      # apsis passages tried, from 1.5 revolutions before the first grid length that reaches
 APSIS_BISECT = 10     # bisections of the half revolution before the reaching apsis (2^-10 of pi: a start)
 
