@@ -43,6 +43,14 @@ CASES = [
       "initial": {"elements": {"f": 0.9053913199158276, "e": 0.14133854367019766, "omega_deg": 31.337723852364235}},
       "optimize": {"objective": "min_time", "vary": ["angle_deg"], "bounds": {"angle_deg": [138.67697106230514, 180.0]}},
       "target": {"radius": 0.5439471770807797, "max_days": 2446.566304585314}}, 1150.64),
+    # the same kind of spiral whose earlier arrival the batch's Newton does not certify (near a
+    # tangency of the target) and IPOPT does: the seed-20 audit's r151 (698.82 d, judge 698.82 d;
+    # before 769.06 d)
+    ({"name": "r151", "model": {"alpha": 2.0, "epsilon": 0.010160358199595229, "r0_au": 1.0},
+      "thrust": {"angle_deg": 0},
+      "initial": {"elements": {"f": 1.0990040530591771, "e": 0.12725399960914388, "omega_deg": -30.89706705078177}},
+      "optimize": {"objective": "min_time", "vary": ["angle_deg"], "bounds": {"angle_deg": [120.18822730049719, 180.0]}},
+      "target": {"radius": 0.6132470828222792, "max_days": 3969.8762967097946}}, 769.06),
     # inward, omega free (339.70 d, judge 339.7 d; before 1295.31 d)
     (radius_case("f1", 1.4, 0.004957359193380965, 1.3751561583432323, 0.1589745000699326, 109.79827720726348,
                  "omega_deg", ([102.89556521875426, 180.0], [-180.0, 180.0]), 0.8300379540995241,

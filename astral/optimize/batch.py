@@ -152,26 +152,45 @@ class BatchSearch:
         more = [(i, x0) for i in np.nonzero(ok)[0]
                 if (x0 := arrivals.better_start(sh, X[i], obj[i], viol[i], t_opt[i], (X0[i],))) is not None]
         if more:
-            self._more_starts(Xs, its, np.array([i for i, _x in more]), np.array([x for _i, x in more]), P, lo, hi)
+            # a promising start whose Newton does not certify (an arrival near a tangency of the
+            # target, where IPOPT converges: the free audit's r151, 769.06 -> 698.80 d) takes the
+            # IPOPT path, which tries the same start
+            failed = self._more_starts(Xs, its, np.array([i for i, _x in more]), np.array([x for _i, x in more]),
+                                       P, lo, hi)
+            ok[failed] = False
 
     def _more_starts(self, Xs, its, idx, X1, P, lo, hi):
-        """Newton from X1 for the cases idx, kept where it converges to a lower objective (in place)."""
+        """Newton from X1 for the cases idx, kept where it converges to a lower objective (in place).
+        Its objective scales are X1's own (refs_of, as for the first start; with the first start's,
+        a 10 % different t_ref, the free audit's r151 did not certify the earlier arrival it
+        reached: measured), the objectives compared at the first start's."""
         f0 = self.F.fg(Xs[idx], P[idx])[0]
-        Xm, _lam, okm, itsm, _stalled = newton(self.F, X1, P[idx], lo[idx], hi[idx], self.opt.lbg, self.opt.ubg)
+        P1 = P[idx].copy()
+        pkeys = _param_keys(self.shape)
+        for k, v in refs_of(self.ends(X1, P1)).items():
+            P1[:, pkeys.index(k)] = v
+        Xm, _lam, okm, itsm, _stalled = newton(self.F, X1, P1, lo[idx], hi[idx], self.opt.lbg, self.opt.ubg)
         f, g = self.F.fg(Xm, P[idx])
         with np.errstate(invalid="ignore"):
             vf = np.max(np.maximum(self.opt.lbg - g, 0) + np.maximum(g - self.opt.ubg, 0), axis=1, initial=0.0)
+        failed = []
         for j, i in enumerate(idx):
-            if okm[j] and vf[j] < FEAS_TOL and f[j] < f0[j]:
-                Xs[i] = Xm[j]
-                its[i] += itsm[j]
+            if okm[j] and vf[j] < FEAS_TOL:
+                if f[j] < f0[j]:
+                    Xs[i] = Xm[j]
+                    its[i] += itsm[j]
+            else:
+                failed.append(i)
+        return failed
 
     def _across_seams(self, Xs, ok, its, P, lo, hi):
         """Certified optima with an angle on the seam of its whole-turn box (shape.seam_start): one
         more Newton start across it, kept where lower -- as the IPOPT path's (in place)."""
         more = [(i, x0) for i in np.nonzero(ok)[0] if (x0 := seam_start(self.shape, Xs[i], lo[i], hi[i])) is not None]
-        if more:
-            self._more_starts(Xs, its, np.array([i for i, _x in more]), np.array([x for _i, x in more]), P, lo, hi)
+        if more:                      # a seam start the Newton does not certify: the IPOPT path's
+            failed = self._more_starts(Xs, its, np.array([i for i, _x in more]), np.array([x for _i, x in more]),
+                                       P, lo, hi)
+            ok[failed] = False
 
     def solve(self, scns, names, settings):
         """Rows of cases of this Shape (None where the IPOPT path must solve the case)."""
