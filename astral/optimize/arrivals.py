@@ -80,7 +80,6 @@ def apsis_columns(evaluate, cols, s, ends, il):
     if not has.any():
         return None
     j0 = np.argmax(reach, axis=-1)[..., None]
-    base = [np.broadcast_to(c, shape)[..., :1] for c in cols]
     with np.errstate(all="ignore"):
         jd = np.minimum(j0, shape[-1] - 2)
         rate = np.take_along_axis(np.diff(phi, axis=-1) / np.diff(L, axis=-1), jd, -1)[..., 0]
@@ -92,46 +91,57 @@ def apsis_columns(evaluate, cols, s, ends, il):
         has &= swing > APSIS_SWING * grow
     if not has.any():
         return None
-    with np.errstate(all="ignore"):
-        # from 1.5 revolutions before the first grid length that reaches (the osculating apsis
-        # varies along a revolution: f76's first arrival lies before the first grid point whose
-        # apsis reaches the target), or the arc's start
-        Lp = np.maximum(np.take_along_axis(L, j0, -1)[..., 0] - 3 * np.pi / rate, 1e-3 * L[..., 0])
-    c = list(base)
-    c[il] = Lp[..., None]
-    up, dup, kp = (a[..., 0] for a in evaluate(c, shape[:-1] + (1,), ends=True)[-1][:3])
+    # the search runs on the selected lines only, as points of their own (cases: each point's case
+    # on the batch's lead axis, for its parameters)
+    lead = shape[:-1]
+    flat = np.flatnonzero(has)
+    cases = np.unravel_index(flat, lead)[0] if len(lead) > 1 else None
+    pick = lambda a: np.broadcast_to(a, lead).reshape(-1)[flat]
+    sub = [pick(np.broadcast_to(c, shape)[..., 0]) for c in cols]
+    rate, inward_s, s_in = pick(rate), pick(inward[..., 0]), pick(s0[..., 0])
+    L0, l_max = pick(L[..., 0]), pick(L[..., -1])
+    Lp = np.maximum(pick(np.take_along_axis(L, j0, -1)[..., 0]) - 3 * np.pi / rate, 1e-3 * L0)
+    m = len(flat)
+
+    def at(Lx, **kw):
+        c = list(sub)
+        c[il] = Lx
+        return evaluate([a[:, None] for a in c], (m, 1), cases=cases, **kw)
+
+    # from 1.5 revolutions before the first grid length that reaches (the osculating apsis varies
+    # along a revolution: f76's first arrival lies before the first grid point whose apsis reaches
+    # the target), or the arc's start
+    up, dup, kp = (a[:, 0] for a in at(Lp, ends=True)[-1][:3])
     with np.errstate(all="ignore"):
         th = np.arctan2(-dup / kp, up / kp - 1.0)
-        aim = np.where(inward[..., 0], 0.0, np.pi)
-        Lc = Lp + np.mod(aim - th, 2 * np.pi) / rate
-    l_max = L[..., -1]
-    s_in = s0[..., 0]
+        Lc = Lp + np.mod(np.where(inward_s, 0.0, np.pi) - th, 2 * np.pi) / rate
 
     def beyond(Lx):
-        c = list(base)
-        c[il] = Lx[..., None]
-        r = evaluate(c, shape[:-1] + (1,), signed=True)[-1][..., 0]
+        r = at(Lx, signed=True)[-1][:, 0]
         with np.errstate(invalid="ignore"):
             return r * s_in <= 0.0
 
-    got = np.zeros(shape[:-1], bool)
+    got = np.zeros(m, bool)
     for _ in range(APSIS_PASSES):
-        live = has & ~got & (Lc <= l_max)
+        live = ~got & (Lc <= l_max)
         if not live.any():
             break
-        b = beyond(np.where(live, Lc, L[..., 0]))
+        b = beyond(np.where(live, Lc, L0))
         got |= live & b
         Lc = np.where(live & ~b, Lc + 2 * np.pi / rate, Lc)
     got &= Lc <= l_max
     if not got.any():
         return None
-    lo, hi = np.maximum(Lc - np.pi / rate, 1e-3 * L[..., 0]), Lc.copy()
+    lo, hi = np.maximum(Lc - np.pi / rate, 1e-3 * L0), Lc.copy()
     for _ in range(APSIS_BISECT):
         mid = 0.5 * (lo + hi)
-        b = beyond(np.where(got, mid, L[..., 0]))
+        b = beyond(np.where(got, mid, L0))
         hi, lo = np.where(b, mid, hi), np.where(b, lo, mid)
-    base[il] = np.where(got, hi, np.nan)[..., None]
-    return base
+    out = [np.broadcast_to(c, shape)[..., :1] for c in cols]
+    length = np.full(int(np.prod(lead)), np.nan)
+    length[flat] = np.where(got, hi, np.nan)
+    out[il] = length.reshape(lead + (1,))
+    return out
 
 
 def join(evaluate, cols, res, il, lead, **kw):

@@ -136,7 +136,10 @@ class BatchSearch:
         one = arrivals.covers(sh)
         res = self.opt.evaluate(cols, None, shape, pv=P.T[:, :, None, None], signed=one, ends=one)
         if one:                                   # the first arrivals join the grid
-            return arrivals.join(lambda c, shp, **kw: self.opt.evaluate(c, None, shp, pv=P.T[:, :, None, None], **kw),
+            # cases: the points' cases (arrivals.apsis_columns' search on selected grid lines)
+            ev = lambda c, shp, cases=None, **kw: self.opt.evaluate(
+                c, None, shp, pv=P.T[:, :, None, None] if cases is None else P.T[:, cases, None], **kw)
+            return arrivals.join(ev,
                                  cols, res, last, (n,), apsis=sh.target == "radius", extra=extra)
         X = np.stack([np.broadcast_to(c, shape).reshape(n, -1) for c in cols], axis=2)
         return X, res[0].reshape(n, -1), res[1].reshape(n, -1)

@@ -52,7 +52,7 @@ class GridGuess:
         one = arrivals.covers(sh) and not with_n
         res = self.evaluate(cols, val, (no, len(axes[il])), with_n=with_n, signed=one, ends=one)
         if one:                                   # the first arrivals join the grid
-            return arrivals.join(lambda c, shape, **kw: self.evaluate(c, val, shape, **kw), cols, res, il, (),
+            return arrivals.join(lambda c, shape, cases=None, **kw: self.evaluate(c, val, shape, **kw), cols, res, il, (),
                                  apsis=sh.target == "radius", extra=extra)
         X = np.stack([np.broadcast_to(c, (no, len(axes[il]))).ravel() for c in cols], axis=1)
         return (X,) + tuple(r.ravel() for r in res)
