@@ -280,7 +280,8 @@ def test_free_kind_subset_no_false_infeasible_and_no_late_optimum():
     reachable by the judge, and no valid min-time optimum is later than the judge's earliest
     numeric arrival by more than 1 % (audit.late_optimal). The subset has infeasible rows and
     checked optima; on the full run (120 cases, docs/audit-infeasible.md) 10 of 52 optima were
-    later by 3.8-336 % before the apsis arrivals, the later-arrival and the seam starts, none after."""
+    later (9 by 3.8-336 %, one 94.9 d against 0) before the apsis arrivals, the later-arrival and
+    the seam starts, none after."""
     cases = audit.random_cases({"free": 14}, seed=20)
     recs = audit.run(cases, chunk=50, min_time=True)
     c = audit.counts(recs)["free"]
