@@ -213,6 +213,28 @@ def _judge_angle(opt, val, bounds, scn, settings, angles=ANGLES):
     return Verdict(*by_angle(opt, val, bounds, scn, settings, angles, ext=EXT)[:5])
 
 
+def _arrival_at(opt, val, scn, settings, y, length):
+    """A radius target's first numeric arrival with the free variables other than the last arc's
+    length at y and that thrust arc `length` long (the stop at the target radius) -> (t [T], the
+    last arc's slow length at the arrival, u at the end, x): t and the length inf without an
+    arrival; u None where the judge cannot propagate the point."""
+    from .propagate import end_state
+    sh = opt.shape
+    last = sh.free.index(f"len{len(sh.arcs) - 1}")
+    x = np.empty(len(sh.free))
+    x[[j for j in range(len(sh.free)) if j != last]] = y
+    x[last] = length
+    try:
+        pr = opt.problem_at(x, val, scn)
+        before = sum(a.phi_len for a in pr.arcs[:-1])
+        u, _du, _k, t, _p, _d, phi, status = end_state(pr.with_(stop_radius=float(val["rf"])), settings=settings)
+    except Exception:  # noqa: BLE001 -- a point the judge cannot propagate arrives nowhere
+        return np.inf, np.inf, None, x
+    if status != "stop_radius":
+        return np.inf, np.inf, u, x
+    return t, (phi - before) * val["eps"], u, x
+
+
 def _judge_free(opt, val, bounds, scn, settings):
     """Radius targets with more free variables than the angle (free_case): the last thrust arc
     runs EXT times its box's upper bound with the stop at the target radius, from SAMPLE random
@@ -225,7 +247,6 @@ def _judge_free(opt, val, bounds, scn, settings):
 
     from .constants import time_unit_days
     from .optimize.shape import box
-    from .propagate import end_state
     sh = opt.shape
     lo, hi = box(sh, bounds)
     last = sh.free.index(f"len{len(sh.arcs) - 1}")
@@ -243,17 +264,10 @@ def _judge_free(opt, val, bounds, scn, settings):
         """(time [T], slow length of the last arc at the arrival, r short of the target) at y (the
         other variables)."""
         n[0] += 1
-        x = np.empty(len(sh.free))
-        x[others] = y
-        x[last] = EXT * cap
-        try:
-            pr = opt.problem_at(x, val, scn)
-            before = sum(a.phi_len for a in pr.arcs[:-1])
-            u, _du, _k, t, _p, _d, phi, status = end_state(pr.with_(stop_radius=rf), settings=settings)
-        except Exception:  # noqa: BLE001 -- a point the judge cannot propagate reaches nothing
+        t, slow, u, x = _arrival_at(opt, val, scn, settings, y, EXT * cap)
+        if u is None:
             return np.inf, np.inf, np.inf
-        if status == "stop_radius":
-            slow = (phi - before) * val["eps"]
+        if np.isfinite(t):
             for key, bound in (("in", cap), ("ext", EXT * cap)):
                 if t <= tmax and slow <= bound * (1 + 1e-9) and t < best[key][0]:
                     best[key] = (t, tuple(map(float, x)))
@@ -291,7 +305,6 @@ def earliest_arrival(scn, cache, settings=DEFAULT, sample=128, multi=3):
 
     from .constants import time_unit_days
     from .optimize.shape import box
-    from .propagate import end_state
     opt, val, bounds = _opt_and_box(scn, cache)
     settings = replace(settings, rtol=JUDGE_TOL, atol=JUDGE_TOL)
     sh = opt.shape
@@ -304,16 +317,8 @@ def earliest_arrival(scn, cache, settings=DEFAULT, sample=128, multi=3):
     day = float(time_unit_days(scn.model.model.r0_au))
 
     def t_of(y):
-        x = np.empty(len(sh.free))
-        x[others] = np.clip(y, lo[others], hi[others])
-        x[last] = hi[last]
-        try:
-            pr = opt.problem_at(x, val, scn)
-            before = sum(a.phi_len for a in pr.arcs[:-1])
-            _u, _du, _k, t, _p, _d, phi, status = end_state(pr.with_(stop_radius=float(val["rf"])), settings=settings)
-        except Exception:  # noqa: BLE001 -- a point the judge cannot propagate arrives nowhere
-            return np.inf
-        ok = status == "stop_radius" and t <= tmax and (phi - before) * val["eps"] <= hi[last] * (1 + 1e-9)
+        t, slow, _u, _x = _arrival_at(opt, val, scn, settings, np.clip(y, lo[others], hi[others]), hi[last])
+        ok = t <= tmax and slow <= hi[last] * (1 + 1e-9)
         return float(t * day) if ok else np.inf
 
     rng = np.random.default_rng(0)

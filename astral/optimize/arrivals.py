@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .options import ARRIVE_GAIN, ARRIVE_VIOL
+
 
 def covers(sh):
     """The shapes with one target equality whose residual crosses zero along the last arc."""
@@ -63,8 +65,10 @@ def apsis_columns(evaluate, cols, s, ends, il):
     reaches the target; from 1.5 revolutions before it (the osculating apsis varies along a
     revolution), the next passages of that apsis (phi advancing by the angle to it; the length by
     dphi / (dphi/dL), read off the line) until one is beyond the target, at most APSIS_PASSES;
-    then bisection on the residual's sign over the half revolution before it. Returns the columns of these points (lead + (n_other, 1); NaN length
-    where a line has none), or None when no line is eccentric enough (E_APSIS) to need it."""
+    then bisection on the residual's sign over the half revolution before it. Returns the columns
+    of these points (lead + (n_other, 1); NaN length where a line has none), or None when no line
+    needs the search (E_APSIS, APSIS_SWING). The target radius is read off the residual s = u rf - 1
+    (model.constraints' radius equality), which the apsis's u is put into too."""
     u, du, k, phi = ends
     shape = s.shape
     L = np.broadcast_to(cols[il], shape)
@@ -144,6 +148,14 @@ def apsis_columns(evaluate, cols, s, ends, il):
     return out
 
 
+def with_extra(X, obj, viol, extra):
+    """The grid's (X, objective, violation) with join's extra points (if any) appended."""
+    for Xe, oe, ve in extra:
+        X, obj, viol = (np.concatenate([a, b], axis=-2 if a.ndim == X.ndim else -1)
+                        for a, b in ((X, Xe), (obj, oe), (viol, ve)))
+    return X, obj, viol
+
+
 def join(evaluate, cols, res, il, lead, **kw):
     """The grid's (X, objective, violation) with its first arrivals appended after the grid's
     points. cols: the grid's columns (broadcastable to lead + (n_other, n_len)); res: evaluate's
@@ -178,13 +190,14 @@ def better_start(sh, X, t_grid, viol, t_opt, tried=()):
     """The grid point to start once more from, or None: a min_time radius / orbit-p target whose
     optimum found (time t_opt) is later than a grid point on the target (violation <= ARRIVE_VIOL,
     its first and apsis arrivals included) by more than ARRIVE_GAIN of it -- the earliest such
-    point, if it is not among the starts tried. (ARRIVE_GAIN 5 %: a spiral's grid point 1 % short
-    of the radius is 2-3 % early, and on the radius benchmark a 2 % gain sent many optima to a
-    second Newton that found nothing better: +1.1 ms per case, measured.) (The start rule -- lowest objective within 0.05 of the least
-    violation -- can pick a short arc off the target, from which the solve converges to a later
-    arrival: an eccentric start with e free, 1406.6 days where the grid's arrivals and the judge
-    give 559 days, measured.) t_grid and t_opt: times in the same units."""
-    from .options import ARRIVE_GAIN, ARRIVE_VIOL
+    point, if it is not among the starts tried. t_grid and t_opt: times in the same units.
+
+    The start rule (lowest objective within 0.05 of the least violation) can pick a short arc off
+    the target, from which the solve converges to a later arrival: an eccentric start with e free
+    ended at 1406.6 days where the grid's arrivals and the judge give 559 days (measured).
+    ARRIVE_GAIN is 5 %: a spiral's grid point 1 % short of the radius is 2-3 % early, and a 2 %
+    gain sent many of the radius benchmark's optima to a second Newton that found nothing better
+    (+1.1 ms per case, measured)."""
     if sh.objective != "min_time" or not covers(sh) or not np.isfinite(t_opt):
         return None
     with np.errstate(invalid="ignore"):

@@ -26,7 +26,7 @@ from .model import _param_keys, refs_of
 from . import arrivals
 from .batch_validity import domain_columns
 from .fdiff import FDFunctions, model_fg, model_scales
-from .newton import KKTFunctions, newton
+from .newton import KKTFunctions, max_violation, newton
 from .options import FEAS_TOL, GRID_MAX
 from .report import describe_columns, miss_of, numeric_end_states, on_bounds
 from .shape import box, seam_start
@@ -44,14 +44,6 @@ COVERED_TARGETS = ("radius", "none", "orbit")
 COVERED_OBJECTIVES = ("min_time", "max_radius", "feasible", "min_epsilon")
 COVERED_ORBITS = (("p",),)
 END_KEYS = ("u", "du", "k", "t", "phi", "dv", "h", "kk", "psi", "lon")   # Optimizer.end_fun (psi: 3-D flybys, else 0)
-
-
-def with_extra(X, obj, viol, extra):
-    """The grid's (X, objective, violation) with the extra points of arrivals.join (if any) appended."""
-    for Xe, oe, ve in extra:
-        X, obj, viol = (np.concatenate([a, b], axis=-2 if a.ndim == X.ndim else -1)
-                        for a, b in ((X, Xe), (obj, oe), (viol, ve)))
-    return X, obj, viol
 
 
 def covers(sh):
@@ -174,8 +166,7 @@ class BatchSearch:
             P1[:, pkeys.index(k)] = v
         Xm, _lam, okm, itsm, _stalled = newton(self.F, X1, P1, lo[idx], hi[idx], self.opt.lbg, self.opt.ubg)
         f, g = self.F.fg(Xm, P[idx])
-        with np.errstate(invalid="ignore"):
-            vf = np.max(np.maximum(self.opt.lbg - g, 0) + np.maximum(g - self.opt.ubg, 0), axis=1, initial=0.0)
+        vf = max_violation(g, self.opt.lbg, self.opt.ubg)
         failed = []
         for j, i in enumerate(idx):
             if okm[j] and vf[j] < FEAS_TOL:
@@ -227,10 +218,9 @@ class BatchSearch:
         lbg, ubg = opt.lbg, opt.ubg
         Xs, _lam, ok, its, _stalled = newton(self.F, X0, P, lo, hi, lbg, ubg)
         _f, g = self.F.fg(Xs, P)
-        with np.errstate(invalid="ignore"):
-            vf = np.max(np.maximum(lbg - g, 0) + np.maximum(g - ubg, 0), axis=1, initial=0.0)
+        vf = max_violation(g, lbg, ubg)
         ok &= finite & (vf < FEAS_TOL)
-        self._later_arrivals(Xs, ok, its, *with_extra(X, obj, viol, extra), X0, P, lo, hi)
+        self._later_arrivals(Xs, ok, its, *arrivals.with_extra(X, obj, viol, extra), X0, P, lo, hi)
         self._across_seams(Xs, ok, its, P, lo, hi)
         # a case the batch does not certify -- out of reach included -- takes the IPOPT path, whose
         # claims are earned there (more starts, the domain bound: optimize.claims): the batch states

@@ -99,6 +99,13 @@ def _viol(g, lbg, ubg):
         return np.sum(np.maximum(lbg - g, 0.0) + np.maximum(g - ubg, 0.0), axis=-1)
 
 
+def max_violation(g, lbg, ubg):
+    """The largest constraint violation of g against [lbg, ubg] along the last axis (0 without
+    constraints; NaN where g is NaN): the acceptance test of every solve, batch and IPOPT alike."""
+    with np.errstate(invalid="ignore"):
+        return np.max(np.maximum(lbg - g, 0.0) + np.maximum(g - ubg, 0.0), axis=-1, initial=0.0)
+
+
 def _step(H, J, gf, g, lam, act, side, fixed, lbg, ubg):
     """KKT step of each case: (dx, new multipliers, number of negative eigenvalues, expected)."""
     n, nx = gf.shape

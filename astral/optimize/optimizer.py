@@ -20,7 +20,6 @@ from ..core.elements import (
 from ..ephemeris import speed_unit_kms
 from ..problem import Direction
 from . import arrivals, claims
-from .batch import with_extra
 from .model import (
     _param_keys,
     constraints,
@@ -46,6 +45,7 @@ from .planet import PlanetTargets
 from .refine import Refine
 from .report import Report, _iso_date, _row_fail, mark_outside_domain, on_bounds
 from .shape import _vinf_bounds_kms, box, eta_min, on_bound, seam_start, sense
+from .newton import max_violation
 from .stallstop import StallStop
 from .threed import ThreeDTargets
 
@@ -313,7 +313,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
             judged = claims.certify_unreachable(self, val, bounds, X, viol, scn)     # the numeric judge
             if judged is not None and judged.unreachable:
                 return self._certified_row(base, scn, val, bounds, judged, t0)
-            Xg, tg, vg = with_extra(X, obj, viol, extra)   # the grid's times (t_ref 1 before set_refs)
+            Xg, tg, vg = arrivals.with_extra(X, obj, viol, extra)   # the grid's times (t_ref 1 before set_refs)
             best, starts, t_nlp, one = self._solve_starts(val, bounds, X, obj, viol, scn)
             # `one`: what a single start has so far (the first start's record). The claims' steps
             # below run when it has not converged, whatever the other starts gave, and their best
@@ -352,7 +352,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         row.update(self._describe(xs, val, scn))
         row.update(self._solver_columns(xs, val, bounds, st, t_nlp, len(starts)))
         gv = np.array(self.g_fun(xs, pv)).ravel()
-        viol_final = float(np.max(np.maximum(self.lbg - gv, 0) + np.maximum(gv - self.ubg, 0))) if len(gv) else 0.0
+        viol_final = float(max_violation(gv, self.lbg, self.ubg))
         if bad:
             status = st.get("return_status", "")
             if status in ("Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility") \
@@ -464,7 +464,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         ms = 1e3 * (time.perf_counter() - ts)
         st = self.solver.stats()
         gv = np.array(r["g"]).ravel()
-        v = float(np.max(np.maximum(self.lbg - gv, 0) + np.maximum(gv - self.ubg, 0))) if len(gv) else 0.0
+        v = float(max_violation(gv, self.lbg, self.ubg))
         ok = st.get("success", False) or st.get("return_status") in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
         return np.array(r["x"]).ravel(), bool(ok and v < FEAS_TOL), v, float(r["f"]), st, ms
 

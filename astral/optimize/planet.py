@@ -11,6 +11,7 @@ from ..constants import days_from_t, t_from_days
 from ..core.elements import physical_from_state
 from .model import planet_at
 from .model3d import latitude_params
+from .newton import max_violation
 from .options import (
     BODY_EQ,
     HOPELESS_VIOL,
@@ -262,7 +263,7 @@ class PlanetTargets:
         if bad:
             status = st.get("return_status", "")
             gv = np.array(self.g_fun(xs, self.param_vector(v))).ravel()
-            viol_final = float(np.max(np.maximum(self.lbg - gv, 0) + np.maximum(gv - self.ubg, 0)))
+            viol_final = float(max_violation(gv, self.lbg, self.ubg))
             if status in ("Infeasible_Problem_Detected", "Restoration_Failed", "Local_Infeasibility") \
                     or vmin > 0.05 or viol_final > 1e-3:
                 lim = [f"the free variables' bounds ({', '.join(sh.free)})",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from .newton import max_violation
 from .options import STALL_IT, STALL_VIOL
 
 
@@ -43,7 +44,7 @@ class StallStop(ca.Callback):
             opt = self.opt
             if opt._stall and self.it >= STALL_IT:
                 g = np.array(arg[ca.nlpsol_out().index("g")]).ravel()
-                v = float(np.max(np.maximum(opt.lbg - g, 0) + np.maximum(g - opt.ubg, 0))) if len(g) else 0.0
+                v = float(max_violation(g, opt.lbg, opt.ubg))
                 if not v <= STALL_VIOL:
                     return [1]
             return [0]
