@@ -662,3 +662,25 @@ def test_a_case_record_is_small():
     dated = expand_cases(scenario(departure=DEP, grid={"model.alpha": [2]}))
     assert list(dated[1].scanned) == ["departure", "model.alpha"]
     assert dated[1].items[-1] == ("departure.date", scan.departure_dates(DEP)[1])
+
+
+def test_ctrl_c_during_a_worker_submit_is_not_lost():
+    """A Ctrl-C that arrives while the scan submits a chunk to its process pool (SIGINT held back
+    there, so a worker spawned then never sees it) reaches the scan once the submit is done. With
+    SIGINT ignored during submits instead, the press was lost: a full test run on a loaded machine
+    saw a 2-worker scan run to the end after its Ctrl-C (test_ctrl_c_with_process_pool, "scan
+    complete: 124 of 124")."""
+    from astral.scan import executors
+    got = False
+    try:
+        with executors._sigint_held():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)                      # held: nothing raised inside
+    except KeyboardInterrupt:
+        got = True
+    if not got:
+        try:
+            time.sleep(0.05)
+        except KeyboardInterrupt:
+            got = True
+    assert got

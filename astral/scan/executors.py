@@ -114,19 +114,21 @@ def default_chunk_size(n: int, workers: int | None, batched: bool = True) -> int
 
 
 @contextlib.contextmanager
-def _sigint_ignored():
-    """Ignore SIGINT while child processes are spawned (they inherit SIG_IGN, and
-    Python does not install its KeyboardInterrupt handler over an ignored SIGINT),
-    so a terminal Ctrl-C reaches only this process, which then stops the workers."""
-    try:
-        old = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    except ValueError:   # not the main thread: nothing to protect
-        yield
+def _sigint_held():
+    """Hold SIGINT back while child processes are spawned: blocked in this thread, so a child
+    spawned now inherits the block and never sees the terminal's Ctrl-C (its initializer then
+    ignores it), and a press meanwhile stays pending and reaches this process once the block is
+    lifted. (Ignoring it instead, SIG_IGN, lost a press that came during a submit: a 2-worker scan
+    ran to the end after its Ctrl-C under a loaded test run.)"""
+    import threading
+    if threading.current_thread() is not threading.main_thread():
+        yield                # not the main thread: nothing to protect
         return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, old)
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 class _Pool:
@@ -151,7 +153,7 @@ class _Pool:
         """A chunk for the workers' own solver (the pool's: `solve` is the one it was built with)."""
         if solve is not self.solve:
             raise ValueError("this pool's workers hold another solver")
-        with _sigint_ignored():   # submit may spawn a worker process
+        with _sigint_held():   # submit may spawn a worker process
             return self.ex.submit(_worker_chunk, items)
 
     def wait_any(self, futs):
@@ -190,7 +192,7 @@ class _Dask:
             # more: 200 radius cases in 8.0-8.4 s against 9.8-9.9 s with it, measured in one process);
             # read once per nanny, so a restarted worker keeps it. Its HTTP server on a free port (two
             # scans side by side both start).
-            with _sigint_ignored(), dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
+            with _sigint_held(), dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
                 self.cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True,
                                             dashboard_address=":0", silence_logs=logging.ERROR)
             self.client = Client(self.cluster)
