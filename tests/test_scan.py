@@ -665,22 +665,21 @@ def test_a_case_record_is_small():
 
 
 def test_ctrl_c_during_a_worker_submit_is_not_lost():
-    """A Ctrl-C that arrives while the scan submits a chunk to its process pool (SIGINT held back
-    there, so a worker spawned then never sees it) reaches the scan once the submit is done. With
+    """A Ctrl-C that arrives while the scan submits a chunk to its process pool (SIGINT blocked in
+    the main thread there, so a worker spawned then never sees it) reaches the scan. With
     SIGINT ignored during submits instead, the press was lost: a full test run on a loaded machine
     saw a 2-worker scan run to the end after its Ctrl-C (test_ctrl_c_with_process_pool, "scan
     complete: 124 of 124")."""
     from astral.scan import executors
-    got = False
-    try:
+    seen = []
+    old = signal.signal(signal.SIGINT, lambda *_a: seen.append(1))   # this test's own handler (an xdist
+    try:                                                            # worker may ignore SIGINT)
         with executors._sigint_held():
             os.kill(os.getpid(), signal.SIGINT)
-            time.sleep(0.05)                      # held: nothing raised inside
-    except KeyboardInterrupt:
-        got = True
-    if not got:
-        try:
             time.sleep(0.05)
-        except KeyboardInterrupt:
-            got = True
-    assert got
+        time.sleep(0.05)
+    finally:
+        signal.signal(signal.SIGINT, old)
+    # delivered, inside (another thread took it: the interpreter runs the handler in the main thread
+    # anyway) or right after: never lost, as SIG_IGN lost it
+    assert seen == [1], seen
