@@ -10,26 +10,36 @@ import math
 import numpy as np
 
 
+#: the thrust frames (Direction.frame; scenario key thrust.frame)
+FRAMES = ("ecliptic", "orbit")
+
+
 @dataclass(frozen=True)
 class Direction:
     """Thrust direction in the local frame: eta transverse, zeta radial, xi normal
-    (thesis eq. (12)), unit length."""
+    (thesis eq. (12)), unit length. frame: which local frame (FRAMES) -- 'ecliptic', the thesis's
+    spherical frame of eq. (2) (xi along psi_hat, normal to the ecliptic; eta along phi_hat), or
+    'orbit', the osculating orbit's own frame (xi along the angular momentum, eta along h x r_hat).
+    The two agree in the ecliptic plane; out of it the ecliptic frame's xi has a part psi' xi along
+    the orbit's transverse direction (astral.propagate.cartesian.orbit_thrust)."""
     eta: float
     zeta: float
     xi: float = 0.0
+    frame: str = "ecliptic"
 
     @classmethod
-    def from_angles(cls, angle_deg, elevation_deg=0.0):
+    def from_angles(cls, angle_deg, elevation_deg=0.0, frame="ecliptic"):
         """beta from transverse toward radial, gamma out of plane (contract)."""
         from .core.elements import direction_cosines
-        return cls(*(float(c) for c in direction_cosines(math.radians(angle_deg), math.radians(elevation_deg))))
+        return cls(*(float(c) for c in direction_cosines(math.radians(angle_deg), math.radians(elevation_deg))),
+                   frame=frame)
 
     @classmethod
-    def from_components(cls, eta, zeta, xi=0.0):
+    def from_components(cls, eta, zeta, xi=0.0, frame="ecliptic"):
         n = math.sqrt(eta * eta + zeta * zeta + xi * xi)
         if n == 0.0:
             raise ValueError("thrust direction (eta, zeta, xi) is the zero vector")
-        return cls(eta / n, zeta / n, xi / n)
+        return cls(eta / n, zeta / n, xi / n, frame)
 
     @property
     def angle_deg(self):
@@ -99,6 +109,14 @@ class Problem:
         for a in self.arcs:
             b.append(b[-1] + a.phi_len)
         return b
+
+    @property
+    def frame(self):
+        """The thrust frame of the arcs (Direction.frame; 'ecliptic' for a coast alone)."""
+        frames = {a.direction.frame for a in self.arcs if a.direction is not None}
+        if len(frames) > 1:
+            raise ValueError(f"the arcs' thrust frames differ: {sorted(frames)}")
+        return frames.pop() if frames else "ecliptic"
 
     def with_(self, **kw):
         return replace(self, **kw)

@@ -5,12 +5,15 @@ description: >
   Mars' real, inclined position (target.planar: false): the NLP carries the out-of-plane angle
   psi (semi3's all-e averaging) with the thrust arc's elevation and the launch velocity's elevation free,
   miss_numeric is the exact 3-D re-propagation's miss from the real Mars, and refine shoots in
-  3-D to < 1e-8 AU (x/y/z_end_au, *_refined columns). Measured: 19 of 19 dates optimal (11
-  valid) (docs/scenario.md, "Planet targets in 3-D").
+  3-D to < 1e-8 AU (x/y/z_end_au, *_refined columns). The thrust's elevation is measured from the
+  osculating orbit's plane (thrust.frame: orbit), where the analytic model is second order.
+  Measured: 19 of 19 dates optimal and valid, miss_numeric 0.0001-0.0024 AU (the ecliptic frame:
+  14 valid, up to 0.024 AU) (docs/scenario.md, "Planet targets in 3-D").
 model:
   alpha: 1.4
   epsilon: 0.03
 thrust:
+  frame: orbit
   arcs:
     - {angle_deg: 0, revs: 0.3}
     - {coast: true, revs: 0.2}

@@ -299,14 +299,16 @@ def test_3d_launch_in_the_orbit_plane():
         assert abs(1.0 / un / r_ex - 1.0) < r_tol and abs(tn - ex.t) < t_tol, (lam, 1.0 / un / r_ex - 1.0, tn - ex.t)
 
 
-def mars3d_window_date(date):
-    """scenarios/sep-mars-2030-3d.yaml as one case on date, refine off."""
+def mars3d_window_date(date, frame="ecliptic"):
+    """scenarios/sep-mars-2030-3d.yaml as one case on date, refine off, the thrust in frame (the
+    tests here measured the ecliptic frame's model; the scenario flies the orbit frame)."""
     import yaml
     from pathlib import Path
     raw = yaml.safe_load((Path(__file__).resolve().parents[1] / "scenarios" / "sep-mars-2030-3d.yaml").read_text())
     raw.pop("scan")
     raw["optimize"]["refine"] = False
     raw["departure"]["date"] = date
+    raw["thrust"]["frame"] = frame
     return raw
 
 

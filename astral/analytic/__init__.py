@@ -102,7 +102,12 @@ class _Arc:
         d, p = self.arc.direction, self.problem
         out_of_plane = d.xi != 0.0 or psi0 != 0.0 or dpsi0 != 0.0
         if out_of_plane and self.method in SEMI_PSI:       # psi from the same averaged solution
-            sol = self.kern(p.alpha, p.eps, d.eta, d.zeta, u0, du0, k0, loc, psi=(d.xi, psi0, dpsi0))
+            sol = self.kern(p.alpha, p.eps, d.eta, d.zeta, u0, du0, k0, loc, psi=(d.xi, psi0, dpsi0),
+                            frame=d.frame)
+        elif out_of_plane and d.frame != "ecliptic":
+            raise ValueError(f"method {self.method!r}: section VII's psi (analytic.outofplane) is eq. (15c) in "
+                             f"the ecliptic frame; thrust.frame {d.frame!r} out of the ecliptic takes method "
+                             f"{' or '.join(SEMI_PSI)}")
         else:
             sol = self.kern(p.alpha, p.eps, d.eta, d.zeta, u0, du0, k0, loc)
         u, du, k = (np.broadcast_to(np.asarray(x, float), loc.shape) for x in (sol.u, sol.du, sol.k))

@@ -17,6 +17,7 @@ class ArcSolution(NamedTuple):
     escape: Any = False
     psi: Any = None          # out-of-plane angle and dpsi/dphi (kernels that carry them: semi)
     dpsi: Any = None
+    dlon: Any = None         # the orbit frame's longitude drift over the arc (semi_psi module doc)
 
 
 def cmul(a, b):

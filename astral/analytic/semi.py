@@ -87,9 +87,10 @@ class TableProvider:
     functions, not the nlpsol) builds in 0.19 s instead of 2.1 s, 0.70 s instead of 2.3 s with
     the tables built first (measured in one process)."""
 
-    def __init__(self, alpha, harmonics=None, clip=True, order=2):
+    def __init__(self, alpha, harmonics=None, clip=True, order=2, frame="ecliptic"):
         from .semi_tables import HARMONICS
         self.alpha = float(alpha)
+        self.frame = frame              # the thrust frame of psi (semi_psi: the eta psi' coupling or not)
         self.harmonics = HARMONICS if harmonics is None else int(harmonics)
         self.order = int(order)
         self.tab = tables(self.alpha, self.harmonics, order=self.order)
@@ -123,7 +124,8 @@ class TableProvider:
     @functools.cached_property
     def psi_tab(self):
         from .semi_psi import psi_tables
-        return psi_tables(self.alpha, self.harmonics)
+        return psi_tables(self.alpha, self.harmonics) if self.frame == "ecliptic" else \
+            psi_tables(self.alpha, self.harmonics, coupling=0.0)
 
     def rates_psi(self, eps, eta, zeta, xi, f, ec, es, Br, Bi):
         """rates() and psi_rates() at one point, the elements computed once (numpy)."""
@@ -146,7 +148,7 @@ class TableProvider:
     def psi_rates(self, eps, eta, zeta, xi, f, ec, es, Br, Bi):
         """dBm/dtau of the mean out-of-plane amplitude (semi_psi.psi_rates)."""
         if not self.clip and is_sym(eps, eta, zeta, xi, f, ec, es, Br, Bi):
-            return tuple(_symbolic(self.alpha, self.harmonics, self.order, "psi_rates")(
+            return tuple(_symbolic(self.alpha, self.harmonics, self.order, "psi_rates", self.frame)(
                 eps, eta, zeta, xi, f, ec, es, Br, Bi))
         from .semi_psi import psi_rates
         return psi_rates(self.psi_tab, monomials(eta, zeta), eps, xi, self._el(f, ec, es), Br, Bi)
@@ -154,19 +156,19 @@ class TableProvider:
     def psi_periodic(self, eta, xi, f, ec, es, phi, Br, Bi):
         """Q = w1_B e^(i phi) (semi_psi.psi_periodic)."""
         if not self.clip and is_sym(eta, xi, f, ec, es, phi, Br, Bi):
-            return tuple(_symbolic(self.alpha, self.harmonics, self.order, "psi_periodic")(
+            return tuple(_symbolic(self.alpha, self.harmonics, self.order, "psi_periodic", self.frame)(
                 eta, xi, f, ec, es, phi, Br, Bi))
         from .semi_psi import psi_periodic
         return psi_periodic(self.psi_tab, eta, xi, self._el(f, ec, es), phi, Br, Bi)
 
 
 @functools.lru_cache(maxsize=32)
-def _symbolic(alpha, harmonics, order, what):
+def _symbolic(alpha, harmonics, order, what, frame="ecliptic"):
     """casadi.Function of the rates (eps, eta, zeta, f, ec, es) -> (df, dec, des, dT), or of the
     periodic parts (..., phi) -> (w_f, w_h, w_g, v0, v1) ("periodic") or (w_f, w_h, w_g) ("w"),
-    traced once from SX symbols (TableProvider)."""
+    traced once from SX symbols (TableProvider; frame: the thrust frame of the psi parts)."""
     import casadi as ca
-    prov = TableProvider(alpha, harmonics, clip=False, order=order)
+    prov = TableProvider(alpha, harmonics, clip=False, order=order, frame=frame)
     if what.startswith("psi"):
         from . import semi_psi as SP
         names = (["eps", "eta", "zeta", "xi", "f", "ec", "es"] if what == "psi_rates" else
@@ -235,6 +237,8 @@ def _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n_steps, iterations, sym, psi
         xi, psi0, dpsi0 = psi
         B0 = mean_amplitude(prov, eps, eta, zeta, xi, y0, psi0, dpsi0)
         Z += list(B0)
+        if prov.frame == "orbit":                        # the longitude drift, 0 at the arc start
+            Z.append(-eps * prov.psi_periodic(eta, xi, *y0, 0.0, B0[0], B0[1])[2])
         rate = lambda ys: tuple(prov.rates_psi(eps, eta, zeta, xi, ys[0], ys[1], ys[2], ys[4], ys[5]))
     Z = stack(Z)
     H = eps * phi / n_steps
@@ -251,7 +255,7 @@ def _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n_steps, iterations, sym, psi
     if psi is None:
         w, v0, v1 = prov.periodic(eps, eta, zeta, f, ec, es, phi)
     else:
-        (w, v0, v1), (Qr, Qi) = prov.periodic_psi(eps, eta, zeta, xi, f, ec, es, phi, Z[4], Z[5])
+        (w, v0, v1), (Qr, Qi, *Lp) = prov.periodic_psi(eps, eta, zeta, xi, f, ec, es, phi, Z[4], Z[5])
     fx, ecx, esx = (y + eps * wi + d for y, wi, d in zip((f, ec, es), w, d0))   # osculating elements at phi
     c, s = np.cos(phi), np.sin(phi)
     u = fx * (1.0 + ecx * c + esx * s)                   # u = f q (notes §1)
@@ -263,7 +267,8 @@ def _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n_steps, iterations, sym, psi
         return out
     Br, Bi = Z[4], Z[5]
     Pr, Pi = Br * c - Bi * s + eps * Qr, Br * s + Bi * c + eps * Qi     # B e^(i phi) + eps Q
-    return out + (Pr, -Pi)
+    out = out + (Pr, -Pi)
+    return out + (Z[6] + eps * Lp[0],) if Lp else out
 
 
 def mean_amplitude(prov, eps, eta, zeta, xi, y0, psi0, dpsi0):
@@ -283,7 +288,7 @@ def mean_amplitude(prov, eps, eta, zeta, xi, y0, psi0, dpsi0):
 
 
 def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=None,
-             iterations=None, provider=None, order=2, psi=None):
+             iterations=None, provider=None, order=2, psi=None, frame="ecliptic"):
     """Second-order averaging on one arc (contract of docs/architecture.md) -> ArcSolution.
 
     u, du, k (= osculating f) and t at phi (from the arc start); f, e, omega are the MEAN
@@ -299,7 +304,9 @@ def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=No
     u, du, k at phi = 0 equal u0, du0, k0 exactly; more iterations change the errors by < 1 %
     at eps <= 0.01, measured). eps, eta, zeta, u0, du0, k0, phi may be CasADi 1x1 symbols.
     psi = (xi, psi0, dpsi0): also the out-of-plane angle and dpsi/dphi (semi_psi: second order
-    for all e, the amplitude a slow state of the same steps), returned as .psi, .dpsi."""
+    for all e, the amplitude a slow state of the same steps), returned as .psi, .dpsi; frame: the
+    thrust frame (Direction.frame) of xi, eta there (the default provider's; semi_psi module doc);
+    the orbit frame also returns .dlon, the arc's longitude drift (semi_psi module doc)."""
     alpha = float(alpha)
     order = int(order)
     if order not in (2, 3):
@@ -315,12 +322,12 @@ def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=No
     else:
         n = slow_steps(alpha, eps, phi)
     if sym:
-        prov = provider or TableProvider(alpha, harmonics, clip=False, order=order)
+        prov = provider or TableProvider(alpha, harmonics, clip=False, order=order, frame=frame)
         out = _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n, iterations, True, psi)
         u, du, k, t, f, e, om, _, *ps = (av.unwrap(v) for v in out)
         return ArcSolution(u, du, k, t, f, e, om, False, *ps)
     keep_large_blocks()
-    prov = provider or TableProvider(alpha, harmonics, order=order)
+    prov = provider or TableProvider(alpha, harmonics, order=order, frame=frame)
     args = [np.asarray(v, float) for v in (eps, eta, zeta, u0, du0, k0, phi, *(psi or ()))]
     full = np.broadcast_shapes(*[a.shape for a in args])
     flat = [np.broadcast_to(a, full).ravel() for a in args]

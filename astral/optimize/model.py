@@ -79,6 +79,7 @@ def endpoint(sh, q):
         u, du, k = state_from_elements(*(sh.start or (q["f0"], q["e0"], q["w0"])))
     t, phi, dv = 0.0 * eps, 0.0 * eps, 0.0 * eps
     kern = _kernel(sh)
+    drift = None                            # the orbit frame's longitude drift over the thrust arcs
     if sh.frame3d:
         psi, dpsi = model3d.launch_psi(q, u / np.sqrt(k))
         u, du, k, psi, dpsi = model3d.plane_state(u, du, k, psi, dpsi)
@@ -95,8 +96,10 @@ def endpoint(sh, q):
         if sh.objective == "min_dv":
             dv = dv + _dv_arc(sh, eta, zeta, u, du, k, L)
         if sh.frame3d and sh.method in SEMI_PSI:        # psi from the same averaged solution
-            sol = kern(sh.alpha, eps, eta, zeta, u, du, k, L / eps, psi=(xi, psi, dpsi))
+            sol = kern(sh.alpha, eps, eta, zeta, u, du, k, L / eps, psi=(xi, psi, dpsi), frame=sh.thrust_frame)
             psi, dpsi = sol.psi, sol.dpsi
+            if sol.dlon is not None:                    # the orbit frame's longitude drift (semi_psi)
+                drift = sol.dlon if drift is None else drift + sol.dlon
         else:
             if sh.frame3d:
                 psi, dpsi = model3d.psi_thrust(sh, eps, eta, zeta, xi, u, du, k, psi, dpsi, L / eps)
@@ -105,7 +108,8 @@ def endpoint(sh, q):
     z = end_values(u, du, k, t, phi, dv)
     z["lon"] = phi                          # the ecliptic longitude from the departure radius
     if sh.frame3d:                          # phi is the in-plane angle (model3d.plane_state)
-        z.update(psi=psi, dpsi=dpsi, lon=model3d.longitude(phi, psi, dpsi))
+        lon = model3d.longitude(phi, psi, dpsi)
+        z.update(psi=psi, dpsi=dpsi, lon=lon if drift is None else lon + drift)
     return z
 
 

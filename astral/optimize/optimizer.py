@@ -143,8 +143,8 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         for i, kind in enumerate(sh.arcs):
             a = specs[i]
             if kind == "thrust":
-                d = Direction.from_components(a.components.eta, a.components.zeta, a.components.xi) \
-                    if a.components is not None else Direction.from_angles(a.angle_deg, a.elevation_deg or 0.0)
+                d = Direction.from_components(a.components.eta, a.components.zeta, a.components.xi, th.frame) \
+                    if a.components is not None else Direction.from_angles(a.angle_deg, a.elevation_deg or 0.0, th.frame)
                 val[f"beta{i}"] = math.atan2(d.zeta, d.eta)
                 val[f"gamma{i}"] = math.asin(max(-1.0, min(1.0, d.xi)))
             if th.arcs is not None:

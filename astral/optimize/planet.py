@@ -14,6 +14,7 @@ from .model3d import latitude_params
 from .newton import max_violation
 from .options import (
     BODY_EQ,
+    EPOCH_STEPS,
     HOPELESS_VIOL,
     MISS_TOL,
     N_FEAS,
@@ -40,6 +41,24 @@ def n_match(sh):
 
 class PlanetTargets:
     """Optimizer methods: Planet targets (flyby, rendezvous): the planet's conic on the symbols, the outer"""
+
+    def _epoch_continuation(self, x, v, jd, lbx, ubx):
+        """Re-solve from the optimum x on v's conic onto the conic osculating at jd through the epochs
+        EPOCH_STEPS of the way (each from the previous optimum): the outer iteration's re-solve when
+        the direct one fails (a 780-day Mars flyby converged on a conic osculating 385 days off its
+        arrival is 0.012 AU from the real Mars there, and IPOPT stops at its iteration limit going
+        there at once). -> (x, ok, stats, seconds, solves); v ends on the last conic reached."""
+        jd0, t_all, n = v["jd_ref"], 0.0, 0
+        st = {}
+        for frac in EPOCH_STEPS:
+            e = self.end_values(x, v)
+            self.set_conic(v, jd0 + frac * (jd - jd0), keep=(e["t"], float(planet_at(v, e["t"])[1])))
+            x1, ok, _viol, _fo, st, dt = self._nlp(x, v, lbx, ubx)
+            t_all, n = t_all + dt, n + 1
+            if not ok:
+                return x, False, st, t_all, n
+            x = x1
+        return x, True, st, t_all, n
 
     def set_conic(self, val, jd_ref, keep=None):
         """Planet conic osculating at jd_ref into val; phi unwrapped so that phi_planet(t=0) is in
@@ -219,6 +238,7 @@ class PlanetTargets:
             miss, _dv, jd = self.body_miss(e["u"], e["du"], e["k"], e["t"], e["lon"], v, psi=e["psi"])
             if miss < MISS_TOL:
                 break
+            v_prev = dict(v)
             self.set_conic(v, jd, keep=(e["t"], float(planet_at(v, e["t"])[1])))
             outer += 1
             xp = self._project(x, v, lbx, ubx)
@@ -227,8 +247,12 @@ class PlanetTargets:
                 continue
             x1, ok1, viol1, fo1, st1, dt = self._nlp(x, v, lbx, ubx)
             t_nlp, n_solves = t_nlp + dt, n_solves + 1
-            if not ok1:
-                break
+            if not ok1:              # continuation in the conic's epoch, from the previous one to jd
+                x1, ok1, st1, dt, n = self._epoch_continuation(x, v_prev, jd, lbx, ubx)
+                t_nlp, n_solves = t_nlp + dt, n_solves + n
+                if not ok1:
+                    break
+                v = v_prev
             x, st = x1, st1
         bad, xs = not ok, x
         if bad:          # a failed solve's last iterate may lie off the analytic domain (t < 0, before 1900):

@@ -149,7 +149,7 @@ class Report:
                 arcs.append(Arc(q[f"len{i}"], None))
             else:
                 b, g = q[f"beta{i}"], q[f"gamma{i}"]
-                d = Direction(*(float(c) for c in direction_cosines(b, g)))
+                d = Direction(*(float(c) for c in direction_cosines(b, g)), frame=sh.thrust_frame)
                 arcs.append(Arc(q[f"len{i}"] / q["eps"], d))
         dpsi0 = 0.0
         if sh.target == "body":

@@ -17,6 +17,7 @@ velocity) against the ephemeris at departure + the numeric flight time.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
@@ -86,11 +87,34 @@ class ThreeDTargets:
         return np.asarray(xe[:nx], float), dict(val, **{k: float(g) for k, g in
                                                       zip(self._extra_keys(val), xe[nx:])})
 
+    def lon_shifts(self, x, val):
+        """The model's ecliptic longitude minus its in-plane angle at each arc's end (model.endpoint's
+        lon - phi: -psi psi'/2 and the orbit frame's drift, semi_psi), at decision vector x."""
+        from .model import endpoint
+        sh, q = self.shape, self.values(x, val)
+        out = []
+        for i in range(len(sh.arcs)):
+            z = endpoint(sh._replace(arcs=sh.arcs[:i + 1]), q)
+            out.append(float(z["lon"] - z["phi"]))
+        return tuple(out)
+
+    def judge_problem(self, x, val, scn):
+        """The exact 3-D judge's Problem at x: problem_at's, its arcs ending at the ecliptic azimuths
+        where the model's arcs end (the judge's phi is the ecliptic longitude, the model's the in-plane
+        angle: lon_shifts, of val['lon_shift'] when set -- the refine fixes them at its start)."""
+        pr = self.problem_at(x, val, scn)
+        shifts = val.get("lon_shift") or self.lon_shifts(x, val)
+        ends = [b + s for b, s in zip(pr.arc_bounds[1:], shifts)]
+        lens = np.diff([0.0] + ends)
+        return dataclasses.replace(pr, arcs=tuple(dataclasses.replace(a, phi_len=float(L))
+                                                  for a, L in zip(pr.arcs, lens)), phi_end=float(ends[-1]))
+
     def _end3d(self, x, val, scn):
         """(End3D, arrival JD) of the exact 3-D propagation of decision vector x, or (None, message)."""
         from ..propagate import end_state_3d
         try:
-            end = end_state_3d(self.problem_at(x, val, scn), settings=self.settings)
+            end = end_state_3d(self.judge_problem(x, val, scn) if self.shape.frame3d else self.problem_at(x, val, scn),
+                               settings=self.settings)
         except Exception as exc:  # noqa: BLE001 -- a failed check is reported, not raised
             return None, f"{type(exc).__name__}: {exc}"
         if end.status != "ok":
@@ -221,6 +245,8 @@ class ThreeDTargets:
         propagation over the NLP's variables plus the thrust arcs' elevations (module doc)."""
         sh = self.shape
         t_start = time.perf_counter()
+        if sh.frame3d:                  # the judge's arc ends follow the model's at the analytic optimum
+            val = dict(val, lon_shift=self.lon_shifts(x0, val))
         extra = self._extra_keys(val)
         xe0 = np.concatenate([x0, [val.get(k, 0.0) for k in extra]])
         bounds = dict(bounds, vdec=(-0.5 * math.pi, 0.5 * math.pi))

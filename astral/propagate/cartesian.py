@@ -10,7 +10,8 @@ eq. (2)-(3), x = r cos psi cos phi, y = r cos psi sin phi, z = r sin psi:
     phi_hat = (-sin phi,          cos phi,         0      )    (d r_hat/d phi / cos psi)
     psi_hat = (-sin psi cos phi, -sin psi sin phi, cos psi)    (d r_hat/d psi)
 
-and the thrust components (zeta, eta, xi) are F_r, F_phi, F_psi of eq. (7)-(12). No
+and the thrust components (zeta, eta, xi) are F_r, F_phi, F_psi of eq. (7)-(12); with
+Direction.frame 'orbit' they are taken in the osculating orbit's frame instead (orbit_thrust). No
 small-psi approximation is made here (eq. (10) and hence eq. (15) set sin psi = psi,
 cos psi = 1), so for xi != 0 the two models differ at O(psi^2).
 
@@ -88,14 +89,32 @@ def radii(x, y, z):
     return rho2, rho2 ** 0.5, (rho2 + z * z) ** 0.5
 
 
-def cartesian_rhs(x, y, z, vx, vy, vz, a, eta, zeta, xi, dm):
+def orbit_thrust(x, y, z, vx, vy, vz, r, ar, ap, aq):
+    """The thrust acceleration (ar radial, ap transverse, aq normal) in the osculating orbit's frame
+    (Direction.frame 'orbit'): r_hat, t_hat = h_hat x r_hat, h_hat = r x v / |r x v|. In the ecliptic
+    plane (z = vz = 0, h_z > 0) this is eq. (2)'s frame; out of it eq. (2)'s (phi_hat, psi_hat) are
+    the orbit's (t_hat, h_hat) turned by the heading chi out of the ecliptic (tan chi = psi' / cos psi,
+    psi' = dpsi/dphi): an ecliptic-frame xi has a part xi sin(chi) along t_hat."""
+    hx, hy, hz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx
+    hn = (hx * hx + hy * hy + hz * hz) ** 0.5
+    hx, hy, hz = hx / hn, hy / hn, hz / hn
+    rx, ry, rz = x / r, y / r, z / r
+    tx, ty, tz = hy * rz - hz * ry, hz * rx - hx * rz, hx * ry - hy * rx
+    return (ar * rx + ap * tx + aq * hx, ar * ry + ap * ty + aq * hy, ar * rz + ap * tz + aq * hz)
+
+
+def cartesian_rhs(x, y, z, vx, vy, vz, a, eta, zeta, xi, dm, frame="ecliptic"):
     """d/dt (x, y, z, vx, vy, vz, phi, m): gravity plus the thrust acceleration a along
-    (eta, zeta, xi) in the local frame of eq. (2), eq. (12); dm the mass rate. Written once:
-    floats (make_rhs) and heyoka expressions (astral.propagate.taylor_time); a = None: none."""
+    (eta, zeta, xi) in the local frame of eq. (2), eq. (12), or in the osculating orbit's frame
+    (frame 'orbit', orbit_thrust); dm the mass rate. Written once: floats (make_rhs) and heyoka
+    expressions (astral.propagate.taylor_time); a = None: none."""
     rho2, rho, r = radii(x, y, z)
     g = -1.0 / (r * r * r)
     ax, ay, az = g * x, g * y, g * z
-    if a is not None:
+    if a is not None and frame == "orbit":
+        fx, fy, fz = orbit_thrust(x, y, z, vx, vy, vz, r, a * zeta, a * eta, a * xi)
+        ax, ay, az = ax + fx, ay + fy, az + fz
+    elif a is not None:
         cph, sph, cps, sps = x / rho, y / rho, rho / r, z / r
         ar, ap, aq = a * zeta, a * eta, a * xi
         ax = ax + ar * cps * cph - ap * sph - aq * sps * cph       # eq. (12) in the frame of (2)
@@ -104,7 +123,7 @@ def cartesian_rhs(x, y, z, vx, vy, vz, a, eta, zeta, xi, dm):
     return (vx, vy, vz, ax, ay, az, (x * vy - y * vx) / rho2, dm)
 
 
-def make_rhs(accel, mdot, eta, zeta, xi):
+def make_rhs(accel, mdot, eta, zeta, xi, frame="ecliptic"):
     """d/dt of y = (x, y, z, vx, vy, vz, phi, m) for accel(r, m) and mdot(r) (nondimensional)."""
     def fun(t, s):
         x, y, z, vx, vy, vz, _phi, m = s
@@ -112,7 +131,7 @@ def make_rhs(accel, mdot, eta, zeta, xi):
             return cartesian_rhs(x, y, z, vx, vy, vz, None, eta, zeta, xi, 0.0)
         r = math.sqrt(x * x + y * y + z * z)
         return cartesian_rhs(x, y, z, vx, vy, vz, accel(r, m), eta, zeta, xi,
-                             0.0 if mdot is None else -mdot(r))
+                             0.0 if mdot is None else -mdot(r), frame)
     return fun
 
 
@@ -140,7 +159,7 @@ def solve(accel, direction, y0, t_span, mdot=None, events=(), rtol=DEFAULT.rtol,
     if direction is None:
         fun = make_rhs(None, None, 0.0, 0.0, 0.0)
     else:
-        fun = make_rhs(accel, mdot, direction.eta, direction.zeta, direction.xi)
+        fun = make_rhs(accel, mdot, direction.eta, direction.zeta, direction.xi, direction.frame)
     return solve_ivp(fun, t_span, y0, method="DOP853", rtol=rtol, atol=atol, dense_output=True,
                      events=list(events) or None, t_eval=t_eval)
 

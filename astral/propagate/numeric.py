@@ -60,9 +60,10 @@ def propagate(problem, phi=None, points=400, settings=DEFAULT, rtol=None, atol=N
         eta, zeta, xi = (0.0, 0.0, 0.0) if d is None else (d.eta, d.zeta, d.xi)
         eps = 0.0 if d is None else problem.eps
         alpha = problem.alpha
+        frame = "ecliptic" if d is None else d.frame
 
         def fun(p, yy):
-            return rhs(yy, alpha, eps, eta, zeta, xi)
+            return rhs(yy, alpha, eps, eta, zeta, xi, frame)
 
         last = i == len(problem.arcs) - 1 or bounds[i + 1] >= problem.phi_end
         sel = (phi >= a) & ((phi < b) | (last & (phi <= b)))

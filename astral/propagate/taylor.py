@@ -43,38 +43,39 @@ def event_kinds(stop):
     return ("stop_radius", "escape", "escape") if stop else ("escape", "escape")
 
 
-def equations(planar, alpha=None):
+def equations(planar, alpha=None, frame="ecliptic"):
     """eq. (15) as heyoka (variable, derivative) pairs, parameters as in PARS: planar
     (u, du, k, t) or out-of-plane (u, du, k, t, psi, dpsi); phi is heyoka's time. alpha:
     None = the runtime parameter ALPHA (the judge's choice), or a number compiled in (only
-    for benchmarks/bench_numeric.py, which measures that this gains nothing)."""
+    for benchmarks/bench_numeric.py, which measures that this gains nothing). frame: the thrust
+    frame (Direction.frame; compiled in, out of plane only: in the plane the frames agree)."""
     import heyoka as hy
     names = ("u", "du", "k", "t") if planar else ("u", "du", "k", "t", "psi", "dpsi")
     v = hy.make_vars(*names)
     p = [hy.par[i] for i in range(N_PARS)]
     y = list(v) + [0.0, 0.0] if planar else list(v)
     d = rhs(y, p[ALPHA] if alpha is None else float(alpha), p[EPS], p[ETA], p[ZETA],
-            0.0 if planar else p[XI])
+            0.0 if planar else p[XI], "ecliptic" if planar else frame)
     return list(zip(v, d[:len(v)]))
 
 
-def build_integrator(planar, tol, stop=True):
+def build_integrator(planar, tol, stop=True, frame="ecliptic"):
     """Compile the Taylor integrator of eq. (15) with tolerance tol and the terminal events
     stop_radius (u = par U_STOP; only if stop: the events cost ~15 % each per step),
     escape (u = par U_ESCAPE decreasing, k = K_ESCAPE decreasing). Not cached: see TaylorCache."""
     import heyoka as hy
-    sys_, specs = system_and_events(planar, stop)
+    sys_, specs = system_and_events(planar, stop, frame)
     events = [hy.t_event(e, direction=d) for e, d in specs]
     return hy.taylor_adaptive(sys_, [1.0] * len(sys_), tol=float(tol), pars=[0.0] * N_PARS,
                               t_events=events)
 
 
-def system_and_events(planar, stop=True):
+def system_and_events(planar, stop=True, frame="ecliptic"):
     """The equations and the terminal events' (expression, direction): stop_radius (u = par
     U_STOP, either direction; only if stop), escape (u = par U_ESCAPE and k = K_ESCAPE, both
     decreasing). One list for the scalar and the batch integrators."""
     import heyoka as hy
-    sys_ = equations(planar)
+    sys_ = equations(planar, frame=frame)
     u, k = sys_[0][0], sys_[2][0]
     neg, anyd = hy.event_direction.negative, hy.event_direction.any
     specs = [(u - hy.par[U_STOP], anyd)] if stop else []
@@ -99,9 +100,10 @@ class TaylorCache:
             self.compiles += 1
         return ta
 
-    def integrator(self, planar, tol, stop=False):
-        return self.get((bool(planar), bool(stop), float(tol)),
-                        lambda: build_integrator(planar, tol, stop))
+    def integrator(self, planar, tol, stop=False, frame="ecliptic"):
+        frame = "ecliptic" if planar else frame
+        key = (bool(planar), bool(stop), float(tol)) + (() if frame == "ecliptic" else (frame,))
+        return self.get(key, lambda: build_integrator(planar, tol, stop, frame))
 
 
 @functools.lru_cache(maxsize=1)
@@ -134,7 +136,7 @@ def _arcs(problem):
 def _start(problem, settings, cache):
     """The integrator, set to the problem's initial state and case parameters."""
     planar, stop = is_planar(problem), problem.stop_radius is not None
-    ta = (default_cache() if cache is None else cache).integrator(planar, settings.rtol, stop)
+    ta = (default_cache() if cache is None else cache).integrator(planar, settings.rtol, stop, problem.frame)
     n = 4 if planar else 6
     ta.time = 0.0
     ta.state[:] = problem.initial.as_array()[:n]

@@ -27,18 +27,19 @@ from .taylor import (
 MAX_RESTARTS = 64        # propagate_until calls per arc (each terminal event in a lane: one more)
 
 
-def build_batch_integrator(planar, tol, stop, size):
+def build_batch_integrator(planar, tol, stop, size, frame="ecliptic"):
     """The batch twin of taylor.build_integrator (same equations, parameters and events)."""
     import heyoka as hy
-    sys_, specs = system_and_events(planar, stop)
+    sys_, specs = system_and_events(planar, stop, frame)
     events = [hy.t_event_batch(e, direction=d) for e, d in specs]
     return hy.taylor_adaptive_batch(sys_, np.ones((len(sys_), size)), tol=float(tol),
                                     pars=np.zeros((N_PARS, size)), t_events=events)
 
 
-def _integrator(cache, planar, tol, stop, size):
-    return cache.get(("batch", bool(planar), float(tol), bool(stop), int(size)),
-                     lambda: build_batch_integrator(planar, tol, stop, size))
+def _integrator(cache, planar, tol, stop, size, frame="ecliptic"):
+    frame = "ecliptic" if planar else frame
+    key = ("batch", bool(planar), float(tol), bool(stop), int(size)) + (() if frame == "ecliptic" else (frame,))
+    return cache.get(key, lambda: build_batch_integrator(planar, tol, stop, size, frame))
 
 
 def _run_chunk(ta, chunk, n, kinds, settings):
@@ -100,10 +101,11 @@ def end_states(problems, settings=DEFAULT, cache=None):
         if p.spacecraft is not None:
             raise ValueError("end_states integrates eq. (15); a spacecraft model goes to "
                              "astral.propagate.propagate")
-        groups.setdefault((is_planar(p), p.stop_radius is not None), []).append(i)
+        planar = is_planar(p)
+        groups.setdefault((planar, p.stop_radius is not None, "ecliptic" if planar else p.frame), []).append(i)
     size = hy.recommended_simd_size()
-    for (planar, stop), idx in groups.items():
-        ta = _integrator(cache, planar, settings.rtol, stop, size)
+    for (planar, stop, frame), idx in groups.items():
+        ta = _integrator(cache, planar, settings.rtol, stop, size, frame)
         n = 4 if planar else 6
         for c in range(0, len(idx), size):
             part = idx[c:c + size]

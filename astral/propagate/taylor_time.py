@@ -27,9 +27,10 @@ N_PARS = 14
 KINDS = ("stop_radius", "escape", "failed", "burnout", "arc_end", "segment", "segment")
 
 
-def build_integrator(tol, poly=None):
+def build_integrator(tol, poly=None, frame="ecliptic"):
     """The time-domain Taylor integrator; poly = (coefficients, r0_au, p0) compiles a clipped
-    polynomial power factor in, None = the power-law factor C r^s of the parameters."""
+    polynomial power factor in, None = the power-law factor C r^s of the parameters; frame: the
+    thrust frame (Direction.frame), compiled in (one integrator per frame)."""
     import heyoka as hy
     x, y, z, vx, vy, vz, ph, m = hy.make_vars("x", "y", "z", "vx", "vy", "vz", "ph", "m")
     p = [hy.par[i] for i in range(N_PARS)]
@@ -43,7 +44,7 @@ def build_integrator(tol, poly=None):
             acc = acc * r_au + c
         factor = hy.relu(acc) / p0
     d = cartesian_rhs(x, y, z, vx, vy, vz, p[A0] * factor / m, p[ETA], p[ZETA], p[XI],
-                      -p[MD0] * factor)
+                      -p[MD0] * factor, frame)
     # event functions of order 1 (heyoka's step control sees their Taylor coefficients: an
     # event r - 1e4 would loosen every step): r/R - 1 for an upper radius, R/r - 1 for a
     # lower one, both increasing at the crossing; the parameter is 1/R resp. R, 0 = never
@@ -115,8 +116,7 @@ def heyoka_segment(problem, a0, mdot0, settings=DEFAULT, cache=None):
         poly = None
         segments = table_segments(sc, problem.r0_au) if len(sc.power_r_au) else \
             [(0.0, math.inf, 1.0, -float(problem.alpha if sc.power_alpha is None else sc.power_alpha))]
-    ta = cache.get(("time", float(settings.rtol), poly), lambda: build_integrator(settings.rtol, poly))
-    return _segment_runner(ta, segments, a0, mdot0)
+    return _segment_runner(_integrators(cache, settings.rtol, poly), segments, a0, mdot0)
 
 
 def power_law_segment(alpha, eps, settings=DEFAULT, cache=None):
@@ -124,13 +124,22 @@ def power_law_segment(alpha, eps, settings=DEFAULT, cache=None):
     a = eps r^-alpha (eq. (12)-(15); the exact 3-D equations, no small-psi approximation): the
     same compiled integrator as the spacecraft model's, factor C r^s = r^-alpha, no mass flow."""
     cache = default_cache() if cache is None else cache
-    ta = cache.get(("time", float(settings.rtol), None), lambda: build_integrator(settings.rtol, None))
-    return _segment_runner(ta, [(0.0, math.inf, 1.0, -float(alpha))], float(eps), 0.0)
+    return _segment_runner(_integrators(cache, settings.rtol, None), [(0.0, math.inf, 1.0, -float(alpha))],
+                           float(eps), 0.0)
 
 
-def _segment_runner(ta, segments, a0, mdot0):
-    """segment(direction, y, t, stop_radius, phi_end_arc, settings, m_min) on the integrator ta
-    with the power-factor segments [(r_lo, r_hi, C, s)] and the scales a0, mdot0."""
+def _integrators(cache, tol, poly):
+    """frame -> the cached integrator of that thrust frame (compiled when first asked for)."""
+    def get(frame):
+        key = ("time", float(tol), poly) if frame == "ecliptic" else ("time", float(tol), poly, frame)
+        return cache.get(key, lambda: build_integrator(tol, poly, frame))
+    return get
+
+
+def _segment_runner(integrator, segments, a0, mdot0):
+    """segment(direction, y, t, stop_radius, phi_end_arc, settings, m_min) on the integrators
+    integrator(frame) with the power-factor segments [(r_lo, r_hi, C, s)] and the scales a0, mdot0
+    (a coast runs on the ecliptic frame's: without thrust the frames agree)."""
     import heyoka as hy
 
     def set_segment(pars, r):
@@ -153,6 +162,7 @@ def _segment_runner(ta, segments, a0, mdot0):
         pars[M_STOP] = M_MIN if m_min is None else m_min
         pars[PHI_END] = phi_end_arc
         j = set_segment(pars, float(np.sqrt(np.dot(y[:3], y[:3]))))
+        ta = integrator("ecliptic" if direction is None else direction.frame)
         ta.time = t
         ta.state[:] = y
         ta.pars[:] = pars

@@ -111,6 +111,7 @@ class ThrustSection(_M):
     elevation_deg: Optional[Annotated[float, Field(ge=-90.0, le=90.0)]] = None
     components: Optional[Components] = None
     arcs: Optional[Annotated[list[ArcSpec], Field(min_length=1)]] = None
+    frame: Literal["ecliptic", "orbit"] = "ecliptic"      # the local frame of every arc (problem.Direction)
 
     @model_validator(mode="after")
     def _check(self):

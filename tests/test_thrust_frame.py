@@ -1,0 +1,147 @@
+"""thrust.frame: 'orbit' (the osculating orbit's own radial / transverse / normal frame) against the
+thesis's 'ecliptic' spherical frame: the exact judges, semi3's out-of-plane model and a 3-D Mars flyby.
+
+Measured (scripts in the tests themselves): one thrust arc from a circular orbit, alpha 1.4, beta
+20 deg, elevation 30 deg, tau = eps phi = 0.3, the largest position error over the arc of semi3
+(in-plane kernel + semi_psi + the longitude drift) against the exact 3-D Cartesian judge:
+
+    eps              0.0025   0.005    0.01     0.02     fitted order
+    orbit frame      1.09e-5  4.06e-5  1.75e-4  5.39e-4  1.90
+    ecliptic frame   3.64e-4  6.75e-4  1.65e-3  2.42e-3  0.95
+    orbit, no drift  2.37e-4  4.81e-4  1.01e-3  1.86e-3
+
+(the ecliptic frame's in-plane kernel misses the elevation's part xi sin(chi) along the orbit's
+transverse direction, a first-order error; without the drift the longitude keeps a first-order one).
+"""
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from astral import optimize as O
+from astral.analytic.semi import arc_semi
+from astral.problem import Direction, State, single_arc
+from astral.propagate import end_state_3d, heyoka_available
+from astral.propagate.cartesian import initial_state, make_rhs, polar_from_cartesian, power_law_accel, propagate_cartesian
+from astral.scenario import validate_mapping
+
+from test_threed import mars3d_window_date
+
+ALPHA = 1.4
+EPS = (0.0025, 0.005, 0.01, 0.02)
+
+
+def _judge_with_theta(eps, d, phi_end, n=400):
+    """The exact 3-D motion (DOP853, 1e-12) from the circular orbit with the in-plane angle theta
+    (dtheta/dt = |r x v| / r^2) as a quadrature: (states (9, n) along the arc, end state (9,), end time)."""
+    f = make_rhs(power_law_accel(ALPHA, eps), None, d.eta, d.zeta, d.xi, d.frame)
+
+    def rhs(t, s):
+        r = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
+        h = np.cross(s[:3], s[3:6])
+        return list(f(t, s[:8])) + [math.sqrt(float(h @ h)) / (r * r)]
+
+    def end(t, s):
+        return s[6] - phi_end
+    end.terminal, end.direction = True, 1
+    sol = solve_ivp(rhs, (0.0, 1e4), list(initial_state(1.0, 0.0, 1.0)) + [0.0], method="DOP853",
+                    rtol=1e-12, atol=1e-12, events=[end], dense_output=True)
+    ts = np.linspace(0.0, sol.t[-1], n)[1:]
+    return sol.sol(ts), sol.y_events[0][0], sol.t_events[0][0]
+
+
+def _model_position(eps, d, theta, drift=True):
+    """semi3's position at in-plane angles theta: r, latitude psi, longitude theta - psi psi'/2 + drift."""
+    s = arc_semi(ALPHA, eps, d.eta, d.zeta, 1.0, 0.0, 1.0, theta, order=3, psi=(d.xi, 0.0, 0.0), frame=d.frame)
+    lon = theta - 0.5 * s.psi * s.dpsi + (s.dlon if drift and s.dlon is not None else 0.0)
+    r = 1.0 / s.u
+    return np.array([r * np.cos(s.psi) * np.cos(lon), r * np.cos(s.psi) * np.sin(lon), r * np.sin(s.psi)])
+
+
+def _arc_error(eps, frame, drift=True, elevation=30.0):
+    d = Direction.from_angles(20.0, elevation, frame=frame)
+    Y, _end, _t = _judge_with_theta(eps, d, 0.3 / eps)
+    return float(np.max(np.linalg.norm(_model_position(eps, d, Y[8], drift) - Y[:3], axis=0)))
+
+
+def test_orbit_frame_in_plane_motion_is_exactly_the_planar_one():
+    """With the thrust in the orbit frame the elevation only turns the plane: r and t at the in-plane
+    angle theta equal the planar motion's with the in-plane components (eta, zeta) to the judge's
+    tolerance (measured 2e-12). In the ecliptic frame they differ by 3.5e-3 in r (the elevation's
+    transverse part)."""
+    eps = 0.03
+    for frame, lo, hi in (("orbit", 0.0, 1e-9), ("ecliptic", 1e-3, 1e-2)):
+        d = Direction.from_angles(20.0, 30.0, frame=frame)
+        _Y, end, te = _judge_with_theta(eps, d, 10.0)
+        P = polar_from_cartesian(end[:8, None], np.array([te]))
+        flat = single_arc(ALPHA, eps, Direction(d.eta, d.zeta, 0.0), State(1.0, 0.0, 1.0), end[8])
+        tp = propagate_cartesian(flat, phi=np.array([end[8]]))
+        dr, dt = abs(1.0 / P.u[0] - 1.0 / tp.u[-1]), abs(P.t[0] - tp.t[-1])
+        assert lo <= dr <= hi and dt <= max(hi, 2e-2), (frame, dr, dt)
+
+
+@pytest.mark.skipif(not heyoka_available(), reason="heyoka not installed")
+def test_heyoka_and_scipy_judges_agree_in_the_orbit_frame():
+    """end_state_3d on heyoka (the compiled orbit-frame integrator) against scipy DOP853 (1e-12):
+    measured 2e-12 in r and 5e-11 in t (relative); asserted 1e-10 in position, 1e-9 in t."""
+    d = Direction.from_angles(-15.0, 40.0, frame="orbit")
+    pr = single_arc(ALPHA, 0.02, d, State(1.1, 0.03, 0.95), 12.0)
+    a, b = end_state_3d(pr, integrator="heyoka"), end_state_3d(pr, integrator="scipy")
+    assert a.status == b.status == "ok"
+    assert np.linalg.norm(a.r - b.r) < 1e-10 and abs(a.t - b.t) < 1e-9 * a.t, (np.linalg.norm(a.r - b.r), a.t - b.t)
+    e = end_state_3d(single_arc(ALPHA, 0.02, Direction(d.eta, d.zeta, d.xi), State(1.1, 0.03, 0.95), 12.0))
+    assert np.linalg.norm(e.r - a.r) > 1e-3      # the ecliptic frame is another trajectory
+
+
+def test_semi3_in_the_orbit_frame_is_second_order_against_the_exact_judge():
+    """The module doc's table: the orbit frame's largest position error over the arc fits eps^p with p
+    in [1.7, 2.2] and error / eps^2 in [0.5, 3] (measured 1.90, 1.35-1.75); the ecliptic frame's is first
+    order (p in [0.7, 1.3]) and at eps = 0.01 over 5x the orbit frame's (9.4x), and the longitude drift
+    (semi_psi) takes a first-order error off (without it 5.8x at eps = 0.01)."""
+    orbit = np.array([_arc_error(e, "orbit") for e in EPS])
+    p, _c = np.polyfit(np.log(EPS), np.log(orbit), 1)
+    assert 1.7 <= p <= 2.2, (p, orbit)
+    assert np.all((0.5 <= orbit / np.square(EPS)) & (orbit / np.square(EPS) <= 3.0)), orbit / np.square(EPS)
+    ecl = np.array([_arc_error(e, "ecliptic") for e in EPS])
+    q, _c = np.polyfit(np.log(EPS), np.log(ecl), 1)
+    assert 0.7 <= q <= 1.3, (q, ecl)
+    assert ecl[2] > 5.0 * orbit[2], (ecl[2], orbit[2])
+    assert _arc_error(0.01, "orbit", drift=False) > 4.0 * orbit[2]
+
+
+def _mars3d(date, frame):
+    return mars3d_window_date(date, frame)
+
+
+def test_3d_mars_flyby_on_the_780_day_family_is_valid_in_the_orbit_frame():
+    """sep-mars-2030-3d on 2030-07-21 (refine off): in the ecliptic frame the analytic optimum misses
+    the real Mars by 7.5e-3 AU in the exact 3-D judge, above semi3's expected error 6.9e-3 (invalid);
+    in the orbit frame by 1.6e-3 (valid). Asserted: the orbit frame below 2.5x its measured miss and
+    below the expected error, the ecliptic frame above that bound."""
+    ecl, orb = (O.solve_case(_mars3d("2030-07-21", f)) for f in ("ecliptic", "orbit"))
+    assert ecl["status"] == orb["status"] == "optimal" and orb["frame"] == "3-D"
+    assert orb["valid"] and orb["miss_numeric"] < 4e-3 < orb["expected_error"], (orb["miss_numeric"], orb["validity"])
+    assert ecl["miss_numeric"] > 4e-3, ecl["miss_numeric"]
+
+
+def test_a_failed_conic_re_solve_continues_in_the_conic_epoch():
+    """2030-08-10 in the orbit frame: the winning start converged at 787 days on a planet conic
+    osculating at 1173 days, 0.012 AU from the real Mars there; re-solving on the conic at the arrival
+    stopped at IPOPT's iteration limit, and the row kept the stale optimum: optimal, analytic miss
+    0.0119 AU from Mars (measured). The epoch continuation (planet._epoch_continuation) reaches it:
+    analytic miss below 1e-8, the exact judge's 1.8e-3 AU (asserted < 4e-3)."""
+    row = O.solve_case(_mars3d("2030-08-10", "orbit"))
+    assert row["status"] == "optimal" and row["miss"] < 1e-8, (row["miss"], row["conic_updates"])
+    assert row["valid"] and row["miss_numeric"] < 4e-3, row["miss_numeric"]
+
+
+def test_thrust_frame_key_checked():
+    raw = _mars3d("2030-07-21", "sideways")
+    with pytest.raises(Exception) as exc:
+        validate_mapping(raw, "x.yaml")
+    assert "thrust.frame" in str(exc.value) and "x.yaml" in str(exc.value)
+    raw = _mars3d("2030-07-21", "orbit")
+    raw["optimize"]["method"] = "linear"
+    row = O.solve_case(raw)                      # a failed case is a row with a status
+    assert row["status"] == "failed" and "thrust.frame" in row["message"] and "semi3" in row["message"], row
