@@ -59,8 +59,9 @@ def _independent_arrival(row, integrator, scn=MARS, kinds=("thrust", "coast")):
     vr, vt = add_excess_velocity(vr, vt, vinf * math.cos(dec), math.radians(row["vinf_angle_deg_refined"]))
     u, du, k = (float(c) for c in state_from_physical(r, vr, vt))
     init = State(u, du, k, 0.0, 0.0, vinf * math.sin(dec) / vt)
+    frame = scn["thrust"].get("frame", "ecliptic")
     arcs = tuple(Arc(2 * math.pi * row[f"arc{i}_revs_refined"], None if kind == "coast" else Direction.from_angles(
-        row[f"arc{i}_angle_deg_refined"], row[f"arc{i}_elevation_deg_refined"])) for i, kind in enumerate(kinds))
+        row[f"arc{i}_angle_deg_refined"], row[f"arc{i}_elevation_deg_refined"], frame)) for i, kind in enumerate(kinds))
     pr = Problem(alpha=scn["model"]["alpha"], eps=scn["model"]["epsilon"], arcs=arcs, initial=init,
                  phi_end=sum(a.phi_len for a in arcs), r0_au=r0_au)
     end = end_state_3d(pr, settings=Settings(integrator=integrator), integrator=integrator)

@@ -13,12 +13,14 @@ Measured (scripts in the tests themselves): one thrust arc from a circular orbit
 (the ecliptic frame's in-plane kernel misses the elevation's part xi sin(chi) along the orbit's
 transverse direction, a first-order error; without the drift the longitude keeps a first-order one).
 """
+import copy
 import math
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from astral import ephemeris
 from astral import optimize as O
 from astral.analytic.semi import arc_semi
 from astral.problem import Direction, State, single_arc
@@ -26,7 +28,7 @@ from astral.propagate import end_state_3d, heyoka_available
 from astral.propagate.cartesian import initial_state, make_rhs, polar_from_cartesian, power_law_accel, propagate_cartesian
 from astral.scenario import validate_mapping
 
-from test_threed import mars3d_window_date
+from test_threed import VENUS, _independent_arrival, mars3d_window_date
 
 ALPHA = 1.4
 EPS = (0.0025, 0.005, 0.01, 0.02)
@@ -134,6 +136,23 @@ def test_a_failed_conic_re_solve_continues_in_the_conic_epoch():
     row = O.solve_case(_mars3d("2030-08-10", "orbit"))
     assert row["status"] == "optimal" and row["miss"] < 1e-8, (row["miss"], row["conic_updates"])
     assert row["valid"] and row["miss_numeric"] < 4e-3, row["miss_numeric"]
+
+
+def test_3d_venus_flyby_at_eps_001_in_the_orbit_frame():
+    """Issue 11's check at eps = 0.01: a 3-D Venus flyby (test_threed's, eps 0.01, max_days 1500) in
+    the orbit frame: the analytic optimum's exact 3-D miss 7.5e-5 AU within semi3's expected error
+    2.2e-4 (valid; the ecliptic frame's optimum misses by 0.0169 AU, invalid: measured), and the
+    refined controls, propagated independently in the orbit frame (scipy DOP853, Cartesian), end
+    within 1e-8 AU of the real Venus. 16 s."""
+    d = copy.deepcopy(VENUS)
+    d["model"]["epsilon"], d["target"]["max_days"], d["thrust"]["frame"] = 0.01, 1500, "orbit"
+    row = O.solve_case(d)
+    assert row["status"] == "optimal" and row["valid"] and row["valid_refined"], row["validity"]
+    assert row["miss_numeric"] < min(2e-4, row["expected_error"]), (row["miss_numeric"], row["expected_error"])
+    pos, _vel, t_days, _pr = _independent_arrival(row, "scipy", scn=d)
+    jd = ephemeris.julian_date(d["departure"]["date"]) + t_days
+    assert float(jd) == pytest.approx(row["arrival_jd_refined"], abs=1e-7)
+    assert np.linalg.norm(pos - ephemeris.state("venus", row["arrival_jd_refined"])[0]) < 1e-8
 
 
 def test_thrust_frame_key_checked():

@@ -101,7 +101,8 @@ class ThreeDTargets:
     def judge_problem(self, x, val, scn):
         """The exact 3-D judge's Problem at x: problem_at's, its arcs ending at the ecliptic azimuths
         where the model's arcs end (the judge's phi is the ecliptic longitude, the model's the in-plane
-        angle: lon_shifts, of val['lon_shift'] when set -- the refine fixes them at its start)."""
+        angle: lon_shifts, or val['lon_shift'] when set -- the refine sets 0: its variables, and so the
+        *_refined columns, are the judge's azimuth lengths, which a re-propagation of them reads)."""
         pr = self.problem_at(x, val, scn)
         shifts = val.get("lon_shift") or self.lon_shifts(x, val)
         ends = [b + s for b, s in zip(pr.arc_bounds[1:], shifts)]
@@ -245,8 +246,8 @@ class ThreeDTargets:
         propagation over the NLP's variables plus the thrust arcs' elevations (module doc)."""
         sh = self.shape
         t_start = time.perf_counter()
-        if sh.frame3d:                  # the judge's arc ends follow the model's at the analytic optimum
-            val = dict(val, lon_shift=self.lon_shifts(x0, val))
+        if sh.frame3d:                  # the refine's arcs are the judge's own (ecliptic azimuths): the
+            val = dict(val, lon_shift=(0.0,) * len(sh.arcs))      # *_refined columns fly as written
         extra = self._extra_keys(val)
         xe0 = np.concatenate([x0, [val.get(k, 0.0) for k in extra]])
         bounds = dict(bounds, vdec=(-0.5 * math.pi, 0.5 * math.pi))
