@@ -124,7 +124,8 @@ def test_3d_mars_flyby_on_the_780_day_family_is_valid_in_the_orbit_frame():
     ecl, orb = (O.solve_case(_mars3d("2030-07-21", f)) for f in ("ecliptic", "orbit"))
     assert ecl["status"] == orb["status"] == "optimal" and orb["frame"] == "3-D"
     assert orb["valid"] and orb["miss_numeric"] < 4e-3 < orb["expected_error"], (orb["miss_numeric"], orb["validity"])
-    assert ecl["miss_numeric"] > 4e-3, ecl["miss_numeric"]
+    assert ecl["miss_numeric"] > 4e-3 and not ecl["valid"], ecl["miss_numeric"]
+    assert "thrust.frame: orbit" in ecl["validity"] and "thrust.frame" not in orb["validity"], ecl["validity"]
 
 
 def test_a_failed_conic_re_solve_continues_in_the_conic_epoch():

@@ -234,12 +234,17 @@ class ThreeDTargets:
 
     def _validity3d(self, row):
         """validity of a 3-D row whose NLP is planar (rendezvous): said to be planar where its 3-D
-        miss exceeds the method's error. (A 3-D flyby's out-of-plane domain, outofplane.psi_domain,
-        is among the analytic propagation's checks: Report.validity.)"""
+        miss exceeds the method's error; of a 3-D NLP's in the ecliptic thrust frame: said so there.
+        (A 3-D flyby's out-of-plane domain, outofplane.psi_domain, is among the analytic
+        propagation's checks: Report.validity.)"""
         if not self.shape.frame3d and "miss_numeric" in row.get("validity", "") and not row.get("valid", False):
             row["validity"] += (f"; 3-D target: the analytic optimum is planar (in the ecliptic), the planet "
                                 f"is {row.get('z_planet_au', np.nan):.3g} AU out of it at arrival (refine "
                                 "reaches it with the thrust elevation free)")
+        elif self.shape.frame3d and self.shape.thrust_frame == "ecliptic" and "miss_numeric" in row.get(
+                "validity", "") and not row.get("valid", False):
+            row["validity"] += ("; the thrust elevation is in the ecliptic frame, where the 3-D model is first "
+                                "order in it (thrust.frame: orbit is second order, docs/scenario.md)")
 
     def _refine_body3d(self, row, x0, val, scn, bounds):
         """--refine of a 3-D planet target: shooting (shooting.shoot_solve) on the exact 3-D
