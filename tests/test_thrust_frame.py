@@ -161,7 +161,14 @@ def test_thrust_frame_key_checked():
     with pytest.raises(Exception) as exc:
         validate_mapping(raw, "x.yaml")
     assert "thrust.frame" in str(exc.value) and "x.yaml" in str(exc.value)
-    raw = _mars3d("2030-07-21", "orbit")
-    raw["optimize"]["method"] = "linear"
-    row = O.solve_case(raw)                      # a failed case is a row with a status
-    assert row["status"] == "failed" and "thrust.frame" in row["message"] and "semi3" in row["message"], row
+
+
+def test_section_vii_psi_in_the_orbit_frame_has_no_coupling():
+    """outofplane.psi (the first-order methods' psi) in the orbit frame: eq. (116) without the eta a0 A
+    terms. From psi0 = 0.01 with no normal thrust (xi = 0) the ecliptic frame's amplitude decays as
+    exp(-eta I / 2) over the arc while the orbit frame's keeps |A| = 0.01 (a tilted plane stays tilted
+    when the thrust lies in it)."""
+    from astral.analytic.outofplane import psi
+    ecl, orb = (psi(ALPHA, 0.02, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.01, 0.0, 15.0, frame=f) for f in ("ecliptic", "orbit"))
+    amp = lambda s: math.hypot(float(s.A1), float(s.A2))
+    assert amp(orb) == pytest.approx(0.01, rel=1e-12) and amp(ecl) < 0.9 * 0.01, (amp(orb), amp(ecl))

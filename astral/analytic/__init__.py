@@ -104,10 +104,6 @@ class _Arc:
         if out_of_plane and self.method in SEMI_PSI:       # psi from the same averaged solution
             sol = self.kern(p.alpha, p.eps, d.eta, d.zeta, u0, du0, k0, loc, psi=(d.xi, psi0, dpsi0),
                             frame=d.frame)
-        elif out_of_plane and d.frame != "ecliptic":
-            raise ValueError(f"method {self.method!r}: section VII's psi (analytic.outofplane) is eq. (15c) in "
-                             f"the ecliptic frame; thrust.frame {d.frame!r} out of the ecliptic takes method "
-                             f"{' or '.join(SEMI_PSI)}")
         else:
             sol = self.kern(p.alpha, p.eps, d.eta, d.zeta, u0, du0, k0, loc)
         u, du, k = (np.broadcast_to(np.asarray(x, float), loc.shape) for x in (sol.u, sol.du, sol.k))
@@ -120,7 +116,7 @@ class _Arc:
             dpsi = np.broadcast_to(np.asarray(sol.dpsi, float), loc.shape)
         elif out_of_plane:
             from .outofplane import psi as psi_fn
-            ps = psi_fn(p.alpha, p.eps, d.eta, d.zeta, d.xi, u0, du0, k0, psi0, dpsi0, loc)
+            ps = psi_fn(p.alpha, p.eps, d.eta, d.zeta, d.xi, u0, du0, k0, psi0, dpsi0, loc, frame=d.frame)
             psi = np.broadcast_to(np.asarray(ps.psi, float), loc.shape)
             dpsi = np.broadcast_to(np.asarray(ps.dpsi, float), loc.shape)
         else:

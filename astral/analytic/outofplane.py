@@ -20,6 +20,10 @@ Y = A2 - i A1, F = (xi/2)(alpha-3)(h_eff + i k_eff); it is solved by Duhamel's i
 with a fixed Gauss-Legendre rule on [0, I] (cost per point independent of phi).
 Initial conditions: psi(0) = A1(0) + eps xi f0^(alpha-2), dpsi(0) = A2(0) + eps A1'(0).
 Neglected: O(eps e A) terms of Psi1 and O(e^2) couplings (a2, b2 of eq. (114)).
+
+frame 'orbit' (Direction.frame: the thrust in the osculating orbit's frame): eq. (15c)'s forcing is
+xi sqrt(1 + psi'^2), without the eta psi' term (semi_psi's module doc), so the eta a0 A terms of
+eq. (116) go (Y decays no more); the in-plane rates keep eta.
 """
 from typing import NamedTuple, Any
 
@@ -55,12 +59,14 @@ def _forcing(alpha, eps, eta, zeta, xi, f0, ec0, es0, D0, I, u1=True):
     return g * (ec + eps * (Wi - P) / fa), g * (es + eps * Wr / fa)
 
 
-def psi(alpha, eps, eta, zeta, xi, u0, du0, k0, psi0, dpsi0, phi, u1_forcing=True):
+def psi(alpha, eps, eta, zeta, xi, u0, du0, k0, psi0, dpsi0, phi, u1_forcing=True, frame="ecliptic"):
     """psi(phi), dpsi/dphi from the exact state (u0, du0, k0, psi0, dpsi0) at phi = 0; -> PsiSolution.
 
     numpy arrays broadcast (cases x points); CasADi symbols allowed (alpha a float).
-    u1_forcing=False: the thesis's (116) with the U0 harmonics only (to test the addition)."""
+    u1_forcing=False: the thesis's (116) with the U0 harmonics only (to test the addition).
+    frame: the thrust frame (module doc: 'orbit' has no eta psi' coupling)."""
     alpha = float(alpha)
+    ce = eta if frame == "ecliptic" else 0.0 * eta        # the coupling's eta (eq. (116)'s eta a0 A)
     f0, ec0, es0 = ecc_vector(u0, du0, k0)
     D0 = L.D0_linear(alpha, eta, zeta, f0, ec0, es0)
     I, _x = L.slow_clock(alpha, eta, f0, eps * phi)
@@ -68,20 +74,20 @@ def psi(alpha, eps, eta, zeta, xi, u0, du0, k0, psi0, dpsi0, phi, u1_forcing=Tru
     # initial amplitudes from psi(0), dpsi(0)
     F0r, F0i = _forcing(alpha, eps, eta, zeta, xi, f0, ec0, es0, D0, 0.0 * I, u1_forcing)
     A1_0 = psi0 - eps * xi * f0 ** (alpha - 2.0)
-    dA1_0 = f0 ** (alpha - 2.0) * (-0.5 * eta * A1_0 - F0i)               # eq. (116), A1' at 0
+    dA1_0 = f0 ** (alpha - 2.0) * (-0.5 * ce * A1_0 - F0i)                # eq. (116), A1' at 0
     A2_0 = dpsi0 - eps * dA1_0
     # Duhamel: Y(I) = e^(-eta I/2) Y0 + I sum_j w_j e^(-eta I (1 - s_j)/2) F(s_j I)
     Yr, Yi = 0.0, 0.0
     for sj, wj in zip(_SG, _WG):
         Fr, Fi = _forcing(alpha, eps, eta, zeta, xi, f0, ec0, es0, D0, sj * I, u1_forcing)
-        m = wj * np.exp(-0.5 * eta * I * (1.0 - sj))
+        m = wj * np.exp(-0.5 * ce * I * (1.0 - sj))
         Yr, Yi = Yr + m * Fr, Yi + m * Fi
-    d = np.exp(-0.5 * eta * I)
+    d = np.exp(-0.5 * ce * I)
     Yr, Yi = d * A2_0 + I * Yr, -d * A1_0 + I * Yi
     A2, A1 = Yr, -Yi
     Fr, Fi = _forcing(alpha, eps, eta, zeta, xi, f0, ec0, es0, D0, I, u1_forcing)
-    dA1 = fa2 * (-0.5 * eta * A1 - Fi)                                     # eq. (116)
-    dA2 = fa2 * (-0.5 * eta * A2 + Fr)
+    dA1 = fa2 * (-0.5 * ce * A1 - Fi)                                      # eq. (116)
+    dA2 = fa2 * (-0.5 * ce * A2 + Fr)
     c, s = np.cos(phi), np.sin(phi)
     ps = A1 * c + A2 * s + eps * xi * fa2                                  # eq. (112) + Psi1
     dps = -A1 * s + A2 * c + eps * (dA1 * c + dA2 * s)

@@ -64,8 +64,9 @@ def longitude(phi, psi, dpsi):
 
 
 def psi_thrust(sh, eps, eta, zeta, xi, u, du, k, psi, dpsi, phi):
-    """psi, dpsi at the end of a thrust arc of flight angle phi from the arc-start state (section VII)."""
-    s = outofplane.psi(sh.alpha, eps, eta, zeta, xi, u, du, k, psi, dpsi, phi)
+    """psi, dpsi at the end of a thrust arc of flight angle phi from the arc-start state (section VII;
+    the thrust frame sh.thrust_frame; no longitude drift: these methods are first order)."""
+    s = outofplane.psi(sh.alpha, eps, eta, zeta, xi, u, du, k, psi, dpsi, phi, frame=sh.thrust_frame)
     return s.psi, s.dpsi
 
 

@@ -11,7 +11,6 @@ import numpy as np
 from ..core.elements import elements_from_state
 from ..ephemeris import speed_unit_kms
 from ..analytic import method_for
-from ..analytic.methods import SEMI_PSI
 from ..errors import OptimizeInputError
 from .model3d import free3d
 from .options import (
@@ -162,10 +161,7 @@ def shape_of(scn, method=None):
     frame3d = target == "body" and tg.planar is False
     if frame3d:                        # the out-of-plane variables (optimize/model3d.py)
         free = free3d(free, kinds, "vinf" in free or m.departure.vinf_kms > 0)
-        if m.thrust.frame != "ecliptic" and method not in SEMI_PSI:
-            raise OptimizeInputError("thrust.frame", f"thrust.frame {m.thrust.frame!r} with a 3-D target takes "
-                                     f"method {' or '.join(SEMI_PSI)} (the psi of {method!r}, section VII, "
-                                     "is the ecliptic frame's)")
+
     return Shape(alpha=float(m.model.alpha), method=method, hybrid=hybrid, arcs=kinds, frame3d=frame3d,
                  free=free, start=start, objective=objective, target=target,
                  orbit_keys=orbit_keys, fixed_time=m.fixed_days is not None,
