@@ -132,11 +132,22 @@ def test_a_failed_conic_re_solve_continues_in_the_conic_epoch():
     """2030-08-10 in the orbit frame: the winning start converged at 787 days on a planet conic
     osculating at 1173 days, 0.012 AU from the real Mars there; re-solving on the conic at the arrival
     stopped at IPOPT's iteration limit, and the row kept the stale optimum: optimal, analytic miss
-    0.0119 AU from Mars (measured). The epoch continuation (planet._epoch_continuation) reaches it:
+    0.0119 AU from Mars (measured). The epoch continuation (planet.epoch_continuation) reaches it:
     analytic miss below 1e-8, the exact judge's 1.8e-3 AU (asserted < 4e-3)."""
     row = O.solve_case(_mars3d("2030-08-10", "orbit"))
     assert row["status"] == "optimal" and row["miss"] < 1e-8, (row["miss"], row["conic_updates"])
     assert row["valid"] and row["miss_numeric"] < 4e-3, row["miss_numeric"]
+
+
+def test_an_optimum_left_off_the_real_planet_is_not_valid(monkeypatch):
+    """The same date with the epoch continuation failing (as before it existed): the row keeps the
+    stale optimum, 0.0119 AU from the real Mars, and says so: not valid, the validity names the conic
+    (STALE_MISS; before, only the exact judge's miss flagged it, for the wrong reason)."""
+    from astral.optimize.planet import PlanetTargets
+    monkeypatch.setattr(PlanetTargets, "epoch_continuation", lambda self, x, v, jd, lbx, ubx: (x, False, {}, 0.0, 0))
+    row = O.solve_case(_mars3d("2030-08-10", "orbit"))
+    assert row["status"] == "optimal" and row["miss"] > 1e-3 and not row["valid"], row["miss"]
+    assert "from the real planet" in row["validity"] and "conic" in row["validity"], row["validity"]
 
 
 def test_3d_venus_flyby_at_eps_001_in_the_orbit_frame():

@@ -27,7 +27,8 @@ VARY_HELP = ("angle_deg, elevation_deg, revs (or phi_end), e, omega_deg, f, epsi
 # planet targets (flyby / rendezvous)
 VINF_MAX_KMS = 3.0    # default upper bound of a free launch excess speed without departure.vinf_kms
 OUTER_MAX = 3         # re-solves with the planet's conic re-osculated at the arrival epoch
-EPOCH_STEPS = (0.25, 0.5, 0.75, 1.0)   # the outer iteration's fallback: the conic's epoch in steps (planet._epoch_continuation)
+EPOCH_STEPS = (0.25, 0.5, 0.75, 1.0)   # the outer iteration's fallback: the conic's epoch in steps (planet.epoch_continuation)
+STALE_MISS = 1e-6     # an optimal planet row's analytic miss from the real planet above this (r0): not valid, and why
 MISS_TOL = 1e-8       # analytic miss from the true planet position (r0) that ends the outer iteration
 N_TRY = 3             # revolution counts N tried (best by the grid's objective first)
 NEAR_VIOL = 0.05      # planet targets: starts from grid points within this of the least scaled violation;

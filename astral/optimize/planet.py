@@ -15,6 +15,7 @@ from .newton import max_violation
 from .options import (
     BODY_EQ,
     EPOCH_STEPS,
+    STALE_MISS,
     HOPELESS_VIOL,
     MISS_TOL,
     N_FEAS,
@@ -42,7 +43,7 @@ def n_match(sh):
 class PlanetTargets:
     """Optimizer methods: Planet targets (flyby, rendezvous): the planet's conic on the symbols, the outer"""
 
-    def _epoch_continuation(self, x, v, jd, lbx, ubx):
+    def epoch_continuation(self, x, v, jd, lbx, ubx):
         """Re-solve from the optimum x on v's conic onto the conic osculating at jd through the epochs
         EPOCH_STEPS of the way (each from the previous optimum): the outer iteration's re-solve when
         the direct one fails (a 780-day Mars flyby converged on a conic osculating 385 days off its
@@ -248,7 +249,7 @@ class PlanetTargets:
             x1, ok1, viol1, fo1, st1, dt = self._nlp(x, v, lbx, ubx)
             t_nlp, n_solves = t_nlp + dt, n_solves + 1
             if not ok1:              # continuation in the conic's epoch, from the previous one to jd
-                x1, ok1, st1, dt, n = self._epoch_continuation(x, v_prev, jd, lbx, ubx)
+                x1, ok1, st1, dt, n = self.epoch_continuation(x, v_prev, jd, lbx, ubx)
                 t_nlp, n_solves = t_nlp + dt, n_solves + n
                 if not ok1:
                     break
@@ -320,6 +321,11 @@ class PlanetTargets:
             self.validity(row, xs, v, scn)
             if three_d:
                 self._validity3d(row)
+            if not miss < STALE_MISS:       # the outer iteration ended off the real planet: say so
+                row["valid"] = False
+                row["validity"] = (row.get("validity", "") + f"; the analytic optimum is {miss:.3g} r0 from the real "
+                                   f"planet: its NLP solved on the planet's conic osculating at another epoch, and "
+                                   f"re-solving on the conic at the arrival failed ({outer} conic updates)").lstrip("; ")
             if refine and three_d:
                 self._refine_body3d(row, xs, v, scn, bounds)
             elif refine:
