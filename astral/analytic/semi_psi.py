@@ -53,7 +53,9 @@ slow state of its own (no feedback), dLambda/dtau = (xi/2) <g psi>:
 (the first from Bm e^(i phi), the second from the periodic part's displaced-orbit term, eps Re Q),
 with the periodic part eps (xi/2) f^(a-2) Re[B e^(i phi) sum_{m != -1} gamma_m e^(i m theta)/(i (m + 1))]
 (Lambda(0) = 0; the O(eps^2 xi^2) periodic remainder neglected). Measured against the exact 3-D judge
-in tests/test_semi_psi.py.
+(one arc, alpha 1.4, elevations 10-60 deg: the longitude within 0.5-6e-6 rad from a circular orbit and
+4e-6-5e-5 from e0 = 0.2, where the drift is 7e-5-4e-3 rad; tests/test_thrust_frame.py bounds the
+position error and its order).
 """
 import functools
 from typing import NamedTuple
