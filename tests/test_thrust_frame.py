@@ -123,6 +123,7 @@ def test_3d_mars_flyby_on_the_780_day_family_is_valid_in_the_orbit_frame():
     below the expected error, the ecliptic frame above that bound."""
     ecl, orb = (O.solve_case(_mars3d("2030-07-21", f)) for f in ("ecliptic", "orbit"))
     assert ecl["status"] == orb["status"] == "optimal" and orb["frame"] == "3-D"
+    assert (ecl["thrust_frame"], orb["thrust_frame"]) == ("ecliptic", "orbit")
     assert orb["valid"] and orb["miss_numeric"] < 4e-3 < orb["expected_error"], (orb["miss_numeric"], orb["validity"])
     assert ecl["miss_numeric"] > 4e-3 and not ecl["valid"], ecl["miss_numeric"]
     assert "thrust.frame: orbit" in ecl["validity"] and "thrust.frame" not in orb["validity"], ecl["validity"]

@@ -118,6 +118,8 @@ class PlanetTargets:
         three_d = is_3d(scn)
         base.update(departure=val["departure"], target_body=name, mode=sh.mode,
                     frame=FRAME_3D if three_d else FRAME_PLANAR)
+        if three_d:                         # the frame the rows' elevations are in (thrust.frame)
+            base["thrust_frame"] = sh.thrust_frame
         what = {"flyby": "position (r, phi)", "rendezvous": "position and velocity (r, phi, v_r, v_t)"}[sh.mode]
         if sh.fixed_time:                  # the arrival is fixed: departure + target.days
             jd_arr = val["jd_dep"] + float(days_from_t(val["t_t"], val["r0_au"]))
