@@ -220,9 +220,13 @@ class PlanetTargets:
                     self._stall = sh.method not in ("semi", "semi3")
                     solve_from(x0, v, N)
                     self._stall = False
-            if (best is None or best[0]) and vmin_g <= HOPELESS_VIOL:   # no start converged, the grid nearly
-                for x0 in rescue_starts(sh, Xg, viol_g, [s for c in cands_g for s in c[2]]):   # reaches it:
-                    i0 = int(np.argmin(np.max(np.abs(Xg - x0), axis=1)))                     # more starts
+            # no start converged, the grid nearly reaches it: more starts -- not again for a given start on
+            # the same problem (threed's retry from the planar optimum: the full search's rescue starts
+            # failed there already, deterministically; a homotopy step, incl_scale < 1, is another problem)
+            again = start is not None and val.get("incl_scale", 1.0) == 1.0
+            if (best is None or best[0]) and vmin_g <= HOPELESS_VIOL and not again:
+                for x0 in rescue_starts(sh, Xg, viol_g, [s for c in cands_g for s in c[2]]):
+                    i0 = int(np.argmin(np.max(np.abs(Xg - x0), axis=1)))
                     v = dict(val, pN=2 * np.pi * float(Ns_g[i0]))
                     self.set_refs(v, x0)
                     solve_from(x0, v, float(Ns_g[i0]))
