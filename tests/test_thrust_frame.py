@@ -70,17 +70,19 @@ def _arc_error(eps, frame, drift=True, elevation=30.0):
 def test_orbit_frame_in_plane_motion_is_exactly_the_planar_one():
     """With the thrust in the orbit frame the elevation only turns the plane: r and t at the in-plane
     angle theta equal the planar motion's with the in-plane components (eta, zeta) to the judge's
-    tolerance (measured 2e-12). In the ecliptic frame they differ by 3.5e-3 in r (the elevation's
-    transverse part)."""
+    tolerance (measured 2e-12 in r, 5e-12 in t; asserted 1e-9, the judge's 1e-12 over 10 rad). In
+    the ecliptic frame they differ by 3.5e-3 in r and 9.4e-3 in t (the elevation's transverse part;
+    asserted within [1e-3, 1e-2] and [1e-3, 2e-2])."""
     eps = 0.03
-    for frame, lo, hi in (("orbit", 0.0, 1e-9), ("ecliptic", 1e-3, 1e-2)):
+    for frame, (r_lo, r_hi), (t_lo, t_hi) in (("orbit", (0.0, 1e-9), (0.0, 1e-9)),
+                                              ("ecliptic", (1e-3, 1e-2), (1e-3, 2e-2))):
         d = Direction.from_angles(20.0, 30.0, frame=frame)
         _Y, end, te = _judge_with_theta(eps, d, 10.0)
         P = polar_from_cartesian(end[:8, None], np.array([te]))
         flat = single_arc(ALPHA, eps, Direction(d.eta, d.zeta, 0.0), State(1.0, 0.0, 1.0), end[8])
         tp = propagate_cartesian(flat, phi=np.array([end[8]]))
         dr, dt = abs(1.0 / P.u[0] - 1.0 / tp.u[-1]), abs(P.t[0] - tp.t[-1])
-        assert lo <= dr <= hi and dt <= max(hi, 2e-2), (frame, dr, dt)
+        assert r_lo <= dr <= r_hi and t_lo <= dt <= t_hi, (frame, dr, dt)
 
 
 @pytest.mark.skipif(not heyoka_available(), reason="heyoka not installed")

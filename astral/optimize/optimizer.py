@@ -18,7 +18,7 @@ from ..core.elements import (
     state_from_physical,
 )
 from ..ephemeris import speed_unit_kms
-from ..problem import Direction
+from ..scenario.convert import direction_of
 from . import arrivals, claims
 from .model import (
     _param_keys,
@@ -143,8 +143,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         for i, kind in enumerate(sh.arcs):
             a = specs[i]
             if kind == "thrust":
-                d = Direction.from_components(a.components.eta, a.components.zeta, a.components.xi, th.frame) \
-                    if a.components is not None else Direction.from_angles(a.angle_deg, a.elevation_deg or 0.0, th.frame)
+                d = direction_of(a)                      # its angles (the same numbers in either frame)
                 val[f"beta{i}"] = math.atan2(d.zeta, d.eta)
                 val[f"gamma{i}"] = math.asin(max(-1.0, min(1.0, d.xi)))
             if th.arcs is not None:

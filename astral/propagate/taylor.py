@@ -83,6 +83,14 @@ def system_and_events(planar, stop=True, frame="ecliptic"):
     return sys_, specs
 
 
+def frame_key(frame, planar=False):
+    """(frame, its part of an integrator's cache key): the ecliptic frame's is empty, so its keys
+    (and compiled integrators) are those from before the orbit frame existed; in the plane the
+    frames agree, so a planar integrator is the ecliptic frame's."""
+    frame = "ecliptic" if planar else frame
+    return frame, (() if frame == "ecliptic" else (frame,))
+
+
 class TaylorCache:
     """Compiled integrators by (shape, stop event, tol, thread); `compiles` counts the compilations."""
 
@@ -101,9 +109,8 @@ class TaylorCache:
         return ta
 
     def integrator(self, planar, tol, stop=False, frame="ecliptic"):
-        frame = "ecliptic" if planar else frame
-        key = (bool(planar), bool(stop), float(tol)) + (() if frame == "ecliptic" else (frame,))
-        return self.get(key, lambda: build_integrator(planar, tol, stop, frame))
+        frame, fk = frame_key(frame, planar)
+        return self.get((bool(planar), bool(stop), float(tol)) + fk, lambda: build_integrator(planar, tol, stop, frame))
 
 
 @functools.lru_cache(maxsize=1)

@@ -21,6 +21,7 @@ from .taylor import (
     default_cache,
     system_and_events,
     event_kinds,
+    frame_key,
     is_planar,
 )
 
@@ -37,9 +38,9 @@ def build_batch_integrator(planar, tol, stop, size, frame="ecliptic"):
 
 
 def _integrator(cache, planar, tol, stop, size, frame="ecliptic"):
-    frame = "ecliptic" if planar else frame
-    key = ("batch", bool(planar), float(tol), bool(stop), int(size)) + (() if frame == "ecliptic" else (frame,))
-    return cache.get(key, lambda: build_batch_integrator(planar, tol, stop, size, frame))
+    frame, fk = frame_key(frame, planar)
+    return cache.get(("batch", bool(planar), float(tol), bool(stop), int(size)) + fk,
+                     lambda: build_batch_integrator(planar, tol, stop, size, frame))
 
 
 def _run_chunk(ta, chunk, n, kinds, settings):
@@ -102,7 +103,7 @@ def end_states(problems, settings=DEFAULT, cache=None):
             raise ValueError("end_states integrates eq. (15); a spacecraft model goes to "
                              "astral.propagate.propagate")
         planar = is_planar(p)
-        groups.setdefault((planar, p.stop_radius is not None, "ecliptic" if planar else p.frame), []).append(i)
+        groups.setdefault((planar, p.stop_radius is not None, frame_key(p.frame, planar)[0]), []).append(i)
     size = hy.recommended_simd_size()
     for (planar, stop, frame), idx in groups.items():
         ta = _integrator(cache, planar, settings.rtol, stop, size, frame)

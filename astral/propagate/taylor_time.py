@@ -19,7 +19,7 @@ import numpy as np
 
 from ..settings import DEFAULT
 from .cartesian import M_MIN, R_MIN, T_MAX, Segment, cartesian_rhs, radii
-from .taylor import default_cache
+from .taylor import default_cache, frame_key
 
 #: runtime parameters (radii of the events: R_STOP, R_ESC, R_HI as 1/R; R_FALL, R_LO as R)
 A0, MD0, ETA, ZETA, XI, PC, PS, R_STOP, R_ESC, R_FALL, M_STOP, PHI_END, R_LO, R_HI = range(14)
@@ -131,8 +131,7 @@ def power_law_segment(alpha, eps, settings=DEFAULT, cache=None):
 def _integrators(cache, tol, poly):
     """frame -> the cached integrator of that thrust frame (compiled when first asked for)."""
     def get(frame):
-        key = ("time", float(tol), poly) if frame == "ecliptic" else ("time", float(tol), poly, frame)
-        return cache.get(key, lambda: build_integrator(tol, poly, frame))
+        return cache.get(("time", float(tol), poly) + frame_key(frame)[1], lambda: build_integrator(tol, poly, frame))
     return get
 
 

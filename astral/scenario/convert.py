@@ -36,8 +36,8 @@ class Scenario:
         """The thrust arcs as Arc objects; a single direction spans phi_end."""
         th = self.model.thrust
         if th.arcs is None:
-            return (Arc(phi_end if phi_end is not None else math.inf, _direction(th, th.frame)),)
-        return tuple(Arc(a.phi_len, None if a.coast else _direction(a, th.frame)) for a in th.arcs)
+            return (Arc(phi_end if phi_end is not None else math.inf, direction_of(th, th.frame)),)
+        return tuple(Arc(a.phi_len, None if a.coast else direction_of(a, th.frame)) for a in th.arcs)
 
     @property
     def phi_end(self):
@@ -108,7 +108,8 @@ class Scenario:
                        spacecraft=self.spacecraft(), name=self.name)
 
 
-def _direction(spec, frame="ecliptic"):
+def direction_of(spec, frame="ecliptic"):
+    """The Direction of a thrust spec (thrust or one of thrust.arcs): its components or angles."""
     if spec.components is not None:
         c = spec.components
         return Direction.from_components(c.eta, c.zeta, c.xi, frame)
