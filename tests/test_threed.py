@@ -17,7 +17,7 @@ from astral.core.elements import (
 )
 from astral.ephemeris import speed_unit_kms
 from astral.problem import Arc, Direction, Problem, State
-from astral.propagate import end_state, end_state_3d
+from astral.propagate import end_state, end_state_3d, taylor
 from astral.propagate.cartesian import initial_state
 from astral.settings import Settings
 
@@ -139,13 +139,17 @@ def test_3d_refined_venus_flyby_reaches_the_real_planet():
 def test_exact_3d_judges_agree_and_match_eq15_in_the_plane():
     """end_state_3d on heyoka and on DOP853 agree to 1e-10 with the thrust out of the plane; with
     it in the plane the Cartesian end is eq. (15)'s (taylor judge) to 1e-10, and eq. (15)'s
-    small-psi approximation is off the exact 3-D end by O(psi^2) when xi != 0 (> 1e-6 here)."""
+    small-psi approximation is off the exact 3-D end by O(psi^2) when xi != 0 (> 1e-6 here), so
+    the judge's end_state of that problem is the exact one (tests/test_exact_judge.py)."""
     arcs = (Arc(3.0, Direction.from_angles(10, 20)), Arc(1.5, None))
     pr = Problem(alpha=1.4, eps=0.03, arcs=arcs, initial=State(1.0, 0.02, 0.95), phi_end=4.5)
     a, b = end_state_3d(pr, integrator="heyoka"), end_state_3d(pr, integrator="scipy")
     assert np.max(np.abs(a.r - b.r)) < 1e-10 and abs(a.t - b.t) < 1e-10
-    u, du, k, t, psi, dpsi, phi, _st = end_state(pr)
+    u, du, k, t, psi, dpsi, phi, _st = taylor.end_state(pr)
     assert abs(math.asin(a.r[2] / np.linalg.norm(a.r)) - psi) > 1e-6
+    u, du, k, t, psi, dpsi, phi, _st = end_state(pr)
+    np.testing.assert_allclose(a.r, initial_state(u, du, k, psi, dpsi, phi)[:3], atol=1e-10)
+    assert a.t == pytest.approx(t, abs=1e-10)
     flat = pr.with_(arcs=(Arc(3.0, Direction.from_angles(10, 0)), Arc(1.5, None)))
     c = end_state_3d(flat)
     u, du, k, t, psi, dpsi, phi, _st = end_state(flat)

@@ -8,9 +8,17 @@
 * `spacecraft`: the variable-mass, tabulated-power model (time domain; on heyoka by
   `taylor_time`, or DOP853);
 * `propagate(problem, ...)`: the dispatch a caller uses (a problem with a spacecraft
-  model goes to `spacecraft`, every other one to the judge of Settings.integrator or of
-  the `integrator` keyword); `end_state(problem, ...)`: the end of the propagation only,
-  the optimizer's call.
+  model goes to `spacecraft`; a problem with out-of-plane motion -- an elevation xi != 0 on
+  some arc, or psi0, dpsi0 != 0 -- to `cartesian`'s exact 3-D equations in time (heyoka's
+  time-domain integrator, taylor_time, or DOP853); a planar one to eq. (15) on the judge of
+  Settings.integrator or of the `integrator` keyword); `end_state(problem, ...)`: the end of
+  the propagation only, the optimizer's call.
+
+Why 3-D goes to the Cartesian equations: eq. (15) sets sin psi = psi, cos psi = 1 (eq. (10)),
+exact in the ecliptic plane only. Measured on scenarios/out-of-plane.yaml (10 deg elevation,
+e0 = 0.2, 3 revolutions): eq. (15) is 9.6e-5 off the exact motion in r and 2.5e-4 in t, which
+is 6x semi3's own error there in the orbit frame (1.65e-5), so a judge on eq. (15) reported
+the judge's error as the method's (tests/test_exact_judge.py).
 """
 import functools
 import warnings
@@ -50,6 +58,8 @@ def propagate(problem, phi=None, points=400, settings=DEFAULT, integrator=None, 
         from .spacecraft import propagate_spacecraft
         return propagate_spacecraft(problem, phi=phi, points=points, settings=settings,
                                     integrator=judge(settings, integrator), cache=cache)
+    if not is_planar(problem):
+        return exact_3d(problem, phi=phi, points=points, settings=settings, integrator=integrator, cache=cache)
     if judge(settings, integrator) == "heyoka":
         from .taylor import propagate as taylor_propagate
         return taylor_propagate(problem, phi=phi, points=points, settings=settings, cache=cache)
@@ -57,14 +67,42 @@ def propagate(problem, phi=None, points=400, settings=DEFAULT, integrator=None, 
     return numeric_propagate(problem, phi=phi, points=points, settings=settings)
 
 
+def is_planar(problem):
+    """True when the problem's motion stays in the ecliptic: psi0 = dpsi0 = 0 and no arc has
+    an elevation (eq. (15) is exact there; otherwise the judge is exact_3d)."""
+    from .taylor import is_planar as planar
+    return planar(problem)
+
+
+def exact_3d(problem, phi=None, points=400, settings=DEFAULT, integrator=None, cache=None):
+    """The numeric Trajectory of a constant-mass power-law Problem from the exact 3-D equations
+    (cartesian.propagate_time_domain: Cartesian, time the independent variable, no small-psi
+    approximation), on heyoka's time-domain integrator (taylor_time) or DOP853; the same
+    output contract as eq. (15)'s judges (phi the ecliptic azimuth, psi the latitude)."""
+    from .cartesian import power_law_accel, propagate_time_domain
+    segment, name = None, judge(settings, integrator)
+    if name == "heyoka":
+        from .taylor_time import power_law_segment
+        segment = power_law_segment(problem.alpha, problem.eps, settings, cache)
+    tr = propagate_time_domain(problem, power_law_accel(problem.alpha, problem.eps), None, phi=phi,
+                               points=points, settings=settings, method="numeric", segment=segment)
+    tr.extra.pop("m", None)
+    tr.extra.pop("burnout_phi", None)
+    tr.extra["integrator"] = name
+    tr.extra["equations"] = "cartesian"
+    return tr
+
+
 def end_state(problem, settings=DEFAULT, integrator=None, cache=None):
     """(u, du, k, t, psi, dpsi, phi, status) where the propagation ends (phi_end or the
     terminal event); status 'ok', 'stop_radius', 'escape' or 'failed' (states nan if the
     integration failed before producing one). No output grid: the optimizer's cheap call."""
-    if problem.spacecraft is None and judge(settings, integrator) == "heyoka":
+    if problem.spacecraft is None and is_planar(problem) and judge(settings, integrator) == "heyoka":
         from .taylor import end_state as taylor_end
         return taylor_end(problem, settings=settings, cache=cache)
-    tr = propagate(problem, phi=np.array([problem.phi_end]), settings=settings, integrator="scipy")
+    tr = propagate(problem, phi=np.array([problem.phi_end]), settings=settings,
+                   integrator="scipy" if problem.spacecraft is not None or is_planar(problem) else integrator,
+                   cache=cache)
     if not len(tr.phi):
         return (float("nan"),) * 7 + (tr.status,)
     s = tr.end_state()
