@@ -97,9 +97,13 @@ def test_3d_analytic_optimum_carries_the_planet_latitude(row3d):
     is on Mars' real position at arrival_jd (miss < 1e-8 after the conic's re-osculation; psi_end
     = Mars' latitude), and it is honest: the exact 3-D re-propagation misses by 0.0023 AU
     (measured; < 0.01 AU and below semi3's expected error 0.006 AU at eps = 0.03), the flight
-    time within 0.5 % of the refined one (measured 0.013 %), inside psi_domain (valid)."""
+    time within 0.5 % of the refined one (measured 0.013 %), inside psi_domain (valid). The row's
+    r_end_numeric is the same exact judge's radius (the analytic end is on Mars, so it is within
+    miss_numeric of r_end: measured 0.01-0.63 miss_numeric over the 19 dates of sep-mars-2030-3d;
+    from eq. (15), the judge before, it was 0.5-13 miss_numeric away, 0.019 AU at most)."""
     row = row3d
     assert row["miss"] < 1e-8
+    assert abs(row["r_end_numeric"] - row["r_end"]) < row["miss_numeric"]
     p = ephemeris.state("mars", row["arrival_jd"])[0]
     assert math.degrees(math.asin(p[2] / np.linalg.norm(p))) == pytest.approx(row["psi_end_deg"], abs=1e-6)
     assert row["miss_numeric"] < min(0.01, row["expected_error"])

@@ -128,6 +128,10 @@ def test_3d_mars_flyby_on_the_780_day_family_is_valid_in_the_orbit_frame():
     assert (ecl["thrust_frame"], orb["thrust_frame"]) == ("ecliptic", "orbit")
     assert orb["valid"] and orb["miss_numeric"] < 4e-3 < orb["expected_error"], (orb["miss_numeric"], orb["validity"])
     assert ecl["miss_numeric"] > 4e-3 and not ecl["valid"], ecl["miss_numeric"]
+    # r_end_numeric is the exact judge's too: within miss_numeric of the analytic end on Mars
+    # (measured 0.011 of it in the orbit frame; from eq. (15), the judge before, 2.8 of it)
+    for row in (ecl, orb):
+        assert abs(row["r_end_numeric"] - row["r_end"]) < row["miss_numeric"], (row["r_end_numeric"], row["r_end"])
     assert "thrust.frame: orbit" in ecl["validity"] and "thrust.frame" not in orb["validity"], ecl["validity"]
 
 
