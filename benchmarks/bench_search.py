@@ -157,7 +157,7 @@ def main(n_eps=25, n_rf=40, n_hey=200, n_dop=8, n_ipopt=200, jit=1):
     cases = expand_cases(study(n_eps, n_rf))
     n = len(cases)
     runs = {}
-    for label, solver, kw in [("batch, default chunks (n/5 = %d)" % default_chunk_size(n, None), CaseSolver(), {}),
+    for label, solver, kw in [("batch, default chunks (%d)" % default_chunk_size(n, None), CaseSolver(), {}),
                               ("batch, chunks of 250", CaseSolver(), {"chunk_size": 250})] + ([
                               ("batch, chunks of 250, jit (C-compiled KKT functions)", CaseSolver(jit=True),
                                {"chunk_size": 250})] if jit else []):

@@ -236,7 +236,7 @@ def test_default_chunks_of_one_when_no_case_is_batched(tmp_path):
     assert dummy.Unbatched.calls == 0          # chunks of one: solved one by one, never solve_many
     run_scan(cases, dummy.Unbatched(), tmp_path / "c.csv", quiet=True, chunk_size=7)
     assert dummy.Unbatched.calls == 6
-    assert scan.default_chunk_size(42, 2, batched=False) == 1 and scan.default_chunk_size(42, None) == 9
+    assert scan.default_chunk_size(42, 2, batched=False) == 1 and scan.default_chunk_size(42, None) == 42
     drop = ["solve_ms"]
     a = pd.read_csv(tmp_path / "a.csv", dtype={"case": str}).drop(columns=drop)
     for name in ("b.csv", "c.csv"):

@@ -93,13 +93,20 @@ def _worker_chunk(items: list[tuple[str, dict]]) -> list[tuple[str, dict]]:
     return _solve_chunk(multiprocessing.current_process().astral_solve, items)
 
 
+CHUNK_MAX = 2000     # most cases per task by default (default_chunk_size)
+
+
 def default_chunk_size(n: int, workers: int | None, batched: bool = True) -> int:
-    """Cases per task: ~n/(2*workers) (in-process: ~n/5), capped at 500, >= 1. Chunks are large
-    because the batched search pays a fixed cost per numpy call of its model (~25 ms,
-    optimize.fdiff) and a chunk's Newton makes ~130 calls whatever its size: 1000 radius cases
-    took 105 s in chunks of 50 and 73 s in chunks of 250 (benchmarks/reports/search.md); with 2
-    workers, chunks of n/8 gave 1.18x the in-process rate (benchmarks/reports/scan.md). A
-    chunk's rows are written when it ends.
+    """Cases per task: in-process all of them, with workers ~n/(2*workers), at most CHUNK_MAX,
+    >= 1. Chunks are large because the batched search pays a fixed cost per numpy call of its
+    model (~6-10 ms for a semi3 arc, analytic.semi) and a chunk's Newton makes ~150 calls
+    whatever its size, the more so the fewer cases are left in it. Measured in-process on the
+    radius benchmark's cases (benchmarks/bench_search.py): 1000 cases at 84 cases/s in chunks of
+    200 (n/5, the rule before), 94.5 in chunks of 500, 105 in one chunk of 1000; 10^4 cases at
+    112 cases/s in chunks of 500 (the cap before), 128 in chunks of 1000, 132 in chunks of 2000.
+    A chunk's rows are written when it ends (an interrupted scan loses at most the chunks
+    running: ~15 s of work each at CHUNK_MAX); with 2 workers, chunks of n/8 gave 1.18x the
+    in-process rate (benchmarks/reports/scan.md).
 
     batched=False (no case gains from sharing a call: planet targets, refine, multistart --
     CaseSolver.batches): one case per task. Such a case costs seconds of its own solves, so
@@ -109,8 +116,8 @@ def default_chunk_size(n: int, workers: int | None, batched: bool = True) -> int
     if not batched:
         return 1
     if not workers:
-        return max(1, min(500, math.ceil(n / 5)))
-    return max(1, min(500, math.ceil(n / (2 * workers))))
+        return max(1, min(CHUNK_MAX, n))
+    return max(1, min(CHUNK_MAX, math.ceil(n / (2 * workers))))
 
 
 @contextlib.contextmanager
