@@ -237,6 +237,11 @@ def test_default_chunks_of_one_when_no_case_is_batched(tmp_path):
     run_scan(cases, dummy.Unbatched(), tmp_path / "c.csv", quiet=True, chunk_size=7)
     assert dummy.Unbatched.calls == 6
     assert scan.default_chunk_size(42, 2, batched=False) == 1 and scan.default_chunk_size(42, None) == 42
+    # batched: in-process one chunk up to CHUNK_MAX; with workers a multiple of their count, >= 2 each
+    assert scan.default_chunk_size(10_000, None) == 2000 and scan.default_chunk_size(10_000, 2) == 1667
+    for n, w in [(10_000, 2), (10_000, 5), (1000, 2), (42, 3), (7, 2)]:
+        k = -(-n // scan.default_chunk_size(n, w))
+        assert k % w == 0 or scan.default_chunk_size(n, w) == 1, (n, w, k)
     drop = ["solve_ms"]
     a = pd.read_csv(tmp_path / "a.csv", dtype={"case": str}).drop(columns=drop)
     for name in ("b.csv", "c.csv"):

@@ -93,6 +93,18 @@ def _batched(solve: Callable, todo: list) -> bool:
         return True
 
 
+def _cluster_size(scheduler, ex):
+    """Workers a scan's chunks are counted for when --workers is not given: None in-process, 2 for
+    --scheduler local (its LocalCluster's default), a remote cluster's worker threads (5 while it
+    has none yet: a cluster of unknown size)."""
+    if scheduler is None:
+        return None
+    if scheduler == "local":
+        return 2
+    n = ex.size() if ex is not None else 0
+    return n or 5
+
+
 def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str | os.PathLike, *,
              workers: int | None = None, scheduler: str | None = None, resume: bool = False,
              force: bool = False, retry_failed: bool = False, chunk_size: int | None = None,
@@ -149,7 +161,7 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
         todo = [c for c in cases if c.id not in done]
         skipped = len(cases) - len(todo)
         cs = int(chunk_size) if chunk_size else default_chunk_size(
-            len(todo), workers or (5 if scheduler else None),     # a cluster of unknown size: n/20
+            len(todo), workers or _cluster_size(scheduler, ex),
             _batched(solve, todo))
         chunks = [todo[i:i + cs] for i in range(0, len(todo), cs)]
 

@@ -217,6 +217,13 @@ class _Dask:
                     why += f" ({c})" if re.match(r"\w+Error: ", c) else f" ({type(cause).__name__}: {c})"
                 raise ScanError(f"cannot connect to the Dask scheduler at {scheduler}: {why}") from None
 
+    def size(self):
+        """The cluster's worker threads now (0 if it has none yet or cannot say)."""
+        try:
+            return int(sum(self.client.nthreads().values()))
+        except Exception:  # noqa: BLE001
+            return 0
+
     def submit_chunk(self, solve, items):
         """A chunk for the solver scattered once to every worker (Client.scatter, broadcast): each
         worker keeps one copy, its caches serving every chunk it runs (as the pool's _worker_chunk)."""
