@@ -98,16 +98,17 @@ CHUNK_MAX = 2000     # most cases per task by default (default_chunk_size)
 
 def default_chunk_size(n: int, workers: int | None, batched: bool = True) -> int:
     """Cases per task: in-process all of them, at most CHUNK_MAX; with workers n/k for k chunks,
-    k >= 2 workers and a multiple of the workers, at most CHUNK_MAX cases each; >= 1. Chunks are large because the batched search pays a fixed cost per numpy call of its
-    model (~6-10 ms for a semi3 arc, analytic.semi) and a chunk's Newton makes ~150 calls
-    whatever its size, the more so the fewer cases are left in it. Measured in-process on the
+    k >= 2 workers and a multiple of the workers, at most CHUNK_MAX cases each; >= 1. Chunks are
+    large because the batched search pays a fixed cost per numpy call of its model (~6-10 ms for
+    a semi3 arc, analytic.semi) and a chunk's Newton makes ~150 calls whatever its size, the more
+    so the fewer cases are left in it. Measured in-process on the
     radius benchmark's cases (benchmarks/bench_search.py): 1000 cases at 84 cases/s in chunks of
     200 (n/5, the rule before), 94.5 in chunks of 500, 105 in one chunk of 1000; 10^4 cases at
     112 cases/s in chunks of 500 (the cap before), 128 in chunks of 1000, 132 in chunks of 2000.
     A chunk's rows are written when it ends (an interrupted scan loses at most the chunks
     running: ~15 s of work each at CHUNK_MAX). With workers the count is a multiple of theirs:
     10^4 cases with 2 workers in 5 chunks of 2000 ran 1.43x the in-process rate (3 chunks on one
-    worker), in 6 of 1667 (benchmarks/reports/scan-10k.md).
+    worker), 1.80-1.86x in 6 of 1667 (benchmarks/reports/scan-10k.md).
 
     batched=False (no case gains from sharing a call: planet targets, refine, multistart --
     CaseSolver.batches): one case per task. Such a case costs seconds of its own solves, so
