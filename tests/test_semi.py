@@ -382,3 +382,37 @@ def test_heap_thresholds_taken_on_glibc():
     if platform.libc_ver()[0] != "glibc":
         pytest.skip("mallopt is glibc's")
     assert keep_large_blocks() is True
+
+
+def test_along_one_trajectory_per_row():
+    """arc_semi(along=True): the points of each row on one trajectory (the grids' arc lengths),
+    integrated point to point (one DOP853 step each) instead of N steps per point. Against a
+    converged per-point solve (200 steps), e0 = 0.2, 31 lengths up to tau = 0.5: 4.7e-15 in u,
+    9.8e-13 in t (measured; asserted 1e-12 and 1e-10); up to tau = 1: 1.6e-7 in u, where the
+    optimizer's own per-point model (N_SEMI = 6 steps) is 1.6e-4 off -- along is never the
+    worse of the two there (asserted per point, escaped points aside). Rows whose other
+    arguments vary along the axis take the per-point solve (bit for bit)."""
+    from astral.optimize.options import N_SEMI
+    rng = np.random.default_rng(3)
+    B, m = 40, 31
+    for taumax in (0.5, 1.0):
+        eps = rng.uniform(0.008, 0.04, (B, 1))
+        ang = rng.uniform(-1.0, 1.0, (B, 1))
+        phi = np.linspace(0.02, 1.0, m)[None, :] * taumax / eps
+        args = (1.4, eps, np.cos(ang), np.sin(ang), 1.2, 0.0, 1.0, phi)
+        a = S.arc_semi(*args, n_steps=N_SEMI, order=3, along=True)
+        r = S.arc_semi(*args, n_steps=200, order=3)
+        p = S.arc_semi(*args, n_steps=N_SEMI, order=3)
+        ok = ~r.escape & ~a.escape
+        assert ok.sum() > 0.5 * ok.size
+        ea, ep = np.abs(a.u[ok] / r.u[ok] - 1.0), np.abs(p.u[ok] / r.u[ok] - 1.0)
+        if taumax == 0.5:
+            assert ea.max() < 1e-12 and np.max(np.abs(a.t[ok] - r.t[ok])) < 1e-10
+        else:
+            assert ea.max() < 1e-6 and np.all(ea <= ep + 1e-14)
+    eps = np.full((3, 5), 0.02)
+    eps[0, 2] = 0.03                                   # not one trajectory: the per-point solve
+    phi = np.repeat(np.linspace(1.0, 10.0, 5)[None, :], 3, axis=0)
+    x = S.arc_semi(1.4, eps, 1.0, 0.0, 1.0, 0.0, 1.0, phi, n_steps=N_SEMI, along=True)
+    y = S.arc_semi(1.4, eps, 1.0, 0.0, 1.0, 0.0, 1.0, phi, n_steps=N_SEMI)
+    assert np.array_equal(x.u, y.u) and np.array_equal(x.t, y.t)

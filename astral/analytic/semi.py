@@ -253,23 +253,64 @@ def _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n_steps, iterations, sym, psi
     Z = [Z[j] for j in range(Z.shape[0])]
     f, ec, es, T = Z[:4]
     if psi is None:
-        w, v0, v1 = prov.periodic(eps, eta, zeta, f, ec, es, phi)
+        return _osculating(prov, eps, eta, zeta, f, ec, es, T, phi, d0, esc)
     else:
         (w, v0, v1), (Qr, Qi, *Lp) = prov.periodic_psi(eps, eta, zeta, xi, f, ec, es, phi, Z[4], Z[5])
+    out = _osculating(prov, eps, eta, zeta, f, ec, es, T, phi, d0, esc, (w, v0, v1))
+    c, s = np.cos(phi), np.sin(phi)
+    Br, Bi = Z[4], Z[5]
+    Pr, Pi = Br * c - Bi * s + eps * Qr, Br * s + Bi * c + eps * Qi     # B e^(i phi) + eps Q
+    out = out + (Pr, -Pi)
+    return out + (Z[6] + eps * Lp[0],) if Lp else out
+
+
+def _osculating(prov, eps, eta, zeta, f, ec, es, T, phi, d0, esc, parts=None):
+    """The arc's output at phi from the mean elements (f, ec, es) and T there: x = y + eps w1 + d0,
+    u, du, k = f x, t = T + v0 + eps v1 (parts: the periodic parts when already computed)."""
+    w, v0, v1 = prov.periodic(eps, eta, zeta, f, ec, es, phi) if parts is None else parts
     fx, ecx, esx = (y + eps * wi + d for y, wi, d in zip((f, ec, es), w, d0))   # osculating elements at phi
     c, s = np.cos(phi), np.sin(phi)
     u = fx * (1.0 + ecx * c + esx * s)                   # u = f q (notes §1)
     du = fx * (esx * c - ecx * s)                        # u' = f qp
     t = T + v0 + eps * v1
     e = np.sqrt(ec * ec + es * es)
-    out = (u, du, fx, t, f, e, np.arctan2(es, ec), esc)
-    if psi is None:
-        return out
-    Br, Bi = Z[4], Z[5]
-    Pr, Pi = Br * c - Bi * s + eps * Qr, Br * s + Bi * c + eps * Qi     # B e^(i phi) + eps Q
-    out = out + (Pr, -Pi)
-    return out + (Z[6] + eps * Lp[0],) if Lp else out
+    return (u, du, fx, t, f, e, np.arctan2(es, ec), esc)
 
+
+def _solve_along(prov, eps, eta, zeta, u0, du0, k0, phi, iterations):
+    """_solve for rows of points along ONE trajectory each: eps .. k0 (B,), phi (B, m) ascending
+    along each row. The slow flow is integrated once per row, one DOP853 step from each point to
+    the next (from 0 to the first) instead of N steps from 0 for every point, and the fixed
+    point, T(0) and d0 are computed once per row; the periodic parts at the points go in CHUNK
+    blocks. -> the output columns, (B, m) each."""
+    f0, ec0, es0 = k0, u0 / k0 - 1.0, du0 / k0
+    y0 = mean_initial(prov, eps, eta, zeta, f0, ec0, es0, iterations)
+    w00, v00, v10 = prov.periodic(eps, eta, zeta, *y0, 0.0)
+    d0 = (f0 - y0[0] - eps * w00[0], ec0 - y0[1] - eps * w00[1], es0 - y0[2] - eps * w00[2])
+    bind = getattr(prov, "rate_function", None)
+    rate = bind(eps, eta, zeta, f0 + 0.0 * (eps + eta)) if bind else \
+        (lambda ys: prov.rates(eps, eta, zeta, ys[0], ys[1], ys[2]))
+    Z = stack([y0[0], y0[1], y0[2], -v00 - eps * v10])
+    B, m = phi.shape
+    slow = np.empty((4, B, m))
+    escm = np.zeros((B, m), bool)
+    esc = np.zeros(B, bool)
+    tau_prev = np.zeros(B)
+    for j in range(m):
+        tau = eps * phi[:, j]
+        Zn = _step(rate, Z, tau - tau_prev)
+        esc = esc | _escaped(Zn, f0)
+        Z = np.where(esc, Z, Zn)
+        slow[:, :, j] = Z
+        escm[:, j] = esc
+        tau_prev = np.where(esc, tau_prev, tau)
+    flat = lambda a: np.repeat(a, m) if a.ndim == 1 else a.ravel()
+    cols = [flat(a) for a in (eps, eta, zeta, slow[0], slow[1], slow[2], slow[3], phi, *d0)]
+    parts = []
+    for i in range(0, B * m, CHUNK):
+        c = [a[i:i + CHUNK] for a in cols]
+        parts.append(_osculating(prov, *c[:8], tuple(c[8:]), escm.ravel()[i:i + CHUNK]))
+    return [np.concatenate([p[j] for p in parts]).reshape(B, m) for j in range(len(parts[0]))]
 
 def mean_amplitude(prov, eps, eta, zeta, xi, y0, psi0, dpsi0):
     """Bm(0) from B(0) = A1 - i A2 = psi0 - i dpsi0 = Bm + eps w1_B(y0, Bm, 0): Q = w1_B at phi = 0
@@ -288,7 +329,7 @@ def mean_amplitude(prov, eps, eta, zeta, xi, y0, psi0, dpsi0):
 
 
 def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=None,
-             iterations=None, provider=None, order=2, psi=None, frame="ecliptic"):
+             iterations=None, provider=None, order=2, psi=None, frame="ecliptic", along=False):
     """Second-order averaging on one arc (contract of docs/architecture.md) -> ArcSolution.
 
     u, du, k (= osculating f) and t at phi (from the arc start); f, e, omega are the MEAN
@@ -306,7 +347,12 @@ def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=No
     psi = (xi, psi0, dpsi0): also the out-of-plane angle and dpsi/dphi (semi_psi: second order
     for all e, the amplitude a slow state of the same steps), returned as .psi, .dpsi; frame: the
     thrust frame (Direction.frame) of xi, eta there (the default provider's; semi_psi module doc);
-    the orbit frame also returns .dlon, the arc's longitude drift (semi_psi module doc)."""
+    the orbit frame also returns .dlon, the arc's longitude drift (semi_psi module doc).
+    along (numpy, no psi): the points of the last axis lie on one trajectory each (every other
+    argument constant along it, phi ascending): the slow flow is integrated once per trajectory,
+    one DOP853 step from point to point (_solve_along: the grid's arc lengths, ~5x cheaper); the
+    values then differ from the per-point ones by the step errors of either (otherwise, or when
+    the arguments do not qualify, the per-point solve)."""
     alpha = float(alpha)
     order = int(order)
     if order not in (2, 3):
@@ -330,6 +376,13 @@ def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=No
     prov = provider or TableProvider(alpha, harmonics, order=order, frame=frame)
     args = [np.asarray(v, float) for v in (eps, eta, zeta, u0, du0, k0, phi, *(psi or ()))]
     full = np.broadcast_shapes(*[a.shape for a in args])
+    if along and psi is None and len(full) >= 1 and full[-1] > 1:
+        rows = [np.broadcast_to(a, full).reshape(-1, full[-1]) for a in args]
+        if all(np.all(a == a[:, :1]) for a in rows[:6]) and np.all(np.diff(rows[6], axis=1) >= 0.0):
+            with np.errstate(all="ignore"), one_blas_thread(rows[6].size):
+                cols = _solve_along(prov, *[a[:, 0] for a in rows[:6]], rows[6], iterations)
+            u, du, k, t, f, e, om, esc = (c.reshape(full) for c in cols)
+            return ArcSolution(u, du, k, t, f, e, om, esc.astype(bool))
     flat = [np.broadcast_to(a, full).ravel() for a in args]
     cols = _solve_numpy(prov, flat, full, n, iterations)
     if n_steps is None:                  # the rule follows the arc (S_FREE): more steps where the ratio grew

@@ -126,7 +126,7 @@ class BatchSearch:
             cols[i] = lo[:, i, None, None] + (hi[:, i, None, None] - lo[:, i, None, None]) * m.ravel()[None, :, None]
         cols[last] = lo[:, last, None, None] + (hi[:, last, None, None] - lo[:, last, None, None]) * fr[last][None, None, :]
         one = arrivals.covers(sh)
-        res = self.opt.evaluate(cols, None, shape, pv=P.T[:, :, None, None], signed=one, ends=one)
+        res = self.opt.evaluate(cols, None, shape, pv=P.T[:, :, None, None], signed=one, ends=one, along=True)
         if one:                                   # the first arrivals join the grid
             # cases: the points' cases (arrivals.apsis_columns' search on selected grid lines)
             ev = lambda c, shp, cases=None, **kw: self.opt.evaluate(

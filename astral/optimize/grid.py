@@ -50,7 +50,7 @@ class GridGuess:
             self._thrust_within_time(cols, val, bounds)
             cols[il] = self._coast_for_time(cols, val, il, (no, 1), bounds[last])
         one = arrivals.covers(sh) and not with_n
-        res = self.evaluate(cols, val, (no, len(axes[il])), with_n=with_n, signed=one, ends=one)
+        res = self.evaluate(cols, val, (no, len(axes[il])), with_n=with_n, signed=one, ends=one, along=not timed)
         if one:                                   # the first arrivals join the grid
             return arrivals.join(lambda c, shape, cases=None, **kw: self.evaluate(c, val, shape, **kw), cols, res, il, (),
                                  apsis=sh.target == "radius", extra=extra)
@@ -92,13 +92,14 @@ class GridGuess:
             L = coast_angle(z["u"], z["du"], z["k"], val["t_t"] - z["t"])
         return np.broadcast_to(np.clip(L, *box_len), shape)
 
-    def evaluate(self, cols, val, shape=None, with_n=False, pv=None, signed=False, ends=False):
+    def evaluate(self, cols, val, shape=None, with_n=False, pv=None, signed=False, ends=False, along=False):
         """numpy path: objective and scaled constraint violation at decision vectors given as
         broadcastable columns (one per free variable) or an (N, nx) array. Body targets: the
         planet's revolution offset N is the nearest one per point (returned with with_n).
         pv: the parameter vector (default param_vector(val)); rows of arrays evaluate many cases.
         signed: the first constraint's value (the target residual) is returned last too;
-        ends: then also the end states (u, du, k, phi), each of the shape."""
+        ends: then also the end states (u, du, k, phi), each of the shape; along: the last axis of
+        the columns is the last arc's length (model.endpoint's along: the grids)."""
         sh = self.shape
         if isinstance(cols, np.ndarray):
             shape = (len(cols),)
@@ -106,7 +107,7 @@ class GridGuess:
         pv = self.param_vector(val) if pv is None else pv
         with np.errstate(all="ignore"):
             q = quantities(sh, cols, list(pv))
-            z = endpoint(sh, q)
+            z = endpoint(sh, q, along=along)
             if sh.target == "body":
                 N = np.broadcast_to(np.round((z["lon"] - planet_at(q, z["t"])[1]) / (2 * np.pi)), shape)
                 q["pN"] = 2 * np.pi * N

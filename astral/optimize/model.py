@@ -69,9 +69,11 @@ def planet_at(q, t):
     return q["pa"] * (1.0 - e * np.cos(E)), q["pw"] + nu, w * e * np.sin(nu), w * (1.0 + e * np.cos(nu))
 
 
-def endpoint(sh, q):
+def endpoint(sh, q, along=False):
     """End state of the trajectory for quantities q (dict of numpy arrays or CasADi SX):
-    dict u, du, k, t, phi (total flight angle), dv, ec, es (osculating e cos/sin omega), e2."""
+    dict u, du, k, t, phi (total flight angle), dv, ec, es (osculating e cos/sin omega), e2.
+    along (numpy, the grids): the last axis is the last arc's length, so a planar semi / semi3
+    last thrust arc is integrated once per trajectory (analytic.semi.arc_semi(along=True))."""
     eps = q["eps"]
     if sh.target == "body":
         u, du, k = launch_state(q)
@@ -103,7 +105,8 @@ def endpoint(sh, q):
         else:
             if sh.frame3d:
                 psi, dpsi = model3d.psi_thrust(sh, eps, eta, zeta, xi, u, du, k, psi, dpsi, L / eps)
-            sol = kern(sh.alpha, eps, eta, zeta, u, du, k, L / eps)
+            last = along and i == len(sh.arcs) - 1 and sh.method in ("semi", "semi3") and not sh.frame3d
+            sol = kern(sh.alpha, eps, eta, zeta, u, du, k, L / eps, **({"along": True} if last else {}))
         u, du, k, t, phi = sol.u, sol.du, sol.k, t + sol.t, phi + L / eps
     z = end_values(u, du, k, t, phi, dv)
     z["lon"] = phi                          # the ecliptic longitude from the departure radius
