@@ -2,7 +2,9 @@
 
 N_FIRST = 24          # RK6 steps of the `first` slow solution inside the NLP (numpy path too)
 N_SEMI = 6           # DOP853 steps of the `semi` slow solution inside the NLP: tau <= 0.6 at its
-                     # 0.1 step (analytic.semi.H_TAU); the grid uses the same count (one model)
+                     # 0.1 step (analytic.semi.H_TAU); the grids integrate a last thrust arc's lengths
+                     # along one trajectory instead, a step from point to point (arc_semi(along=True):
+                     # the same model, more accurate there; the same optima, tests/test_semi.py)
 N_GAUSS = 12          # Gauss-Legendre nodes of the min_dv slow quadrature
 ESC_MARGIN = 0.9      # fraction of the analytic escape phit allowed as the upper bound
 PHIT_MAX_A2 = 3.0     # alpha = 2 (no finite escape): f/f0 >= exp(-6)
