@@ -133,7 +133,8 @@ def main(n_eps=25, n_rf=40, n_base=20, report="scan.md"):
     ]
     for label, v in runs.items():
         lines.append(f"| {label} | {v['wall']:.1f} | {v['rate']:.1f} | {v['rate'] / ip['rate']:.2f} x | "
-                     f"{v['first']:.1f} | {v['steady']:.1f} | {v['maxdiff']:.1e} | {v['counts']} |")
+                     f"{v['first']:.1f} | {'-- (one chunk)' if v['steady'] != v['steady'] else format(v['steady'], '.1f')} | "
+                     f"{v['maxdiff']:.1e} | {v['counts']} |")
     lines += [
         "", f"Baseline, numerical integration in the loop (one process, {len(tb)} of the same cases spread "
         "over the grid): scipy bounded Brent over the angle (xatol 1e-6 rad), each evaluation a DOP853 "
