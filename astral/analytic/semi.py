@@ -221,18 +221,28 @@ def mean_initial(prov, eps, eta, zeta, f0, ec0, es0, iterations=2):
     return y
 
 
-def _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n_steps, iterations, sym, psi=None):
+def _start(prov, eps, eta, zeta, u0, du0, k0, iterations):
+    """The arc start: (f0, the mean elements y0, the offset d0, the slow state [y0, T(0)])."""
     f0, ec0, es0 = k0, u0 / k0 - 1.0, du0 / k0          # osculating elements at phi = 0
     y0 = mean_initial(prov, eps, eta, zeta, f0, ec0, es0, iterations)
     w00, v00, v10 = prov.periodic(eps, eta, zeta, *y0, 0.0)
     # the fixed point's residual (O(eps^(iterations+1))) is carried as a constant offset of x, so
     # that the arc starts exactly at (u0, du0, k0) (the kernel contract) at no asymptotic cost
     d0 = (f0 - y0[0] - eps * w00[0], ec0 - y0[1] - eps * w00[1], es0 - y0[2] - eps * w00[2])
-    Z = [y0[0], y0[1], y0[2], -v00 - eps * v10]          # T(0) = t0 - v0(y0, 0) - eps v1(y0, 0)
+    return f0, y0, d0, [y0[0], y0[1], y0[2], -v00 - eps * v10]   # T(0) = t0 - v0(y0, 0) - eps v1(y0, 0)
+
+
+def _plane_rate(prov, eps, eta, zeta, f0):
+    """dZ/dtau of the in-plane slow state as a function of the stack (rates)."""
+    bind = getattr(prov, "rate_function", None)         # Spectral has none
+    return bind(eps, eta, zeta, f0 + 0.0 * (eps + eta)) if bind else \
+        (lambda ys: prov.rates(eps, eta, zeta, ys[0], ys[1], ys[2]))
+
+
+def _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n_steps, iterations, sym, psi=None):
+    f0, y0, d0, Z = _start(prov, eps, eta, zeta, u0, du0, k0, iterations)
     if psi is None:
-        bind = getattr(prov, "rate_function", None)         # Spectral has none
-        rate = bind(eps, eta, zeta, f0 + 0.0 * (eps + eta)) if bind else \
-            (lambda ys: prov.rates(eps, eta, zeta, ys[0], ys[1], ys[2]))
+        rate = _plane_rate(prov, eps, eta, zeta, f0)
     else:                                                # + the mean out-of-plane amplitude (semi_psi)
         xi, psi0, dpsi0 = psi
         B0 = mean_amplitude(prov, eps, eta, zeta, xi, y0, psi0, dpsi0)
@@ -283,14 +293,9 @@ def _solve_along(prov, eps, eta, zeta, u0, du0, k0, phi, iterations):
     the next (from 0 to the first) instead of N steps from 0 for every point, and the fixed
     point, T(0) and d0 are computed once per row; the periodic parts at the points go in CHUNK
     blocks. -> the output columns, (B, m) each."""
-    f0, ec0, es0 = k0, u0 / k0 - 1.0, du0 / k0
-    y0 = mean_initial(prov, eps, eta, zeta, f0, ec0, es0, iterations)
-    w00, v00, v10 = prov.periodic(eps, eta, zeta, *y0, 0.0)
-    d0 = (f0 - y0[0] - eps * w00[0], ec0 - y0[1] - eps * w00[1], es0 - y0[2] - eps * w00[2])
-    bind = getattr(prov, "rate_function", None)
-    rate = bind(eps, eta, zeta, f0 + 0.0 * (eps + eta)) if bind else \
-        (lambda ys: prov.rates(eps, eta, zeta, ys[0], ys[1], ys[2]))
-    Z = stack([y0[0], y0[1], y0[2], -v00 - eps * v10])
+    f0, _y0, d0, Z = _start(prov, eps, eta, zeta, u0, du0, k0, iterations)
+    rate = _plane_rate(prov, eps, eta, zeta, f0)
+    Z = stack(Z)
     B, m = phi.shape
     slow = np.empty((4, B, m))
     escm = np.zeros((B, m), bool)

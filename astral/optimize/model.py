@@ -105,7 +105,7 @@ def endpoint(sh, q, along=False):
         else:
             if sh.frame3d:
                 psi, dpsi = model3d.psi_thrust(sh, eps, eta, zeta, xi, u, du, k, psi, dpsi, L / eps)
-            last = along and i == len(sh.arcs) - 1 and sh.method in ("semi", "semi3") and not sh.frame3d
+            last = along and i == len(sh.arcs) - 1 and sh.method in SEMI_PSI and not sh.frame3d
             sol = kern(sh.alpha, eps, eta, zeta, u, du, k, L / eps, **({"along": True} if last else {}))
         u, du, k, t, phi = sol.u, sol.du, sol.k, t + sol.t, phi + L / eps
     z = end_values(u, du, k, t, phi, dv)

@@ -161,7 +161,6 @@ def shape_of(scn, method=None):
     frame3d = target == "body" and tg.planar is False
     if frame3d:                        # the out-of-plane variables (optimize/model3d.py)
         free = free3d(free, kinds, "vinf" in free or m.departure.vinf_kms > 0)
-
     return Shape(alpha=float(m.model.alpha), method=method, hybrid=hybrid, arcs=kinds, frame3d=frame3d,
                  free=free, start=start, objective=objective, target=target,
                  orbit_keys=orbit_keys, fixed_time=m.fixed_days is not None,

@@ -76,20 +76,15 @@ def is_planar(problem):
 
 def exact_3d(problem, phi=None, points=400, settings=DEFAULT, integrator=None, cache=None):
     """The numeric Trajectory of a constant-mass power-law Problem from the exact 3-D equations
-    (cartesian.propagate_time_domain: Cartesian, time the independent variable, no small-psi
-    approximation), on heyoka's time-domain integrator (taylor_time) or DOP853; the same
-    output contract as eq. (15)'s judges (phi the ecliptic azimuth, psi the latitude)."""
-    from .cartesian import power_law_accel, propagate_time_domain
-    segment, name = None, judge(settings, integrator)
-    if name == "heyoka":
-        from .taylor_time import power_law_segment
-        segment = power_law_segment(problem.alpha, problem.eps, settings, cache)
-    tr = propagate_time_domain(problem, power_law_accel(problem.alpha, problem.eps), None, phi=phi,
-                               points=points, settings=settings, method="numeric", segment=segment)
-    tr.extra.pop("m", None)
-    tr.extra.pop("burnout_phi", None)
-    tr.extra["integrator"] = name
-    tr.extra["equations"] = "cartesian"
+    (exact3d.trajectory_3d: Cartesian, time the independent variable, no small-psi approximation)
+    on the judge of Settings.integrator or the keyword; the same output contract as eq. (15)'s
+    judges (phi the ecliptic azimuth, psi the latitude)."""
+    from .exact3d import trajectory_3d
+    name = judge(settings, integrator)
+    tr = trajectory_3d(problem, phi, points, settings, name, cache, method="numeric")
+    for k in ("m", "burnout_phi"):
+        tr.extra.pop(k, None)
+    tr.extra.update(integrator=name, equations="cartesian")
     return tr
 
 

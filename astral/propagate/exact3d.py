@@ -29,20 +29,28 @@ class End3D(NamedTuple):
     message: str = ""
 
 
-def end_state_3d(problem, settings=DEFAULT, integrator="heyoka", cache=None):
-    """End3D of a constant-mass power-law Problem at its phi_end (azimuth in the initial orbit
-    plane). integrator 'heyoka' (taylor_time.power_law_segment) or 'scipy' (DOP853)."""
-    if problem.spacecraft is not None:
-        raise ValueError("end_state_3d integrates the power-law model; a spacecraft model goes to "
-                         "astral.propagate.propagate")
+def trajectory_3d(problem, phi=None, points=400, settings=DEFAULT, integrator="heyoka", cache=None,
+                  method="cartesian"):
+    """The Trajectory of a constant-mass power-law Problem in the exact 3-D equations
+    (cartesian.propagate_time_domain) at phi (default: the contract grid): integrator 'heyoka'
+    (taylor_time.power_law_segment, DOP853 when heyoka is missing) or 'scipy' (DOP853)."""
     segment = None
     if integrator == "heyoka":
         from . import heyoka_available
         if heyoka_available():
             from .taylor_time import power_law_segment
             segment = power_law_segment(problem.alpha, problem.eps, settings, cache)
-    tr = propagate_time_domain(problem, power_law_accel(problem.alpha, problem.eps), None,
-                               phi=np.array([problem.phi_end]), settings=settings, segment=segment)
+    return propagate_time_domain(problem, power_law_accel(problem.alpha, problem.eps), None, phi=phi, points=points,
+                                 settings=settings, method=method, segment=segment)
+
+
+def end_state_3d(problem, settings=DEFAULT, integrator="heyoka", cache=None):
+    """End3D of a constant-mass power-law Problem at its phi_end (azimuth in the initial orbit
+    plane). integrator 'heyoka' (taylor_time.power_law_segment) or 'scipy' (DOP853)."""
+    if problem.spacecraft is not None:
+        raise ValueError("end_state_3d integrates the power-law model; a spacecraft model goes to "
+                         "astral.propagate.propagate")
+    tr = trajectory_3d(problem, np.array([problem.phi_end]), settings=settings, integrator=integrator, cache=cache)
     nan3 = np.full(3, np.nan)
     if tr.status != "ok" or not len(tr.phi):
         return End3D(nan3, nan3, float("nan"), float(tr.phi[-1]) if len(tr.phi) else float("nan"),
