@@ -230,7 +230,8 @@ class Segment(NamedTuple):
     """One integration from (y, t) to the first terminal event: kind ('arc_end', 'stop_radius',
     'escape', 'failed' = fell below R_MIN, 'burnout') or None (integrator failure or no event
     within T_MAX, message says which); te, ye the event; sol with .t, .y (8, n) at the steps and
-    .sol(t) -> (8, n) dense output; nfev, nsteps the cost."""
+    .sol(t) -> (8, n) dense output (None when the segment was asked for no dense output: heyoka's);
+    nfev, nsteps the cost."""
     kind: str | None
     te: float
     ye: np.ndarray
@@ -242,7 +243,7 @@ class Segment(NamedTuple):
 
 def scipy_segment(accel, mdot):
     """The DOP853 segment (solve with the events of _events) for accel(r, m), mdot(r)."""
-    def segment(direction, y, t, stop_radius, phi_end_arc, settings, m_min):
+    def segment(direction, y, t, stop_radius, phi_end_arc, settings, m_min, dense=True):
         evs = _events(stop_radius, phi_end_arc, settings.escape_radius, m_min)
         sol = solve(accel, direction, y, (t, t + T_MAX), mdot=mdot, events=evs,
                     rtol=settings.rtol, atol=settings.atol)
@@ -283,8 +284,10 @@ def propagate_time_domain(problem, accel, mdot=None, phi=None, points=400, m0=1.
         stop_all = False
         while True:                            # once more after a burn-out: the rest as a coast
             coast = burned or arc.direction is None
+            # dense output only for output points inside the arc (at its end: the event state);
+            # heyoka's continuous output costs ~25x its steps (end_state_3d: 0.84 against 0.03 ms)
             seg = segment(None if coast else arc.direction, y, t, problem.stop_radius, b, settings,
-                          -1.0 if burned else m_dry)
+                          -1.0 if burned else m_dry, dense=bool(np.any(sel & (phi < b))))
             nfev += seg.nfev
             nsteps += seg.nsteps
             if seg.kind is None:

@@ -136,7 +136,7 @@ def _integrators(cache, tol, poly):
 
 
 def _segment_runner(integrator, segments, a0, mdot0):
-    """segment(direction, y, t, stop_radius, phi_end_arc, settings, m_min) on the integrators
+    """segment(direction, y, t, stop_radius, phi_end_arc, settings, m_min, dense=True) on the integrators
     integrator(frame) with the power-factor segments [(r_lo, r_hi, C, s)] and the scales a0, mdot0
     (a coast runs on the ecliptic frame's: without thrust the frames agree)."""
     import heyoka as hy
@@ -146,13 +146,13 @@ def _segment_runner(integrator, segments, a0, mdot0):
         _segment_pars(pars, segments[j])
         return j
 
-    def segment(*args):
+    def segment(*args, **kw):
         try:
-            return run(*args)
+            return run(*args, **kw)
         except Exception as exc:  # noqa: BLE001 -- a failed integration is a status, not a raise
             return Segment(None, math.nan, None, None, 0, 0, f"heyoka: {type(exc).__name__}: {exc}")
 
-    def run(direction, y, t, stop_radius, phi_end_arc, st, m_min):
+    def run(direction, y, t, stop_radius, phi_end_arc, st, m_min, dense=True):
         pars = np.zeros(N_PARS)
         if direction is not None:
             pars[[A0, MD0, ETA, ZETA, XI]] = a0, mdot0, direction.eta, direction.zeta, direction.xi
@@ -168,7 +168,7 @@ def _segment_runner(integrator, segments, a0, mdot0):
         ta.reset_cooldowns()
         pieces, nsteps = [], 0
         while True:
-            res = ta.propagate_until(t + T_MAX, c_output=True)
+            res = ta.propagate_until(t + T_MAX, c_output=dense)
             nsteps += res[3]
             if res[4] is not None:
                 pieces.append(res[4])
@@ -178,7 +178,7 @@ def _segment_runner(integrator, segments, a0, mdot0):
                 return Segment(None, math.nan, None, None, 0, nsteps, msg)
             kind = KINDS[-int(out) - 1]
             if kind != "segment":
-                return Segment(kind, float(ta.time), ta.state.copy(), Dense(pieces), 0, nsteps)
+                return Segment(kind, float(ta.time), ta.state.copy(), Dense(pieces) if dense else None, 0, nsteps)
             j += 1 if int(out) == -len(KINDS) else -1     # R_HI (the last event): outward
             _segment_pars(pars, segments[j])
             ta.pars[:] = pars
