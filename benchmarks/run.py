@@ -1,13 +1,13 @@
 """Run every benchmark on demand (not part of the tests); each writes benchmarks/reports/<name>.md.
 
-    python benchmarks/run.py [numeric analytic optimize scan search window mainjob porkchop prepare store]
+    python benchmarks/run.py [numeric analytic optimize scan search window mainjob porkchop porkchop3d prepare store]
 """
 import runpy
 import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-ALL = ["numeric", "analytic", "optimize", "scan", "search", "window", "mainjob", "porkchop", "prepare", "store"]
+ALL = ["numeric", "analytic", "optimize", "scan", "search", "window", "mainjob", "porkchop", "porkchop3d", "prepare", "store"]
 
 if __name__ == "__main__":
     names = sys.argv[1:] or ALL

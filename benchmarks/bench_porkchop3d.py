@@ -1,0 +1,218 @@
+"""Benchmark (not a test): the porkchop map of bench_porkchop.py against Mars' real, inclined
+position (target.planar: false, thrust.frame: orbit: the 3-D NLP with the thrust arc's and the
+launch's elevations free, the exact 3-D re-check and the 3-D refine), against the same map by
+numeric shooting in 3-D with heyoka in the loop, written the way a user without astral would, in
+one run; and the cost of one exact 3-D end state (the refine's unit of work) with and without
+heyoka's dense output. Writes benchmarks/reports/porkchop-3d.md.
+
+Baseline, plainly: Cartesian two-body + thrust eps r^-alpha in the osculating orbit's frame (the
+angle beta from the transverse direction toward radial, the elevation gamma toward the angular
+momentum), a thrust arc of duration t1 then a coast to the fixed time T (heyoka.taylor_adaptive,
+tol 1e-12, compiled once, eps, beta and gamma as parameters); Earth's state at departure plus the
+2 km/s launch at the in-plane angle vang and the elevation vdec (Earth's orbit frame), Mars'
+position at departure + T (the same ephemeris astral uses, inclination included); scipy SLSQP
+(finite differences) minimizes log eps over (log eps, beta, gamma, t1/T, vang, vdec) subject to
+the three position equations, from 6 starts (beta -30, 0, 30 deg x t1/T 0.3, 0.7; gamma, vang,
+vdec 0; eps 0.05); the best converged start (residual < 1e-8 AU) is the cell's answer.
+
+    python benchmarks/bench_porkchop3d.py [N_DATES] [N_DAYS] [N_BASELINE]
+"""
+import math
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from astral import ephemeris
+from astral.constants import t_from_days, time_unit_days
+
+from bench_porkchop import ALPHA, RES_TOL, VINF_KMS, astral_map, study
+
+REPORT = Path(__file__).resolve().parent / "reports" / "porkchop-3d.md"
+
+
+def study3d(n_dates, n_days):
+    cases = study(n_dates, n_days)
+    for c in cases:
+        c.scenario["target"]["planar"] = False
+        c.scenario["thrust"]["frame"] = "orbit"
+    return cases
+
+
+def heyoka_shooter3d():
+    """(launch state (6,), eps, beta, gamma, t1, T) -> end position (3,), one compiled integrator."""
+    import heyoka as hy
+    x, y, z, vx, vy, vz = hy.make_vars("x", "y", "z", "vx", "vy", "vz")
+    eps, beta, gam = hy.par[0], hy.par[1], hy.par[2]
+    r = hy.sqrt(x * x + y * y + z * z)
+    hx, hy_, hz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx          # h = r x v
+    h = hy.sqrt(hx * hx + hy_ * hy_ + hz * hz)
+    rx, ry, rz = x / r, y / r, z / r
+    nx, ny, nz = hx / h, hy_ / h, hz / h
+    tx, ty, tz = ny * rz - nz * ry, nz * rx - nx * rz, nx * ry - ny * rx     # t = h_hat x r_hat
+    a = eps * r ** (-ALPHA)
+    cg, sg, cb, sb = hy.cos(gam), hy.sin(gam), hy.cos(beta), hy.sin(beta)
+    acc = [a * (cg * (cb * t + sb * q) + sg * n) for t, q, n in ((tx, rx, nx), (ty, ry, ny), (tz, rz, nz))]
+    g = [-c / r ** 3 for c in (x, y, z)]
+    ta = hy.taylor_adaptive([(x, vx), (y, vy), (z, vz), (vx, g[0] + acc[0]), (vy, g[1] + acc[1]),
+                             (vz, g[2] + acc[2])], [1.0, 0.0, 0.0, 0.0, 1.0, 0.0], tol=1e-12, pars=[0.0] * 3)
+
+    def end(s0, e, b, gm, t1, T):
+        ta.time = 0.0
+        ta.state[:] = s0
+        ta.pars[:] = [e, b, gm]
+        ta.propagate_until(t1)
+        ta.pars[0] = 0.0
+        ta.propagate_until(T)
+        return ta.state[:3].copy()
+    return end
+
+
+def baseline_cell3d(end, dep_date, days):
+    """min eps for one cell by SLSQP over (log eps, beta, gamma, t1/T, vang, vdec) -> (eps, s, propagations)."""
+    from scipy.optimize import minimize
+    t0 = time.perf_counter()
+    jd = ephemeris.julian_date(dep_date)
+    r_e, v_e = ephemeris.state("earth", jd)
+    tu = float(time_unit_days())
+    pos, vel = np.array(r_e), np.array(v_e) * tu                        # AU, AU / T1
+    rm = np.array(ephemeris.state("mars", jd + days)[0])
+    T = float(t_from_days(days))
+    vinf = VINF_KMS / ephemeris.AU_PER_DAY_KMS * tu
+    rhat = pos / np.linalg.norm(pos)
+    nhat = np.cross(pos, vel) / np.linalg.norm(np.cross(pos, vel))
+    that = np.cross(nhat, rhat)
+    n = [0]
+    memo = {}
+
+    def shoot(zz):
+        key = tuple(zz)
+        if key not in memo:
+            n[0] += 1
+            le, b, gm, f1, va, vd = zz
+            v0 = vel + vinf * (math.cos(vd) * (math.cos(va) * that + math.sin(va) * rhat) + math.sin(vd) * nhat)
+            memo[key] = end(np.concatenate([pos, v0]), math.exp(le), b, gm, min(max(f1, 0.0), 1.0) * T, T) - rm
+        return memo[key]
+    best = None
+    half = math.pi / 2
+    bounds = [(math.log(1e-3), math.log(0.3)), (-half, half), (-half, half), (0.0, 1.0), (-half, half), (-half, half)]
+    for b0 in (-0.5236, 0.0, 0.5236):
+        for f0 in (0.3, 0.7):
+            z0 = np.array([math.log(0.05), b0, 0.0, f0, 0.0, 0.0])
+            try:
+                s = minimize(lambda zz: zz[0], z0, method="SLSQP", bounds=bounds,
+                             constraints=[{"type": "eq", "fun": shoot}], options={"ftol": 1e-12, "maxiter": 100})
+            except Exception:  # noqa: BLE001 -- a failed start is skipped, as a user would
+                continue
+            if np.max(np.abs(shoot(s.x))) < RES_TOL and (best is None or s.x[0] < best):
+                best = s.x[0]
+    return (math.exp(best) if best is not None else np.nan), time.perf_counter() - t0, n[0]
+
+
+def end_state_cost(reps=200):
+    """ms of one exact 3-D end state of a Mars-flyby-like problem (thrust ~1 revolution in the
+    orbit frame, then a coast) as astral's refine runs it, and of the same two heyoka segments
+    with dense output (as every one was built before: the segment's c_output)."""
+    from astral.core.elements import state_from_elements
+    from astral.problem import Arc, Direction, Problem, State
+    from astral.propagate import end_state_3d
+    from astral.propagate.cartesian import initial_state
+    from astral.propagate.taylor_time import power_law_segment
+    from astral.settings import DEFAULT
+    u, du, k = (float(v) for v in state_from_elements(1.0, 0.02, 0.0))
+    d = Direction.from_angles(-55.0, -1.4, "orbit")
+    pr = Problem(alpha=ALPHA, eps=0.038, arcs=(Arc(6.1, d), Arc(1.0, None)), initial=State(u, du, k, 0.0), phi_end=7.1)
+    end_state_3d(pr)
+    t = time.perf_counter()
+    for _ in range(reps):
+        e = end_state_3d(pr)
+    t_end = (time.perf_counter() - t) / reps
+    seg = power_law_segment(ALPHA, 0.038)
+    y0 = initial_state(u, du, k, 0.0, 0.0, 0.0, 1.0)
+    cost = {}
+    for dense in (False, True):
+        t = time.perf_counter()
+        for _ in range(reps):
+            a = seg(d, y0, 0.0, None, 6.1, DEFAULT, None, dense=dense)
+            seg(None, a.ye, a.te, None, 7.1, DEFAULT, None, dense=dense)
+        cost[dense] = (time.perf_counter() - t) / reps
+    return 1e3 * t_end, 1e3 * cost[False], 1e3 * cost[True], e.status
+
+
+def main(n_dates=10, n_days=10, n_base=100):
+    t_end, seg_plain, seg_dense, st = end_state_cost()
+    print(f"end state {t_end:.3f} ms; segments {seg_plain:.3f} ms, with dense output {seg_dense:.3f} ms ({st})")
+    cases = study3d(n_dates, n_days)
+    n = len(cases)
+    df, wall, counts, build = astral_map(cases)
+    print(f"astral 3-D: {n} cells in {wall:.1f} s ({counts})", flush=True)
+    end = heyoka_shooter3d()
+    pick = [cases[i] for i in np.unique(np.linspace(0, n - 1, min(n_base, n)).round().astype(int))]
+    base = []
+    for c in pick:
+        eps, sec, nprop = baseline_cell3d(end, c.scanned["departure"], c.scanned["target.days"])
+        base.append((c.id, eps, sec, nprop))
+    bt = sum(b[2] for b in base)
+    print(f"baseline 3-D: {len(pick)} cells in {bt:.1f} s", flush=True)
+    ms_cell = 1e3 * wall / n
+    b = pd.DataFrame(base, columns=["case", "eps", "sec", "nprop"]).set_index("case")
+    b_ms = 1e3 * bt / len(b)
+    opt = df[df.status == "optimal"]
+    ref_ok = opt[opt.valid_refined.fillna(False).astype(bool)]
+    exact = df.loc[b.index, "epsilon_refined"].where(df.loc[b.index, "valid_refined"].fillna(False).astype(bool))
+    both = b.index[b.eps.notna() & exact.notna()]
+    rel = b.loc[both, "eps"] / exact[both] - 1.0
+    only_a = int((b.eps.isna() & exact.notna()).sum())
+    only_b = int((b.eps.notna() & exact.isna()).sum())
+    parts = {k: float(df[k].fillna(0).sum()) / 1e3 for k in ("solve_ms", "nlp_solve_ms", "refine_ms")}
+    cells = 100 * 100
+    L = ["# Porkchop map benchmark in 3-D (Mars' real, inclined position)", "",
+         f"Machine: {os.cpu_count()} cores ({platform.machine()}, Python {platform.python_version()}), shared with "
+         "other work during the run: times are indicative; everything below ran in the same run.", "",
+         f"Map: {n_dates} departure dates (from 2030-07-01) x {n_days} fixed times of flight (450 .. 900 days) = "
+         f"{n} cells of `scenarios/sep-mars-2030-porkchop.yaml` with `target.planar: false` and `thrust.frame: "
+         "orbit` (min_epsilon; the 3-D NLP frees the thrust arc's and the launch's elevations).", "",
+         "## One exact 3-D end state (the refine's and the re-check's unit of work)", "",
+         f"- `astral.propagate.end_state_3d` of a thrust arc of ~1 revolution (orbit frame) and a coast: "
+         f"**{t_end:.3f} ms** ({st}).",
+         f"- its two heyoka segments alone: {seg_plain:.3f} ms; with heyoka's dense output (`c_output`, which "
+         f"every segment built before commit 5714b52, an end state included): {seg_dense:.3f} ms, "
+         f"**{seg_dense / seg_plain:.1f}x**. The trajectory judge still builds it where an arc has output "
+         "points inside it.", "",
+         "## astral (scan in-process: 3-D analytic optimum, exact 3-D re-check, 3-D refine by heyoka shooting)", "",
+         f"- {n} cells in {wall:.1f} s = **{ms_cell:.0f} ms per cell** on one core (statuses: {counts}); of the "
+         f"{parts['solve_ms']:.1f} s of solve time, IPOPT {parts['nlp_solve_ms']:.1f} s, refine "
+         f"{parts['refine_ms']:.1f} s.",
+         f"- refined exactly (3-D numeric miss < 1e-8 AU from the real Mars): {len(ref_ok)} of {len(opt)} optimal "
+         f"cells; valid: {int(opt.valid.astype(bool).sum())}.",
+         f"- **100 x 100 map, extrapolated** at the measured per-cell time: {cells * ms_cell / 1e3 / 3600:.1f} h "
+         f"on one core, {cells * ms_cell / 1e3 / 3600 / 2:.1f} h with `--workers 2` (not measured at that size).", "",
+         "## Baseline: numeric shooting in 3-D with heyoka in the loop (SLSQP from 6 starts per cell)", "",
+         f"- {len(b)} of the cells in {bt:.1f} s = **{b_ms:.0f} ms per cell** ({b.nprop.mean():.0f} propagations "
+         f"per cell); 100 x 100 extrapolated: {cells * b_ms / 1e3 / 3600:.1f} h on one core.",
+         f"- time ratio astral / baseline per cell: **{ms_cell / b_ms:.2f}**.",
+         f"- answers on the same cells (solved: astral's refine converged; the baseline's residual < 1e-8 AU): "
+         f"both solved {len(both)}: the same minimum (eps to 1e-6) {int((rel.abs() < 1e-6).sum())}, the baseline "
+         f"lower {int((rel < -1e-6).sum())}, astral lower {int((rel > 1e-6).sum())}; solved only by astral "
+         f"{only_a}, only by the baseline {only_b}.", "",
+         "## What the numbers say", "",
+         "astral is slower per cell than the plain 3-D baseline (the ratio above): most of a cell is IPOPT on "
+         "the 3-D semi3 model (the split above), the refine's exact 3-D end states are now a small part. The "
+         "baseline's 6 starts solve fewer cells, and where both solve, astral's refined minimum has been the "
+         "lower one: the 3-D cells have more local minima (checked on 2030-10-09 / 700 d: SLSQP started next to "
+         "astral's refined controls converges to another exact minimum, eps 0.0443 against astral's 0.0416). "
+         "That the two codes pose the same problem to 1e-6 is checked in-plane (porkchop.md: the same minimum "
+         "on 15 cells), not here: astral's refined controls have not been flown through the baseline's "
+         "integrator.", "",
+         f"Command: `python benchmarks/bench_porkchop3d.py {n_dates} {n_days} {len(b)}`.", ""]
+    REPORT.parent.mkdir(exist_ok=True)
+    REPORT.write_text("\n".join(L))
+    print(REPORT.read_text())
+
+
+if __name__ == "__main__":
+    main(*(int(a) for a in sys.argv[1:]))
