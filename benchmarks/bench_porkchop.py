@@ -39,8 +39,12 @@ REPORT = Path(__file__).resolve().parent / "reports" / "porkchop.md"
 ALPHA, VINF_KMS, RES_TOL = 1.4, 2.0, 1e-8
 
 
-def study(n_dates, n_days, hessian="exact"):
+def study(n_dates, n_days, hessian="exact", sections=None):
+    """The map's cases; sections: {section: {key: value}} merged into the scenario's sections first
+    (bench_porkchop3d: target.planar, thrust.frame)."""
     d = yaml.safe_load(SCENARIO.read_text())
+    for sec, kv in (sections or {}).items():
+        d.setdefault(sec, {}).update(kv)
     d.setdefault("optimize", {})["hessian"] = hessian
     step = max(1, 180 // max(n_dates - 1, 1))                     # July .. December 2030
     start = dt.date(2030, 7, 1)

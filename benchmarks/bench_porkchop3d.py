@@ -36,11 +36,7 @@ REPORT = Path(__file__).resolve().parent / "reports" / "porkchop-3d.md"
 
 
 def study3d(n_dates, n_days):
-    cases = study(n_dates, n_days)
-    for c in cases:
-        c.scenario["target"]["planar"] = False
-        c.scenario["thrust"]["frame"] = "orbit"
-    return cases
+    return study(n_dates, n_days, sections={"target": {"planar": False}, "thrust": {"frame": "orbit"}})
 
 
 def heyoka_shooter3d():
@@ -143,6 +139,55 @@ def end_state_cost(reps=200):
     return 1e3 * t_end, 1e3 * cost[False], 1e3 * cost[True], e.status
 
 
+def reconcile(cases, df, end, n_max=10):
+    """astral's refined answers flown through the baseline's own integrator and constraints: the
+    cells' refines are re-run with the exact 3-D judge's calls recorded (astral.propagate.end_state_3d),
+    the refined trajectory's launch state, thrust direction, eps and arc times are read off its
+    judge Problem (departure frame -> ecliptic by the departure longitude), and the baseline's
+    end(...) flies them to the fixed time -> per cell (|baseline end - Mars(jd + T)| AU,
+    |baseline end - astral's x/y/z_end_au| AU, launch excess speed km/s, baseline eps / astral eps)."""
+    import astral.propagate as AP
+    from astral.optimize import CaseSolver
+    from astral.propagate.cartesian import initial_state
+    from astral.propagate.exact3d import trajectory_3d
+    rec, inner = [], AP.end_state_3d
+
+    def recording(problem, *a, **k):
+        e = inner(problem, *a, **k)
+        rec.append((problem, e))
+        return e
+    out = []
+    ok = [c for c in cases if bool(df.loc[c.id].get("valid_refined", False))][:n_max]
+    tu = float(time_unit_days())
+    AP.end_state_3d = recording
+    try:
+        for c in ok:
+            rec.clear()
+            row = CaseSolver()(c.scenario)
+            xyz = np.array([row["x_end_au"], row["y_end_au"], row["z_end_au"]])
+            r0 = float(row["r0_au"])
+            pr, e = min(rec, key=lambda pe: abs(np.linalg.norm(pe[1].r) * r0 - np.linalg.norm(xyz))
+                        if pe[1].status == "ok" else np.inf)
+            lon0 = math.atan2(xyz[1], xyz[0]) - math.atan2(e.r[1], e.r[0])
+            R = np.array([[math.cos(lon0), -math.sin(lon0), 0.0], [math.sin(lon0), math.cos(lon0), 0.0], [0, 0, 1.0]])
+            y0 = initial_state(pr.initial.u, pr.initial.du, pr.initial.k, pr.initial.psi, pr.initial.dpsi)
+            t_unit = r0 ** 1.5 / 1.0                                 # T1(r0) in T1(1 AU)
+            s0 = np.concatenate([R @ y0[:3] * r0, R @ y0[3:6] / math.sqrt(r0)])
+            d = pr.arcs[0].direction
+            t1 = float(trajectory_3d(pr, np.array([pr.arc_bounds[1]])).t[-1]) * t_unit
+            T = float(e.t) * t_unit
+            eps_b = pr.eps * r0 ** (ALPHA - 2.0)                     # eps r^-alpha in 1 AU units
+            rb = end(s0, eps_b, math.atan2(d.zeta, d.eta), math.asin(d.xi), t1, T)
+            jd = ephemeris.julian_date(c.scanned["departure"]) + c.scanned["target.days"]
+            _re, ve = ephemeris.state("earth", ephemeris.julian_date(c.scanned["departure"]))
+            vinf = np.linalg.norm(s0[3:] - np.array(ve) * tu) / tu * ephemeris.AU_PER_DAY_KMS
+            out.append((float(np.linalg.norm(rb - ephemeris.state("mars", jd)[0])), float(np.linalg.norm(rb - xyz)),
+                        float(vinf), float(eps_b / row["epsilon_refined"]), float(T / t_from_days(c.scanned["target.days"]))))
+    finally:
+        AP.end_state_3d = inner
+    return out
+
+
 def main(n_dates=10, n_days=10, n_base=100):
     t_end, seg_plain, seg_dense, st = end_state_cost()
     print(f"end state {t_end:.3f} ms; segments {seg_plain:.3f} ms, with dense output {seg_dense:.3f} ms ({st})")
@@ -158,6 +203,7 @@ def main(n_dates=10, n_days=10, n_base=100):
         base.append((c.id, eps, sec, nprop))
     bt = sum(b[2] for b in base)
     print(f"baseline 3-D: {len(pick)} cells in {bt:.1f} s", flush=True)
+    rc = np.array(reconcile(pick, df, end))
     ms_cell = 1e3 * wall / n
     b = pd.DataFrame(base, columns=["case", "eps", "sec", "nprop"]).set_index("case")
     b_ms = 1e3 * bt / len(b)
@@ -199,15 +245,21 @@ def main(n_dates=10, n_days=10, n_base=100):
          f"both solved {len(both)}: the same minimum (eps to 1e-6) {int((rel.abs() < 1e-6).sum())}, the baseline "
          f"lower {int((rel < -1e-6).sum())}, astral lower {int((rel > 1e-6).sum())}; solved only by astral "
          f"{only_a}, only by the baseline {only_b}.", "",
+         f"- astral's refined answers flown through the baseline's own integrator and constraints ({len(rc)} "
+         "cells: the refined trajectory's launch state, thrust direction, eps and arc times read off its exact "
+         f"judge's Problem): Mars reached to {rc[:, 0].max():.1e} AU (astral's own end to {rc[:, 1].max():.1e} AU), "
+         f"eps the same (ratio {rc[:, 3].min():.12g} .. {rc[:, 3].max():.12g}), the flight time "
+         f"{rc[:, 4].min():.12g} .. {rc[:, 4].max():.12g} of the cell's; the launch excess speed against the "
+         f"baseline's (erfa's) Earth velocity {rc[:, 2].min():.5f} .. {rc[:, 2].max():.5f} km/s: astral launches "
+         "from Earth's ecliptic-projected state (astral.optimize.model.launch_state; Earth's z is up to 7e-5 AU, "
+         "its z velocity up to 2 m/s, the Moon's pull), so its cells' launch is within a few m/s of the "
+         "baseline's, not the same to 1e-6.", "",
          "## What the numbers say", "",
-         "astral is slower per cell than the plain 3-D baseline (the ratio above): most of a cell is IPOPT on "
-         "the 3-D semi3 model (the split above), the refine's exact 3-D end states are now a small part. The "
-         "baseline's 6 starts solve fewer cells, and where both solve, astral's refined minimum has been the "
-         "lower one: the 3-D cells have more local minima (checked on 2030-10-09 / 700 d: SLSQP started next to "
-         "astral's refined controls converges to another exact minimum, eps 0.0443 against astral's 0.0416). "
-         "That the two codes pose the same problem to 1e-6 is checked in-plane (porkchop.md: the same minimum "
-         "on 15 cells), not here: astral's refined controls have not been flown through the baseline's "
-         "integrator.", "",
+         f"astral is {'slower' if ms_cell > b_ms else 'faster'} per cell than the plain 3-D baseline (the ratio "
+         "above): most of a cell is IPOPT on the 3-D semi3 model (the split above); the refine's exact 3-D end "
+         "states are now a small part. What astral adds is coverage (the cells only it solves) and the "
+         "analytic check of each cell; where both solve, the answers are the same problem's minima up to the "
+         "launch's few m/s (the line above), and either code can land on the lower of several.", "",
          f"Command: `python benchmarks/bench_porkchop3d.py {n_dates} {n_days} {len(b)}`.", ""]
     REPORT.parent.mkdir(exist_ok=True)
     REPORT.write_text("\n".join(L))

@@ -47,14 +47,26 @@ def row3d():
 
 def _independent_arrival(row, integrator, scn=MARS, kinds=("thrust", "coast")):
     """Ecliptic J2000 position [AU] and velocity [km/s] at the end of the row's refined trajectory,
-    rebuilt from its columns alone (departure = Earth's ecliptic projection, the launch excess
-    velocity at vinf_angle_deg in the plane and vinf_elevation_deg out of it, the arcs' angles,
-    elevations and lengths) and propagated by the exact 3-D judge with `integrator`; the flight
-    time [days]; the Problem."""
-    dep = ephemeris.departure_state("earth", scn["departure"]["date"], r0_au=1.0)   # model.r0_au default
+    rebuilt from its columns alone (the departure: in the ecliptic thrust frame the departure
+    body's ecliptic projection, in the orbit frame the body's real state in its own orbit plane
+    -- x along its radius vector, z along r x v, computed here from ephemeris.state --; the launch
+    excess velocity at vinf_angle_deg in the plane and vinf_elevation_deg out of it, the arcs'
+    angles, elevations and lengths) and propagated by the exact 3-D judge with `integrator`; the
+    flight time [days]; the Problem."""
+    body = scn["departure"].get("body", "earth")
+    dep = ephemeris.departure_state(body, scn["departure"]["date"], r0_au=1.0)   # model.r0_au default
     r0_au = float(dep.r0_au)
     V = float(speed_unit_kms(r0_au))
     r, vr, vt = (float(c) for c in physical_from_state(dep.u, dep.du, dep.k))
+    c, s = math.cos(float(dep.lon0_rad)), math.sin(float(dep.lon0_rad))
+    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])        # departure frame -> ecliptic
+    if scn["thrust"].get("frame", "ecliptic") == "orbit":
+        rb, vb = ephemeris.state(body, float(dep.jd))
+        ex = rb / np.linalg.norm(rb)
+        ez = np.cross(rb, vb) / np.linalg.norm(np.cross(rb, vb))
+        rot = np.array([ex, np.cross(ez, ex), ez]).T
+        vv = rot.T @ vb * ephemeris.AU_PER_DAY_KMS / V
+        r, vr, vt = float(np.linalg.norm(rb)) / r0_au, float(vv[0]), float(vv[1])
     vinf, dec = row["vinf_kms_refined"] / V, math.radians(row["vinf_elevation_deg_refined"])
     vr, vt = add_excess_velocity(vr, vt, vinf * math.cos(dec), math.radians(row["vinf_angle_deg_refined"]))
     u, du, k = (float(c) for c in state_from_physical(r, vr, vt))
@@ -66,8 +78,6 @@ def _independent_arrival(row, integrator, scn=MARS, kinds=("thrust", "coast")):
                  phi_end=sum(a.phi_len for a in arcs), r0_au=r0_au)
     end = end_state_3d(pr, settings=Settings(integrator=integrator), integrator=integrator)
     assert end.status == "ok", end.message
-    c, s = math.cos(float(dep.lon0_rad)), math.sin(float(dep.lon0_rad))
-    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])        # departure frame -> ecliptic
     return rot @ end.r * r0_au, rot @ end.v * V, float(days_from_t(end.t, r0_au)), pr
 
 

@@ -147,11 +147,17 @@ def test_a_failed_conic_re_solve_continues_in_the_conic_epoch():
 
 
 def test_an_optimum_left_off_the_real_planet_is_not_valid(monkeypatch):
-    """The same date with the epoch continuation failing (as before it existed): the row keeps the
-    stale optimum, 0.0119 AU from the real Mars, and says so: not valid, the validity names the conic
-    (STALE_MISS; before, only the exact judge's miss flagged it, for the wrong reason)."""
+    """The same date with the conic never re-osculated at the arrival (set_conic's outer-iteration
+    calls, keep=..., left out; as when the re-solve and the epoch continuation both fail): the row
+    keeps the optimum on the conic of the start's arrival epoch, 0.0129 AU from the real Mars
+    (measured; 0.0128 with the departure at Earth's ecliptic projection, as before the departure
+    frame; the previous version of this test disabled the epoch continuation alone, which no
+    longer leaves it stale: the direct re-solve now converges), and says so: not valid, the validity names the conic (STALE_MISS; before, only the exact judge's
+    miss flagged it, for the wrong reason)."""
     from astral.optimize.planet import PlanetTargets
-    monkeypatch.setattr(PlanetTargets, "epoch_continuation", lambda self, x, v, jd, lbx, ubx: (x, False, {}, 0.0, 0))
+    first = PlanetTargets.set_conic
+    monkeypatch.setattr(PlanetTargets, "set_conic",
+                        lambda self, val, jd_ref, keep=None: first(self, val, jd_ref) if keep is None else None)
     row = O.solve_case(_mars3d("2030-08-10", "orbit"))
     assert row["status"] == "optimal" and row["miss"] > 1e-3 and not row["valid"], row["miss"]
     assert "from the real planet" in row["validity"] and "conic" in row["validity"], row["validity"]
@@ -190,3 +196,32 @@ def test_section_vii_psi_in_the_orbit_frame_has_no_coupling():
     ecl, orb = (psi(ALPHA, 0.02, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.01, 0.0, 15.0, frame=f) for f in ("ecliptic", "orbit"))
     amp = lambda s: math.hypot(float(s.A1), float(s.A2))
     assert amp(orb) == pytest.approx(0.01, rel=1e-12) and amp(ecl) < 0.9 * 0.01, (amp(orb), amp(ecl))
+
+
+MARS_TO_EARTH = dict(name="mars-earth-3d", model=dict(alpha=1.4, epsilon=0.03),
+                     thrust=dict(frame="orbit", arcs=[dict(angle_deg=0, revs=0.3), dict(coast=True, revs=0.2)]),
+                     departure=dict(body="mars", date="2030-07-01", vinf_kms=2.0),
+                     target=dict(body="earth", mode="flyby", max_days=900, planar=False),
+                     optimize=dict(objective="min_time", vary=["arcs[0].angle_deg", "arcs[0].revs", "vinf_kms",
+                                                               "vinf_angle_deg"],
+                                   bounds=dict(vinf_kms=[0, 2], vinf_angle_deg=[-90, 90]), refine=True))
+
+
+def test_3d_departure_from_an_inclined_body_starts_at_the_body():
+    """A 3-D target in the orbit thrust frame departs from the real body, in its own orbit plane:
+    Mars on 2030-07-01 is 0.0275 AU off the ecliptic, and the departure was its ecliptic projection
+    (0.0275 AU = 4.1e6 km from Mars, 7 Mars spheres of influence). The refined Mars -> Earth flyby's
+    columns, flown independently from Mars' real state (scipy DOP853, the frame computed in the
+    test), end on the real Earth to 1e-9 AU (measured 1e-12; from the projection the same controls
+    miss by 0.03 AU: the previous code's row, checked, fails here). The ecliptic thrust frame keeps
+    the projection, so a non-Earth departure there is refused."""
+    row = O.solve_case(MARS_TO_EARTH)
+    assert row["status"] == "optimal" and row["valid_refined"], row["message"]
+    assert row["miss_numeric_refined"] < 1e-8
+    pos, _vel, t_days, _pr = _independent_arrival(row, "scipy", scn=MARS_TO_EARTH)
+    assert ephemeris.julian_date("2030-07-01") + t_days == pytest.approx(row["arrival_jd_refined"], abs=1e-7)
+    assert np.linalg.norm(pos - ephemeris.state("earth", row["arrival_jd_refined"])[0]) < 1e-9
+    bad = copy.deepcopy(MARS_TO_EARTH)
+    bad["thrust"]["frame"] = "ecliptic"
+    with pytest.raises(Exception, match="thrust.frame"):
+        validate_mapping(bad, "<mars-earth>")

@@ -6,7 +6,7 @@ ecliptic latitude seen from the departure frame; a rendezvous also matches dpsi/
 latitude's rate along the planet's orbit (planet_latitude_rate: the out-of-plane velocity).
 
 Variables added to a planar flyby's: the elevation gamma{i} of every thrust arc and, for a
-launch with an excess speed, the elevation 'vdec' of that velocity out of the ecliptic (its
+launch with an excess speed, the elevation 'vdec' of that velocity out of the departure frame's plane (its
 in-plane part vinf cos(vdec) is model.launch_state's; its normal part is the initial
 dpsi/dphi = vinf sin(vdec) / v_t). Coasts: psi'' + psi = 0 (eq. (15c) without thrust), a
 rotation by the coast angle. The planet's latitude on the symbols: tan(lat) = tan(i)

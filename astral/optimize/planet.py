@@ -32,7 +32,7 @@ from .claims import body_domain_limited, domain_message, rescue_starts
 from .report import _iso_date, _row_fail, mark_outside_domain, on_bounds
 from .shape import box
 from .shooting import Memo, shoot_refine
-from .threed import FRAME_3D, FRAME_PLANAR, analytic_miss3d, end_xyz_columns, is_3d
+from .threed import FRAME_3D, FRAME_PLANAR, analytic_miss3d, end_xyz_columns, is_3d, rotation, target_polar_in
 
 
 def n_match(sh):
@@ -72,7 +72,11 @@ class PlanetTargets:
         h = 0.25
         v = (ephemeris.state(name, jd_ref + h)[0] - ephemeris.state(name, jd_ref - h)[0]) / (2 * h)
         V = val["V_kms"]
-        x, y = r[0] / r0_au, r[1] / r0_au                       # ecliptic projection (z dropped)
+        lon_ref = val["lon0"]
+        if "R_dep" in val:                     # a departure frame of its own: r, v in it (threed)
+            R = rotation(val)
+            r, v, lon_ref = R @ r, R @ v, 0.0
+        x, y = r[0] / r0_au, r[1] / r0_au                       # the frame's plane (z dropped)
         vx, vy = v[0] * ephemeris.AU_PER_DAY_KMS / V, v[1] * ephemeris.AU_PER_DAY_KMS / V
         mu = 1.0 + 1.0 / ephemeris.SUN_MASS_RATIO[name]
         # the planar conic (nondimensional; incl = 0: node = 0, so node + peri is the longitude
@@ -80,10 +84,10 @@ class PlanetTargets:
         el = ephemeris.elements_from_vectors([x, y, 0.0], [vx, vy, 0.0], mu)
         a, e = float(el.a_au), float(el.e)
         varpi = float(el.node_rad + el.peri_rad)
-        val.update(pa=a, pe=e, pw=varpi - val["lon0"], pM=float(el.M_rad), pn=math.sqrt(mu / a ** 3),
+        val.update(pa=a, pe=e, pw=varpi - lon_ref, pM=float(el.M_rad), pn=math.sqrt(mu / a ** 3),
                    pmu=mu, pt_ref=float(t_from_days(jd_ref - val["jd_dep"], r0_au)), jd_ref=jd_ref)
         if self.shape.frame3d:                    # the latitude of the planet's real orbit (model3d)
-            val.update(latitude_params(r, v, ephemeris.MU_SUN_AU3_D2, val["lon0"]))
+            val.update(latitude_params(r, v, ephemeris.MU_SUN_AU3_D2, lon_ref))
             val["ptan_i"] *= val.get("incl_scale", 1.0)      # < 1 only in threed's homotopy
         if keep is None:
             ph = float(planet_at(val, 0.0)[1])
@@ -96,9 +100,8 @@ class PlanetTargets:
         """(position miss [r0], velocity miss [km/s], arrival JD) of the state (u, du, k) at flight
         angle phi and time t from the true (ephemeris, ecliptic-projected) planet at the arrival epoch;
         a 3-D flyby's analytic state (psi given, Shape.frame3d): from the planet's real position."""
-        from .. import ephemeris
         jd = val["jd_dep"] + float(days_from_t(t, val["r0_au"]))
-        tp = ephemeris.target_polar(val["body"], jd, val["lon0"])
+        tp = target_polar_in(val, jd)
         _r, vr, vt = physical_from_state(u, du, k)
         dv = math.hypot(vr * val["V_kms"] - float(tp.vr_kms), vt * val["V_kms"] - float(tp.vt_kms))
         if psi is not None and self.shape.frame3d:       # the in-plane velocity miss (the NLP's model)
@@ -372,13 +375,12 @@ class PlanetTargets:
         """Numeric end of the decision vector xx and its planet-match residuals (Cartesian
         position [r0] and, for rendezvous, velocity [speed unit]) against the real ephemeris at
         departure + t_numeric: (residuals, end) or (None, message)."""
-        from .. import ephemeris
         end, msg = self._numeric_end(np.asarray(xx, float), val, scn)
         if end is None:
             return None, msg
         u, du, k, t, phi = end
         jd = val["jd_dep"] + float(days_from_t(t, val["r0_au"]))
-        tp = ephemeris.target_polar(val["body"], jd, val["lon0"])
+        tp = target_polar_in(val, jd)
         r, rp, php = 1.0 / u, float(tp.r_au) / val["r0_au"], float(tp.phi)
         res = [r * math.cos(phi) - rp * math.cos(php), r * math.sin(phi) - rp * math.sin(php)]
         if self.shape.mode == "rendezvous":

@@ -1,16 +1,21 @@
 """3-D planet targets (issue 11 item 4, `target.planar: false`): the numeric re-check and the
 refine against the planet's real (inclined) ephemeris position.
 
-The departure is the ecliptic projection of the departure body (its z <= 1e-4 AU), so the
-departure frame -- x along the departure radius vector, z the ecliptic normal -- is the
-ecliptic rotated by the departure longitude lon0. A 3-D flyby's or rendezvous' NLP carries psi
+The departure frame of a 3-D target flown in the orbit thrust frame (thrust.frame: orbit) is the
+departure body's own orbit plane at the departure epoch (departure_rotation: x along its real
+radius vector, z along r x v), so the launch starts at the real body (psi0 = 0 there by
+construction): Mars, Venus or Mercury lie up to 0.05 / 0.04 / 0.05 AU off the ecliptic, and a
+departure from a body's ecliptic projection is that far from the body. In the ecliptic thrust
+frame (xi normal to the ecliptic, the contract's definition) the frame stays the ecliptic rotated by
+the departure longitude lon0 and the departure the body's ecliptic projection: Earth's, whose z is
+<= 1e-4 AU (the scenario check refuses other departure bodies there). A 3-D flyby's or rendezvous' NLP carries psi
 (model3d.py; a rendezvous also its rate). The judge is the exact 3-D propagation
 (propagate.end_state_3d: Cartesian, no small-psi approximation; eq. (15) with psi is off by
 O(psi^2) ~ 1e-3 relative at a planet's latitude). The refine's free variables are the NLP's
 plus the elevation gamma of every thrust arc whose elevation is not free already (bounds
 optimize.bounds elevation_deg / arcs[i].elevation_deg, default [-60, 60] deg) and, for a
-launch with an excess speed, that velocity's elevation out of the ecliptic (vdec, [-90, 90]
-deg; column vinf_elevation_deg_refined), so the trajectory can climb to the planet's
+launch with an excess speed, that velocity's elevation out of the departure frame's plane (vdec,
+[-90, 90] deg; column vinf_elevation_deg_refined), so the trajectory can climb to the planet's
 latitude (thrust alone at eps = 0.03 cannot: the 2030-10-01 flyby without a launch speed
 stalls 0.026 AU off Mars); the match is the Cartesian position (and, for a rendezvous,
 velocity) against the ephemeris at departure + the numeric flight time.
@@ -40,21 +45,65 @@ def is_3d(scn):
     return tg is not None and tg.body is not None and getattr(tg, "planar", None) is False
 
 
-def end_xyz_columns(xyz, val):
-    """x_end_au, y_end_au, z_end_au: a position in the departure frame [r0] (x along the departure
-    radius vector in the ecliptic, z the ecliptic normal) as heliocentric J2000 ecliptic AU."""
+def on_departure_plane(scn):
+    """True for a 3-D planet target in the orbit thrust frame: its departure frame is the departure
+    body's orbit plane (departure_rotation; module doc)."""
+    return is_3d(scn) and scn.model.departure is not None and scn.model.thrust.frame == "orbit"
+
+
+def departure_rotation(body, jd):
+    """ecliptic -> departure frame (3 x 3, rows x, y, z) of a 3-D target in the orbit thrust frame: x
+    along the departure body's real radius vector, z along its orbit normal r x v (ephemeris.state,
+    the position and velocity its launch starts from), y = z x x: the body's state has z = vz = 0."""
+    from .. import ephemeris
+    r, v = (np.asarray(a, float) for a in ephemeris.state(body, jd))
+    x = r / np.linalg.norm(r)
+    h = np.cross(r, v)
+    z = h / np.linalg.norm(h)
+    return np.array([x, np.cross(z, x), z])
+
+
+def rotation(val):
+    """ecliptic -> departure frame of a planet target's values: val['R_dep'] (departure_rotation,
+    9 numbers) where set, else the ecliptic rotated by the departure longitude lon0."""
+    if "R_dep" in val:
+        return np.reshape(np.asarray(val["R_dep"], float), (3, 3))
     c, s_ = math.cos(val["lon0"]), math.sin(val["lon0"])
-    x, y, z = (float(v) * val["r0_au"] for v in xyz)
-    return {"x_end_au": c * x - s_ * y, "y_end_au": s_ * x + c * y, "z_end_au": z}
+    return np.array([[c, s_, 0.0], [-s_, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def end_xyz_columns(xyz, val):
+    """x_end_au, y_end_au, z_end_au: a position in the departure frame [r0] (rotation(val)) as
+    heliocentric J2000 ecliptic AU."""
+    if "R_dep" not in val:          # the ecliptic rotated by lon0 (bit for bit as before R_dep)
+        c, s_ = math.cos(val["lon0"]), math.sin(val["lon0"])
+        x, y, z = (float(v) * val["r0_au"] for v in xyz)
+        return {"x_end_au": c * x - s_ * y, "y_end_au": s_ * x + c * y, "z_end_au": z}
+    e = rotation(val).T @ (np.asarray(xyz, float) * val["r0_au"])
+    return {"x_end_au": float(e[0]), "y_end_au": float(e[1]), "z_end_au": float(e[2])}
+
+
+def target_polar_in(val, jd):
+    """The target's polar state in the departure frame's plane (ephemeris.TargetPolar: its
+    projection onto that plane, phi from the departure radius in [0, 2 pi)): ephemeris.target_polar
+    (the ecliptic projection) without val['R_dep']."""
+    from .. import ephemeris
+    if "R_dep" not in val:
+        return ephemeris.target_polar(val["body"], jd, val["lon0"])
+    R = rotation(val)
+    r, v = (R @ np.asarray(a, float) for a in ephemeris.state(val["body"], jd))
+    phi = math.atan2(r[1], r[0]) % (2.0 * math.pi)
+    c, s_ = math.cos(phi), math.sin(phi)
+    k = ephemeris.AU_PER_DAY_KMS
+    return ephemeris.TargetPolar(math.hypot(r[0], r[1]), phi, (v[0] * c + v[1] * s_) * k, (-v[0] * s_ + v[1] * c) * k)
 
 
 def planet_in_frame(val, jd):
     """The target planet's real position [r0] and velocity [speed unit] at jd in the departure frame
-    (velocity: central difference of the ephemeris positions, H_DAYS; see set_conic)."""
+    (rotation(val); velocity: central difference of the ephemeris positions, H_DAYS; see set_conic)."""
     from .. import ephemeris
-    name, r0_au, lon0 = val["body"], val["r0_au"], val["lon0"]
-    c, s_ = math.cos(lon0), math.sin(lon0)
-    rot = np.array([[c, s_, 0.0], [-s_, c, 0.0], [0.0, 0.0, 1.0]])       # ecliptic -> departure frame
+    name, r0_au = val["body"], val["r0_au"]
+    rot = rotation(val)                                                  # ecliptic -> departure frame
     r = ephemeris.state(name, jd)[0]
     v = (ephemeris.state(name, jd + H_DAYS)[0] - ephemeris.state(name, jd - H_DAYS)[0]) / (2 * H_DAYS)
     return rot @ r / r0_au, rot @ v * ephemeris.AU_PER_DAY_KMS / val["V_kms"]
@@ -73,7 +122,7 @@ class ThreeDTargets:
 
     def _extra_keys(self, val):
         """The refine's variables beyond the NLP's: the elevations gamma{i} of the thrust arcs the NLP
-        does not vary, and the launch excess velocity's elevation 'vdec' (out of the ecliptic) when
+        does not vary, and the launch excess velocity's elevation 'vdec' (out of the departure frame's plane) when
         the launch has an excess speed (free or fixed > 0)."""
         sh = self.shape
         out = [f"gamma{i}" for i, k in enumerate(sh.arcs) if k == "thrust" and f"gamma{i}" not in sh.free]
@@ -299,5 +348,5 @@ class ThreeDTargets:
         row["z_planet_au_refined"] = float(planet_in_frame(v, jd)[0][2]) * val["r0_au"]
 
 
-__all__ = ["FRAME_3D", "FRAME_PLANAR", "ThreeDTargets", "end_xyz_columns", "is_3d",
-           "planet_in_frame"]
+__all__ = ["FRAME_3D", "FRAME_PLANAR", "ThreeDTargets", "departure_rotation", "end_xyz_columns", "is_3d",
+           "on_departure_plane", "planet_in_frame", "rotation", "target_polar_in"]

@@ -406,6 +406,12 @@ class ScenarioModel(_M):
                              "over departure dates"))
         if self.optimize is not None and self.target is None:
             problems.append(("target", "optimize needs a target (radius, orbit, point or body)"))
+        if self.target is not None and self.target.planar is False and self.departure is not None \
+                and self.departure.body != "earth" and self.thrust.frame == "ecliptic":
+            problems.append(("thrust.frame", f"a 3-D target (target.planar: false) from {self.departure.body} "
+                             "needs thrust.frame: orbit: the ecliptic frame's departure is the body's ecliptic "
+                             "projection, off the body by up to r sin(i) (0.05 AU at Mars); in the orbit frame "
+                             "the departure is the body itself, in its own orbit plane"))
         problems += _fixed_time_problems(self)
         if self.scan is not None and self.scan.arrival is not None:
             problems += _scan_arrival_problems(self)
