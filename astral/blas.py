@@ -26,7 +26,12 @@ import threading
 
 
 class OneBlasThread:
-    """Reentrant, thread-safe context: the process's BLAS pools at one thread inside it."""
+    """Reentrant, thread-safe context: the process's BLAS pools at one thread inside it.
+    controller: a factory of threadpoolctl controllers, called at each outermost entry (~1 ms):
+    a controller lists the libraries loaded when it is made, so one made once missed a BLAS loaded
+    later (measured: scipy's second OpenBLAS, scipy_openblas64_, loaded after the first entry,
+    stayed at 2 threads inside the guard, so SLSQP's and least squares' rounding still followed the
+    process's threads; tests/test_blas.py)."""
 
     def __init__(self, controller):
         self._controller = controller
@@ -38,7 +43,7 @@ class OneBlasThread:
         with self._lock:
             if self._depth == 0:
                 _release_control()
-                self._limiter = self._controller.limit(limits=1, user_api="blas")
+                self._limiter = self._controller().limit(limits=1, user_api="blas")
                 _release_control()
             self._depth += 1
         return self
@@ -64,6 +69,6 @@ def _release_control():
 
 @functools.lru_cache(maxsize=1)
 def one_thread():
-    """The process's OneBlasThread (threadpoolctl's controller, inspected once)."""
+    """The process's OneBlasThread (threadpoolctl's controller, made at each outermost entry)."""
     from threadpoolctl import ThreadpoolController
-    return OneBlasThread(ThreadpoolController())
+    return OneBlasThread(ThreadpoolController)

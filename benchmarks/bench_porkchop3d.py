@@ -168,8 +168,11 @@ def reconcile(cases, df, end, n_max=10):
             r0 = float(row["r0_au"])
             pr, e = min(rec, key=lambda pe: abs(np.linalg.norm(pe[1].r) * r0 - np.linalg.norm(xyz))
                         if pe[1].status == "ok" else np.inf)
-            lon0 = math.atan2(xyz[1], xyz[0]) - math.atan2(e.r[1], e.r[0])
-            R = np.array([[math.cos(lon0), -math.sin(lon0), 0.0], [math.sin(lon0), math.cos(lon0), 0.0], [0, 0, 1.0]])
+            # astral's departure frame (orbit thrust frame): Earth's own orbit plane at departure, x along
+            # its radius vector, z along r x v -- written here from the ephemeris, as the baseline's
+            re_, ve_ = (np.asarray(a, float) for a in ephemeris.state("earth", ephemeris.julian_date(c.scanned["departure"])))
+            ex, ez = re_ / np.linalg.norm(re_), np.cross(re_, ve_) / np.linalg.norm(np.cross(re_, ve_))
+            R = np.array([ex, np.cross(ez, ex), ez]).T                    # departure frame -> ecliptic
             y0 = initial_state(pr.initial.u, pr.initial.du, pr.initial.k, pr.initial.psi, pr.initial.dpsi)
             t_unit = r0 ** 1.5 / 1.0                                 # T1(r0) in T1(1 AU)
             s0 = np.concatenate([R @ y0[:3] * r0, R @ y0[3:6] / math.sqrt(r0)])
@@ -235,6 +238,8 @@ def main(n_dates=10, n_days=10, n_base=100):
          f"{parts['refine_ms']:.1f} s.",
          f"- refined exactly (3-D numeric miss < 1e-8 AU from the real Mars): {len(ref_ok)} of {len(opt)} optimal "
          f"cells; valid: {int(opt.valid.astype(bool).sum())}.",
+         *[f"- cell {i} ({r['departure']}, {r['target.days']} d): {r['status']}: {r['message']}"
+           for i, r in df[df.status != "optimal"].iterrows()],
          f"- **100 x 100 map, extrapolated** at the measured per-cell time: {cells * ms_cell / 1e3 / 3600:.1f} h "
          f"on one core, {cells * ms_cell / 1e3 / 3600 / 2:.1f} h with `--workers 2` (not measured at that size).", "",
          "## Baseline: numeric shooting in 3-D with heyoka in the loop (SLSQP from 6 starts per cell)", "",
@@ -250,16 +255,15 @@ def main(n_dates=10, n_days=10, n_base=100):
          f"judge's Problem): Mars reached to {rc[:, 0].max():.1e} AU (astral's own end to {rc[:, 1].max():.1e} AU), "
          f"eps the same (ratio {rc[:, 3].min():.12g} .. {rc[:, 3].max():.12g}), the flight time "
          f"{rc[:, 4].min():.12g} .. {rc[:, 4].max():.12g} of the cell's; the launch excess speed against the "
-         f"baseline's (erfa's) Earth velocity {rc[:, 2].min():.5f} .. {rc[:, 2].max():.5f} km/s: astral launches "
-         "from Earth's ecliptic-projected state (astral.optimize.model.launch_state; Earth's z is up to 7e-5 AU, "
-         "its z velocity up to 2 m/s, the Moon's pull), so its cells' launch is within a few m/s of the "
-         "baseline's, not the same to 1e-6.", "",
+         f"baseline's (erfa's) Earth velocity {rc[:, 2].min():.9f} .. {rc[:, 2].max():.9f} km/s (astral departs "
+         "from Earth's real state, in its own orbit plane, in the orbit thrust frame: commit 7a68143; from its "
+         "ecliptic projection before, 1.997 .. 2.002 km/s here). The two codes pose the same problem.", "",
          "## What the numbers say", "",
          f"astral is {'slower' if ms_cell > b_ms else 'faster'} per cell than the plain 3-D baseline (the ratio "
          "above): most of a cell is IPOPT on the 3-D semi3 model (the split above); the refine's exact 3-D end "
          "states are now a small part. What astral adds is coverage (the cells only it solves) and the "
-         "analytic check of each cell; where both solve, the answers are the same problem's minima up to the "
-         "launch's few m/s (the line above), and either code can land on the lower of several.", "",
+         "analytic check of each cell; where both solve, either code can land on the lower of several minima "
+         "(the counts above).", "",
          f"Command: `python benchmarks/bench_porkchop3d.py {n_dates} {n_days} {len(b)}`.", ""]
     REPORT.parent.mkdir(exist_ok=True)
     REPORT.write_text("\n".join(L))

@@ -49,3 +49,25 @@ def test_threads_keep_one_thread_until_the_last_leaves():
             t.join(20)
         assert a_out.is_set() and seen["b_after_a_left"] == {1}
         assert _blas_threads() == {2}
+
+
+def test_solve_scenario_runs_at_one_blas_thread(monkeypatch):
+    """`astral optimize` (optimize_table -> solve_scenario) computes under one BLAS thread as a scan's
+    rows do, so both commands give a case the same row: with the process's threads a 3-D porkchop cell
+    (2030-07-21, 650 d, orbit frame) whose refine starts 0.24 AU off Mars was refined, and failed in
+    the scan (SLSQP and least squares round differently; measured). Run after the tests above, it
+    also showed the guard's controller, made once, missing scipy's second OpenBLAS loaded later
+    ({1, 2} threads inside): the controller is now made at each outermost entry."""
+    from astral import optimize as O
+    from astral.optimize.optimizer import Optimizer
+    from astral.scenario import validate_mapping
+    seen = []
+    solve = Optimizer.solve
+    monkeypatch.setattr(Optimizer, "solve", lambda self, *a, **k: (seen.append(_blas_threads()), solve(self, *a, **k))[1])
+    scn = validate_mapping({"name": "r", "model": {"alpha": 1.4, "epsilon": 0.02}, "thrust": {"angle_deg": 0},
+                            "initial": {"circular": True}, "target": {"radius": 1.3, "max_days": 2000},
+                            "optimize": {"objective": "min_time", "vary": ["angle_deg"]}}, "<r>")
+    with threadpool_limits(2, user_api="blas"):
+        row = O.solve_scenario(scn)
+        assert _blas_threads() == {2}
+    assert row["status"] == "optimal" and seen == [{1}]

@@ -148,9 +148,14 @@ class OptimizerCache:
 
 
 def solve_scenario(scn, method=None, refine=None, case=0, cache=None, settings=DEFAULT):
-    """Optimize a validated Scenario -> row dict (contract columns + message + extras)."""
+    """Optimize a validated Scenario -> row dict (contract columns + message + extras), under
+    astral.blas.one_thread() as every scan row (reentrant): `astral optimize` and `astral scan` give
+    a case the same row. Measured: a 3-D porkchop cell (2030-07-21, 650 d) whose refine starts far
+    off the planet was refined with the process's BLAS threads and failed under one (SLSQP and least
+    squares round differently), so the two commands disagreed."""
     cache = OptimizerCache(settings) if cache is None else cache
-    return cache.for_scenario(scn, method).solve(scn, refine=refine, case=case)
+    with one_thread():
+        return cache.for_scenario(scn, method).solve(scn, refine=refine, case=case)
 
 
 class CaseSolver:
