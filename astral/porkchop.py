@@ -405,6 +405,8 @@ def _draw(df, grid, title, y):
     fig.legend(handles=handles, loc="outside lower center", ncols=1)
     body = (f" to {df['target_body'].dropna().iloc[0].capitalize()}" if "target_body" in df
             and df["target_body"].notna().any() else "")
+    if body and "frame" in df and (df["frame"] == "3-D").any():     # threed.FRAME_3D: the real, inclined planet
+        body += " (3-D: its real position)"
     n_miss = int(grid.missing.sum())
     n_ref = int(grid.refined.sum())
     fig.suptitle(f"{title + ': ' if title else ''}porkchop{body}\n{q.label} over departure x "

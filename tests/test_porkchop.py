@@ -377,3 +377,12 @@ def test_porkchop_of_a_departure_x_arrival_scan(tmp_path, figs):
         assert not filled_at(ax, x11, a0 if y == "arrival" else a0 - x11)
         assert any("blank: failed" in t for t in legend(figs[0]))
         assert ax.get_ylabel() == ("arrival date [UTC]" if y == "arrival" else "time of flight (fixed) [days]")
+
+
+def test_porkchop_title_says_a_3d_map():
+    """A map against the planet's real position (frame 3-D rows, target.planar: false) says so in
+    its title; a planar one does not."""
+    df = synthetic()
+    assert "3-D" not in _fig(df).get_suptitle()
+    df["frame"] = "3-D"
+    assert "porkchop to Mars (3-D: its real position)" in _fig(df).get_suptitle()
