@@ -56,7 +56,7 @@ def study(n_dates, n_days, hessian="exact", sections=None):
 
 
 def heyoka_shooter():
-    """(launch state, eps, beta, t1, T) -> planar end position, one compiled integrator."""
+    """end(launch state, [eps, beta], t1, T) -> planar end position, one compiled integrator."""
     import heyoka as hy
     x, y, vx, vy = hy.make_vars("x", "y", "vx", "vy")
     eps, beta = hy.par[0], hy.par[1]
@@ -67,21 +67,25 @@ def heyoka_shooter():
     ay = -y / r ** 3 + a * (cb * (x / r) + sb * (y / r))
     ta = hy.taylor_adaptive([(x, vx), (y, vy), (vx, ax), (vy, ay)], [1.0, 0.0, 0.0, 1.0], tol=1e-12,
                             pars=[0.0, 0.0])
+    return thrust_then_coast(ta, 2)
 
-    def end(s0, e, b, t1, T):
+
+def thrust_then_coast(ta, ndim):
+    """end(s0, pars, t1, T) of the heyoka integrator ta: the thrust arc to t1 with the parameters pars
+    (pars[0] = eps), then the coast (eps = 0) to T -> the end position (ndim components)."""
+    def end(s0, pars, t1, T):
         ta.time = 0.0
         ta.state[:] = s0
-        ta.pars[:] = [e, b]
+        ta.pars[:] = pars
         ta.propagate_until(t1)
         ta.pars[0] = 0.0
         ta.propagate_until(T)
-        return ta.state[:2].copy()
+        return ta.state[:ndim].copy()
     return end
 
 
 def baseline_cell(end, dep_date, days):
     """min eps for one cell by SLSQP over (log eps, beta, t1/T, vang) -> (eps, seconds, propagations)."""
-    from scipy.optimize import minimize
     t0 = time.perf_counter()
     jd = ephemeris.julian_date(dep_date)
     r_e, v_e = ephemeris.state("earth", jd)
@@ -101,21 +105,28 @@ def baseline_cell(end, dep_date, days):
             n[0] += 1
             le, b, f1, va = z
             v0 = vel + vinf * (math.cos(va) * that + math.sin(va) * rhat)
-            memo[key] = end([pos[0], pos[1], v0[0], v0[1]], math.exp(le), b, min(max(f1, 0.0), 1.0) * T, T) - rm
+            memo[key] = end([pos[0], pos[1], v0[0], v0[1]], [math.exp(le), b], min(max(f1, 0.0), 1.0) * T, T) - rm
         return memo[key]
-    best = None
     bounds = [(math.log(1e-3), math.log(0.3)), (-math.pi / 2, math.pi / 2), (0.0, 1.0), (-math.pi / 2, math.pi / 2)]
-    for b0 in (-0.5236, 0.0, 0.5236):
-        for f0 in (0.3, 0.7):
-            z0 = np.array([math.log(0.05), b0, f0, 0.0])
-            try:
-                s = minimize(lambda z: z[0], z0, method="SLSQP", bounds=bounds,
-                             constraints=[{"type": "eq", "fun": shoot}], options={"ftol": 1e-12, "maxiter": 100})
-            except Exception:  # noqa: BLE001 -- a failed start is skipped, as a user would
-                continue
-            if np.max(np.abs(shoot(s.x))) < RES_TOL and (best is None or s.x[0] < best):
-                best = s.x[0]
-    return (math.exp(best) if best is not None else np.nan), time.perf_counter() - t0, n[0]
+    starts = [np.array([math.log(0.05), b0, f0, 0.0]) for b0 in (-0.5236, 0.0, 0.5236) for f0 in (0.3, 0.7)]
+    return min_log_eps(shoot, starts, bounds), time.perf_counter() - t0, n[0]
+
+
+def min_log_eps(shoot, starts, bounds):
+    """The baselines' search: SLSQP (finite differences) minimizing z[0] = log eps subject to
+    shoot(z) = 0 from each start; the lowest eps among the starts whose residual is below RES_TOL
+    (nan: none)."""
+    from scipy.optimize import minimize
+    best = None
+    for z0 in starts:
+        try:
+            s = minimize(lambda z: z[0], z0, method="SLSQP", bounds=bounds,
+                         constraints=[{"type": "eq", "fun": shoot}], options={"ftol": 1e-12, "maxiter": 100})
+        except Exception:  # noqa: BLE001 -- a failed start is skipped, as a user would
+            continue
+        if np.max(np.abs(shoot(s.x))) < RES_TOL and (best is None or s.x[0] < best):
+            best = s.x[0]
+    return math.exp(best) if best is not None else np.nan
 
 
 def build_seconds(scn_map):
@@ -141,23 +152,42 @@ def astral_map(cases):
     return pd.read_csv(out, dtype={"case": str}).set_index("case"), wall, s.counts, build
 
 
-def main(n_dates=10, n_days=10, n_base=100):
-    cases = study(n_dates, n_days)
+def run_maps(study_of, shooter, cell, n_dates, n_days, n_base, label="astral"):
+    """In one run: the map with the exact Hessian, with the limited-memory one, and the baseline
+    (shooter() -> end, cell(end, departure, days) -> (eps, seconds, propagations)) on n_base of
+    its cells -> (cases, (df, wall, counts, build), lm_cases, lm, end, pick, base, baseline seconds)."""
+    cases = study_of(n_dates, n_days, "exact")
     n = len(cases)
-    df, wall, counts, build = astral_map(cases)
-    print(f"astral: {n} cells in {wall:.1f} s ({counts})", flush=True)
-    lm_cases = study(n_dates, n_days, "limited-memory")
+    ex = astral_map(cases)
+    print(f"{label}: {n} cells in {ex[1]:.1f} s ({ex[2]})", flush=True)
+    lm_cases = study_of(n_dates, n_days, "limited-memory")
     lm = astral_map(lm_cases)
-    print(f"astral, limited-memory Hessian: {n} cells in {lm[1]:.1f} s ({lm[2]})", flush=True)
-    end = heyoka_shooter()
+    print(f"{label}, limited-memory Hessian: {n} cells in {lm[1]:.1f} s ({lm[2]})", flush=True)
+    end = shooter()
     pick = [cases[i] for i in np.unique(np.linspace(0, n - 1, min(n_base, n)).round().astype(int))]
-    base = []
-    for c in pick:
-        eps, sec, nprop = baseline_cell(end, c.scanned["departure"], c.scanned["target.days"])
-        base.append((c.id, eps, sec, nprop))
+    base = [(c.id, *cell(end, c.scanned["departure"], c.scanned["target.days"])) for c in pick]
     bt = sum(b[2] for b in base)
     print(f"baseline: {len(pick)} cells in {bt:.1f} s", flush=True)
-    write_report(df, wall, n, n_dates, n_days, base, bt, build, (lm[0], lm[1], lm[3]),
+    return cases, ex, lm_cases, lm, end, pick, base, bt
+
+
+def answer_line(df, b):
+    """The report's line on the answers of the cells both codes ran (b: the baseline's, by case)."""
+    # astral solved a cell when its refine converged (an exact numeric trajectory at the fixed time)
+    exact = df.loc[b.index, "epsilon_refined"].where(df.loc[b.index, "valid_refined"].fillna(False).astype(bool))
+    both = b.index[b.eps.notna() & exact.notna()]
+    rel = b.loc[both, "eps"] / exact[both] - 1.0
+    return (f"- answers on the same cells (solved: astral's refine converged; the baseline's residual < 1e-8 AU): "
+            f"both solved {len(both)}: the same minimum (eps to 1e-6) {int((rel.abs() < 1e-6).sum())}, the "
+            f"baseline lower {int((rel < -1e-6).sum())}, astral lower {int((rel > 1e-6).sum())}; solved only by "
+            f"astral {int((b.eps.isna() & exact.notna()).sum())}, only by the baseline "
+            f"{int((b.eps.notna() & exact.isna()).sum())}.")
+
+
+def main(n_dates=10, n_days=10, n_base=100):
+    cases, (df, wall, _counts, build), lm_cases, lm, _end, _pick, base, bt = run_maps(
+        study, heyoka_shooter, baseline_cell, n_dates, n_days, n_base)
+    write_report(df, wall, len(cases), n_dates, n_days, base, bt, build, (lm[0], lm[1], lm[3]),
                  [c.id for c in cases], [c.id for c in lm_cases])
 
 
@@ -189,15 +219,6 @@ def write_report(df, wall, n, n_dates, n_days, base, bt, build=None, lm=None, id
     ref_ok = opt[opt.valid_refined.astype(bool)] if "valid_refined" in opt else opt.iloc[:0]
     b = pd.DataFrame(base, columns=["case", "eps", "sec", "nprop"]).set_index("case")
     b_ms = 1e3 * bt / len(b)
-    # astral solved a cell when its refine converged (an exact numeric trajectory at the fixed time)
-    exact = df.loc[b.index, "epsilon_refined"].where(df.loc[b.index, "valid_refined"].fillna(False).astype(bool))
-    both = b.index[b.eps.notna() & exact.notna()]
-    rel = (b.loc[both, "eps"] / exact[both] - 1.0)
-    same = int((rel.abs() < 1e-6).sum())
-    lower_b = int((rel < -1e-6).sum())
-    higher_b = int((rel > 1e-6).sum())
-    only_a = int((b.eps.isna() & exact.notna()).sum())
-    only_b = int((b.eps.notna() & exact.isna()).sum())
     val = opt[opt.valid.astype(bool)]
     err = (val.epsilon / val.epsilon_refined - 1.0).abs() / val.epsilon ** 2 if len(val) else pd.Series([np.nan])
     cells = 100 * 100
@@ -223,10 +244,7 @@ def write_report(df, wall, n, n_dates, n_days, base, bt, build=None, lm=None, id
          f"({b.nprop.mean():.0f} propagations per cell); 100 x 100 extrapolated: "
          f"{cells * b_ms / 1e3 / 3600:.1f} h on one core.",
          f"- time ratio astral / baseline per cell: **{ms_cell / b_ms:.2f}**.",
-         f"- answers on the same cells (solved: astral's refine converged; the baseline's residual < 1e-8 AU): "
-         f"both solved {len(both)}: the same minimum (eps to 1e-6) {same}, the "
-         f"baseline lower {lower_b}, astral lower {higher_b}; solved only by astral {only_a}, only by the "
-         f"baseline {only_b}.", "",
+         answer_line(df, b), "",
          *lm_lines(df, lm, ids, lm_ids, ms_cell, b_ms, build, n),
          "## What the numbers say", "",
          f"astral is {'slower' if ms_cell > b_ms else 'faster'} per cell than the plain baseline on this map "

@@ -30,17 +30,17 @@ import pandas as pd
 from astral import ephemeris
 from astral.constants import t_from_days, time_unit_days
 
-from bench_porkchop import ALPHA, RES_TOL, VINF_KMS, astral_map, study
+from bench_porkchop import ALPHA, VINF_KMS, answer_line, lm_lines, min_log_eps, run_maps, study, thrust_then_coast
 
 REPORT = Path(__file__).resolve().parent / "reports" / "porkchop-3d.md"
 
 
-def study3d(n_dates, n_days):
-    return study(n_dates, n_days, sections={"target": {"planar": False}, "thrust": {"frame": "orbit"}})
+def study3d(n_dates, n_days, hessian="exact"):
+    return study(n_dates, n_days, hessian, sections={"target": {"planar": False}, "thrust": {"frame": "orbit"}})
 
 
 def heyoka_shooter3d():
-    """(launch state (6,), eps, beta, gamma, t1, T) -> end position (3,), one compiled integrator."""
+    """end(launch state (6,), [eps, beta, gamma], t1, T) -> end position (3,), one compiled integrator."""
     import heyoka as hy
     x, y, z, vx, vy, vz = hy.make_vars("x", "y", "z", "vx", "vy", "vz")
     eps, beta, gam = hy.par[0], hy.par[1], hy.par[2]
@@ -56,21 +56,11 @@ def heyoka_shooter3d():
     g = [-c / r ** 3 for c in (x, y, z)]
     ta = hy.taylor_adaptive([(x, vx), (y, vy), (z, vz), (vx, g[0] + acc[0]), (vy, g[1] + acc[1]),
                              (vz, g[2] + acc[2])], [1.0, 0.0, 0.0, 0.0, 1.0, 0.0], tol=1e-12, pars=[0.0] * 3)
-
-    def end(s0, e, b, gm, t1, T):
-        ta.time = 0.0
-        ta.state[:] = s0
-        ta.pars[:] = [e, b, gm]
-        ta.propagate_until(t1)
-        ta.pars[0] = 0.0
-        ta.propagate_until(T)
-        return ta.state[:3].copy()
-    return end
+    return thrust_then_coast(ta, 3)
 
 
 def baseline_cell3d(end, dep_date, days):
     """min eps for one cell by SLSQP over (log eps, beta, gamma, t1/T, vang, vdec) -> (eps, s, propagations)."""
-    from scipy.optimize import minimize
     t0 = time.perf_counter()
     jd = ephemeris.julian_date(dep_date)
     r_e, v_e = ephemeris.state("earth", jd)
@@ -91,22 +81,12 @@ def baseline_cell3d(end, dep_date, days):
             n[0] += 1
             le, b, gm, f1, va, vd = zz
             v0 = vel + vinf * (math.cos(vd) * (math.cos(va) * that + math.sin(va) * rhat) + math.sin(vd) * nhat)
-            memo[key] = end(np.concatenate([pos, v0]), math.exp(le), b, gm, min(max(f1, 0.0), 1.0) * T, T) - rm
+            memo[key] = end(np.concatenate([pos, v0]), [math.exp(le), b, gm], min(max(f1, 0.0), 1.0) * T, T) - rm
         return memo[key]
-    best = None
     half = math.pi / 2
     bounds = [(math.log(1e-3), math.log(0.3)), (-half, half), (-half, half), (0.0, 1.0), (-half, half), (-half, half)]
-    for b0 in (-0.5236, 0.0, 0.5236):
-        for f0 in (0.3, 0.7):
-            z0 = np.array([math.log(0.05), b0, 0.0, f0, 0.0, 0.0])
-            try:
-                s = minimize(lambda zz: zz[0], z0, method="SLSQP", bounds=bounds,
-                             constraints=[{"type": "eq", "fun": shoot}], options={"ftol": 1e-12, "maxiter": 100})
-            except Exception:  # noqa: BLE001 -- a failed start is skipped, as a user would
-                continue
-            if np.max(np.abs(shoot(s.x))) < RES_TOL and (best is None or s.x[0] < best):
-                best = s.x[0]
-    return (math.exp(best) if best is not None else np.nan), time.perf_counter() - t0, n[0]
+    starts = [np.array([math.log(0.05), b0, 0.0, f0, 0.0, 0.0]) for b0 in (-0.5236, 0.0, 0.5236) for f0 in (0.3, 0.7)]
+    return min_log_eps(shoot, starts, bounds), time.perf_counter() - t0, n[0]
 
 
 def end_state_cost(reps=200):
@@ -180,7 +160,7 @@ def reconcile(cases, df, end, n_max=10):
             t1 = float(trajectory_3d(pr, np.array([pr.arc_bounds[1]])).t[-1]) * t_unit
             T = float(e.t) * t_unit
             eps_b = pr.eps * r0 ** (ALPHA - 2.0)                     # eps r^-alpha in 1 AU units
-            rb = end(s0, eps_b, math.atan2(d.zeta, d.eta), math.asin(d.xi), t1, T)
+            rb = end(s0, [eps_b, math.atan2(d.zeta, d.eta), math.asin(d.xi)], t1, T)
             jd = ephemeris.julian_date(c.scanned["departure"]) + c.scanned["target.days"]
             _re, ve = ephemeris.state("earth", ephemeris.julian_date(c.scanned["departure"]))
             vinf = np.linalg.norm(s0[3:] - np.array(ve) * tu) / tu * ephemeris.AU_PER_DAY_KMS
@@ -194,29 +174,15 @@ def reconcile(cases, df, end, n_max=10):
 def main(n_dates=10, n_days=10, n_base=100):
     t_end, seg_plain, seg_dense, st = end_state_cost()
     print(f"end state {t_end:.3f} ms; segments {seg_plain:.3f} ms, with dense output {seg_dense:.3f} ms ({st})")
-    cases = study3d(n_dates, n_days)
+    cases, (df, wall, counts, build), lm_cases, lm, end, pick, base, bt = run_maps(
+        study3d, heyoka_shooter3d, baseline_cell3d, n_dates, n_days, n_base, "astral 3-D")
     n = len(cases)
-    df, wall, counts, build = astral_map(cases)
-    print(f"astral 3-D: {n} cells in {wall:.1f} s ({counts})", flush=True)
-    end = heyoka_shooter3d()
-    pick = [cases[i] for i in np.unique(np.linspace(0, n - 1, min(n_base, n)).round().astype(int))]
-    base = []
-    for c in pick:
-        eps, sec, nprop = baseline_cell3d(end, c.scanned["departure"], c.scanned["target.days"])
-        base.append((c.id, eps, sec, nprop))
-    bt = sum(b[2] for b in base)
-    print(f"baseline 3-D: {len(pick)} cells in {bt:.1f} s", flush=True)
     rc = np.array(reconcile(pick, df, end))
     ms_cell = 1e3 * wall / n
     b = pd.DataFrame(base, columns=["case", "eps", "sec", "nprop"]).set_index("case")
     b_ms = 1e3 * bt / len(b)
     opt = df[df.status == "optimal"]
     ref_ok = opt[opt.valid_refined.fillna(False).astype(bool)]
-    exact = df.loc[b.index, "epsilon_refined"].where(df.loc[b.index, "valid_refined"].fillna(False).astype(bool))
-    both = b.index[b.eps.notna() & exact.notna()]
-    rel = b.loc[both, "eps"] / exact[both] - 1.0
-    only_a = int((b.eps.isna() & exact.notna()).sum())
-    only_b = int((b.eps.notna() & exact.isna()).sum())
     parts = {k: float(df[k].fillna(0).sum()) / 1e3 for k in ("solve_ms", "nlp_solve_ms", "refine_ms")}
     cells = 100 * 100
     L = ["# Porkchop map benchmark in 3-D (Mars' real, inclined position)", "",
@@ -246,10 +212,7 @@ def main(n_dates=10, n_days=10, n_base=100):
          f"- {len(b)} of the cells in {bt:.1f} s = **{b_ms:.0f} ms per cell** ({b.nprop.mean():.0f} propagations "
          f"per cell); 100 x 100 extrapolated: {cells * b_ms / 1e3 / 3600:.1f} h on one core.",
          f"- time ratio astral / baseline per cell: **{ms_cell / b_ms:.2f}**.",
-         f"- answers on the same cells (solved: astral's refine converged; the baseline's residual < 1e-8 AU): "
-         f"both solved {len(both)}: the same minimum (eps to 1e-6) {int((rel.abs() < 1e-6).sum())}, the baseline "
-         f"lower {int((rel < -1e-6).sum())}, astral lower {int((rel > 1e-6).sum())}; solved only by astral "
-         f"{only_a}, only by the baseline {only_b}.", "",
+         answer_line(df, b), "",
          f"- astral's refined answers flown through the baseline's own integrator and constraints ({len(rc)} "
          "cells: the refined trajectory's launch state, thrust direction, eps and arc times read off its exact "
          f"judge's Problem): Mars reached to {rc[:, 0].max():.1e} AU (astral's own end to {rc[:, 1].max():.1e} AU), "
@@ -258,12 +221,14 @@ def main(n_dates=10, n_days=10, n_base=100):
          f"baseline's (erfa's) Earth velocity {rc[:, 2].min():.9f} .. {rc[:, 2].max():.9f} km/s (astral departs "
          "from Earth's real state, in its own orbit plane, in the orbit thrust frame: commit 7a68143; from its "
          "ecliptic projection before, 1.997 .. 2.002 km/s here). The two codes pose the same problem.", "",
+         *lm_lines(df, (lm[0], lm[1], lm[3]), [c.id for c in cases], [c.id for c in lm_cases], ms_cell, b_ms, build, n),
          "## What the numbers say", "",
          f"astral is {'slower' if ms_cell > b_ms else 'faster'} per cell than the plain 3-D baseline (the ratio "
          "above): most of a cell is IPOPT on the 3-D semi3 model (the split above); the refine's exact 3-D end "
          "states are now a small part. What astral adds is coverage (the cells only it solves) and the "
          "analytic check of each cell; where both solve, either code can land on the lower of several minima "
-         "(the counts above).", "",
+         "(the counts above). `optimize.hessian: limited-memory` halves the map's time at the price of a "
+         "different local search (the section above).", "",
          f"Command: `python benchmarks/bench_porkchop3d.py {n_dates} {n_days} {len(b)}`.", ""]
     REPORT.parent.mkdir(exist_ok=True)
     REPORT.write_text("\n".join(L))
