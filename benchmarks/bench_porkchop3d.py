@@ -227,8 +227,8 @@ def main(n_dates=10, n_days=10, n_base=100):
          "above): most of a cell is IPOPT on the 3-D semi3 model (the split above); the refine's exact 3-D end "
          "states are now a small part. What astral adds is coverage (the cells only it solves) and the "
          "analytic check of each cell; where both solve, either code can land on the lower of several minima "
-         "(the counts above). `optimize.hessian: limited-memory` halves the map's time at the price of a "
-         "different local search (the section above).", "",
+         "(the counts above). `optimize.hessian: limited-memory` cuts the map's time (the ratio in the "
+         "section above) at the price of a different local search (the section above).", "",
          f"Command: `python benchmarks/bench_porkchop3d.py {n_dates} {n_days} {len(b)}`.", ""]
     REPORT.parent.mkdir(exist_ok=True)
     REPORT.write_text("\n".join(L))
