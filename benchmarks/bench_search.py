@@ -34,13 +34,15 @@ from astral.scenario import validate_mapping
 ALPHA, MAX_DAYS, BOUNDS_DEG = 1.4, 3000.0, (-60.0, 60.0)
 
 
-def study(n_eps, n_rf):
+def study(n_eps, n_rf, method=None):
     eps = [float(f"{e:.6g}") for e in np.geomspace(0.008, 0.04, n_eps)]
     rf = [float(f"{r:.6g}") for r in np.linspace(1.2, 2.0, n_rf)]
     return {"name": "bench-search", "model": {"alpha": ALPHA, "epsilon": 0.01}, "thrust": {"angle_deg": 0},
             "initial": {"circular": True}, "target": {"radius": 1.524, "max_days": MAX_DAYS},
             "optimize": {"objective": "min_time", "vary": ["angle_deg"], "bounds": {"angle_deg": list(BOUNDS_DEG)}},
-            "scan": {"grid": {"model.epsilon": eps, "target.radius": rf}}}
+            "scan": {"grid": {"model.epsilon": eps, "target.radius": rf}}} | (
+        {} if method is None else {"optimize": {"objective": "min_time", "vary": ["angle_deg"], "method": method,
+                                                "bounds": {"angle_deg": list(BOUNDS_DEG)}}})
 
 
 def brent(t_of):
@@ -214,6 +216,12 @@ def main(n_eps=25, n_rf=40, n_hey=200, n_dop=8, n_ipopt=200, jit=1):
                         f"astral {x[3]} (t_days {x[5]:.1f}), baseline "
                         + ("unreachable" if x[2] >= 1e8 else f"{x[2]:.1f} days") for x in mis)
 
+    # the analytic method inside the search: its cost against its accuracy (the same cases, this run)
+    methods = [("semi3 (default)", wall, df)]
+    for m in ("semi", "second"):
+        w_m, _s_m, d_m = scan_rate(expand_cases(study(n_eps, n_rf, m)), CaseSolver())
+        methods.append((m, w_m, d_m))
+        print(f"method {m}: {n / w_m:.1f} cases/s", flush=True)
     scns = [validate_mapping(c.scenario, "bench") for c in cases[:: max(1, n // 200)]]
     total, T = stage_profile(scns)
 
@@ -261,6 +269,18 @@ def main(n_eps=25, n_rf=40, n_hey=200, n_dop=8, n_ipopt=200, jit=1):
           f"disagreement(s) with astral{(' (' + mis_txt + f'; max_days = {MAX_DAYS:g})') if mis else ''}. "
           f"heyoka vs DOP853 baselines ({len(bb)} common cases): time rel. diff max {max(x[0] for x in bb):.1e}, "
           f"angle max {max(x[1] for x in bb):.1e} deg.", "",
+          "## The analytic method inside the search (`optimize.method`; the same cases, this run)", "",
+          "| method | cases / s | vs Brent + heyoka | optimal | abs(t_days - t_days_numeric) median / max [days] | valid |",
+          "|---|---|---|---|---|---|",
+          *[f"| {m} | {n / w_m:.1f} | {n / w_m / rh['rate']:.3g} x | {int((d_m.status == 'optimal').sum())} | "
+            f"{(d_m.t_days - d_m.t_days_numeric)[d_m.status == 'optimal'].abs().median():.3g} / "
+            f"{(d_m.t_days - d_m.t_days_numeric)[d_m.status == 'optimal'].abs().max():.3g} | "
+            f"{int(d_m.valid.astype(bool).sum())} |" for m, w_m, d_m in methods], "",
+          "A cheaper model is not the way to the target either: the closed-form second approximation is "
+          "faster in the search but its flight times are days off the exact ones, and most of its rows are "
+          "flagged invalid. semi3's endpoint costs about a third of one heyoka propagation (analytic.md), and "
+          "the search evaluates on the order of a thousand endpoints per case (grid, finite-difference Newton, "
+          "line searches).", "",
           f"Scan engine and CSV (default chunks): {wall - in_solve:.2f} s of the {wall:.2f} s wall "
           f"({100 * (wall - in_solve) / wall:.0f} %), the rest inside solve_many.", "",
           f"## Where a case's time goes now (solve_many on {len(scns)} of the cases in one call, VM, stages timed by "
