@@ -337,16 +337,21 @@ def _wrap_2pi(angle):
     return np.where(a >= 2.0 * np.pi, 0.0, a)
 
 
-def _planar_polar(body, when):
-    """Ecliptic projection (z dropped): (rho_au, lon_rad in [0, 2pi), vr_kms, vt_kms, jd)."""
-    jd = julian_date(when)
-    r, v = state(body, jd)
+def polar_projection(r, v):
+    """The polar state of a position r [au] and velocity v [au/d] (..., 3) projected onto their
+    frame's x-y plane (z dropped): (rho_au, lon_rad in [0, 2pi), vr_kms, vt_kms)."""
     x, y = r[..., 0], r[..., 1]
     lon = _wrap_2pi(np.arctan2(y, x))
     c, s = np.cos(lon), np.sin(lon)
     vr = (v[..., 0] * c + v[..., 1] * s) * AU_PER_DAY_KMS
     vt = (-v[..., 0] * s + v[..., 1] * c) * AU_PER_DAY_KMS
-    return np.hypot(x, y), lon, vr, vt, jd
+    return np.hypot(x, y), lon, vr, vt
+
+
+def _planar_polar(body, when):
+    """Ecliptic projection (z dropped): (rho_au, lon_rad in [0, 2pi), vr_kms, vt_kms, jd)."""
+    jd = julian_date(when)
+    return (*polar_projection(*state(body, jd)), jd)
 
 
 def speed_unit_kms(r0_au):

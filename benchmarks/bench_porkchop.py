@@ -262,9 +262,14 @@ def write_report(df, wall, n, n_dates, n_days, base, bt, build=None, lm=None, id
          "evaluations): `optimize.hessian: limited-memory` drops it (the section above), at the price of a "
          "different local search, whose minimum differs on some cells in either direction.", "",
          f"Command: `python benchmarks/bench_porkchop.py {n_dates} {n_days} {len(b)}`.", ""]
-    REPORT.parent.mkdir(exist_ok=True)
-    REPORT.write_text("\n".join(L))
-    print(REPORT.read_text())
+    write_report_lines(REPORT, L)
+
+
+def write_report_lines(path, lines):
+    """Write a benchmark report (lines joined) and print it."""
+    path.parent.mkdir(exist_ok=True)
+    path.write_text("\n".join(lines))
+    print(path.read_text())
 
 
 if __name__ == "__main__":

@@ -15,7 +15,7 @@ position at departure + T (the same ephemeris astral uses, inclination included)
 the three position equations, from 6 starts (beta -30, 0, 30 deg x t1/T 0.3, 0.7; gamma, vang,
 vdec 0; eps 0.05); the best converged start (residual < 1e-8 AU) is the cell's answer.
 
-    python benchmarks/bench_porkchop3d.py [N_DATES] [N_DAYS] [N_BASELINE]
+    python benchmarks/bench_porkchop3d.py [N_DATES] [N_DAYS] [N_BASELINE] [N_SCIPY]
 """
 import math
 import os
@@ -30,7 +30,8 @@ import pandas as pd
 from astral import ephemeris
 from astral.constants import t_from_days, time_unit_days
 
-from bench_porkchop import ALPHA, VINF_KMS, answer_line, lm_lines, min_log_eps, run_maps, study, thrust_then_coast
+from bench_porkchop import (ALPHA, VINF_KMS, answer_line, lm_lines, min_log_eps, run_maps, study, thrust_then_coast,
+                            write_report_lines)
 
 REPORT = Path(__file__).resolve().parent / "reports" / "porkchop-3d.md"
 
@@ -116,7 +117,36 @@ def end_state_cost(reps=200):
             a = seg(d, y0, 0.0, None, 6.1, DEFAULT, None, dense=dense)
             seg(None, a.ye, a.te, None, 7.1, DEFAULT, None, dense=dense)
         cost[dense] = (time.perf_counter() - t) / reps
-    return 1e3 * t_end, 1e3 * cost[False], 1e3 * cost[True], e.status
+    es = end_state_3d(pr, integrator="scipy")
+    t = time.perf_counter()
+    for _ in range(max(1, reps // 20)):
+        end_state_3d(pr, integrator="scipy")
+    t_scipy = (time.perf_counter() - t) / max(1, reps // 20)
+    dr = float(np.linalg.norm(es.r - e.r))
+    return 1e3 * t_end, 1e3 * cost[False], 1e3 * cost[True], e.status, 1e3 * t_scipy, dr
+
+
+def scipy_shooter3d():
+    """The 3-D baseline's end(...) on scipy's DOP853 (rtol = atol = 1e-12, a Python right-hand side,
+    the same equations as heyoka_shooter3d): the user's other numeric choice."""
+    from scipy.integrate import solve_ivp
+
+    def rhs(_t, y, e, b, gm):
+        r = y[:3]
+        rn = np.linalg.norm(r)
+        h = np.cross(r, y[3:])
+        nh, rh = h / np.linalg.norm(h), r / rn
+        a = e * rn ** (-ALPHA) * (math.cos(gm) * (math.cos(b) * np.cross(nh, rh) + math.sin(b) * rh) + math.sin(gm) * nh)
+        return np.concatenate([y[3:], -r / rn ** 3 + a])
+
+    def end(s0, pars, t1, T):
+        y = np.asarray(s0, float)
+        if t1 > 0:
+            y = solve_ivp(rhs, (0.0, t1), y, method="DOP853", rtol=1e-12, atol=1e-12, args=tuple(pars)).y[:, -1]
+        if T > t1:
+            y = solve_ivp(rhs, (t1, T), y, method="DOP853", rtol=1e-12, atol=1e-12, args=(0.0, 0.0, 0.0)).y[:, -1]
+        return y[:3].copy()
+    return end
 
 
 def reconcile(cases, df, end, n_max=10):
@@ -171,12 +201,21 @@ def reconcile(cases, df, end, n_max=10):
     return out
 
 
-def main(n_dates=10, n_days=10, n_base=100):
-    t_end, seg_plain, seg_dense, st = end_state_cost()
-    print(f"end state {t_end:.3f} ms; segments {seg_plain:.3f} ms, with dense output {seg_dense:.3f} ms ({st})")
+def main(n_dates=10, n_days=10, n_base=100, n_scipy=2):
+    t_end, seg_plain, seg_dense, st, t_scipy, dr_scipy = end_state_cost()
+    print(f"end state {t_end:.3f} ms (DOP853 {t_scipy:.1f} ms); segments {seg_plain:.3f} ms, with dense output "
+          f"{seg_dense:.3f} ms ({st})")
     cases, (df, wall, counts, build), lm_cases, lm, end, pick, base, bt = run_maps(
         study3d, heyoka_shooter3d, baseline_cell3d, n_dates, n_days, n_base, "astral 3-D")
     n = len(cases)
+    sp = [pick[i] for i in np.unique(np.linspace(0, len(pick) - 1, min(n_scipy, len(pick))).round().astype(int))]
+    send = scipy_shooter3d()
+    sres = [(c.id, *baseline_cell3d(send, c.scanned["departure"], c.scanned["target.days"])) for c in sp]
+    s_ms = 1e3 * sum(x[2] for x in sres) / len(sres)
+    bmap = {x[0]: x[1] for x in base}
+    s_agree = max((abs(x[1] / bmap[x[0]] - 1.0) for x in sres if np.isfinite(x[1]) and np.isfinite(bmap[x[0]])),
+                  default=float("nan"))
+    print(f"baseline on DOP853: {len(sp)} cells, {s_ms:.0f} ms per cell", flush=True)
     rc = np.array(reconcile(pick, df, end))
     ms_cell = 1e3 * wall / n
     b = pd.DataFrame(base, columns=["case", "eps", "sec", "nprop"]).set_index("case")
@@ -197,7 +236,9 @@ def main(n_dates=10, n_days=10, n_base=100):
          f"- its two heyoka segments alone: {seg_plain:.3f} ms; with heyoka's dense output (`c_output`, which "
          f"every segment built before commit 5714b52, an end state included): {seg_dense:.3f} ms, "
          f"**{seg_dense / seg_plain:.1f}x**. The trajectory judge still builds it where an arc has output "
-         "points inside it.", "",
+         "points inside it.",
+         f"- the same end state on scipy's DOP853 (the second opinion, Python right-hand side): {t_scipy:.1f} ms "
+         f"({t_scipy / t_end:.0f}x heyoka's); the two ends agree to {dr_scipy:.1e} r0.", "",
          "## astral (scan in-process: 3-D analytic optimum, exact 3-D re-check, 3-D refine by heyoka shooting)", "",
          f"- {n} cells in {wall:.1f} s = **{ms_cell:.0f} ms per cell** on one core (statuses: {counts}); of the "
          f"{parts['solve_ms']:.1f} s of solve time, IPOPT {parts['nlp_solve_ms']:.1f} s, refine "
@@ -212,6 +253,9 @@ def main(n_dates=10, n_days=10, n_base=100):
          f"- {len(b)} of the cells in {bt:.1f} s = **{b_ms:.0f} ms per cell** ({b.nprop.mean():.0f} propagations "
          f"per cell); 100 x 100 extrapolated: {cells * b_ms / 1e3 / 3600:.1f} h on one core.",
          f"- time ratio astral / baseline per cell: **{ms_cell / b_ms:.2f}**.",
+         f"- the same baseline with scipy's DOP853 in the loop (rtol = atol = 1e-12, Python right-hand side) on "
+         f"{len(sres)} of the cells: **{s_ms:.0f} ms per cell**, astral / it: **{ms_cell / s_ms:.3g}** (astral {s_ms / ms_cell:.3g}x faster; its minima "
+         f"against the heyoka baseline's where both solve: {s_agree:.1e} relative in eps).",
          answer_line(df, b), "",
          f"- astral's refined answers flown through the baseline's own integrator and constraints ({len(rc)} "
          "cells: the refined trajectory's launch state, thrust direction, eps and arc times read off its exact "
@@ -229,10 +273,8 @@ def main(n_dates=10, n_days=10, n_base=100):
          "analytic check of each cell; where both solve, either code can land on the lower of several minima "
          "(the counts above). `optimize.hessian: limited-memory` cuts the map's time (the ratio in the "
          "section above) at the price of a different local search (the section above).", "",
-         f"Command: `python benchmarks/bench_porkchop3d.py {n_dates} {n_days} {len(b)}`.", ""]
-    REPORT.parent.mkdir(exist_ok=True)
-    REPORT.write_text("\n".join(L))
-    print(REPORT.read_text())
+         f"Command: `python benchmarks/bench_porkchop3d.py {n_dates} {n_days} {len(b)} {len(sres)}`.", ""]
+    write_report_lines(REPORT, L)
 
 
 if __name__ == "__main__":

@@ -47,7 +47,7 @@ from .report import Report, _iso_date, _row_fail, mark_outside_domain, on_bounds
 from .shape import _vinf_bounds_kms, box, eta_min, on_bound, seam_start, sense
 from .newton import max_violation
 from .stallstop import StallStop
-from .threed import ThreeDTargets, departure_rotation, on_departure_plane
+from .threed import ThreeDTargets, departure_frame, on_departure_plane
 
 
 class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
@@ -182,8 +182,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         r, vr, vt = (float(v) for v in physical_from_state(dep.u, dep.du, dep.k))
         V = float(speed_unit_kms(r0_au))
         if on_departure_plane(scn):      # the real body in its own orbit plane (threed module doc)
-            R = departure_rotation(d.body, float(dep.jd))
-            rr, vv = (R @ np.asarray(a, float) for a in ephemeris.state(d.body, float(dep.jd)))
+            R, rr, vv = departure_frame(d.body, float(dep.jd))
             r, vr, vt = float(rr[0]) / r0_au, float(vv[0]) * ephemeris.AU_PER_DAY_KMS / V, \
                 float(vv[1]) * ephemeris.AU_PER_DAY_KMS / V
             val["R_dep"] = tuple(float(c) for c in R.ravel())

@@ -2,7 +2,7 @@
 refine against the planet's real (inclined) ephemeris position.
 
 The departure frame of a 3-D target flown in the orbit thrust frame (thrust.frame: orbit) is the
-departure body's own orbit plane at the departure epoch (departure_rotation: x along its real
+departure body's own orbit plane at the departure epoch (departure_frame: x along its real
 radius vector, z along r x v), so the launch starts at the real body (psi0 = 0 there by
 construction): Mars, Venus or Mercury lie up to 0.05 / 0.04 / 0.05 AU off the ecliptic, and a
 departure from a body's ecliptic projection is that far from the body. In the ecliptic thrust
@@ -47,24 +47,26 @@ def is_3d(scn):
 
 def on_departure_plane(scn):
     """True for a 3-D planet target in the orbit thrust frame: its departure frame is the departure
-    body's orbit plane (departure_rotation; module doc)."""
+    body's orbit plane (departure_frame; module doc)."""
     return is_3d(scn) and scn.model.departure is not None and scn.model.thrust.frame == "orbit"
 
 
-def departure_rotation(body, jd):
-    """ecliptic -> departure frame (3 x 3, rows x, y, z) of a 3-D target in the orbit thrust frame: x
-    along the departure body's real radius vector, z along its orbit normal r x v (ephemeris.state,
-    the position and velocity its launch starts from), y = z x x: the body's state has z = vz = 0."""
+def departure_frame(body, jd):
+    """(R, r, v): the ecliptic -> departure frame rotation (3 x 3, rows x, y, z) of a 3-D target in
+    the orbit thrust frame -- x along the departure body's real radius vector, z along its orbit
+    normal r x v (ephemeris.state, the state its launch starts from), y = z x x -- and that state
+    in the frame [au, au/d], where z = vz = 0."""
     from .. import ephemeris
     r, v = (np.asarray(a, float) for a in ephemeris.state(body, jd))
     x = r / np.linalg.norm(r)
     h = np.cross(r, v)
     z = h / np.linalg.norm(h)
-    return np.array([x, np.cross(z, x), z])
+    R = np.array([x, np.cross(z, x), z])
+    return R, R @ r, R @ v
 
 
 def rotation(val):
-    """ecliptic -> departure frame of a planet target's values: val['R_dep'] (departure_rotation,
+    """ecliptic -> departure frame of a planet target's values: val['R_dep'] (departure_frame's,
     9 numbers) where set, else the ecliptic rotated by the departure longitude lon0."""
     if "R_dep" in val:
         return np.reshape(np.asarray(val["R_dep"], float), (3, 3))
@@ -74,13 +76,12 @@ def rotation(val):
 
 def end_xyz_columns(xyz, val):
     """x_end_au, y_end_au, z_end_au: a position in the departure frame [r0] (rotation(val)) as
-    heliocentric J2000 ecliptic AU."""
-    if "R_dep" not in val:          # the ecliptic rotated by lon0 (bit for bit as before R_dep)
-        c, s_ = math.cos(val["lon0"]), math.sin(val["lon0"])
-        x, y, z = (float(v) * val["r0_au"] for v in xyz)
-        return {"x_end_au": c * x - s_ * y, "y_end_au": s_ * x + c * y, "z_end_au": z}
-    e = rotation(val).T @ (np.asarray(xyz, float) * val["r0_au"])
-    return {"x_end_au": float(e[0]), "y_end_au": float(e[1]), "z_end_au": float(e[2])}
+    heliocentric J2000 ecliptic AU (R^T p summed in row order: for the lon0 rotation exactly
+    c x - s y, s x + c y, z)."""
+    R = rotation(val).tolist()
+    p = [float(v) * val["r0_au"] for v in xyz]
+    e = [R[0][i] * p[0] + R[1][i] * p[1] + R[2][i] * p[2] for i in range(3)]
+    return {"x_end_au": e[0], "y_end_au": e[1], "z_end_au": e[2]}
 
 
 def target_polar_in(val, jd):
@@ -91,11 +92,8 @@ def target_polar_in(val, jd):
     if "R_dep" not in val:
         return ephemeris.target_polar(val["body"], jd, val["lon0"])
     R = rotation(val)
-    r, v = (R @ np.asarray(a, float) for a in ephemeris.state(val["body"], jd))
-    phi = math.atan2(r[1], r[0]) % (2.0 * math.pi)
-    c, s_ = math.cos(phi), math.sin(phi)
-    k = ephemeris.AU_PER_DAY_KMS
-    return ephemeris.TargetPolar(math.hypot(r[0], r[1]), phi, (v[0] * c + v[1] * s_) * k, (-v[0] * s_ + v[1] * c) * k)
+    return ephemeris.TargetPolar(*ephemeris.polar_projection(*(R @ np.asarray(a, float)
+                                                               for a in ephemeris.state(val["body"], jd))))
 
 
 def planet_in_frame(val, jd):
@@ -348,5 +346,5 @@ class ThreeDTargets:
         row["z_planet_au_refined"] = float(planet_in_frame(v, jd)[0][2]) * val["r0_au"]
 
 
-__all__ = ["FRAME_3D", "FRAME_PLANAR", "ThreeDTargets", "departure_rotation", "end_xyz_columns", "is_3d",
+__all__ = ["FRAME_3D", "FRAME_PLANAR", "ThreeDTargets", "departure_frame", "end_xyz_columns", "is_3d",
            "on_departure_plane", "planet_in_frame", "rotation", "target_polar_in"]
