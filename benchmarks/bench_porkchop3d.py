@@ -255,7 +255,8 @@ def main(n_dates=10, n_days=10, n_base=100, n_scipy=2):
          f"- time ratio astral / baseline per cell: **{ms_cell / b_ms:.2f}**.",
          f"- the same baseline with scipy's DOP853 in the loop (rtol = atol = 1e-12, Python right-hand side) on "
          f"{len(sres)} of the cells: **{s_ms:.0f} ms per cell**, astral / it: **{ms_cell / s_ms:.3g}** (astral {s_ms / ms_cell:.3g}x faster; its minima "
-         f"against the heyoka baseline's where both solve: {s_agree:.1e} relative in eps).",
+         + (f"against the heyoka baseline's where both solve: {s_agree:.1e} relative in eps)." if np.isfinite(s_agree)
+            else "and the heyoka baseline's: neither solved both of these cells, the integrators agree above)."),
          answer_line(df, b), "",
          f"- astral's refined answers flown through the baseline's own integrator and constraints ({len(rc)} "
          "cells: the refined trajectory's launch state, thrust direction, eps and arc times read off its exact "
