@@ -353,3 +353,30 @@ def test_multistart_never_worse_on_a_3d_flyby():
     many = O.solve_case(raw)
     assert one["status"] == many["status"] == "optimal" and one["t_days"] < 330.0, one["t_days"]
     assert many["t_days"] <= one["t_days"] * (1.0 + 1e-9) and many["starts"] > one["starts"], (one["t_days"], many["t_days"])
+
+
+def test_3d_cell_whose_refine_fails_is_solved_from_the_planar_optimum():
+    """A 3-D porkchop cell (sep-mars-2030-porkchop with target.planar: false, thrust.frame: orbit;
+    2030-07-01 + 800 d, min_epsilon): its grid's analytic 3-D optimum is eps 0.27 with the thrust
+    radial (on its bound), far outside the domain, and its refine did not converge (the row was
+    `failed`, a blank cell: measured before the change, benchmarks/reports/porkchop-3d.md). A 3-D
+    row that fails is now solved once more from the planar optimum (eps 0.0216 there): optimal,
+    valid, refined at eps 0.0261 (measured), its refined columns reaching the real Mars, flown
+    independently by DOP853 from Earth's real state."""
+    import yaml
+    from pathlib import Path
+    raw = yaml.safe_load((Path(__file__).resolve().parents[1] / "scenarios" / "sep-mars-2030-porkchop.yaml").read_text())
+    raw.pop("scan")
+    raw["target"].update(planar=False, days=800)
+    raw["thrust"]["frame"] = "orbit"
+    raw["departure"]["date"] = "2030-07-01"
+    row = O.solve_case(copy.deepcopy(raw))
+    assert row["status"] == "optimal", row["message"]
+    assert row["start"] == "planar optimum" and row["frame"] == "3-D"
+    assert row["valid"] and row["valid_refined"], row["validity"]
+    assert 0.02 < row["epsilon_refined"] < 0.03 and row["miss_numeric_refined"] < 1e-8
+    flown = dict(raw, model=dict(raw["model"], epsilon=row["epsilon_refined"]))
+    pos, _vel, t_days, _pr = _independent_arrival(row, "scipy", scn=flown)
+    assert t_days == pytest.approx(800.0, abs=1e-6)
+    mars_pos = ephemeris.state("mars", row["arrival_jd_refined"])[0]
+    assert np.linalg.norm(pos - mars_pos) < 1e-9

@@ -178,11 +178,15 @@ class ThreeDTargets:
 
     def _solve_planet(self, scn, val, bounds, base, t0, refine):
         """A planet target's row (PlanetTargets._solve_body); a 3-D flyby the grid's starts do not
-        solve is solved once more from the planar optimum (continuation: the same flyby with
-        target.planar: true, its elevations 0), and that row is kept when it is optimal."""
+        solve -- infeasible, or failed: its refine did not converge -- is solved once more from the
+        planar optimum (continuation: the same flyby with target.planar: true, its elevations 0),
+        and that row is kept when it is optimal (refined, with refine on). Measured on the 3-D
+        porkchop (benchmarks/reports/porkchop-3d.md): the two failed cells of 100 had analytic 3-D
+        optima at eps 0.18 / 0.27 with the thrust radial (on its bound), far outside the domain,
+        whose refines did not converge; the planar optimum of one of them is eps 0.0216, valid."""
         sh = self.shape
         row = self._solve_body(scn, val, bounds, base, t0, refine)
-        if not sh.frame3d or row["status"] != "infeasible":
+        if not sh.frame3d or row["status"] not in ("infeasible", "failed"):
             return row
         flat = sh._replace(frame3d=False, free=tuple(k for k in sh.free if k not in self._added3d()))
         po = self.cache.get(flat)
