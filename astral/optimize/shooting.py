@@ -1,14 +1,25 @@
 """The shooting solver of planet-target refines (planar and 3-D): SLSQP on the refine's objective
 (the numeric flight time for min_time, the decision variable for min_epsilon / min_vinf) subject
 to the numeric planet match, when the variables outnumber the equations; then a least-squares
-(trf) polish of the match. One implementation for both frames."""
+(trf) polish of the match, and Gauss-Newton steps where that stalls above POLISH_FROM
+(polish_match). One implementation for both frames."""
 from __future__ import annotations
 
 import time
 
 import numpy as np
 
-from .options import KKT_STEP, KKT_TOL, REFINE_MAXITER, STALL_DF, STALL_ITERS, STALL_VIOL_SUM
+from .options import (
+    KKT_STEP,
+    KKT_TOL,
+    POLISH_FROM,
+    POLISH_IT,
+    POLISH_STEP,
+    REFINE_MAXITER,
+    STALL_DF,
+    STALL_ITERS,
+    STALL_VIOL_SUM,
+)
 
 
 class Memo:
@@ -58,6 +69,41 @@ def _central_jacobian(fun, z, h):
         e[i] = h
         J[:, i] = (np.atleast_1d(np.asarray(fun(z + e), float)) - np.atleast_1d(np.asarray(fun(z - e), float))) / (2 * h)
     return J
+
+
+def polish_match(res, z, zl, zu, it=POLISH_IT, h=POLISH_STEP):
+    """Minimum-norm Gauss-Newton steps on the match res(z) = 0 over the variables off their bounds
+    [zl, zu] (the Jacobian by central differences of step h (|z| + 1e-2)), each clipped to the box
+    -> (z with the smallest max |res| met, that max, the step it was met after); z itself when no
+    step lowers it. A step that a bound clips fixes that variable for the next ones (its match may
+    rise meanwhile). Where the least-squares polish (trf) stops on its step tolerance above the
+    refine's: measured on a 100 x 100 porkchop of sep-mars-2030-porkchop
+    (benchmarks/reports/porkchop-map.md), trf ended at 1.0e-8 .. 7e-7 r0 with a variable just
+    inside its bound (the rows failed their refine); on 2030-11-07 + 495 d the first step clips it
+    onto the bound (the match 9.9e-9 -> 4.6e-8) and the next two reach 2e-14."""
+    z = np.asarray(z, float)
+    r = np.atleast_1d(np.asarray(res(z), float))
+    best, r_best, at = z, float(np.max(np.abs(r))), 0
+    for k in range(1, it + 1):
+        free = (z > zl) & (z < zu)
+        if r_best < 1e-13 or not free.any():
+            break
+        hh = h * (np.abs(z) + 1e-2)
+        J = np.zeros((len(r), len(z)))
+        for j in np.nonzero(free)[0]:
+            e = np.zeros(len(z))
+            e[j] = hh[j]
+            J[:, j] = (res(z + e) - res(z - e)) / (2 * hh[j])
+        dz = np.zeros(len(z))
+        dz[free] = -np.linalg.lstsq(J[:, free], r, rcond=None)[0]
+        z = np.clip(z + dz, zl, zu)
+        r = np.atleast_1d(np.asarray(res(z), float))
+        rk = float(np.max(np.abs(r)))
+        if not np.isfinite(rk) or rk > 1e3 * max(r_best, 1e-12):
+            break                                   # diverging: keep the best point met
+        if rk < r_best:
+            best, r_best, at = z, rk, k
+    return best, r_best, at
 
 
 def kkt_residual(fobj, res, ineq, z, zl, zu, h=KKT_STEP):
@@ -142,6 +188,10 @@ def shoot_solve(shot, z0, zl, zu, n_eq, fobj, tmax, time_of, maxiter=REFINE_MAXI
         note = (note + "; " if note else "") + f"least squares: {ls.message}"
     except Exception as exc:  # noqa: BLE001
         note = (note + "; " if note else "") + f"least squares: {type(exc).__name__}: {exc}"
+    r_ls = float(np.max(np.abs(res(z))))
+    if not r_ls < POLISH_FROM:
+        z, r_gn, steps = polish_match(res, z, zl, zu)
+        note += f"; Gauss-Newton: the match {r_ls:.2g} -> {r_gn:.2g} in {steps} step(s)"
     return z, note, limited
 
 
