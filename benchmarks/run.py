@@ -1,6 +1,8 @@
 """Run every benchmark on demand (not part of the tests); each writes benchmarks/reports/<name>.md.
 
     python benchmarks/run.py [numeric analytic optimize scan search window mainjob porkchop porkchop3d prepare store]
+
+porkchop_map (a full 100 x 100 map, about 1.4 h of two cores) runs only when named.
 """
 import runpy
 import sys
