@@ -279,6 +279,16 @@ def test_shooting_says_when_slsqp_stops_at_its_iteration_limit():
     assert not lim and np.allclose(z, [0.2, 0.4], atol=1e-6), note
 
 
+def porkchop_cell(date, days):
+    """One cell of scenarios/sep-mars-2030-porkchop.yaml: departure date x target.days."""
+    d = yaml.safe_load((Path(__file__).resolve().parent.parent / "scenarios" /
+                        "sep-mars-2030-porkchop.yaml").read_text())
+    d.pop("scan")
+    d["departure"]["date"] = date
+    d["target"]["days"] = days
+    return d
+
+
 def test_the_650_day_porkchop_cell_finds_the_low_thrust_family_and_refines_it():
     """2030-07-01 + 650 days of the porkchop scenario (min_epsilon). With a grid of coast lengths
     (before the grid met the time: Optimizer._coast_for_time) it ended in a family at eps 0.199
@@ -286,11 +296,7 @@ def test_the_650_day_porkchop_cell_finds_the_low_thrust_family_and_refines_it():
     point now meets the time, and the search finds a family 2.8x lower: analytic 0.0741, refined
     exactly 0.0713 in 16 iterations (measured). The analytic eps is outside the domain there
     (eps_local 0.095 > 0.05, valid False, and said so) and within 4 % of the refined one."""
-    d = yaml.safe_load((Path(__file__).resolve().parent.parent / "scenarios" /
-                        "sep-mars-2030-porkchop.yaml").read_text())
-    d.pop("scan")
-    d["target"]["days"] = 650
-    r = O.solve_case(d)
+    r = O.solve_case(porkchop_cell("2030-07-01", 650))
     assert r["status"] == "optimal" and r["valid_refined"], r["message"]
     assert r["miss_numeric_refined"] < options.REFINE_TOL
     assert "not certified optimal" not in r["validity"]          # SLSQP converged
@@ -304,12 +310,7 @@ def test_the_porkchop_cell_once_called_infeasible_is_reached():
     150-iteration limit from a grid of coast lengths): a false claim. From the grid that meets the
     time it is optimal at eps 0.0246 (numeric miss 1.3e-4 AU) and refined to an exact trajectory
     (measured), the evidence that the target is reachable."""
-    d = yaml.safe_load((Path(__file__).resolve().parent.parent / "scenarios" /
-                        "sep-mars-2030-porkchop.yaml").read_text())
-    d.pop("scan")
-    d["departure"]["date"] = "2030-12-28"
-    d["target"]["days"] = 700
-    r = O.solve_case(d)
+    r = O.solve_case(porkchop_cell("2030-12-28", 700))
     assert r["status"] == "optimal", r["message"]
     assert r["valid_refined"] and r["miss_numeric_refined"] < options.REFINE_TOL
     assert r["epsilon_refined"] == pytest.approx(0.0246, rel=0.02)
@@ -321,12 +322,7 @@ def test_a_refine_that_least_squares_leaves_just_off_the_planet_is_polished():
     9.9e-9 r0, the refined miss 1.04e-8 -- over REFINE_TOL, so the row was `failed` (a blank cell;
     measured before the change; 6 such cells of a 100 x 100 map, benchmarks/reports/porkchop-map.md).
     Gauss-Newton steps from there (shooting.polish_match) reach 2e-14 in 3 steps."""
-    d = yaml.safe_load((Path(__file__).resolve().parent.parent / "scenarios" /
-                        "sep-mars-2030-porkchop.yaml").read_text())
-    d.pop("scan")
-    d["departure"]["date"] = "2030-11-07"
-    d["target"]["days"] = 495
-    r = O.solve_case(d)
+    r = O.solve_case(porkchop_cell("2030-11-07", 495))
     assert r["status"] == "optimal", r["message"]
     assert r["valid_refined"] and r["miss_numeric_refined"] < 1e-12
     assert "Gauss-Newton" in r["refine_message"]
