@@ -27,6 +27,7 @@ import pandas as pd
 
 from . import plotstyle as ps
 from .constants import kms_from_v
+from .tables import FRAME_3D
 from .tradeplot import counts_line, scanned_columns, valid_mask
 
 DAYS = "target.days"
@@ -405,7 +406,7 @@ def _draw(df, grid, title, y):
     fig.legend(handles=handles, loc="outside lower center", ncols=1)
     body = (f" to {df['target_body'].dropna().iloc[0].capitalize()}" if "target_body" in df
             and df["target_body"].notna().any() else "")
-    if body and "frame" in df and (df["frame"] == "3-D").any():     # threed.FRAME_3D: the real, inclined planet
+    if body and "frame" in df and (df["frame"] == FRAME_3D).any():      # the real, inclined planet
         body += " (3-D: its real position)"
     n_miss = int(grid.missing.sum())
     n_ref = int(grid.refined.sum())

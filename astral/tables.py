@@ -29,6 +29,7 @@ RESULT_COLUMNS = ["case", "status", "objective", "angle_deg", "eta", "zeta", "xi
 # planet-target rows: the frame that ran ('3-D' or 'planar') and the heliocentric J2000 ecliptic
 # arrival position [AU] (of the refined trajectory where refined), written after arrival_jd
 ARRIVAL_STATE_COLUMNS = ["frame", "x_end_au", "y_end_au", "z_end_au"]
+FRAME_3D, FRAME_PLANAR = "3-D", "planar"          # the `frame` column's values
 
 
 def trajectory_frame(traj, r0_au=1.0):

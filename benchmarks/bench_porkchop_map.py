@@ -61,8 +61,7 @@ def main(n_dates=100, n_days=100, n_base=200, workers=2, out=None):
     scn = out / "porkchop-map.yaml"
     raw = scenario(n_dates, n_days)
     csv = out / "porkchop-map.csv"
-    reused = csv.exists() and (out / "wall_s").exists() and yaml.safe_load(scn.read_text()) == raw \
-        if scn.exists() else False
+    reused = scn.exists() and csv.exists() and (out / "wall_s").exists() and yaml.safe_load(scn.read_text()) == raw
     if not reused:
         scn.write_text(yaml.safe_dump(raw, sort_keys=False))
         wall = run_scan_cli(scn, out, workers)

@@ -62,12 +62,14 @@ class NoiseFloor:
 
 
 def _central_jacobian(fun, z, h):
+    """d fun / dz by central differences of step h (a number, or one per variable)."""
     f0 = np.atleast_1d(np.asarray(fun(z), float))
+    hs = np.broadcast_to(np.asarray(h, float), (len(z),))
     J = np.empty((len(f0), len(z)))
     for i in range(len(z)):
         e = np.zeros(len(z))
-        e[i] = h
-        J[:, i] = (np.atleast_1d(np.asarray(fun(z + e), float)) - np.atleast_1d(np.asarray(fun(z - e), float))) / (2 * h)
+        e[i] = hs[i]
+        J[:, i] = (np.atleast_1d(np.asarray(fun(z + e), float)) - np.atleast_1d(np.asarray(fun(z - e), float))) / (2 * hs[i])
     return J
 
 
@@ -88,14 +90,14 @@ def polish_match(res, z, zl, zu, it=POLISH_IT, h=POLISH_STEP):
         free = (z > zl) & (z < zu)
         if r_best < 1e-13 or not free.any():
             break
-        hh = h * (np.abs(z) + 1e-2)
-        J = np.zeros((len(r), len(z)))
-        for j in np.nonzero(free)[0]:
-            e = np.zeros(len(z))
-            e[j] = hh[j]
-            J[:, j] = (res(z + e) - res(z - e)) / (2 * hh[j])
+        zf = z.copy()
+
+        def res_free(x):                            # the match over the free variables alone
+            zf[free] = x
+            return res(zf.copy())
+        J = _central_jacobian(res_free, z[free], h * (np.abs(z[free]) + 1e-2))
         dz = np.zeros(len(z))
-        dz[free] = -np.linalg.lstsq(J[:, free], r, rcond=None)[0]
+        dz[free] = -np.linalg.lstsq(J, r, rcond=None)[0]
         z = np.clip(z + dz, zl, zu)
         r = np.atleast_1d(np.asarray(res(z), float))
         rk = float(np.max(np.abs(r)))

@@ -29,11 +29,11 @@ import time
 import numpy as np
 
 from ..constants import days_from_t
+from ..tables import FRAME_3D, FRAME_PLANAR
 from . import model3d
 from .model import planet_at
 from .shooting import Memo, shoot_refine
 
-FRAME_3D, FRAME_PLANAR = "3-D", "planar"
 H_DAYS = 0.25       # central-difference step of the planet's velocity (as PlanetTargets.set_conic)
 FIT_ITERATIONS = 8    # secant steps of a 3-D start's elevation onto the planet's latitude (_fit_latitude)
 HOMOTOPY = (0.5, 0.75)   # the 3-D continuation's intermediate planet inclinations (tan i, fraction of the real)
