@@ -18,12 +18,14 @@ from .app import main, max_cases_opt, run, scenario_arg, settings, warn
 @click.option("--force", is_flag=True, help="replace an existing table")
 @click.option("--retry-failed", is_flag=True, help="with --resume: solve the failed cases again")
 @click.option("--chunk-size", type=click.IntRange(min=1), help="cases per task (default: automatic)")
+@click.option("--no-polish", is_flag=True, help="planet targets: do not solve again from the neighbours' optima "
+                                                "the cases worse than a neighbour (astral.scan.polish)")
 @click.option("-q", "--quiet", is_flag=True, help="no progress bar")
 @click.option("--parquet", is_flag=True, help="also write OUTDIR/<name>.parquet (needs pyarrow: "
                                               "pip install 'astral[parquet]')")
 @max_cases_opt
 @run
-def scan(scenario, outdir, workers, scheduler, resume, force, retry_failed, chunk_size, quiet, parquet,
+def scan(scenario, outdir, workers, scheduler, resume, force, retry_failed, chunk_size, no_polish, quiet, parquet,
          max_cases):
     """Scan SCENARIO over its departure dates and grid; one row per case."""
     from ..api import scan_scenario
@@ -40,7 +42,7 @@ def scan(scenario, outdir, workers, scheduler, resume, force, retry_failed, chun
         click.echo(f"astral: preparing {sc.n_cases} cases ...", err=True)
     summary = scan_scenario(sc, outdir, workers=workers, scheduler=scheduler, resume=resume,
                             force=force, retry_failed=retry_failed, chunk_size=chunk_size,
-                            quiet=quiet, parquet=parquet, settings=settings())
+                            quiet=quiet, parquet=parquet, polish=not no_polish, settings=settings())
     click.echo(summary.message, err=True)
     if Path(summary.out_csv).exists():
         import pandas as pd

@@ -54,6 +54,7 @@ are cached by Shape in an `OptimizerCache` that the caller owns (no module state
 from __future__ import annotations
 
 import gc
+import math
 import threading
 import time
 from collections import OrderedDict
@@ -64,9 +65,10 @@ from ..settings import DEFAULT
 from .optimizer import Optimizer
 from .options import MAX_SHAPES
 from .report import _row_fail
+from .seeds import Seeded, start_of_row
 from .shape import Shape, sense, shape_of
 
-__all__ = ["CaseSolver", "Optimizer", "OptimizerCache", "Shape", "cases_of", "optimize_table",
+__all__ = ["CaseSolver", "Optimizer", "OptimizerCache", "Seeded", "Shape", "cases_of", "optimize_table",
            "result_table", "shape_of", "solve_case", "solve_scenario"]
 
 
@@ -217,6 +219,9 @@ class CaseSolver:
         rows, scns, groups = [None] * n, [None] * n, {}
         t0 = [time.perf_counter()] * n
         for i, scn in enumerate(payloads):
+            if isinstance(scn, Seeded):          # a case solved from other cases' optima (scan polish)
+                rows[i] = self.solve_seeded(scn.scenario, scn.seeds)
+                continue
             try:
                 if not isinstance(scn, Scenario):
                     scn = validate_mapping(scn, scn.get("name", "<case>") if isinstance(scn, dict) else "<case>")
@@ -252,6 +257,41 @@ class CaseSolver:
                         rows[i] = self._failed(scns[i], exc, t)
         return rows
 
+    def solve_seeded(self, scn, seeds):
+        """A planet-target case solved from the analytic optima of other cases' rows (`seeds`, rows
+        of the same shape: its porkchop neighbours, astral.scan.polish) instead of its grid's starts,
+        one solve per seed (refine as the case says) -> the best row, its `start` column naming the
+        seed ('neighbour <case>'); a failed row when no seed gives a start (another shape, a row
+        without a solution). The row depends on the case and the seeds' columns only."""
+        from ..scenario import Scenario, validate_mapping
+        t0 = time.perf_counter()
+        with one_thread():
+            try:
+                if not isinstance(scn, Scenario):
+                    scn = validate_mapping(scn, scn.get("name", "<case>") if isinstance(scn, dict) else "<case>")
+                opt = self.cache.for_scenario(scn, self.method)
+                sh = opt.shape
+                refine = self.refine if self.refine is not None else bool(scn.model.optimize and scn.model.optimize.refine)
+                best = None
+                for seed in seeds:
+                    val, bounds = opt.case_values(scn)
+                    x0 = start_of_row(sh, seed, val) if sh.target == "body" else None
+                    if x0 is None:
+                        continue
+                    base = {"case": scn.name, "objective_name": sh.objective, "method": sh.method}
+                    ts = time.perf_counter()
+                    row = opt._solve_body(scn, val, bounds, base, ts, refine,
+                                          start=(x0, float(seed.get("planet_revs") or 0.0)))
+                    row["start"] = f"neighbour {seed.get('case', '')}"
+                    best = row if best is None else better_row(best, row, sh.objective, refined=True)
+            except Exception as exc:  # noqa: BLE001 -- a failed case is a row
+                return self._failed(scn, exc, t0)
+        if best is None:
+            return _row_fail({"case": getattr(scn, "name", "<case>")}, "failed",
+                             "no seed gives a start (another shape, or seeds without a solution)", t0)
+        best["solve_ms"] = 1e3 * (time.perf_counter() - t0)
+        return best
+
     @staticmethod
     def _failed(scn, exc, t0):
         name = getattr(scn, "name", None) or (scn.get("name", "<case>") if isinstance(scn, dict) else "<case>")
@@ -260,16 +300,33 @@ class CaseSolver:
         return _row_fail({"case": name}, "failed", f"{type(exc).__name__}: {exc}", t0)
 
 
-def better_row(row, single, objective):
+def row_value(row, objective, refined=False):
+    """A row's objective for comparisons, smaller is better (sense): +inf without an optimum; with
+    refined, the exact (refined) objective where the row has one."""
+    if row.get("status") != "optimal":
+        return math.inf
+    v = None
+    if refined:
+        try:
+            v = float(row.get("objective_refined"))
+        except (TypeError, ValueError):
+            v = None
+    if v is None or not math.isfinite(v):
+        v = float(row["objective"])
+    return sense(objective) * v
+
+
+def better_row(row, single, objective, refined=False):
     """The multistart row, or the batch's single-start optimum where that is strictly better (an
     optimum where the multistart found none, or a better objective by more than 1e-9 relative).
     Measured on 60 random radius cases: IPOPT's multistart from the batch's own best grid point
-    ended at a worse local optimum on 2 (977.96 against 1115.40 days, 2959.73 against 2970.38)."""
+    ended at a worse local optimum on 2 (977.96 against 1115.40 days, 2959.73 against 2970.38).
+    refined: compare the exact objectives where refined (row_value)."""
     if single.get("status") != "optimal":
         return row
     if row.get("status") != "optimal":
         return single
-    a, b = (sense(objective) * float(r["objective"]) for r in (single, row))
+    a, b = (row_value(r, objective, refined) for r in (single, row))
     return single if a < b - 1e-9 * abs(b) else row
 
 

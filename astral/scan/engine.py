@@ -68,7 +68,7 @@ class _Suspects:
             if len(ch) > 1:
                 self.queue.extend([c] for c in ch)
                 continue
-            key = ch[0].id
+            key = ch[0][0]
             self.tries[key] = n = self.tries.get(key, 0) + 1
             if n < WORKER_TRIES:
                 self.queue.append(ch)
@@ -105,11 +105,41 @@ def _cluster_size(scheduler, ex):
     return n or 5
 
 
+POLISH_MAX_ROWS = 200_000   # larger scans are not polished (the pass holds every row in memory)
+
+
+def _polish(cases, by_id, store, run_chunks, watch, chunk_size):
+    """The polish passes (astral.scan.polish) over the finished table of a scan of planet targets,
+    its payloads (astral.optimize.seeds.Seeded) solved on the scan's executor in chunks of
+    chunk_size (1 by default: each is a few planet solves) -> rows improved."""
+    from ..optimize.seeds import Seeded
+    from .polish import grid_neighbours, polish
+    if len(store) > POLISH_MAX_ROWS:
+        return 0
+    rows = {r["case"]: r for r in store.iter_rows() if r.get("case") in by_id}
+    if not any(r.get("target_body") for r in rows.values()):
+        return 0
+    nb = grid_neighbours([c for c in cases if c.id in rows])
+    cs = int(chunk_size) if chunk_size else 1
+
+    def execute(tasks, result):
+        items = [(cid, Seeded(by_id[cid].scenario, tuple(seeds))) for cid, seeds in tasks]
+        run_chunks([items[i:i + cs] for i in range(0, len(items), cs)],
+                   lambda res: [result(cid, r) for cid, r in res], watch)
+
+    def build(cid, r):
+        row = {"case": cid, **by_id[cid].scanned}
+        row.update({k: v for k, v in r.items() if k not in row})
+        return row
+
+    return polish(rows, nb, execute, build, store.add)
+
+
 def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str | os.PathLike, *,
              workers: int | None = None, scheduler: str | None = None, resume: bool = False,
              force: bool = False, retry_failed: bool = False, chunk_size: int | None = None,
              progress: bool | Callable[[int, int], Any] | None = None, quiet: bool = False,
-             summary: bool = True, parquet: bool = False) -> ScanSummary:
+             summary: bool = True, parquet: bool = False, polish: bool = True) -> ScanSummary:
     """Solve all cases (skipping those already in out_csv on resume), streaming rows -> ScanSummary.
 
     Executor: in-process (default); ``workers=N`` -> spawn ProcessPoolExecutor;
@@ -120,7 +150,10 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
     a callable ``progress(done, total)`` is called after each chunk instead.
     Ctrl-C stops submitting, keeps finished rows and returns with
     ``interrupted=True`` (message printed on stderr).  Output exists and neither
-    ``resume`` nor ``force`` -> ScanError (nothing is touched).
+    ``resume`` nor ``force`` -> ScanError (nothing is touched).  ``polish``: once every case
+    has its row, planet-target cases worse than a neighbour in the scan's grid are solved again
+    from the neighbours' optima on the same executor (astral.scan.polish; the solver's
+    solve_seeded), the better row kept.
     """
     t_start = time.perf_counter()
     out_csv = Path(out_csv)
@@ -137,7 +170,7 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
     ex = _Dask(scheduler, workers) if scheduler not in (None, "local") else None
     store = ResultStore(out_csv, scanned_cols, {c.id: c.index for c in cases})
     interrupted, error = False, None
-    solved = 0
+    solved = polished = 0
     bar = None
     try:
         store.lock()
@@ -190,85 +223,92 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
         def items(chunk):
             return [(c.id, c.scenario) for c in chunk]
 
+        def run_chunks(chunks, done, watch):
+            """Solve chunks of (case id, payload) on this scan's executor, each chunk's rows to done."""
+            nonlocal ex
+            if scheduler is None and workers is None:
+                for chunk in chunks:
+                    if getattr(solve, "solve_many", None) is not None:
+                        res = _solve_chunk(solve, chunk)
+                        watch.check()          # a press swallowed inside the solver: no rows
+                        done(res)
+                        continue
+                    got: list[tuple[str, dict]] = []
+                    try:
+                        for cid, payload in chunk:
+                            row = _solve_one(solve, payload)
+                            watch.check()      # a press swallowed inside the solver: not an answer
+                            got.append((cid, row))
+                    finally:   # on Ctrl-C keep the cases of this chunk already solved
+                        done(got)
+                return
+            if ex is None:
+                ex = _Dask(scheduler, workers) if scheduler is not None else _Pool(int(workers), solve)
+            n_exec = workers or 2
+            window = max(2, 2 * n_exec)
+            queue = list(reversed(chunks))
+            inflight: dict[Any, list] = {}
+            suspects = _Suspects()
+            running_alone = [None]
+
+            def lose(extra, exc):
+                """The pool broke: everything in flight is lost; rebuild, note the suspects."""
+                nonlocal ex
+                lost = extra + [inflight.pop(g) for g in list(inflight)]
+                ex = ex.rebuilt()
+                failed = suspects.lost(lost, alone=len(lost) == 1 and lost[0] is running_alone[0])
+                if failed:
+                    done(failed)
+
+            try:
+                while queue or inflight or suspects.queue:
+                    if suspects.queue:             # suspects run alone, one at a time
+                        if not inflight:
+                            ch = suspects.queue.pop(0)
+                            running_alone[0] = ch
+                            try:
+                                inflight[ex.submit_chunk(solve, ch)] = ch
+                            except ex.broken:
+                                lose([ch], None)
+                                continue
+                    else:
+                        running_alone[0] = None
+                        while queue and len(inflight) < window:
+                            ch = queue.pop()
+                            try:
+                                inflight[ex.submit_chunk(solve, ch)] = ch
+                            except ex.broken as exc:     # the pool broke before we noticed
+                                lose([ch], exc)
+                                break
+                    for f in ex.wait_any(set(inflight)):
+                        ch = inflight.pop(f)
+                        try:
+                            res = f.result()
+                        except ex.broken as exc:
+                            # a worker process died (killed, out of memory): every chunk in
+                            # flight is lost with the pool; rebuild it, retry the chunks
+                            lose([ch], exc)
+                            break
+                        except Exception as exc:  # noqa: BLE001 -- task-level failure
+                            msg = f"task failed: {type(exc).__name__}: {exc}"
+                            res = [(cid, {"status": "failed", "message": msg}) for cid, _p in ch]
+                        done(res)
+            except KeyboardInterrupt:
+                for f in [f for f in inflight if f.done() and not f.cancelled()]:
+                    ch = inflight.pop(f)
+                    try:
+                        done(f.result())
+                    except Exception:  # noqa: BLE001
+                        pass
+                ex.cancel(set(inflight))
+                ex = None
+                raise
+
         try:
             with _InterruptWatch() as watch:
-                if scheduler is None and workers is None:
-                    for chunk in chunks:
-                        if getattr(solve, "solve_many", None) is not None:
-                            res = _solve_chunk(solve, items(chunk))
-                            watch.check()          # a press swallowed inside the solver: no rows
-                            finish(res)
-                            continue
-                        got: list[tuple[str, dict]] = []
-                        try:
-                            for c in chunk:
-                                row = _solve_one(solve, c.scenario)
-                                watch.check()      # a press swallowed inside the solver: not an answer
-                                got.append((c.id, row))
-                        finally:   # on Ctrl-C keep the cases of this chunk already solved
-                            finish(got)
-                else:
-                    if ex is None:
-                        ex = _Dask(scheduler, workers) if scheduler is not None else _Pool(int(workers), solve)
-                    n_exec = workers or 2
-                    window = max(2, 2 * n_exec)
-                    queue = list(reversed(chunks))
-                    inflight: dict[Any, list[Case]] = {}
-                    suspects = _Suspects()
-
-                    def lose(extra, exc):
-                        """The pool broke: everything in flight is lost; rebuild, note the suspects."""
-                        nonlocal ex
-                        lost = extra + [inflight.pop(g) for g in list(inflight)]
-                        ex = ex.rebuilt()
-                        failed = suspects.lost(lost, alone=len(lost) == 1 and lost[0] is running_alone[0])
-                        if failed:
-                            finish(failed)
-
-                    running_alone = [None]
-                    try:
-                        while queue or inflight or suspects.queue:
-                            if suspects.queue:             # suspects run alone, one at a time
-                                if not inflight:
-                                    ch = suspects.queue.pop(0)
-                                    running_alone[0] = ch
-                                    try:
-                                        inflight[ex.submit_chunk(solve, items(ch))] = ch
-                                    except ex.broken:
-                                        lose([ch], None)
-                                        continue
-                            else:
-                                running_alone[0] = None
-                                while queue and len(inflight) < window:
-                                    ch = queue.pop()
-                                    try:
-                                        inflight[ex.submit_chunk(solve, items(ch))] = ch
-                                    except ex.broken as exc:     # the pool broke before we noticed
-                                        lose([ch], exc)
-                                        break
-                            for f in ex.wait_any(set(inflight)):
-                                ch = inflight.pop(f)
-                                try:
-                                    res = f.result()
-                                except ex.broken as exc:
-                                    # a worker process died (killed, out of memory): every chunk in
-                                    # flight is lost with the pool; rebuild it, retry the chunks
-                                    lose([ch], exc)
-                                    break
-                                except Exception as exc:  # noqa: BLE001 -- task-level failure
-                                    msg = f"task failed: {type(exc).__name__}: {exc}"
-                                    res = [(c.id, {"status": "failed", "message": msg}) for c in ch]
-                                finish(res)
-                    except KeyboardInterrupt:
-                        for f in [f for f in inflight if f.done() and not f.cancelled()]:
-                            ch = inflight.pop(f)
-                            try:
-                                finish(f.result())
-                            except Exception:  # noqa: BLE001
-                                pass
-                        ex.cancel(set(inflight))
-                        ex = None
-                        raise
+                run_chunks([items(ch) for ch in chunks], finish, watch)
+                if polish and getattr(solve, "solve_seeded", None) is not None:
+                    polished = _polish(cases, by_id, store, run_chunks, watch, chunk_size)
         except KeyboardInterrupt:
             interrupted = True
         except BrokenProcessPool as exc:
@@ -294,13 +334,14 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
         message = (f"scan {why}: {n_done} of {len(cases)} cases done, saved in {out_csv}; "
                    f"run again with --resume to continue")
     else:
-        message = f"scan complete: {n_done} of {len(cases)} cases in {out_csv} ({solved} solved now)"
+        message = f"scan complete: {n_done} of {len(cases)} cases in {out_csv} ({solved} solved now" + (
+            f"; {polished} improved from a neighbour's optimum)" if polished else ")")
     js = None
     if summary and out_csv.exists():
         js = write_summary(out_csv, parquet=parquet, counts_best=(counts, best))["path"]
     res = ScanSummary(str(out_csv), len(cases), skipped, solved, counts,
                       None if best is None else dict(best), interrupted,
-                      time.perf_counter() - t_start, message, js)
+                      time.perf_counter() - t_start, message, js, polished)
     if error is not None:
         raise ScanError(message) from error
     return res

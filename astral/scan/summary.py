@@ -27,6 +27,7 @@ class ScanSummary:
     elapsed_s: float
     message: str
     summary_json: str | None = None
+    polished: int = 0          # rows the polish pass improved (astral.scan.polish)
 
     @property
     def done(self) -> int:
