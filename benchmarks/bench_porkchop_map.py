@@ -45,13 +45,34 @@ def scenario(n_dates, n_days):
 
 
 def run_scan_cli(path, out, workers):
-    """`astral scan` in a fresh process -> wall seconds (written to out/wall_s)."""
+    """`astral scan --no-polish` in a fresh process -> wall seconds (written to out/wall_s)."""
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "astral.cli", "scan", str(path), "-o", str(out), "--force", "-q",
-                    "--workers", str(workers)], check=True)
+                    "--no-polish", "--workers", str(workers)], check=True)
     wall = time.perf_counter() - t0
     (out / "wall_s").write_text(f"{wall:.1f}\n")
     return wall
+
+
+def outliers(df):
+    """Optimal cells whose exact epsilon is above 1.3x the median of their optimal neighbours' (8 in
+    the departure x flight-time grid, at least 3 of them): the worse local optima, the map's speckle."""
+    deps, days = sorted(df.departure.unique()), sorted(df["target.days"].unique())
+    E = np.full((len(deps), len(days)), np.nan)
+    di, ti = {v: i for i, v in enumerate(deps)}, {v: j for j, v in enumerate(days)}
+    for dep, d, st, e in zip(df.departure, df["target.days"], df.status, df.epsilon_refined):
+        if st == "optimal":
+            E[di[dep], ti[d]] = e
+    n = 0
+    for i in range(len(deps)):
+        for j in range(len(days)):
+            if np.isnan(E[i, j]):
+                continue
+            nb = E[max(0, i - 1):i + 2, max(0, j - 1):j + 2].ravel()
+            nb = nb[np.isfinite(nb)]
+            nb = np.delete(nb, np.flatnonzero(nb == E[i, j])[:1])
+            n += len(nb) >= 3 and E[i, j] > 1.3 * np.median(nb)
+    return int(n)
 
 
 def main(n_dates=100, n_days=100, n_base=200, workers=2, out=None):
@@ -74,12 +95,30 @@ def main(n_dates=100, n_days=100, n_base=200, workers=2, out=None):
         before = df.status.value_counts().to_dict()
         t0 = time.perf_counter()
         subprocess.run([sys.executable, "-m", "astral.cli", "scan", str(scn), "-o", str(out), "--resume",
-                        "--retry-failed", "-q", "--workers", str(workers)], check=True)
+                        "--retry-failed", "--no-polish", "-q", "--workers", str(workers)], check=True)
         t_retry = time.perf_counter() - t0
         df_new = pd.read_csv(csv, dtype={"case": str}).set_index("case")
         was = df.index[df.status == "failed"]
         retry = (before, int(len(was)), t_retry, int((df_new.loc[was, "status"] == "optimal").sum()),
                  df_new.status.value_counts().to_dict())
+        df = df_new
+    # the polish pass (astral.scan.polish), as `astral scan` ends a scan (here resumed: the cells are done)
+    pol = None
+    if "polished_from" not in df or not df.polished_from.notna().any():
+        st0, out0, fail0 = df.status.value_counts().to_dict(), outliers(df), int((df.status != "optimal").sum())
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "astral.cli", "scan", str(scn), "-o", str(out), "--resume", "-q",
+                        "--workers", str(workers)], check=True)
+        t_pol = time.perf_counter() - t0
+        df_new = pd.read_csv(csv, dtype={"case": str}).set_index("case")
+        fromnb = df_new.start.astype(str).str.startswith("neighbour") if "start" in df_new else pd.Series(False, df_new.index)
+        tried = int(df_new.polished_from.notna().sum()) if "polished_from" in df_new else 0
+        better = df_new.epsilon_refined < df.loc[df_new.index, "epsilon_refined"].fillna(np.inf) * (1 - 1e-9)
+        gain = (df_new.epsilon_refined / df.loc[df_new.index, "epsilon_refined"])[fromnb & (df.loc[df_new.index, "status"] == "optimal")]
+        pol = dict(t=t_pol, tried=tried, improved=int(fromnb.sum()), better=int(better.sum()),
+                   solved=int(((df.loc[df_new.index, "status"] != "optimal") & (df_new.status == "optimal")).sum()),
+                   out0=out0, out1=outliers(df_new), fail0=fail0, fail1=int((df_new.status != "optimal").sum()),
+                   st0=st0, gain=float(gain.median()) if len(gain) else float("nan"))
         df = df_new
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "astral.cli", "plot", str(csv), "-o", str(PLOT)], check=True,
@@ -99,7 +138,8 @@ def main(n_dates=100, n_days=100, n_base=200, workers=2, out=None):
     valid = int(opt.valid.fillna(False).astype(bool).sum())
     cpu_ms = df.solve_ms.sum() / n
     base_map_h = n * b_ms / 1e3 / 3600
-    ratio = wall / (n * b_ms / 1e3 / workers)
+    wall_all = wall + (pol["t"] if pol else 0.0)
+    ratio = wall_all / (n * b_ms / 1e3 / workers)
     rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     L = ["# A full porkchop map, measured", "",
          f"Machine: {os.cpu_count()} cores ({platform.machine()}, Python {platform.python_version()}); other work "
@@ -117,13 +157,20 @@ def main(n_dates=100, n_days=100, n_base=200, workers=2, out=None):
          *([f"- the scan's failed cells ({retry[1]}; statuses then {retry[0]}) re-solved by this commit's code: "
             f"`astral scan porkchop-map.yaml -o DIR --resume --retry-failed --workers {workers}` in "
             f"{retry[2]:.0f} s, {retry[3]} of them now optimal (statuses now {retry[4]})."] if retry else []),
+         *([f"- the polish pass (`astral scan porkchop-map.yaml -o DIR --resume --workers {workers}`: the cells are "
+            f"done, so only the pass runs; astral.scan.polish): **{pol['t'] / 60:.1f} min**, {pol['tried']} cells tried "
+            f"from their neighbours' optima, {pol['improved']} rows now from a neighbour ({pol['solved']} of them "
+            f"cells without a solution before; the others' exact epsilon {pol['gain']:.2f}x the old one at the "
+            f"median). Worse local optima (optimal cells above 1.3x the median of their neighbours): "
+            f"{pol['out0']} before, **{pol['out1']} after**; cells without a solution {pol['fail0']} before, "
+            f"{pol['fail1']} after (statuses before {pol['st0']})."] if pol else []),
          f"- `astral plot` of the whole map: {t_plot:.1f} s (`porkchop-map.png` beside this report)."
          + (f" Peak memory of a child process of this script: {rss:.0f} MB." if not reused else ""), "",
          "## Baseline: numeric shooting with heyoka in the loop (SLSQP from 6 starts per cell; bench_porkchop.py)", "",
          f"- {len(b)} cells spread evenly over the map in {b.sec.sum():.1f} s = **{b_ms:.0f} ms per cell** on one "
          f"core ({b.nprop.mean():.0f} propagations per cell): the whole map {base_map_h:.2f} h on one core, "
          f"{base_map_h * 60 / workers:.1f} min on {workers} (ideal scaling).",
-         f"- astral's map wall time / the baseline's on {workers} cores: **{ratio:.1f}**.",
+         f"- astral's map wall time{' (scan + polish)' if pol else ''} / the baseline's on {workers} cores: **{ratio:.1f}**.",
          answer_line(df, b), "",
          f"Command: `python benchmarks/bench_porkchop_map.py {n_dates} {n_days} {n_base} {workers} DIR`.", ""]
     write_report_lines(REPORT, L)

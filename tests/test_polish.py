@@ -93,15 +93,21 @@ def porkchop_cell(date, days):
     return d
 
 
-def test_start_of_row_is_the_optimum_the_row_describes():
+@pytest.mark.parametrize("three_d", [False, True])
+def test_start_of_row_is_the_optimum_the_row_describes(three_d):
     """The decision vector read back from a solved porkchop cell's row (its CSV text) is the
-    optimizer's own optimum bit for bit; a row without a solution gives no start."""
+    optimizer's own optimum bit for bit, planar and in 3-D (the elevations of the thrust and the
+    launch, in the orbit frame); a row without a solution gives no start."""
     s = CaseSolver()
-    scn = validate_mapping(porkchop_cell("2030-11-19", 530), "t")
+    d = porkchop_cell("2030-11-19", 530)
+    if three_d:
+        d["target"]["planar"], d["thrust"]["frame"] = False, "orbit"
+    scn = validate_mapping(d, "t")
     r = s(scn)
     assert r["status"] == "optimal"
     opt = s.cache.for_scenario(scn)
     val, _b = opt.case_values(scn)
+    assert ("gamma0" in opt.shape.free and "vdec" in opt.shape.free) == three_d
     x = start_of_row(opt.shape, {k: str(v) for k, v in r.items()}, val)
     assert np.array_equal(x, s.cache.last_optimum[opt.shape]), (x, s.cache.last_optimum[opt.shape])
     assert start_of_row(opt.shape, {k: ("nan" if k == "epsilon" else str(v)) for k, v in r.items()}, val) is None

@@ -108,10 +108,11 @@ def _cluster_size(scheduler, ex):
 POLISH_MAX_ROWS = 200_000   # larger scans are not polished (the pass holds every row in memory)
 
 
-def _polish(cases, by_id, store, run_chunks, watch, chunk_size):
+def _polish(cases, by_id, store, run_chunks, watch, chunk_size, bar_of=None):
     """The polish passes (astral.scan.polish) over the finished table of a scan of planet targets,
     its payloads (astral.optimize.seeds.Seeded) solved on the scan's executor in chunks of
-    chunk_size (1 by default: each is a few planet solves) -> rows improved."""
+    chunk_size (1 by default: each is a few planet solves), a progress bar per pass from
+    bar_of(total, pass) (or none) -> rows improved."""
     from ..optimize.seeds import Seeded
     from .polish import grid_neighbours, polish
     if len(store) > POLISH_MAX_ROWS:
@@ -122,10 +123,23 @@ def _polish(cases, by_id, store, run_chunks, watch, chunk_size):
     nb = grid_neighbours([c for c in cases if c.id in rows])
     cs = int(chunk_size) if chunk_size else 1
 
+    passes = [0]
+
     def execute(tasks, result):
         items = [(cid, Seeded(by_id[cid].scenario, tuple(seeds))) for cid, seeds in tasks]
-        run_chunks([items[i:i + cs] for i in range(0, len(items), cs)],
-                   lambda res: [result(cid, r) for cid, r in res], watch)
+        passes[0] += 1
+        bar = bar_of(len(items), passes[0]) if bar_of is not None else None
+
+        def done(res):
+            for cid, r in res:
+                result(cid, r)
+            if bar is not None:
+                bar.update(len(res))
+        try:
+            run_chunks([items[i:i + cs] for i in range(0, len(items), cs)], done, watch)
+        finally:
+            if bar is not None:
+                bar.close()
 
     def build(cid, r):
         row = {"case": cid, **by_id[cid].scanned}
@@ -220,6 +234,14 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
             if callback is not None:
                 callback(solved, len(todo))
 
+        def polish_bar(total, k):
+            """The polish pass's progress bar (where the scan shows one)."""
+            if not show:
+                return None
+            from tqdm import tqdm
+            return tqdm(total=total, file=sys.stderr, unit="case", dynamic_ncols=True,
+                        desc=f"{out_csv.stem}: polish {k}", smoothing=0.1)
+
         def items(chunk):
             return [(c.id, c.scenario) for c in chunk]
 
@@ -308,7 +330,7 @@ def run_scan(cases: Sequence[Case], solve: Callable[[dict], dict], out_csv: str 
             with _InterruptWatch() as watch:
                 run_chunks([items(ch) for ch in chunks], finish, watch)
                 if polish and getattr(solve, "solve_seeded", None) is not None:
-                    polished = _polish(cases, by_id, store, run_chunks, watch, chunk_size)
+                    polished = _polish(cases, by_id, store, run_chunks, watch, chunk_size, bar_of=polish_bar)
         except KeyboardInterrupt:
             interrupted = True
         except BrokenProcessPool as exc:
