@@ -140,8 +140,17 @@ def build_seconds(scn_map):
     return t1 - t0, time.perf_counter() - t1
 
 
+def polish_line(df):
+    """The report's line on the scan's polish pass (astral.scan.polish; in the scan's time)."""
+    nb = df["start"].fillna("").astype(str).str.startswith("neighbour") if "start" in df else pd.Series(False, df.index)
+    tried = int(df["polished_from"].notna().sum()) if "polished_from" in df else 0
+    return (f"- the scan's polish pass (part of the time above; astral.scan.polish): {tried} cells tried from "
+            f"their neighbours' optima, {int(nb.sum())} rows now from a neighbour's optimum.")
+
+
 def astral_map(cases):
-    """(rows by case id, wall seconds, statuses, build seconds) of the scan in-process."""
+    """(rows by case id, wall seconds, statuses, build seconds) of the scan in-process (its polish pass
+    included: run_scan's default)."""
     out = Path(tempfile.mkdtemp(prefix="bench-porkchop-")) / "p.csv"
     build = build_seconds(cases[0].scenario)
     solver = CaseSolver()
@@ -233,6 +242,7 @@ def write_report(df, wall, n, n_dates, n_days, base, bt, build=None, lm=None, id
          f"- {n} cells in {wall:.1f} s = **{ms_cell:.0f} ms per cell** on one core "
          f"(statuses: {df.status.value_counts().to_dict()}); median solve {df.solve_ms.median():.0f} ms, "
          f"of which refine {df.refine_ms.median():.0f} ms (median over the refined cells).",
+         polish_line(df),
          f"- refined exactly (numeric miss < 1e-8): {len(ref_ok)} of {len(opt)} optimal cells; valid (analytic "
          f"numbers inside the domain and within the expected error): {len(val)}; on those |eps_analytic / "
          f"eps_refined - 1| / eps^2 is at most {err.max():.2f} (median {err.median():.2f}).",

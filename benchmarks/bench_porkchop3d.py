@@ -30,7 +30,7 @@ import pandas as pd
 from astral import ephemeris
 from astral.constants import t_from_days, time_unit_days
 
-from bench_porkchop import (ALPHA, VINF_KMS, answer_line, lm_lines, min_log_eps, run_maps, study, thrust_then_coast,
+from bench_porkchop import (ALPHA, VINF_KMS, answer_line, lm_lines, min_log_eps, polish_line, run_maps, study, thrust_then_coast,
                             write_report_lines)
 
 REPORT = Path(__file__).resolve().parent / "reports" / "porkchop-3d.md"
@@ -243,6 +243,7 @@ def main(n_dates=10, n_days=10, n_base=100, n_scipy=2):
          f"- {n} cells in {wall:.1f} s = **{ms_cell:.0f} ms per cell** on one core (statuses: {counts}); of the "
          f"{parts['solve_ms']:.1f} s of solve time, IPOPT {parts['nlp_solve_ms']:.1f} s, refine "
          f"{parts['refine_ms']:.1f} s.",
+         polish_line(df),
          f"- refined exactly (3-D numeric miss < 1e-8 AU from the real Mars): {len(ref_ok)} of {len(opt)} optimal "
          f"cells; valid: {int(opt.valid.astype(bool).sum())}.",
          *[f"- cell {i} ({r['departure']}, {r['target.days']} d): {r['status']}: {r['message']}"

@@ -152,7 +152,7 @@ def main(n_dates=100, n_days=100, n_base=200, workers=2, out=None):
          f"- `astral scan porkchop-map.yaml -o DIR --workers {workers}` (the scenario written by this script): "
          f"**{wall / 60:.1f} min wall** for the {n} cells ({1e3 * wall / n:.0f} ms of wall per cell with "
          f"{workers} workers; {cpu_ms:.0f} ms of solve time per cell){' -- a scan run before this report, timed by hand around the same command' if reused else ''}.",
-         f"- statuses{' (after the retry below)' if retry else ''} {df.status.value_counts().to_dict()}; refined exactly (numeric miss < 1e-8 AU at the fixed "
+         f"- statuses{' (after the retry and the polish below)' if retry and pol else ' (after the retry below)' if retry else ' (after the polish below)' if pol else ''} {df.status.value_counts().to_dict()}; refined exactly (numeric miss < 1e-8 AU at the fixed "
          f"time) {refined} of {len(opt)} optimal cells; analytic numbers valid {valid}.",
          *([f"- the scan's failed cells ({retry[1]}; statuses then {retry[0]}) re-solved by this commit's code: "
             f"`astral scan porkchop-map.yaml -o DIR --resume --retry-failed --workers {workers}` in "
