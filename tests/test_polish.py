@@ -47,41 +47,46 @@ def test_neighbours_are_one_step_along_every_scanned_axis():
 def test_plan_seeds_worse_local_optima_and_unsolved_cells_not_slopes():
     cs = cases_grid(["a", "b", "c"], [1.0, 2.0])
     nb = grid_neighbours(cs)
-    rows = {"a/1.0": row(0.030), "a/2.0": row(0.031), "b/1.0": row(0.090),        # 3x its neighbours
-            "b/2.0": row(0.030 / (1 - POLISH_GAIN) * 0.999),                        # just inside the gain: a slope
+    rows = {"a/1.0": row(0.030), "a/2.0": row(0.031), "b/1.0": row(0.090),        # 3x its neighbours' median
+            "b/2.0": row(0.031 * (1 + POLISH_GAIN) * 0.999),                        # just inside the gain
             "c/1.0": row(math.nan, status="failed"), "c/2.0": row(0.029, body="")}  # not a planet row: no seed
     got = dict(plan(rows, nb))
     assert got["b/1.0"] == ["a/1.0", "a/2.0"][:POLISH_SEEDS]
     assert "b/2.0" not in got and "a/1.0" not in got
-    assert got["c/1.0"] == ["b/2.0", "b/1.0"][:POLISH_SEEDS]          # no solution: any solved neighbour
+    assert got["c/1.0"] == ["b/2.0", "b/1.0"][:POLISH_SEEDS]          # no solution: its solved neighbours
     assert "c/2.0" not in got                     # its own row is not a planet target's
     rows["b/1.0"] = row(0.090, tried="a/1.0 a/2.0")      # tried already (a resumed scan): not again
     assert dict(plan(rows, nb))["b/1.0"] == ["b/2.0"]
     assert value(row(0.5, status="infeasible")) == math.inf
+    # a steep slope (25 % a step: every cell has a neighbour better by more than the gain) is no
+    # worse local optimum: no inner cell is above its neighbours' median; the top end sees one side
+    # of the slope only, and is tried once from it
+    line = cases_grid([f"d{i}" for i in range(5)], [1.0])
+    slope = {c.id: row(0.02 * 1.25 ** i) for i, c in enumerate(line)}
+    assert plan(slope, grid_neighbours(line)) == [("d4/1.0", ["d3/1.0"])]
 
 
 def test_polish_keeps_the_better_row_and_marks_what_it_tried():
-    cs = cases_grid(["a", "b", "c"], [1.0])
+    cs = cases_grid(list("abcdef"), [1.0])
     nb = grid_neighbours(cs)
-    rows = {"a/1.0": row(0.030), "b/1.0": row(0.090), "c/1.0": row(0.300)}
+    rows = {c.id: row(v) for c, v in zip(cs, (0.030, 0.031, 0.300, 0.300, 0.033, 0.034))}
     calls, written = [], []
 
     def execute(tasks, result):
-        calls.append(tasks)
-        # b is solved down to 0.031 from a; c stays worse than its old row from b's 0.090 (first pass:
-        # the seeds are the rows before the pass, whatever the order of the results), then reaches
-        # 0.032 from b's new optimum in the second pass
+        calls.append([(cid, [float(s["objective"]) for s in seeds]) for cid, seeds in tasks])
+        # d comes down from e; c does not from b (first pass), then does from d's new optimum in the
+        # second pass -- the seeds are the rows before each pass, whatever the order of the results
+        out = {0.031: 0.5, 0.033: 0.032, 0.032: 0.033}
         for cid, seeds in reversed(tasks):
-            best = min(float(s["objective"]) for s in seeds)
-            result(cid, row(0.031 if cid == "b/1.0" else (0.5 if best > 0.05 else 0.032)))
+            result(cid, row(out[float(seeds[0]["objective"])]))
 
     n = polish(rows, nb, execute, lambda cid, r: dict(r, case=cid), written.append)
-    assert n == 2 and len(calls) == 2
-    assert sorted(c for c, _s in calls[0]) == ["b/1.0", "c/1.0"]
-    assert rows["b/1.0"]["objective"] == 0.031 and rows["b/1.0"]["case"] == "b/1.0"
-    assert rows["c/1.0"]["objective"] == 0.032 and rows["c/1.0"]["polished_from"] == "b/1.0"
-    assert rows["a/1.0"]["objective"] == 0.030 and not rows["a/1.0"]["polished_from"]
-    assert [w[0]["objective"] for w in written[:2]] == [0.300, 0.031]  # the first pass kept c's old row
+    assert n == 2 and calls == [[("c/1.0", [0.031]), ("d/1.0", [0.033])], [("c/1.0", [0.032])]]
+    assert rows["d/1.0"]["objective"] == 0.032 and rows["d/1.0"]["case"] == "d/1.0"
+    assert rows["d/1.0"]["polished_from"] == "e/1.0"
+    assert rows["c/1.0"]["objective"] == 0.033 and rows["c/1.0"]["polished_from"] == "b/1.0 d/1.0"
+    assert all(not rows[k]["polished_from"] for k in ("a/1.0", "b/1.0", "e/1.0", "f/1.0"))
+    assert [w[0]["objective"] for w in written[:2]] == [0.032, 0.300]  # the first pass kept c's old row
     # nothing left to try: a second polish of the same table solves nothing
     assert polish(rows, nb, execute, lambda cid, r: r, written.append) == 0 and len(calls) == 2
 

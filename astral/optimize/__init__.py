@@ -69,7 +69,7 @@ from .seeds import Seeded, start_of_row
 from .shape import Shape, sense, shape_of
 
 __all__ = ["CaseSolver", "Optimizer", "OptimizerCache", "Seeded", "Shape", "cases_of", "optimize_table",
-           "result_table", "shape_of", "solve_case", "solve_scenario"]
+           "result_table", "row_value", "shape_of", "solve_case", "solve_scenario"]
 
 
 def _release_memory():
@@ -301,19 +301,19 @@ class CaseSolver:
 
 
 def row_value(row, objective, refined=False):
-    """A row's objective for comparisons, smaller is better (sense): +inf without an optimum; with
-    refined, the exact (refined) objective where the row has one."""
+    """A row's objective for comparisons, smaller is better (sense): +inf without an optimum (or
+    without a number in its objective column); with refined, the exact (refined) objective where
+    the row has one. Rows of numbers or of CSV strings alike."""
     if row.get("status") != "optimal":
         return math.inf
-    v = None
-    if refined:
+    for k in ("objective_refined", "objective") if refined else ("objective",):
         try:
-            v = float(row.get("objective_refined"))
+            v = float(row.get(k))
         except (TypeError, ValueError):
-            v = None
-    if v is None or not math.isfinite(v):
-        v = float(row["objective"])
-    return sense(objective) * v
+            continue
+        if math.isfinite(v):
+            return sense(objective) * v
+    return math.inf
 
 
 def better_row(row, single, objective, refined=False):

@@ -105,7 +105,8 @@ def _cluster_size(scheduler, ex):
     return n or 5
 
 
-POLISH_MAX_ROWS = 200_000   # larger scans are not polished (the pass holds every row in memory)
+POLISH_MAX_ROWS = 100_000   # larger scans are not polished: the pass holds every row (as its CSV
+                            # record, store.Rows: ~1.5 KB a row, 150 MB at this size) for its plans
 
 
 def _polish(cases, by_id, store, run_chunks, watch, chunk_size, bar_of=None):
@@ -114,12 +115,14 @@ def _polish(cases, by_id, store, run_chunks, watch, chunk_size, bar_of=None):
     chunk_size (1 by default: each is a few planet solves), a progress bar per pass from
     bar_of(total, pass) (or none) -> rows improved."""
     from ..optimize.seeds import Seeded
-    from .polish import grid_neighbours, polish
-    if len(store) > POLISH_MAX_ROWS:
+    from .polish import grid_neighbours, planet_cases, polish
+    from .store import Rows
+    if len(store) > POLISH_MAX_ROWS or not planet_cases(cases):
         return 0
-    rows = {r["case"]: r for r in store.iter_rows() if r.get("case") in by_id}
-    if not any(r.get("target_body") for r in rows.values()):
-        return 0
+    rows = Rows()
+    for r in store.iter_rows():
+        if r.get("case") in by_id:
+            rows[r["case"]] = r
     nb = grid_neighbours([c for c in cases if c.id in rows])
     cs = int(chunk_size) if chunk_size else 1
 

@@ -4,9 +4,10 @@ one -- is solved again from the neighbours' optima (CaseSolver.solve_seeded), an
 is kept.
 
 Neighbours are the cases one step away along every scanned axis (the scan's grid: each scanned
-key's sorted values; 8 in a departure x flight-time map, 2 along a date scan). A case is seeded
-by its POLISH_SEEDS best neighbours whose value (the refined objective where refined, +inf
-without an optimum; smaller is better) is below its own by more than POLISH_GAIN of it. Passes
+key's sorted values; 8 in a departure x flight-time map, 2 along a date scan). A case whose value
+(the refined objective where refined, +inf without an optimum; smaller is better) is above the
+median of its solved neighbours' by more than POLISH_GAIN of it, or that has no solution, is
+seeded by its POLISH_SEEDS best neighbours below it. Passes
 repeat from the previous pass's table (a patch of worse cells heals from its edge inward), at
 most POLISH_PASSES, until one changes nothing. The plan of a pass depends only on the table
 before it, so no row depends on chunking, executor or case order. A row keeps which neighbours
@@ -24,14 +25,28 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable, Mapping, Sequence
+import statistics
+from collections.abc import Callable, Mapping, MutableMapping, Sequence
 
-POLISH_GAIN = 0.15    # a neighbour seeds a case when its value is below the case's by this fraction: above
-                      # the map's slopes -- on the 100 x 100 Mars porkchop a cell's smallest neighbour is
-                      # below it by > 1 % on 8757 of 9869 cells, > 5 % on 3539, > 10 % on 1467, > 17 % on
-                      # ~1070, > 23 % on 997 (the worse local optima: 3.1x their neighbours at the median)
+POLISH_GAIN = 0.15    # a case is solved again when its value is above its neighbours' median by this fraction
+                      # (the median, not the best neighbour: a map's slope puts a better neighbour next to most
+                      # cells -- on the 100 x 100 Mars porkchop the best neighbour is > 15 % below on 1108 of
+                      # 9869 cells, the median on 749, every one of them lower after the polish; on a 12 x 9
+                      # subgrid of it (18 x 50 days) 69 against 16 cells, 6 of them lower after the polish)
+POLISH_MIN = 1e-6     # a row is replaced by one better by more than this (relative): 42 of 1217 rows the first
+                      # version replaced (any gain) were the same optimum to 1e-3 (34 of them to 1e-6)
 POLISH_SEEDS = 2      # neighbours tried per case and pass (the best ones)
 POLISH_PASSES = 4     # passes at most
+
+
+def planet_cases(cases: Sequence) -> bool:
+    """Whether any of the scan's cases has a planet target (target.body in its scenario mapping):
+    the only ones the pass solves again."""
+    for c in cases:
+        t = c.scenario.get("target") if isinstance(c.scenario, Mapping) else None
+        if isinstance(t, Mapping) and t.get("body"):
+            return True
+    return False
 
 
 def grid_neighbours(cases: Sequence) -> dict[str, list[str]]:
@@ -71,17 +86,10 @@ def _offsets(n):
 
 def value(row: Mapping) -> float:
     """A row's value for the polish (smaller is better): the refined objective where the row has
-    one, else the objective; maximized objectives negated; +inf without an optimum."""
-    if row.get("status") != "optimal":
-        return math.inf
-    for k in ("objective_refined", "objective"):
-        try:
-            v = float(row.get(k))
-        except (TypeError, ValueError):
-            continue
-        if math.isfinite(v):
-            return -v if row.get("objective_name") == "max_radius" else v
-    return math.inf
+    one, else the objective, in its objective's sense; +inf without an optimum
+    (astral.optimize.row_value)."""
+    from ..optimize import row_value
+    return row_value(row, row.get("objective_name") or "", refined=True)
 
 
 def tried_of(row: Mapping) -> set[str]:
@@ -93,23 +101,31 @@ def tried_of(row: Mapping) -> set[str]:
 def plan(rows: Mapping[str, Mapping], neighbours: Mapping[str, Sequence[str]],
          fresh: set[str] | frozenset = frozenset()) -> list[tuple[str, list[str]]]:
     """[(case id, neighbour ids to seed it from)] of one pass, in the rows' order: planet-target
-    rows (column target_body) with a neighbour better by POLISH_GAIN that was not tried on it
-    (or was, but has a new optimum since: its id in fresh)."""
+    rows (column target_body) whose value is above the median of their solved neighbours' by
+    more than POLISH_GAIN of it, or that have no solution, seeded by their POLISH_SEEDS best
+    neighbours below them (by more than POLISH_MIN) not tried on them yet (or tried, but with a
+    new optimum since: their ids in fresh)."""
     vals = {cid: value(r) for cid, r in rows.items()}
     out = []
     for cid, r in rows.items():
         if not r.get("target_body") and r.get("status") == "optimal":
             continue
+        nb = [n for n in neighbours.get(cid, ()) if n in rows and rows[n].get("target_body")]
+        solved = [vals[n] for n in nb if math.isfinite(vals[n])]
+        if not solved:
+            continue
         v, done = vals[cid], tried_of(r) - set(fresh)
-        better = [n for n in neighbours.get(cid, ()) if n in rows and n not in done and rows[n].get("target_body")
-                  and vals[n] < (v - POLISH_GAIN * abs(v) if math.isfinite(v) else math.inf)]
+        med = statistics.median(solved)
+        if math.isfinite(v) and not v - med > POLISH_GAIN * abs(med):
+            continue                  # on the map's slope: no worse than its neighbours
+        better = [n for n in nb if n not in done and vals[n] < (v - POLISH_MIN * abs(v) if math.isfinite(v) else math.inf)]
         better.sort(key=lambda n: (vals[n], n))
         if better:
             out.append((cid, better[:POLISH_SEEDS]))
     return out
 
 
-def polish(rows: dict[str, dict], neighbours: Mapping[str, Sequence[str]],
+def polish(rows: MutableMapping[str, Mapping], neighbours: Mapping[str, Sequence[str]],
            execute: Callable[[list[tuple[str, list[dict]]], Callable[[str, dict], None]], None],
            build: Callable[[str, dict], dict], on_rows: Callable[[list[dict]], None]) -> int:
     """The passes on `rows` (case id -> row, updated in place): each pass's plan solved by
@@ -129,7 +145,7 @@ def polish(rows: dict[str, dict], neighbours: Mapping[str, Sequence[str]],
             vo = value(old)
             vn = value(new) if new is not None else math.inf
             tried = " ".join(sorted(tried_of(old) | set(seeds_of[cid])))
-            if vn < vo - 1e-9 * abs(vo) if math.isfinite(vo) else math.isfinite(vn):
+            if vn < vo - POLISH_MIN * abs(vo) if math.isfinite(vo) else math.isfinite(vn):
                 rows[cid] = dict(build(cid, new), polished_from=tried)
                 got_new.add(cid)
             else:
