@@ -36,7 +36,9 @@ POLISH_GAIN = 0.15    # a case is solved again when its value is above its neigh
 POLISH_MIN = 1e-6     # a row is replaced by one better by more than this (relative): 42 of 1217 rows the first
                       # version replaced (any gain) were the same optimum to 1e-3 (34 of them to 1e-6)
 POLISH_SEEDS = 2      # neighbours tried per case and pass (the best ones)
-POLISH_PASSES = 4     # passes at most
+POLISH_PASSES = 12    # passes at most (each ends the loop when it improves nothing): on the 100 x 100 Mars map
+                      # 4 passes left 53 cells with an untried better neighbour (51 cells above 1.3x their
+                      # neighbours' median), patches of worse cells healing one ring a pass
 
 
 def planet_cases(cases: Sequence) -> bool:
