@@ -19,7 +19,7 @@ Measured on the 100 x 100 Mars porkchop (benchmarks/reports/porkchop-map.md): 69
 optimal cells were above 1.3x the median of their neighbours (3.1x at the median); solved from
 their best neighbour's optimum, 12 of 12 sampled ones came down to the neighbours' level, at
 0.2-0.4 s each, against 5 of 12 with optimize.multistart: 3 at 1.1-4 s each. The pass over the
-whole map: 7.0 min with --workers 2 (the scan 85.5 min), 1348 rows improved, worse local optima
+whole map: 5.7 min with --workers 2 (the scan 85.5 min), 1301 rows improved, worse local optima
 693 -> 0, cells without a solution 131 -> 0."""
 from __future__ import annotations
 
