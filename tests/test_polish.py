@@ -29,7 +29,7 @@ def cases_grid(deps, days):
 
 def row(v, status="optimal", body="mars", tried=""):
     return {"status": status, "objective": v, "objective_refined": v, "target_body": body, "polished_from": tried,
-            "objective_name": "min_epsilon"}
+            "objective_name": "min_epsilon", "solve_ms": 1.0}
 
 
 def test_neighbours_are_one_step_along_every_scanned_axis():
@@ -86,6 +86,8 @@ def test_polish_keeps_the_better_row_and_marks_what_it_tried():
     assert rows["d/1.0"]["polished_from"] == "e/1.0"
     assert rows["c/1.0"]["objective"] == 0.033 and rows["c/1.0"]["polished_from"] == "b/1.0 d/1.0"
     assert all(not rows[k]["polished_from"] for k in ("a/1.0", "b/1.0", "e/1.0", "f/1.0"))
+    # solve_ms is every solve of the case: its first one's and the pass's (3 of c, 2 of d)
+    assert rows["c/1.0"]["solve_ms"] == 3.0 and rows["d/1.0"]["solve_ms"] == 2.0
     assert [w[0]["objective"] for w in written[:2]] == [0.032, 0.300]  # the first pass kept c's old row
     # nothing left to try: a second polish of the same table solves nothing
     assert polish(rows, nb, execute, lambda cid, r: r, written.append) == 0 and len(calls) == 2

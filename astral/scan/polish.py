@@ -94,6 +94,15 @@ def value(row: Mapping) -> float:
     return row_value(row, row.get("objective_name") or "", refined=True)
 
 
+def _ms(row: Mapping) -> float:
+    """A row's solve_ms as a number (0 where it has none)."""
+    try:
+        v = float(row.get("solve_ms"))
+    except (TypeError, ValueError):
+        return 0.0
+    return v if math.isfinite(v) else 0.0
+
+
 def tried_of(row: Mapping) -> set[str]:
     """The neighbours already tried on a row (column polished_from)."""
     s = row.get("polished_from") or ""
@@ -133,8 +142,9 @@ def polish(rows: MutableMapping[str, Mapping], neighbours: Mapping[str, Sequence
     """The passes on `rows` (case id -> row, updated in place): each pass's plan solved by
     `execute` (tasks [(case id, seed rows)], and a callback (case id, solver row) it calls as each
     result comes in), a solver row made a table row by `build` (the scan's case and scanned
-    columns), the better of old and new kept with its polished_from and handed to on_rows at
-    once (so an interrupted pass keeps what it finished). -> the number of rows improved."""
+    columns), the better of old and new kept with its polished_from (and solve_ms the sum of the
+    case's solves, the first one's and the pass's) and handed to on_rows at once (so an
+    interrupted pass keeps what it finished). -> the number of rows improved."""
     improved, fresh = 0, set()
     for _ in range(POLISH_PASSES):
         todo = plan(rows, neighbours, fresh)
@@ -147,11 +157,12 @@ def polish(rows: MutableMapping[str, Mapping], neighbours: Mapping[str, Sequence
             vo = value(old)
             vn = value(new) if new is not None else math.inf
             tried = " ".join(sorted(tried_of(old) | set(seeds_of[cid])))
+            spent = _ms(old) + (_ms(new) if new is not None else 0.0)    # solve_ms: all of the case's solves
             if vn < vo - POLISH_MIN * abs(vo) if math.isfinite(vo) else math.isfinite(vn):
-                rows[cid] = dict(build(cid, new), polished_from=tried)
+                rows[cid] = dict(build(cid, new), polished_from=tried, solve_ms=spent)
                 got_new.add(cid)
             else:
-                rows[cid] = dict(old, polished_from=tried)
+                rows[cid] = dict(old, polished_from=tried, solve_ms=spent)
             on_rows([rows[cid]])
 
         # the seeds are the rows before the pass (each task's list is built here, before any result)
