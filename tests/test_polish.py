@@ -15,7 +15,7 @@ from click.testing import CliRunner
 from astral.cli import main
 from astral.optimize import CaseSolver, options
 from astral.optimize.seeds import start_of_row
-from astral.scan.polish import POLISH_GAIN, POLISH_SEEDS, grid_neighbours, plan, polish, value
+from astral.scan.polish import MAX_AXES, POLISH_GAIN, POLISH_SEEDS, grid_neighbours, plan, polish, value
 from astral.scenario import validate_mapping
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -42,6 +42,8 @@ def test_neighbours_are_one_step_along_every_scanned_axis():
     # numbers sort by value, not by their text (9 < 10)
     num = [SimpleNamespace(id=str(t), scanned={"target.days": t}) for t in (10.0, 9.0, 100.0)]
     assert grid_neighbours(num)["10.0"] == ["9.0", "100.0"]
+    many = [SimpleNamespace(id=str(i), scanned={f"k{j}": float(i) for j in range(MAX_AXES + 1)}) for i in range(3)]
+    assert grid_neighbours(many) == {"0": [], "1": [], "2": []}          # too many axes: no polish
 
 
 def test_plan_seeds_worse_local_optima_and_unsolved_cells_not_slopes():

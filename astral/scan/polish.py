@@ -51,11 +51,15 @@ def planet_cases(cases: Sequence) -> bool:
     return False
 
 
+MAX_AXES = 4          # scans with more scanned keys have no neighbours (3^n - 1 of them a case: 80 at 4)
+
+
 def grid_neighbours(cases: Sequence) -> dict[str, list[str]]:
     """case id -> ids of the cases one step away along every scanned axis (the scanned keys'
-    sorted distinct values; cases sharing all coordinates are not neighbours)."""
+    sorted distinct values; cases sharing all coordinates are not neighbours); none for a scan
+    of more than MAX_AXES scanned keys."""
     keys = list(dict.fromkeys(k for c in cases for k in c.scanned))
-    if not keys:
+    if not keys or len(keys) > MAX_AXES:
         return {c.id: [] for c in cases}
     axes = {}
     for k in keys:
