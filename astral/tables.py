@@ -173,6 +173,16 @@ def order_columns(columns, scanned=()):
     return head + extras + (["message"] if "message" in cols else [])
 
 
+def number(row, key):
+    """A row's cell as a finite float (a CSV string or a number), or None where it is missing,
+    empty, not a number, or not finite -- the reading back of `cell`."""
+    try:
+        v = float(row.get(key))
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
+
+
 def csv_record(values):
     """One CSV record (strings) as csv_text writes it: csv.writer, newline terminated."""
     buf = io.StringIO()

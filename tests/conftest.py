@@ -26,3 +26,21 @@ def backends_agree():
                               for i in range(n)])
         assert np.max(np.abs(jac - fd) / (1 + np.abs(fd))) < 1e-8
     return check
+
+
+@pytest.fixture
+def porkchop_cell():
+    """cell(date, days) -> the scenario mapping of one cell of scenarios/sep-mars-2030-porkchop.yaml
+    (its scan section dropped, departure.date and target.days set)."""
+    from pathlib import Path
+
+    import yaml
+
+    def cell(date, days):
+        d = yaml.safe_load((Path(__file__).resolve().parent.parent / "scenarios" /
+                            "sep-mars-2030-porkchop.yaml").read_text())
+        d.pop("scan")
+        d["departure"]["date"] = date
+        d["target"]["days"] = days
+        return d
+    return cell

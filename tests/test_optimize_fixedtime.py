@@ -17,7 +17,7 @@ from astral import optimize as O
 from astral.cli import main
 from astral.constants import G0_M_S2, kms_from_v
 from astral.optimize import options
-from astral.optimize.shooting import Memo, kkt_residual, polish_match, shoot_solve
+from astral.optimize.shooting import Memo, kkt_residual, gauss_newton_match, shoot_solve
 
 MARS = dict(name="mars-fixed", model=dict(alpha=1.4, epsilon=0.03),
             thrust=dict(arcs=[dict(angle_deg=0, revs=0.3), dict(coast=True, revs=0.2)]),
@@ -279,17 +279,7 @@ def test_shooting_says_when_slsqp_stops_at_its_iteration_limit():
     assert not lim and np.allclose(z, [0.2, 0.4], atol=1e-6), note
 
 
-def porkchop_cell(date, days):
-    """One cell of scenarios/sep-mars-2030-porkchop.yaml: departure date x target.days."""
-    d = yaml.safe_load((Path(__file__).resolve().parent.parent / "scenarios" /
-                        "sep-mars-2030-porkchop.yaml").read_text())
-    d.pop("scan")
-    d["departure"]["date"] = date
-    d["target"]["days"] = days
-    return d
-
-
-def test_the_650_day_porkchop_cell_finds_the_low_thrust_family_and_refines_it():
+def test_the_650_day_porkchop_cell_finds_the_low_thrust_family_and_refines_it(porkchop_cell):
     """2030-07-01 + 650 days of the porkchop scenario (min_epsilon). With a grid of coast lengths
     (before the grid met the time: Optimizer._coast_for_time) it ended in a family at eps 0.199
     whose refine needed 50 SLSQP iterations (it failed at the old 40-iteration limit); every grid
@@ -305,7 +295,7 @@ def test_the_650_day_porkchop_cell_finds_the_low_thrust_family_and_refines_it():
     assert not r["valid"] and "eps_local" in r["validity"]
 
 
-def test_the_porkchop_cell_once_called_infeasible_is_reached():
+def test_the_porkchop_cell_once_called_infeasible_is_reached(porkchop_cell):
     """2030-12-28 + 700 days of the bundled porkchop was `infeasible` (10 IPOPT starts at their
     150-iteration limit from a grid of coast lengths): a false claim. From the grid that meets the
     time it is optimal at eps 0.0246 (numeric miss 1.3e-4 AU) and refined to an exact trajectory
@@ -316,12 +306,12 @@ def test_the_porkchop_cell_once_called_infeasible_is_reached():
     assert r["epsilon_refined"] == pytest.approx(0.0246, rel=0.02)
 
 
-def test_a_refine_that_least_squares_leaves_just_off_the_planet_is_polished():
+def test_a_refine_that_least_squares_leaves_just_off_the_planet_is_polished(porkchop_cell):
     """2030-11-07 + 495 days of the porkchop scenario: SLSQP reached the optimum (first-order
     conditions to 2e-6) and least squares (trf) stopped on its step tolerance with the match at
     9.9e-9 r0, the refined miss 1.04e-8 -- over REFINE_TOL, so the row was `failed` (a blank cell;
     measured before the change; 6 such cells of a 100 x 100 map, benchmarks/reports/porkchop-map.md).
-    Gauss-Newton steps from there (shooting.polish_match) reach 2e-14 in 3 steps."""
+    Gauss-Newton steps from there (shooting.gauss_newton_match) reach 2e-14 in 3 steps."""
     r = O.solve_case(porkchop_cell("2030-11-07", 495))
     assert r["status"] == "optimal", r["message"]
     assert r["valid_refined"] and r["miss_numeric_refined"] < 1e-12
@@ -329,8 +319,8 @@ def test_a_refine_that_least_squares_leaves_just_off_the_planet_is_polished():
     assert r["epsilon_refined"] == pytest.approx(0.028103, rel=1e-4)
 
 
-def test_polish_match_reaches_the_root_past_a_bound():
-    """polish_match on res(z) = (z0 + z1 + z2 - 1, z0 - z1^2) from 1e-7 off a root, z2 free 1e-12
+def test_gauss_newton_match_reaches_the_root_past_a_bound():
+    """gauss_newton_match on res(z) = (z0 + z1 + z2 - 1, z0 - z1^2) from 1e-7 off a root, z2 free 1e-12
     below its upper bound 0.1: the first step pushes z2 past it and is clipped (the match 3.3e-8,
     measured), the next ones hold z2 on the bound and reach the match to 1e-13; a point on the
     root is returned as it is."""
@@ -338,11 +328,11 @@ def test_polish_match_reaches_the_root_past_a_bound():
     zl, zu = np.array([-2.0, -2.0, -2.0]), np.array([2.0, 2.0, 0.1])
     z1 = (-1.0 + math.sqrt(1.0 + 4.0 * 0.9)) / 2.0                 # z2 = 0.1: z1^2 + z1 - 0.9 = 0
     z0 = np.array([z1 * z1 - 5e-8, z1 - 5e-8, 0.1 - 1e-12])
-    z, r, steps = polish_match(res, z0, zl, zu)
+    z, r, steps = gauss_newton_match(res, z0, zl, zu)
     assert r < 1e-13 and steps >= 2 and np.max(np.abs(res(z))) == r, (r, steps)
     assert z[2] == 0.1
     zr = np.array([z1 * z1, z1, 0.1])
-    same, r0, k0 = polish_match(res, zr, zl, zu)
+    same, r0, k0 = gauss_newton_match(res, zr, zl, zu)
     assert k0 == 0 and np.array_equal(same, zr) and r0 < 1e-15
 
 

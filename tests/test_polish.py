@@ -95,20 +95,13 @@ def test_polish_keeps_the_better_row_and_marks_what_it_tried():
     assert polish(rows, nb, execute, lambda cid, r: r, written.append) == 0 and len(calls) == 2
 
 
-def porkchop_cell(date, days):
-    d = yaml.safe_load(PORKCHOP.read_text())
-    d.pop("scan")
-    d["departure"]["date"], d["target"]["days"] = date, float(days)
-    return d
-
-
 @pytest.mark.parametrize("three_d", [False, True])
-def test_start_of_row_is_the_optimum_the_row_describes(three_d):
+def test_start_of_row_is_the_optimum_the_row_describes(three_d, porkchop_cell):
     """The decision vector read back from a solved porkchop cell's row (its CSV text) is the
     optimizer's own optimum bit for bit, planar and in 3-D (the elevations of the thrust and the
     launch, in the orbit frame); a row without a solution gives no start."""
     s = CaseSolver()
-    d = porkchop_cell("2030-11-19", 530)
+    d = porkchop_cell("2030-11-19", 530.0)
     if three_d:
         d["target"]["planar"], d["thrust"]["frame"] = False, "orbit"
     scn = validate_mapping(d, "t")
@@ -177,7 +170,7 @@ def test_polished_rows_do_not_depend_on_the_executor(two_cells):
     assert a[keep].astype(str).reset_index(drop=True).equals(b[keep].astype(str).reset_index(drop=True))
 
 
-def test_solve_seeded_needs_a_seed_with_a_solution():
+def test_solve_seeded_needs_a_seed_with_a_solution(porkchop_cell):
     s = CaseSolver()
-    r = s.solve_seeded(copy.deepcopy(porkchop_cell("2030-11-19", 535)), [{"status": "failed", "epsilon": ""}])
+    r = s.solve_seeded(copy.deepcopy(porkchop_cell("2030-11-19", 535.0)), [{"status": "failed", "epsilon": ""}])
     assert r["status"] == "failed" and "no seed gives a start" in r["message"]

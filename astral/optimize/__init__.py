@@ -62,8 +62,9 @@ from collections import OrderedDict
 from ..blas import one_thread
 from ..errors import OptimizeInputError, ScenarioError
 from ..settings import DEFAULT
-from .optimizer import Optimizer
+from .optimizer import Optimizer, refine_of
 from .options import MAX_SHAPES
+from ..tables import number
 from .report import _row_fail
 from .seeds import Seeded, start_of_row
 from .shape import Shape, sense, shape_of
@@ -189,11 +190,9 @@ class CaseSolver:
         its shape (the batched search covers the shape; no refine, no multistart): the scan's
         default chunk size follows from it (astral.scan.executors.default_chunk_size). A case
         that cannot be read says True (it fails as its own row when solved)."""
-        from ..scenario import Scenario, validate_mapping
         from .batch import covers, takes
         try:
-            if not isinstance(scn, Scenario):
-                scn = validate_mapping(scn, "<case>")
+            scn = _scenario(scn)
             return not self.refine and takes(scn) and covers(shape_of(scn, self.method))
         except Exception:  # noqa: BLE001
             return True
@@ -213,7 +212,6 @@ class CaseSolver:
             return self._solve_many(payloads)
 
     def _solve_many(self, payloads):
-        from ..scenario import Scenario, validate_mapping
         from .batch import takes
         n = len(payloads)
         rows, scns, groups = [None] * n, [None] * n, {}
@@ -223,8 +221,7 @@ class CaseSolver:
                 rows[i] = self.solve_seeded(scn.scenario, scn.seeds)
                 continue
             try:
-                if not isinstance(scn, Scenario):
-                    scn = validate_mapping(scn, scn.get("name", "<case>") if isinstance(scn, dict) else "<case>")
+                scn = _scenario(scn)
                 scns[i] = scn
                 groups.setdefault(shape_of(scn, self.method), []).append(i)
             except Exception as exc:  # noqa: BLE001
@@ -263,25 +260,24 @@ class CaseSolver:
         one solve per seed (refine as the case says) -> the best row, its `start` column naming the
         seed ('neighbour <case>'); a failed row when no seed gives a start (another shape, a row
         without a solution). The row depends on the case and the seeds' columns only."""
-        from ..scenario import Scenario, validate_mapping
         t0 = time.perf_counter()
         with one_thread():
             try:
-                if not isinstance(scn, Scenario):
-                    scn = validate_mapping(scn, scn.get("name", "<case>") if isinstance(scn, dict) else "<case>")
+                scn = _scenario(scn)
                 opt = self.cache.for_scenario(scn, self.method)
                 sh = opt.shape
-                refine = self.refine if self.refine is not None else bool(scn.model.optimize and scn.model.optimize.refine)
+                refine = refine_of(scn, self.refine)
+                val, bounds = opt.case_values(scn)
                 best = None
                 for seed in seeds:
-                    val, bounds = opt.case_values(scn)
                     x0 = start_of_row(sh, seed, val) if sh.target == "body" else None
                     if x0 is None:
                         continue
                     base = {"case": scn.name, "objective_name": sh.objective, "method": sh.method}
                     ts = time.perf_counter()
-                    row = opt._solve_body(scn, val, bounds, base, ts, refine,
-                                          start=(x0, float(seed.get("planet_revs") or 0.0)))
+                    revs = number(seed, "planet_revs")
+                    row = opt._solve_body(scn, dict(val), bounds, base, ts, refine,
+                                          start=(x0, 0.0 if revs is None else revs))
                     row["start"] = f"neighbour {seed.get('case', '')}"
                     best = row if best is None else better_row(best, row, sh.objective, refined=True)
             except Exception as exc:  # noqa: BLE001 -- a failed case is a row
@@ -300,6 +296,14 @@ class CaseSolver:
         return _row_fail({"case": name}, "failed", f"{type(exc).__name__}: {exc}", t0)
 
 
+def _scenario(payload):
+    """A case's Scenario: itself, or its raw mapping validated (the scan hands either)."""
+    from ..scenario import Scenario, validate_mapping
+    if isinstance(payload, Scenario):
+        return payload
+    return validate_mapping(payload, payload.get("name", "<case>") if isinstance(payload, dict) else "<case>")
+
+
 def row_value(row, objective, refined=False):
     """A row's objective for comparisons, smaller is better (sense): +inf without an optimum (or
     without a number in its objective column); with refined, the exact (refined) objective where
@@ -307,11 +311,8 @@ def row_value(row, objective, refined=False):
     if row.get("status") != "optimal":
         return math.inf
     for k in ("objective_refined", "objective") if refined else ("objective",):
-        try:
-            v = float(row.get(k))
-        except (TypeError, ValueError):
-            continue
-        if math.isfinite(v):
+        v = number(row, k)
+        if v is not None:
             return sense(objective) * v
     return math.inf
 

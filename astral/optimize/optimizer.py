@@ -50,6 +50,11 @@ from .stallstop import StallStop
 from .threed import ThreeDTargets, departure_frame, on_departure_plane
 
 
+def refine_of(scn, refine=None):
+    """Whether a case is refined: the caller's refine, else its scenario's optimize.refine."""
+    return scn.model.optimize.refine if refine is None and scn.model.optimize else bool(refine)
+
+
 class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
     """One NLP for one Shape, built once; `solve(scenario)` for each case (a row dict)."""
     def __init__(self, shape, cache, ipopt_options=None):
@@ -286,7 +291,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
             return _row_fail(base, "failed", f"{sh.objective} needs target.max_days (a time limit) "
                              "or target.days (a fixed time of flight)", t0)
         val, bounds = self.case_values(scn)
-        refine = scn.model.optimize.refine if refine is None and scn.model.optimize else bool(refine)
+        refine = refine_of(scn, refine)
         if sh.target == "body":
             return self._solve_planet(scn, val, bounds, base, t0, refine)
         extra = []                              # the apsis arrivals (arrivals.join): more starts only

@@ -112,9 +112,9 @@ KKT_TOL = 1e-4        # ... and is then certified optimal only if the first-orde
 KKT_STEP = 1e-6       # central-difference step of those conditions (scaled variables; 1e-7 .. 1e-5 agree
                       # to 15 % on 2030-07-21)
 REFINE_TOL = 1e-8     # refined numeric miss [r0] accepted as exact
-POLISH_FROM = 1e-9   # the refine's match above this after least squares: Gauss-Newton steps from there
-POLISH_IT = 8         # (shooting.polish_match: at most POLISH_IT, central differences of step
-POLISH_STEP = 1e-7    # POLISH_STEP (|z| + 1e-2) in the scaled variables)
+GN_FROM = 1e-9       # the refine's match above this after least squares: Gauss-Newton steps from there
+GN_IT = 8            # (shooting.gauss_newton_match: at most GN_IT, central differences of step
+GN_STEP = 1e-7       # GN_STEP (|z| + 1e-2) in the scaled variables)
 REFINE_MAXITER = 200  # SLSQP iterations / least-squares evaluations of a planet refine. 40 before
                       # 2026-12-21; measured on a 9 x 10 porkchop of sep-mars-2030-porkchop
                       # (min_epsilon at fixed times, same machine): 31 of 90 refines stopped at 40

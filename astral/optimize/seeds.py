@@ -9,6 +9,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..tables import number
+
 
 @dataclass(frozen=True)
 class Seeded:
@@ -19,14 +21,6 @@ class Seeded:
     seeds: tuple = field(default_factory=tuple)
 
 
-def _num(row, key):
-    try:
-        v = float(row.get(key))
-    except (TypeError, ValueError):
-        return None
-    return v if math.isfinite(v) else None
-
-
 def start_of_row(sh, row, val):
     """x (in Shape.free's order) of the analytic optimum that `row` describes -- its columns
     epsilon, angle_deg / arcs[i]_angle_deg, elevation_deg / arc{i}_elevation_deg, revs /
@@ -34,7 +28,7 @@ def start_of_row(sh, row, val):
     being solved (val: its fixed quantities, Optimizer.case_values). None when a column is
     missing or not a number (a row without a solution), or sh has a variable no row gives."""
     multi = len(sh.arcs) > 1
-    eps = _num(row, "epsilon")
+    eps = number(row, "epsilon")
     if eps is None or eps <= 0.0:
         return None
     x = []
@@ -43,19 +37,19 @@ def start_of_row(sh, row, val):
         if key == "eps":
             v = math.log(eps)
         elif key.startswith("beta"):
-            v = _num(row, f"arc{i}_angle_deg" if multi else "angle_deg")
+            v = number(row, f"arc{i}_angle_deg" if multi else "angle_deg")
             v = None if v is None else math.radians(v)
         elif key.startswith("gamma"):
-            v = _num(row, f"arc{i}_elevation_deg" if multi else "elevation_deg")
+            v = number(row, f"arc{i}_elevation_deg" if multi else "elevation_deg")
             v = None if v is None else math.radians(v)
         elif key.startswith("len"):
-            revs = _num(row, f"arc{i}_revs" if multi else "revs")
+            revs = number(row, f"arc{i}_revs" if multi else "revs")
             v = None if revs is None else 2.0 * math.pi * revs * (eps if sh.arcs[int(i)] == "thrust" else 1.0)
         elif key == "vinf":
-            v = _num(row, "vinf_kms")
+            v = number(row, "vinf_kms")
             v = None if v is None else v / val["V_kms"]
         elif key in ("vang", "vdec"):
-            v = _num(row, "vinf_angle_deg" if key == "vang" else "vinf_elevation_deg")
+            v = number(row, "vinf_angle_deg" if key == "vang" else "vinf_elevation_deg")
             v = None if v is None else math.radians(v)
         else:
             return None

@@ -1,8 +1,8 @@
 """The shooting solver of planet-target refines (planar and 3-D): SLSQP on the refine's objective
 (the numeric flight time for min_time, the decision variable for min_epsilon / min_vinf) subject
 to the numeric planet match, when the variables outnumber the equations; then a least-squares
-(trf) polish of the match, and Gauss-Newton steps where that stalls above POLISH_FROM
-(polish_match). One implementation for both frames."""
+(trf) polish of the match, and Gauss-Newton steps where that stalls above GN_FROM
+(gauss_newton_match). One implementation for both frames."""
 from __future__ import annotations
 
 import time
@@ -10,11 +10,11 @@ import time
 import numpy as np
 
 from .options import (
+    GN_FROM,
+    GN_IT,
+    GN_STEP,
     KKT_STEP,
     KKT_TOL,
-    POLISH_FROM,
-    POLISH_IT,
-    POLISH_STEP,
     REFINE_MAXITER,
     STALL_DF,
     STALL_ITERS,
@@ -73,7 +73,7 @@ def _central_jacobian(fun, z, h):
     return J
 
 
-def polish_match(res, z, zl, zu, it=POLISH_IT, h=POLISH_STEP):
+def gauss_newton_match(res, z, zl, zu, it=GN_IT, h=GN_STEP):
     """Minimum-norm Gauss-Newton steps on the match res(z) = 0 over the variables off their bounds
     [zl, zu] (the Jacobian by central differences of step h (|z| + 1e-2)), each clipped to the box
     -> (z with the smallest max |res| met, that max, the step it was met after); z itself when no
@@ -191,8 +191,8 @@ def shoot_solve(shot, z0, zl, zu, n_eq, fobj, tmax, time_of, maxiter=REFINE_MAXI
     except Exception as exc:  # noqa: BLE001
         note = (note + "; " if note else "") + f"least squares: {type(exc).__name__}: {exc}"
     r_ls = float(np.max(np.abs(res(z))))
-    if not r_ls < POLISH_FROM:
-        z, r_gn, steps = polish_match(res, z, zl, zu)
+    if not r_ls < GN_FROM:
+        z, r_gn, steps = gauss_newton_match(res, z, zl, zu)
         note += f"; Gauss-Newton: the match {r_ls:.2g} -> {r_gn:.2g} in {steps} step(s)"
     return z, note, limited
 

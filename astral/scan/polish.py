@@ -28,6 +28,8 @@ import math
 import statistics
 from collections.abc import Callable, Mapping, MutableMapping, Sequence
 
+from ..tables import number
+
 POLISH_GAIN = 0.15    # a case is solved again when its value is above its neighbours' median by this fraction
                       # (the median, not the best neighbour: a map's slope puts a better neighbour next to most
                       # cells -- on the 100 x 100 Mars porkchop the best neighbour is > 15 % below on 1108 of
@@ -98,13 +100,9 @@ def value(row: Mapping) -> float:
     return row_value(row, row.get("objective_name") or "", refined=True)
 
 
-def _ms(row: Mapping) -> float:
-    """A row's solve_ms as a number (0 where it has none)."""
-    try:
-        v = float(row.get("solve_ms"))
-    except (TypeError, ValueError):
-        return 0.0
-    return v if math.isfinite(v) else 0.0
+def better(a: float, b: float) -> bool:
+    """Value a better than b by more than POLISH_MIN of it (any finite a where b is +inf)."""
+    return a < b - POLISH_MIN * abs(b) if math.isfinite(b) else math.isfinite(a)
 
 
 def tried_of(row: Mapping) -> set[str]:
@@ -133,10 +131,9 @@ def plan(rows: Mapping[str, Mapping], neighbours: Mapping[str, Sequence[str]],
         med = statistics.median(solved)
         if math.isfinite(v) and not v - med > POLISH_GAIN * abs(med):
             continue                  # on the map's slope: no worse than its neighbours
-        better = [n for n in nb if n not in done and vals[n] < (v - POLISH_MIN * abs(v) if math.isfinite(v) else math.inf)]
-        better.sort(key=lambda n: (vals[n], n))
-        if better:
-            out.append((cid, better[:POLISH_SEEDS]))
+        seeds = sorted((n for n in nb if n not in done and better(vals[n], v)), key=lambda n: (vals[n], n))
+        if seeds:
+            out.append((cid, seeds[:POLISH_SEEDS]))
     return out
 
 
@@ -158,11 +155,9 @@ def polish(rows: MutableMapping[str, Mapping], neighbours: Mapping[str, Sequence
 
         def result(cid, new):
             old = rows[cid]
-            vo = value(old)
-            vn = value(new) if new is not None else math.inf
             tried = " ".join(sorted(tried_of(old) | set(seeds_of[cid])))
-            spent = _ms(old) + (_ms(new) if new is not None else 0.0)    # solve_ms: all of the case's solves
-            if vn < vo - POLISH_MIN * abs(vo) if math.isfinite(vo) else math.isfinite(vn):
+            spent = (number(old, "solve_ms") or 0.0) + (number(new, "solve_ms") or 0.0)   # all of the case's solves
+            if better(value(new), value(old)):
                 rows[cid] = dict(build(cid, new), polished_from=tried, solve_ms=spent)
                 got_new.add(cid)
             else:
