@@ -44,3 +44,20 @@ def porkchop_cell():
         d["target"]["days"] = days
         return d
     return cell
+
+
+@pytest.fixture
+def solve_full():
+    """solve(mapping) -> the case's row on the full harmonic tier (optimize.tiers.full: the model
+    every fast-tier row is certified against), as optimize.solve_case solves it otherwise: the
+    tests that pin a measured search or refine path on one case (a path a 1e-15 change of the
+    model can switch) run it there."""
+    from astral.blas import one_thread
+    from astral.optimize import OptimizerCache, shape_of, tiers
+    from astral.scenario import validate_mapping
+
+    def solve(raw):
+        scn = validate_mapping(raw, "test")
+        with one_thread():
+            return OptimizerCache().get(tiers.full(shape_of(scn))).solve(scn, case=0)
+    return solve

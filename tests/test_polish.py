@@ -98,7 +98,7 @@ def test_polish_keeps_the_better_row_and_marks_what_it_tried():
 @pytest.mark.parametrize("three_d", [False, True])
 def test_start_of_row_is_the_optimum_the_row_describes(three_d, porkchop_cell):
     """The decision vector read back from a solved porkchop cell's row (its CSV text) is the
-    optimizer's own optimum bit for bit, planar and in 3-D (the elevations of the thrust and the
+    optimizer's own optimum to the rounding of its degree columns (an ulp or two), planar and in 3-D (the elevations of the thrust and the
     launch, in the orbit frame); a row without a solution gives no start."""
     s = CaseSolver()
     d = porkchop_cell("2030-11-19", 530.0)
@@ -111,7 +111,9 @@ def test_start_of_row_is_the_optimum_the_row_describes(three_d, porkchop_cell):
     val, _b = opt.case_values(scn)
     assert ("gamma0" in opt.shape.free and "vdec" in opt.shape.free) == three_d
     x = start_of_row(opt.shape, {k: str(v) for k, v in r.items()}, val)
-    assert np.array_equal(x, s.cache.last_optimum[opt.shape]), (x, s.cache.last_optimum[opt.shape])
+    xo = s.cache.last_optimum[opt.shape]
+    # the angles go through degrees in the row: radians(degrees(b)) is b to an ulp or two
+    assert np.all(np.abs(x - xo) <= 2.0 * np.finfo(float).eps * np.abs(xo)), (x, xo)
     assert start_of_row(opt.shape, {k: ("nan" if k == "epsilon" else str(v)) for k, v in r.items()}, val) is None
 
 

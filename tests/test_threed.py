@@ -355,14 +355,16 @@ def test_multistart_never_worse_on_a_3d_flyby():
     assert many["t_days"] <= one["t_days"] * (1.0 + 1e-9) and many["starts"] > one["starts"], (one["t_days"], many["t_days"])
 
 
-def test_3d_cell_whose_refine_fails_is_solved_from_the_planar_optimum():
+def test_3d_cell_whose_refine_fails_is_solved_from_the_planar_optimum(solve_full):
     """A 3-D porkchop cell (sep-mars-2030-porkchop with target.planar: false, thrust.frame: orbit;
     2030-07-01 + 800 d, min_epsilon): its grid's analytic 3-D optimum is eps 0.27 with the thrust
     radial (on its bound), far outside the domain, and its refine did not converge (the row was
     `failed`, a blank cell: measured before the change, benchmarks/reports/porkchop-3d.md). A 3-D
     row that fails is now solved once more from the planar optimum (eps 0.0216 there): optimal,
     valid, refined at eps 0.0261 (measured), its refined columns reaching the real Mars, flown
-    independently by DOP853 from Earth's real state."""
+    independently by DOP853 from Earth's real state. That path is the full harmonic tier's; on the
+    default (fast) tier the first 3-D solve finds the domain's optimum itself (eps 0.0260, measured)
+    and refines it to the same exact trajectory (eps_refined within 1e-4)."""
     import yaml
     from pathlib import Path
     raw = yaml.safe_load((Path(__file__).resolve().parents[1] / "scenarios" / "sep-mars-2030-porkchop.yaml").read_text())
@@ -370,9 +372,12 @@ def test_3d_cell_whose_refine_fails_is_solved_from_the_planar_optimum():
     raw["target"].update(planar=False, days=800)
     raw["thrust"]["frame"] = "orbit"
     raw["departure"]["date"] = "2030-07-01"
-    row = O.solve_case(copy.deepcopy(raw))
+    row = solve_full(copy.deepcopy(raw))
     assert row["status"] == "optimal", row["message"]
     assert row["start"] == "planar optimum" and row["frame"] == "3-D"
+    fast = O.solve_case(copy.deepcopy(raw))
+    assert fast["status"] == "optimal" and fast["valid"] and fast["valid_refined"], fast["validity"]
+    assert fast["epsilon_refined"] == pytest.approx(row["epsilon_refined"], rel=1e-4)
     assert row["valid"] and row["valid_refined"], row["validity"]
     assert 0.02 < row["epsilon_refined"] < 0.03 and row["miss_numeric_refined"] < 1e-8
     flown = dict(raw, model=dict(raw["model"], epsilon=row["epsilon_refined"]))

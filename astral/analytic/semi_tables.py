@@ -250,8 +250,19 @@ _THETA = lambda N: np.exp(-2j * np.pi * np.arange(N) / N)
 
 @functools.lru_cache(maxsize=16)
 def tables(alpha, harmonics=HARMONICS, degree=DEGREE, degree_periodic=DEGREE_PERIODIC, N=N_SPECTRAL, order=2):
-    """Build the tables of notes §6 for one alpha (cached per argument tuple); order 3 adds
-    G3 (cubic in eta, zeta), H2, w2, v2 (bilinear)."""
+    """The tables of notes §6 for one alpha (build_tables, cached per argument tuple). Fewer
+    harmonics than HARMONICS: the full tables' periodic rows of |m| <= harmonics (`truncated`:
+    each harmonic's fit is its own, so these are the rows build_tables makes with that many,
+    bit for bit: tests/test_semi_tiers.py), the rates unchanged (they do not depend on the
+    harmonics kept)."""
+    if int(harmonics) < HARMONICS:
+        return truncated(tables(alpha, HARMONICS, degree, degree_periodic, N, order), int(harmonics))
+    return build_tables(alpha, harmonics, degree, degree_periodic, N, order)
+
+
+def build_tables(alpha, harmonics=HARMONICS, degree=DEGREE, degree_periodic=DEGREE_PERIODIC, N=N_SPECTRAL, order=2):
+    """Build the tables of notes §6 for one alpha (uncached: `tables` is the cached front); order
+    3 adds G3 (cubic in eta, zeta), H2, w2, v2 (bilinear)."""
     alpha = float(alpha)
     x, _W, rho, e = _nodes()
     runs = _basis_runs(alpha, e, N, order)
@@ -305,3 +316,14 @@ def tables(alpha, harmonics=HARMONICS, degree=DEGREE, degree_periodic=DEGREE_PER
     R = np.array(mats)
     R.flags.writeable = False
     return Tables(alpha, R, tuple(rows), tuple(periodic), tuple(err.items()), int(order))
+
+
+def truncated(tab, harmonics):
+    """The tables with the periodic parts' harmonics |m| <= harmonics only (the rates as they are)."""
+    periodic = []
+    for name, mat, rows in tab.periodic:
+        keep = [i for i, (_mon, m, _part) in enumerate(rows) if abs(m) <= harmonics]
+        sub = np.array(mat[keep]).reshape(len(keep), mat.shape[1])
+        sub.flags.writeable = False
+        periodic.append((name, sub, tuple(rows[i] for i in keep)))
+    return tab._replace(periodic=tuple(periodic))

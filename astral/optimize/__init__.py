@@ -66,6 +66,7 @@ from .optimizer import Optimizer, refine_of
 from .options import MAX_SHAPES
 from ..tables import number
 from .report import _row_fail
+from . import tiers
 from .seeds import Seeded, start_of_row
 from .shape import Shape, sense, shape_of
 
@@ -214,7 +215,7 @@ class CaseSolver:
     def _solve_many(self, payloads):
         from .batch import takes
         n = len(payloads)
-        rows, scns, groups = [None] * n, [None] * n, {}
+        rows, scns, groups, spent = [None] * n, [None] * n, {}, {}
         t0 = [time.perf_counter()] * n
         for i, scn in enumerate(payloads):
             if isinstance(scn, Seeded):          # a case solved from other cases' optima (scan polish)
@@ -226,7 +227,9 @@ class CaseSolver:
                 groups.setdefault(shape_of(scn, self.method), []).append(i)
             except Exception as exc:  # noqa: BLE001
                 rows[i] = self._failed(scn, exc, t0[i])
-        for sh, idx in groups.items():
+        work = list(groups.items())
+        while work:
+            sh, idx = work.pop(0)
             ts = time.perf_counter()
             try:
                 b = None if self.refine else self.cache.batch(sh)
@@ -235,21 +238,29 @@ class CaseSolver:
             except Exception:  # noqa: BLE001 -- the batch failed as a whole: every case alone
                 got = [None] * len(idx)
             ms = 1e3 * (time.perf_counter() - ts) / len(idx)
+            retry = []                 # optima the fast harmonic tier moves by more than TIER_TOL
             for i, r in zip(idx, got):
-                if r is not None:
-                    r["solve_ms"] = ms
+                if r is not None and not tiers.certified(r):
+                    retry.append(i)
+                elif r is not None:
+                    r["solve_ms"] = ms + spent.pop(i, 0.0)
                     rows[i] = r
+            if retry:                  # the same pipeline on the full model, after this shape
+                for i in retry:
+                    spent[i] = spent.get(i, 0.0) + ms
+                work.append((tiers.full(sh), retry))
+                idx = [i for i in idx if i not in set(retry)]
             for i in idx:      # the shape's other cases now, while its Optimizer is in the cache
                 single = rows[i] if rows[i] is not None and not takes(scns[i]) else None
                 if rows[i] is None or single is not None:
                     t = time.perf_counter()
                     try:
-                        rows[i] = solve_scenario(scns[i], method=self.method, refine=self.refine,
-                                                 case=scns[i].name, cache=self.cache)
+                        rows[i] = self.cache.get(sh).solve(scns[i], refine=self.refine, case=scns[i].name)
+                        rows[i]["solve_ms"] = rows[i].get("solve_ms", 0.0) + spent.pop(i, 0.0)
                         if single is not None:          # multistart: never worse than the single start
-                            spent = single["solve_ms"] + rows[i].get("solve_ms", 0.0)
+                            total = single["solve_ms"] + rows[i].get("solve_ms", 0.0)
                             rows[i] = better_row(rows[i], single, sh.objective)
-                            rows[i]["solve_ms"] = spent
+                            rows[i]["solve_ms"] = total
                     except Exception as exc:  # noqa: BLE001
                         rows[i] = self._failed(scns[i], exc, t)
         return rows
@@ -276,8 +287,12 @@ class CaseSolver:
                     base = {"case": scn.name, "objective_name": sh.objective, "method": sh.method}
                     ts = time.perf_counter()
                     revs = number(seed, "planet_revs")
-                    row = opt._solve_body(scn, dict(val), bounds, base, ts, refine,
-                                          start=(x0, 0.0 if revs is None else revs))
+                    start = (x0, 0.0 if revs is None else revs)
+                    row = opt._solve_body(scn, dict(val), bounds, base, ts, refine, start=start)
+                    if not tiers.certified(row):       # off the fast tier's truncation: the full model
+                        row = self.cache.get(tiers.full(sh))._solve_body(scn, dict(val), bounds, dict(base), ts,
+                                                                          refine, start=start)
+                        tiers.certified(row)
                     row["start"] = f"neighbour {seed.get('case', '')}"
                     best = row if best is None else better_row(best, row, sh.objective, refined=True)
             except Exception as exc:  # noqa: BLE001 -- a failed case is a row

@@ -19,7 +19,7 @@ from ..core.elements import (
 )
 from ..ephemeris import speed_unit_kms
 from ..scenario.convert import direction_of
-from . import arrivals, claims
+from . import arrivals, claims, tiers
 from .model import (
     _param_keys,
     constraints,
@@ -35,16 +35,13 @@ from .options import (
     FEAS_TOL,
     PHIT_MAX_A2,
     POINT_REVS_MAX,
-    PROJ_IT,
-    PROJ_MAX,
-    PROJ_TOL,
     SCREEN,
 )
 from .grid import GridGuess
 from .planet import PlanetTargets
 from .refine import Refine
 from .report import Report, _iso_date, _row_fail, mark_outside_domain, on_bounds
-from .shape import _vinf_bounds_kms, box, eta_min, on_bound, seam_start, sense
+from .shape import _vinf_bounds_kms, box, eta_min, seam_start, sense
 from .newton import max_violation
 from .stallstop import StallStop
 from .threed import ThreeDTargets, departure_frame, on_departure_plane
@@ -283,7 +280,17 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
     # -- solve ---------------------------------------------------------------------
 
     def solve(self, scn, refine=None, case=0):
-        """Optimize one case (a validated Scenario of this shape) -> row dict."""
+        """Optimize one case (a validated Scenario of this shape) -> row dict. On the fast harmonic
+        tier (optimize.tiers) an optimum whose end state is more than TIER_TOL off the full model's
+        is solved again on the full model (the row's solve_ms: both solves)."""
+        row = self._solve(scn, refine, case)
+        if tiers.certified(row):
+            return row
+        again = self.cache.get(tiers.full(self.shape)).solve(scn, refine=refine, case=case)
+        again["solve_ms"] = again.get("solve_ms", 0.0) + row.get("solve_ms", 0.0)
+        return again
+
+    def _solve(self, scn, refine, case):
         t0 = time.perf_counter()
         sh = self.shape
         base = {"case": case, "objective_name": sh.objective, "method": sh.method}
@@ -476,44 +483,6 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         v = float(max_violation(gv, self.lbg, self.ubg))
         ok = st.get("success", False) or st.get("return_status") in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
         return np.array(r["x"]).ravel(), bool(ok and v < FEAS_TOL), v, float(r["f"]), st, ms
-
-    def _jac_g(self):
-        """(x, p) -> (g, dg/dx): IPOPT's own constraint Jacobian function (no second build)."""
-        if self._jg is None:
-            self._jg = self.solver.get_function("nlp_jac_g") if self.solver.has_function("nlp_jac_g") \
-                else ca.Function("jg", [self._x, self._p], [self._g, ca.jacobian(self._g, self._x)])
-        return self._jg
-
-    def _project(self, x, v, lbx, ubx):
-        """Newton projection of an optimum onto the constraints after a small change of the target
-        (the planet's re-osculated conic): minimum-norm steps over the variables off their bounds on
-        the equalities and active inequalities. The objective moves by the first-order amount a
-        re-solve gives (-lambda . dg, sensitivity), so the point is optimal to O(|dg|^2).
-        None when the change is not small (> PROJ_MAX) or Newton does not converge."""
-        pv = self.param_vector(v)
-        jg = self._jac_g()
-        g, J = (np.array(a, float) for a in jg(x, pv))
-        g = g.ravel()
-        act = (self.lbg == self.ubg) | (np.abs(g - self.ubg) < 1e-7) | (np.abs(g - self.lbg) < 1e-7)
-        res = lambda gg: np.where(self.lbg == self.ubg, gg - self.lbg, np.where(
-            np.abs(gg - self.ubg) < np.abs(gg - self.lbg), gg - self.ubg, gg - self.lbg))[act]
-        if not act.any() or np.max(np.abs(res(g))) > PROJ_MAX:
-            return None
-        at_lo, at_hi = on_bound(x, lbx, ubx)
-        free = ~(at_lo | at_hi)
-        for _ in range(PROJ_IT):
-            r = res(g)
-            if np.max(np.abs(r)) < PROJ_TOL:
-                break
-            dx = np.zeros_like(x)
-            dx[free] = -np.linalg.lstsq(J[np.ix_(act, free)], r, rcond=None)[0]
-            x = np.clip(x + dx, lbx, ubx)
-            g, J = (np.array(a, float) for a in jg(x, pv))
-            g = g.ravel()
-        viol = np.maximum(self.lbg - g, 0) + np.maximum(g - self.ubg, 0)
-        if not np.all(np.isfinite(g)) or np.max(np.abs(res(g))) >= PROJ_TOL or np.max(viol) > FEAS_TOL:
-            return None
-        return x
 
     def _phi_of(self, X, val):
         sh = self.shape

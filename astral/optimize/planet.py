@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import time
 
+import casadi as ca
 import numpy as np
 
 from ..constants import days_from_t, t_from_days
@@ -15,6 +16,10 @@ from .newton import max_violation
 from .options import (
     BODY_EQ,
     EPOCH_STEPS,
+    FEAS_TOL,
+    PROJ_IT,
+    PROJ_MAX,
+    PROJ_TOL,
     STALE_MISS,
     HOPELESS_VIOL,
     MISS_TOL,
@@ -30,7 +35,7 @@ from .options import (
 )
 from .claims import body_domain_limited, domain_message, rescue_starts
 from .report import _iso_date, _row_fail, mark_outside_domain, on_bounds
-from .shape import box
+from .shape import box, on_bound
 from .shooting import Memo, shoot_refine
 from .threed import FRAME_3D, FRAME_PLANAR, analytic_miss3d, end_xyz_columns, is_3d, rotation, target_polar_in
 
@@ -109,6 +114,44 @@ class PlanetTargets:
         r, rp = 1.0 / u, float(tp.r_au) / val["r0_au"]
         d2 = (r - rp) ** 2 + 4.0 * r * rp * math.sin(0.5 * (phi - float(tp.phi))) ** 2   # no cancellation
         return math.sqrt(max(d2, 0.0)), dv, jd
+
+    def _jac_g(self):
+        """(x, p) -> (g, dg/dx): IPOPT's own constraint Jacobian function (no second build)."""
+        if self._jg is None:
+            self._jg = self.solver.get_function("nlp_jac_g") if self.solver.has_function("nlp_jac_g") \
+                else ca.Function("jg", [self._x, self._p], [self._g, ca.jacobian(self._g, self._x)])
+        return self._jg
+
+    def _project(self, x, v, lbx, ubx):
+        """Newton projection of an optimum onto the constraints after a small change of the target
+        (the planet's re-osculated conic): minimum-norm steps over the variables off their bounds on
+        the equalities and active inequalities. The objective moves by the first-order amount a
+        re-solve gives (-lambda . dg, sensitivity), so the point is optimal to O(|dg|^2).
+        None when the change is not small (> PROJ_MAX) or Newton does not converge."""
+        pv = self.param_vector(v)
+        jg = self._jac_g()
+        g, J = (np.array(a, float) for a in jg(x, pv))
+        g = g.ravel()
+        act = (self.lbg == self.ubg) | (np.abs(g - self.ubg) < 1e-7) | (np.abs(g - self.lbg) < 1e-7)
+        res = lambda gg: np.where(self.lbg == self.ubg, gg - self.lbg, np.where(
+            np.abs(gg - self.ubg) < np.abs(gg - self.lbg), gg - self.ubg, gg - self.lbg))[act]
+        if not act.any() or np.max(np.abs(res(g))) > PROJ_MAX:
+            return None
+        at_lo, at_hi = on_bound(x, lbx, ubx)
+        free = ~(at_lo | at_hi)
+        for _ in range(PROJ_IT):
+            r = res(g)
+            if np.max(np.abs(r)) < PROJ_TOL:
+                break
+            dx = np.zeros_like(x)
+            dx[free] = -np.linalg.lstsq(J[np.ix_(act, free)], r, rcond=None)[0]
+            x = np.clip(x + dx, lbx, ubx)
+            g, J = (np.array(a, float) for a in jg(x, pv))
+            g = g.ravel()
+        viol = np.maximum(self.lbg - g, 0) + np.maximum(g - self.ubg, 0)
+        if not np.all(np.isfinite(g)) or np.max(np.abs(res(g))) >= PROJ_TOL or np.max(viol) > FEAS_TOL:
+            return None
+        return x
 
     def _solve_body(self, scn, val, bounds, base, t0, refine, start=None):
         """Flyby / rendezvous of a planet at the arrival epoch (module doc): grid -> revolution

@@ -21,6 +21,7 @@ from .options import (
     ERR_SEMI_R_LAM,
     ETA_FLOOR_FIXED,
     ETA_FLOOR_FREE,
+    HARMONICS_FAST,
     VARY_HELP,
     VINF_MAX_KMS,
 )
@@ -50,6 +51,12 @@ def err_semi(order, alpha):
     return max(table[max(j - 1, 0)], table[min(j, len(table) - 1)])
 
 
+def fast_harmonics(method):
+    """The periodic parts' harmonics a Shape of this method is searched with: HARMONICS_FAST for
+    semi / semi3 (optimize.tiers), else 0 (the full tables; the other methods have none)."""
+    return HARMONICS_FAST if method in ("semi", "semi3") else 0
+
+
 # --------------------------------------------------------------------------- shape
 
 class Shape(NamedTuple):
@@ -71,6 +78,7 @@ class Shape(NamedTuple):
                                 # latitude (a rendezvous: dpsi/dphi = its rate too)
     hessian: str = "exact"      # IPOPT's Hessian: exact | limited-memory (optimize.hessian)
     thrust_frame: str = "ecliptic"   # the thrust's local frame (thrust.frame, problem.Direction.frame)
+    harmonics: int = 0          # semi / semi3: the periodic parts' harmonics (optimize.tiers; 0: all of the tables)
 
 
 def _arc_kinds(m):
@@ -121,7 +129,8 @@ def _free_keys(m, kinds):
 
 
 def shape_of(scn, method=None):
-    """The Shape of a validated Scenario (method overrides optimize.method)."""
+    """The Shape of a validated Scenario (method overrides optimize.method); semi methods on the
+    fast harmonic tier (optimize.tiers: its optima are certified against the full model)."""
     m = scn.model
     opt = m.optimize
     kinds = _arc_kinds(m)
@@ -165,7 +174,8 @@ def shape_of(scn, method=None):
                  free=free, start=start, objective=objective, target=target,
                  orbit_keys=orbit_keys, fixed_time=m.fixed_days is not None,
                  tmax=bool(tg is not None and tg.max_days is not None), solver=opt.solver if opt else "ipopt",
-                 mode=mode, hessian=opt.hessian if opt else "exact", thrust_frame=m.thrust.frame)
+                 mode=mode, hessian=opt.hessian if opt else "exact", thrust_frame=m.thrust.frame,
+                 harmonics=fast_harmonics(method))
 
 
 def box(sh, bounds):
