@@ -313,8 +313,8 @@ def test_a_refine_that_least_squares_leaves_just_off_the_planet_is_polished(pork
     1.04e-8 -- over REFINE_TOL, so the row was `failed` (a blank cell; measured before the
     change; 6 such cells of a 100 x 100 map, benchmarks/reports/porkchop-map.md). Gauss-Newton
     steps from there (shooting.gauss_newton_match) reach 2e-14 in 3 steps. On the default (fast)
-    tier the analytic start differs by 1e-15 and SLSQP converges on its own (73 iterations, least
-    squares to 5.9e-11, measured): the same refined optimum to its tolerance."""
+    tables the analytic optimum differs by 8.5e-10 and the refine reaches the same optimum to its
+    tolerance (measured: 1.4e-6 in eps)."""
     r = solve_full(porkchop_cell("2030-11-07", 495))
     assert r["status"] == "optimal", r["message"]
     assert r["valid_refined"] and r["miss_numeric_refined"] < 1e-12
@@ -322,7 +322,7 @@ def test_a_refine_that_least_squares_leaves_just_off_the_planet_is_polished(pork
     assert r["epsilon_refined"] == pytest.approx(0.028103, rel=1e-4)
     fast = O.solve_case(porkchop_cell("2030-11-07", 495))
     assert fast["valid_refined"] and fast["miss_numeric_refined"] < options.REFINE_TOL
-    assert fast["epsilon"] == pytest.approx(r["epsilon"], rel=1e-10)
+    assert fast["epsilon"] == pytest.approx(r["epsilon"], rel=1e-8)      # two fits of the averages: 8.5e-10
     assert fast["epsilon_refined"] == pytest.approx(r["epsilon_refined"], rel=1e-5)
 
 

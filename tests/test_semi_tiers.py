@@ -1,12 +1,14 @@
-"""The semi methods' harmonic tier inside the search (astral.optimize.tiers): the truncated tables
-are a build with fewer harmonics, their truncation error is what the module states (bounded on
-both sides), and every row of the fast tier is the full model's row to TIER_TOL -- solved again
-on the full model where the truncation moves the optimum by more."""
+"""The semi methods' table tier inside the search (astral.optimize.tiers, semi_tables.FAST): its
+tables against the spectral reference, its arcs against the exact motion and the full tables,
+and the rows: certified on their trajectory's eccentricity, solved again on the full tables
+beyond the fast tables' domain."""
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
 from astral.analytic import semi_tables as st
-from astral.analytic.semi import TableProvider
+from astral.analytic.semi import TableProvider, arc_semi
+from astral.core.elements import state_from_elements
 from astral.optimize import CaseSolver, OptimizerCache, shape_of, tiers
 from astral.scenario import validate_mapping
 from astral.settings import DEFAULT
@@ -22,87 +24,122 @@ def radius(e0, rf, name="h"):
                                           "bounds": {"angle_deg": [-60, 60]}}}, "test")
 
 
-def same(a, b):
-    keys = (set(a) | set(b)) - set(TIMING)
-    return {k: (a.get(k), b.get(k)) for k in keys if not (a.get(k) == b.get(k) or
-                                                        (isinstance(a.get(k), float) and np.isnan(a[k]) and
-                                                         isinstance(b.get(k), float) and np.isnan(b[k])))}
+def differing(a, b):
+    """The non-timing columns where two rows differ (NaN equal to NaN)."""
+    def eq(x, y):
+        return x == y or (isinstance(x, float) and isinstance(y, float) and np.isnan(x) and np.isnan(y))
+    return {k: (a.get(k), b.get(k)) for k in (set(a) | set(b)) - set(TIMING) if not eq(a.get(k), b.get(k))}
 
 
-@pytest.mark.parametrize("order", [2, 3])
-def test_truncated_tables_are_a_build_with_fewer_harmonics(order):
-    a, b = st.tables(1.4, tiers.HARMONICS_FAST, order=order), st.build_tables(1.4, tiers.HARMONICS_FAST, order=order)
-    assert np.array_equal(a.rates, b.rates) and a.rate_rows == b.rate_rows
-    assert [(n, r) for n, _m, r in a.periodic] == [(n, r) for n, _m, r in b.periodic]
-    assert all(np.array_equal(m1, m2) for (_a, m1, _r), (_b, m2, _s) in zip(a.periodic, b.periodic))
-    assert max(abs(m) for _n, _m, rows in a.periodic for _mon, m, _p in rows) == tiers.HARMONICS_FAST
-
-
-def truncation_error(alpha, e_max, n=20000, seed=1):
-    """Max abs difference of the periodic parts (w_f, w_h, w_g, v0, v1) with HARMONICS_FAST
-    harmonics from the full tables', over random points with e <= e_max (order 3, eps 0.03)."""
-    rng = np.random.default_rng(seed)
-    e, w, phi = rng.uniform(0, e_max, n), rng.uniform(0, 2 * np.pi, n), rng.uniform(0, 2 * np.pi, n)
-    f = rng.uniform(0.5, 2.0, n)
-    b = rng.uniform(-1.5, 1.5, n)
-    args = (0.03, np.cos(b), np.sin(b), f, e * np.cos(w), e * np.sin(w), phi)
-    full = TableProvider(alpha, order=3).periodic(*args)
-    fast = TableProvider(alpha, tiers.HARMONICS_FAST, order=3).periodic(*args)
-    flat = lambda p: list(p[0]) + [p[1], p[2]]
-    return max(float(np.max(np.abs(np.asarray(x) - np.asarray(y)))) for x, y in zip(flat(full), flat(fast)))
-
-
-@pytest.mark.parametrize("alpha, e_max, lo, hi", [
-    (1.4, 0.2, 0.0, 1e-13),      # measured 1.8e-15: below the rounding of the O(1) parts
-    (1.4, 0.3, 3e-13, 3e-11),    # 2.4e-12 (tiers module doc)
-    (1.4, 0.5, 5e-9, 5e-7),      # 5.5e-8: the high harmonics matter, the tier check is needed
-    (0.0, 0.3, 5e-10, 5e-8),     # 5.0e-9
+@pytest.mark.parametrize("alpha, rate_tol, periodic_tol, full_rates_at_least", [
+    (0.0, 2e-12, 3e-8, 1e-6),      # measured: 5e-13, 6e-9; the full tables' rates 3e-5
+    (1.4, 2e-12, 1e-9, 1e-14),     # 5e-15, 2e-10; full 1e-12
+    (2.6, 2e-12, 1e-9, 1e-15),     # 3e-15, 8e-11; full 1e-13
 ])
-def test_truncation_error_is_the_measured_one(alpha, e_max, lo, hi):
-    assert lo <= truncation_error(alpha, e_max) <= hi
+def test_fast_tables_against_the_spectral_reference(alpha, rate_tol, periodic_tol, full_rates_at_least):
+    """On random points with e <= FAST.e_max (f 0.5 .. 2, any direction; eps 0.03), the fast
+    tables' rates and periodic parts against the spectral averages (Spectral, N = 256): within
+    the bounds, and the rates more accurate than the full tables' (whose fits are set by e near
+    0.9): the claim of semi_tables.FAST."""
+    rng = np.random.default_rng(3)
+    n = 300
+    e, w = rng.uniform(0, st.FAST.e_max, n), rng.uniform(0, 2 * np.pi, n)
+    f, phi, b = rng.uniform(0.5, 2.0, n), rng.uniform(0, 2 * np.pi, n), rng.uniform(-1.5, 1.5, n)
+    args = (0.03, np.cos(b), np.sin(b), f, e * np.cos(w), e * np.sin(w))
+    spec = st.Spectral(alpha, 256, order=3)
+    ref_r, ref_p = spec.rates(*args), spec.periodic(*args, phi)
+    flat = lambda p: list(p[0]) + [p[1], p[2]]
+    rel = lambda got, ref: max(float(np.max(np.abs(np.asarray(a) - np.asarray(c)) / (1 + np.abs(c))))
+                               for a, c in zip(got, ref))
+    fast, full = TableProvider(alpha, order=3, tier=st.FAST), TableProvider(alpha, order=3)
+    assert rel(fast.rates(*args), ref_r) <= rate_tol
+    assert rel(flat(fast.periodic(*args, phi)), flat(ref_p)) <= periodic_tol
+    assert rel(full.rates(*args), ref_r) >= max(full_rates_at_least, rel(fast.rates(*args), ref_r))
 
 
-def test_low_eccentricity_rows_are_the_full_models():
-    """e0 = 0.05: the fast tier's optimum is certified (gap <= TIER_TOL) and its row is the full
-    model's row, batch and IPOPT path alike."""
+def test_fast_tables_are_smaller():
+    """The point of the tier: fewer table rows and Chebyshev terms (harmonics m <= 19 kept by the
+    rows' own threshold) -- the CasADi functions of the rates and of the periodic parts."""
+    from astral.analytic.semi import _symbolic
+    fast = {w: _symbolic(1.4, st.FAST, 3, w).n_instructions() for w in ("rates", "periodic")}
+    full = {w: _symbolic(1.4, st.FULL, 3, w).n_instructions() for w in ("rates", "periodic")}
+    assert fast["rates"] <= 0.6 * full["rates"] and fast["periodic"] <= 0.3 * full["periodic"], (fast, full)
+    tab = st.tier_tables(1.4, st.FAST, 3)
+    assert 12 <= max(abs(m) for _n, _m, rows in tab.periodic for _mon, m, _p in rows) <= 24
+
+
+def exact(alpha, eps, beta, u0, du0, k0, phi_end):
+    """(u, t) at phi_end of the exact planar motion (polar equations in phi, DOP853 at 1e-13)."""
+    h = np.sqrt(k0)
+
+    def rhs(_phi, y):
+        r, vr, vt, _t = y
+        a = eps * r ** (-alpha)
+        w = vt / r
+        return [vr / w, (vt * vt / r - 1 / (r * r) + a * np.sin(beta)) / w, (-vr * vt / r + a * np.cos(beta)) / w, 1 / w]
+    s = solve_ivp(rhs, (0, phi_end), [1 / u0, -h * du0, h * u0, 0.0], method="DOP853", rtol=1e-13, atol=1e-13)
+    return 1 / s.y[0, -1], s.y[3, -1]
+
+
+@pytest.mark.parametrize("alpha, frac", [(0.0, 0.05), (1.4, 5e-4)])
+def test_fast_arcs_have_the_methods_error(alpha, frac):
+    """semi3 arcs from e0 = 0, 0.2, 0.4 (thrust 17 deg from transverse, tau = 0.1 at alpha 0 --
+    before its escape -- and 0.3 at 1.4; eps 0.004 .. 0.001): on the fast tables the error
+    against the exact motion is the full tables' to `frac` of it, in r and t (measured: 2.6e-2
+    at alpha 0, 1.2e-4 at 1.4, both largest in t at the smallest eps: the difference is mostly
+    the full tables' own fit error, the larger one by the test above, against an error eps^2)."""
+    tau = 0.1 if alpha == 0.0 else 0.3
+    worst = 0.0
+    for e0 in (0.0, 0.2, 0.4):
+        u0, du0, k0 = (float(v) for v in state_from_elements(1.0, e0, 0.0))
+        for eps in (0.004, 0.002, 0.001):
+            phi = tau / eps
+            u_x, t_x = exact(alpha, eps, 0.3, u0, du0, k0, phi)
+            a = arc_semi(alpha, eps, np.cos(0.3), np.sin(0.3), u0, du0, k0, phi, order=3)
+            b = arc_semi(alpha, eps, np.cos(0.3), np.sin(0.3), u0, du0, k0, phi, order=3, tier=st.FAST)
+            for full, fast, ex in ((float(a.u), float(b.u), u_x), (float(a.t), float(b.t), t_x)):
+                worst = max(worst, abs(fast - full) / abs(full - ex))
+    assert worst <= frac
+
+
+def test_low_eccentricity_rows_stand():
+    """e0 = 0.05 to r = 1.5: the fast tier's optimum stays at e <= 0.12 (the key tiers.certified
+    reads), its row is optimal on the batch and within 1e-4 of the method's expected error of the
+    full tables' row (they are two fits of the same averages: the method's error is the same)."""
     scn = radius(0.05, 1.5)
     sh = shape_of(scn)
-    assert tiers.is_fast(sh) and sh.harmonics == tiers.HARMONICS_FAST
+    assert tiers.is_fast(sh)
     fast = OptimizerCache().batch(sh).solve([scn], ["h"], DEFAULT)[0]
-    assert fast[tiers.GAP_KEY] <= tiers.TIER_TOL
+    assert 0.05 <= fast[tiers.E_KEY] <= 0.15
     row = CaseSolver().solve_many([scn])[0]
     full = OptimizerCache().batch(tiers.full(sh)).solve([scn], ["h"], DEFAULT)[0]
     assert row["status"] == "optimal" and row["solver_status"] == "batch_newton: converged"
-    assert tiers.GAP_KEY not in row and tiers.GAP_KEY not in full
-    assert abs(row["t_days"] / full["t_days"] - 1.0) <= tiers.TIER_TOL
-    ipopt_fast = OptimizerCache().get(sh).solve(scn, case="h")
-    ipopt_full = OptimizerCache().get(tiers.full(sh)).solve(scn, case="h")
-    assert tiers.GAP_KEY not in ipopt_fast
-    assert abs(ipopt_fast["t_days"] / ipopt_full["t_days"] - 1.0) <= tiers.TIER_TOL
+    assert tiers.E_KEY not in row and tiers.E_KEY not in full
+    assert row["valid"] and abs(row["t_days"] - full["t_days"]) <= 1e-4 * row["expected_error"] * row["t_days"]
+    assert row["t_days"] != full["t_days"]          # two tables: the test can tell them apart
 
 
-def test_an_optimum_the_truncation_moves_is_solved_on_the_full_model():
-    """e0 = 0.6 (rho^16 = 9e-5): the batch's fast-tier optimum is off the full model's by more than
-    TIER_TOL, so CaseSolver solves the case again on the full model: its row is the full model's
-    row, every non-timing column."""
+def test_an_optimum_beyond_the_fast_domain_is_solved_on_the_full_tables():
+    """e0 = 0.6 (beyond FAST.e_max = 0.4): the batch's fast-tier optimum is not certified, so
+    CaseSolver solves the case again on the full tables: the row is the full tables' row, every
+    non-timing column."""
     scn = radius(0.6, 4.5)
     sh = shape_of(scn)
     fast = OptimizerCache().batch(sh).solve([scn], ["h"], DEFAULT)[0]
-    assert fast["status"] == "optimal" and fast[tiers.GAP_KEY] > tiers.TIER_TOL
+    assert fast["status"] == "optimal" and fast[tiers.E_KEY] > st.FAST.e_max
     row = CaseSolver().solve_many([scn])[0]
     full = OptimizerCache().batch(tiers.full(sh)).solve([scn], ["h"], DEFAULT)[0]
-    assert same(row, full) == {}
-    assert fast["t_days"] != full["t_days"]
+    assert differing(row, full) == {}
 
 
-def test_ipopt_path_falls_back_to_the_full_model():
+def test_ipopt_path_falls_back_to_the_full_tables():
     """The same case on the IPOPT path (Optimizer.solve of the fast shape): solved again on the
-    full model, the row is that model's IPOPT row."""
+    full tables, the row is theirs."""
     scn = radius(0.6, 4.5)
     sh = shape_of(scn)
     cache = OptimizerCache()
     row = cache.get(sh).solve(scn, case="h")
     full = OptimizerCache().get(tiers.full(sh)).solve(scn, case="h")
-    assert tiers.GAP_KEY not in row
-    assert same(row, full) == {}
+    assert tiers.E_KEY not in row
+    assert differing(row, full) == {}
     assert len(cache) == 2            # the fast shape's Optimizer and the full one's

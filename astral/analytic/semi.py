@@ -44,7 +44,7 @@ from ..heap import keep_large_blocks
 from . import averages as av
 from .common import ArcSolution
 from .semi_lookup import Elements, is_sym, monomials, periodic, rate_monomials, rates, stack, table_plans
-from .semi_tables import E_TABLE, tables
+from .semi_tables import E_TABLE, tier_tables
 
 H_TAU = 0.1          # DOP853 step in tau = eps phi (numpy default: ceil(max|tau|/H_TAU) steps, >= 2).
                      # Measured at tau = 0.3 (3 steps) against 16 steps: the change is <= 2e-6 of the
@@ -87,23 +87,27 @@ class TableProvider:
     functions, not the nlpsol) builds in 0.19 s instead of 2.1 s, 0.70 s instead of 2.3 s with
     the tables built first (measured in one process)."""
 
-    def __init__(self, alpha, harmonics=None, clip=True, order=2, frame="ecliptic"):
-        from .semi_tables import HARMONICS
+    def __init__(self, alpha, harmonics=None, clip=True, order=2, frame="ecliptic", tier=None):
+        """harmonics: of the full tables (semi_tables.FULL's domain and degrees); tier: a
+        semi_tables.Tier instead (its harmonics, domain e <= e_max and degrees: optimize.tiers)."""
+        from .semi_tables import FULL, HARMONICS
         self.alpha = float(alpha)
         self.frame = frame              # the thrust frame of psi (semi_psi: the eta psi' coupling or not)
-        self.harmonics = HARMONICS if harmonics is None else int(harmonics)
+        self.tier = tier if tier is not None else FULL._replace(
+            harmonics=HARMONICS if harmonics is None else int(harmonics))
+        self.harmonics = self.tier.harmonics
         self.order = int(order)
-        self.tab = tables(self.alpha, self.harmonics, order=self.order)
-        self.plans = table_plans(self.alpha, self.harmonics, self.order)
+        self.tab = tier_tables(self.alpha, self.tier, self.order)
+        self.plans = table_plans(self.alpha, self.harmonics, self.order, self.tier)
         self.degree = self.tab.rates.shape[1] - 1
         self.clip = clip
 
     def _el(self, f, ec, es):
-        return Elements(self.alpha, f, ec, es, self.degree, self.clip)
+        return Elements(self.alpha, f, ec, es, self.degree, self.clip, self.tab.w_max)
 
     def rates(self, eps, eta, zeta, f, ec, es):
         if not self.clip and is_sym(eps, eta, zeta, f, ec, es):
-            return tuple(_symbolic(self.alpha, self.harmonics, self.order, "rates")(eps, eta, zeta, f, ec, es))
+            return tuple(_symbolic(self.alpha, self.tier, self.order, "rates")(eps, eta, zeta, f, ec, es))
         return rates(self.tab, eps, eta, zeta, self._el(f, ec, es), self.plans[0])
 
     def rate_function(self, eps, eta, zeta, like):
@@ -116,7 +120,7 @@ class TableProvider:
 
     def periodic(self, eps, eta, zeta, f, ec, es, phi, time=True):
         if not self.clip and is_sym(eps, eta, zeta, f, ec, es, phi):
-            out = _symbolic(self.alpha, self.harmonics, self.order, "periodic" if time else "w")(
+            out = _symbolic(self.alpha, self.tier, self.order, "periodic" if time else "w")(
                 eps, eta, zeta, f, ec, es, phi)
             return (tuple(out[:3]), out[3], out[4]) if time else (tuple(out), None, None)
         return periodic(self.tab, eps, eta, zeta, self._el(f, ec, es), phi, self.plans, time)
@@ -124,8 +128,9 @@ class TableProvider:
     @functools.cached_property
     def psi_tab(self):
         from .semi_psi import psi_tables
-        return psi_tables(self.alpha, self.harmonics) if self.frame == "ecliptic" else \
-            psi_tables(self.alpha, self.harmonics, coupling=0.0)
+        t = self.tier
+        return psi_tables(self.alpha, self.harmonics, t.degree, coupling=1.0 if self.frame == "ecliptic" else 0.0,
+                          e_max=t.e_max)
 
     def rates_psi(self, eps, eta, zeta, xi, f, ec, es, Br, Bi):
         """rates() and psi_rates() at one point, the elements computed once (numpy)."""
@@ -148,7 +153,7 @@ class TableProvider:
     def psi_rates(self, eps, eta, zeta, xi, f, ec, es, Br, Bi):
         """dBm/dtau of the mean out-of-plane amplitude (semi_psi.psi_rates)."""
         if not self.clip and is_sym(eps, eta, zeta, xi, f, ec, es, Br, Bi):
-            return tuple(_symbolic(self.alpha, self.harmonics, self.order, "psi_rates", self.frame)(
+            return tuple(_symbolic(self.alpha, self.tier, self.order, "psi_rates", self.frame)(
                 eps, eta, zeta, xi, f, ec, es, Br, Bi))
         from .semi_psi import psi_rates
         return psi_rates(self.psi_tab, monomials(eta, zeta), eps, xi, self._el(f, ec, es), Br, Bi)
@@ -156,19 +161,19 @@ class TableProvider:
     def psi_periodic(self, eta, xi, f, ec, es, phi, Br, Bi):
         """Q = w1_B e^(i phi) (semi_psi.psi_periodic)."""
         if not self.clip and is_sym(eta, xi, f, ec, es, phi, Br, Bi):
-            return tuple(_symbolic(self.alpha, self.harmonics, self.order, "psi_periodic", self.frame)(
+            return tuple(_symbolic(self.alpha, self.tier, self.order, "psi_periodic", self.frame)(
                 eta, xi, f, ec, es, phi, Br, Bi))
         from .semi_psi import psi_periodic
         return psi_periodic(self.psi_tab, eta, xi, self._el(f, ec, es), phi, Br, Bi)
 
 
 @functools.lru_cache(maxsize=32)
-def _symbolic(alpha, harmonics, order, what, frame="ecliptic"):
+def _symbolic(alpha, tier, order, what, frame="ecliptic"):
     """casadi.Function of the rates (eps, eta, zeta, f, ec, es) -> (df, dec, des, dT), or of the
     periodic parts (..., phi) -> (w_f, w_h, w_g, v0, v1) ("periodic") or (w_f, w_h, w_g) ("w"),
     traced once from SX symbols (TableProvider; frame: the thrust frame of the psi parts)."""
     import casadi as ca
-    prov = TableProvider(alpha, harmonics, clip=False, order=order, frame=frame)
+    prov = TableProvider(alpha, clip=False, order=order, frame=frame, tier=tier)
     if what.startswith("psi"):
         from . import semi_psi as SP
         names = (["eps", "eta", "zeta", "xi", "f", "ec", "es"] if what == "psi_rates" else
@@ -334,7 +339,7 @@ def mean_amplitude(prov, eps, eta, zeta, xi, y0, psi0, dpsi0):
 
 
 def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=None,
-             iterations=None, provider=None, order=2, psi=None, frame="ecliptic", along=False):
+             iterations=None, provider=None, order=2, psi=None, frame="ecliptic", along=False, tier=None):
     """Second-order averaging on one arc (contract of docs/architecture.md) -> ArcSolution.
 
     u, du, k (= osculating f) and t at phi (from the arc start); f, e, omega are the MEAN
@@ -357,7 +362,9 @@ def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=No
     argument constant along it, phi ascending): the slow flow is integrated once per trajectory,
     one DOP853 step from point to point (_solve_along: the grid's arc lengths, ~5x cheaper); the
     values then differ from the per-point ones by the step errors of either (otherwise, or when
-    the arguments do not qualify, the per-point solve)."""
+    the arguments do not qualify, the per-point solve). tier: a semi_tables.Tier for the tables
+    instead of the full ones (optimize.tiers: the search's smaller tables, its optima certified
+    against the full ones)."""
     alpha = float(alpha)
     order = int(order)
     if order not in (2, 3):
@@ -373,12 +380,12 @@ def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=No
     else:
         n = slow_steps(alpha, eps, phi)
     if sym:
-        prov = provider or TableProvider(alpha, harmonics, clip=False, order=order, frame=frame)
+        prov = provider or TableProvider(alpha, harmonics, clip=False, order=order, frame=frame, tier=tier)
         out = _solve(prov, eps, eta, zeta, u0, du0, k0, phi, n, iterations, True, psi)
         u, du, k, t, f, e, om, _, *ps = (av.unwrap(v) for v in out)
         return ArcSolution(u, du, k, t, f, e, om, False, *ps)
     keep_large_blocks()
-    prov = provider or TableProvider(alpha, harmonics, order=order, frame=frame)
+    prov = provider or TableProvider(alpha, harmonics, order=order, frame=frame, tier=tier)
     args = [np.asarray(v, float) for v in (eps, eta, zeta, u0, du0, k0, phi, *(psi or ()))]
     full = np.broadcast_shapes(*[a.shape for a in args])
     if along and psi is None and len(full) >= 1 and full[-1] > 1:

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..core.kepler import kepler_periodic
 from . import averages as av
-from .semi_tables import E_TABLE, W_MAX, rho_of_e2, tables
+from .semi_tables import E_TABLE, W_MAX, rho_of_e2, tables, tier_tables
 
 
 def is_sym(*xs):
@@ -56,11 +56,11 @@ def colsum(S):
     return np.add.reduce(S, axis=0)
 
 
-def _cheb(W, degree):
-    """Chebyshev basis T_0..T_degree at x = 2 W/W_MAX - 1 (a stack), by doubling:
+def _cheb(W, degree, w_max=W_MAX):
+    """Chebyshev basis T_0..T_degree at x = 2 W/w_max - 1 (a stack), by doubling:
     T_(k+i) = 2 T_k T_i - T_(k-i), i = 1..min(k, degree - k), k = 1, 2, 4, ... (numpy: three
     array calls per doubling)."""
-    x = W * (2.0 / W_MAX) - 1.0
+    x = W * (2.0 / w_max) - 1.0
     if is_sym(x):
         T = [1.0 + 0.0 * x, x]
         k = 1
@@ -151,9 +151,10 @@ def _periodic_plan(mat, rows):
 
 
 @functools.lru_cache(maxsize=32)
-def table_plans(alpha, harmonics, order):
-    """The tables' plans and the highest harmonic (once per table set)."""
-    tab = tables(alpha, harmonics, order=order)
+def table_plans(alpha, harmonics, order, tier=None):
+    """The tables' plans and the highest harmonic (once per table set; tier: a semi_tables.Tier,
+    whose harmonics then replace `harmonics`)."""
+    tab = tables(alpha, harmonics, order=order) if tier is None else tier_tables(alpha, tier, order)
     mi = {k: i for i, k in enumerate(MONOMIALS)}
     names = [n for n, _ in tab.rate_rows]
     groups = tuple((n, names.index(n), len(names) - names[::-1].index(n)) for n in dict.fromkeys(names))
@@ -167,7 +168,10 @@ def table_plans(alpha, harmonics, order):
 class Elements:
     """Powers of f and the e-functions shared by the rates and the periodic parts."""
 
-    def __init__(self, alpha, f, ec, es, degree, clip):
+    def __init__(self, alpha, f, ec, es, degree, clip, w_max=W_MAX):
+        """w_max: the tables' fit variable x = 2 W/w_max - 1 (Tables.w_max). numpy clips e at
+        E_TABLE whatever the tables' domain: beyond a smaller one (semi_tables.FAST) the fits
+        extrapolate, smoothly, as on CasADi symbols (which are never clipped)."""
         if clip:                                            # numpy: stay inside the domain
             f = np.maximum(f, 1e-300)
         e2 = ec * ec + es * es
@@ -179,7 +183,7 @@ class Elements:
         self.f15 = np.exp(lf * -1.5)                        # f^(-3/2)
         self.W, self.b = rho_of_e2(e2)
         self.s2 = 1.0 - e2
-        self.T = _cheb(self.W, degree)
+        self.T = _cheb(self.W, degree, w_max)
 
 
 def rates(tab, eps, eta, zeta, el, plans, row_mono=None):

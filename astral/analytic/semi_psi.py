@@ -64,7 +64,8 @@ import numpy as np
 
 from .common import cmul as _cmul
 from .semi_lookup import colsum, combine, take, weighted, zfull
-from .semi_tables import DEGREE, HARMONICS, N_NODES, N_SPECTRAL, _fit, _monomials, _nodes, antiderivative, spectral_terms
+from .semi_tables import (DEGREE, E_TABLE, HARMONICS, N_NODES, N_SPECTRAL, _fit, _monomials, _nodes, antiderivative,
+                          rho_of_e2, spectral_terms)
 
 RATE_ROWS = (("Ra2", "lin", 1), ("Rb2", "bil", 0), ("Rc2", "bil", 2))
 
@@ -133,11 +134,12 @@ def gamma_harmonics(alpha, e, M=HARMONICS, N=N_SPECTRAL):
 
 
 @functools.lru_cache(maxsize=16)
-def psi_tables(alpha, harmonics=HARMONICS, degree=DEGREE, N=N_SPECTRAL, coupling=1.0):
+def psi_tables(alpha, harmonics=HARMONICS, degree=DEGREE, N=N_SPECTRAL, coupling=1.0, e_max=E_TABLE):
     """Build the psi tables for one alpha (cached): gamma_m/rho^m and the second-order rates;
-    coupling 1.0 (the ecliptic frame) or 0.0 (the orbit frame: no eta psi' term, module doc)."""
+    coupling 1.0 (the ecliptic frame) or 0.0 (the orbit frame: no eta psi' term, module doc);
+    e_max: the fits' domain (semi_tables.Tier: the same as the in-plane tables')."""
     alpha, coupling = float(alpha), float(coupling)
-    x, _W, rho, e = _nodes(N_NODES)
+    x, _W, rho, e = _nodes(N_NODES, float(rho_of_e2(float(e_max) ** 2)[0]))
     gam = gamma_harmonics(alpha, e, harmonics, N)
     G, err = [], 0.0
     for m in range(harmonics + 1):

@@ -45,6 +45,30 @@ def rho_of_e2(e2):
 W_MAX = float(rho_of_e2(E_TABLE ** 2)[0])   # 0.3929
 
 
+class Tier(NamedTuple):
+    """A table set's reach and size: harmonics of the periodic parts, the eccentricity domain
+    e <= e_max its Chebyshev fits in W span (the table domain E_TABLE, or less), their degrees."""
+    harmonics: int = HARMONICS
+    e_max: float = E_TABLE
+    degree: int = DEGREE
+    degree_periodic: int = DEGREE_PERIODIC
+
+    @property
+    def w_max(self):
+        return float(rho_of_e2(self.e_max ** 2)[0])
+
+
+FULL = Tier()
+# the search's tier (optimize.tiers): the fits over e <= 0.4, W <= 0.0435 (9x less than the table
+# domain), where the Chebyshev series converge ~10x faster per degree (the nearest singularity,
+# e = 1, is at x = 45 instead of 4.1) and the harmonics above m = 19 fall below the rows' threshold
+# (rho^m <= 0.2^m). Measured against the spectral reference (Spectral, N = 256) on random points
+# with e <= 0.4 (alpha 0, 1.4, 2.6; tests/test_semi_tiers.py): rates <= 5e-13 relative, periodic
+# parts <= 6e-9 (alpha 0; 2e-10 at 1.4) -- FULL there: rates 3e-5 (alpha 0; 1e-12 at 1.4),
+# periodic parts 0.4 (alpha 0's v; 2e-6 at 1.4): its fits are set by e near 0.9
+FAST = Tier(harmonics=HARMONICS, e_max=0.4, degree=10, degree_periodic=8)
+
+
 # ----------------------------------------------------------------------------- exact forcing
 def forcing(alpha, f, ec, es, eta, zeta, phi):
     """eps^-1 dx/dphi = (Ff, Fh, Fg) of the osculating elements (notes §1; checked there against a
@@ -187,7 +211,7 @@ class Spectral:
 # ----------------------------------------------------------------------------- tables
 class Tables(NamedTuple):
     """Per-alpha tables (read-only arrays). rates: matrix (rows x DEGREE+1) of Chebyshev
-    coefficients in x = 2 W/W_MAX - 1, rate_rows[i] = (quantity, monomial); periodic[name] =
+    coefficients in x = 2 W/w_max - 1 (w_max = W_MAX: the table domain), rate_rows[i] = (quantity, monomial); periodic[name] =
     (matrix (rows x DEGREE_PERIODIC+1), rows) with rows (monomial, m, part): part 0/1 = real/imaginary coefficient of z^m
     (m < 0: of conj(z)^|m|, the E functions only). Monomials: 'e' eta, 'z' zeta, 'ee', 'zz', 'ez'
     (order 3 also 'eee', 'eez', 'ezz', 'zzz')."""
@@ -197,6 +221,8 @@ class Tables(NamedTuple):
     periodic: tuple             # ((name, matrix, rows), ...)
     fit_error: tuple            # ((quantity, max abs fit residual at the nodes), ...) (diagnostic)
     order: int = 2
+    w_max: float = W_MAX        # the fits' variable x = 2 W/w_max - 1 (Tier.w_max)
+    e_max: float = E_TABLE      # their domain e <= e_max
 
     def periodic_table(self, name):
         for n, mat, rows in self.periodic:
@@ -205,9 +231,9 @@ class Tables(NamedTuple):
         raise KeyError(name)
 
 
-def _nodes(n=N_NODES):
+def _nodes(n=N_NODES, w_max=W_MAX):
     x = np.cos(np.pi * (np.arange(n) + 0.5) / n)
-    W = 0.5 * W_MAX * (x + 1.0)
+    W = 0.5 * w_max * (x + 1.0)
     rho = np.sqrt(W)
     return x, W, rho, 2.0 * rho / (1.0 + W)      # e = 2 rho/(1 + rho^2)
 
@@ -249,22 +275,25 @@ _THETA = lambda N: np.exp(-2j * np.pi * np.arange(N) / N)
 
 
 @functools.lru_cache(maxsize=16)
-def tables(alpha, harmonics=HARMONICS, degree=DEGREE, degree_periodic=DEGREE_PERIODIC, N=N_SPECTRAL, order=2):
-    """The tables of notes §6 for one alpha (build_tables, cached per argument tuple). Fewer
-    harmonics than HARMONICS: the full tables' periodic rows of |m| <= harmonics (`truncated`:
-    each harmonic's fit is its own, so these are the rows build_tables makes with that many,
-    bit for bit: tests/test_semi_tiers.py), the rates unchanged (they do not depend on the
-    harmonics kept)."""
-    if int(harmonics) < HARMONICS:
-        return truncated(tables(alpha, HARMONICS, degree, degree_periodic, N, order), int(harmonics))
-    return build_tables(alpha, harmonics, degree, degree_periodic, N, order)
+def tables(alpha, harmonics=HARMONICS, degree=DEGREE, degree_periodic=DEGREE_PERIODIC, N=N_SPECTRAL, order=2,
+           e_max=E_TABLE):
+    """The tables of notes §6 for one alpha (build_tables, cached per argument tuple). e_max: the
+    fits span e <= e_max (W <= rho^2(e_max); Tier)."""
+    return build_tables(alpha, harmonics, degree, degree_periodic, N, order, e_max)
 
 
-def build_tables(alpha, harmonics=HARMONICS, degree=DEGREE, degree_periodic=DEGREE_PERIODIC, N=N_SPECTRAL, order=2):
+def tier_tables(alpha, tier=FULL, order=2):
+    """The tables of one Tier."""
+    return tables(alpha, tier.harmonics, tier.degree, tier.degree_periodic, order=order, e_max=tier.e_max)
+
+
+def build_tables(alpha, harmonics=HARMONICS, degree=DEGREE, degree_periodic=DEGREE_PERIODIC, N=N_SPECTRAL, order=2,
+                 e_max=E_TABLE):
     """Build the tables of notes §6 for one alpha (uncached: `tables` is the cached front); order
     3 adds G3 (cubic in eta, zeta), H2, w2, v2 (bilinear)."""
     alpha = float(alpha)
-    x, _W, rho, e = _nodes()
+    w_max = float(rho_of_e2(float(e_max) ** 2)[0])
+    x, _W, rho, e = _nodes(w_max=w_max)
     runs = _basis_runs(alpha, e, N, order)
     # rows below `zero` x the quantity's scale vanish identically (notes §6: parity); the
     # third-order terms carry the 45-degree complex step's rounding (~1e-12 relative)
@@ -315,15 +344,5 @@ def build_tables(alpha, harmonics=HARMONICS, degree=DEGREE, degree_periodic=DEGR
         periodic.append((name, mat, tuple(prow)))
     R = np.array(mats)
     R.flags.writeable = False
-    return Tables(alpha, R, tuple(rows), tuple(periodic), tuple(err.items()), int(order))
+    return Tables(alpha, R, tuple(rows), tuple(periodic), tuple(err.items()), int(order), w_max, float(e_max))
 
-
-def truncated(tab, harmonics):
-    """The tables with the periodic parts' harmonics |m| <= harmonics only (the rates as they are)."""
-    periodic = []
-    for name, mat, rows in tab.periodic:
-        keep = [i for i, (_mon, m, _part) in enumerate(rows) if abs(m) <= harmonics]
-        sub = np.array(mat[keep]).reshape(len(keep), mat.shape[1])
-        sub.flags.writeable = False
-        periodic.append((name, sub, tuple(rows[i] for i in keep)))
-    return tab._replace(periodic=tuple(periodic))

@@ -238,7 +238,7 @@ class CaseSolver:
             except Exception:  # noqa: BLE001 -- the batch failed as a whole: every case alone
                 got = [None] * len(idx)
             ms = 1e3 * (time.perf_counter() - ts) / len(idx)
-            retry = []                 # optima the fast harmonic tier moves by more than TIER_TOL
+            retry = []                 # optima whose trajectory leaves the fast tables' domain (optimize.tiers)
             for i, r in zip(idx, got):
                 if r is not None and not tiers.certified(r):
                     retry.append(i)
@@ -289,7 +289,7 @@ class CaseSolver:
                     revs = number(seed, "planet_revs")
                     start = (x0, 0.0 if revs is None else revs)
                     row = opt._solve_body(scn, dict(val), bounds, base, ts, refine, start=start)
-                    if not tiers.certified(row):       # off the fast tier's truncation: the full model
+                    if not tiers.certified(row):       # beyond the fast tables' domain: the full ones
                         row = self.cache.get(tiers.full(sh))._solve_body(scn, dict(val), bounds, dict(base), ts,
                                                                           refine, start=start)
                         tiers.certified(row)

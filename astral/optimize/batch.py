@@ -23,7 +23,7 @@ import numpy as np
 
 from ..constants import time_unit_days
 from .model import _param_keys, refs_of
-from . import arrivals, tiers
+from . import arrivals
 from .batch_validity import domain_columns
 from .fdiff import FDFunctions, model_fg, model_scales
 from .newton import KKTFunctions, max_violation, newton
@@ -248,7 +248,6 @@ class BatchSearch:
         tdn = NE[:, 3] * day               # constants.days_from_t
         q["gamma0"] = q.get("gamma0", np.zeros(len(idx)))
         dom = domain_columns(opt, q, settings)
-        gaps = tiers.end_gap(sh, Xs, P) if tiers.is_fast(sh) else [None] * len(idx)
         ms = 1e3 * (time.perf_counter() - t0) / len(idx)
         for j, i in enumerate(idx):
             row = {"case": names[i], "objective_name": sh.objective, "method": sh.method}
@@ -263,8 +262,8 @@ class BatchSearch:
             else:
                 row["miss_numeric"] = np.inf
                 row["message"] = f"numeric re-propagation: {num[j][1]}"
-            # on the fast harmonic tier the row keeps its gap (tiers.GAP_KEY): CaseSolver solves the
-            # cases the truncation moves by more than TIER_TOL again on the full model
-            opt.validity(row, Xs[j], vals[i], scns[i], domain=dom[j], gap=gaps[j])
+            # on the fast table tier the row keeps its trajectory's largest e (tiers.E_KEY): CaseSolver
+            # solves the cases beyond the fast tables' domain again on the full ones
+            opt.validity(row, Xs[j], vals[i], scns[i], domain=dom[j])
             rows[i] = row
         return rows

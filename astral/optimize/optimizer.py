@@ -280,9 +280,9 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
     # -- solve ---------------------------------------------------------------------
 
     def solve(self, scn, refine=None, case=0):
-        """Optimize one case (a validated Scenario of this shape) -> row dict. On the fast harmonic
-        tier (optimize.tiers) an optimum whose end state is more than TIER_TOL off the full model's
-        is solved again on the full model (the row's solve_ms: both solves)."""
+        """Optimize one case (a validated Scenario of this shape) -> row dict. On the fast table
+        tier (optimize.tiers) an optimum whose trajectory leaves the fast tables' domain is solved
+        again on the full tables (the row's solve_ms: both solves)."""
         row = self._solve(scn, refine, case)
         if tiers.certified(row):
             return row

@@ -6,8 +6,6 @@ N_SEMI = 6           # DOP853 steps of the `semi` slow solution inside the NLP: 
                      # along one trajectory instead, a step from point to point (arc_semi(along=True):
                      # the same model, more accurate there; the same optima, tests/test_semi.py)
 N_GAUSS = 12          # Gauss-Legendre nodes of the min_dv slow quadrature
-HARMONICS_FAST = 16   # semi / semi3 periodic parts' harmonics inside the search (optimize.tiers: measured there)
-TIER_TOL = 1e-10      # largest end-state gap (relative) of a fast-tier optimum from the full model (optimize.tiers)
 ESC_MARGIN = 0.9      # fraction of the analytic escape phit allowed as the upper bound
 PHIT_MAX_A2 = 3.0     # alpha = 2 (no finite escape): f/f0 >= exp(-6)
 # the escape phit scales as 1/|eta| (eq. (80)): the transverse bound is divided by the smallest |eta|

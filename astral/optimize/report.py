@@ -78,7 +78,7 @@ class Report:
             reasons.append(f"domain check failed: {type(exc).__name__}: {exc}")
         return reasons, e_max, eps_local, end
 
-    def validity(self, row, x, val, scn, domain=None, gap=None):
+    def validity(self, row, x, val, scn, domain=None):
         """Columns valid (bool) and validity (text) of an optimal row: the method's domain checks on
         the optimum (astral.analytic.propagate: local thrust/gravity ratio above Settings.local_eps_max,
         e^2 > eps for the linearized methods, analytic escape) and miss_numeric against the
@@ -89,15 +89,15 @@ class Report:
         model, its slow solution in a fixed number of steps, options.N_SEMI / N_FIRST) from the
         re-propagation's (the method's own step rule); above MODEL_FRAC of the method's expected
         error the row's analytic numbers are not the method's and the row is not valid.
-        On the fast harmonic tier the row also gets the optimum's end-state gap from the full model
-        (tiers.end_gap, or `gap` computed already for many optima; removed by Optimizer.solve)."""
+        On the fast table tier the row also keeps the trajectory's largest e (tiers.E_KEY, for
+        tiers.certified; removed before the row leaves the optimizer)."""
         sh = self.shape
-        if tiers.is_fast(sh):
-            row[tiers.GAP_KEY] = float(gap if gap is not None else tiers.end_gap(sh, x, self.param_vector(val))[0])
         reasons = []
         if domain is None:
             domain = self._domain(x, val, scn)
         warnings, e_max, eps_local, end = domain
+        if tiers.is_fast(sh):
+            row[tiers.E_KEY] = float(e_max)
         reasons += warnings
         if eps_local is not None:
             row["eps_local_max"] = eps_local

@@ -21,7 +21,6 @@ from .options import (
     ERR_SEMI_R_LAM,
     ETA_FLOOR_FIXED,
     ETA_FLOOR_FREE,
-    HARMONICS_FAST,
     VARY_HELP,
     VINF_MAX_KMS,
 )
@@ -51,10 +50,10 @@ def err_semi(order, alpha):
     return max(table[max(j - 1, 0)], table[min(j, len(table) - 1)])
 
 
-def fast_harmonics(method):
-    """The periodic parts' harmonics a Shape of this method is searched with: HARMONICS_FAST for
-    semi / semi3 (optimize.tiers), else 0 (the full tables; the other methods have none)."""
-    return HARMONICS_FAST if method in ("semi", "semi3") else 0
+def search_tier(method):
+    """The tables a Shape of this method is searched with: "fast" for semi / semi3 (optimize.tiers:
+    semi_tables.FAST), else "" (the full tables; the other methods have none)."""
+    return "fast" if method in ("semi", "semi3") else ""
 
 
 # --------------------------------------------------------------------------- shape
@@ -78,7 +77,7 @@ class Shape(NamedTuple):
                                 # latitude (a rendezvous: dpsi/dphi = its rate too)
     hessian: str = "exact"      # IPOPT's Hessian: exact | limited-memory (optimize.hessian)
     thrust_frame: str = "ecliptic"   # the thrust's local frame (thrust.frame, problem.Direction.frame)
-    harmonics: int = 0          # semi / semi3: the periodic parts' harmonics (optimize.tiers; 0: all of the tables)
+    tier: str = ""              # semi / semi3: "fast" -- the search's smaller tables (optimize.tiers); "": the full ones
 
 
 def _arc_kinds(m):
@@ -175,7 +174,7 @@ def shape_of(scn, method=None):
                  orbit_keys=orbit_keys, fixed_time=m.fixed_days is not None,
                  tmax=bool(tg is not None and tg.max_days is not None), solver=opt.solver if opt else "ipopt",
                  mode=mode, hessian=opt.hessian if opt else "exact", thrust_frame=m.thrust.frame,
-                 harmonics=fast_harmonics(method))
+                 tier=search_tier(method))
 
 
 def box(sh, bounds):
