@@ -31,16 +31,17 @@ def differing(a, b):
     return {k: (a.get(k), b.get(k)) for k in (set(a) | set(b)) - set(TIMING) if not eq(a.get(k), b.get(k))}
 
 
-@pytest.mark.parametrize("alpha, rate_tol, periodic_tol, full_rates_at_least", [
-    (0.0, 2e-12, 3e-8, 1e-6),      # measured: 5e-13, 6e-9; the full tables' rates 3e-5
-    (1.4, 2e-12, 1e-9, 1e-14),     # 5e-15, 2e-10; full 1e-12
-    (2.6, 2e-12, 1e-9, 1e-15),     # 3e-15, 8e-11; full 1e-13
+@pytest.mark.parametrize("alpha, rate_tol, periodic_tol, full_rates, full_periodic", [
+    (0.0, 5e-10, 7e-7, 1e-5, 1e-2),       # measured: fast 1.4e-10, 2.2e-7; full 4.7e-5, 8.2e-2
+    (1.4, 1e-13, 3e-9, 3e-13, 3e-7),      # fast 3.0e-14, 9.6e-10; full 1.2e-12, 1.4e-6
+    (2.6, 3e-14, 7e-10, 5e-14, 1e-7),     # fast 9.4e-15, 2.1e-10; full 1.5e-13, 3.6e-7
 ])
-def test_fast_tables_against_the_spectral_reference(alpha, rate_tol, periodic_tol, full_rates_at_least):
+def test_fast_tables_against_the_spectral_reference(alpha, rate_tol, periodic_tol, full_rates, full_periodic):
     """On random points with e <= FAST.e_max (f 0.5 .. 2, any direction; eps 0.03), the fast
-    tables' rates and periodic parts against the spectral averages (Spectral, N = 256): within
-    the bounds, and the rates more accurate than the full tables' (whose fits are set by e near
-    0.9): the claim of semi_tables.FAST."""
+    tables' rates and periodic parts against the spectral averages (Spectral, N = 256), relative
+    to 1 + |value|: within the bounds, and more accurate than the full tables' (whose fits are
+    set by e near 0.9; their errors bounded below, so the comparison can fail): the claim of
+    semi_tables.FAST."""
     rng = np.random.default_rng(3)
     n = 300
     e, w = rng.uniform(0, st.FAST.e_max, n), rng.uniform(0, 2 * np.pi, n)
@@ -54,7 +55,7 @@ def test_fast_tables_against_the_spectral_reference(alpha, rate_tol, periodic_to
     fast, full = TableProvider(alpha, order=3, tier=st.FAST), TableProvider(alpha, order=3)
     assert rel(fast.rates(*args), ref_r) <= rate_tol
     assert rel(flat(fast.periodic(*args, phi)), flat(ref_p)) <= periodic_tol
-    assert rel(full.rates(*args), ref_r) >= max(full_rates_at_least, rel(fast.rates(*args), ref_r))
+    assert rel(full.rates(*args), ref_r) >= full_rates and rel(flat(full.periodic(*args, phi)), flat(ref_p)) >= full_periodic
 
 
 def test_fast_tables_are_smaller():

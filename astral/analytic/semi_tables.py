@@ -63,10 +63,12 @@ FULL = Tier()
 # domain), where the Chebyshev series converge ~10x faster per degree (the nearest singularity,
 # e = 1, is at x = 45 instead of 4.1) and the harmonics above m = 19 fall below the rows' threshold
 # (rho^m <= 0.2^m). Measured against the spectral reference (Spectral, N = 256) on random points
-# with e <= 0.4 (alpha 0, 1.4, 2.6; tests/test_semi_tiers.py): rates <= 5e-13 relative, periodic
-# parts <= 6e-9 (alpha 0; 2e-10 at 1.4) -- FULL there: rates 3e-5 (alpha 0; 1e-12 at 1.4),
-# periodic parts 0.4 (alpha 0's v; 2e-6 at 1.4): its fits are set by e near 0.9
-FAST = Tier(harmonics=HARMONICS, e_max=0.4, degree=10, degree_periodic=8)
+# with e <= 0.4, relative to 1 + |value| (tests/test_semi_tiers.py): rates 1.4e-10 / 3.0e-14 /
+# 9.4e-15 at alpha 0 / 1.4 / 2.6, periodic parts 2.2e-7 / 9.6e-10 / 2.1e-10 -- FULL there: rates
+# 4.7e-5 / 1.2e-12 / 1.5e-13, periodic parts 8.2e-2 / 1.4e-6 / 3.6e-7 (its fits are set by e near
+# 0.9; alpha 0's time term v the worst). Degrees 10 / 8 would give 5e-13 / 6e-9 at alpha 0 for a
+# 16 % larger NLP graph (the Mars flyby's hess_l 709k against 611k SX instructions, measured).
+FAST = Tier(harmonics=HARMONICS, e_max=0.4, degree=8, degree_periodic=6)
 
 
 # ----------------------------------------------------------------------------- exact forcing

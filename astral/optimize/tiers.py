@@ -5,12 +5,13 @@ Chebyshev fits in W = rho^2 of degree 20 (rates) and 14 (periodic parts) and up 
 of the periodic parts (series in z = rho exp(i theta), the m-th term of order rho^m). Launches
 and transfers mostly stay at e <= 0.4. There the same quantities fitted over W <= rho^2(0.4)
 (9x less) converge ~10x faster per degree and need only the harmonics m <= 19 (the others fall
-below the rows' threshold by themselves): semi_tables.FAST, degrees 10 and 8, is smaller and
-more accurate there than the full tables (measured against the spectral reference: the rates to
-5e-13 against 3e-5 at alpha 0, the time's periodic part v to 1e-11 against 6e-3 at alpha 0,
-eps 0.03; tests/test_semi_tiers.py). The semi3 NLP's expression graph is mostly table lookups,
-so the search runs on FAST (the grids, the batch and the NLP alike: the same formulas on the
-other tables) -- the Mars flyby's NLP functions in 0.58-0.60x the full tables' time per call.
+below the rows' threshold by themselves): semi_tables.FAST, degrees 8 and 6, is smaller and
+more accurate there than the full tables (measured against the spectral reference, relative:
+the rates to 1.4e-10 against 4.7e-5 at alpha 0 and 3e-14 against 1.2e-12 at 1.4, the periodic
+parts to 2.2e-7 against 8.2e-2 and 9.6e-10 against 1.4e-6; tests/test_semi_tiers.py). The semi3
+NLP's expression graph is mostly table lookups, so the search runs on FAST (the grids, the batch
+and the NLP alike: the same formulas on the other tables) -- the Mars flyby's NLP Hessian has
+611k SX instructions against 1585k and takes 0.43x its time per call (measured).
 
 Every optimum the search returns is certified on its trajectory: the validity check's
 re-propagation (Report._domain, batch_validity for the batch: the method on the full tables)
