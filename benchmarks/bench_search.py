@@ -119,17 +119,14 @@ def stage_profile(scns):
     opt.validity = timed("validity rows (per case; re-propagates only what the batch check does not cover)",
                          opt.validity)
     b.grid = timed("grid (batched)", b.grid)
-    import astral.optimize as O
-    sv = O.solve_scenario
-    O.solve_scenario = timed("IPOPT fallback (uncertified cases)", sv)
+    opt.solve = timed("IPOPT fallback (uncertified cases)", opt.solve)    # CaseSolver's IPOPT path
     try:
         t0 = time.perf_counter()
         solver.solve_many(scns)
         total = time.perf_counter() - t0
     finally:
         batch_mod.newton, batch_mod.numeric_end_states, batch_mod.domain_columns = saved
-        O.solve_scenario = sv
-        for k in ("case_values", "validity", "grid"):
+        for k in ("case_values", "validity", "grid", "solve"):
             (opt if k != "grid" else b).__dict__.pop(k, None)
     T["other (rows, ends, Python)"] = total - sum(T.values())
     return total, T
