@@ -249,7 +249,8 @@ class CaseSolver:
                 for i in retry:
                     spent[i] = spent.get(i, 0.0) + ms
                 work.append((tiers.full(sh), retry))
-                idx = [i for i in idx if i not in set(retry)]
+                again = set(retry)
+                idx = [i for i in idx if i not in again]
             for i in idx:      # the shape's other cases now, while its Optimizer is in the cache
                 single = rows[i] if rows[i] is not None and not takes(scns[i]) else None
                 if rows[i] is None or single is not None:
