@@ -121,11 +121,12 @@ def test_low_eccentricity_rows_stand():
 
 
 def test_an_optimum_beyond_the_fast_domain_is_solved_on_the_full_tables():
-    """e0 = 0.6 (beyond FAST.e_max = 0.4): the batch's fast-tier optimum is not certified, so
-    CaseSolver solves the case again on the full tables: the row is the full tables' row, every
-    non-timing column."""
-    scn = radius(0.6, 4.5)
+    """e0 = 0.39 to r = 1.5 (the guess, 0.39, inside FAST.e_max = 0.4): the batch's fast-tier
+    optimum reaches e = 0.44 (measured), so it is not certified and CaseSolver solves the case
+    again on the full tables: the row is the full tables' row, every non-timing column."""
+    scn = radius(0.39, 1.5)
     sh = shape_of(scn)
+    assert tiers.is_fast(sh)
     fast = OptimizerCache().batch(sh).solve([scn], ["h"], DEFAULT)[0]
     assert fast["status"] == "optimal" and fast[tiers.E_KEY] > st.FAST.e_max
     row = CaseSolver().solve_many([scn])[0]
@@ -136,7 +137,7 @@ def test_an_optimum_beyond_the_fast_domain_is_solved_on_the_full_tables():
 def test_ipopt_path_falls_back_to_the_full_tables():
     """The same case on the IPOPT path (Optimizer.solve of the fast shape): solved again on the
     full tables, the row is theirs."""
-    scn = radius(0.6, 4.5)
+    scn = radius(0.39, 1.5)
     sh = shape_of(scn)
     cache = OptimizerCache()
     row = cache.get(sh).solve(scn, case="h")
@@ -144,3 +145,22 @@ def test_ipopt_path_falls_back_to_the_full_tables():
     assert tiers.E_KEY not in row
     assert differing(row, full) == {}
     assert len(cache) == 2            # the fast shape's Optimizer and the full one's
+
+
+@pytest.mark.parametrize("case, fast", [
+    ({"e0": 0.6, "rf": 1.5}, False),              # the start beyond the fast domain
+    ({"e0": 0.0, "rf": 4.5}, False),              # the ellipse from 1 to 4.5: e = 0.64
+    ({"e0": 0.0, "rf": 2.0}, True),               # 0.33
+    ({"body": "jupiter"}, False),                 # the Earth-Jupiter ellipse: 0.68
+    ({"body": "mars"}, True),                     # 0.21 (the launch's 2 km/s: e0 <= 0.13)
+])
+def test_cases_guessed_beyond_the_fast_domain_start_on_the_full_tables(case, fast, porkchop_cell):
+    """A case whose start or target already lies beyond FAST.e_max is searched on the full
+    tables from the start (shape.e_guess), not solved twice."""
+    if "body" in case:
+        d = porkchop_cell("2030-07-01", 600)
+        d["target"]["body"] = case["body"]
+        scn = validate_mapping(d, "test")
+    else:
+        scn = radius(case["e0"], case["rf"])
+    assert tiers.is_fast(shape_of(scn)) == fast

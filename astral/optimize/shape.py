@@ -50,10 +50,32 @@ def err_semi(order, alpha):
     return max(table[max(j - 1, 0)], table[min(j, len(table) - 1)])
 
 
-def search_tier(method):
+def search_tier(method, e=0.0):
     """The tables a Shape of this method is searched with: "fast" for semi / semi3 (optimize.tiers:
-    semi_tables.FAST), else "" (the full tables; the other methods have none)."""
-    return "fast" if method in ("semi", "semi3") else ""
+    semi_tables.FAST) when the case's eccentricity guess is inside the fast tables' domain, else ""
+    (the full tables; the other methods have none)."""
+    from ..analytic.semi_tables import FAST
+    return "fast" if method in ("semi", "semi3") and e <= FAST.e_max else ""
+
+
+def e_guess(scn, st, target, e0):
+    """The eccentricity a case's trajectories reach at least, before any solve: the start's (e0,
+    a free launch speed's included) and that of the ellipse between the start radius and the
+    target's radius (radius, point, planet: its mean semi-major axis; orbit: the target's e).
+    Cases beyond the fast tables' domain are searched on the full ones from the start (a Jupiter
+    flyby: 0.68) rather than solved twice (optimize.tiers certifies the others on their optimum)."""
+    tg = scn.model.target
+    r1, r2 = 1.0 / float(st.u), None
+    if target == "radius":
+        r2 = float(tg.radius)
+    elif target == "point":
+        r2 = float(tg.point.r)
+    elif target == "body":
+        from ..ephemeris import mean_table_row
+        r2 = mean_table_row("emb" if tg.body == "earth" else tg.body)["a_au"] / float(scn.model.model.r0_au)
+    elif target == "orbit" and tg.orbit.e is not None:
+        e0 = max(e0, float(tg.orbit.e))
+    return max(e0, abs(r2 - r1) / (r2 + r1)) if r2 else e0
 
 
 # --------------------------------------------------------------------------- shape
@@ -174,7 +196,7 @@ def shape_of(scn, method=None):
                  orbit_keys=orbit_keys, fixed_time=m.fixed_days is not None,
                  tmax=bool(tg is not None and tg.max_days is not None), solver=opt.solver if opt else "ipopt",
                  mode=mode, hessian=opt.hessian if opt else "exact", thrust_frame=m.thrust.frame,
-                 tier=search_tier(method))
+                 tier=search_tier(method, e_guess(scn, st, target, e0)))
 
 
 def box(sh, bounds):

@@ -13,7 +13,10 @@ NLP's expression graph is mostly table lookups, so the search runs on FAST (the 
 and the NLP alike: the same formulas on the other tables) -- the Mars flyby's NLP Hessian has
 611k SX instructions against 1585k and takes 0.43x its time per call (measured).
 
-Every optimum the search returns is certified on its trajectory: the validity check's
+A case whose start or target already lies beyond FAST.e_max (shape.e_guess: the start's e and
+that of the ellipse between the start and target radii; a Jupiter flyby's is 0.68) is searched on
+the full tables from the start. Every optimum the fast tables' search returns is certified on
+its trajectory: the validity check's
 re-propagation (Report._domain, batch_validity for the batch: the method on the full tables)
 gives the largest osculating e along it; above FAST.e_max the case is solved again on the full
 tables (Optimizer.solve for the IPOPT path; CaseSolver regroups the batch's cases), so no row's
