@@ -306,24 +306,28 @@ def test_the_porkchop_cell_once_called_infeasible_is_reached(porkchop_cell):
     assert r["epsilon_refined"] == pytest.approx(0.0246, rel=0.02)
 
 
-def test_a_refine_that_least_squares_leaves_just_off_the_planet_is_polished(porkchop_cell, solve_full):
-    """2030-11-07 + 495 days of the porkchop scenario (on the full harmonic tier, where the
-    measured path is): SLSQP reached the optimum (first-order conditions to 2e-6) and least
-    squares (trf) stopped on its step tolerance with the match at 9.9e-9 r0, the refined miss
-    1.04e-8 -- over REFINE_TOL, so the row was `failed` (a blank cell; measured before the
-    change; 6 such cells of a 100 x 100 map, benchmarks/reports/porkchop-map.md). Gauss-Newton
-    steps from there (shooting.gauss_newton_match) reach 2e-14 in 3 steps. On the default (fast)
-    tables the analytic optimum differs by 8.5e-10 and the refine reaches the same optimum to its
-    tolerance (measured: 1.4e-6 in eps)."""
-    r = solve_full(porkchop_cell("2030-11-07", 495))
+def test_a_refine_that_least_squares_leaves_just_off_the_planet_is_polished(porkchop_cell, monkeypatch):
+    """2030-11-07 + 495 days of the porkchop scenario once had least squares (trf) stop on its step
+    tolerance with the match at 9.9e-9 r0, the refined miss 1.04e-8 -- over REFINE_TOL, a `failed`
+    row (6 such cells of a 100 x 100 map, benchmarks/reports/porkchop-map.md); Gauss-Newton steps
+    from there (shooting.gauss_newton_match) reached 2e-14 in 3. Which cells stop short depends on
+    the analytic start to the last bit (the path moved with the tables' fits), so the stop is made
+    here: least squares gets 2 evaluations, its match stays above GN_FROM, and the refine must
+    finish it -- exact, at the optimum the unhindered refine reaches (eps_refined 0.028103)."""
+    import scipy.optimize
+    real = scipy.optimize.least_squares
+
+    def short(*a, **k):
+        return real(*a, **dict(k, max_nfev=2))
+    free = O.solve_case(porkchop_cell("2030-11-07", 495))
+    monkeypatch.setattr(scipy.optimize, "least_squares", short)
+    r = O.solve_case(porkchop_cell("2030-11-07", 495))
     assert r["status"] == "optimal", r["message"]
+    assert "Gauss-Newton" in r["refine_message"], r["refine_message"]
     assert r["valid_refined"] and r["miss_numeric_refined"] < 1e-12
-    assert "Gauss-Newton" in r["refine_message"]
+    assert free["valid_refined"] and free["miss_numeric_refined"] < options.REFINE_TOL
+    assert r["epsilon_refined"] == pytest.approx(free["epsilon_refined"], rel=1e-5)
     assert r["epsilon_refined"] == pytest.approx(0.028103, rel=1e-4)
-    fast = O.solve_case(porkchop_cell("2030-11-07", 495))
-    assert fast["valid_refined"] and fast["miss_numeric_refined"] < options.REFINE_TOL
-    assert fast["epsilon"] == pytest.approx(r["epsilon"], rel=1e-8)      # two fits of the averages: 8.5e-10
-    assert fast["epsilon_refined"] == pytest.approx(r["epsilon_refined"], rel=1e-5)
 
 
 def test_gauss_newton_match_reaches_the_root_past_a_bound():

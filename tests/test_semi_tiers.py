@@ -31,17 +31,17 @@ def differing(a, b):
     return {k: (a.get(k), b.get(k)) for k in (set(a) | set(b)) - set(TIMING) if not eq(a.get(k), b.get(k))}
 
 
-@pytest.mark.parametrize("alpha, rate_tol, periodic_tol, full_rates, full_periodic", [
-    (0.0, 5e-10, 7e-7, 1e-5, 1e-2),       # measured: fast 1.4e-10, 2.2e-7; full 4.7e-5, 8.2e-2
-    (1.4, 1e-13, 3e-9, 3e-13, 3e-7),      # fast 3.0e-14, 9.6e-10; full 1.2e-12, 1.4e-6
-    (2.6, 3e-14, 7e-10, 5e-14, 1e-7),     # fast 9.4e-15, 2.1e-10; full 1.5e-13, 3.6e-7
+@pytest.mark.parametrize("alpha, rate_tol, periodic_tol, full_periodic", [
+    (0.0, 5e-10, 5e-7, 2e-5),       # measured: fast 1.6e-10, 1.6e-7; full 1.2e-8, 6.3e-5
+    (1.4, 1e-13, 2e-9, 3e-9),       # fast 2.5e-14, 5.2e-10; full 2.6e-14, 1.4e-8
+    (2.6, 3e-14, 1e-9, 1e-9),       # fast 9.3e-15, 2.7e-10; full 8.6e-15, 3.7e-9
 ])
-def test_fast_tables_against_the_spectral_reference(alpha, rate_tol, periodic_tol, full_rates, full_periodic):
+def test_fast_tables_against_the_spectral_reference(alpha, rate_tol, periodic_tol, full_periodic):
     """On random points with e <= FAST.e_max (f 0.5 .. 2, any direction; eps 0.03), the fast
     tables' rates and periodic parts against the spectral averages (Spectral, N = 256), relative
-    to 1 + |value|: within the bounds, and more accurate than the full tables' (whose fits are
-    set by e near 0.9; their errors bounded below, so the comparison can fail): the claim of
-    semi_tables.FAST."""
+    to 1 + |value|: within the bounds; the rates as accurate as the full tables' (to 2x) and the
+    periodic parts more accurate (the full tables' error bounded below, so the comparison can
+    fail): the claim of semi_tables.FAST."""
     rng = np.random.default_rng(3)
     n = 300
     e, w = rng.uniform(0, st.FAST.e_max, n), rng.uniform(0, 2 * np.pi, n)
@@ -53,9 +53,29 @@ def test_fast_tables_against_the_spectral_reference(alpha, rate_tol, periodic_to
     rel = lambda got, ref: max(float(np.max(np.abs(np.asarray(a) - np.asarray(c)) / (1 + np.abs(c))))
                                for a, c in zip(got, ref))
     fast, full = TableProvider(alpha, order=3, tier=st.FAST), TableProvider(alpha, order=3)
-    assert rel(fast.rates(*args), ref_r) <= rate_tol
-    assert rel(flat(fast.periodic(*args, phi)), flat(ref_p)) <= periodic_tol
-    assert rel(full.rates(*args), ref_r) >= full_rates and rel(flat(full.periodic(*args, phi)), flat(ref_p)) >= full_periodic
+    fr, fp = rel(fast.rates(*args), ref_r), rel(flat(fast.periodic(*args, phi)), flat(ref_p))
+    assert fr <= rate_tol and fp <= periodic_tol
+    assert fr <= 2.0 * max(rel(full.rates(*args), ref_r), 1e-14)
+    assert rel(flat(full.periodic(*args, phi)), flat(ref_p)) >= max(full_periodic, fp)
+
+
+def test_full_tables_against_the_spectral_reference():
+    """The full tables over their whole domain (e <= 0.88) at alpha 0, the hardest case (the
+    averages grow like (1 - e^2)^-k): their fits weighted by 1/(1 + |value|) (semi_tables._fit)
+    keep the error relative to 1 + |value| below 3e-7 in the rates and 3e-3 in the periodic parts
+    (measured 1.1e-7 and 1.1e-3 at e 0.7 .. 0.88; unweighted, 4.7e-5 and 8.2e-2 at e <= 0.4)."""
+    rng = np.random.default_rng(4)
+    n = 300
+    e, w = rng.uniform(0, 0.88, n), rng.uniform(0, 2 * np.pi, n)
+    f, phi, b = rng.uniform(0.5, 2.0, n), rng.uniform(0, 2 * np.pi, n), rng.uniform(-1.5, 1.5, n)
+    args = (0.03, np.cos(b), np.sin(b), f, e * np.cos(w), e * np.sin(w))
+    spec = st.Spectral(0.0, 256, order=3)
+    flat = lambda p: list(p[0]) + [p[1], p[2]]
+    rel = lambda got, ref: max(float(np.max(np.abs(np.asarray(a) - np.asarray(c)) / (1 + np.abs(c))))
+                               for a, c in zip(got, ref))
+    full = TableProvider(0.0, order=3)
+    assert rel(full.rates(*args), spec.rates(*args)) <= 3e-7
+    assert rel(flat(full.periodic(*args, phi)), flat(spec.periodic(*args, phi))) <= 3e-3
 
 
 def test_fast_tables_are_smaller():
@@ -82,13 +102,13 @@ def exact(alpha, eps, beta, u0, du0, k0, phi_end):
     return 1 / s.y[0, -1], s.y[3, -1]
 
 
-@pytest.mark.parametrize("alpha, frac", [(0.0, 0.05), (1.4, 5e-4)])
+@pytest.mark.parametrize("alpha, frac", [(0.0, 2e-4), (1.4, 2e-5)])
 def test_fast_arcs_have_the_methods_error(alpha, frac):
     """semi3 arcs from e0 = 0, 0.2, 0.4 (thrust 17 deg from transverse, tau = 0.1 at alpha 0 --
     before its escape -- and 0.3 at 1.4; eps 0.004 .. 0.001): on the fast tables the error
-    against the exact motion is the full tables' to `frac` of it, in r and t (measured: 2.6e-2
-    at alpha 0, 1.2e-4 at 1.4, both largest in t at the smallest eps: the difference is mostly
-    the full tables' own fit error, the larger one by the test above, against an error eps^2)."""
+    against the exact motion is the full tables' to `frac` of it, in r and t (measured: 4.5e-5
+    at alpha 0, 3.2e-6 at 1.4; 2.6e-2 and 1.2e-4 with the full tables' unweighted fits, whose
+    own error that was)."""
     tau = 0.1 if alpha == 0.0 else 0.3
     worst = 0.0
     for e0 in (0.0, 0.2, 0.4):

@@ -63,11 +63,11 @@ FULL = Tier()
 # domain), where the Chebyshev series converge ~10x faster per degree (the nearest singularity,
 # e = 1, is at x = 45 instead of 4.1) and the harmonics above m = 19 fall below the rows' threshold
 # (rho^m <= 0.2^m). Measured against the spectral reference (Spectral, N = 256) on random points
-# with e <= 0.4, relative to 1 + |value| (tests/test_semi_tiers.py): rates 1.4e-10 / 3.0e-14 /
-# 9.4e-15 at alpha 0 / 1.4 / 2.6, periodic parts 2.2e-7 / 9.6e-10 / 2.1e-10 -- FULL there: rates
-# 4.7e-5 / 1.2e-12 / 1.5e-13, periodic parts 8.2e-2 / 1.4e-6 / 3.6e-7 (its fits are set by e near
-# 0.9; alpha 0's time term v the worst). Degrees 10 / 8 would give 5e-13 / 6e-9 at alpha 0 for a
-# 16 % larger NLP graph (the Mars flyby's hess_l 709k against 611k SX instructions, measured).
+# with e <= 0.4, relative to 1 + |value| (tests/test_semi_tiers.py): rates 1.6e-10 / 2.5e-14 /
+# 9.3e-15 at alpha 0 / 1.4 / 2.6, periodic parts 1.6e-7 / 5.2e-10 / 2.7e-10 -- FULL there: rates
+# 1.2e-8 / 2.6e-14 / 8.6e-15, periodic parts 6.3e-5 / 1.4e-8 / 3.7e-9 (its fits span e <= 0.9,
+# where alpha 0's averages grow like (1 - e^2)^-k). Degrees 10 / 8 gave 5e-13 / 6e-9 at alpha 0
+# (unweighted fits) for a 16 % larger NLP graph (the Mars flyby's hess_l 709k against 611k).
 FAST = Tier(harmonics=HARMONICS, e_max=0.4, degree=8, degree_periodic=6)
 
 
@@ -241,10 +241,17 @@ def _nodes(n=N_NODES, w_max=W_MAX):
 
 
 def _fit(x, rho, m, vals, degree):
-    """Least-squares D(W) with rho^m D(W) ~ vals in the absolute sense (basis rho^m T_n(x))."""
+    """Least-squares D(W) with rho^m D(W) ~ vals, each node weighted by 1/(1 + |vals|) (basis
+    rho^m T_n(x)): the error relative to 1 + |value| is even over the domain. Unweighted (the
+    absolute sense, before 2026-12-25) the large values near e = 0.9 set the fit: at alpha 0 the
+    rates were 4.7e-5 and the periodic parts 8.2e-2 off the spectral reference at e <= 0.4, 1.2e-8
+    and 6.3e-5 weighted (measured; tests/test_semi_tiers.py). Returns (coefficients, the largest
+    absolute residual at the nodes)."""
     V = np.polynomial.chebyshev.chebvander(x, degree) * (rho ** m)[:, None]
-    scale = np.max(np.abs(V), axis=0)
-    c = np.linalg.lstsq(V / scale, vals, rcond=1e-15)[0] / scale
+    w = 1.0 / (1.0 + np.abs(vals))
+    Vw = V * w[:, None]
+    scale = np.max(np.abs(Vw), axis=0)
+    c = np.linalg.lstsq(Vw / scale, vals * w, rcond=1e-15)[0] / scale
     return c, float(np.max(np.abs(V @ c - vals)))
 
 

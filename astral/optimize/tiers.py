@@ -6,9 +6,9 @@ of the periodic parts (series in z = rho exp(i theta), the m-th term of order rh
 and transfers mostly stay at e <= 0.4. There the same quantities fitted over W <= rho^2(0.4)
 (9x less) converge ~10x faster per degree and need only the harmonics m <= 19 (the others fall
 below the rows' threshold by themselves): semi_tables.FAST, degrees 8 and 6, is smaller and
-more accurate there than the full tables (measured against the spectral reference, relative:
-the rates to 1.4e-10 against 4.7e-5 at alpha 0 and 3e-14 against 1.2e-12 at 1.4, the periodic
-parts to 2.2e-7 against 8.2e-2 and 9.6e-10 against 1.4e-6; tests/test_semi_tiers.py). The semi3
+as accurate there as the full tables or more (measured against the spectral reference, relative:
+the rates to 1.6e-10 against 1.2e-8 at alpha 0 and 2.5e-14 against 2.6e-14 at 1.4, the periodic
+parts to 1.6e-7 against 6.3e-5 and 5.2e-10 against 1.4e-8; tests/test_semi_tiers.py). The semi3
 NLP's expression graph is mostly table lookups, so the search runs on FAST (the grids, the batch
 and the NLP alike: the same formulas on the other tables) -- the Mars flyby's NLP Hessian has
 611k SX instructions against 1585k and takes 0.43x its time per call (measured).
@@ -25,10 +25,11 @@ Chebyshev terms grow like T_n(x), x = 1.2 at e = 0.42.)
 
 What a fast-tier row is: the semi / semi3 method on tables as accurate as the full ones or more.
 Its numbers differ from the full tables' by less than the method's own error: measured along
-semi3 arcs from e0 = 0 .. 0.4 (eps 0.001 .. 0.004; tests/test_semi_tiers.py) by at most 2.6 %
-of the method's error at alpha 0 and 1.2e-4 of it at alpha 1.4 (mostly the full tables' own fit
-error); on the Mars window's optima the analytic t_days by <= 8e-6 days (1.3e-4 of t_days -
-t_days_refined, the method's error there), the refined ones by the refine's tolerance.
+semi3 arcs from e0 = 0 .. 0.4 (eps 0.001 .. 0.004; tests/test_semi_tiers.py) by at most 4.5e-5
+of the method's error at alpha 0 and 3.2e-6 of it at alpha 1.4; on the Mars window's optima the
+analytic t_days by <= 8e-6 days (1.3e-4 of t_days - t_days_refined, the method's error there;
+measured before the full tables' fits were weighted, semi_tables._fit), the refined ones by the
+refine's tolerance.
 """
 from __future__ import annotations
 
