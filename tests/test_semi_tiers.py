@@ -80,11 +80,16 @@ def test_full_tables_against_the_spectral_reference():
 
 def test_fast_tables_are_smaller():
     """The point of the tier: fewer table rows and Chebyshev terms (harmonics m <= 19 kept by the
-    rows' own threshold) -- the CasADi functions of the rates and of the periodic parts."""
-    from astral.analytic.semi import _symbolic
-    fast = {w: _symbolic(1.4, st.FAST, 3, w).n_instructions() for w in ("rates", "periodic")}
-    full = {w: _symbolic(1.4, st.FULL, 3, w).n_instructions() for w in ("rates", "periodic")}
-    assert fast["rates"] <= 0.6 * full["rates"] and fast["periodic"] <= 0.3 * full["periodic"], (fast, full)
+    rows' own threshold) -- the CasADi graph of a semi3 arc's end state (the NLP's model: 6 slow
+    steps) on either table set (measured 45161 against 139588 SX instructions)."""
+    import casadi as ca
+    x = ca.SX.sym("x", 6)
+
+    def size(tier):
+        s = arc_semi(1.4, 0.03, x[0], x[1], x[2], x[3], x[4], x[5], n_steps=6, order=3, tier=tier)
+        return ca.Function("end", [x], [ca.vertcat(s.u, s.du, s.k, s.t)]).n_instructions()
+    fast, full = size(st.FAST), size(None)
+    assert fast <= 0.4 * full, (fast, full)
     tab = st.tier_tables(1.4, st.FAST, 3)
     assert 12 <= max(abs(m) for _n, _m, rows in tab.periodic for _mon, m, _p in rows) <= 24
 

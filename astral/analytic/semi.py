@@ -98,7 +98,7 @@ class TableProvider:
         self.harmonics = self.tier.harmonics
         self.order = int(order)
         self.tab = tier_tables(self.alpha, self.tier, self.order)
-        self.plans = table_plans(self.alpha, self.harmonics, self.order, self.tier)
+        self.plans = table_plans(self.alpha, self.tier, self.order)
         self.degree = self.tab.rates.shape[1] - 1
         self.clip = clip
 
@@ -363,8 +363,7 @@ def arc_semi(alpha, eps, eta, zeta, u0, du0, k0, phi, n_steps=None, harmonics=No
     one DOP853 step from point to point (_solve_along: the grid's arc lengths, ~5x cheaper); the
     values then differ from the per-point ones by the step errors of either (otherwise, or when
     the arguments do not qualify, the per-point solve). tier: a semi_tables.Tier for the tables
-    instead of the full ones (optimize.tiers: the search's smaller tables, its optima certified
-    against the full ones)."""
+    instead of the full ones (optimize.tiers: the search's smaller tables on e <= 0.4)."""
     alpha = float(alpha)
     order = int(order)
     if order not in (2, 3):

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..core.kepler import kepler_periodic
 from . import averages as av
-from .semi_tables import E_TABLE, W_MAX, rho_of_e2, tables, tier_tables
+from .semi_tables import E_TABLE, W_MAX, rho_of_e2, tier_tables
 
 
 def is_sym(*xs):
@@ -151,10 +151,9 @@ def _periodic_plan(mat, rows):
 
 
 @functools.lru_cache(maxsize=32)
-def table_plans(alpha, harmonics, order, tier=None):
-    """The tables' plans and the highest harmonic (once per table set; tier: a semi_tables.Tier,
-    whose harmonics then replace `harmonics`)."""
-    tab = tables(alpha, harmonics, order=order) if tier is None else tier_tables(alpha, tier, order)
+def table_plans(alpha, tier, order):
+    """The tables' plans and the highest harmonic (once per table set: a semi_tables.Tier)."""
+    tab = tier_tables(alpha, tier, order)
     mi = {k: i for i, k in enumerate(MONOMIALS)}
     names = [n for n, _ in tab.rate_rows]
     groups = tuple((n, names.index(n), len(names) - names[::-1].index(n)) for n in dict.fromkeys(names))

@@ -65,7 +65,7 @@ import numpy as np
 from .common import cmul as _cmul
 from .semi_lookup import colsum, combine, take, weighted, zfull
 from .semi_tables import (DEGREE, E_TABLE, HARMONICS, N_NODES, N_SPECTRAL, _fit, _monomials, _nodes, antiderivative,
-                          rho_of_e2, spectral_terms)
+                          spectral_terms, w_max_of)
 
 RATE_ROWS = (("Ra2", "lin", 1), ("Rb2", "bil", 0), ("Rc2", "bil", 2))
 
@@ -139,7 +139,7 @@ def psi_tables(alpha, harmonics=HARMONICS, degree=DEGREE, N=N_SPECTRAL, coupling
     coupling 1.0 (the ecliptic frame) or 0.0 (the orbit frame: no eta psi' term, module doc);
     e_max: the fits' domain (semi_tables.Tier: the same as the in-plane tables')."""
     alpha, coupling = float(alpha), float(coupling)
-    x, _W, rho, e = _nodes(N_NODES, float(rho_of_e2(float(e_max) ** 2)[0]))
+    x, _W, rho, e = _nodes(N_NODES, w_max_of(e_max))
     gam = gamma_harmonics(alpha, e, harmonics, N)
     G, err = [], 0.0
     for m in range(harmonics + 1):

@@ -42,7 +42,12 @@ def rho_of_e2(e2):
     return e2 * b * b, b
 
 
-W_MAX = float(rho_of_e2(E_TABLE ** 2)[0])   # 0.3929
+def w_max_of(e_max):
+    """The fits' W range W <= rho^2(e_max) of tables spanning e <= e_max."""
+    return float(rho_of_e2(float(e_max) ** 2)[0])
+
+
+W_MAX = w_max_of(E_TABLE)   # 0.3929
 
 
 class Tier(NamedTuple):
@@ -55,7 +60,7 @@ class Tier(NamedTuple):
 
     @property
     def w_max(self):
-        return float(rho_of_e2(self.e_max ** 2)[0])
+        return w_max_of(self.e_max)
 
 
 FULL = Tier()
@@ -223,8 +228,7 @@ class Tables(NamedTuple):
     periodic: tuple             # ((name, matrix, rows), ...)
     fit_error: tuple            # ((quantity, max abs fit residual at the nodes), ...) (diagnostic)
     order: int = 2
-    w_max: float = W_MAX        # the fits' variable x = 2 W/w_max - 1 (Tier.w_max)
-    e_max: float = E_TABLE      # their domain e <= e_max
+    w_max: float = W_MAX        # the fits' variable x = 2 W/w_max - 1 (their domain: Tier.w_max)
 
     def periodic_table(self, name):
         for n, mat, rows in self.periodic:
@@ -286,22 +290,11 @@ _THETA = lambda N: np.exp(-2j * np.pi * np.arange(N) / N)
 @functools.lru_cache(maxsize=16)
 def tables(alpha, harmonics=HARMONICS, degree=DEGREE, degree_periodic=DEGREE_PERIODIC, N=N_SPECTRAL, order=2,
            e_max=E_TABLE):
-    """The tables of notes §6 for one alpha (build_tables, cached per argument tuple). e_max: the
-    fits span e <= e_max (W <= rho^2(e_max); Tier)."""
-    return build_tables(alpha, harmonics, degree, degree_periodic, N, order, e_max)
-
-
-def tier_tables(alpha, tier=FULL, order=2):
-    """The tables of one Tier."""
-    return tables(alpha, tier.harmonics, tier.degree, tier.degree_periodic, order=order, e_max=tier.e_max)
-
-
-def build_tables(alpha, harmonics=HARMONICS, degree=DEGREE, degree_periodic=DEGREE_PERIODIC, N=N_SPECTRAL, order=2,
-                 e_max=E_TABLE):
-    """Build the tables of notes §6 for one alpha (uncached: `tables` is the cached front); order
-    3 adds G3 (cubic in eta, zeta), H2, w2, v2 (bilinear)."""
+    """Build the tables of notes §6 for one alpha (cached per argument tuple); order 3 adds
+    G3 (cubic in eta, zeta), H2, w2, v2 (bilinear). e_max: the fits span e <= e_max (W <=
+    rho^2(e_max); Tier)."""
     alpha = float(alpha)
-    w_max = float(rho_of_e2(float(e_max) ** 2)[0])
+    w_max = w_max_of(e_max)
     x, _W, rho, e = _nodes(w_max=w_max)
     runs = _basis_runs(alpha, e, N, order)
     # rows below `zero` x the quantity's scale vanish identically (notes §6: parity); the
@@ -353,5 +346,9 @@ def build_tables(alpha, harmonics=HARMONICS, degree=DEGREE, degree_periodic=DEGR
         periodic.append((name, mat, tuple(prow)))
     R = np.array(mats)
     R.flags.writeable = False
-    return Tables(alpha, R, tuple(rows), tuple(periodic), tuple(err.items()), int(order), w_max, float(e_max))
+    return Tables(alpha, R, tuple(rows), tuple(periodic), tuple(err.items()), int(order), w_max)
 
+
+def tier_tables(alpha, tier=FULL, order=2):
+    """The tables of one Tier."""
+    return tables(alpha, tier.harmonics, tier.degree, tier.degree_periodic, order=order, e_max=tier.e_max)

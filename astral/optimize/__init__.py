@@ -245,7 +245,7 @@ class CaseSolver:
                 elif r is not None:
                     r["solve_ms"] = ms + spent.pop(i, 0.0)
                     rows[i] = r
-            if retry:                  # the same pipeline on the full model, after this shape
+            if retry:                  # the same pipeline on the full tables, after this shape
                 for i in retry:
                     spent[i] = spent.get(i, 0.0) + ms
                 work.append((tiers.full(sh), retry))
@@ -293,7 +293,6 @@ class CaseSolver:
                     if not tiers.certified(row):       # beyond the fast tables' domain: the full ones
                         row = self.cache.get(tiers.full(sh))._solve_body(scn, dict(val), bounds, dict(base), ts,
                                                                           refine, start=start)
-                        tiers.certified(row)
                     row["start"] = f"neighbour {seed.get('case', '')}"
                     best = row if best is None else better_row(best, row, sh.objective, refined=True)
             except Exception as exc:  # noqa: BLE001 -- a failed case is a row

@@ -11,6 +11,7 @@ import numpy as np
 from ..core.elements import elements_from_state
 from ..ephemeris import speed_unit_kms
 from ..analytic import method_for
+from ..analytic.semi_tables import FAST
 from ..errors import OptimizeInputError
 from .model3d import free3d
 from .options import (
@@ -50,11 +51,10 @@ def err_semi(order, alpha):
     return max(table[max(j - 1, 0)], table[min(j, len(table) - 1)])
 
 
-def search_tier(method, e=0.0):
+def search_tier(method, e):
     """The tables a Shape of this method is searched with: "fast" for semi / semi3 (optimize.tiers:
     semi_tables.FAST) when the case's eccentricity guess is inside the fast tables' domain, else ""
     (the full tables; the other methods have none)."""
-    from ..analytic.semi_tables import FAST
     return "fast" if method in ("semi", "semi3") and e <= FAST.e_max else ""
 
 
@@ -151,7 +151,7 @@ def _free_keys(m, kinds):
 
 def shape_of(scn, method=None):
     """The Shape of a validated Scenario (method overrides optimize.method); semi methods on the
-    fast harmonic tier (optimize.tiers: its optima are certified against the full model)."""
+    fast tables where the case's e_guess allows (optimize.tiers: its optima certified on their e)."""
     m = scn.model
     opt = m.optimize
     kinds = _arc_kinds(m)

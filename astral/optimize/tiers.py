@@ -16,9 +16,8 @@ and the NLP alike: the same formulas on the other tables) -- the Mars flyby's NL
 A case whose start or target already lies beyond FAST.e_max (shape.e_guess: the start's e and
 that of the ellipse between the start and target radii; a Jupiter flyby's is 0.68) is searched on
 the full tables from the start. Every optimum the fast tables' search returns is certified on
-its trajectory: the validity check's
-re-propagation (Report._domain, batch_validity for the batch: the method on the full tables)
-gives the largest osculating e along it; above FAST.e_max the case is solved again on the full
+its trajectory: the validity check's re-propagation (Report._domain, batch_validity for the
+batch: the method on the full tables) gives the largest osculating e along it; above FAST.e_max the case is solved again on the full
 tables (Optimizer.solve for the IPOPT path; CaseSolver regroups the batch's cases), so no row's
 numbers come from fits outside their domain. (Just beyond it the fits extrapolate smoothly: the
 Chebyshev terms grow like T_n(x), x = 1.2 at e = 0.42.)
@@ -34,9 +33,8 @@ refine's tolerance.
 from __future__ import annotations
 
 from ..analytic.semi_tables import FAST
-from .shape import search_tier
 
-__all__ = ["E_KEY", "FAST", "certified", "full", "is_fast", "search_tier"]
+__all__ = ["E_KEY", "certified", "full", "is_fast"]
 E_KEY = "_tier_e_max"      # the row key (internal, removed before a row leaves the optimizer)
 
 
