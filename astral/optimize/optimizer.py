@@ -98,7 +98,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
             # NaN trial points off the analytic domain are expected: IPOPT backs off (no stderr noise)
             opts = {"print_time": False, "error_on_fail": False, "ipopt": io, "show_eval_warnings": False}
             if sh.target == "body":
-                self._stall, self._cb = False, StallStop(self, nx, len(cons), npar)
+                self.stall_above, self._cb = None, StallStop(self, nx, len(cons), npar)
                 opts["iteration_callback"] = self._cb
         self._nlpsol_args = (sh.solver, nlp, opts)
 
@@ -471,7 +471,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         ts = time.perf_counter()
         cb = getattr(self, "_cb", None)
         if cb is not None:
-            cb.it, cb.interrupted = 0, False
+            cb.it, cb.interrupted, cb.f_min = 0, False, np.inf
         r = self.solver(x0=np.clip(x0, lbx, ubx), p=pv, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
         if cb is not None and cb.interrupted:
             # Ctrl-C inside the iteration callback: CasADi swallows the KeyboardInterrupt (the

@@ -261,11 +261,17 @@ class PlanetTargets:
                             x0 = xl                  # (the linear model fails where second succeeds: no skip otherwise)
                         elif not have and vmin_g > HOPELESS_VIOL:
                             continue                 # far from the target on the whole grid and unreachable by the screen
-                    # exploratory start: stop early when it stalls off the target (the expensive methods;
-                    # semi's NLP is cheap, and stopping its slow starts lost the 770-817-day family)
-                    self._stall = sh.method not in ("semi", "semi3")
+                    # exploratory start: stop early when it stalls off the target -- the expensive methods'
+                    # whatever its objective; semi's (a cheap NLP: stopping its slow starts lost the
+                    # 770-817-day family of the Mars window) only once an optimum is known and the start's
+                    # objective has stayed SCREEN_MARGIN above it all along (the window's later N = 1 starts: at
+                    # least 909-992 days in their first STALL_IT iterations against 770-813, and all ended
+                    # infeasible after 32-133 iterations; its later N = 0 starts dip to 35-300 days)
+                    have = best is not None and not best[0]
+                    self.stall_above = -np.inf if sh.method not in ("semi", "semi3") else \
+                        (1.0 + SCREEN_MARGIN) * best[2] / unscaled(v) if have and ranked and best[2] > 0 else None
                     solve_from(x0, v, N)
-                    self._stall = False
+                    self.stall_above = None
             # no start converged, the grid nearly reaches it: more starts -- not again for a given start on
             # the same problem (threed's retry from the planar optimum: the full search's rescue starts
             # failed there already, deterministically; a homotopy step, incl_scale < 1, is another problem)

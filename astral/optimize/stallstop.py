@@ -10,14 +10,17 @@ from .options import STALL_IT, STALL_VIOL
 
 
 class StallStop(ca.Callback):
-    """IPOPT iteration callback: an exploratory start (Optimizer._stall) is stopped once it has
-    run STALL_IT iterations with the scaled constraint violation still above STALL_VIOL (such
-    starts end Infeasible_Problem_Detected after 60-150 iterations; converging ones are below
-    1e-3 by then)."""
+    """IPOPT iteration callback: an exploratory start is stopped once it has run STALL_IT
+    iterations with the scaled constraint violation still above STALL_VIOL and its scaled
+    objective above opt.stall_above at every iteration so far. opt.stall_above (set per start by
+    planet's _solve_body): None, never stopped; -inf, the expensive methods' starts whatever their
+    objective (such starts end Infeasible_Problem_Detected after 60-150 iterations, converging
+    ones are below 1e-3 by then); semi's later starts, SCREEN_MARGIN above the best optimum found
+    (a start that converges dips far below it on the way)."""
 
     def __init__(self, opt, nx, ng, npar):
         ca.Callback.__init__(self)
-        self.opt, self.nx, self.ng, self.npar, self.it = opt, nx, ng, npar, 0
+        self.opt, self.nx, self.ng, self.npar, self.it, self.f_min = opt, nx, ng, npar, 0, np.inf
         self.interrupted = False
         self.construct("astral_stall", {})
 
@@ -42,11 +45,14 @@ class StallStop(ca.Callback):
         try:
             self.it += 1
             opt = self.opt
-            if opt._stall and self.it >= STALL_IT:
-                g = np.array(arg[ca.nlpsol_out().index("g")]).ravel()
-                v = float(max_violation(g, opt.lbg, opt.ubg))
-                if not v <= STALL_VIOL:
-                    return [1]
+            if opt.stall_above is not None:
+                f = float(arg[ca.nlpsol_out().index("f")])
+                self.f_min = min(self.f_min, f) if f == f else self.f_min
+                if self.it >= STALL_IT and not self.f_min <= opt.stall_above:
+                    g = np.array(arg[ca.nlpsol_out().index("g")]).ravel()
+                    v = float(max_violation(g, opt.lbg, opt.ubg))
+                    if not v <= STALL_VIOL:
+                        return [1]
             return [0]
         except KeyboardInterrupt:       # Ctrl-C during the solve: stop IPOPT now, _nlp re-raises
             self.interrupted = True
