@@ -40,6 +40,16 @@ def solve_slow(sc):
     return solve_fast(sc)
 
 
+def solve_slow_exit(sc):
+    """solve_fast, and the process that ran it takes 60 s to exit (an atexit hook: a stand-in for
+    a worker's interpreter teardown, which frees CasADi's and LLVM's objects)."""
+    import atexit
+    if not os.environ.get("SCAN_DUMMY_SLOW_EXIT"):
+        os.environ["SCAN_DUMMY_SLOW_EXIT"] = "1"      # once per process
+        atexit.register(time.sleep, 60.0)
+    return solve_fast(sc)
+
+
 def solve_interrupt(sc):
     """solve_fast, but Ctrl-C (KeyboardInterrupt) on 2030-01-16."""
     if _date(sc) == dt.date(2030, 1, 16):

@@ -264,6 +264,19 @@ def test_executors_give_the_same_rows(tmp_path):
     assert _sorted_rows(tmp_path / "dask.csv") == ref
 
 
+def test_pool_workers_are_gone_when_the_scan_returns(tmp_path):
+    """The pool's idle workers are terminated at the end, not waited for while they tear their
+    interpreters down: workers whose exit takes 60 s (solve_slow_exit) do not hold the scan, which
+    returns with every row written and no child process left."""
+    import multiprocessing
+    cases = expand_cases(scenario(departure=DEP, grid=GRID))
+    t0 = time.monotonic()
+    run_scan(cases, dummy.solve_slow_exit, tmp_path / "pool.csv", workers=2, quiet=True)
+    assert time.monotonic() - t0 < 45.0
+    assert len(read(tmp_path / "pool.csv")) == 42
+    assert multiprocessing.active_children() == []
+
+
 @pytest.mark.parametrize("executor", [{"workers": 2}, {"scheduler": "local"}])
 def test_a_worker_keeps_its_solver_for_all_its_chunks(tmp_path, executor):
     """The pool and the LocalCluster give every worker one copy of the solver for all the chunks

@@ -183,7 +183,17 @@ class _Pool:
                 pass
 
     def close(self):
-        self.ex.shutdown(wait=True, cancel_futures=True)
+        """Shut the pool down once its results are in: the idle workers are terminated rather
+        than left to tear their interpreters down (freeing a worker's CasADi and LLVM objects took
+        0.5-1.4 s of the Mars window scan's wall time, after its last row)."""
+        procs = list(getattr(self.ex, "_processes", {}).values())
+        self.ex.shutdown(wait=False, cancel_futures=True)
+        for p in procs:
+            try:
+                p.terminate()
+            except Exception:  # noqa: BLE001 -- already gone
+                pass
+        self.ex.shutdown(wait=True)
 
 
 class _Dask:
