@@ -289,3 +289,29 @@ def test_mars_2030_07_21_refine_is_certified_optimal():
     assert row["miss_numeric_refined"] < 1e-8
     assert abs(row["t_days_refined"] / 779.920589810 - 1.0) < 1e-8
     assert row["refine_propagations"] < 1000
+
+
+def test_the_conic_re_solve_is_warm_started():
+    """After the planet's conic is re-osculated at the arrival epoch, the re-solve starts from the
+    last optimum and its multipliers (Optimizer.warm_solver: 4-6 IPOPT iterations on the Mars
+    window's long dates against 11-31 cold) and reaches the cold re-solve's optimum: the main
+    job's 2030-07-01 against the same solve with the cold solver in the warm one's place (it
+    ignores the multipliers)."""
+    import yaml
+    from pathlib import Path
+    raw = yaml.safe_load((Path(__file__).resolve().parents[1] / "scenarios" / "sep-mars-2030.yaml").read_text())
+    raw.pop("scan")
+    scn = validate_mapping(raw)
+    rows = []
+    for cold in (False, True):
+        cache = O.OptimizerCache()
+        if cold:
+            opt = cache.for_scenario(scn)
+            opt.__dict__["warm_solver"] = opt.solver
+        rows.append(O.solve_scenario(scn, cache=cache, refine=False))
+    warm, cold = rows
+    assert warm["status"] == cold["status"] == "optimal"
+    assert warm["conic_updates"] >= 1 and cold["conic_updates"] >= 1
+    assert warm["iterations"] <= 8 < cold["iterations"], (warm["iterations"], cold["iterations"])
+    assert abs(warm["t_days"] / cold["t_days"] - 1.0) < 1e-10
+    assert warm["miss"] < 1e-9 and cold["miss"] < 1e-9

@@ -522,21 +522,25 @@ def test_min_epsilon_decreases_with_the_flight_time_along_the_family(window_min_
 
 
 def test_a_thrust_arc_on_the_domain_bound_is_said_to_be_on_it():
-    """An inward flyby (Earth -> Mercury, default bounds, min_time): the braking arc ends on the
-    slow-angle bound that keeps the expansion valid (for braking arcs the outward escape bound
-    mirrored), which no optimize.bounds widens: on_bounds says 'upper: analytic domain' there, and
-    plain 'upper' for the launch speed's user-visible bound (measured 644.4 days, valid). With the
-    arc capped by the user below the domain bound (3.3 revs) the bound is the user's ('upper')."""
+    """An inward flyby (Earth -> Mercury, min_time) in its family of long braking arcs (the user's
+    bounds 3.4 .. 10 revs; with the default box the search now reaches a 564.8-day flyby at 3.11
+    revs, refined exact, from the warm-started conic re-solve -- 644.4 days before): the braking
+    arc ends on the slow-angle bound that keeps the expansion valid (for braking arcs the outward
+    escape bound mirrored), which no optimize.bounds widens: on_bounds says 'upper: analytic
+    domain' there, and plain 'upper' for the launch speed's user-visible bound (measured 644.4
+    days, valid). With the arc capped by the user below the domain bound (3.5 revs) the bound is
+    the user's ("upper")."""
     d = dict(name="mercury", model=dict(alpha=1.4, epsilon=0.03),
              thrust=dict(arcs=[dict(angle_deg=180, revs=0.5), dict(coast=True, revs=0.2)]),
              departure=dict(body="earth", date="2031-03-01", vinf_kms=1.5),
              target=dict(body="mercury", mode="flyby", max_days=1500),
              optimize=dict(objective="min_time", vary=["arcs[0].angle_deg", "arcs[0].revs", "arcs[1].revs",
                                                        "vinf_kms", "vinf_angle_deg"]))
+    d["optimize"]["bounds"] = {"arcs[0].revs": [3.4, 10.0]}      # the upper one beyond the domain's
     r = O.solve_case(d)
     assert r["status"] == "optimal" and r["valid"], r["message"] + r["validity"]
     assert r["on_bounds"] == "arcs[0].revs (upper: analytic domain); vinf_kms (upper)"
-    d["optimize"]["bounds"] = {"arcs[0].revs": [0.1, 3.3]}        # a user bound below the domain's
+    d["optimize"]["bounds"] = {"arcs[0].revs": [3.4, 3.5]}        # a user bound below the domain's
     r2 = O.solve_case(d)
     assert r2["status"] == "optimal" and "arcs[0].revs (upper)" in r2["on_bounds"]
     assert "analytic domain" not in r2["on_bounds"]
@@ -545,9 +549,9 @@ def test_a_thrust_arc_on_the_domain_bound_is_said_to_be_on_it():
 def test_inward_planet_targets_keep_the_arc_lengths_dense():
     """Inward flybys (the target inside the departure orbit: a braking arc) thin their initial-guess
     grid's angles and launch speeds before the thrust arc's length. Before, the grid kept 3 arc
-    lengths and the search ended in local optima: Earth-Mercury 2031-03-01 699.8 days (now 644.36,
+    lengths and the search ended in local optima: Earth-Mercury 2031-03-01 699.8 days (then 644.36,
     refined by numeric shooting to 644.364: 2.3e-6 relative; numeric miss of the analytic optimum
-    2.2e-4 AU), Earth-Venus 2031-07-01 1207.6 days (now 416.35, refined 416.37). Bounds: below 650
+    2.2e-4 AU; 564.78 since the warm-started conic re-solve, refined 564.78), Earth-Venus 2031-07-01 1207.6 days (now 416.35, refined 416.37). Bounds: below 650
     and 420 days (the old answers 7 % and 3x longer), valid and valid_refined, refined time within
     1e-4 of the analytic one (the semi3 error at eps 0.03: 2e-6..5e-5 measured)."""
     d = dict(name="inward", model=dict(alpha=1.4, epsilon=0.03),

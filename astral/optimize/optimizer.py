@@ -115,6 +115,23 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         name, nlp, opts = self._nlpsol_args
         return ca.nlpsol("astral_nlp", name, nlp, opts)
 
+    @functools.cached_property
+    def warm_solver(self):
+        """IPOPT warm-started from a previous solve's point and multipliers (mu_init 1e-6, bound
+        pushes 1e-9), on the cold solver's own derivative functions (no second differentiation:
+        0.15 s against 0.9 s for the Mars flyby's NLP): planet targets' re-solves after the
+        planet's conic is re-osculated, 4-6 iterations against 11-31 cold (the Mars window, the
+        same optimum to 1e-12 in the variables but along a flat direction, measured)."""
+        name, nlp, opts = self._nlpsol_args
+        sol = self.solver
+        opts = dict(opts, ipopt=dict(opts["ipopt"], warm_start_init_point="yes", mu_init=1e-6,
+                                     warm_start_bound_push=1e-9, warm_start_mult_bound_push=1e-9,
+                                     warm_start_slack_bound_push=1e-9))
+        for key, fun in (("grad_f", "nlp_grad_f"), ("jac_g", "nlp_jac_g"), ("hess_lag", "nlp_hess_l")):
+            if sol.has_function(fun):          # (no Hessian with optimize.hessian: limited-memory)
+                opts[key] = sol.get_function(fun)
+        return ca.nlpsol("astral_nlp_warm", name, nlp, opts)
+
     @property
     def jac_fun(self):
         """(x, p) -> d(f, g)/dx, built on first use (tests; 0.8 s for the hybrid second kernel)."""
@@ -465,20 +482,23 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
 
     # -- planet targets ------------------------------------------------------------
 
-    def _nlp(self, x0, val, lbx, ubx):
-        """One IPOPT/sqpmethod solve -> (x, ok, violation, objective, stats, ms)."""
+    def _nlp(self, x0, val, lbx, ubx, warm=None):
+        """One IPOPT/sqpmethod solve -> (x, ok, violation, objective, stats, ms); stats["lam"]: the
+        multipliers (lam_x, lam_g) at x, which warm hands to warm_solver (IPOPT shapes)."""
         pv = self.param_vector(val)
         ts = time.perf_counter()
         cb = getattr(self, "_cb", None)
         if cb is not None:
             cb.it, cb.interrupted, cb.f_min = 0, False, np.inf
-        r = self.solver(x0=np.clip(x0, lbx, ubx), p=pv, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg)
+        solver, more = (self.solver, {}) if warm is None or self.shape.solver != "ipopt" else \
+            (self.warm_solver, {"lam_x0": warm[0], "lam_g0": warm[1]})
+        r = solver(x0=np.clip(x0, lbx, ubx), p=pv, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg, **more)
         if cb is not None and cb.interrupted:
             # Ctrl-C inside the iteration callback: CasADi swallows the KeyboardInterrupt (the
             # callback asked IPOPT to stop); re-raise it here so the case is not a row
             raise KeyboardInterrupt
         ms = 1e3 * (time.perf_counter() - ts)
-        st = self.solver.stats()
+        st = dict(solver.stats(), lam=(np.array(r["lam_x"]).ravel(), np.array(r["lam_g"]).ravel()))
         gv = np.array(r["g"]).ravel()
         v = float(max_violation(gv, self.lbg, self.ubg))
         ok = st.get("success", False) or st.get("return_status") in ("Solve_Succeeded", "Solved_To_Acceptable_Level")

@@ -304,8 +304,12 @@ class PlanetTargets:
             if xp is not None:
                 x, projections = xp, projections + 1
                 continue
-            x1, ok1, viol1, fo1, st1, dt = self._nlp(x, v, lbx, ubx)
+            # warm-started from the last solve's multipliers; cold again where that fails
+            x1, ok1, viol1, fo1, st1, dt = self._nlp(x, v, lbx, ubx, warm=st.get("lam"))
             t_nlp, n_solves = t_nlp + dt, n_solves + 1
+            if not ok1:
+                x1, ok1, viol1, fo1, st1, dt = self._nlp(x, v, lbx, ubx)
+                t_nlp, n_solves = t_nlp + dt, n_solves + 1
             if not ok1:              # continuation in the conic's epoch, from the previous one to jd
                 x1, ok1, st1, dt, n = self.epoch_continuation(x, v_prev, jd, lbx, ubx)
                 t_nlp, n_solves = t_nlp + dt, n_solves + n
