@@ -313,5 +313,6 @@ def test_the_conic_re_solve_is_warm_started():
     assert warm["status"] == cold["status"] == "optimal"
     assert warm["conic_updates"] >= 1 and cold["conic_updates"] >= 1
     assert warm["iterations"] <= 8 < cold["iterations"], (warm["iterations"], cold["iterations"])
+    # both converged to IPOPT's tol 1e-10 (scaled KKT) on the same optimum: measured 3e-13 apart
     assert abs(warm["t_days"] / cold["t_days"] - 1.0) < 1e-10
-    assert warm["miss"] < 1e-9 and cold["miss"] < 1e-9
+    assert warm["miss"] < options.MISS_TOL and cold["miss"] < options.MISS_TOL    # the outer loop's test

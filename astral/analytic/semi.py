@@ -95,7 +95,6 @@ class TableProvider:
         self.frame = frame              # the thrust frame of psi (semi_psi: the eta psi' coupling or not)
         self.tier = tier if tier is not None else FULL._replace(
             harmonics=HARMONICS if harmonics is None else int(harmonics))
-        self.harmonics = self.tier.harmonics
         self.order = int(order)
         self.tab = tier_tables(self.alpha, self.tier, self.order)
         self.plans = table_plans(self.alpha, self.tier, self.order)
@@ -129,7 +128,7 @@ class TableProvider:
     def psi_tab(self):
         from .semi_psi import psi_tables
         t = self.tier
-        return psi_tables(self.alpha, self.harmonics, t.degree, coupling=1.0 if self.frame == "ecliptic" else 0.0,
+        return psi_tables(self.alpha, t.harmonics, t.degree, coupling=1.0 if self.frame == "ecliptic" else 0.0,
                           e_max=t.e_max)
 
     def rates_psi(self, eps, eta, zeta, xi, f, ec, es, Br, Bi):

@@ -10,9 +10,8 @@ from ..core.elements import (add_excess_velocity, anomaly_vector, direction_cosi
                              state_from_physical)
 from ..core.kepler import eccentric_anomaly, kepler_coast, true_anomaly
 from ..analytic.methods import METHODS, SEMI_PSI
-from ..analytic.semi_tables import FAST
 from ..errors import OptimizeInputError
-from . import model3d
+from . import model3d, tiers
 from .options import N_FIRST, N_GAUSS, N_SEMI
 
 
@@ -25,8 +24,7 @@ def _kernel(sh):
         return lambda *a: linear.arc_second(*a, hybrid=sh.hybrid)
     if sh.method in ("semi", "semi3"):
         order = 3 if sh.method == "semi3" else 2
-        tier = FAST if sh.tier == "fast" else None
-        return lambda *a, **kw: semi.arc_semi(*a, n_steps=N_SEMI, order=order, tier=tier, **kw)
+        return lambda *a, **kw: semi.arc_semi(*a, n_steps=N_SEMI, order=order, tier=tiers.tier_of(sh), **kw)
     raise OptimizeInputError("method", f"unknown method {sh.method!r}; expected one of {', '.join(METHODS)}")
 
 

@@ -120,8 +120,8 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         """IPOPT warm-started from a previous solve's point and multipliers (mu_init 1e-6, bound
         pushes 1e-9), on the cold solver's own derivative functions (no second differentiation:
         0.15 s against 0.9 s for the Mars flyby's NLP): planet targets' re-solves after the
-        planet's conic is re-osculated, 4-6 iterations against 11-31 cold (the Mars window, the
-        same optimum to 1e-12 in the variables but along a flat direction, measured)."""
+        planet's conic is re-osculated, 4-6 iterations against 11-31 cold on the Mars window, the
+        same optimum (1e-12 in the variables, once 1e-8 along a flat direction; measured)."""
         name, nlp, opts = self._nlpsol_args
         sol = self.solver
         opts = dict(opts, ipopt=dict(opts["ipopt"], warm_start_init_point="yes", mu_init=1e-6,
@@ -484,13 +484,13 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
 
     def _nlp(self, x0, val, lbx, ubx, warm=None):
         """One IPOPT/sqpmethod solve -> (x, ok, violation, objective, stats, ms); stats["lam"]: the
-        multipliers (lam_x, lam_g) at x, which warm hands to warm_solver (IPOPT shapes)."""
+        multipliers (lam_x, lam_g) at x, which warm hands back to warm_solver (IPOPT shapes only)."""
         pv = self.param_vector(val)
         ts = time.perf_counter()
         cb = getattr(self, "_cb", None)
         if cb is not None:
             cb.it, cb.interrupted, cb.f_min = 0, False, np.inf
-        solver, more = (self.solver, {}) if warm is None or self.shape.solver != "ipopt" else \
+        solver, more = (self.solver, {}) if warm is None else \
             (self.warm_solver, {"lam_x0": warm[0], "lam_g0": warm[1]})
         r = solver(x0=np.clip(x0, lbx, ubx), p=pv, lbx=lbx, ubx=ubx, lbg=self.lbg, ubg=self.ubg, **more)
         if cb is not None and cb.interrupted:

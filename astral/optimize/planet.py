@@ -304,10 +304,11 @@ class PlanetTargets:
             if xp is not None:
                 x, projections = xp, projections + 1
                 continue
-            # warm-started from the last solve's multipliers; cold again where that fails
-            x1, ok1, viol1, fo1, st1, dt = self._nlp(x, v, lbx, ubx, warm=st.get("lam"))
+            # warm-started from the last solve's multipliers (IPOPT shapes); cold again where that fails
+            lam = st.get("lam") if sh.solver == "ipopt" else None
+            x1, ok1, viol1, fo1, st1, dt = self._nlp(x, v, lbx, ubx, warm=lam)
             t_nlp, n_solves = t_nlp + dt, n_solves + 1
-            if not ok1:
+            if not ok1 and lam is not None:
                 x1, ok1, viol1, fo1, st1, dt = self._nlp(x, v, lbx, ubx)
                 t_nlp, n_solves = t_nlp + dt, n_solves + 1
             if not ok1:              # continuation in the conic's epoch, from the previous one to jd

@@ -34,13 +34,18 @@ from __future__ import annotations
 
 from ..analytic.semi_tables import FAST
 
-__all__ = ["E_KEY", "certified", "full", "is_fast"]
+__all__ = ["E_KEY", "certified", "full", "is_fast", "tier_of"]
 E_KEY = "_tier_e_max"      # the row key (internal, removed before a row leaves the optimizer)
 
 
 def is_fast(sh):
     """Whether the Shape is searched on the fast tier (semi_tables.FAST)."""
     return sh.tier == "fast"
+
+
+def tier_of(sh):
+    """The semi_tables.Tier a Shape's model runs on (None: the full tables)."""
+    return FAST if is_fast(sh) else None
 
 
 def full(sh):
