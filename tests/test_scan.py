@@ -270,11 +270,12 @@ def test_pool_workers_are_gone_when_the_scan_returns(tmp_path):
     returns with every row written and no child process left."""
     import multiprocessing
     cases = expand_cases(scenario(departure=DEP, grid=GRID))
+    before = set(multiprocessing.active_children())        # (another test's, in the same process)
     t0 = time.monotonic()
     run_scan(cases, dummy.solve_slow_exit, tmp_path / "pool.csv", workers=2, quiet=True)
     assert time.monotonic() - t0 < 45.0
     assert len(read(tmp_path / "pool.csv")) == 42
-    assert multiprocessing.active_children() == []
+    assert set(multiprocessing.active_children()) <= before
 
 
 @pytest.mark.parametrize("executor", [{"workers": 2}, {"scheduler": "local"}])

@@ -94,6 +94,7 @@ def _worker_chunk(items: list[tuple[str, dict]]) -> list[tuple[str, dict]]:
 
 
 CHUNK_MAX = 2000     # most cases per task by default (default_chunk_size)
+JOIN_S = 10.0        # longest wait for a terminated pool worker to exit (_Pool.close)
 
 
 def default_chunk_size(n: int, workers: int | None, batched: bool = True) -> int:
@@ -193,6 +194,8 @@ class _Pool:
                 p.terminate()
             except Exception:  # noqa: BLE001 -- already gone
                 pass
+        for p in procs:          # reaped: none outlives the scan (SIGTERM is handled asynchronously)
+            p.join(JOIN_S)
         self.ex.shutdown(wait=True)
 
 
