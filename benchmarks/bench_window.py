@@ -16,7 +16,10 @@ finite-difference gradients, after a least-squares step onto the match (trf).  I
 planet path starts from, see grid_starts), converted to the
 physical variables (angle, revs, vinf km/s, vinf angle).
 
-    python benchmarks/bench_window.py [N_DATES]
+    python benchmarks/bench_window.py [N_DATES] [N_DOP853]
+
+N_DOP853 dates (default 1, spread over the window) are also solved by the same shooting with
+scipy's DOP853 in the loop (Dop853Shooting), from the same starts.
 """
 import math
 import platform
@@ -137,7 +140,38 @@ class HeyokaShooting:
         return best[1:]
 
 
-def main(n_dates=19):
+class Dop853Shooting(HeyokaShooting):
+    """The same shooting with scipy's DOP853 (rtol = atol = 1e-12, Python right-hand side) in
+    place of heyoka: the user's other plain choice."""
+
+    def __init__(self, alpha, eps):
+        self.alpha, self.eps, self.n_prop = alpha, eps, 0
+
+    def end(self, x, start, t_stop=1e4):
+        from scipy.integrate import solve_ivp
+        beta, revs, vinf, vang, coast = x
+        r0, th0, vr0, vt0, V = start
+        sb, cb, al, ep = math.sin(beta), math.cos(beta), self.alpha, self.eps
+        self.n_prop += 1
+        y = [r0, th0, vr0 + vinf / V * math.sin(vang), vt0 + vinf / V * math.cos(vang)]
+        t0 = 0.0
+        for on, th_stop in ((1.0, th0 + 2 * math.pi * revs), (0.0, th0 + 2 * math.pi * (revs + coast))):
+            def rhs(t, z, on=on):
+                r, _th, vr, vt = z
+                a = on * ep * r ** (-al)
+                return [vr, vt / r, vt * vt / r - 1.0 / (r * r) + a * sb, -vr * vt / r + a * cb]
+
+            def hit(t, z, th_stop=th_stop):
+                return z[1] - th_stop
+            hit.terminal = True
+            sol = solve_ivp(rhs, (t0, t_stop), y, method="DOP853", rtol=1e-12, atol=1e-12, events=hit)
+            if sol.status != 1:
+                return None
+            t0, y = float(sol.t_events[0][0]), sol.y_events[0][0]
+        return t0, y[0] * math.cos(y[1]), y[0] * math.sin(y[1])
+
+
+def main(n_dates=19, n_dop=1):
     import yaml
     raw = yaml.safe_load(SCENARIO.read_text())
     cases = expand_cases(raw)
@@ -167,10 +201,19 @@ def main(n_dates=19):
                          status=row.get("status"), miss_ref=row.get("miss_numeric_refined"), base_s=tb, t_base=tb_days, miss_base=miss_b,
                          base_ok=bool(res.success) and miss_b < 1e-8, n_prop=base.n_prop - n0))
         print(rows[-1], file=sys.stderr)
-    write(rows, t_build, n_dates)
+    # scipy in the loop on n_dop dates spread over the window (it is slow), the same starts
+    dop, pick = Dop853Shooting(alpha, eps), np.unique(np.linspace(0, len(cases) - 1, n_dop + 2)[1:-1].round().astype(int))
+    for i in pick:
+        starts, bounds = grid_starts(solver, scns[i], N_TRY)
+        t = time.perf_counter()
+        td, miss_d, res = dop.solve(starts, bounds, ephemeris.julian_date(cases[i].scanned["departure"]),
+                                    raw["target"]["max_days"])
+        rows[i].update(dop_s=time.perf_counter() - t, t_dop=td, dop_ok=bool(res.success) and miss_d < 1e-8)
+        print(rows[i], file=sys.stderr)
+    write(rows, t_build, n_dates, n_dop)
 
 
-def write(rows, t_build, n_dates):
+def write(rows, t_build, n_dates, n_dop):
     med = lambda k: float(np.median([r[k] for r in rows]))
     same = [r for r in rows if r["base_ok"] and r["t_ref"] is not None and np.isfinite(r["t_ref"])]
     agree = [abs(r["t_base"] - r["t_ref"]) / r["t_ref"] for r in same]
@@ -200,7 +243,11 @@ def write(rows, t_build, n_dates):
               f"difference to astral's refined optimum median {np.median(agree) if agree else float('nan'):.2e}, "
               f"max {max(agree) if agree else float('nan'):.2e}; a large difference is another local optimum "
               "(the baseline starts from the grid guess, astral refines its analytic optimum).", "",
-              f"Run: `python benchmarks/bench_window.py {n_dates}`."]
+              ] + [f"scipy DOP853 in the loop (the same shooting, rtol = atol = 1e-12, Python right-hand side) on "
+                   f"{r['date']}: {r['dop_s']:.1f} s against heyoka's {r['base_s']:.3f} s and astral's {r['astral_s']:.3f} s "
+                   f"in this run: astral **{r['dop_s'] / r['astral_s']:.0f} x** faster (t_days {r['t_dop']:.3f}, "
+                   f"{'converged' if r['dop_ok'] else 'not converged'}; heyoka's {r['t_base']:.3f})." for r in rows if "dop_s" in r
+                   ] + ["", f"Run: `python benchmarks/bench_window.py {n_dates} {n_dop}`."]
     out = ROOT / "benchmarks" / "reports" / "window.md"
     out.write_text("\n".join(lines) + "\n")
     print(out)
