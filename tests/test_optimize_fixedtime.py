@@ -312,13 +312,18 @@ def test_a_refine_that_least_squares_leaves_just_off_the_planet_is_polished(pork
     row (6 such cells of a 100 x 100 map, benchmarks/reports/porkchop-map.md); Gauss-Newton steps
     from there (shooting.gauss_newton_match) reached 2e-14 in 3. Which cells stop short depends on
     the analytic start to the last bit (the path moved with the tables' fits), so the stop is made
-    here: least squares gets 2 evaluations, its match stays above GN_FROM, and the refine must
-    finish it -- exact, at the optimum the unhindered refine reaches (eps_refined 0.028103)."""
+    here: least squares' point is moved off its end by 1e-8 of the way to the box's centre (with the
+    shot's exact derivatives two of its evaluations already meet the match, so a short run is no
+    longer such a stop), its match is then above GN_FROM, and the refine must finish it -- exact,
+    at the optimum the unhindered refine reaches (eps_refined 0.028103)."""
     import scipy.optimize
     real = scipy.optimize.least_squares
 
     def short(*a, **k):
-        return real(*a, **dict(k, max_nfev=2))
+        sol = real(*a, **k)
+        lo, hi = k["bounds"]
+        sol.x = sol.x + 1e-8 * (0.5 * (np.asarray(lo) + np.asarray(hi)) - sol.x)
+        return sol
     free = O.solve_case(porkchop_cell("2030-11-07", 495))
     monkeypatch.setattr(scipy.optimize, "least_squares", short)
     r = O.solve_case(porkchop_cell("2030-11-07", 495))

@@ -106,6 +106,8 @@ VALIDITY_POINTS = 64  # points of the analytic re-propagation that checks the do
 STALL_DF = 1e-13      # the refine's SLSQP ends on the noise floor (shooting.NoiseFloor): its scaled objective
 STALL_ITERS = 10      # changed by < STALL_DF for STALL_ITERS iterations with the match summing below
 STALL_VIOL_SUM = 1e-10  # STALL_VIOL_SUM (heyoka at 1e-12: the match's floor is 3-5e-12 r0 over 780 days)
+STALL_ITERS_EXACT = 3  # STALL_ITERS when SLSQP has the judge's sensitivities (refine_jac): its steps are then no
+                      # noise, and the first-order conditions held to 1e-13 .. 8e-8 at the Mars window's stops
 KKT_TOL = 1e-4        # ... and is then certified optimal only if the first-order conditions hold to this
                       # (shooting.kkt_residual: 1.4e-7 .. 4e-5 at the Mars window's 18 optima SLSQP
                       # certified itself, 2.3e-4 at the analytic start it improves on 2030-07-21)

@@ -18,16 +18,21 @@ from .options import (
     REFINE_MAXITER,
     STALL_DF,
     STALL_ITERS,
+    STALL_ITERS_EXACT,
     STALL_VIOL_SUM,
 )
 
 
 class Memo:
     """shoot(z) memoized on the exact vector (SLSQP, its finite differences and the polish share
-    propagations); `count` is the number of propagations run."""
+    propagations); `count` is the number of propagations run (plain and with sensitivities).
+    jac: z -> (d residuals / dz (n_eq, nz), d time / dz (nz,)) or None, the derivatives of the
+    same shot (the judge's variational equations, astral.propagate.taylor_var); without it, or
+    where it returns None, the solvers take differences of shoot."""
 
-    def __init__(self, shoot):
+    def __init__(self, shoot, jac=None):
         self.shoot, self.memo, self.count = shoot, {}, 0
+        self._jac, self._jmemo = jac, {}
 
     def __call__(self, z):
         key = tuple(np.asarray(z, float))
@@ -35,6 +40,24 @@ class Memo:
             self.count += 1
             self.memo[key] = self.shoot(np.asarray(z, float))
         return self.memo[key]
+
+    @property
+    def has_jac(self):
+        return self._jac is not None
+
+    def jac(self, z):
+        """(d residuals / dz, d time / dz) at z, or None (no derivatives there: the shot failed,
+        or the shot has no jac)."""
+        if self._jac is None:
+            return None
+        key = tuple(np.asarray(z, float))
+        if key not in self._jmemo:
+            if self(z)[0] is None:
+                self._jmemo[key] = None
+            else:
+                self.count += 1
+                self._jmemo[key] = self._jac(np.asarray(z, float))
+        return self._jmemo[key]
 
 
 class NoiseFloor:
@@ -45,8 +68,8 @@ class NoiseFloor:
     objective stationary to 1e-14 and the match at 5e-12 from iteration ~30, then 170 iterations
     of 1e-8 steps up to the iteration limit)."""
 
-    def __init__(self, fobj, res):
-        self.fobj, self.res = fobj, res
+    def __init__(self, fobj, res, iters=STALL_ITERS):
+        self.fobj, self.res, self.iters = fobj, res, iters
         self.it, self.calm, self.last, self.stopped = 0, 0, None, False
 
     def __call__(self, zk):
@@ -56,7 +79,7 @@ class NoiseFloor:
             float(np.sum(np.abs(self.res(zk)))) < STALL_VIOL_SUM
         self.calm = self.calm + 1 if calm else 0
         self.last = f
-        if self.calm >= STALL_ITERS:
+        if self.calm >= self.iters:
             self.stopped = True
             raise StopIteration
 
@@ -73,7 +96,7 @@ def _central_jacobian(fun, z, h):
     return J
 
 
-def gauss_newton_match(res, z, zl, zu, it=GN_IT, h=GN_STEP):
+def gauss_newton_match(res, z, zl, zu, it=GN_IT, h=GN_STEP, jac=None):
     """Minimum-norm Gauss-Newton steps on the match res(z) = 0 over the variables off their bounds
     [zl, zu] (the Jacobian by central differences of step h (|z| + 1e-2)), each clipped to the box
     -> (z with the smallest max |res| met, that max, the step it was met after); z itself when no
@@ -82,7 +105,8 @@ def gauss_newton_match(res, z, zl, zu, it=GN_IT, h=GN_STEP):
     refine's: measured on a 100 x 100 porkchop of sep-mars-2030-porkchop
     (benchmarks/reports/porkchop-map.md), trf ended at 1.0e-8 .. 7e-7 r0 with a variable just
     inside its bound (the rows failed their refine); on 2030-11-07 + 495 d the first step clips it
-    onto the bound (the match 9.9e-9 -> 4.6e-8) and the next two reach 2e-14."""
+    onto the bound (the match 9.9e-9 -> 4.6e-8) and the next two reach 2e-14. jac: d res / dz
+    (the shot's sensitivities) instead of the differences."""
     z = np.asarray(z, float)
     r = np.atleast_1d(np.asarray(res(z), float))
     best, r_best, at = z, float(np.max(np.abs(r))), 0
@@ -95,7 +119,8 @@ def gauss_newton_match(res, z, zl, zu, it=GN_IT, h=GN_STEP):
         def res_free(x):                            # the match over the free variables alone
             zf[free] = x
             return res(zf.copy())
-        J = _central_jacobian(res_free, z[free], h * (np.abs(z[free]) + 1e-2))
+        J = _central_jacobian(res_free, z[free], h * (np.abs(z[free]) + 1e-2)) if jac is None \
+            else np.atleast_2d(jac(z))[:, free]
         dz = np.zeros(len(z))
         dz[free] = -np.linalg.lstsq(J, r, rcond=None)[0]
         z = np.clip(z + dz, zl, zu)
@@ -108,19 +133,22 @@ def gauss_newton_match(res, z, zl, zu, it=GN_IT, h=GN_STEP):
     return best, r_best, at
 
 
-def kkt_residual(fobj, res, ineq, z, zl, zu, h=KKT_STEP):
+def kkt_residual(fobj, res, ineq, z, zl, zu, h=KKT_STEP, grads=None):
     """The first-order optimality residual of min fobj(z) s.t. res(z) = 0, the active ones of
     the inequalities ineq (SLSQP's dicts, >= 0) and the bounds [zl, zu], at z: the largest
     component of the Lagrangian's gradient over the free variables after least-squares
     multipliers, plus the wrong-signed parts at active bounds and inequalities (within 1e-9; central
     differences of step h). Measured on the Mars window's refines: 1.4e-7 .. 4e-5 at the 18
-    optima SLSQP certified itself, 1.8e-6 at 2030-07-21's, 2.3e-4 at its analytic start."""
+    optima SLSQP certified itself, 1.8e-6 at 2030-07-21's, 2.3e-4 at its analytic start.
+    grads: (gradient of fobj, Jacobian of res) callables (the shot's sensitivities; the
+    inequalities' then from their "jac") instead of the differences."""
     z = np.asarray(z, float)
-    g = _central_jacobian(fobj, z, h)[0]
-    blocks = [_central_jacobian(res, z, h)]
+    g = _central_jacobian(fobj, z, h)[0] if grads is None else np.asarray(grads[0](z), float)
+    blocks = [_central_jacobian(res, z, h) if grads is None else np.atleast_2d(grads[1](z))]
     act = [c for c in ineq if np.all(np.asarray(c["fun"](z)) < 1e-9)]
     for c in act:
-        blocks.append(_central_jacobian(c["fun"], z, h))
+        blocks.append(_central_jacobian(c["fun"], z, h) if grads is None or "jac" not in c
+                      else np.atleast_2d(c["jac"](z)))
     J = np.vstack(blocks)
     n_eq = len(blocks[0])
     at_u, at_l = z >= zu - 1e-9, z <= zl + 1e-9
@@ -131,28 +159,55 @@ def kkt_residual(fobj, res, ineq, z, zl, zu, h=KKT_STEP):
     return float(np.max(np.abs(np.concatenate(parts)), initial=0.0))
 
 
-def refine_objective(sh, x0, s, shot, time_of):
+def refine_objective(sh, x0, s, shot, time_of, dtime=None):
     """The refine's SLSQP objective of z = x / s (None: the match alone): the numeric flight time
     (min_time without a fixed time), or the decision variable the objective is (min_epsilon: log
-    eps; min_vinf: vinf), scaled by its start x0."""
+    eps; min_vinf: vinf), scaled by its start x0 -> (objective, its gradient or None). dtime: d
+    time / dz (derivatives(...)[1]), None: SLSQP takes differences of a time objective."""
     if sh.objective == "min_time" and not sh.fixed_time:
         t_ref = max(float(time_of(shot(np.asarray(x0) / s)[1])), 1e-3)
-        return lambda zz: time_of(shot(zz)[1]) / t_ref if shot(zz)[0] is not None else 1e3
+        return (lambda zz: time_of(shot(zz)[1]) / t_ref if shot(zz)[0] is not None else 1e3), \
+            (None if dtime is None else lambda zz: dtime(zz) / t_ref)
     iv = {"min_epsilon": "eps", "min_vinf": "vinf"}.get(sh.objective)
     if iv is None:
-        return None
+        return None, None
     j = sh.free.index(iv)
-    return lambda zz: zz[j] * s[j] / (abs(x0[j]) + 1e-2)
+    c = np.zeros(len(x0))
+    c[j] = s[j] / (abs(x0[j]) + 1e-2)
+    return (lambda zz: zz[j] * c[j]), (lambda zz: c.copy())
 
 
-def shoot_solve(shot, z0, zl, zu, n_eq, fobj, tmax, time_of, maxiter=REFINE_MAXITER):
+def derivatives(shot, n_eq, time_of, h=KKT_STEP):
+    """(d residuals / dz, d time / dz) callables from shot.jac (the judge's sensitivities), or
+    (None, None) when the shot has none. Where the shot fails: zeros (its residuals are the
+    constant 1e3 there); where it succeeds without sensitivities: central differences of step h."""
+    if not getattr(shot, "has_jac", False):
+        return None, None
+
+    def both(z):
+        z = np.asarray(z, float)
+        J = shot.jac(z)
+        if J is not None:
+            return J
+        if shot(z)[0] is None:
+            return np.zeros((n_eq, len(z))), np.zeros(len(z))
+        fun = lambda zz: np.append(shot(zz)[0] if shot(zz)[0] is not None else np.full(n_eq, 1e3),
+                                   time_of(shot(zz)[1]) if shot(zz)[0] is not None else 0.0)
+        D = _central_jacobian(fun, z, h)
+        return D[:n_eq], D[n_eq]
+    return (lambda z: both(z)[0]), (lambda z: both(z)[1])
+
+
+def shoot_solve(shot, z0, zl, zu, n_eq, fobj, tmax, time_of, maxiter=REFINE_MAXITER, fgrad=None, dres=None,
+                dtime=None):
     """Shooting from z0 in the box [zl, zu]. shot(z) -> (residuals or None, end or message), a
     Memo whose shot(z0) succeeded; time_of(end) the numeric flight time; n_eq the number of
     residuals; fobj: the objective minimized first (SLSQP, refine_objective) when the variables
     outnumber the equations (None: the match alone); tmax: the time limit (inf: none); maxiter:
     each solver's iteration limit. Returns (z, note, limited); the solvers' errors are in note;
     limited: SLSQP stopped at its iteration limit (the match may be exact, its objective is not
-    certified optimal)."""
+    certified optimal). fgrad, dres, dtime: the gradients of fobj, the residuals and the time
+    (refine_objective, derivatives); None: each solver takes its own differences of shot."""
     from scipy.optimize import least_squares, minimize
 
     def res(z):
@@ -162,13 +217,14 @@ def shoot_solve(shot, z0, zl, zu, n_eq, fobj, tmax, time_of, maxiter=REFINE_MAXI
     note, z, limited = "", np.asarray(z0, float), False
     t_ref = max(float(time_of(shot(z)[1])), 1e-3)
     if fobj is not None and len(z) > n_eq:
-        cons = [{"type": "eq", "fun": res}]
+        cons = [{"type": "eq", "fun": res} | ({} if dres is None else {"jac": dres})]
         if np.isfinite(tmax):
             cons.append({"type": "ineq", "fun": lambda zz: np.array([
-                (tmax - time_of(shot(zz)[1])) / t_ref if shot(zz)[0] is not None else -1.0])})
-        floor = NoiseFloor(fobj, res)
+                (tmax - time_of(shot(zz)[1])) / t_ref if shot(zz)[0] is not None else -1.0])}
+                | ({} if dtime is None else {"jac": lambda zz: -dtime(zz)[None, :] / t_ref}))
+        floor = NoiseFloor(fobj, res, STALL_ITERS if dres is None else STALL_ITERS_EXACT)
         try:
-            sol = minimize(fobj, z, method="SLSQP", bounds=list(zip(zl, zu)), constraints=cons,
+            sol = minimize(fobj, z, method="SLSQP", jac=fgrad, bounds=list(zip(zl, zu)), constraints=cons,
                            options={"ftol": 1e-12, "maxiter": maxiter}, callback=floor)
             if np.all(np.isfinite(sol.x)) and shot(sol.x)[0] is not None:
                 z = sol.x
@@ -176,23 +232,23 @@ def shoot_solve(shot, z0, zl, zu, n_eq, fobj, tmax, time_of, maxiter=REFINE_MAXI
             limited = sol.status == 9              # scipy SLSQP: "Iteration limit reached"
             if floor.stopped:
                 note = (f"SLSQP: stopped on the numeric noise floor after {floor.it} iterations (the objective "
-                        f"stationary to {STALL_DF:g} over {STALL_ITERS}, the match to {STALL_VIOL_SUM:g})")
+                        f"stationary to {STALL_DF:g} over {floor.iters}, the match to {STALL_VIOL_SUM:g})")
             if floor.stopped or limited:           # not SLSQP's own test: the first-order conditions
-                kkt = kkt_residual(fobj, res, cons[1:], z, zl, zu)
+                kkt = kkt_residual(fobj, res, cons[1:], z, zl, zu, grads=None if dres is None else (fgrad, dres))
                 limited = not kkt <= KKT_TOL
                 note += f"; first-order conditions {'hold' if not limited else 'fail'} to {kkt:.2g} (tolerance {KKT_TOL:g})"
         except Exception as exc:  # noqa: BLE001 -- reported in the row
             note = f"SLSQP: {type(exc).__name__}: {exc}"
     try:
-        ls = least_squares(res, z, bounds=(zl, zu), method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15,
-                           max_nfev=maxiter)
+        ls = least_squares(res, z, jac="2-point" if dres is None else dres, bounds=(zl, zu), method="trf",
+                           xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=maxiter)
         z = ls.x
         note = (note + "; " if note else "") + f"least squares: {ls.message}"
     except Exception as exc:  # noqa: BLE001
         note = (note + "; " if note else "") + f"least squares: {type(exc).__name__}: {exc}"
     r_ls = float(np.max(np.abs(res(z))))
     if not r_ls < GN_FROM:
-        z, r_gn, steps = gauss_newton_match(res, z, zl, zu)
+        z, r_gn, steps = gauss_newton_match(res, z, zl, zu, jac=dres)
         note += f"; Gauss-Newton: the match {r_ls:.2g} -> {r_gn:.2g} in {steps} step(s)"
     return z, note, limited
 
@@ -202,8 +258,10 @@ def shoot_refine(row, t_start, sh, shot, x0, s, zl, zu, n_eq, tmax, time_of):
     the refine's objective (refine_objective), shoot_solve in [zl, zu], and the row's refine_ms
     (since t_start, a perf_counter reading) and refine_propagations. Returns (z, residuals or
     None, end or message, note, limited: shoot_solve's)."""
-    fobj = refine_objective(sh, x0, s, shot, time_of)
-    z, note, limited = shoot_solve(shot, np.asarray(x0) / s, zl, zu, n_eq, fobj, tmax, time_of)
+    dres, dtime = derivatives(shot, n_eq, time_of)
+    fobj, fgrad = refine_objective(sh, x0, s, shot, time_of, dtime)
+    z, note, limited = shoot_solve(shot, np.asarray(x0) / s, zl, zu, n_eq, fobj, tmax, time_of,
+                                   fgrad=fgrad, dres=dres, dtime=dtime)
     r, got = shot(z)
     row["refine_ms"] = 1e3 * (time.perf_counter() - t_start)
     row["refine_propagations"] = shot.count
