@@ -163,7 +163,8 @@ def refine_objective(sh, x0, s, shot, time_of, dtime=None):
     """The refine's SLSQP objective of z = x / s (None: the match alone): the numeric flight time
     (min_time without a fixed time), or the decision variable the objective is (min_epsilon: log
     eps; min_vinf: vinf), scaled by its start x0 -> (objective, its gradient or None). dtime: d
-    time / dz (derivatives(...)[1]), None: SLSQP takes differences of a time objective."""
+    time / dz (derivatives(...)[1]); None (a shot without sensitivities): no gradient, SLSQP takes
+    its own differences of every objective, as before the sensitivities."""
     if sh.objective == "min_time" and not sh.fixed_time:
         t_ref = max(float(time_of(shot(np.asarray(x0) / s)[1])), 1e-3)
         return (lambda zz: time_of(shot(zz)[1]) / t_ref if shot(zz)[0] is not None else 1e3), \
@@ -174,7 +175,7 @@ def refine_objective(sh, x0, s, shot, time_of, dtime=None):
     j = sh.free.index(iv)
     c = np.zeros(len(x0))
     c[j] = s[j] / (abs(x0[j]) + 1e-2)
-    return (lambda zz: zz[j] * c[j]), (lambda zz: c.copy())
+    return (lambda zz: zz[j] * c[j]), (None if dtime is None else lambda zz: c.copy())
 
 
 def derivatives(shot, n_eq, time_of, h=KKT_STEP):
