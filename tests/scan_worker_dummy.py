@@ -50,6 +50,18 @@ def solve_slow_exit(sc):
     return solve_fast(sc)
 
 
+def solve_teardown_marker(sc):
+    """solve_fast, and the process that ran it leaves a file in $SCAN_DUMMY_MARKER_DIR when its
+    interpreter tears down (an atexit hook, once per process): a worker that was made to exit at
+    once leaves none."""
+    import atexit
+    if not os.environ.get("SCAN_DUMMY_MARKED"):
+        os.environ["SCAN_DUMMY_MARKED"] = "1"
+        path = os.path.join(os.environ["SCAN_DUMMY_MARKER_DIR"], f"teardown-{os.getpid()}")
+        atexit.register(lambda: open(path, "w").close())
+    return solve_fast(sc)
+
+
 def solve_interrupt(sc):
     """solve_fast, but Ctrl-C (KeyboardInterrupt) on 2030-01-16."""
     if _date(sc) == dt.date(2030, 1, 16):

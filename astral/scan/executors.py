@@ -216,10 +216,17 @@ class _Dask:
             # more: 200 radius cases in 8.0-8.4 s against 9.8-9.9 s with it, measured in one process);
             # read once per nanny, so a restarted worker keeps it. Its HTTP server on a free port (two
             # scans side by side both start).
-            with _sigint_held(), dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
+            # Its workers' statistical profiler off (a stack sample every 10 ms on the worker's event
+            # loop, taking the GIL from the computing thread). Measured with the fast exit below on 3000
+            # radius cases in one run: 12.7-14.0 s against 15.0-15.1 s.
+            cfg = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+                   "distributed.worker.profile.enabled": False}
+            with _sigint_held(), dask.config.set(cfg):
                 self.cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True,
                                             dashboard_address=":0", silence_logs=logging.ERROR)
             self.client = Client(self.cluster)
+            from .dask_plugin import FastExit
+            self.client.register_plugin(FastExit(), name=FastExit.name)
         else:
             try:
                 self.client = Client(scheduler, timeout=DASK_CONNECT_TIMEOUT_S)
