@@ -138,3 +138,59 @@ def test_the_refine_shots_derivatives_agree_with_differences(mars_date):
         d = (_match(opt, xp, val, scn) - _match(opt, xm, val, scn)) / (2 * h)
         got = np.append(dres[:, j], dt[j])
         assert np.max(np.abs(got - d)) < 1e-6 * scale, (opt.shape.free[j], got, d)
+
+
+def _problem_3d(v, kinds, frame):
+    u, du, k, psi, dpsi, eps = v[:6]
+    arcs = []
+    for i, kind in enumerate(kinds):
+        eta, zeta, xi, L = v[6 + 4 * i:10 + 4 * i]
+        arcs.append(Arc(L, Direction(eta, zeta, xi, frame=frame) if kind == "thrust" else None))
+    return Problem(alpha=1.4, eps=eps, arcs=tuple(arcs), initial=State(u, du, k, 0.0, psi, dpsi),
+                   phi_end=float(sum(a.phi_len for a in arcs)))
+
+
+def _end_3d(pr):
+    from astral.propagate import end_state_3d
+    e = end_state_3d(pr)
+    assert e.status == "ok", e
+    return np.concatenate([e.r, e.v, [e.phi, e.t]])
+
+
+@pytest.mark.parametrize("frame", ["ecliptic", "orbit"])
+def test_3d_sensitivities_agree_with_differences_of_the_3d_judge(frame):
+    """The exact 3-D judge's sensitivities (exact3d_var: Cartesian, time-domain, arcs ended by
+    azimuth events) against central differences of end_state_3d, for a start out of the ecliptic,
+    a thrust arc with an elevation, a coast and a second thrust arc: every input (the coast's
+    direction aside). Measured: 2e-10 .. 2e-7 of each column's largest entry (the differences'
+    rounding, ~1e-13 / h, largest on the columns with the smallest derivatives); bound 1e-6."""
+    from astral.propagate.exact3d_var import end_state_3d_jac, problem_inputs_3d
+    b, g = 0.4, 0.2
+    kinds = ("thrust", "coast", "thrust")
+    v = np.array([1.0, 0.05, 1.08, 0.01, 0.02, 0.03,
+                  math.cos(b) * math.cos(g), math.sin(b) * math.cos(g), math.sin(g), 6.0,
+                  0.0, 0.0, 0.0, 1.3,
+                  math.cos(-0.5), math.sin(-0.5), 0.0, 2.0])
+    pr = _problem_3d(v, kinds, frame)
+    np.testing.assert_array_equal(problem_inputs_3d(pr), v)
+    r, vel, t, phi, J = end_state_3d_jac(pr)
+    y = _end_3d(pr)
+    assert np.max(np.abs(np.concatenate([r, vel, [phi, t]]) - y)) < 1e-10
+    cols = [j for j in range(len(v)) if j < 6 or kinds[(j - 6) // 4] == "thrust" or (j - 6) % 4 == 3]
+    for j in cols:
+        h = H * (abs(v[j]) + 1.0)
+        vp, vm = v.copy(), v.copy()
+        vp[j] += h
+        vm[j] -= h
+        d = (_end_3d(_problem_3d(vp, kinds, frame)) - _end_3d(_problem_3d(vm, kinds, frame))) / (2 * h)
+        assert np.max(np.abs(J[:, j] - d)) < 1e-6 * np.max(np.abs(d)), (j, J[:, j], d)
+
+
+def test_what_the_3d_sensitivities_do_not_cover_is_said():
+    from astral.propagate.exact3d_var import covers_3d, end_state_3d_jac
+    v = np.array([1.0, 0.05, 1.08, 0.0, 0.0, 0.03, 1.0, 0.0, 0.0, 6.0, 0.0, 0.0, 0.0, 1.3])
+    pr = _problem_3d(v, ("thrust", "coast"), "orbit")
+    assert covers_3d(pr)
+    assert not covers_3d(pr.with_(stop_radius=1.3)) and end_state_3d_jac(pr.with_(stop_radius=1.3)) is None
+    assert not covers_3d(pr.with_(spacecraft=Spacecraft(mass_kg=1000.0, thrust_n=0.2, isp_s=3000.0)))
+    assert not covers_3d(pr.with_(phi_end=pr.phi_end - 1.0))

@@ -29,7 +29,6 @@ from .options import (
     LOOSE_VIOL,
     N_TRY,
     OUTER_MAX,
-    REFINE_MAXITER,
     REFINE_TOL,
     SCREEN_MARGIN,
 )
@@ -435,7 +434,10 @@ class PlanetTargets:
             return None, msg
         u, du, k, t, phi = end
         jd = val["jd_dep"] + float(days_from_t(t, val["r0_au"]))
-        tp = target_polar_in(val, jd)
+        try:
+            tp = target_polar_in(val, jd)
+        except ValueError as exc:             # an arrival outside the ephemeris' years: no shot
+            return None, str(exc)
         r, rp, php = 1.0 / u, float(tp.r_au) / val["r0_au"], float(tp.phi)
         res = [r * math.cos(phi) - rp * math.cos(php), r * math.sin(phi) - rp * math.sin(php)]
         if self.shape.mode == "rendezvous":
@@ -473,7 +475,7 @@ class PlanetTargets:
         xyz = (math.cos(phi) / u, math.sin(phi) / u, 0.0)
         self._refined_columns(row, z * s, val, scn, miss, dv_kms, jd, t, phi, 1.0 / u, xyz, note, limited)
 
-    def _refined_columns(self, row, xr, val, scn, miss, dv_kms, jd, t, phi, r_end, xyz, note, limited=False):
+    def _refined_columns(self, row, xr, val, scn, miss, dv_kms, jd, t, phi, r_end, xyz, note, limited=""):
         """The *_refined columns of a refined planet target (planar or 3-D: xyz the arrival position
         in the departure frame [r0]), the x/y/z_end_au of the refined trajectory, and the verdict."""
         sh = self.shape
@@ -505,5 +507,5 @@ class PlanetTargets:
             return
         row["refine_message"] = note
         row.update(end_xyz_columns(xyz, val))             # the refined trajectory's arrival
-        self._refine_done(row, f"SLSQP stopped at its iteration limit ({REFINE_MAXITER})" if limited else None)
+        self._refine_done(row, limited or None)
 

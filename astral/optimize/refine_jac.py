@@ -1,4 +1,4 @@
-"""Derivatives of a planar planet refine's shot from the judge's sensitivities.
+"""Derivatives of a planet refine's shot from the judge's sensitivities (planar and 3-D flybys).
 
 The planar refine (PlanetTargets._refine_body) shoots z = x / s -> the numeric end state ->
 the residuals of the Cartesian match with the planet at departure + t (and t / t_t - 1 with a
@@ -8,13 +8,15 @@ fixed time). Their derivatives with respect to x chain three parts:
   (astral.propagate.taylor_var.end_state_jac);
 * d(the Problem's inputs) / dx: central differences of the cheap map x -> problem_at(x)
   (launch state from vinf and its angle, direction cosines, arc lengths in phi: closed forms,
-  no propagation; step STEP (|x| + 1), good to ~1e-11 relative);
+  no propagation; shooting.input_jacobian, step (|x| + 1) 1e-6, good to ~1e-11 relative);
 * d(residuals) / d(end state): closed form, the planet's motion from central differences of its
   ephemeris positions (step PLANET_H_DAYS: truncation ~(n h)^2 / 6 ~ 1e-9, rounding ~1e-12 of the
   velocity) -- not plan94's own velocity, which is off its positions' derivative by up to 3.6 m/s
   (5e-5 relative for Mars; PlanetTargets.set_conic).
 
-Rendezvous targets (velocity residuals), spacecraft models, 3-D targets and the scipy judge
+The 3-D refine the same way on the exact 3-D judge: threed.shot_jac_3d.
+
+Rendezvous targets (velocity residuals), spacecraft models and the scipy judge
 (numeric.integrator: scipy) are not covered: their refines take differences of the shot, as before."""
 from __future__ import annotations
 
@@ -24,24 +26,9 @@ import numpy as np
 
 from ..constants import days_from_t
 from ..propagate import judge
-from ..propagate.taylor_var import covers, end_state_jac, problem_inputs
+from ..propagate.taylor_var import covers, end_state_jac
+from .shooting import PLANET_H_DAYS, input_jacobian
 from .threed import target_polar_in
-
-STEP = 1e-6          # the differences' step of x -> problem_at(x), times (|x_i| + 1)
-PLANET_H_DAYS = 0.01  # the differences' step of the planet's ephemeris positions (days)
-
-
-def input_jacobian(problem_of, x, step=STEP):
-    """d problem_inputs(problem_of(x)) / dx by central differences (m, nx)."""
-    x = np.asarray(x, float)
-    cols = []
-    for i in range(len(x)):
-        h = step * (abs(x[i]) + 1.0)
-        xp, xm = x.copy(), x.copy()
-        xp[i] += h
-        xm[i] -= h
-        cols.append((problem_inputs(problem_of(xp)) - problem_inputs(problem_of(xm))) / (xp[i] - xm[i]))
-    return np.stack(cols, axis=1)
 
 
 def planar_shot_jac(opt, xx, val, scn):
@@ -75,3 +62,4 @@ def planar_shot_jac(opt, xx, val, scn):
     if sh.fixed_time:
         D = np.vstack([D, [0.0, 0.0, 0.0, 1.0 / val["t_t"], 0.0]])
     return D @ E, E[3]
+

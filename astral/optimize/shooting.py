@@ -23,6 +23,27 @@ from .options import (
 )
 
 
+INPUT_STEP = 1e-6    # the differences' step of x -> problem_at(x), times (|x_i| + 1)
+PLANET_H_DAYS = 0.01  # the differences' step of the planet's ephemeris positions (days)
+
+
+def input_jacobian(problem_of, x, step=INPUT_STEP, inputs=None):
+    """d inputs(problem_of(x)) / dx by central differences (m, nx): the map from a refine's
+    variables to the judge's Problem inputs (closed forms, no propagation). inputs: default
+    astral.propagate.taylor_var.problem_inputs (the planar judge's)."""
+    if inputs is None:
+        from ..propagate.taylor_var import problem_inputs as inputs
+    x = np.asarray(x, float)
+    cols = []
+    for i in range(len(x)):
+        h = step * (abs(x[i]) + 1.0)
+        xp, xm = x.copy(), x.copy()
+        xp[i] += h
+        xm[i] -= h
+        cols.append((inputs(problem_of(xp)) - inputs(problem_of(xm))) / (xp[i] - xm[i]))
+    return np.stack(cols, axis=1)
+
+
 class Memo:
     """shoot(z) memoized on the exact vector (SLSQP, its finite differences and the polish share
     propagations); `count` is the number of propagations run (plain and with sensitivities).
@@ -206,8 +227,9 @@ def shoot_solve(shot, z0, zl, zu, n_eq, fobj, tmax, time_of, maxiter=REFINE_MAXI
     residuals; fobj: the objective minimized first (SLSQP, refine_objective) when the variables
     outnumber the equations (None: the match alone); tmax: the time limit (inf: none); maxiter:
     each solver's iteration limit. Returns (z, note, limited); the solvers' errors are in note;
-    limited: SLSQP stopped at its iteration limit (the match may be exact, its objective is not
-    certified optimal). fgrad, dres, dtime: the gradients of fobj, the residuals and the time
+    limited: why the objective is not certified optimal ("" when it is): SLSQP stopped at its
+    iteration limit or on the noise floor with the first-order conditions failing, or SLSQP
+    failed (the match may still be exact). fgrad, dres, dtime: the gradients of fobj, the residuals and the time
     (refine_objective, derivatives); None: each solver takes its own differences of shot."""
     from scipy.optimize import least_squares, minimize
 
@@ -215,7 +237,7 @@ def shoot_solve(shot, z0, zl, zu, n_eq, fobj, tmax, time_of, maxiter=REFINE_MAXI
         r, _e = shot(z)
         return r if r is not None else np.full(n_eq, 1e3)
 
-    note, z, limited = "", np.asarray(z0, float), False
+    note, z, limited = "", np.asarray(z0, float), ""
     t_ref = max(float(time_of(shot(z)[1])), 1e-3)
     if fobj is not None and len(z) > n_eq:
         cons = [{"type": "eq", "fun": res} | ({} if dres is None else {"jac": dres})]
@@ -230,16 +252,18 @@ def shoot_solve(shot, z0, zl, zu, n_eq, fobj, tmax, time_of, maxiter=REFINE_MAXI
             if np.all(np.isfinite(sol.x)) and shot(sol.x)[0] is not None:
                 z = sol.x
             note = f"SLSQP: {sol.message} ({sol.nit} iterations)"
-            limited = sol.status == 9              # scipy SLSQP: "Iteration limit reached"
+            limited = f"SLSQP stopped at its iteration limit ({maxiter})" if sol.status == 9 else ""   # scipy's 9
             if floor.stopped:
                 note = (f"SLSQP: stopped on the numeric noise floor after {floor.it} iterations (the objective "
                         f"stationary to {STALL_DF:g} over {floor.iters}, the match to {STALL_VIOL_SUM:g})")
             if floor.stopped or limited:           # not SLSQP's own test: the first-order conditions
                 kkt = kkt_residual(fobj, res, cons[1:], z, zl, zu, grads=None if dres is None else (fgrad, dres))
-                limited = not kkt <= KKT_TOL
+                limited = "" if kkt <= KKT_TOL else (limited or "SLSQP stopped on the propagator's noise floor") + \
+                    f" where the first-order conditions fail to {kkt:.2g}"
                 note += f"; first-order conditions {'hold' if not limited else 'fail'} to {kkt:.2g} (tolerance {KKT_TOL:g})"
         except Exception as exc:  # noqa: BLE001 -- reported in the row
             note = f"SLSQP: {type(exc).__name__}: {exc}"
+            limited = f"SLSQP failed ({type(exc).__name__}), the match alone was solved"
     try:
         ls = least_squares(res, z, jac="2-point" if dres is None else dres, bounds=(zl, zu), method="trf",
                            xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=maxiter)

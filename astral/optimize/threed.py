@@ -32,7 +32,7 @@ from ..constants import days_from_t
 from ..tables import FRAME_3D, FRAME_PLANAR
 from . import model3d
 from .model import planet_at
-from .shooting import Memo, shoot_refine
+from .shooting import PLANET_H_DAYS, Memo, input_jacobian, shoot_refine
 
 H_DAYS = 0.25       # central-difference step of the planet's velocity (as PlanetTargets.set_conic)
 FIT_ITERATIONS = 8    # secant steps of a 3-D start's elevation onto the planet's latitude (_fit_latitude)
@@ -317,12 +317,18 @@ class ThreeDTargets:
             end, jd = self._end3d(x, v, scn)
             if end is None:
                 return None, jd
-            res = self._miss3d(end, jd, v)[2]
+            try:
+                res = self._miss3d(end, jd, v)[2]
+            except ValueError as exc:          # an arrival outside the ephemeris' years: no shot
+                return None, str(exc)
             if sh.fixed_time:                      # target.days: the time of flight too
                 res = np.append(res, float(end.t) / val["t_t"] - 1.0)
             return res, (end, jd)
 
-        shot = Memo(shoot)
+        def jac(z):                                # the shot's sensitivities (shot_jac_3d), in z
+            J = shot_jac_3d(self, z * s, val, scn)
+            return None if J is None else (J[0] * s, J[1] * s)
+        shot = Memo(shoot, jac)
         z0 = xe0 / s
         if shot(z0)[0] is None:
             self._refine_failed(row, f"3-D numeric propagation of the analytic optimum: {shot(z0)[1]}")
@@ -348,6 +354,40 @@ class ThreeDTargets:
         self._refined_columns(row, x, v, scn, miss, dv_kms, jd, end.t, end.phi,
                               float(np.linalg.norm(end.r)), end.r, note, limited)
         row["z_planet_au_refined"] = float(planet_in_frame(v, jd)[0][2]) * val["r0_au"]
+
+
+def shot_jac_3d(opt, xe, val, scn):
+    """(d residuals / dxe (n_res, nxe), d t / dxe (nxe,)) of the 3-D refine's shot at the extended
+    vector xe (the NLP's variables, then ThreeDTargets._extra_keys) for a flyby (with or without a
+    fixed time) from the exact 3-D judge's sensitivities (astral.propagate.exact3d_var: the Cartesian
+    end position minus the planet's real position at departure + t; the planet's motion by central
+    differences of its ephemeris positions), or None -- rendezvous, the scipy judge, a propagation
+    that does not reach its end: the refine then takes differences of the shot."""
+    sh = opt.shape
+    from ..propagate import judge
+    if sh.mode == "rendezvous" or judge(opt.settings) != "heyoka":
+        return None
+
+    def problem_of(z):
+        x, v = opt._split(z, val)
+        return opt.judge_problem(x, v, scn) if sh.frame3d else opt.problem_at(x, v, scn)
+    from ..propagate.exact3d_var import covers_3d, end_state_3d_jac, problem_inputs_3d
+    pr = problem_of(xe)
+    if not covers_3d(pr):
+        return None
+    got = end_state_3d_jac(pr, opt.settings)
+    if got is None:
+        return None
+    _r, _v, t, _phi, Jp = got
+    E = Jp @ input_jacobian(problem_of, xe, inputs=problem_inputs_3d)   # d (x, y, z, vx, vy, vz, ph, t) / dxe
+    v = opt._split(xe, val)[1]
+    jd = val["jd_dep"] + float(days_from_t(t, val["r0_au"]))
+    vp = (planet_in_frame(v, jd + PLANET_H_DAYS)[0] - planet_in_frame(v, jd - PLANET_H_DAYS)[0]) \
+        / (2 * PLANET_H_DAYS) * float(days_from_t(1.0, val["r0_au"]))   # d position / dt [r0 per time unit]
+    D = np.hstack([np.eye(3), np.zeros((3, 4)), -vp[:, None]])          # res = r - r_planet(t)
+    if sh.fixed_time:
+        D = np.vstack([D, np.append(np.zeros(7), 1.0 / val["t_t"])])
+    return D @ E, E[7]
 
 
 __all__ = ["FRAME_3D", "FRAME_PLANAR", "ThreeDTargets", "departure_frame", "end_xyz_columns", "is_3d",
