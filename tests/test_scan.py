@@ -278,19 +278,20 @@ def test_pool_workers_are_gone_when_the_scan_returns(tmp_path):
     assert set(multiprocessing.active_children()) <= before
 
 
-@pytest.mark.parametrize("executor", [{"workers": 2}, {"scheduler": "local"}])
-def test_workers_exit_without_tearing_down(tmp_path, monkeypatch, executor):
-    """At the end of a scan the pool's and astral's own LocalCluster's workers are ended at once,
-    not left to tear their interpreters down (CasADi's and LLVM's objects: 0.4-1.5 s): no worker's
-    atexit hook runs (solve_teardown_marker), and every row is in. (The LocalCluster's nanny
-    waited ~4 s for a worker whose teardown takes 60 s before, then killed it; with the plugin
-    the same scan took 2.3 s against 6.3 s, measured.)"""
+def test_local_cluster_workers_exit_without_tearing_down(tmp_path, monkeypatch):
+    """At the end of a scan astral's own LocalCluster's workers exit at once (dask_plugin.FastExit),
+    not tearing their interpreters down (CasADi's and LLVM's objects: 0.4-1.5 s): no worker's atexit
+    hook runs (solve_teardown_marker), and every row is in. (The nanny waited ~4 s for a worker whose
+    teardown takes 60 s before, then killed it; with the plugin the same scan took 2.3 s against
+    6.3 s, measured.) The pool's workers are terminated instead
+    (test_pool_workers_are_gone_when_the_scan_returns): one that has already taken the pool's exit
+    sentinel may begin a normal exit first, so there a quick atexit hook can still run."""
     marks = tmp_path / "marks"
     marks.mkdir()
     monkeypatch.setenv("SCAN_DUMMY_MARKER_DIR", str(marks))
     monkeypatch.delenv("SCAN_DUMMY_MARKED", raising=False)
     cases = expand_cases(scenario(departure=DEP, grid=GRID))
-    run_scan(cases, dummy.solve_teardown_marker, tmp_path / "t.csv", quiet=True, **executor)
+    run_scan(cases, dummy.solve_teardown_marker, tmp_path / "t.csv", quiet=True, scheduler="local")
     assert len(read(tmp_path / "t.csv")) == 42
     time.sleep(0.5)                          # (a teardown still running would have written by now)
     assert not list(marks.iterdir())
