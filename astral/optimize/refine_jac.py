@@ -14,9 +14,9 @@ fixed time). Their derivatives with respect to x chain three parts:
   velocity) -- not plan94's own velocity, which is off its positions' derivative by up to 3.6 m/s
   (5e-5 relative for Mars; PlanetTargets.set_conic).
 
-The 3-D refine the same way on the exact 3-D judge: threed.shot_jac_3d.
+The 3-D refine the same way on the exact 3-D judge, rendezvous included: threed.shot_jac_3d.
 
-Rendezvous targets (velocity residuals), spacecraft models and the scipy judge
+Planar rendezvous targets (velocity residuals), spacecraft models and the scipy judge
 (numeric.integrator: scipy) are not covered: their refines take differences of the shot, as before."""
 from __future__ import annotations
 

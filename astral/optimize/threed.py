@@ -358,14 +358,14 @@ class ThreeDTargets:
 
 def shot_jac_3d(opt, xe, val, scn):
     """(d residuals / dxe (n_res, nxe), d t / dxe (nxe,)) of the 3-D refine's shot at the extended
-    vector xe (the NLP's variables, then ThreeDTargets._extra_keys) for a flyby (with or without a
-    fixed time) from the exact 3-D judge's sensitivities (astral.propagate.exact3d_var: the Cartesian
-    end position minus the planet's real position at departure + t; the planet's motion by central
-    differences of its ephemeris positions), or None -- rendezvous, the scipy judge, a propagation
-    that does not reach its end: the refine then takes differences of the shot."""
+    vector xe (the NLP's variables, then ThreeDTargets._extra_keys) for a flyby or a rendezvous (with
+    or without a fixed time) from the exact 3-D judge's sensitivities (astral.propagate.exact3d_var:
+    the Cartesian end position -- and velocity -- minus the planet's real ones at departure + t;
+    their motion by central differences of planet_in_frame, step PLANET_H_DAYS), or None -- the
+    scipy judge, a propagation that does not reach its end: the refine then takes differences."""
     sh = opt.shape
     from ..propagate import judge
-    if sh.mode == "rendezvous" or judge(opt.settings) != "heyoka":
+    if judge(opt.settings) != "heyoka":
         return None
 
     def problem_of(z):
@@ -382,9 +382,12 @@ def shot_jac_3d(opt, xe, val, scn):
     E = Jp @ input_jacobian(problem_of, xe, inputs=problem_inputs_3d)   # d (x, y, z, vx, vy, vz, ph, t) / dxe
     v = opt._split(xe, val)[1]
     jd = val["jd_dep"] + float(days_from_t(t, val["r0_au"]))
-    vp = (planet_in_frame(v, jd + PLANET_H_DAYS)[0] - planet_in_frame(v, jd - PLANET_H_DAYS)[0]) \
-        / (2 * PLANET_H_DAYS) * float(days_from_t(1.0, val["r0_au"]))   # d position / dt [r0 per time unit]
-    D = np.hstack([np.eye(3), np.zeros((3, 4)), -vp[:, None]])          # res = r - r_planet(t)
+    ahead, back = planet_in_frame(v, jd + PLANET_H_DAYS), planet_in_frame(v, jd - PLANET_H_DAYS)
+    per_t = float(days_from_t(1.0, val["r0_au"])) / (2 * PLANET_H_DAYS)        # d / dt of a difference
+    D = np.hstack([np.eye(3), np.zeros((3, 4)), -(ahead[0] - back[0])[:, None] * per_t])   # r - r_planet(t)
+    if sh.mode == "rendezvous":                                                 # v - v_planet(t)
+        D = np.vstack([D, np.hstack([np.zeros((3, 3)), np.eye(3), np.zeros((3, 1)),
+                                     -(ahead[1] - back[1])[:, None] * per_t])])
     if sh.fixed_time:
         D = np.vstack([D, np.append(np.zeros(7), 1.0 / val["t_t"])])
     return D @ E, E[7]
