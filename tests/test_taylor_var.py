@@ -194,3 +194,48 @@ def test_what_the_3d_sensitivities_do_not_cover_is_said():
     assert not covers_3d(pr.with_(stop_radius=1.3)) and end_state_3d_jac(pr.with_(stop_radius=1.3)) is None
     assert not covers_3d(pr.with_(spacecraft=Spacecraft(mass_kg=1000.0, thrust_n=0.2, isp_s=3000.0)))
     assert not covers_3d(pr.with_(phi_end=pr.phi_end - 1.0))
+
+
+def test_the_3d_rendezvous_shots_derivatives_agree_with_differences():
+    """threed.shot_jac_3d (the exact 3-D judge's sensitivities x the planet's motion, position and
+    velocity rows) against central differences of the match written out from public pieces (the
+    judge's Problem, end_state_3d, planet_in_frame) and of the flight time, on the 3-D Mars
+    rendezvous of tests/test_threed.py at its closest grid point with arcs of some length (the NLP
+    frees the elevations: no extra refine variables). Bound as for the planar shot: 1e-6 of the Jacobian's largest entry."""
+    from astral.optimize.threed import planet_in_frame, shot_jac_3d
+    from astral.propagate import end_state_3d
+    from astral.scenario import validate_mapping
+    d = dict(name="rdv-3d", model=dict(alpha=1.4, epsilon=0.05),
+             thrust=dict(arcs=[dict(angle_deg=0, revs=0.3), dict(coast=True, revs=0.2), dict(angle_deg=0, revs=0.2)]),
+             departure=dict(body="earth", date="2030-10-01", vinf_kms=1.0),
+             target=dict(body="mars", mode="rendezvous", max_days=1200, planar=False),
+             optimize=dict(objective="min_time", refine=True,
+                           vary=["arcs[0].angle_deg", "arcs[0].revs", "arcs[1].revs", "arcs[2].angle_deg",
+                                 "arcs[2].revs", "vinf_kms", "vinf_angle_deg"]))
+    scn = validate_mapping(d, "test")
+    opt = CaseSolver().cache.for_scenario(scn)
+    val, bounds = opt.case_values(scn)
+    if opt.shape.frame3d:                    # as the refine: the judge's arcs as written
+        val = dict(val, lon_shift=(0.0,) * len(opt.shape.arcs))
+    X, _obj, viol, _n = opt.grid(val, bounds, with_n=True)
+    judge_problem = lambda z: opt.judge_problem(z, val, scn) if opt.shape.frame3d else opt.problem_at(z, val, scn)
+    # the closest grid point whose arcs all have a length and which the judge flies to its end
+    x = next(X[i] for i in np.argsort(viol) if min(a.phi_len for a in judge_problem(X[i]).arcs) > 0.05
+             and end_state_3d(judge_problem(X[i])).status == "ok")
+
+    def match(z):
+        e = end_state_3d(judge_problem(z))
+        assert e.status == "ok", e
+        rp, vp = planet_in_frame(val, val["jd_dep"] + float(days_from_t(e.t, val["r0_au"])))
+        return np.concatenate([e.r - rp, e.v - vp, [e.t]])
+    dres, dt = shot_jac_3d(opt, x, val, scn)
+    assert dres.shape == (6, len(x))
+    got = np.vstack([dres, dt])
+    scale = np.max(np.abs(got))
+    for j in range(len(x)):
+        h = 1e-5 * (abs(x[j]) + 1.0)
+        xp, xm = x.copy(), x.copy()
+        xp[j] += h
+        xm[j] -= h
+        dj = (match(xp) - match(xm)) / (2 * h)
+        assert np.max(np.abs(got[:, j] - dj)) < 1e-6 * scale, (opt.shape.free[j], got[:, j], dj)
