@@ -61,3 +61,17 @@ def solve_full():
         with one_thread():
             return OptimizerCache().get(tiers.full(shape_of(scn))).solve(scn, case=0)
     return solve
+
+
+@pytest.fixture
+def rendezvous_3d():
+    """A 3-D Mars rendezvous (thrust-coast-thrust, eps = 0.05, launch up to 1 km/s, min time,
+    refine on): its mapping (test_threed's NLP and refine, test_taylor_var's shot derivatives)."""
+    return dict(name="rdv-3d", model=dict(alpha=1.4, epsilon=0.05),
+                thrust=dict(arcs=[dict(angle_deg=0, revs=0.3), dict(coast=True, revs=0.2),
+                                  dict(angle_deg=0, revs=0.2)]),
+                departure=dict(body="earth", date="2030-10-01", vinf_kms=1.0),
+                target=dict(body="mars", mode="rendezvous", max_days=1200, planar=False),
+                optimize=dict(objective="min_time", refine=True,
+                              vary=["arcs[0].angle_deg", "arcs[0].revs", "arcs[1].revs", "arcs[2].angle_deg",
+                                    "arcs[2].revs", "vinf_kms", "vinf_angle_deg"]))

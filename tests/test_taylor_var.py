@@ -196,7 +196,7 @@ def test_what_the_3d_sensitivities_do_not_cover_is_said():
     assert not covers_3d(pr.with_(phi_end=pr.phi_end - 1.0))
 
 
-def test_the_3d_rendezvous_shots_derivatives_agree_with_differences():
+def test_the_3d_rendezvous_shots_derivatives_agree_with_differences(rendezvous_3d):
     """threed.shot_jac_3d (the exact 3-D judge's sensitivities x the planet's motion, position and
     velocity rows) against central differences of the match written out from public pieces (the
     judge's Problem, end_state_3d, planet_in_frame) and of the flight time, on the 3-D Mars
@@ -205,13 +205,7 @@ def test_the_3d_rendezvous_shots_derivatives_agree_with_differences():
     from astral.optimize.threed import planet_in_frame, shot_jac_3d
     from astral.propagate import end_state_3d
     from astral.scenario import validate_mapping
-    d = dict(name="rdv-3d", model=dict(alpha=1.4, epsilon=0.05),
-             thrust=dict(arcs=[dict(angle_deg=0, revs=0.3), dict(coast=True, revs=0.2), dict(angle_deg=0, revs=0.2)]),
-             departure=dict(body="earth", date="2030-10-01", vinf_kms=1.0),
-             target=dict(body="mars", mode="rendezvous", max_days=1200, planar=False),
-             optimize=dict(objective="min_time", refine=True,
-                           vary=["arcs[0].angle_deg", "arcs[0].revs", "arcs[1].revs", "arcs[2].angle_deg",
-                                 "arcs[2].revs", "vinf_kms", "vinf_angle_deg"]))
+    d = rendezvous_3d
     scn = validate_mapping(d, "test")
     opt = CaseSolver().cache.for_scenario(scn)
     val, bounds = opt.case_values(scn)

@@ -227,7 +227,7 @@ def test_out_of_plane_domain_is_in_validity():
         assert ("neither e small" in row["validity"]) == (method == "second"), row["validity"]
 
 
-def test_3d_rendezvous_nlp_and_refine_match_position_and_velocity():
+def test_3d_rendezvous_nlp_and_refine_match_position_and_velocity(rendezvous_3d):
     """A 3-D Mars rendezvous (thrust-coast-thrust, eps = 0.05, launch up to 1 km/s). The NLP is
     3-D: the arcs' and the launch's elevations free, psi at arrival on Mars' latitude and dpsi/dphi
     on its rate (the out-of-plane velocity). Its analytic optimum's 3-D numeric miss (exact 3-D
@@ -238,13 +238,7 @@ def test_3d_rendezvous_nlp_and_refine_match_position_and_velocity():
     an independent DOP853 propagation of the row's refined variables: the position within 1e-8 AU
     of Mars' real one, the velocity within 1e-7 km/s of the central difference (h = 0.25 d) of
     the ephemeris positions the refine matches (itself within 1e-4 km/s of their exact derivative)."""
-    d = dict(name="rdv-3d", model=dict(alpha=1.4, epsilon=0.05),
-             thrust=dict(arcs=[dict(angle_deg=0, revs=0.3), dict(coast=True, revs=0.2), dict(angle_deg=0, revs=0.2)]),
-             departure=dict(body="earth", date="2030-10-01", vinf_kms=1.0),
-             target=dict(body="mars", mode="rendezvous", max_days=1200, planar=False),
-             optimize=dict(objective="min_time", refine=True,
-                           vary=["arcs[0].angle_deg", "arcs[0].revs", "arcs[1].revs", "arcs[2].angle_deg",
-                                 "arcs[2].revs", "vinf_kms", "vinf_angle_deg"]))
+    d = rendezvous_3d
     row = O.solve_case(d)
     assert row["status"] == "optimal", row["message"]
     assert row["frame"] == "3-D" and "miss_numeric_planar" not in row
