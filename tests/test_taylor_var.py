@@ -233,3 +233,40 @@ def test_the_3d_rendezvous_shots_derivatives_agree_with_differences(rendezvous_3
         xm[j] -= h
         dj = (match(xp) - match(xm)) / (2 * h)
         assert np.max(np.abs(got[:, j] - dj)) < 1e-6 * scale, (opt.shape.free[j], got[:, j], dj)
+
+
+def test_the_planar_rendezvous_shots_derivatives_agree_with_differences(rendezvous_3d):
+    """planar_shot_jac of a planar rendezvous (the same mapping with target.planar: true): the
+    position rows, the velocity rows (v_r = -du / sqrt k, v_t = u / sqrt k against the planet's
+    ephemeris v_r, v_t) and the flight time, against central differences of the match written out
+    from public pieces, at the closest grid point with arcs of some length. Bound: 1e-6 of the
+    Jacobian's largest entry, as above."""
+    from astral.core.elements import physical_from_state
+    from astral.scenario import validate_mapping
+    d = dict(rendezvous_3d, target=dict(rendezvous_3d["target"], planar=True))
+    scn = validate_mapping(d, "test")
+    opt = CaseSolver().cache.for_scenario(scn)
+    assert opt.shape.mode == "rendezvous" and not opt.shape.frame3d
+    val, bounds = opt.case_values(scn)
+    X, _obj, viol, _n = opt.grid(val, bounds, with_n=True)
+    x = next(X[i] for i in np.argsort(viol) if min(a.phi_len for a in opt.problem_at(X[i], val, scn).arcs) > 0.05
+             and end_state(opt.problem_at(X[i], val, scn))[-1] == "ok")
+
+    def match(z):
+        u, du, k, t, phi = _end(opt.problem_at(z, val, scn))
+        tp = target_polar_in(val, val["jd_dep"] + float(days_from_t(t, val["r0_au"])))
+        r, rp = 1.0 / u, float(tp.r_au) / val["r0_au"]
+        _r, vr, vt = physical_from_state(u, du, k)
+        return np.array([r * math.cos(phi) - rp * math.cos(float(tp.phi)), r * math.sin(phi) - rp * math.sin(float(tp.phi)),
+                         vr - float(tp.vr_kms) / val["V_kms"], vt - float(tp.vt_kms) / val["V_kms"], t])
+    dres, dt = planar_shot_jac(opt, x, val, scn)
+    assert dres.shape == (4, len(x))
+    got = np.vstack([dres, dt])
+    scale = np.max(np.abs(got))
+    for j in range(len(x)):
+        h = 1e-5 * (abs(x[j]) + 1.0)
+        xp, xm = x.copy(), x.copy()
+        xp[j] += h
+        xm[j] -= h
+        dj = (match(xp) - match(xm)) / (2 * h)
+        assert np.max(np.abs(got[:, j] - dj)) < 1e-6 * scale, (opt.shape.free[j], got[:, j], dj)

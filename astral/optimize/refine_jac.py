@@ -16,8 +16,9 @@ fixed time). Their derivatives with respect to x chain three parts:
 
 The 3-D refine the same way on the exact 3-D judge, rendezvous included: threed.shot_jac_3d.
 
-Planar rendezvous targets (velocity residuals), spacecraft models and the scipy judge
-(numeric.integrator: scipy) are not covered: their refines take differences of the shot, as before."""
+A rendezvous adds the velocity match (v_r, v_t against the planet's, whose change in time is
+differenced too). Spacecraft models and the scipy judge (numeric.integrator: scipy) are not
+covered: their refines take differences of the shot, as before."""
 from __future__ import annotations
 
 import math
@@ -33,10 +34,10 @@ from .threed import target_polar_in
 
 def planar_shot_jac(opt, xx, val, scn):
     """(d residuals / dxx (n_res, nx), d t / dxx (nx,)) of PlanetTargets._shoot at xx for a planar
-    flyby (with or without a fixed time), or None where not covered (module doc) or the
-    propagation does not reach its end."""
+    flyby or rendezvous (with or without a fixed time), or None where not covered (module doc) or
+    the propagation does not reach its end."""
     sh = opt.shape
-    if sh.mode == "rendezvous" or judge(opt.settings) != "heyoka":     # a scipy judge: its own differences
+    if judge(opt.settings) != "heyoka":          # a scipy judge: its own differences
         return None
     pr = opt.problem_at(xx, val, scn)
     if not covers(pr):
@@ -44,21 +45,26 @@ def planar_shot_jac(opt, xx, val, scn):
     got = end_state_jac(pr, opt.settings)
     if got is None:
         return None
-    (u, _du, _k, t, phi), Jp = got
+    (u, du, k, t, phi), Jp = got
     E = Jp @ input_jacobian(lambda x: opt.problem_at(x, val, scn), xx)   # d (u, du, k, t, phi) / dxx
     jd = val["jd_dep"] + float(days_from_t(t, val["r0_au"]))
 
-    def planet(j):                                 # the planet's (x, y) [r0] in the departure frame's plane
+    def planet(j):         # the planet's (x, y) [r0] in the departure frame's plane, and (v_r, v_t) [speed unit]
         tp = target_polar_in(val, j)
         rp, php = float(tp.r_au) / val["r0_au"], float(tp.phi)
-        return np.array([rp * math.cos(php), rp * math.sin(php)])
-    vp = (planet(jd + PLANET_H_DAYS) - planet(jd - PLANET_H_DAYS)) / (2 * PLANET_H_DAYS) \
-        * float(days_from_t(1.0, val["r0_au"]))    # d (x, y) / dt [r0 per time unit]
+        return np.array([rp * math.cos(php), rp * math.sin(php),
+                         float(tp.vr_kms) / val["V_kms"], float(tp.vt_kms) / val["V_kms"]])
+    dp = (planet(jd + PLANET_H_DAYS) - planet(jd - PLANET_H_DAYS)) / (2 * PLANET_H_DAYS) \
+        * float(days_from_t(1.0, val["r0_au"]))    # d / dt [per time unit]
     c, s = math.cos(phi), math.sin(phi)
     r = 1.0 / u
     # res = (r cos phi - X_p(t), r sin phi - Y_p(t))
-    D = np.array([[-c * r * r, 0.0, 0.0, -vp[0], -r * s],
-                  [-s * r * r, 0.0, 0.0, -vp[1], r * c]])
+    D = np.array([[-c * r * r, 0.0, 0.0, -dp[0], -r * s],
+                  [-s * r * r, 0.0, 0.0, -dp[1], r * c]])
+    if sh.mode == "rendezvous":                    # + (v_r - v_rp(t), v_t - v_tp(t)), v_r = -du/sqrt k, v_t = u/sqrt k
+        sk = math.sqrt(k)
+        D = np.vstack([D, [[0.0, -1.0 / sk, 0.5 * du / (k * sk), -dp[2], 0.0],
+                           [1.0 / sk, 0.0, -0.5 * u / (k * sk), -dp[3], 0.0]]])
     if sh.fixed_time:
         D = np.vstack([D, [0.0, 0.0, 0.0, 1.0 / val["t_t"], 0.0]])
     return D @ E, E[3]
