@@ -196,6 +196,20 @@ def test_what_the_3d_sensitivities_do_not_cover_is_said():
     assert not covers_3d(pr.with_(phi_end=pr.phi_end - 1.0))
 
 
+def _agree_with_differences(got, match, x, names):
+    """Each column of got (a shot's derivatives, the time's last) within 1e-6 of the whole
+    matrix's largest entry of central differences (step 1e-5 (|x| + 1)) of match (the residuals,
+    then the time) -- the match carries the judge's and the ephemeris' noise, ~1e-12 / h."""
+    scale = np.max(np.abs(got))
+    for j in range(len(x)):
+        h = 1e-5 * (abs(x[j]) + 1.0)
+        xp, xm = x.copy(), x.copy()
+        xp[j] += h
+        xm[j] -= h
+        dj = (match(xp) - match(xm)) / (2 * h)
+        assert np.max(np.abs(got[:, j] - dj)) < 1e-6 * scale, (names[j], got[:, j], dj)
+
+
 def test_the_3d_rendezvous_shots_derivatives_agree_with_differences(rendezvous_3d):
     """threed.shot_jac_3d (the exact 3-D judge's sensitivities x the planet's motion, position and
     velocity rows) against central differences of the match written out from public pieces (the
@@ -224,15 +238,7 @@ def test_the_3d_rendezvous_shots_derivatives_agree_with_differences(rendezvous_3
         return np.concatenate([e.r - rp, e.v - vp, [e.t]])
     dres, dt = shot_jac_3d(opt, x, val, scn)
     assert dres.shape == (6, len(x))
-    got = np.vstack([dres, dt])
-    scale = np.max(np.abs(got))
-    for j in range(len(x)):
-        h = 1e-5 * (abs(x[j]) + 1.0)
-        xp, xm = x.copy(), x.copy()
-        xp[j] += h
-        xm[j] -= h
-        dj = (match(xp) - match(xm)) / (2 * h)
-        assert np.max(np.abs(got[:, j] - dj)) < 1e-6 * scale, (opt.shape.free[j], got[:, j], dj)
+    _agree_with_differences(np.vstack([dres, dt]), match, x, opt.shape.free)
 
 
 def test_the_planar_rendezvous_shots_derivatives_agree_with_differences(rendezvous_3d):
@@ -261,12 +267,4 @@ def test_the_planar_rendezvous_shots_derivatives_agree_with_differences(rendezvo
                          vr - float(tp.vr_kms) / val["V_kms"], vt - float(tp.vt_kms) / val["V_kms"], t])
     dres, dt = planar_shot_jac(opt, x, val, scn)
     assert dres.shape == (4, len(x))
-    got = np.vstack([dres, dt])
-    scale = np.max(np.abs(got))
-    for j in range(len(x)):
-        h = 1e-5 * (abs(x[j]) + 1.0)
-        xp, xm = x.copy(), x.copy()
-        xp[j] += h
-        xm[j] -= h
-        dj = (match(xp) - match(xm)) / (2 * h)
-        assert np.max(np.abs(got[:, j] - dj)) < 1e-6 * scale, (opt.shape.free[j], got[:, j], dj)
+    _agree_with_differences(np.vstack([dres, dt]), match, x, opt.shape.free)
