@@ -36,7 +36,7 @@ from .claims import body_domain_limited, domain_message, rescue_starts
 from .report import _iso_date, _row_fail, mark_outside_domain, on_bounds
 from .shape import box, on_bound
 from .refine_jac import planar_shot_jac
-from .shooting import Memo, shoot_refine
+from .shooting import Memo, scaled_jac, shoot_refine
 from .threed import FRAME_3D, FRAME_PLANAR, analytic_miss3d, end_xyz_columns, is_3d, rotation, target_polar_in
 
 
@@ -456,10 +456,8 @@ class PlanetTargets:
         sh = self.shape
         t_start = time.perf_counter()
         s = np.maximum(np.abs(x0), 1e-2)                   # work in z = x / s
-        def jac(z):                                        # the shot's sensitivities (refine_jac), in z
-            J = planar_shot_jac(self, z * s, val, scn)
-            return None if J is None else (J[0] * s, J[1] * s)
-        shot = Memo(lambda z: self._shoot(z * s, val, scn), jac)
+        shot = Memo(lambda z: self._shoot(z * s, val, scn),
+                    scaled_jac(lambda x: planar_shot_jac(self, x, val, scn), s))   # the shot's sensitivities
         z0, zl, zu = x0 / s, lbx / s, ubx / s
         if shot(z0)[0] is None:
             self._refine_failed(row, f"numeric propagation of the analytic optimum: {shot(z0)[1]}")

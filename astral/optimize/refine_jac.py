@@ -10,7 +10,7 @@ fixed time). Their derivatives with respect to x chain three parts:
   (launch state from vinf and its angle, direction cosines, arc lengths in phi: closed forms,
   no propagation; shooting.input_jacobian, step (|x| + 1) 1e-6, good to ~1e-11 relative);
 * d(residuals) / d(end state): closed form, the planet's motion from central differences of its
-  ephemeris positions (step PLANET_H_DAYS: truncation ~(n h)^2 / 6 ~ 1e-9, rounding ~1e-12 of the
+  ephemeris positions (shooting.time_rate, step PLANET_H_DAYS: truncation ~(n h)^2 / 6 ~ 1e-9, rounding ~1e-12 of the
   velocity) -- not plan94's own velocity, which is off its positions' derivative by up to 3.6 m/s
   (5e-5 relative for Mars; PlanetTargets.set_conic).
 
@@ -27,8 +27,8 @@ import numpy as np
 
 from ..constants import days_from_t
 from ..propagate import judge
-from ..propagate.taylor_var import covers, end_state_jac
-from .shooting import PLANET_H_DAYS, input_jacobian
+from ..propagate.taylor_var import covers, end_state_jac, problem_inputs
+from .shooting import input_jacobian, time_rate
 from .threed import target_polar_in
 
 
@@ -46,7 +46,7 @@ def planar_shot_jac(opt, xx, val, scn):
     if got is None:
         return None
     (u, du, k, t, phi), Jp = got
-    E = Jp @ input_jacobian(lambda x: opt.problem_at(x, val, scn), xx)   # d (u, du, k, t, phi) / dxx
+    E = Jp @ input_jacobian(lambda x: opt.problem_at(x, val, scn), problem_inputs, xx)   # d (u, du, k, t, phi) / dxx
     jd = val["jd_dep"] + float(days_from_t(t, val["r0_au"]))
 
     def planet(j):         # the planet's (x, y) [r0] in the departure frame's plane, and (v_r, v_t) [speed unit]
@@ -54,8 +54,7 @@ def planar_shot_jac(opt, xx, val, scn):
         rp, php = float(tp.r_au) / val["r0_au"], float(tp.phi)
         return np.array([rp * math.cos(php), rp * math.sin(php),
                          float(tp.vr_kms) / val["V_kms"], float(tp.vt_kms) / val["V_kms"]])
-    dp = (planet(jd + PLANET_H_DAYS) - planet(jd - PLANET_H_DAYS)) / (2 * PLANET_H_DAYS) \
-        * float(days_from_t(1.0, val["r0_au"]))    # d / dt [per time unit]
+    dp = time_rate(planet, jd, val["r0_au"])       # d / dt [per time unit]
     c, s = math.cos(phi), math.sin(phi)
     r = 1.0 / u
     # res = (r cos phi - X_p(t), r sin phi - Y_p(t))

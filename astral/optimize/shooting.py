@@ -9,6 +9,7 @@ import time
 
 import numpy as np
 
+from ..constants import days_from_t
 from .options import (
     GN_FROM,
     GN_IT,
@@ -27,12 +28,10 @@ INPUT_STEP = 1e-6    # the differences' step of x -> problem_at(x), times (|x_i|
 PLANET_H_DAYS = 0.01  # the differences' step of the planet's ephemeris positions (days)
 
 
-def input_jacobian(problem_of, x, step=INPUT_STEP, inputs=None):
+def input_jacobian(problem_of, inputs, x, step=INPUT_STEP):
     """d inputs(problem_of(x)) / dx by central differences (m, nx): the map from a refine's
-    variables to the judge's Problem inputs (closed forms, no propagation). inputs: default
-    astral.propagate.taylor_var.problem_inputs (the planar judge's)."""
-    if inputs is None:
-        from ..propagate.taylor_var import problem_inputs as inputs
+    variables to the judge's Problem inputs (closed forms, no propagation; inputs:
+    taylor_var.problem_inputs or exact3d_var.problem_inputs_3d)."""
     x = np.asarray(x, float)
     cols = []
     for i in range(len(x)):
@@ -42,6 +41,20 @@ def input_jacobian(problem_of, x, step=INPUT_STEP, inputs=None):
         xm[i] -= h
         cols.append((inputs(problem_of(xp)) - inputs(problem_of(xm))) / (xp[i] - xm[i]))
     return np.stack(cols, axis=1)
+
+
+def time_rate(planet, jd, r0_au, h=PLANET_H_DAYS):
+    """d planet(jd) / dt per the model's time unit by central differences of step h days (planet: an
+    array of the target's ephemeris quantities at a TDB Julian date; truncation ~(n h)^2 / 6)."""
+    return (np.asarray(planet(jd + h)) - np.asarray(planet(jd - h))) / (2 * h) * float(days_from_t(1.0, r0_au))
+
+
+def scaled_jac(jac_x, s):
+    """A shot's jac in the refine's z = x / s from jac_x(x) -> (d res / dx, d t / dx) or None."""
+    def jac(z):
+        J = jac_x(z * s)
+        return None if J is None else (J[0] * s, J[1] * s)
+    return jac
 
 
 class Memo:

@@ -32,7 +32,7 @@ from ..constants import days_from_t
 from ..tables import FRAME_3D, FRAME_PLANAR
 from . import model3d
 from .model import planet_at
-from .shooting import PLANET_H_DAYS, Memo, input_jacobian, shoot_refine
+from .shooting import Memo, input_jacobian, scaled_jac, shoot_refine, time_rate
 
 H_DAYS = 0.25       # central-difference step of the planet's velocity (as PlanetTargets.set_conic)
 FIT_ITERATIONS = 8    # secant steps of a 3-D start's elevation onto the planet's latitude (_fit_latitude)
@@ -325,10 +325,7 @@ class ThreeDTargets:
                 res = np.append(res, float(end.t) / val["t_t"] - 1.0)
             return res, (end, jd)
 
-        def jac(z):                                # the shot's sensitivities (shot_jac_3d), in z
-            J = shot_jac_3d(self, z * s, val, scn)
-            return None if J is None else (J[0] * s, J[1] * s)
-        shot = Memo(shoot, jac)
+        shot = Memo(shoot, scaled_jac(lambda x: shot_jac_3d(self, x, val, scn), s))   # the shot's sensitivities
         z0 = xe0 / s
         if shot(z0)[0] is None:
             self._refine_failed(row, f"3-D numeric propagation of the analytic optimum: {shot(z0)[1]}")
@@ -361,7 +358,7 @@ def shot_jac_3d(opt, xe, val, scn):
     vector xe (the NLP's variables, then ThreeDTargets._extra_keys) for a flyby or a rendezvous (with
     or without a fixed time) from the exact 3-D judge's sensitivities (astral.propagate.exact3d_var:
     the Cartesian end position -- and velocity -- minus the planet's real ones at departure + t;
-    their motion by central differences of planet_in_frame, step PLANET_H_DAYS), or None -- the
+    their motion by central differences of planet_in_frame, shooting.time_rate), or None -- the
     scipy judge, a propagation that does not reach its end: the refine then takes differences."""
     sh = opt.shape
     from ..propagate import judge
@@ -379,15 +376,13 @@ def shot_jac_3d(opt, xe, val, scn):
     if got is None:
         return None
     _r, _v, t, _phi, Jp = got
-    E = Jp @ input_jacobian(problem_of, xe, inputs=problem_inputs_3d)   # d (x, y, z, vx, vy, vz, ph, t) / dxe
+    E = Jp @ input_jacobian(problem_of, problem_inputs_3d, xe)          # d (x, y, z, vx, vy, vz, ph, t) / dxe
     v = opt._split(xe, val)[1]
     jd = val["jd_dep"] + float(days_from_t(t, val["r0_au"]))
-    ahead, back = planet_in_frame(v, jd + PLANET_H_DAYS), planet_in_frame(v, jd - PLANET_H_DAYS)
-    per_t = float(days_from_t(1.0, val["r0_au"])) / (2 * PLANET_H_DAYS)        # d / dt of a difference
-    D = np.hstack([np.eye(3), np.zeros((3, 4)), -(ahead[0] - back[0])[:, None] * per_t])   # r - r_planet(t)
+    rate = time_rate(lambda j: np.concatenate(planet_in_frame(v, j)), jd, val["r0_au"])   # d (r_p, v_p) / dt
+    D = np.hstack([np.eye(3), np.zeros((3, 4)), -rate[:3, None]])                 # r - r_planet(t)
     if sh.mode == "rendezvous":                                                 # v - v_planet(t)
-        D = np.vstack([D, np.hstack([np.zeros((3, 3)), np.eye(3), np.zeros((3, 1)),
-                                     -(ahead[1] - back[1])[:, None] * per_t])])
+        D = np.vstack([D, np.hstack([np.zeros((3, 3)), np.eye(3), np.zeros((3, 1)), -rate[3:, None]])])
     if sh.fixed_time:
         D = np.vstack([D, np.append(np.zeros(7), 1.0 / val["t_t"])])
     return D @ E, E[7]

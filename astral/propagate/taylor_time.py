@@ -25,12 +25,16 @@ from .taylor import default_cache, frame_key
 A0, MD0, ETA, ZETA, XI, PC, PS, R_STOP, R_ESC, R_FALL, M_STOP, PHI_END, R_LO, R_HI = range(14)
 N_PARS = 14
 KINDS = ("stop_radius", "escape", "failed", "burnout", "arc_end", "segment", "segment")
+VAR_PARS = (A0, ETA, ZETA, XI)    # the parameters of the variational integrator's arguments (after the 7 states)
 
 
-def build_integrator(tol, poly=None, frame="ecliptic"):
+def build_integrator(tol, poly=None, frame="ecliptic", variational=False):
     """The time-domain Taylor integrator; poly = (coefficients, r0_au, p0) compiles a clipped
     polynomial power factor in, None = the power-law factor C r^s of the parameters; frame: the
-    thrust frame (Direction.frame), compiled in (one integrator per frame)."""
+    thrust frame (Direction.frame), compiled in (one integrator per frame). variational: the same
+    system with its first-order variational equations with respect to the position, velocity and
+    azimuth and the parameters A0, ETA, ZETA, XI (VAR_ARGS: astral.propagate.exact3d_var; heyoka's
+    compact mode, which compiles it in ~2 s instead of 17-68 s)."""
     import heyoka as hy
     x, y, z, vx, vy, vz, ph, m = hy.make_vars("x", "y", "z", "vx", "vy", "vz", "ph", "m")
     p = [hy.par[i] for i in range(N_PARS)]
@@ -54,8 +58,11 @@ def build_integrator(tol, poly=None, frame="ecliptic"):
               hy.t_event(m - p[M_STOP], direction=hy.event_direction.negative),
               hy.t_event(ph - p[PHI_END], direction=pos),
               hy.t_event(p[R_LO] / r - 1.0, direction=pos), hy.t_event(r * p[R_HI] - 1.0, direction=pos)]
-    return hy.taylor_adaptive(list(zip((x, y, z, vx, vy, vz, ph, m), d)), [1.0] * 8, tol=float(tol),
-                              pars=[0.0] * N_PARS, t_events=events)
+    sys_ = list(zip((x, y, z, vx, vy, vz, ph, m), d))
+    if variational:
+        sys_ = hy.var_ode_sys(sys_, [x, y, z, vx, vy, vz, ph] + [p[i] for i in VAR_PARS], order=1)
+    return hy.taylor_adaptive(sys_, [1.0] * 8, tol=float(tol), pars=[0.0] * N_PARS, t_events=events,
+                              compact_mode=variational)
 
 
 def table_segments(spacecraft, r0_au):
@@ -119,19 +126,22 @@ def heyoka_segment(problem, a0, mdot0, settings=DEFAULT, cache=None):
     return _segment_runner(_integrators(cache, settings.rtol, poly), segments, a0, mdot0)
 
 
-def power_law_segment(alpha, eps, settings=DEFAULT, cache=None):
+def power_law_segment(alpha, eps, settings=DEFAULT, cache=None, variational=False):
     """The segment integrator for cartesian.propagate_time_domain of the constant-mass power law
     a = eps r^-alpha (eq. (12)-(15); the exact 3-D equations, no small-psi approximation): the
-    same compiled integrator as the spacecraft model's, factor C r^s = r^-alpha, no mass flow."""
+    same compiled integrator as the spacecraft model's, factor C r^s = r^-alpha, no mass flow.
+    variational: on build_integrator's variational system (its state y: the 8 states, then their
+    derivatives, build_integrator's layout; exact3d_var.end_state_3d_jac)."""
     cache = default_cache() if cache is None else cache
-    return _segment_runner(_integrators(cache, settings.rtol, None), [(0.0, math.inf, 1.0, -float(alpha))],
-                           float(eps), 0.0)
+    return _segment_runner(_integrators(cache, settings.rtol, None, variational),
+                           [(0.0, math.inf, 1.0, -float(alpha))], float(eps), 0.0)
 
 
-def _integrators(cache, tol, poly):
+def _integrators(cache, tol, poly, variational=False):
     """frame -> the cached integrator of that thrust frame (compiled when first asked for)."""
     def get(frame):
-        return cache.get(("time", float(tol), poly) + frame_key(frame)[1], lambda: build_integrator(tol, poly, frame))
+        key = ("time-var" if variational else "time", float(tol), poly) + frame_key(frame)[1]
+        return cache.get(key, lambda: build_integrator(tol, poly, frame, variational))
     return get
 
 

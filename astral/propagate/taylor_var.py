@@ -46,11 +46,17 @@ def build_var_integrator(tol):
                               t_events=[hy.t_event(e, direction=d) for e, d in specs])
 
 
-def covers(problem):
-    """Whether end_state_jac applies: planar, constant mass (no spacecraft model), no stop event,
-    the last arc ending at phi_end."""
-    return problem.spacecraft is None and problem.stop_radius is None and is_planar(problem) \
+def chainable(problem):
+    """Whether a problem's end is its arcs chained to phi_end, each run to its own end: constant
+    mass (no spacecraft model), no stop event, the last arc ending at phi_end (the condition of
+    end_state_jac here and of exact3d_var.end_state_3d_jac)."""
+    return problem.spacecraft is None and problem.stop_radius is None \
         and abs(problem.arc_bounds[-1] - problem.phi_end) <= 1e-15 * max(1.0, abs(problem.phi_end))
+
+
+def covers(problem):
+    """Whether end_state_jac applies: a planar problem that is chainable."""
+    return is_planar(problem) and chainable(problem)
 
 
 def problem_inputs(problem):
