@@ -297,6 +297,45 @@ def test_local_cluster_workers_exit_without_tearing_down(tmp_path, monkeypatch):
     assert not list(marks.iterdir())
 
 
+def test_local_cluster_close_keeps_dask_chatter_off_stderr(tmp_path, monkeypatch):
+    """A worker that exits at once (FastExit) while the scheduler still sends it a message makes
+    the scheduler log "Batched Comm Closed" at INFO with a CommClosedError traceback: it reached
+    the scan's stderr after its summary in 1 of 6 CLI runs (400 radius cases, --scheduler local).
+    The race is emulated by logging that record while the cluster closes: it is held back, an
+    ERROR record still gets through, and the logger's level is restored afterwards."""
+    import logging
+
+    import distributed
+    seen = []
+
+    class Catch(logging.Handler):
+        def emit(self, record):
+            seen.append((record.levelno, record.getMessage()))
+
+    log = logging.getLogger("distributed")
+    level = log.level
+    handler = Catch(logging.DEBUG)
+    log.addHandler(handler)
+    close = distributed.LocalCluster.close
+
+    def noisy_close(self, *a, **kw):
+        logging.getLogger("distributed.batched").info("Batched Comm Closed (emulated)")
+        logging.getLogger("distributed.batched").error("a real error (emulated)")
+        return close(self, *a, **kw)
+
+    monkeypatch.setattr(distributed.LocalCluster, "close", noisy_close)
+    try:
+        cases = expand_cases(scenario(departure=DEP, grid={"model.alpha": [2]}))
+        run_scan(cases, dummy.solve_env, tmp_path / "q.csv", quiet=True, scheduler="local", chunk_size=2)
+    finally:
+        log.removeHandler(handler)
+    assert len(read(tmp_path / "q.csv")) == 7
+    msgs = [m for _lv, m in seen]
+    assert "a real error (emulated)" in msgs
+    assert "Batched Comm Closed (emulated)" not in msgs
+    assert log.level == level
+
+
 @pytest.mark.parametrize("executor", [{"workers": 2}, {"scheduler": "local"}])
 def test_a_worker_keeps_its_solver_for_all_its_chunks(tmp_path, executor):
     """The pool and the LocalCluster give every worker one copy of the solver for all the chunks

@@ -143,6 +143,23 @@ def _sigint_held():
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
+@contextlib.contextmanager
+def _quiet_close(name: str = "distributed"):
+    """Dask's log records below ERROR held back while a cluster and its client close: a worker
+    that exits at once (dask_plugin.FastExit) while the scheduler still sends it a message made
+    the scheduler log "Batched Comm Closed" at INFO with a CommClosedError traceback on the scan's
+    stderr after its summary (1 in 6 CLI runs of 400 radius cases with --scheduler local,
+    measured). The logger's own level is restored afterwards."""
+    import logging
+    log = logging.getLogger(name)
+    old = log.level
+    log.setLevel(max(logging.ERROR, log.getEffectiveLevel()))
+    try:
+        yield
+    finally:
+        log.setLevel(old)
+
+
 class _Pool:
     """concurrent.futures spawn process pool."""
     broken = (BrokenProcessPool,)    # a worker process died: the pool must be rebuilt
@@ -270,9 +287,10 @@ class _Dask:
         self.close()
 
     def close(self):
-        try:
-            self.client.close()
-        finally:
-            if self.cluster is not None:
-                self.cluster.close()
-                self.cluster = None
+        with _quiet_close():
+            try:
+                self.client.close()
+            finally:
+                if self.cluster is not None:
+                    self.cluster.close()
+                    self.cluster = None
