@@ -19,7 +19,7 @@ from ..core.elements import (
 )
 from ..ephemeris import speed_unit_kms
 from ..scenario.convert import direction_of
-from . import arrivals, claims, tiers
+from . import arrivals, claims, nlp, tiers
 from .model import (
     _param_keys,
     constraints,
@@ -76,31 +76,12 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         self.f_fun = ca.Function("obj", [x, p], [f])
         self.g_fun = ca.Function("cons", [x, p], [g])
         self.end_fun = ca.Function("ends", [x, p], [ends])
-        nlp = {"x": x, "p": p, "f": f, "g": g}
-        if sh.solver == "sqpmethod":
-            opts = {"print_time": False, "print_header": False, "print_iteration": False,
-                    "print_status": False, "qpsol": "qrqp", "qpsol_options": {"print_iter": False,
-                                                                               "print_header": False,
-                                                                               "error_on_fail": False},
-                    "convexify_strategy": "regularize",   # exact Hessian is indefinite here
-                    "max_iter": 100, "tol_pr": 1e-10, "tol_du": 1e-8, "error_on_fail": False}
-            if sh.hessian == "limited-memory":
-                opts["hessian_approximation"] = "limited-memory"
-        else:
-            io = {"print_level": 0, "sb": "yes", "tol": 1e-10, "acceptable_tol": 1e-7,
-                  "max_iter": 300, "constr_viol_tol": 1e-10, "bound_relax_factor": 0.0,
-                  "nlp_scaling_method": "gradient-based"}
-            if sh.target == "body":
-                io["max_iter"] = 150          # planet targets: several starts per case, fail fast
-            if sh.hessian == "limited-memory":   # optimize.hessian: L-BFGS, no second derivatives built
-                io["hessian_approximation"] = "limited-memory"
-            io.update(ipopt_options or {})
-            # NaN trial points off the analytic domain are expected: IPOPT backs off (no stderr noise)
-            opts = {"print_time": False, "error_on_fail": False, "ipopt": io, "show_eval_warnings": False}
-            if sh.target == "body":
-                self.stall_above, self._cb = None, StallStop(self, nx, len(cons), npar)
-                opts["iteration_callback"] = self._cb
-        self._nlpsol_args = (sh.solver, nlp, opts)
+        problem = {"x": x, "p": p, "f": f, "g": g}
+        opts = nlp.solver_options(sh, ipopt_options)
+        if sh.solver == "ipopt" and sh.target == "body":    # planet targets: hopeless starts stopped
+            self.stall_above, self._cb = None, StallStop(self, nx, len(cons), npar)
+            opts["iteration_callback"] = self._cb
+        self._nlpsol_args = (sh.solver, problem, opts)
 
     @property
     def nlp_built(self):
@@ -112,25 +93,13 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         """The IPOPT (or sqpmethod) NLP solver, built on first use: a shape whose cases the batch
         certifies never pays for it (nlpsol: 1.4 of the semi3 radius shape's 2.9 s build on an
         idle machine, 2.0 of 5.2 s under load; measured)."""
-        name, nlp, opts = self._nlpsol_args
-        return ca.nlpsol("astral_nlp", name, nlp, opts)
+        return nlp.build_solver("astral_nlp", *self._nlpsol_args)
 
     @functools.cached_property
     def warm_solver(self):
-        """IPOPT warm-started from a previous solve's point and multipliers (mu_init 1e-6, bound
-        pushes 1e-9), on the cold solver's own derivative functions (no second differentiation:
-        0.15 s against 0.9 s for the Mars flyby's NLP): planet targets' re-solves after the
-        planet's conic is re-osculated, 4-6 iterations against 11-31 cold on the Mars window, the
-        same optimum (1e-12 in the variables, once 1e-8 along a flat direction; measured)."""
-        name, nlp, opts = self._nlpsol_args
-        sol = self.solver
-        opts = dict(opts, ipopt=dict(opts["ipopt"], warm_start_init_point="yes", mu_init=1e-6,
-                                     warm_start_bound_push=1e-9, warm_start_mult_bound_push=1e-9,
-                                     warm_start_slack_bound_push=1e-9))
-        for key, fun in (("grad_f", "nlp_grad_f"), ("jac_g", "nlp_jac_g"), ("hess_lag", "nlp_hess_l")):
-            if sol.has_function(fun):          # (no Hessian with optimize.hessian: limited-memory)
-                opts[key] = sol.get_function(fun)
-        return ca.nlpsol("astral_nlp_warm", name, nlp, opts)
+        """IPOPT warm-started from a previous solve's point and multipliers, on the cold solver's
+        own derivative functions (nlp.warm_solver)."""
+        return nlp.warm_solver(self.solver, *self._nlpsol_args)
 
     @property
     def jac_fun(self):
