@@ -16,7 +16,6 @@ import threading
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from .constants import days_from_t
 from .core.elements import elements_from_state
@@ -36,6 +35,7 @@ def trajectory_frame(traj, r0_au=1.0):
     """The contract's propagate table for a Trajectory (osculating e, omega, f from the
     state), plus extension columns du_dphi, valid (inside the method's domain) and any
     per-point extras (e.g. mass_kg)."""
+    import pandas as pd        # here: a scan worker never builds a table (0.34 s of its start-up)
     f, e, om = elements_from_state(traj.u, traj.du, traj.k, traj.phi)
     df = pd.DataFrame({
         "phi": traj.phi, "t": traj.t, "r": 1.0 / traj.u, "u": traj.u, "k": traj.k, "e": e,

@@ -78,3 +78,15 @@ def test_no_module_level_mutable_state_and_no_cli_import_from_the_library():
             for node in ast.walk(tree):
                 if isinstance(node, ast.ImportFrom) and node.module and "cli" in node.module.split("."):
                     raise AssertionError(f"{p} imports the CLI")
+
+
+def test_a_scan_worker_imports_no_table_library():
+    """What a scan worker imports to solve (the optimizer, the scan engine, the propagators) leaves
+    pandas out: it never builds a table, and pandas was 0.34 s of each worker's start-up
+    (python -X importtime), paid by every pool or LocalCluster worker before its first chunk."""
+    import subprocess
+    import sys
+    code = ("import sys, astral.optimize, astral.scan, astral.propagate, astral.scan.executors; "
+            "print(sorted(m for m in ('pandas', 'matplotlib') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    assert out.stdout.strip() == "[]"
