@@ -10,6 +10,7 @@ import numpy as np
 
 from ..constants import days_from_t, t_from_days
 from ..core.elements import physical_from_state
+from ..core.numdiff import central_difference
 from .model import planet_at
 from .model3d import latitude_params
 from .newton import max_violation
@@ -37,7 +38,7 @@ from .report import _iso_date, _row_fail, mark_outside_domain, on_bounds
 from .shape import box, on_bound
 from .refine_jac import planar_shot_jac
 from .shooting import Memo, scaled_jac, shoot_refine
-from .threed import FRAME_3D, FRAME_PLANAR, analytic_miss3d, end_xyz_columns, is_3d, rotation, target_polar_in
+from .threed import FRAME_3D, FRAME_PLANAR, H_DAYS, analytic_miss3d, end_xyz_columns, is_3d, rotation, target_polar_in
 
 
 def n_match(sh):
@@ -72,10 +73,9 @@ class PlanetTargets:
         from .. import ephemeris
         name, r0_au = val["body"], val["r0_au"]
         r = ephemeris.state(name, jd_ref)[0]
-        # velocity: central difference of the ephemeris positions (h = 0.25 d, error ~ v (n h)^2/6, cm/s),
+        # velocity: central difference of the ephemeris positions (H_DAYS = 0.25 d, error ~ v (n h)^2/6, cm/s),
         # not plan94's own velocity, which is off its positions' derivative by up to 3.6 m/s (Mars)
-        h = 0.25
-        v = (ephemeris.state(name, jd_ref + h)[0] - ephemeris.state(name, jd_ref - h)[0]) / (2 * h)
+        v = central_difference(lambda j: ephemeris.state(name, j)[0], jd_ref, H_DAYS)
         V = val["V_kms"]
         lon_ref = val["lon0"]
         if "R_dep" in val:                     # a departure frame of its own: r, v in it (threed)

@@ -8,7 +8,7 @@ fixed time). Their derivatives with respect to x chain three parts:
   (astral.propagate.taylor_var.end_state_jac);
 * d(the Problem's inputs) / dx: central differences of the cheap map x -> problem_at(x)
   (launch state from vinf and its angle, direction cosines, arc lengths in phi: closed forms,
-  no propagation; shooting.input_jacobian, step (|x| + 1) 1e-6, good to ~1e-11 relative);
+  no propagation; shooting.input_jacobian (core.numdiff), step (|x| + 1) 1e-6, good to ~1e-11 relative);
 * d(residuals) / d(end state): closed form, the planet's motion from central differences of its
   ephemeris positions (shooting.time_rate, step PLANET_H_DAYS: truncation ~(n h)^2 / 6 ~ 1e-9, rounding ~1e-12 of the
   velocity) -- not plan94's own velocity, which is off its positions' derivative by up to 3.6 m/s

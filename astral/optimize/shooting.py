@@ -10,6 +10,7 @@ import time
 import numpy as np
 
 from ..constants import days_from_t
+from ..core.numdiff import central_difference, central_jacobian
 from .options import (
     GN_FROM,
     GN_IT,
@@ -33,20 +34,13 @@ def input_jacobian(problem_of, inputs, x, step=INPUT_STEP):
     variables to the judge's Problem inputs (closed forms, no propagation; inputs:
     taylor_var.problem_inputs or exact3d_var.problem_inputs_3d)."""
     x = np.asarray(x, float)
-    cols = []
-    for i in range(len(x)):
-        h = step * (abs(x[i]) + 1.0)
-        xp, xm = x.copy(), x.copy()
-        xp[i] += h
-        xm[i] -= h
-        cols.append((inputs(problem_of(xp)) - inputs(problem_of(xm))) / (xp[i] - xm[i]))
-    return np.stack(cols, axis=1)
+    return central_jacobian(lambda xx: inputs(problem_of(xx)), x, step * (np.abs(x) + 1.0))
 
 
 def time_rate(planet, jd, r0_au, h=PLANET_H_DAYS):
     """d planet(jd) / dt per the model's time unit by central differences of step h days (planet: an
     array of the target's ephemeris quantities at a TDB Julian date; truncation ~(n h)^2 / 6)."""
-    return (np.asarray(planet(jd + h)) - np.asarray(planet(jd - h))) / (2 * h) * float(days_from_t(1.0, r0_au))
+    return central_difference(planet, jd, h) * float(days_from_t(1.0, r0_au))
 
 
 def scaled_jac(jac_x, s):
@@ -118,18 +112,6 @@ class NoiseFloor:
             raise StopIteration
 
 
-def _central_jacobian(fun, z, h):
-    """d fun / dz by central differences of step h (a number, or one per variable)."""
-    f0 = np.atleast_1d(np.asarray(fun(z), float))
-    hs = np.broadcast_to(np.asarray(h, float), (len(z),))
-    J = np.empty((len(f0), len(z)))
-    for i in range(len(z)):
-        e = np.zeros(len(z))
-        e[i] = hs[i]
-        J[:, i] = (np.atleast_1d(np.asarray(fun(z + e), float)) - np.atleast_1d(np.asarray(fun(z - e), float))) / (2 * hs[i])
-    return J
-
-
 def gauss_newton_match(res, z, zl, zu, it=GN_IT, h=GN_STEP, jac=None):
     """Minimum-norm Gauss-Newton steps on the match res(z) = 0 over the variables off their bounds
     [zl, zu] (the Jacobian by central differences of step h (|z| + 1e-2)), each clipped to the box
@@ -153,7 +135,7 @@ def gauss_newton_match(res, z, zl, zu, it=GN_IT, h=GN_STEP, jac=None):
         def res_free(x):                            # the match over the free variables alone
             zf[free] = x
             return res(zf.copy())
-        J = _central_jacobian(res_free, z[free], h * (np.abs(z[free]) + 1e-2)) if jac is None \
+        J = central_jacobian(res_free, z[free], h * (np.abs(z[free]) + 1e-2)) if jac is None \
             else np.atleast_2d(jac(z))[:, free]
         dz = np.zeros(len(z))
         dz[free] = -np.linalg.lstsq(J, r, rcond=None)[0]
@@ -177,11 +159,11 @@ def kkt_residual(fobj, res, ineq, z, zl, zu, h=KKT_STEP, grads=None):
     grads: (gradient of fobj, Jacobian of res) callables (the shot's sensitivities; the
     inequalities' then from their "jac") instead of the differences."""
     z = np.asarray(z, float)
-    g = _central_jacobian(fobj, z, h)[0] if grads is None else np.asarray(grads[0](z), float)
-    blocks = [_central_jacobian(res, z, h) if grads is None else np.atleast_2d(grads[1](z))]
+    g = central_jacobian(fobj, z, h)[0] if grads is None else np.asarray(grads[0](z), float)
+    blocks = [central_jacobian(res, z, h) if grads is None else np.atleast_2d(grads[1](z))]
     act = [c for c in ineq if np.all(np.asarray(c["fun"](z)) < 1e-9)]
     for c in act:
-        blocks.append(_central_jacobian(c["fun"], z, h) if grads is None or "jac" not in c
+        blocks.append(central_jacobian(c["fun"], z, h) if grads is None or "jac" not in c
                       else np.atleast_2d(c["jac"](z)))
     J = np.vstack(blocks)
     n_eq = len(blocks[0])
@@ -228,7 +210,7 @@ def derivatives(shot, n_eq, time_of, h=KKT_STEP):
             return np.zeros((n_eq, len(z))), np.zeros(len(z))
         fun = lambda zz: np.append(shot(zz)[0] if shot(zz)[0] is not None else np.full(n_eq, 1e3),
                                    time_of(shot(zz)[1]) if shot(zz)[0] is not None else 0.0)
-        D = _central_jacobian(fun, z, h)
+        D = central_jacobian(fun, z, h)
         return D[:n_eq], D[n_eq]
     return (lambda z: both(z)[0]), (lambda z: both(z)[1])
 

@@ -29,12 +29,13 @@ import time
 import numpy as np
 
 from ..constants import days_from_t
+from ..core.numdiff import central_difference
 from ..tables import FRAME_3D, FRAME_PLANAR
 from . import model3d
 from .model import planet_at
 from .shooting import Memo, input_jacobian, scaled_jac, shoot_refine, time_rate
 
-H_DAYS = 0.25       # central-difference step of the planet's velocity (as PlanetTargets.set_conic)
+H_DAYS = 0.25       # central-difference step of the planet's velocity (planet_in_frame, PlanetTargets.set_conic)
 FIT_ITERATIONS = 8    # secant steps of a 3-D start's elevation onto the planet's latitude (_fit_latitude)
 HOMOTOPY = (0.5, 0.75)   # the 3-D continuation's intermediate planet inclinations (tan i, fraction of the real)
 
@@ -103,7 +104,7 @@ def planet_in_frame(val, jd):
     name, r0_au = val["body"], val["r0_au"]
     rot = rotation(val)                                                  # ecliptic -> departure frame
     r = ephemeris.state(name, jd)[0]
-    v = (ephemeris.state(name, jd + H_DAYS)[0] - ephemeris.state(name, jd - H_DAYS)[0]) / (2 * H_DAYS)
+    v = central_difference(lambda j: ephemeris.state(name, j)[0], jd, H_DAYS)
     return rot @ r / r0_au, rot @ v * ephemeris.AU_PER_DAY_KMS / val["V_kms"]
 
 

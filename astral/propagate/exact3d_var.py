@@ -25,10 +25,11 @@ import math
 
 import numpy as np
 
+from ..core.numdiff import central_jacobian
 from ..settings import DEFAULT
 from .cartesian import cartesian_rhs, initial_state, power_law_accel
 from .taylor_time import power_law_segment
-from .taylor_var import chainable
+from .taylor_var import chainable, later_products
 
 N_Y = 7                       # x, y, z, vx, vy, vz, ph (the mass stays 1: no mass flow)
 N_ARGS = N_Y + 4              # the variational arguments: those, then a0 (eps), eta, zeta, xi (taylor_time.VAR_PARS)
@@ -55,14 +56,7 @@ def problem_inputs_3d(problem):
 def _start_jacobian(s):
     """d (x, y, z, vx, vy, vz, ph) / d (u0, du0, k0, psi0, dpsi0) of cartesian.initial_state."""
     v0 = np.array([s.u, s.du, s.k, s.psi, s.dpsi], float)
-    J = np.empty((N_Y, 5))
-    for j in range(5):
-        h = STEP * (abs(v0[j]) + 1.0)
-        vp, vm = v0.copy(), v0.copy()
-        vp[j] += h
-        vm[j] -= h
-        J[:, j] = (initial_state(*vp)[:N_Y] - initial_state(*vm)[:N_Y]) / (vp[j] - vm[j])
-    return J
+    return central_jacobian(lambda v: initial_state(*v)[:N_Y], v0, STEP * (np.abs(v0) + 1.0))
 
 
 def end_state_3d_jac(problem, settings=DEFAULT, cache=None):
@@ -105,10 +99,7 @@ def end_state_3d_jac(problem, settings=DEFAULT, cache=None):
     if not np.all(np.isfinite(y)):
         return None
     n = len(problem.arcs)
-    A = [None] * n
-    A[n - 1] = np.eye(N_Y + 1)
-    for i in range(n - 2, -1, -1):
-        A[i] = A[i + 1] @ phis[i + 1]
+    A = later_products(phis, N_Y + 1)
     J = np.zeros((N_Y + 1, 6 + 4 * n))
     J[:, :5] = (A[0] @ phis[0])[:, :N_Y] @ _start_jacobian(s0)
     ends = [A[i] @ dbs[i] for i in range(n)]                           # d Y_end / d b_{i+1}

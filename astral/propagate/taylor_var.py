@@ -70,6 +70,15 @@ def problem_inputs(problem):
     return np.array(v, float)
 
 
+def later_products(phis, n):
+    """A_i = Phi_{m-1} ... Phi_{i+1} for i = 0 .. m-1 (A_{m-1} = the n x n identity): d (the end
+    state) / d (the state at arc i's end), from the arcs' transition matrices phis (m of them)."""
+    A = [np.eye(n)] * len(phis)
+    for i in range(len(phis) - 2, -1, -1):
+        A[i] = A[i + 1] @ phis[i + 1]
+    return A
+
+
 def _f(y, alpha, p):
     """The right-hand side (u, du, k, t)' with arc parameters p = (eps, eta, zeta)."""
     return np.array(rhs(np.concatenate([y, [0.0, 0.0]]), alpha, *p)[:N_STATE], float)
@@ -113,10 +122,7 @@ def end_state_jac(problem, settings=DEFAULT, cache=None):
         return None
     n = len(problem.arcs)
     alpha = problem.alpha
-    A = [None] * n                               # A[i]: d y_end / d y(b_{i+1})
-    A[n - 1] = np.eye(N_STATE)
-    for i in range(n - 2, -1, -1):
-        A[i] = A[i + 1] @ phis[i + 1]
+    A = later_products(phis, N_STATE)            # A[i]: d y_end / d y(b_{i+1})
     J = np.zeros((N_STATE + 1, 4 + 3 * n))
     J[:N_STATE, :3] = (A[0] @ phis[0])[:, :3]     # t0 = 0 is not an input
     jump = [A[i] @ (_f(ends[i], alpha, pars[i]) - _f(ends[i], alpha, pars[i + 1])) for i in range(n - 1)]
