@@ -316,3 +316,25 @@ def test_the_conic_re_solve_is_warm_started():
     # both converged to IPOPT's tol 1e-10 (scaled KKT) on the same optimum: measured 3e-13 apart
     assert abs(warm["t_days"] / cold["t_days"] - 1.0) < 1e-10
     assert warm["miss"] < options.MISS_TOL and cold["miss"] < options.MISS_TOL    # the outer loop's test
+
+
+def test_starts_whose_screens_coincide_are_solved_once(monkeypatch):
+    """The main job's 2030-11-18: both grid starts' linear screens land on one point (measured
+    8e-16 apart), so semi3's NLP is solved once (docs/scenario.md, SCREEN_SAME), and the row is the
+    one two solves give: the same analytic optimum (measured 4e-11 relative; IPOPT's tol is 1e-10
+    scaled) and the same refined time (1.4e-12)."""
+    import yaml
+    from pathlib import Path
+    from astral.optimize import planet
+    raw = yaml.safe_load((Path(__file__).resolve().parents[1] / "scenarios" / "sep-mars-2030.yaml").read_text())
+    raw.pop("scan")
+    raw["departure"]["date"] = "2030-11-18"
+    scn, cache = validate_mapping(raw), O.OptimizerCache()
+    merged = O.solve_scenario(scn, cache=cache)
+    monkeypatch.setattr(planet, "SCREEN_SAME", -1.0)          # no two screens coincide
+    both = O.solve_scenario(scn, cache=cache)
+    assert merged["status"] == both["status"] == "optimal"
+    assert (merged["screens"], merged["starts"]) == (2, 1) and (both["screens"], both["starts"]) == (2, 2)
+    assert abs(merged["t_days"] / both["t_days"] - 1.0) < 1e-9
+    assert abs(merged["t_days_refined"] / both["t_days_refined"] - 1.0) < 1e-9
+    assert merged["miss_numeric_refined"] < 1e-8

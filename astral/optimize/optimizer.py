@@ -109,11 +109,15 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         return self._jf
 
     def _pre(self):
-        """The cheap screening Optimizer (linear method, same variables and parameters) of an
-        expensive planet-target shape, or None."""
+        """The cheap screening Optimizer (linear method, same variables and parameters) of a
+        planet-target shape, or None. It screens the starts of the expensive methods (first,
+        second: solved from the screened point, skipped when it promises nothing) and, for every
+        method, merges the starts whose screened optima coincide (planet._solve_body)."""
         sh = self.shape
-        if not SCREEN or sh.method in ("linear", "semi", "semi3") or sh.target != "body":   # semi is cheap itself
+        if not SCREEN or sh.method == "linear" or sh.target != "body":
             return None
+        if sh.method in ("semi", "semi3") and sh.frame3d:   # 3-D linear screens part starts semi3 joins: the
+            return None               # 3-D Mars window's 2030-08-20 lost its 786.8-day family (829.0 d)
         return self.cache.get(sh._replace(method="linear", hybrid=False))
 
     # -- case values ---------------------------------------------------------------

@@ -44,6 +44,9 @@ BODY_EQ = {"flyby": 2, "rendezvous": 4}
 SCREEN = True         # expensive shapes (first, second) screen each start with the cheap `linear` NLP
 SCREEN_MARGIN = 0.15  # a screened start is solved only if its linear objective is within 15 % of the best
                       # (linear vs second time of flight differ by O(eps) .. O(e): measured 7 % for Mars)
+SCREEN_SAME = 1e-8    # two starts (same N) whose screened optima agree to this (max norm, decision vector)
+                      # are one start: the later is not solved. Measured on the Mars window's 19 dates: the
+                      # coinciding screens agree to 8e-16 .. 5e-15, distinct ones differ by 0.44 .. 2.6
 HOPELESS_VIOL = 0.3   # grid's best scaled miss above which a start the screen cannot solve is not tried
 PROJ_MAX = 1e-4       # largest scaled target change projected (re-osculation) instead of re-solved
 PROJ_TOL = 1e-12      # projection converged (scaled constraint residual)

@@ -32,6 +32,7 @@ from .options import (
     OUTER_MAX,
     REFINE_TOL,
     SCREEN_MARGIN,
+    SCREEN_SAME,
 )
 from .claims import body_domain_limited, domain_message, rescue_starts
 from .report import _iso_date, _row_fail, mark_outside_domain, on_bounds
@@ -217,6 +218,10 @@ class PlanetTargets:
             sh.objective, 1.0)
         ranked = sh.objective in ("min_time", "min_dv")
         best, t_nlp, n_solves, n_screen, solved_n = None, 0.0, 0, 0, set()
+        screened = []                                # (N, screened optimum) of the starts screened so far
+        # semi and semi3 are solved from the start itself (from the screened point they land in other
+        # families: the Mars window's 2030-08-30 458.7 against 769.2 days, and 07-11..07-31 infeasible)
+        screen_only_merges = sh.method in ("semi", "semi3")
 
         def solve_from(x0, v, N):
             nonlocal best, t_nlp, n_solves
@@ -254,10 +259,17 @@ class PlanetTargets:
                     if pre is not None:              # screen with the cheap model (ms), then the method's NLP
                         xl, okl, _vl, fl, _stl, dl = pre._nlp(x0, v, lbx, ubx)
                         t_nlp, n_screen = t_nlp + dl, n_screen + 1
-                        have = best is not None and not best[0]
+                        if okl and any(n == N and np.max(np.abs(xl - y)) <= SCREEN_SAME for n, y in screened):
+                            continue                 # the screen lands where an earlier start's did: one basin,
+                                                     # solved already (the window's later dates: 2 starts -> 1)
                         if okl:
-                            if have and ranked and fl * unscaled(v) > (1.0 + SCREEN_MARGIN) * best[2]:
-                                continue
+                            screened.append((N, xl))
+                        have = best is not None and not best[0]
+                        if screen_only_merges:
+                            pass                     # the screen only merges: solved from x0 itself
+                        elif okl and have and ranked and fl * unscaled(v) > (1.0 + SCREEN_MARGIN) * best[2]:
+                            continue
+                        elif okl:
                             x0 = xl                  # (the linear model fails where second succeeds: no skip otherwise)
                         elif not have and vmin_g > HOPELESS_VIOL:
                             continue                 # far from the target on the whole grid and unreachable by the screen
