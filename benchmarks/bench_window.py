@@ -183,7 +183,12 @@ def main(n_dates=19, n_dop=1):
     opt = solver.cache.for_scenario(scns[0])
     t_model = time.perf_counter() - t
     opt.solver                                   # the IPOPT solver (its derivatives), built on first use
-    t_build = (t_model, time.perf_counter() - t - t_model)
+    t_solver = time.perf_counter() - t - t_model
+    screen = opt._pre()                          # the starts' linear screen (planet._solve_body), its own NLP
+    t = time.perf_counter()
+    if screen is not None:
+        screen.solver
+    t_build = (t_model, t_solver, time.perf_counter() - t)
     alpha, eps = raw["model"]["alpha"], raw["model"]["epsilon"]
     base = HeyokaShooting(alpha, eps)
     rows = []
@@ -223,7 +228,8 @@ def write(rows, t_build, n_dates, n_dop):
              f"Scenario `scenarios/sep-mars-2030.yaml` ({len(rows)} departure dates; alpha 1.4, eps 0.03, thrust "
              "arc + 0.2-rev coast, vinf <= 2 km/s, min time, refine on). astral's NLP build (once per shape, "
              f"not in the per-date times): {sum(t_build):.2f} s = the model {t_build[0]:.2f} s (SX graph and "
-             f"functions) + the IPOPT solver {t_build[1]:.2f} s (CasADi's derivatives).", "",
+             f"functions) + the IPOPT solver {t_build[1]:.2f} s (CasADi's derivatives) + the starts' linear screen "
+             f"(model and solver) {t_build[2]:.2f} s.", "",
              "| departure | astral s (analytic NLP + re-check + refine) | astral refined t_days | astral refined miss AU | "
              "baseline s | baseline t_days | baseline miss AU | baseline converged | baseline propagations |",
              "|---|---|---|---|---|---|---|---|---|"]
