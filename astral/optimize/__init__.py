@@ -290,9 +290,11 @@ class CaseSolver:
                     revs = number(seed, "planet_revs")
                     start = (x0, 0.0 if revs is None else revs)
                     row = opt._solve_body(scn, dict(val), bounds, base, ts, refine, start=start)
-                    if not tiers.certified(row):       # beyond the fast tables' domain: the full ones
-                        row = self.cache.get(tiers.full(sh))._solve_body(scn, dict(val), bounds, dict(base), ts,
-                                                                          refine, start=start)
+                    again = tiers.retry(sh, row)      # beyond the fast tables' domain, the coarse steps'
+                    if again is not None:
+                        row = self.cache.get(again)._solve_body(scn, dict(val), bounds, dict(base), ts,
+                                                                refine, start=start)
+                        tiers.certified(row)           # (the keys out; this row stands)
                     row["start"] = f"neighbour {seed.get('case', '')}"
                     best = row if best is None else better_row(best, row, sh.objective, refined=True)
             except Exception as exc:  # noqa: BLE001 -- a failed case is a row

@@ -24,7 +24,7 @@ def _kernel(sh):
         return lambda *a: linear.arc_second(*a, hybrid=sh.hybrid)
     if sh.method in ("semi", "semi3"):
         order = 3 if sh.method == "semi3" else 2
-        return lambda *a, **kw: semi.arc_semi(*a, n_steps=N_SEMI, order=order, tier=tiers.tier_of(sh), **kw)
+        return lambda *a, **kw: semi.arc_semi(*a, n_steps=sh.steps or N_SEMI, order=order, tier=tiers.tier_of(sh), **kw)
     raise OptimizeInputError("method", f"unknown method {sh.method!r}; expected one of {', '.join(METHODS)}")
 
 

@@ -118,7 +118,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
             return None
         if sh.method in ("semi", "semi3") and sh.frame3d:   # 3-D linear screens part starts semi3 joins: the
             return None               # 3-D Mars window's 2030-08-20 lost its 786.8-day family (829.0 d)
-        return self.cache.get(sh._replace(method="linear", hybrid=False))
+        return self.cache.get(sh._replace(method="linear", hybrid=False, tier="", steps=0))   # (neither is linear's)
 
     # -- case values ---------------------------------------------------------------
 
@@ -270,13 +270,15 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
     # -- solve ---------------------------------------------------------------------
 
     def solve(self, scn, refine=None, case=0):
-        """Optimize one case (a validated Scenario of this shape) -> row dict. On the fast table
-        tier (optimize.tiers) an optimum whose trajectory leaves the fast tables' domain is solved
-        again on the full tables (the row's solve_ms: both solves)."""
+        """Optimize one case (a validated Scenario of this shape) -> row dict. On the search's
+        tiers (optimize.tiers) an optimum whose trajectory leaves the fast tables' domain is solved
+        again on the full tables, one the coarse slow steps do not resolve with N_SEMI steps (the
+        row's solve_ms: both solves)."""
         row = self._solve(scn, refine, case)
-        if tiers.certified(row):
+        sh = tiers.retry(self.shape, row)
+        if sh is None:
             return row
-        again = self.cache.get(tiers.full(self.shape)).solve(scn, refine=refine, case=case)
+        again = self.cache.get(sh).solve(scn, refine=refine, case=case)
         again["solve_ms"] = again.get("solve_ms", 0.0) + row.get("solve_ms", 0.0)
         return again
 

@@ -5,6 +5,15 @@ N_SEMI = 6           # DOP853 steps of the `semi` slow solution inside the NLP: 
                      # 0.1 step (analytic.semi.H_TAU); the grids integrate a last thrust arc's lengths
                      # along one trajectory instead, a step from point to point (arc_semi(along=True):
                      # the same model, more accurate there; the same optima, tests/test_semi.py)
+N_SEMI_COARSE = 2    # ... and the search's coarse steps (optimize.tiers): planet targets at alpha >= COARSE_ALPHA_MIN.
+                     # Measured against 64 steps (order 3, 20 random directions, f0 0.9-1.1, e0 <= 0.15, tau <=
+                     # 0.38): alpha 1.4 at most 1.5e-7 relative in r and t (2 steps; 6 steps 3.7e-11), alpha 2
+                     # 1.0e-9; alpha 0 up to 5.5e-6 at tau 0.19 -- so alpha 0 keeps N_SEMI. The Mars flyby's NLP:
+                     # Hessian 352k SX instructions against 611k, build 0.05 + 0.45 s against 0.07 + 0.79 s,
+                     # a solve 37 against 62 ms, the same optimum (t_days within 1.5e-7 d on the window's 19)
+COARSE_ALPHA_MIN = 1.0
+COARSE_FRAC = 0.01   # a coarse-step optimum stands when its model_diff is within this fraction of the expected
+                     # error (a tenth of MODEL_FRAC); else the case is solved again with N_SEMI steps
 N_GAUSS = 12          # Gauss-Legendre nodes of the min_dv slow quadrature
 ESC_MARGIN = 0.9      # fraction of the analytic escape phit allowed as the upper bound
 PHIT_MAX_A2 = 3.0     # alpha = 2 (no finite escape): f/f0 >= exp(-6)

@@ -111,6 +111,8 @@ class Report:
         if end is not None and np.isfinite(row.get("r_end", np.nan)) and np.isfinite(row.get("t_end", np.nan)):
             d = max(abs(float(row["r_end"]) - end[0]) / scale, abs(float(row["t_end"]) - end[1]) / max(abs(end[1]), 1e-300))
             row["model_diff"] = d
+            if sh.steps:                # the search's coarse steps: certified on this (optimize.tiers)
+                row[tiers.STEPS_KEY] = d / (exp / scale) if exp > 0 else np.inf
             if not d <= MODEL_FRAC * exp / scale:
                 reasons.append(f"the NLP's analytic end (its slow solution in a fixed number of steps) differs "
                                f"from the {sh.method} method's converged one by {d:.2g} (relative), more than "

@@ -15,6 +15,7 @@ from ..analytic.semi_tables import FAST
 from ..errors import OptimizeInputError
 from .model3d import free3d
 from .options import (
+    COARSE_ALPHA_MIN,
     ERR_FIRST,
     ERR_FIRST_FIT,
     ERR_SEMI3_R_LAM,
@@ -22,6 +23,7 @@ from .options import (
     ERR_SEMI_R_LAM,
     ETA_FLOOR_FIXED,
     ETA_FLOOR_FREE,
+    N_SEMI_COARSE,
     VARY_HELP,
     VINF_MAX_KMS,
 )
@@ -56,6 +58,14 @@ def search_tier(method, e):
     semi_tables.FAST) when the case's eccentricity guess is inside the fast tables' domain, else ""
     (the full tables; the other methods have none)."""
     return "fast" if method in ("semi", "semi3") and e <= FAST.e_max else ""
+
+
+def search_steps(method, target, alpha):
+    """The slow steps a Shape's NLP is searched with (optimize.tiers): N_SEMI_COARSE for semi /
+    semi3 planet targets at alpha >= COARSE_ALPHA_MIN (measured there: options.N_SEMI_COARSE),
+    else 0 (options.N_SEMI)."""
+    coarse = method in ("semi", "semi3") and target == "body" and alpha >= COARSE_ALPHA_MIN
+    return N_SEMI_COARSE if coarse else 0
 
 
 def e_guess(scn, st, target, e0):
@@ -100,6 +110,8 @@ class Shape(NamedTuple):
     hessian: str = "exact"      # IPOPT's Hessian: exact | limited-memory (optimize.hessian)
     thrust_frame: str = "ecliptic"   # the thrust's local frame (thrust.frame, problem.Direction.frame)
     tier: str = ""              # semi / semi3: "fast" -- the search's smaller tables (optimize.tiers); "": the full ones
+    steps: int = 0              # semi / semi3 NLP: the slow solution's DOP853 steps (0: options.N_SEMI; the
+                                # search's coarse N_SEMI_COARSE, optimize.tiers)
 
 
 def _arc_kinds(m):
@@ -196,7 +208,8 @@ def shape_of(scn, method=None):
                  orbit_keys=orbit_keys, fixed_time=m.fixed_days is not None,
                  tmax=bool(tg is not None and tg.max_days is not None), solver=opt.solver if opt else "ipopt",
                  mode=mode, hessian=opt.hessian if opt else "exact", thrust_frame=m.thrust.frame,
-                 tier=search_tier(method, e_guess(scn, st, target, e0)))
+                 tier=search_tier(method, e_guess(scn, st, target, e0)),
+                 steps=search_steps(method, target, float(m.model.alpha)))
 
 
 def box(sh, bounds):

@@ -1,4 +1,4 @@
-"""The semi methods' table tier inside the search: tables fitted where the orbits are.
+"""The semi methods' search tiers: tables fitted where the orbits are, and fewer slow steps.
 
 The semi / semi3 tables (analytic.semi_tables, notes §6) span the whole table domain e <= 0.9:
 Chebyshev fits in W = rho^2 of degree 20 (rates) and 14 (periodic parts) and up to 32 harmonics
@@ -29,13 +29,25 @@ of the method's error at alpha 0 and 3.2e-6 of it at alpha 1.4; on the Mars wind
 analytic t_days by <= 8e-6 days (1.3e-4 of t_days - t_days_refined, the method's error there;
 measured before the full tables' fits were weighted, semi_tables._fit), the refined ones by the
 refine's tolerance.
+
+The slow steps. The NLP integrates the slow flow in a fixed number of DOP853 steps (shape.steps;
+options.N_SEMI = 6 resolves tau <= 0.6). Planet targets at alpha >= COARSE_ALPHA_MIN are searched
+with N_SEMI_COARSE = 2 (shape.search_steps; the step error measured in options.N_SEMI_COARSE): the
+Mars flyby's NLP builds in 0.50 s instead of 0.86 s and solves 1.6x faster. Every optimum is
+certified on it: the validity check's model_diff (the NLP's end against the method's converged
+re-propagation) is kept, relative to the expected error, under STEPS_KEY; above COARSE_FRAC of it
+the case is solved again with N_SEMI steps (Optimizer.solve, CaseSolver.solve_seeded), so a row's
+analytic numbers are never further from the method's than the 6-step search allows.
 """
 from __future__ import annotations
 
 from ..analytic.semi_tables import FAST
 
-__all__ = ["E_KEY", "certified", "full", "is_fast", "tier_of"]
-E_KEY = "_tier_e_max"      # the row key (internal, removed before a row leaves the optimizer)
+from .options import COARSE_FRAC
+
+__all__ = ["E_KEY", "STEPS_KEY", "certified", "full", "is_fast", "retry", "tier_of"]
+E_KEY = "_tier_e_max"      # the row keys (internal, removed before a row leaves the optimizer)
+STEPS_KEY = "_tier_steps_diff"
 
 
 def is_fast(sh):
@@ -55,6 +67,18 @@ def full(sh):
 
 def certified(row):
     """Whether a row of the fast tier stands: its trajectory's largest e (the validity check's,
-    kept under E_KEY) within FAST.e_max, or no optimum to check. The key is removed."""
+    kept under E_KEY) within FAST.e_max, or no optimum to check. The keys are removed."""
+    row.pop(STEPS_KEY, None)
     e = row.pop(E_KEY, None)
     return e is None or bool(e <= FAST.e_max)
+
+
+def retry(sh, row):
+    """The Shape to solve a row's case again on, or None when the row stands: the full tables
+    where its trajectory left the fast ones' domain (certified), N_SEMI steps where the coarse
+    steps' model_diff exceeds COARSE_FRAC of the expected error. The keys are removed."""
+    d = row.pop(STEPS_KEY, None)
+    change = {} if certified(row) else {"tier": ""}
+    if d is not None and not d <= COARSE_FRAC:
+        change["steps"] = 0
+    return sh._replace(**change) if change else None
