@@ -203,11 +203,11 @@ def mars_flyby(date="2030-11-18", alpha=None):
 
 
 def test_the_coarse_slow_steps_converge_at_dop853s_order():
-    """The search's coarse steps (options.N_SEMI_COARSE = 2) at alpha 1.4 over a Mars-like arc
+    """The search's coarse steps (options.N_SEMI_COARSE = 3) at alpha 1.4 over a Mars-like arc
     (eps 0.03, two revolutions: tau = 0.38, e0 0.1): the end's r and t against 64 steps are off
-    by at most 1e-6 relative (measured 1.5e-7 over 20 random directions), and the error falls at
-    DOP853's order 8 from 2 to 4 steps (a factor 2^8 = 256; measured 170 .. 260 here, bounded
-    by 2^6.5 .. 2^9.5)."""
+    by at most 1e-7 relative (measured 7.6e-9 over 20 random directions), and the error falls at
+    DOP853's order 8 from 3 to 6 steps (a factor 2^8 = 256; measured orders 7.7 .. 8.1, bounded by
+    2^6.5 .. 2^9.5)."""
     from astral.optimize import options
     rng = np.random.default_rng(3)
     for _ in range(5):
@@ -217,7 +217,7 @@ def test_the_coarse_slow_steps_converge_at_dop853s_order():
         ref = run(64)
         err = {n: max(abs(float(run(n).u) / float(ref.u) - 1.0), abs(float(run(n).t) / float(ref.t) - 1.0))
                for n in (options.N_SEMI_COARSE, 2 * options.N_SEMI_COARSE)}
-        assert err[options.N_SEMI_COARSE] <= 1e-6, err
+        assert err[options.N_SEMI_COARSE] <= 1e-7, err
         order = np.log2(err[options.N_SEMI_COARSE] / err[2 * options.N_SEMI_COARSE])
         assert 6.5 <= order <= 9.5, (order, err)
 
@@ -226,8 +226,8 @@ def test_planet_targets_search_with_coarse_steps_and_reach_the_six_step_optimum(
     """The main job's Mars flyby (alpha 1.4) is searched with N_SEMI_COARSE slow steps; its row
     stands (model_diff far below COARSE_FRAC of the expected error: measured 2e-11 relative against
     0.006) and is the 6-step search's optimum: the analytic flight time within 1e-8 relative
-    (measured 8e-10 over the window's 19 dates) and the refined one within 1e-8 (the refine's own
-    spread: 2e-11 here). An alpha-0 flyby keeps N_SEMI steps (options.N_SEMI_COARSE's measurement)."""
+    (measured 1.9e-10 over the window's 19 dates) and the refined one within 1e-8 (measured 2.3e-8
+    days, 1e-10 relative, over the 19). An alpha-0 flyby keeps N_SEMI steps (options.N_SEMI_COARSE's measurement)."""
     from astral.optimize import options
     scn = mars_flyby()
     sh = shape_of(scn)

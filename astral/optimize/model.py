@@ -116,6 +116,27 @@ def endpoint(sh, q, along=False):
     return z
 
 
+def judge_inputs(sh, q):
+    """The planar exact judge's inputs at quantities q, in taylor_var.problem_inputs' layout (u0,
+    du0, k0, eps, then per arc eta, zeta, phi_len; a coast's 0, 0, its length): the start and the
+    arcs endpoint (and report.problem_at) build, numpy or CasADi (refine_jac: their exact
+    derivatives in the decision vector, Optimizer.input_jac)."""
+    eps = q["eps"]
+    if sh.target == "body":
+        u, du, k = launch_state(q)
+    else:
+        u, du, k = state_from_elements(*(sh.start or (q["f0"], q["e0"], q["w0"])))
+    out = [u, du, k, eps]
+    for i, kind in enumerate(sh.arcs):
+        L = q[f"len{i}"]
+        if kind == "coast":
+            out += [0.0 * eps, 0.0 * eps, L]
+        else:
+            eta, zeta, _xi = direction_cosines(q[f"beta{i}"], q[f"gamma{i}"])
+            out += [eta, zeta, L / eps]
+    return out
+
+
 def end_values(u, du, k, t, phi, dv):
     """The end-state dict the constraints read: the state, t, the total flight angle phi, dv,
     the osculating ec, es = e (cos omega, sin omega) and e2 = e^2 (numpy or CasADi)."""

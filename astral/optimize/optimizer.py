@@ -24,6 +24,7 @@ from .model import (
     _param_keys,
     constraints,
     endpoint,
+    judge_inputs,
     launch_state,
     objective,
     quantities,
@@ -70,6 +71,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         ends = ca.vertcat(z["u"], z["du"], z["k"], z["t"], z["phi"], z["dv"], z["ec"], z["es"], z.get("psi", 0.0),
                           z["lon"])
         self._x, self._p, self._f, self._g, self._jf, self._jg = x, p, f, g, None, None
+        self._ij = None
         self.lbg = np.array([c[1] for c in cons], float)
         self.ubg = np.array([c[2] for c in cons], float)
         self.n_eq = int(np.sum(self.lbg == self.ubg))
@@ -107,6 +109,15 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         if self._jf is None:
             self._jf = ca.Function("jac_fg", [self._x, self._p], [ca.jacobian(ca.vertcat(self._f, self._g), self._x)])
         return self._jf
+
+    def input_jac(self, x, val):
+        """d model.judge_inputs / dx at the decision vector x (planar shapes; exact, a CasADi
+        function built on first use): refine_jac's map from the refine's variables to the judge's."""
+        if self._ij is None:
+            sh, x_, p_ = self.shape, self._x, self._p
+            q = quantities(sh, [x_[i] for i in range(x_.numel())], [p_[j] for j in range(p_.numel())])
+            self._ij = ca.Function("input_jac", [x_, p_], [ca.jacobian(ca.vertcat(*judge_inputs(sh, q)), x_)])
+        return np.array(self._ij(np.asarray(x, float), self.param_vector(val)))
 
     def _pre(self):
         """The cheap screening Optimizer (linear method, same variables and parameters) of a

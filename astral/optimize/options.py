@@ -5,12 +5,13 @@ N_SEMI = 6           # DOP853 steps of the `semi` slow solution inside the NLP: 
                      # 0.1 step (analytic.semi.H_TAU); the grids integrate a last thrust arc's lengths
                      # along one trajectory instead, a step from point to point (arc_semi(along=True):
                      # the same model, more accurate there; the same optima, tests/test_semi.py)
-N_SEMI_COARSE = 2    # ... and the search's coarse steps (optimize.tiers): planet targets at alpha >= COARSE_ALPHA_MIN.
+N_SEMI_COARSE = 3    # ... and the search's coarse steps (optimize.tiers): planet targets at alpha >= COARSE_ALPHA_MIN.
                      # Measured against 64 steps (order 3, 20 random directions, f0 0.9-1.1, e0 <= 0.15, tau <=
-                     # 0.38): alpha 1.4 at most 1.5e-7 relative in r and t (2 steps; 6 steps 3.7e-11), alpha 2
-                     # 1.0e-9; alpha 0 up to 5.5e-6 at tau 0.19 -- so alpha 0 keeps N_SEMI. The Mars flyby's NLP:
-                     # Hessian 352k SX instructions against 611k, build 0.05 + 0.45 s against 0.07 + 0.79 s,
-                     # a solve 37 against 62 ms, the same optimum (t_days within 1.5e-7 d on the window's 19)
+                     # 0.38): alpha 1.4 at most 7.6e-9 relative in r and t (3 steps; 2 steps 1.5e-7, 6 steps
+                     # 3.7e-11), alpha 2 3.5e-11; alpha 0 up to 4.5e-7 at tau 0.19 -- so alpha 0 keeps N_SEMI.
+                     # The Mars flyby's NLP: Hessian 417k SX instructions against 611k, nlpsol 0.54 against 0.79 s,
+                     # a solve 48 against 62 ms; the window's 19 optima the 6-step ones. 2 steps (352k, 0.45 s)
+                     # sent the long 2030-08-10's first start astray: 12 solves instead of 4, 2.1 s instead of 0.5
 COARSE_ALPHA_MIN = 1.0
 COARSE_FRAC = 0.01   # a coarse-step optimum stands when its model_diff is within this fraction of the expected
                      # error (a tenth of MODEL_FRAC); else the case is solved again with N_SEMI steps

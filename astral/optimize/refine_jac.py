@@ -6,9 +6,11 @@ fixed time). Their derivatives with respect to x chain three parts:
 
 * d(end state) / d(the Problem's inputs): heyoka's variational equations
   (astral.propagate.taylor_var.end_state_jac);
-* d(the Problem's inputs) / dx: central differences of the cheap map x -> problem_at(x)
-  (launch state from vinf and its angle, direction cosines, arc lengths in phi: closed forms,
-  no propagation; shooting.input_jacobian (core.numdiff), step (|x| + 1) 1e-6, good to ~1e-11 relative);
+* d(the Problem's inputs) / dx: exact, CasADi's derivatives of the same closed forms
+  (model.judge_inputs: the launch state from vinf and its angle, direction cosines, arc lengths
+  in phi; Optimizer.input_jac). Measured against the central differences that served before
+  (shooting.input_jacobian, step (|x| + 1) 1e-6): 1.5e-10 apart (5e-12 of the largest entry),
+  0.05 against 0.17 ms a call; the 3-D refine keeps the differences (threed.shot_jac_3d);
 * d(residuals) / d(end state): closed form, the planet's motion from central differences of its
   ephemeris positions (shooting.time_rate, step PLANET_H_DAYS: truncation ~(n h)^2 / 6 ~ 1e-9, rounding ~1e-12 of the
   velocity) -- not plan94's own velocity, which is off its positions' derivative by up to 3.6 m/s
@@ -27,8 +29,8 @@ import numpy as np
 
 from ..constants import days_from_t
 from ..propagate import judge
-from ..propagate.taylor_var import covers, end_state_jac, problem_inputs
-from .shooting import input_jacobian, time_rate
+from ..propagate.taylor_var import covers, end_state_jac
+from .shooting import time_rate
 from .threed import target_polar_in
 
 
@@ -46,7 +48,7 @@ def planar_shot_jac(opt, xx, val, scn):
     if got is None:
         return None
     (u, du, k, t, phi), Jp = got
-    E = Jp @ input_jacobian(lambda x: opt.problem_at(x, val, scn), problem_inputs, xx)   # d (u, du, k, t, phi) / dxx
+    E = Jp @ opt.input_jac(xx, val)                 # d (u, du, k, t, phi) / dxx
     jd = val["jd_dep"] + float(days_from_t(t, val["r0_au"]))
 
     def planet(j):         # the planet's (x, y) [r0] in the departure frame's plane, and (v_r, v_t) [speed unit]

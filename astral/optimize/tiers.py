@@ -32,8 +32,9 @@ refine's tolerance.
 
 The slow steps. The NLP integrates the slow flow in a fixed number of DOP853 steps (shape.steps;
 options.N_SEMI = 6 resolves tau <= 0.6). Planet targets at alpha >= COARSE_ALPHA_MIN are searched
-with N_SEMI_COARSE = 2 (shape.search_steps; the step error measured in options.N_SEMI_COARSE): the
-Mars flyby's NLP builds in 0.50 s instead of 0.86 s and solves 1.6x faster. Every optimum is
+with N_SEMI_COARSE = 3 (shape.search_steps; the step error measured in options.N_SEMI_COARSE): the
+Mars flyby's NLP Hessian has 417k SX instructions instead of 611k, nlpsol builds in 0.54 s instead
+of 0.79 s and an IPOPT iteration costs about 0.75x. Every optimum is
 certified on it: the validity check's model_diff (the NLP's end against the method's converged
 re-propagation) is kept, relative to the expected error, under STEPS_KEY; above COARSE_FRAC of it
 the case is solved again with N_SEMI steps (Optimizer.solve, CaseSolver.solve_seeded), so a row's
