@@ -140,6 +140,27 @@ def test_the_refine_shots_derivatives_agree_with_differences(mars_date):
         assert np.max(np.abs(got - d)) < 1e-6 * scale, (opt.shape.free[j], got, d)
 
 
+def test_the_refines_input_map_is_differentiated_exactly(mars_date):
+    """Optimizer.input_jac (CasADi's derivatives of model.judge_inputs) against central differences
+    of problem_inputs(problem_at(x)), the Problem the judge flies, on the Mars window's 2030-11-18
+    at its grid start and at a moved point. The differences are good to
+    ~1e-11 (step (|x| + 1) 1e-6: rounding 1e-16 / 1e-6 times the entries up to 33; measured 5e-12
+    of the largest entry), so 1e-8 of it bounds them."""
+    opt, scn, val, x = mars_date
+    for xx in (x, x + 0.01):
+        exact = opt.input_jac(xx, val)
+        cols = []
+        for j in range(len(xx)):
+            h = 1e-6 * (abs(xx[j]) + 1.0)
+            xp, xm = xx.copy(), xx.copy()
+            xp[j] += h
+            xm[j] -= h
+            cols.append((problem_inputs(opt.problem_at(xp, val, scn)) - problem_inputs(opt.problem_at(xm, val, scn))) / (2 * h))
+        diff = np.stack(cols, axis=1)
+        assert exact.shape == diff.shape
+        assert np.max(np.abs(exact - diff)) < 1e-8 * np.max(np.abs(diff))
+
+
 def _problem_3d(v, kinds, frame):
     u, du, k, psi, dpsi, eps = v[:6]
     arcs = []
