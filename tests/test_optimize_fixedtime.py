@@ -315,17 +315,28 @@ def test_a_refine_that_least_squares_leaves_just_off_the_planet_is_polished(pork
     here: least squares' point is moved off its end by 1e-8 of the way to the box's centre (with the
     shot's exact derivatives two of its evaluations already meet the match, so a short run is no
     longer such a stop), its match is then above GN_FROM, and the refine must finish it -- exact,
-    at the optimum the unhindered refine reaches (eps_refined 0.028103)."""
+    at the optimum the unhindered refine reaches (eps_refined 0.028103). SLSQP's end is moved off
+    by 1e-6 of the way first: SLSQP meets the match to the judge's floor here (2e-15), and from
+    there no least squares runs (MATCH_FLOOR)."""
     import scipy.optimize
-    real = scipy.optimize.least_squares
+    real, real_min = scipy.optimize.least_squares, scipy.optimize.minimize
+
+    def toward_centre(x, lo, hi, frac):
+        return x + frac * (0.5 * (np.asarray(lo, float) + np.asarray(hi, float)) - x)
 
     def short(*a, **k):
         sol = real(*a, **k)
-        lo, hi = k["bounds"]
-        sol.x = sol.x + 1e-8 * (0.5 * (np.asarray(lo) + np.asarray(hi)) - sol.x)
+        sol.x = toward_centre(sol.x, *k["bounds"], 1e-8)
+        return sol
+
+    def off(*a, **k):
+        sol = real_min(*a, **k)
+        sol.x = toward_centre(sol.x, *np.array(k["bounds"]).T, 1e-6)
         return sol
     free = O.solve_case(porkchop_cell("2030-11-07", 495))
+    assert "least squares: not needed" in free["refine_message"], free["refine_message"]
     monkeypatch.setattr(scipy.optimize, "least_squares", short)
+    monkeypatch.setattr(scipy.optimize, "minimize", off)
     r = O.solve_case(porkchop_cell("2030-11-07", 495))
     assert r["status"] == "optimal", r["message"]
     assert "Gauss-Newton" in r["refine_message"], r["refine_message"]
@@ -333,6 +344,36 @@ def test_a_refine_that_least_squares_leaves_just_off_the_planet_is_polished(pork
     assert free["valid_refined"] and free["miss_numeric_refined"] < options.REFINE_TOL
     assert r["epsilon_refined"] == pytest.approx(free["epsilon_refined"], rel=1e-5)
     assert r["epsilon_refined"] == pytest.approx(0.028103, rel=1e-4)
+
+
+def test_a_least_squares_polish_that_ends_worse_is_dropped(porkchop_cell, monkeypatch):
+    """The same cell with SLSQP's end moved 1e-6 of the way to the box's centre (its match then
+    above MATCH_FLOOR, so least squares runs) and least squares made to end 1e-2 of the way off:
+    the refine keeps SLSQP's point, the better match (Gauss-Newton then starts from it: its note's
+    first match below 1e-4 r0; least squares' point misses by ~1e-2), and ends exact."""
+    import re
+    import scipy.optimize
+    real, real_min = scipy.optimize.least_squares, scipy.optimize.minimize
+
+    def toward_centre(x, lo, hi, frac):
+        return x + frac * (0.5 * (np.asarray(lo, float) + np.asarray(hi, float)) - x)
+
+    def worse(*a, **k):
+        sol = real(*a, **k)
+        sol.x = toward_centre(sol.x, *k["bounds"], 1e-2)
+        return sol
+
+    def off(*a, **k):
+        sol = real_min(*a, **k)
+        sol.x = toward_centre(sol.x, *np.array(k["bounds"]).T, 1e-6)
+        return sol
+    monkeypatch.setattr(scipy.optimize, "least_squares", worse)
+    monkeypatch.setattr(scipy.optimize, "minimize", off)
+    r = O.solve_case(porkchop_cell("2030-11-07", 495))
+    m = re.search(r"Gauss-Newton: the match ([0-9.e+-]+) ->", r["refine_message"])
+    assert m is not None, r["refine_message"]
+    assert float(m.group(1)) < 1e-4, r["refine_message"]
+    assert r["valid_refined"] and r["miss_numeric_refined"] < options.REFINE_TOL
 
 
 def test_gauss_newton_match_reaches_the_root_past_a_bound():

@@ -127,6 +127,10 @@ KKT_TOL = 1e-4        # ... and is then certified optimal only if the first-orde
 KKT_STEP = 1e-6       # central-difference step of those conditions (scaled variables; 1e-7 .. 1e-5 agree
                       # to 15 % on 2030-07-21)
 REFINE_TOL = 1e-8     # refined numeric miss [r0] accepted as exact
+MATCH_FLOOR = 1e-11   # a refine's match at or below this (max |residual|, r0) after SLSQP is at the judge's floor:
+                      # no least-squares polish. Measured on the Mars window's 19 refines: SLSQP ends at 8e-14 ..
+                      # 4.8e-12, and trf from there (xtol 1e-15) took 8-27 evaluations (5-17 ms) and ended at
+                      # 5e-16 .. 1.1e-10, worse on 9 of the 19 (2030-10-09: 4.9e-13 -> 1.1e-10)
 GN_FROM = 1e-9       # the refine's match above this after least squares: Gauss-Newton steps from there
 GN_IT = 8            # (shooting.gauss_newton_match: at most GN_IT, central differences of step
 GN_STEP = 1e-7       # GN_STEP (|z| + 1e-2) in the scaled variables)

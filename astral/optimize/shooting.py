@@ -1,7 +1,8 @@
 """The shooting solver of planet-target refines (planar and 3-D): SLSQP on the refine's objective
 (the numeric flight time for min_time, the decision variable for min_epsilon / min_vinf) subject
 to the numeric planet match, when the variables outnumber the equations; then a least-squares
-(trf) polish of the match, and Gauss-Newton steps where that stalls above GN_FROM
+(trf) polish of the match where it is above the judge's floor (MATCH_FLOOR; a polish that ends
+worse is dropped), and Gauss-Newton steps where that stalls above GN_FROM
 (gauss_newton_match). One implementation for both frames."""
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ from .options import (
     GN_STEP,
     KKT_STEP,
     KKT_TOL,
+    MATCH_FLOOR,
     REFINE_MAXITER,
     STALL_DF,
     STALL_ITERS,
@@ -259,13 +261,18 @@ def shoot_solve(shot, z0, zl, zu, n_eq, fobj, tmax, time_of, maxiter=REFINE_MAXI
         except Exception as exc:  # noqa: BLE001 -- reported in the row
             note = f"SLSQP: {type(exc).__name__}: {exc}"
             limited = f"SLSQP failed ({type(exc).__name__}), the match alone was solved"
-    try:
-        ls = least_squares(res, z, jac="2-point" if dres is None else dres, bounds=(zl, zu), method="trf",
-                           xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=maxiter)
-        z = ls.x
-        note = (note + "; " if note else "") + f"least squares: {ls.message}"
-    except Exception as exc:  # noqa: BLE001
-        note = (note + "; " if note else "") + f"least squares: {type(exc).__name__}: {exc}"
+    r_start = float(np.max(np.abs(res(z))))
+    if r_start <= MATCH_FLOOR:             # SLSQP met the match to the judge's floor: nothing to polish
+        note = (note + "; " if note else "") + f"least squares: not needed (the match {r_start:.2g} r0)"
+    else:
+        try:
+            ls = least_squares(res, z, jac="2-point" if dres is None else dres, bounds=(zl, zu), method="trf",
+                               xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=maxiter)
+            if float(np.max(np.abs(res(ls.x)))) < r_start:      # never a worse match
+                z = ls.x
+            note = (note + "; " if note else "") + f"least squares: {ls.message}"
+        except Exception as exc:  # noqa: BLE001
+            note = (note + "; " if note else "") + f"least squares: {type(exc).__name__}: {exc}"
     r_ls = float(np.max(np.abs(res(z))))
     if not r_ls < GN_FROM:
         z, r_gn, steps = gauss_newton_match(res, z, zl, zu, jac=dres)
