@@ -306,6 +306,24 @@ def test_the_porkchop_cell_once_called_infeasible_is_reached(porkchop_cell):
     assert r["epsilon_refined"] == pytest.approx(0.0246, rel=0.02)
 
 
+def _move_solver_ends(monkeypatch, slsqp, least_squares):
+    """The refine's SLSQP (scipy.optimize.minimize) and least squares made to end the given
+    fractions of the way from their real ends to their box's centre."""
+    import scipy.optimize
+
+    def moved(real, frac, bounds_of):
+        def solve(*a, **k):
+            sol = real(*a, **k)
+            lo, hi = bounds_of(k)
+            sol.x = sol.x + frac * (0.5 * (np.asarray(lo, float) + np.asarray(hi, float)) - sol.x)
+            return sol
+        return solve
+    monkeypatch.setattr(scipy.optimize, "minimize", moved(scipy.optimize.minimize, slsqp,
+                                                          lambda k: np.array(k["bounds"]).T))
+    monkeypatch.setattr(scipy.optimize, "least_squares", moved(scipy.optimize.least_squares, least_squares,
+                                                               lambda k: k["bounds"]))
+
+
 def test_a_refine_that_least_squares_leaves_just_off_the_planet_is_polished(porkchop_cell, monkeypatch):
     """2030-11-07 + 495 days of the porkchop scenario once had least squares (trf) stop on its step
     tolerance with the match at 9.9e-9 r0, the refined miss 1.04e-8 -- over REFINE_TOL, a `failed`
@@ -318,25 +336,9 @@ def test_a_refine_that_least_squares_leaves_just_off_the_planet_is_polished(pork
     at the optimum the unhindered refine reaches (eps_refined 0.028103). SLSQP's end is moved off
     by 1e-6 of the way first: SLSQP meets the match to the judge's floor here (2e-15), and from
     there no least squares runs (MATCH_FLOOR)."""
-    import scipy.optimize
-    real, real_min = scipy.optimize.least_squares, scipy.optimize.minimize
-
-    def toward_centre(x, lo, hi, frac):
-        return x + frac * (0.5 * (np.asarray(lo, float) + np.asarray(hi, float)) - x)
-
-    def short(*a, **k):
-        sol = real(*a, **k)
-        sol.x = toward_centre(sol.x, *k["bounds"], 1e-8)
-        return sol
-
-    def off(*a, **k):
-        sol = real_min(*a, **k)
-        sol.x = toward_centre(sol.x, *np.array(k["bounds"]).T, 1e-6)
-        return sol
     free = O.solve_case(porkchop_cell("2030-11-07", 495))
     assert "least squares: not needed" in free["refine_message"], free["refine_message"]
-    monkeypatch.setattr(scipy.optimize, "least_squares", short)
-    monkeypatch.setattr(scipy.optimize, "minimize", off)
+    _move_solver_ends(monkeypatch, slsqp=1e-6, least_squares=1e-8)
     r = O.solve_case(porkchop_cell("2030-11-07", 495))
     assert r["status"] == "optimal", r["message"]
     assert "Gauss-Newton" in r["refine_message"], r["refine_message"]
@@ -352,23 +354,7 @@ def test_a_least_squares_polish_that_ends_worse_is_dropped(porkchop_cell, monkey
     the refine keeps SLSQP's point, the better match (Gauss-Newton then starts from it: its note's
     first match below 1e-4 r0; least squares' point misses by ~1e-2), and ends exact."""
     import re
-    import scipy.optimize
-    real, real_min = scipy.optimize.least_squares, scipy.optimize.minimize
-
-    def toward_centre(x, lo, hi, frac):
-        return x + frac * (0.5 * (np.asarray(lo, float) + np.asarray(hi, float)) - x)
-
-    def worse(*a, **k):
-        sol = real(*a, **k)
-        sol.x = toward_centre(sol.x, *k["bounds"], 1e-2)
-        return sol
-
-    def off(*a, **k):
-        sol = real_min(*a, **k)
-        sol.x = toward_centre(sol.x, *np.array(k["bounds"]).T, 1e-6)
-        return sol
-    monkeypatch.setattr(scipy.optimize, "least_squares", worse)
-    monkeypatch.setattr(scipy.optimize, "minimize", off)
+    _move_solver_ends(monkeypatch, slsqp=1e-6, least_squares=1e-2)
     r = O.solve_case(porkchop_cell("2030-11-07", 495))
     m = re.search(r"Gauss-Newton: the match ([0-9.e+-]+) ->", r["refine_message"])
     assert m is not None, r["refine_message"]

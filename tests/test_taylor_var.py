@@ -145,9 +145,14 @@ def test_the_refines_input_map_is_differentiated_exactly(mars_date):
     of problem_inputs(problem_at(x)), the Problem the judge flies, on the Mars window's 2030-11-18
     at its grid start and at a moved point. The differences are good to
     ~1e-11 (step (|x| + 1) 1e-6: rounding 1e-16 / 1e-6 times the entries up to 33; measured 5e-12
-    of the largest entry), so 1e-8 of it bounds them."""
+    of the largest entry), so 1e-8 of it bounds them. The map itself (model.judge_inputs on numbers)
+    is the Problem's inputs to rounding."""
+    from astral.optimize.model import judge_inputs, quantities
     opt, scn, val, x = mars_date
     for xx in (x, x + 0.01):
+        q = quantities(opt.shape, list(xx), list(opt.param_vector(val)))
+        np.testing.assert_allclose(np.array(judge_inputs(opt.shape, q), float),
+                                   problem_inputs(opt.problem_at(xx, val, scn)), rtol=1e-13, atol=1e-15)
         exact = opt.input_jac(xx, val)
         cols = []
         for j in range(len(xx)):
