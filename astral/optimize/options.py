@@ -51,7 +51,8 @@ LOOSE_GAIN = 0.75     # when its grid objective beats the near points' best by 1
 N_FEAS = 4            # objective feasible: starts per N, the grid points closest to the target (a fixed
                       # time and epsilon leave a small feasible set: the closest point alone missed it)
 BODY_EQ = {"flyby": 2, "rendezvous": 4}
-SCREEN = True         # expensive shapes (first, second) screen each start with the cheap `linear` NLP
+SCREEN = True         # planet targets screen each start with the cheap `linear` NLP (first, second: solved from
+                      # the screened point; every method: starts whose screens coincide solved once, SCREEN_SAME)
 SCREEN_MARGIN = 0.15  # a screened start is solved only if its linear objective is within 15 % of the best
                       # (linear vs second time of flight differ by O(eps) .. O(e): measured 7 % for Mars)
 SCREEN_SAME = 1e-8    # two starts (same N) whose screened optima agree to this (max norm, decision vector)
