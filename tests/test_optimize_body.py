@@ -274,7 +274,9 @@ def test_mars_2030_07_21_refine_is_certified_optimal():
     of the two stops ends the run depends on the machine's rounding (heyoka compiles for the host
     CPU): on an AMD EPYC host SLSQP's own test holds after 30 iterations (256 propagations, 779.92059065
     d); either way the row must be certified, exact and at that time (the noise-floor stop itself:
-    tests/test_optimize_fixedtime.py::test_shooting_stops_on_the_noise_floor_and_checks_the_first_order_conditions)."""
+    tests/test_optimize_fixedtime.py::test_shooting_stops_on_the_noise_floor_and_checks_the_first_order_conditions).
+    Since the refine's Newton steps on the exact derivatives (shooting.newton_kkt) it converges
+    in 5 steps, 20 propagations, at 779.920589678 d (tests/test_refine_newton.py)."""
     import yaml
     from pathlib import Path
     raw = yaml.safe_load((Path(__file__).resolve().parents[1] / "scenarios" / "sep-mars-2030.yaml").read_text())
@@ -285,7 +287,8 @@ def test_mars_2030_07_21_refine_is_certified_optimal():
     assert "not certified optimal" not in row["validity"], row["validity"]
     msg = row["refine_message"]
     assert ("noise floor" in msg and "first-order conditions hold" in msg) or \
-        msg.startswith("SLSQP: Optimization terminated successfully"), msg
+        msg.startswith("SLSQP: Optimization terminated successfully") or \
+        msg.startswith("Newton-KKT: converged"), msg
     assert row["miss_numeric_refined"] < 1e-8
     assert abs(row["t_days_refined"] / 779.920589810 - 1.0) < 1e-8
     assert row["refine_propagations"] < 1000

@@ -308,8 +308,12 @@ def test_the_porkchop_cell_once_called_infeasible_is_reached(porkchop_cell):
 
 def _move_solver_ends(monkeypatch, slsqp, least_squares):
     """The refine's SLSQP (scipy.optimize.minimize) and least squares made to end the given
-    fractions of the way from their real ends to their box's centre."""
+    fractions of the way from their real ends to their box's centre; the refine's Newton steps
+    (shooting.newton_kkt, which converge on this cell) made to hand over to SLSQP, the path these
+    ends are on."""
     import scipy.optimize
+    from astral.optimize import shooting
+    monkeypatch.setattr(shooting, "newton_kkt", lambda *a, **k: None)
 
     def moved(real, frac, bounds_of):
         def solve(*a, **k):

@@ -135,6 +135,10 @@ MATCH_FLOOR = 1e-11   # a refine's match at or below this (max |residual|, r0) a
 GN_FROM = 1e-9       # the refine's match above this after least squares: Gauss-Newton steps from there
 GN_IT = 8            # (shooting.gauss_newton_match: at most GN_IT, central differences of step
 GN_STEP = 1e-7       # GN_STEP (|z| + 1e-2) in the scaled variables)
+NEWTON_IT = 12       # the refine's Newton steps on the first-order conditions (shooting.newton_kkt) before
+NEWTON_H = 1e-6      # SLSQP takes over; the Lagrangian's Hessian by forward differences of step NEWTON_H (|z| + 1)
+NEWTON_STEP_TOL = 1e-10  # converged: the match at MATCH_FLOOR and a step below this (scaled variables) or
+NEWTON_GTOL = 1e-10  # the Lagrangian's gradient below this (the scaled objective; the 3-D judge's floor ~1e-11)
 REFINE_MAXITER = 200  # SLSQP iterations / least-squares evaluations of a planet refine. 40 before
                       # 2026-12-21; measured on a 9 x 10 porkchop of sep-mars-2030-porkchop
                       # (min_epsilon at fixed times, same machine): 31 of 90 refines stopped at 40

@@ -1,6 +1,8 @@
-"""The shooting solver of planet-target refines (planar and 3-D): SLSQP on the refine's objective
-(the numeric flight time for min_time, the decision variable for min_epsilon / min_vinf) subject
-to the numeric planet match, when the variables outnumber the equations; then a least-squares
+"""The shooting solver of planet-target refines (planar and 3-D): when the variables outnumber the
+equations, Newton steps on the first-order conditions of the refine's objective (the numeric flight
+time for min_time, the decision variable for min_epsilon / min_vinf) subject to the numeric planet
+match, on the judge's exact derivatives (newton_kkt), and SLSQP on the same problem where they do
+not converge to a certified minimum; then a least-squares
 (trf) polish of the match where it is above the judge's floor (MATCH_FLOOR; a polish that ends
 worse is dropped), and Gauss-Newton steps where that stalls above GN_FROM
 (gauss_newton_match). One implementation for both frames."""
@@ -19,6 +21,10 @@ from .options import (
     KKT_STEP,
     KKT_TOL,
     MATCH_FLOOR,
+    NEWTON_GTOL,
+    NEWTON_H,
+    NEWTON_IT,
+    NEWTON_STEP_TOL,
     REFINE_MAXITER,
     STALL_DF,
     STALL_ITERS,
@@ -27,6 +33,9 @@ from .options import (
 )
 
 
+BOUND_AT = 1e-9      # a variable this close to its bound (scaled) is at it
+SR1_SKIP = 1e-8     # an SR1 update is skipped where |r . s| is below this fraction of |r| |s|
+BOUND_MULT_TOL = 1e-9  # a bound's multiplier wrong-signed by more than this: the bound is left
 INPUT_STEP = 1e-6    # the differences' step of x -> problem_at(x), times (|x_i| + 1)
 PLANET_H_DAYS = 0.01  # the differences' step of the planet's ephemeris positions (days)
 
@@ -217,6 +226,107 @@ def derivatives(shot, n_eq, time_of, h=KKT_STEP):
     return (lambda z: both(z)[0]), (lambda z: both(z)[1])
 
 
+def newton_kkt(fgrad, res, dres, z, zl, zu, it=NEWTON_IT, h=NEWTON_H, step_tol=NEWTON_STEP_TOL,
+               grad_tol=NEWTON_GTOL):
+    """Newton steps on the first-order conditions of min f(z) s.t. res(z) = 0 in the box [zl, zu]
+    from a point near a local optimum (the analytic one), on the exact first derivatives fgrad
+    (d f / dz) and dres (d res / dz). The variables within BOUND_AT of a bound start on it and stay
+    there unless their multiplier says otherwise. The Lagrangian's Hessian over the variables off their bounds
+    is taken once, at z with its least-squares multipliers, by forward differences of the
+    Lagrangian's exact gradient (step h (|z_i| + 1)), then kept current by SR1 updates from the
+    steps' gradient changes; each step solves the KKT system [[H, -J^T], [J, 0]] [dz, lam] =
+    [-g, -res]. A step that would cross a bound stops on it and fixes that variable there (a
+    primal active set). Returns (z, steps, the largest component of the Lagrangian's gradient
+    over the free variables, the smallest eigenvalue of the reduced Hessian) once the match is at
+    or below MATCH_FLOOR and a full step is below step_tol or that gradient below grad_tol (the
+    3-D judge's derivatives floor it near 1e-11, and its steps near 1e-9); None where a bound's
+    multiplier has the wrong sign (the bound should be left), the reduced Hessian is not positive
+    definite (no minimum), or it has not converged in `it` steps: SLSQP then solves it."""
+    z = np.asarray(z, float).copy()
+    at_l, at_u = z <= zl + BOUND_AT, z >= zu - BOUND_AT
+    z[at_l], z[at_u] = zl[at_l], zu[at_u]    # onto the bound it is at (the analytic optimum: within 1e-10)
+    free = ~(at_l | at_u)
+    if not free.any():
+        return None
+
+    def first_order(zz):
+        g, J, c = np.asarray(fgrad(zz), float), np.atleast_2d(dres(zz)), np.asarray(res(zz), float)
+        ok = np.all(np.isfinite(g)) and np.all(np.isfinite(J)) and np.all(np.isfinite(c))
+        return g, J, c, ok
+
+    g, J, c, ok = first_order(z)
+    m = len(c)
+    if not ok or m > int(free.sum()):
+        return None
+    idx = np.nonzero(free)[0]
+    lam = np.linalg.lstsq(J[:, idx].T, g[idx], rcond=None)[0]
+    gl0 = g - J.T @ lam
+    H = np.zeros((len(z), len(z)))          # over all variables; the free block is used
+    for i in idx:
+        zk = z.copy()
+        zk[i] += h * (abs(z[i]) + 1.0)
+        gk, Jk, _ck, okk = first_order(zk)
+        if not okk:
+            return None
+        H[idx, i] = ((gk - Jk.T @ lam) - gl0)[idx] / (zk[i] - z[i])
+    H = 0.5 * (H + H.T)
+    for step in range(1, it + 1):
+        idx = np.nonzero(free)[0]
+        nf = len(idx)
+        if m > nf:
+            return None                      # more conditions than free variables: no step
+        Jf = J[:, idx]
+        K = np.zeros((nf + m, nf + m))
+        K[:nf, :nf], K[:nf, nf:], K[nf:, :nf] = H[np.ix_(idx, idx)], -Jf.T, Jf
+        try:
+            sol = np.linalg.solve(K, np.concatenate([-g[idx], -c]))
+        except np.linalg.LinAlgError:
+            return None
+        dz = np.zeros(len(z))
+        dz[idx], lam = sol[:nf], sol[nf:]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            room = np.where(dz < 0, (zl - z) / dz, np.where(dz > 0, (zu - z) / dz, np.inf))
+        a = min(1.0, float(np.min(room[idx])))
+        if a < 1.0:                          # stop on the bound that blocks, and keep the variable there
+            j = idx[int(np.argmin(room[idx]))]
+            dz *= a
+            free[j] = False
+        z_new = z + dz
+        if a < 1.0:
+            z_new[j] = zl[j] if dz[j] < 0 else zu[j]
+        g1, J1, c1, ok = first_order(z_new)
+        if not ok:
+            return None
+        # SR1 update of the Lagrangian's Hessian from the step's change of its exact gradient
+        sk = (z_new - z)[idx]
+        yk = ((g1 - J1.T @ lam) - (g - J.T @ lam))[idx]
+        rk = yk - H[np.ix_(idx, idx)] @ sk
+        if abs(rk @ sk) > SR1_SKIP * np.linalg.norm(rk) * np.linalg.norm(sk):
+            H[np.ix_(idx, idx)] += np.outer(rk, rk) / (rk @ sk)
+        z, g, J, c = z_new, g1, J1, c1
+        if a < 1.0 or np.max(np.abs(c)) > MATCH_FLOOR:
+            continue
+        idx = np.nonzero(free)[0]
+        lam = np.linalg.lstsq(J[:, idx].T, g[idx], rcond=None)[0]
+        gl = g - J.T @ lam
+        if np.max(np.abs(dz)) <= step_tol or np.max(np.abs(gl[idx])) <= grad_tol:
+            at_l, at_u = ~free & (z <= zl + BOUND_AT), ~free & (z >= zu - BOUND_AT)
+            if np.any(gl[at_l] < -BOUND_MULT_TOL) or np.any(gl[at_u] > BOUND_MULT_TOL):
+                return None                  # the bound's multiplier says: leave it (SLSQP's case)
+            Z = _null_space(J[:, idx])
+            low = float(np.min(np.linalg.eigvalsh(Z.T @ H[np.ix_(idx, idx)] @ Z))) if Z.shape[1] else np.inf
+            if not low > 0.0:
+                return None                  # a stationary point, not a minimum
+            return z, step, float(np.max(np.abs(gl[idx]))), low
+    return None
+
+
+def _null_space(A):
+    """An orthonormal basis (columns) of A's null space (A full row rank here)."""
+    _u, _s, vt = np.linalg.svd(A)
+    return vt[A.shape[0]:].T
+
+
 def shoot_solve(shot, z0, zl, zu, n_eq, fobj, tmax, time_of, maxiter=REFINE_MAXITER, fgrad=None, dres=None,
                 dtime=None):
     """Shooting from z0 in the box [zl, zu]. shot(z) -> (residuals or None, end or message), a
@@ -236,7 +346,18 @@ def shoot_solve(shot, z0, zl, zu, n_eq, fobj, tmax, time_of, maxiter=REFINE_MAXI
 
     note, z, limited = "", np.asarray(z0, float), ""
     t_ref = max(float(time_of(shot(z)[1])), 1e-3)
-    if fobj is not None and len(z) > n_eq:
+    newton = None
+    if fobj is not None and len(z) > n_eq and fgrad is not None and dres is not None:
+        newton = newton_kkt(fgrad, res, dres, z, zl, zu)
+        if newton is not None and not (time_of(shot(newton[0])[1]) < tmax):
+            newton = None                    # the time limit binds there: SLSQP's case
+    if newton is not None:
+        z, steps, kkt, low = newton
+        curv = (f"the reduced Hessian's least eigenvalue {low:.2g}" if np.isfinite(low) else
+                "no free direction: the match and the bounds fix the point")
+        note = (f"Newton-KKT: converged in {steps} step(s) (the Lagrangian's Hessian from differences of the "
+                f"judge's exact gradient; {curv}); first-order conditions hold to {kkt:.2g}")
+    elif fobj is not None and len(z) > n_eq:
         cons = [{"type": "eq", "fun": res} | ({} if dres is None else {"jac": dres})]
         if np.isfinite(tmax):
             cons.append({"type": "ineq", "fun": lambda zz: np.array([
