@@ -60,11 +60,12 @@ def test_newton_hands_a_maximum_to_slsqp():
     assert newton_kkt(g, res, dres, np.array([1.01, 1.99, 0.01]), zl, zu) is None
 
 
-def test_newton_stops_on_a_bound_and_checks_its_multiplier():
+def test_newton_stops_on_a_bound_and_releases_a_wrong_signed_one():
     """With z2 >= 0.5 the minimum of the circle problem has z2 on that bound (f's z2-slope 1 > 0
     there: the bound's multiplier has the right sign): a step that crosses it stops on it and
     keeps z2 there, and the rest converge to (-1, -2, 0.5). With z2 >= -0.5 started on that bound
-    the multiplier says leave it (f decreases towards z2 = 0): None, SLSQP's case."""
+    the multiplier says leave it (f decreases towards z2 = 0): the bound is released and the steps
+    go on to the interior minimum (-1, -2, 0)."""
     _f, g, res, dres = _circle()
     zl, zu = np.array([-10.0, -10.0, 0.5]), np.full(3, 10.0)
     out = newton_kkt(g, res, dres, np.array([-1.01, -1.99, 0.7]), zl, zu)
@@ -73,7 +74,11 @@ def test_newton_stops_on_a_bound_and_checks_its_multiplier():
     assert np.max(np.abs(z - [-1.0, -2.0, 0.5])) < STOP_BOUND and z[2] == 0.5, z
     assert kkt <= options.NEWTON_GTOL
     zl, zu = np.array([-10.0, -10.0, -0.5]), np.full(3, 10.0)
-    assert newton_kkt(g, res, dres, np.array([-1.01, -1.99, -0.5]), zl, zu) is None
+    out = newton_kkt(g, res, dres, np.array([-1.01, -1.99, -0.5]), zl, zu)
+    assert out is not None
+    z, _steps, kkt, low = out
+    assert np.max(np.abs(z - [-1.0, -2.0, 0.0])) < STOP_BOUND, z
+    assert kkt <= options.NEWTON_GTOL and low == pytest.approx(1.0, rel=1e-3)
 
 
 def test_newton_gives_up_without_convergence():

@@ -230,18 +230,18 @@ def newton_kkt(fgrad, res, dres, z, zl, zu, it=NEWTON_IT, h=NEWTON_H, step_tol=N
                grad_tol=NEWTON_GTOL):
     """Newton steps on the first-order conditions of min f(z) s.t. res(z) = 0 in the box [zl, zu]
     from a point near a local optimum (the analytic one), on the exact first derivatives fgrad
-    (d f / dz) and dres (d res / dz). The variables within BOUND_AT of a bound start on it and stay
-    there unless their multiplier says otherwise. The Lagrangian's Hessian over the variables off their bounds
-    is taken once, at z with its least-squares multipliers, by forward differences of the
-    Lagrangian's exact gradient (step h (|z_i| + 1)), then kept current by SR1 updates from the
-    steps' gradient changes; each step solves the KKT system [[H, -J^T], [J, 0]] [dz, lam] =
-    [-g, -res]. A step that would cross a bound stops on it and fixes that variable there (a
-    primal active set). Returns (z, steps, the largest component of the Lagrangian's gradient
-    over the free variables, the smallest eigenvalue of the reduced Hessian) once the match is at
-    or below MATCH_FLOOR and a full step is below step_tol or that gradient below grad_tol (the
-    3-D judge's derivatives floor it near 1e-11, and its steps near 1e-9); None where a bound's
-    multiplier has the wrong sign (the bound should be left), the reduced Hessian is not positive
-    definite (no minimum), or it has not converged in `it` steps: SLSQP then solves it."""
+    (d f / dz) and dres (d res / dz). The variables within BOUND_AT of a bound start on it. The
+    Lagrangian's Hessian over the variables off their bounds is taken at z with its least-squares
+    multipliers, by forward differences of the Lagrangian's exact gradient (step h (|z_i| + 1)),
+    then kept current by SR1 updates from the steps' gradient changes; each step solves the KKT
+    system [[H, -J^T], [J, 0]] [dz, lam] = [-g, -res]. A primal active set: a step that would cross a bound stops on it and fixes that variable there; at a converged
+    point a bound whose multiplier has the wrong sign is released (its Hessian column differenced
+    then) and the steps go on. Returns (z, steps, the largest component of the Lagrangian's
+    gradient over the free variables, the smallest eigenvalue of the reduced Hessian) once the
+    match is at or below MATCH_FLOOR and a full step is below step_tol or that gradient below
+    grad_tol (the 3-D judge's derivatives floor it near 1e-11, and its steps near 1e-9), every
+    bound's multiplier right-signed; None where the reduced Hessian is not positive definite there
+    (no minimum) or it has not converged in `it` steps: SLSQP then solves it."""
     z = np.asarray(z, float).copy()
     at_l, at_u = z <= zl + BOUND_AT, z >= zu - BOUND_AT
     z[at_l], z[at_u] = zl[at_l], zu[at_u]    # onto the bound it is at (the analytic optimum: within 1e-10)
@@ -254,22 +254,33 @@ def newton_kkt(fgrad, res, dres, z, zl, zu, it=NEWTON_IT, h=NEWTON_H, step_tol=N
         ok = np.all(np.isfinite(g)) and np.all(np.isfinite(J)) and np.all(np.isfinite(c))
         return g, J, c, ok
 
+    def columns(H, cols, z, g, J, lam):
+        """H's columns cols (and their rows) by forward differences of the Lagrangian's gradient at z;
+        False where a difference point has no derivatives."""
+        cols = list(cols)
+        gl0 = g - J.T @ lam
+        C = np.empty((len(z), len(cols)))
+        for k, i in enumerate(cols):
+            zk = z.copy()
+            zk[i] += h * (abs(z[i]) + 1.0)
+            gk, Jk, _ck, okk = first_order(zk)
+            if not okk:
+                return False
+            C[:, k] = ((gk - Jk.T @ lam) - gl0) / (zk[i] - z[i])
+        H[:, cols], H[cols, :] = C, C.T            # symmetric: the new rows are the new columns,
+        H[np.ix_(cols, cols)] = 0.5 * (C[cols] + C[cols].T)    # their own block averaged
+        return True
+
     g, J, c, ok = first_order(z)
     m = len(c)
     if not ok or m > int(free.sum()):
         return None
+    n = len(z)
     idx = np.nonzero(free)[0]
     lam = np.linalg.lstsq(J[:, idx].T, g[idx], rcond=None)[0]
-    gl0 = g - J.T @ lam
-    H = np.zeros((len(z), len(z)))          # over all variables; the free block is used
-    for i in idx:
-        zk = z.copy()
-        zk[i] += h * (abs(z[i]) + 1.0)
-        gk, Jk, _ck, okk = first_order(zk)
-        if not okk:
-            return None
-        H[idx, i] = ((gk - Jk.T @ lam) - gl0)[idx] / (zk[i] - z[i])
-    H = 0.5 * (H + H.T)
+    H = np.zeros((n, n))
+    if not columns(H, idx, z, g, J, lam):
+        return None
     for step in range(1, it + 1):
         idx = np.nonzero(free)[0]
         nf = len(idx)
@@ -282,7 +293,7 @@ def newton_kkt(fgrad, res, dres, z, zl, zu, it=NEWTON_IT, h=NEWTON_H, step_tol=N
             sol = np.linalg.solve(K, np.concatenate([-g[idx], -c]))
         except np.linalg.LinAlgError:
             return None
-        dz = np.zeros(len(z))
+        dz = np.zeros(n)
         dz[idx], lam = sol[:nf], sol[nf:]
         with np.errstate(divide="ignore", invalid="ignore"):
             room = np.where(dz < 0, (zl - z) / dz, np.where(dz > 0, (zu - z) / dz, np.inf))
@@ -297,6 +308,7 @@ def newton_kkt(fgrad, res, dres, z, zl, zu, it=NEWTON_IT, h=NEWTON_H, step_tol=N
         g1, J1, c1, ok = first_order(z_new)
         if not ok:
             return None
+        size = float(np.max(np.abs(dz)))
         # SR1 update of the Lagrangian's Hessian from the step's change of its exact gradient
         sk = (z_new - z)[idx]
         yk = ((g1 - J1.T @ lam) - (g - J.T @ lam))[idx]
@@ -309,10 +321,15 @@ def newton_kkt(fgrad, res, dres, z, zl, zu, it=NEWTON_IT, h=NEWTON_H, step_tol=N
         idx = np.nonzero(free)[0]
         lam = np.linalg.lstsq(J[:, idx].T, g[idx], rcond=None)[0]
         gl = g - J.T @ lam
-        if np.max(np.abs(dz)) <= step_tol or np.max(np.abs(gl[idx])) <= grad_tol:
+        if size <= step_tol or np.max(np.abs(gl[idx])) <= grad_tol:
             at_l, at_u = ~free & (z <= zl + BOUND_AT), ~free & (z >= zu - BOUND_AT)
-            if np.any(gl[at_l] < -BOUND_MULT_TOL) or np.any(gl[at_u] > BOUND_MULT_TOL):
-                return None                  # the bound's multiplier says: leave it (SLSQP's case)
+            wrong = np.where(at_l, -gl, 0.0) + np.where(at_u, gl, 0.0)
+            if np.max(wrong) > BOUND_MULT_TOL:      # the bound's multiplier says leave it: release it
+                j = int(np.argmax(wrong))
+                free[j] = True
+                if not columns(H, [j], z, g, J, lam):
+                    return None
+                continue
             Z = _null_space(J[:, idx])
             low = float(np.min(np.linalg.eigvalsh(Z.T @ H[np.ix_(idx, idx)] @ Z))) if Z.shape[1] else np.inf
             if not low > 0.0:
