@@ -91,6 +91,17 @@ def test_newton_gives_up_without_convergence():
     assert newton_kkt(g, res, dres, z0, zl, zu) is not None
 
 
+def test_newton_hands_over_where_the_shot_fails():
+    """A step onto a point where the shot fails (valid(z) False there: a propagation that escaped,
+    whose residuals are a constant and derivatives zeros) hands the problem to SLSQP; the same
+    start without that region converges."""
+    _f, g, res, dres = _circle()
+    zl, zu = np.full(3, -10.0), np.full(3, 10.0)
+    z0 = np.array([-1.01, -1.99, 0.01])
+    assert newton_kkt(g, res, dres, z0, zl, zu, valid=lambda z: z[1] > -1.995) is None
+    assert newton_kkt(g, res, dres, z0, zl, zu, valid=lambda z: z[1] > -2.5) is not None
+
+
 def _mars(date):
     raw = yaml.safe_load((ROOT / "scenarios" / "sep-mars-2030.yaml").read_text())
     raw.pop("scan")

@@ -227,7 +227,7 @@ def derivatives(shot, n_eq, time_of, h=KKT_STEP):
 
 
 def newton_kkt(fgrad, res, dres, z, zl, zu, it=NEWTON_IT, h=NEWTON_H, step_tol=NEWTON_STEP_TOL,
-               grad_tol=NEWTON_GTOL):
+               grad_tol=NEWTON_GTOL, valid=None):
     """Newton steps on the first-order conditions of min f(z) s.t. res(z) = 0 in the box [zl, zu]
     from a point near a local optimum (the analytic one), on the exact first derivatives fgrad
     (d f / dz) and dres (d res / dz). The variables within BOUND_AT of a bound start on it. The
@@ -241,7 +241,8 @@ def newton_kkt(fgrad, res, dres, z, zl, zu, it=NEWTON_IT, h=NEWTON_H, step_tol=N
     match is at or below MATCH_FLOOR and a full step is below step_tol or that gradient below
     grad_tol (the 3-D judge's derivatives floor it near 1e-11, and its steps near 1e-9), every
     bound's multiplier right-signed; None where the reduced Hessian is not positive definite there
-    (no minimum) or it has not converged in `it` steps: SLSQP then solves it."""
+    (no minimum), it has not converged in `it` steps, or a point it needs is not valid(z) (the shot
+    fails there: its residuals are a constant, its derivatives zeros): SLSQP then solves it."""
     z = np.asarray(z, float).copy()
     at_l, at_u = z <= zl + BOUND_AT, z >= zu - BOUND_AT
     z[at_l], z[at_u] = zl[at_l], zu[at_u]    # onto the bound it is at (the analytic optimum: within 1e-10)
@@ -250,6 +251,8 @@ def newton_kkt(fgrad, res, dres, z, zl, zu, it=NEWTON_IT, h=NEWTON_H, step_tol=N
         return None
 
     def first_order(zz):
+        if valid is not None and not valid(zz):
+            return None, None, None, False
         g, J, c = np.asarray(fgrad(zz), float), np.atleast_2d(dres(zz)), np.asarray(res(zz), float)
         ok = np.all(np.isfinite(g)) and np.all(np.isfinite(J)) and np.all(np.isfinite(c))
         return g, J, c, ok
@@ -365,7 +368,7 @@ def shoot_solve(shot, z0, zl, zu, n_eq, fobj, tmax, time_of, maxiter=REFINE_MAXI
     t_ref = max(float(time_of(shot(z)[1])), 1e-3)
     newton = None
     if fobj is not None and len(z) > n_eq and fgrad is not None and dres is not None:
-        newton = newton_kkt(fgrad, res, dres, z, zl, zu)
+        newton = newton_kkt(fgrad, res, dres, z, zl, zu, valid=lambda zz: shot(zz)[0] is not None)
         if newton is not None and not (time_of(shot(newton[0])[1]) < tmax):
             newton = None                    # the time limit binds there: SLSQP's case
     if newton is not None:
