@@ -148,20 +148,14 @@ def test_the_refines_input_map_is_differentiated_exactly(mars_date):
     of the largest entry), so 1e-8 of it bounds them. The map itself (model.judge_inputs on numbers)
     is the Problem's inputs to rounding."""
     from astral.optimize.model import judge_inputs, quantities
+    from astral.optimize.shooting import input_jacobian
     opt, scn, val, x = mars_date
     for xx in (x, x + 0.01):
         q = quantities(opt.shape, list(xx), list(opt.param_vector(val)))
         np.testing.assert_allclose(np.array(judge_inputs(opt.shape, q), float),
                                    problem_inputs(opt.problem_at(xx, val, scn)), rtol=1e-13, atol=1e-15)
         exact = opt.input_jac(xx, val)
-        cols = []
-        for j in range(len(xx)):
-            h = 1e-6 * (abs(xx[j]) + 1.0)
-            xp, xm = xx.copy(), xx.copy()
-            xp[j] += h
-            xm[j] -= h
-            cols.append((problem_inputs(opt.problem_at(xp, val, scn)) - problem_inputs(opt.problem_at(xm, val, scn))) / (2 * h))
-        diff = np.stack(cols, axis=1)
+        diff = input_jacobian(lambda xp: opt.problem_at(xp, val, scn), problem_inputs, xx)   # step (|x| + 1) 1e-6
         assert exact.shape == diff.shape
         assert np.max(np.abs(exact - diff)) < 1e-8 * np.max(np.abs(diff))
 

@@ -290,11 +290,11 @@ class CaseSolver:
                     revs = number(seed, "planet_revs")
                     start = (x0, 0.0 if revs is None else revs)
                     row = opt._solve_body(scn, dict(val), bounds, base, ts, refine, start=start)
-                    again = tiers.retry(sh, row)      # beyond the fast tables' domain, the coarse steps'
-                    if again is not None:
-                        row = self.cache.get(again)._solve_body(scn, dict(val), bounds, dict(base), ts,
-                                                                refine, start=start)
-                        tiers.certified(row)           # (the keys out; this row stands)
+                    at = sh                           # beyond the fast tables' domain, the coarse steps':
+                    while (again := tiers.retry(at, row)) is not None:     # again (at most tier, then steps)
+                        at = again
+                        row = self.cache.get(at)._solve_body(scn, dict(val), bounds, dict(base), ts,
+                                                             refine, start=start)
                     row["start"] = f"neighbour {seed.get('case', '')}"
                     best = row if best is None else better_row(best, row, sh.objective, refined=True)
             except Exception as exc:  # noqa: BLE001 -- a failed case is a row

@@ -75,10 +75,7 @@ def endpoint(sh, q, along=False):
     along (numpy, the grids): the last axis is the last arc's length, so a planar semi / semi3
     last thrust arc is integrated once per trajectory (analytic.semi.arc_semi(along=True))."""
     eps = q["eps"]
-    if sh.target == "body":
-        u, du, k = launch_state(q)
-    else:
-        u, du, k = state_from_elements(*(sh.start or (q["f0"], q["e0"], q["w0"])))
+    u, du, k = start_state(sh, q)
     t, phi, dv = 0.0 * eps, 0.0 * eps, 0.0 * eps
     kern = _kernel(sh)
     drift = None                            # the orbit frame's longitude drift over the thrust arcs
@@ -116,24 +113,35 @@ def endpoint(sh, q, along=False):
     return z
 
 
-def judge_inputs(sh, q):
-    """The planar exact judge's inputs at quantities q, in taylor_var.problem_inputs' layout (u0,
-    du0, k0, eps, then per arc eta, zeta, phi_len; a coast's 0, 0, its length): the start and the
-    arcs endpoint (and report.problem_at) build, numpy or CasADi (refine_jac: their exact
-    derivatives in the decision vector, Optimizer.input_jac)."""
-    eps = q["eps"]
+def start_state(sh, q):
+    """The trajectory's start (u, du, k) at quantities q (numpy or CasADi): the launch state of a
+    planet departure, else the initial orbit's (the shape's fixed circular start or q's elements)."""
     if sh.target == "body":
-        u, du, k = launch_state(q)
-    else:
-        u, du, k = state_from_elements(*(sh.start or (q["f0"], q["e0"], q["w0"])))
-    out = [u, du, k, eps]
+        return launch_state(q)
+    return state_from_elements(*(sh.start or (q["f0"], q["e0"], q["w0"])))
+
+
+def arc_inputs(sh, q):
+    """Per arc of the shape at quantities q: (its thrust direction cosines (eta, zeta, xi), or None
+    for a coast; its length in phi, a thrust arc's slow length L over eps) -- the arcs the exact
+    judge flies (report.problem_at) and whose inputs it is differentiated in (judge_inputs)."""
+    out = []
     for i, kind in enumerate(sh.arcs):
         L = q[f"len{i}"]
-        if kind == "coast":
-            out += [0.0 * eps, 0.0 * eps, L]
-        else:
-            eta, zeta, _xi = direction_cosines(q[f"beta{i}"], q[f"gamma{i}"])
-            out += [eta, zeta, L / eps]
+        out.append((None, L) if kind == "coast" else
+                   (direction_cosines(q[f"beta{i}"], q[f"gamma{i}"]), L / q["eps"]))
+    return out
+
+
+def judge_inputs(sh, q):
+    """The planar exact judge's inputs at quantities q, in taylor_var.problem_inputs' layout (u0,
+    du0, k0, eps, then per arc eta, zeta, phi_len; a coast's 0, 0, its length): start_state and
+    arc_inputs, numpy or CasADi (refine_jac: their exact derivatives in the decision vector,
+    Optimizer.input_jac)."""
+    eps = q["eps"]
+    out = [*start_state(sh, q), eps]
+    for d, phi_len in arc_inputs(sh, q):
+        out += [0.0 * eps, 0.0 * eps, phi_len] if d is None else [d[0], d[1], phi_len]
     return out
 
 

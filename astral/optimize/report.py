@@ -11,6 +11,7 @@ import numpy as np
 from ..constants import days_from_t, kms_from_v, propellant_kg, time_unit_days
 from ..core.elements import direction_cosines, elements_from_state, state_from_elements
 from ..problem import Arc, Direction, Problem, State
+from .model import arc_inputs
 from .model3d import launch_psi, plane_state
 from .options import (
     ERR_SEMI3_R,
@@ -150,14 +151,8 @@ class Report:
         """The Problem (numeric propagator input) at the decision vector x."""
         sh = self.shape
         q = self.values(x, val)
-        arcs = []
-        for i, kind in enumerate(sh.arcs):
-            if kind == "coast":
-                arcs.append(Arc(q[f"len{i}"], None))
-            else:
-                b, g = q[f"beta{i}"], q[f"gamma{i}"]
-                d = Direction(*(float(c) for c in direction_cosines(b, g)), frame=sh.thrust_frame)
-                arcs.append(Arc(q[f"len{i}"] / q["eps"], d))
+        arcs = [Arc(phi_len, None if d is None else Direction(*(float(c) for c in d), frame=sh.thrust_frame))
+                for d, phi_len in arc_inputs(sh, q)]
         dpsi0 = 0.0
         if sh.target == "body":
             u, du, k = q["u0"], q["du0"], q["k0"]

@@ -178,12 +178,25 @@ def kkt_residual(fobj, res, ineq, z, zl, zu, h=KKT_STEP, grads=None):
                       else np.atleast_2d(c["jac"](z)))
     J = np.vstack(blocks)
     n_eq = len(blocks[0])
-    at_u, at_l = z >= zu - 1e-9, z <= zl + 1e-9
+    at_u, at_l = z >= zu - BOUND_AT, z <= zl + BOUND_AT
     free = ~(at_u | at_l)
-    lam = np.linalg.lstsq(J[:, free].T, g[free], rcond=None)[0] if free.any() else np.zeros(len(J))
-    L = g - J.T @ lam
-    parts = [L[free], np.maximum(L[at_u], 0.0), np.maximum(-L[at_l], 0.0), np.maximum(-lam[n_eq:], 0.0)]
+    lam, L = lagrangian_gradient(g, J, free)
+    parts = [L[free], wrong_signed(L, at_l, at_u), np.maximum(-lam[n_eq:], 0.0)]
     return float(np.max(np.abs(np.concatenate(parts)), initial=0.0))
+
+
+def lagrangian_gradient(g, J, free):
+    """(the least-squares multipliers over the free variables, the Lagrangian's gradient g - J^T lam)
+    of min f s.t. c = 0 at a point with d f / dz = g and d c / dz = J."""
+    lam = np.linalg.lstsq(J[:, free].T, g[free], rcond=None)[0] if free.any() else np.zeros(len(J))
+    return lam, g - J.T @ lam
+
+
+def wrong_signed(L, at_l, at_u):
+    """Per variable, its bound's multiplier's wrong-signed part (>= 0; 0 off the bounds; a minimum
+    has none): the Lagrangian's gradient L pointing into the box at the variables on their lower
+    (mask at_l) or upper (at_u) bound."""
+    return np.where(at_l, np.maximum(-L, 0.0), 0.0) + np.where(at_u, np.maximum(L, 0.0), 0.0)
 
 
 def refine_objective(sh, x0, s, shot, time_of, dtime=None):
@@ -279,10 +292,9 @@ def newton_kkt(fgrad, res, dres, z, zl, zu, it=NEWTON_IT, h=NEWTON_H, step_tol=N
     if not ok or m > int(free.sum()):
         return None
     n = len(z)
-    idx = np.nonzero(free)[0]
-    lam = np.linalg.lstsq(J[:, idx].T, g[idx], rcond=None)[0]
+    lam = lagrangian_gradient(g, J, free)[0]
     H = np.zeros((n, n))
-    if not columns(H, idx, z, g, J, lam):
+    if not columns(H, np.nonzero(free)[0], z, g, J, lam):
         return None
     for step in range(1, it + 1):
         idx = np.nonzero(free)[0]
@@ -322,11 +334,9 @@ def newton_kkt(fgrad, res, dres, z, zl, zu, it=NEWTON_IT, h=NEWTON_H, step_tol=N
         if a < 1.0 or np.max(np.abs(c)) > MATCH_FLOOR:
             continue
         idx = np.nonzero(free)[0]
-        lam = np.linalg.lstsq(J[:, idx].T, g[idx], rcond=None)[0]
-        gl = g - J.T @ lam
+        lam, gl = lagrangian_gradient(g, J, free)
         if size <= step_tol or np.max(np.abs(gl[idx])) <= grad_tol:
-            at_l, at_u = ~free & (z <= zl + BOUND_AT), ~free & (z >= zu - BOUND_AT)
-            wrong = np.where(at_l, -gl, 0.0) + np.where(at_u, gl, 0.0)
+            wrong = wrong_signed(gl, ~free & (z <= zl + BOUND_AT), ~free & (z >= zu - BOUND_AT))
             if np.max(wrong) > BOUND_MULT_TOL:      # the bound's multiplier says leave it: release it
                 j = int(np.argmax(wrong))
                 free[j] = True
