@@ -227,3 +227,68 @@ def test_planet_window_rows_do_not_depend_on_executor_chunks_or_order(tmp_path):
     assert sorted(b) == sorted(a)
     diff = {d: {k: (v, b[d].get(k)) for k, v in a[d].items() if b[d].get(k) != v} for d in a}
     assert diff == {d: {} for d in a}      # {date: {column: (in-process, pool)}} where they differ
+
+
+def _far_radius_case(rng, i):
+    """A radius target out of reach (r_f 2.5-4 AU within 900 days: its grid misses by more than
+    claims.CLAIM_VMIN, so its claims want the dense lengths) or, every third case, within it."""
+    d = radius_case(rng, 10 * i if i % 3 else 10 * i + 1)
+    d["name"] = f"far{i}"
+    d["optimize"]["objective"] = "min_time"
+    d["optimize"]["bounds"]["angle_deg"] = [-47.3, 61.9]     # uneven: linspace's roundings show
+    return d
+
+
+@pytest.mark.parametrize("make", [_far_radius_case, orbit_case])
+def test_the_batch_grids_are_the_ipopt_paths_grids(make):
+    """The grids the batch hands to the IPOPT path (BatchSearch.solve's grids: the initial-guess
+    grid, its apsis arrivals, the dense lengths) are Optimizer.grid's, bit for bit, for every case
+    the batch leaves -- so the fallback's rows are those of a lone solve (next test)."""
+    from astral.optimize import claims
+    from astral.optimize import shape_of
+    rng = np.random.default_rng(4)
+    scns = [validate_mapping(make(rng, i), "t") for i in range(20)]
+    cache = OptimizerCache()
+    sh = shape_of(scns[1 if make is _far_radius_case else 0])         # an out-of-reach case's
+    scns = [s for s in scns if shape_of(s) == sh]
+    b, opt = cache.batch(sh), cache.get(sh)
+    grids = {}
+    b.solve(scns, [s.name for s in scns], cache.settings, grids)
+    assert grids                                   # some cases were left to the IPOPT path
+    n_dense = 0
+    for i, (X, obj, viol, extra, dense) in grids.items():
+        val, bounds = opt.case_values(scns[i])
+        ex = []
+        ref = opt.grid(val, bounds, extra=ex)
+        for a, r in zip((X, obj, viol), ref):
+            np.testing.assert_array_equal(a, r)
+        assert len(extra) == len(ex)
+        for e, r in zip(extra, ex):
+            for a, q in zip(e, r):
+                np.testing.assert_array_equal(a, q)
+        want = claims.dense_lengths(sh, val, bounds) if claims.certifiable(sh) and \
+            np.min(viol) > claims.CLAIM_VMIN else 0
+        assert (dense is None) == (not want)
+        if dense is not None:
+            n_dense += 1
+            assert dense[3] == want
+            for a, r in zip(dense[:3], opt.grid(val, bounds, n_len=want)):
+                np.testing.assert_array_equal(a, r)
+    if make is _far_radius_case:
+        assert n_dense >= 4
+
+
+def test_fallback_rows_are_lone_solves():
+    """Every row the batch leaves to the IPOPT path (out of reach: the numeric certificate on the
+    handed-over grids) equals the row of the same case solved alone, in every column but the
+    wall-clock ones."""
+    rng = np.random.default_rng(4)
+    scns = [validate_mapping(_far_radius_case(rng, i), "t") for i in range(9)]
+    solver = CaseSolver()
+    rows = solver.solve_many(scns)
+    back = [i for i, r in enumerate(rows) if not r["solver_status"].startswith("batch")]
+    assert len(back) >= 4 and {rows[i]["status"] for i in back} >= {"infeasible"}
+    for i in back:
+        alone = OptimizerCache().for_scenario(scns[i]).solve(scns[i], case=scns[i].name)
+        assert {k: repr(v) for k, v in rows[i].items() if k not in TIMING} == \
+            {k: repr(v) for k, v in alone.items() if k not in TIMING}, scns[i].name     # repr: nan == nan

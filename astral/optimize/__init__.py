@@ -233,10 +233,12 @@ class CaseSolver:
             ts = time.perf_counter()
             try:
                 b = None if self.refine else self.cache.batch(sh)
-                got = b.solve([scns[i] for i in idx], [scns[i].name for i in idx], self.settings) \
+                grids = {}             # the grids of the cases the batch leaves (BatchSearch.solve)
+                got = b.solve([scns[i] for i in idx], [scns[i].name for i in idx], self.settings, grids) \
                     if b is not None else [None] * len(idx)
             except Exception:  # noqa: BLE001 -- the batch failed as a whole: every case alone
-                got = [None] * len(idx)
+                got, grids = [None] * len(idx), {}
+            grids = {idx[j]: g for j, g in grids.items()}
             ms = 1e3 * (time.perf_counter() - ts) / len(idx)
             retry = []                 # optima whose trajectory leaves the fast tables' domain (optimize.tiers)
             for i, r in zip(idx, got):
@@ -256,7 +258,8 @@ class CaseSolver:
                 if rows[i] is None or single is not None:
                     t = time.perf_counter()
                     try:
-                        rows[i] = self.cache.get(sh).solve(scns[i], refine=self.refine, case=scns[i].name)
+                        rows[i] = self.cache.get(sh).solve(scns[i], refine=self.refine, case=scns[i].name,
+                                                           grid=grids.get(i))
                         rows[i]["solve_ms"] = rows[i].get("solve_ms", 0.0) + spent.pop(i, 0.0)
                         if single is not None:          # multistart: never worse than the single start
                             total = single["solve_ms"] + rows[i].get("solve_ms", 0.0)

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..constants import time_unit_days
 from .model import _param_keys, refs_of
-from . import arrivals
+from . import arrivals, claims
 from .batch_validity import domain_columns
 from .fdiff import FDFunctions, model_fg, model_scales
 from .newton import KKTFunctions, max_violation, newton
@@ -69,22 +69,20 @@ def baseline(scn):
     return not (op and op.refine)
 
 
-def grid_fractions(sh, n_len=31):
-    """Per free variable, the grid's points as fractions of its bounds (Optimizer.grid's axes:
-    the last arc's length 0.02 .. 1 in n_len points, the others evenly, thinned to GRID_MAX)."""
+def grid_plan(sh, n_len=31):
+    """Per free variable, Optimizer.grid's axis as (points, stride): np.linspace over its bounds
+    with that many points, every stride-th kept (the thinning to GRID_MAX halves the largest
+    axis other than the last arc's length); the last arc's length 0.02 .. 1 of its bounds in
+    n_len points (stride 1)."""
     last = f"len{len(sh.arcs) - 1}"
-    fr = []
-    for key in sh.free:
-        if key == last:
-            fr.append(np.linspace(0.02, 1.0, n_len))
-        else:
-            fr.append(np.linspace(0.0, 1.0, {"eps": 9, "e0": 4, "f0": 5, "w0": 8}.get(key, 9)))
-    while np.prod([len(a) for a in fr]) > GRID_MAX:
-        j = int(np.argmax([len(a) if k != last else 0 for a, k in zip(fr, sh.free)]))
-        if len(fr[j]) <= 3:
+    plan = [[n_len if key == last else {"eps": 9, "e0": 4, "f0": 5, "w0": 8}.get(key, 9), 1] for key in sh.free]
+    kept = lambda a: len(range(0, a[0], a[1]))
+    while np.prod([kept(a) for a in plan]) > GRID_MAX:
+        j = int(np.argmax([kept(a) if k != last else 0 for a, k in zip(plan, sh.free)]))
+        if kept(plan[j]) <= 3:
             break
-        fr[j] = fr[j][::2]
-    return fr
+        plan[j][1] *= 2
+    return [tuple(a) for a in plan]
 
 
 class BatchSearch:
@@ -112,19 +110,26 @@ class BatchSearch:
 
     def grid(self, P, lo, hi, extra=None):
         """All cases' grids at once: (X (n, N, nx), objective (n, N), violation (n, N)); extra:
-        a list that gets the radius targets' apsis arrivals (arrivals.join)."""
+        a list that gets the radius targets' apsis arrivals (arrivals.join). A case's points are
+        Optimizer.grid's to the bit (its axes np.linspace(lo, hi, k) per case, the last arc's
+        length lo + (hi - lo) linspace(0.02, 1, 31)), so its grid can serve the IPOPT path
+        (solve's grids)."""
         sh = self.shape
-        fr = grid_fractions(sh)
+        plan = grid_plan(sh)
         n = len(P)
         last = sh.free.index(f"len{len(sh.arcs) - 1}")
         others = [i for i in range(len(sh.free)) if i != last]
-        mesh = np.meshgrid(*[fr[i] for i in others], indexing="ij") if others else []
-        no = mesh[0].size if others else 1
-        shape = (n, no, len(fr[last]))
+        # the other axes as Optimizer.grid computes them (np.linspace per case, thinned), meshed
+        axes = [np.linspace(lo[:, i], hi[:, i], plan[i][0], axis=1)[:, ::plan[i][1]] for i in others]
+        sizes = [a.shape[1] for a in axes]
+        no = int(np.prod(sizes)) if others else 1
+        mesh = np.meshgrid(*[np.arange(m) for m in sizes], indexing="ij") if others else []
         cols = [None] * len(sh.free)
-        for i, m in zip(others, mesh):
-            cols[i] = lo[:, i, None, None] + (hi[:, i, None, None] - lo[:, i, None, None]) * m.ravel()[None, :, None]
-        cols[last] = lo[:, last, None, None] + (hi[:, last, None, None] - lo[:, last, None, None]) * fr[last][None, None, :]
+        for i, a, m in zip(others, axes, mesh):
+            cols[i] = a[:, m.ravel()][:, :, None]
+        fl = np.linspace(0.02, 1.0, plan[last][0])
+        shape = (n, no, len(fl))
+        cols[last] = lo[:, last, None, None] + (hi[:, last, None, None] - lo[:, last, None, None]) * fl[None, None, :]
         one = arrivals.covers(sh)
         res = self.opt.evaluate(cols, None, shape, pv=P.T[:, :, None, None], signed=one, ends=one, along=True)
         if one:                                   # the first arrivals join the grid
@@ -135,6 +140,47 @@ class BatchSearch:
                                  cols, res, last, (n,), apsis=sh.target == "radius", extra=extra)
         X = np.stack([np.broadcast_to(c, shape).reshape(n, -1) for c in cols], axis=2)
         return X, res[0].reshape(n, -1), res[1].reshape(n, -1)
+
+    def dense_grids(self, vals, P, lo, hi, ns):
+        """The dense-length grids (claims.dense_lengths) of some cases at once: ns maps a case's
+        row k (of P, lo, hi; vals[k] its values) to its number of lengths -> {k: (X, objective,
+        violation, n)}, each Optimizer.grid(val, bounds, n_len=n)'s to the bit. The cases of one
+        axis plan share one call along their lengths, each row padded after its own last length
+        with that length (the slow flow is integrated forward point to point: what follows a
+        point never changes it); its first arrivals are then joined case by case."""
+        sh = self.shape
+        il = sh.free.index(f"len{len(sh.arcs) - 1}")
+        others = [i for i in range(len(sh.free)) if i != il]
+        groups = {}
+        for k, n in ns.items():
+            groups.setdefault(tuple(grid_plan(sh, n)[i] for i in others), []).append(k)
+        out = {}
+        for plan, ks in groups.items():
+            ks = np.array(ks)
+            m = max(ns[k] for k in ks)
+            axes = [np.linspace(lo[ks, i], hi[ks, i], n0, axis=1)[:, ::st] for i, (n0, st) in zip(others, plan)]
+            sizes = [a.shape[1] for a in axes]
+            no = int(np.prod(sizes)) if others else 1
+            mesh = np.meshgrid(*[np.arange(q) for q in sizes], indexing="ij") if others else []
+            cols = [None] * len(sh.free)
+            for i, a, g in zip(others, axes, mesh):
+                cols[i] = a[:, g.ravel()][:, :, None]
+            L = np.empty((len(ks), m))
+            for b, k in enumerate(ks):
+                n = ns[k]
+                L[b, :n] = lo[k, il] + (hi[k, il] - lo[k, il]) * np.linspace(0.02, 1.0, n)
+                L[b, n:] = L[b, n - 1]
+            cols[il] = L[:, None, :]
+            res = self.opt.evaluate(cols, None, (len(ks), no, m), pv=P[ks].T[:, :, None, None], signed=True,
+                                    ends=True, along=True)
+            for b, k in enumerate(ks):
+                n, val = ns[k], vals[k]
+                cb = [c[b][:, :n] for c in cols]
+                rb = tuple(r[b][:, :n] for r in res[:3]) + (tuple(e[b][:, :n] for e in res[3]),)
+                X, o, v = arrivals.join(lambda c, shp, cases=None, val=val, **kw: self.opt.evaluate(c, val, shp, **kw),
+                                        cb, rb, il, (), apsis=sh.target == "radius", extra=None)
+                out[int(k)] = (X, o, v, n)
+        return out
 
     def _later_arrivals(self, Xs, ok, its, X, obj, viol, X0, P, lo, hi):
         """Certified optima later than an arrival on the grid (arrivals.better_start; obj is the
@@ -186,16 +232,20 @@ class BatchSearch:
                                        P, lo, hi)
             ok[failed] = False
 
-    def solve(self, scns, names, settings):
-        """Rows of cases of this Shape (None where the IPOPT path must solve the case)."""
+    def solve(self, scns, names, settings, grids=None):
+        """Rows of cases of this Shape (None where the IPOPT path must solve the case). grids: a
+        dict that gets, for each case left to the IPOPT path, its grid (X, objective, violation,
+        apsis extra): Optimizer.grid's own points and values (BatchSearch.grid), which that
+        path's solve then takes instead of evaluating them again."""
         t0 = time.perf_counter()
         opt, sh = self.opt, self.shape
         n = len(scns)
         rows = [None] * n
-        vals, lo, hi = [], [], []
+        vals, lo, hi, bnds = [], [], [], []
         for scn in scns:
             val, bounds = opt.case_values(scn)
             vals.append(val)
+            bnds.append(bounds)
             lo_i, hi_i = box(sh, bounds)
             lo.append(lo_i)
             hi.append(hi_i)
@@ -212,6 +262,7 @@ class BatchSearch:
         cand = viol <= vmin[:, None] + 0.05
         j0 = np.argmin(np.where(cand, obj, np.inf), axis=1)
         X0 = X[np.arange(len(use)), j0]
+        P_grid = P.copy()                  # the grid's parameters (before the objective scales)
         refs = refs_of(self.ends(X0, P))
         for k, v in refs.items():
             P[:, pkeys.index(k)] = v
@@ -222,6 +273,16 @@ class BatchSearch:
         ok &= finite & (vf < FEAS_TOL)
         self._later_arrivals(Xs, ok, its, *arrivals.with_extra(X, obj, viol, extra), X0, P, lo, hi)
         self._across_seams(Xs, ok, its, P, lo, hi)
+        if grids is not None:
+            left = np.nonzero(~ok)[0]
+            # the cases whose claims will want the dense lengths (their grid misses by more than
+            # CLAIM_VMIN: Optimizer._solve, claims.certify_unreachable), evaluated together
+            ns = {int(k): n for k in left if claims.certifiable(sh) and np.min(viol[k]) > claims.CLAIM_VMIN
+                  and (n := claims.dense_lengths(sh, vals[use[k]], bnds[use[k]]))}
+            dense = self.dense_grids([vals[i] for i in use], P_grid, lo, hi, ns) if ns else {}
+            for k in left:
+                grids[use[k]] = (X[k], obj[k], viol[k], [(Xe[k], oe[k], ve[k]) for Xe, oe, ve in extra
+                                                         if np.isfinite(Xe[k]).all(axis=-1).any()], dense.get(int(k)))
         # a case the batch does not certify -- out of reach included -- takes the IPOPT path, whose
         # claims are earned there (more starts, the domain bound: optimize.claims): the batch states
         # no infeasibility of its own, so both paths give every case the same status and reason

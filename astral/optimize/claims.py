@@ -95,19 +95,16 @@ class Judged(NamedTuple):
     best: float = np.inf
 
 
-def certify_unreachable(opt, val, bounds, X, viol, scn, near=False):
+def certify_unreachable(opt, val, bounds, X, viol, scn, near=False, dense=None):
     """The numeric judge of a radius or orbit-p target out of the grid's reach (module doc) ->
     None (not judged) or Judged. Before any NLP solve (near False) only a grid missing by more
-    than CERT_VMIN is judged (the dense lengths first where it misses by more than CLAIM_VMIN);
-    near: after IPOPT's start did not converge, whatever the grid's miss."""
+    than CERT_VMIN is judged (the dense lengths, where it misses by more than CLAIM_VMIN, then
+    describe an unreachable verdict's row); near: after IPOPT's start did not converge, whatever
+    the grid's miss. dense: n -> the grid with n lengths (X, objective, violation), by default
+    opt.grid(val, bounds, n_len=n) (the IPOPT path's: once per case, BatchSearch's dense_grids)."""
     sh = opt.shape
     if not certifiable(sh) or not np.isfinite(viol).any() or (not near and np.min(viol) <= CERT_VMIN):
         return None
-    n_dense = dense_lengths(sh, val, bounds) if not near and np.min(viol) > CLAIM_VMIN else 0
-    if n_dense:
-        Xd, _od, vd = opt.grid(val, bounds, n_len=n_dense)
-        if np.isfinite(vd).any():
-            X, viol = Xd, vd
     settings = replace(opt.settings, rtol=CERT_TOL, atol=CERT_TOL)
     reach, reach_ext, best, _where, evals, in_box = by_angle(opt, val, bounds, scn, settings, CERT_ANGLES,
                                                              ext=EXT)
@@ -117,6 +114,11 @@ def certify_unreachable(opt, val, bounds, X, viol, scn, near=False):
         return Judged(False, note=what, in_box=in_box[:2], best=in_box[2])
     if reach_ext:
         return Judged(False, note=what, best=best)
+    n_dense = dense_lengths(sh, val, bounds) if not near and np.min(viol) > CLAIM_VMIN else 0
+    if n_dense:
+        Xd, _od, vd = dense(n_dense) if dense is not None else opt.grid(val, bounds, n_len=n_dense)
+        if np.isfinite(vd).any():
+            X, viol = Xd, vd
     how = (f"the earliest arrival, at {best:.6g} d, is after max_days" if np.isfinite(best)
            else "no angle arrives at all")
     return Judged(True, X, viol, f"; {what}: {how}")

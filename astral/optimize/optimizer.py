@@ -280,12 +280,15 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
 
     # -- solve ---------------------------------------------------------------------
 
-    def solve(self, scn, refine=None, case=0):
+    def solve(self, scn, refine=None, case=0, grid=None):
         """Optimize one case (a validated Scenario of this shape) -> row dict. On the search's
         tiers (optimize.tiers) an optimum whose trajectory leaves the fast tables' domain is solved
         again on the full tables, one the coarse slow steps do not resolve with N_SEMI steps (the
-        row's solve_ms: both solves)."""
-        row = self._solve(scn, refine, case)
+        row's solve_ms: both solves). grid: the case's initial-guess grid (X, objective,
+        violation, apsis extra, and None or the dense-length grid (X, objective, violation, its
+        number of lengths)) as self.grid gives them, already
+        evaluated (the batch's: BatchSearch.solve's grids), else evaluated here."""
+        row = self._solve(scn, refine, case, grid)
         sh = tiers.retry(self.shape, row)
         if sh is None:
             return row
@@ -293,7 +296,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         again["solve_ms"] = again.get("solve_ms", 0.0) + row.get("solve_ms", 0.0)
         return again
 
-    def _solve(self, scn, refine, case):
+    def _solve(self, scn, refine, case, grid=None):
         t0 = time.perf_counter()
         sh = self.shape
         base = {"case": case, "objective_name": sh.objective, "method": sh.method}
@@ -305,7 +308,17 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         if sh.target == "body":
             return self._solve_planet(scn, val, bounds, base, t0, refine)
         extra = []                              # the apsis arrivals (arrivals.join): more starts only
-        X, obj, viol = self.grid(val, bounds, extra=extra)
+        if grid is None:
+            X, obj, viol = self.grid(val, bounds, extra=extra)
+            pre = None
+        else:
+            X, obj, viol, extra, pre = grid
+        dense_of = {}                           # the dense-length grid (claims.dense_lengths), once
+
+        def dense(n):
+            if n not in dense_of:
+                dense_of[n] = pre[:3] if pre is not None and pre[3] == n else self.grid(val, bounds, n_len=n)
+            return dense_of[n]
         rescued = None                          # what the rescue starts gave (claims.rescue)
         judged = None                           # the numeric judge's verdict (claims.certify_unreachable)
         if sh.target == "point":
@@ -329,7 +342,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
             if not np.isfinite(viol).any():
                 return _row_fail(base, "failed", "the analytic model is undefined on the whole grid "
                                  "(check bounds and the initial orbit)", t0)
-            judged = claims.certify_unreachable(self, val, bounds, X, viol, scn)     # the numeric judge
+            judged = claims.certify_unreachable(self, val, bounds, X, viol, scn, dense=dense)   # the numeric judge
             if judged is not None and judged.unreachable:
                 return self._certified_row(base, scn, val, bounds, judged, t0)
             Xg, tg, vg = arrivals.with_extra(X, obj, viol, extra)   # the grid's times (t_ref 1 before set_refs)
@@ -341,7 +354,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
             # converged to 2529.2 days and no rescue ran)
             n_dense = claims.dense_lengths(sh, val, bounds) if one[0] and np.min(viol) > claims.CLAIM_VMIN else 0
             if n_dense:                       # before a claim: the revolutions resolved (claims doc)
-                Xd, _od, vd = self.grid(val, bounds, n_len=n_dense)
+                Xd, _od, vd = dense(n_dense)
                 if np.isfinite(vd).any() and np.min(vd) <= claims.CLAIM_VMIN:
                     X, viol = Xd, vd
             if one[0] and np.min(viol) <= claims.CLAIM_VMIN:    # the grid nearly reaches it: more starts
