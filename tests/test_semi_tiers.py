@@ -156,6 +156,7 @@ def test_an_optimum_beyond_the_fast_domain_is_solved_on_the_full_tables():
     assert fast["status"] == "optimal" and fast[tiers.E_KEY] > st.FAST.e_max
     row = CaseSolver().solve_many([scn])[0]
     full = OptimizerCache().batch(tiers.full(sh)).solve([scn], ["h"], DEFAULT)[0]
+    assert tiers.retry(tiers.full(sh), full) is None     # it stands (its internal keys removed)
     assert differing(row, full) == {}
 
 
@@ -258,3 +259,44 @@ def test_a_coarse_optimum_the_steps_do_not_resolve_is_solved_again_with_six(monk
     six = OptimizerCache().get(sh._replace(steps=0)).solve(scn, case="m")
     assert tiers.STEPS_KEY not in row and tiers.STEPS_KEY not in six
     assert differing(row, six) == {}
+
+
+def _radius_set():
+    """Circular and slightly eccentric starts to 1.3-1.9 AU (alpha 1.4, the batch's shape)."""
+    return [radius(e0, rf, name=f"h{i}") for i, (e0, rf) in enumerate([(0.0, 1.3), (0.0, 1.9), (0.02, 1.6),
+                                                                     (0.05, 1.45)])]
+
+
+def test_radius_targets_search_with_coarse_steps_on_the_batch():
+    """Radius targets at alpha 1.4 are searched with N_SEMI_COARSE slow steps (shape.search_steps),
+    on the batch: each row stands (model_diff within COARSE_FRAC of the expected error; measured
+    on the radius benchmark's 980 batch optima: at most 4.8e-7 of it) and is the 6-step batch's
+    optimum: the flight time within 1e-8 relative (measured there: 3.4e-10), the status and
+    validity the same. At alpha 0 the radius shape keeps N_SEMI steps."""
+    from astral.optimize import options
+    scns = _radius_set()
+    assert all(shape_of(s).steps == options.N_SEMI_COARSE for s in scns)
+    assert shape_of(validate_mapping({"name": "a0", "model": {"alpha": 0.0, "epsilon": 0.02}, "thrust": {"angle_deg": 0},
+                                      "initial": {"circular": True}, "target": {"radius": 1.5, "max_days": 3000},
+                                      "optimize": {"objective": "min_time", "vary": ["angle_deg"]}}, "t")).steps == 0
+    rows = CaseSolver().solve_many(scns)
+    six = [OptimizerCache().batch(shape_of(s)._replace(steps=0)).solve([s], [s.name], DEFAULT)[0] for s in scns]
+    for r, q in zip(rows, six):
+        assert r["solver_status"] == q["solver_status"] == "batch_newton: converged", r["case"]
+        assert tiers.STEPS_KEY not in r and r["valid"] == q["valid"]
+        assert r["model_diff"] <= options.COARSE_FRAC * r["expected_error"] / max(r["r_end"], 1.0)
+        assert abs(r["t_days"] / q["t_days"] - 1.0) <= 1e-8
+        assert r["t_days"] != q["t_days"]                     # two models: the test can tell them apart
+
+
+def test_a_coarse_batch_optimum_the_steps_do_not_resolve_is_solved_again_with_six(monkeypatch):
+    """CaseSolver's batch follows tiers.retry: a batch row whose model_diff exceeds COARSE_FRAC of
+    the expected error (here every row, COARSE_FRAC made negative) is solved again on the 6-step
+    shape, whose rows it then is, every non-timing column."""
+    scns = _radius_set()
+    monkeypatch.setattr(tiers, "COARSE_FRAC", -1.0)
+    rows = CaseSolver().solve_many(scns)
+    six = [OptimizerCache().batch(shape_of(s)._replace(steps=0)).solve([s], [s.name], DEFAULT)[0] for s in scns]
+    for r, q, s in zip(rows, six, scns):
+        assert tiers.retry(shape_of(s)._replace(steps=0), q) is None      # it stands (internal keys removed)
+        assert differing(r, q) == {}, r["case"]

@@ -240,18 +240,20 @@ class CaseSolver:
                 got, grids = [None] * len(idx), {}
             grids = {idx[j]: g for j, g in grids.items()}
             ms = 1e3 * (time.perf_counter() - ts) / len(idx)
-            retry = []                 # optima whose trajectory leaves the fast tables' domain (optimize.tiers)
-            for i, r in zip(idx, got):
-                if r is not None and not tiers.certified(r):
-                    retry.append(i)
+            retry = {}                 # optima not certified on this shape's tier (optimize.tiers): the
+            for i, r in zip(idx, got):     # trajectory leaves the fast tables' domain, or the coarse slow
+                to = tiers.retry(sh, r) if r is not None else None     # steps miss the method's numbers
+                if to is not None:
+                    retry.setdefault(to, []).append(i)
                 elif r is not None:
                     r["solve_ms"] = ms + spent.pop(i, 0.0)
                     rows[i] = r
-            if retry:                  # the same pipeline on the full tables, after this shape
-                for i in retry:
-                    spent[i] = spent.get(i, 0.0) + ms
-                work.append((tiers.full(sh), retry))
-                again = set(retry)
+            if retry:                  # the same pipeline on the full tables or steps, after this shape
+                for to, ids in retry.items():
+                    for i in ids:
+                        spent[i] = spent.get(i, 0.0) + ms
+                    work.append((to, ids))
+                again = {i for ids in retry.values() for i in ids}
                 idx = [i for i in idx if i not in again]
             for i in idx:      # the shape's other cases now, while its Optimizer is in the cache
                 single = rows[i] if rows[i] is not None and not takes(scns[i]) else None

@@ -5,7 +5,7 @@ N_SEMI = 6           # DOP853 steps of the `semi` slow solution inside the NLP: 
                      # 0.1 step (analytic.semi.H_TAU); the grids integrate a last thrust arc's lengths
                      # along one trajectory instead, a step from point to point (arc_semi(along=True):
                      # the same model, more accurate there; the same optima, tests/test_semi.py)
-N_SEMI_COARSE = 3    # ... and the search's coarse steps (optimize.tiers): planet targets at alpha >= COARSE_ALPHA_MIN.
+N_SEMI_COARSE = 3    # ... and the search's coarse steps (optimize.tiers): planet, radius, orbit, max_radius targets at alpha >= COARSE_ALPHA_MIN.
                      # Measured against 64 steps (order 3, 20 random directions, f0 0.9-1.1, e0 <= 0.15, tau <=
                      # 0.38): alpha 1.4 at most 7.6e-9 relative in r and t (3 steps; 2 steps 1.5e-7, 6 steps
                      # 3.7e-11), alpha 2 3.5e-11; alpha 0 up to 4.5e-7 at tau 0.19 -- so alpha 0 keeps N_SEMI.

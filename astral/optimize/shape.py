@@ -60,11 +60,14 @@ def search_tier(method, e):
     return "fast" if method in ("semi", "semi3") and e <= FAST.e_max else ""
 
 
+COARSE_TARGETS = ("body", "radius", "orbit", "none")   # searched on coarse steps (search_steps)
+
+
 def search_steps(method, target, alpha):
     """The slow steps a Shape's NLP is searched with (optimize.tiers): N_SEMI_COARSE for semi /
-    semi3 planet targets at alpha >= COARSE_ALPHA_MIN (measured there: options.N_SEMI_COARSE),
-    else 0 (options.N_SEMI)."""
-    coarse = method in ("semi", "semi3") and target == "body" and alpha >= COARSE_ALPHA_MIN
+    semi3 planet, radius, orbit and max_radius targets at alpha >= COARSE_ALPHA_MIN (measured:
+    options.N_SEMI_COARSE), else 0 (options.N_SEMI)."""
+    coarse = method in ("semi", "semi3") and target in COARSE_TARGETS and alpha >= COARSE_ALPHA_MIN
     return N_SEMI_COARSE if coarse else 0
 
 

@@ -31,14 +31,18 @@ measured before the full tables' fits were weighted, semi_tables._fit), the refi
 refine's tolerance.
 
 The slow steps. The NLP integrates the slow flow in a fixed number of DOP853 steps (shape.steps;
-options.N_SEMI = 6 resolves tau <= 0.6). Planet targets at alpha >= COARSE_ALPHA_MIN are searched
-with N_SEMI_COARSE = 3 (shape.search_steps; the step error measured in options.N_SEMI_COARSE): the
-Mars flyby's NLP Hessian has 417k SX instructions instead of 611k, nlpsol builds in 0.54 s instead
-of 0.79 s and an IPOPT iteration costs about 0.75x. Every optimum is
-certified on it: the validity check's model_diff (the NLP's end against the method's converged
-re-propagation) is kept, relative to the expected error, under STEPS_KEY; above COARSE_FRAC of it
-the case is solved again with N_SEMI steps (Optimizer.solve, CaseSolver.solve_seeded), so a row's
-analytic numbers are never further from the method's than the 6-step search allows.
+options.N_SEMI = 6 resolves tau <= 0.6). Planet, radius, orbit and max_radius targets at alpha >=
+COARSE_ALPHA_MIN are searched with N_SEMI_COARSE = 3 (shape.search_steps; the step error measured
+in options.N_SEMI_COARSE): the Mars flyby's NLP Hessian has 417k SX instructions instead of 611k,
+nlpsol builds in 0.54 s instead of 0.79 s and an IPOPT iteration costs about 0.75x; the batched
+radius search's Newton evaluates half the rate calls per point (the radius benchmark's 1000 cases
+in 4.4 against 5.2 s in one run, its 980 batch optima within 3.4e-10 of the 6-step ones' flight
+times, the statuses and validity identical). Every optimum is certified on it: the validity
+check's model_diff (the NLP's end against the method's converged re-propagation) is kept,
+relative to the expected error, under STEPS_KEY; above COARSE_FRAC of it the case is solved again
+with N_SEMI steps (Optimizer.solve, CaseSolver.solve_many's batch and solve_seeded), so a row's
+analytic numbers are never further from the method's than the 6-step search allows (the radius
+benchmark's batch optima: at most 4.8e-7 of the expected error, none retried).
 """
 from __future__ import annotations
 
