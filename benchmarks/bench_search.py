@@ -256,7 +256,7 @@ def main(n_eps=25, n_rf=40, n_hey=200, n_dop=8, n_ipopt=200, jit=1):
           f"re-check (heyoka, one end state per optimum) costs {1e3 * judge:.3f} ms per case (profile below), "
           f"about one baseline propagation ({1e3 * one_prop:.3f} ms): the analytic search itself (Newton, the "
           "validity rows, the grid, the IPOPT fallback of the optima the batch does not certify -- in the "
-          "profile mostly its one NLP build, ~1.4 s per process; the infeasible cases are certified by the "
+          "profile mostly its one NLP build, ~0.6 s per process on the coarse slow steps; the infeasible cases are certified by the "
           "numeric judge, solver_status 'numeric certificate') is the bottleneck.", "",
           "Agreement (cases of the heyoka subsample that both call reachable; the baseline optimum is exact "
           "to the integrator and xatol 1e-6 rad, astral's is the default analytic method's (semi3: time error "
