@@ -31,7 +31,7 @@ import numpy as np
 
 from astral import ephemeris
 from astral.constants import speed_unit_m_s, time_unit_days
-from astral.optimize import CaseSolver
+from astral.optimize import CaseSolver, OptimizerCache
 from astral.optimize.options import N_TRY
 from astral.scan import expand_cases
 from astral.scenario import validate_mapping
@@ -189,6 +189,19 @@ def main(n_dates=19, n_dop=1):
     if screen is not None:
         screen.solver
     t_build = (t_model, t_solver, time.perf_counter() - t)
+    # the same shape built again in a fresh cache: its build without the process's one-time parts
+    # (the table lookups' SX functions, analytic.semi._symbolic, traced once per process)
+    again = OptimizerCache()
+    t = time.perf_counter()
+    opt2 = again.for_scenario(scns[0])
+    t_model2 = time.perf_counter() - t
+    opt2.solver
+    t_solver2 = time.perf_counter() - t - t_model2
+    screen2 = opt2._pre()
+    t = time.perf_counter()
+    if screen2 is not None:
+        screen2.solver
+    t_build = (t_build, (t_model2, t_solver2, time.perf_counter() - t))
     alpha, eps = raw["model"]["alpha"], raw["model"]["epsilon"]
     base = HeyokaShooting(alpha, eps)
     rows = []
@@ -227,9 +240,11 @@ def write(rows, t_build, n_dates, n_dop):
              "during the run: the ratio (same run) is the number.", "",
              f"Scenario `scenarios/sep-mars-2030.yaml` ({len(rows)} departure dates; alpha 1.4, eps 0.03, thrust "
              "arc + 0.2-rev coast, vinf <= 2 km/s, min time, refine on). astral's NLP build (once per shape, "
-             f"not in the per-date times): {sum(t_build):.2f} s = the model {t_build[0]:.2f} s (SX graph and "
-             f"functions) + the IPOPT solver {t_build[1]:.2f} s (CasADi's derivatives) + the starts' linear screen "
-             f"(model and solver) {t_build[2]:.2f} s.", "",
+             f"not in the per-date times): {sum(t_build[0]):.2f} s = the model {t_build[0][0]:.2f} s (SX graph and "
+             f"functions) + the IPOPT solver {t_build[0][1]:.2f} s (CasADi's derivatives) + the starts' linear screen "
+             f"(model and solver) {t_build[0][2]:.2f} s; the same shape built again in a fresh cache (without the "
+             f"process's one-time tracing of the table lookups' SX functions): {sum(t_build[1]):.2f} s = "
+             f"{t_build[1][0]:.2f} + {t_build[1][1]:.2f} + {t_build[1][2]:.2f} s.", "",
              "| departure | astral s (analytic NLP + re-check + refine) | astral refined t_days | astral refined miss AU | "
              "baseline s | baseline t_days | baseline miss AU | baseline converged | baseline propagations |",
              "|---|---|---|---|---|---|---|---|---|"]
