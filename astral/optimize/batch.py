@@ -10,7 +10,10 @@ of a minimum), the analytic end states, the numeric re-check of every optimum
 
 A case the batch does not cover or does not certify (no convergence, a wrong inertia, the
 grid undefined, out of reach, refine, several starts) is solved by the IPOPT path (`Optimizer.solve`) alone;
-its status and reason are then exactly that path's. No case's numbers depend on the others
+its status and reason are then exactly that path's. It is handed the batch's grids (the grid, its
+apsis arrivals and, where its claims will want them, the dense lengths of claims.dense_lengths, all
+cases' at once), which are that path's own to the bit, so its row is that of a lone solve
+(measured on the 10^4 radius scan's first 2000 cases: 0 differences, 21.5 -> 13.0 s). No case's numbers depend on the others
 in the batch (no warm start; the derivatives -- optimize.fdiff's finite differences of the
 numpy model, or with jit the compiled CasADi functions -- are computed per case from its own
 inputs).
