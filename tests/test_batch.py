@@ -266,16 +266,14 @@ def test_the_batch_grids_are_the_ipopt_paths_grids(make):
         for e, r in zip(extra, ex):
             for a, q in zip(e, r):
                 np.testing.assert_array_equal(a, q)
-        want = claims.dense_lengths(sh, val, bounds) if claims.certifiable(sh) and \
-            np.min(viol) > claims.CLAIM_VMIN else 0
+        want = claims.dense_lengths(sh, val, bounds) if np.min(viol) > claims.CLAIM_VMIN else 0
         assert (dense is None) == (not want)
         if dense is not None:
             n_dense += 1
             assert dense[3] == want
             for a, r in zip(dense[:3], opt.grid(val, bounds, n_len=want)):
                 np.testing.assert_array_equal(a, r)
-    if make is _far_radius_case:
-        assert n_dense >= 4
+    assert n_dense >= (4 if make is _far_radius_case else 1)
 
 
 def test_fallback_rows_are_lone_solves():

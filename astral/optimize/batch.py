@@ -279,8 +279,9 @@ class BatchSearch:
         if grids is not None:
             left = np.nonzero(~ok)[0]
             # the cases whose claims will want the dense lengths (their grid misses by more than
-            # CLAIM_VMIN: Optimizer._solve, claims.certify_unreachable), evaluated together
-            ns = {int(k): n for k in left if claims.certifiable(sh) and np.min(viol[k]) > claims.CLAIM_VMIN
+            # CLAIM_VMIN: claims.certify_unreachable's verdict, or Optimizer._solve's claim after
+            # IPOPT's first start -- which from such a grid all but always fails), evaluated together
+            ns = {int(k): n for k in left if np.min(viol[k]) > claims.CLAIM_VMIN
                   and (n := claims.dense_lengths(sh, vals[use[k]], bnds[use[k]]))}
             dense = self.dense_grids([vals[i] for i in use], P_grid, lo, hi, ns) if ns else {}
             for k in left:
