@@ -3,7 +3,8 @@
 The NLP's f (objective) and g (scaled constraints) are one formula (optimize.model) for numpy and
 CasADi. Evaluated by CasADi's virtual machine, the semi3 radius shape's KKT function (f, g, their
 derivatives and the Lagrangian's Hessian: 1.1M SX instructions) costs about 5 ms per case; the
-numpy model costs about 24 us per point on a few thousand points (plus ~25 ms per call), so the
+numpy model costs about 6 us per point on a few thousand points plus ~3.5 ms per call (the radius
+shape on its coarse slow steps; 5 ms and 8 us on 6 steps; measured 2026-12-25), so the
 stencil of a case's derivatives (1 + 4 nx + nx (nx - 1) points, all cases and points in one
 numpy call) costs a fraction of one CasADi evaluation (benchmarks/reports/search.md). Compiling
 the CasADi functions to C instead takes 48 s (-O0) to 6 min (-O1) per shape (measured).
@@ -72,10 +73,14 @@ class FDFunctions:
     fg(X, P) by finite differences (module doc) with steps rel scales(X, P) (gj: rel_gj). feasible: the
     objective is constant, the Hessian the identity (as KKTFunctions')."""
 
-    # a numpy call costs ~25 ms whatever its size plus ~24 us per point (semi3): when few cases
-    # are left, newton evaluates all step lengths of a line search in one call, up to this many
-    # (cases x step lengths); the results are those of trying them one at a time
-    spec_points = 64
+    # a numpy call costs ~3.5 ms whatever its size plus ~6 us per point (module doc): when few
+    # cases are left, newton
+    # evaluates all step lengths of a line search in one call, up to this many (cases x step
+    # lengths); the results are those of trying them one at a time (the rows identical). 300
+    # against 64: test_batch's 200 random min_epsilon cases in 714 calls against 1520, 8.3-10.6 s
+    # of CPU against 10.7-14.7; its orbit and the radius benchmark's cases as before (1000: 481
+    # calls, 10.0-10.6 s)
+    spec_points = 300
 
     def __init__(self, fg, scales, nx, ng, feasible=False, rel=FD_REL, rel_gj=FD_REL_GJ):
         self._f, self._scales, self.nx, self.ng, self.feasible = fg, scales, nx, ng, feasible
