@@ -88,6 +88,22 @@ def grid_plan(sh, n_len=31):
     return [tuple(a) for a in plan]
 
 
+def other_columns(sh, lo, hi, plan):
+    """The grid columns of the free variables other than the last arc's length, per case (rows
+    of lo, hi) Optimizer.grid's axes -- np.linspace(lo, hi, points)[::stride] of `plan`'s (points,
+    stride) per free variable -- meshed -> (columns (None at the last arc's length; the others
+    (n, no, 1)), no, the last arc's length's index)."""
+    last = sh.free.index(f"len{len(sh.arcs) - 1}")
+    others = [i for i in range(len(sh.free)) if i != last]
+    axes = [np.linspace(lo[:, i], hi[:, i], plan[i][0], axis=1)[:, ::plan[i][1]] for i in others]
+    sizes = [a.shape[1] for a in axes]
+    mesh = np.meshgrid(*[np.arange(m) for m in sizes], indexing="ij") if others else []
+    cols = [None] * len(sh.free)
+    for i, a, m in zip(others, axes, mesh):
+        cols[i] = a[:, m.ravel()][:, :, None]
+    return cols, int(np.prod(sizes)) if others else 1, last
+
+
 class BatchSearch:
     """The batched solver of one Shape (built once, owned by the OptimizerCache with its Optimizer)."""
 
@@ -120,16 +136,7 @@ class BatchSearch:
         sh = self.shape
         plan = grid_plan(sh)
         n = len(P)
-        last = sh.free.index(f"len{len(sh.arcs) - 1}")
-        others = [i for i in range(len(sh.free)) if i != last]
-        # the other axes as Optimizer.grid computes them (np.linspace per case, thinned), meshed
-        axes = [np.linspace(lo[:, i], hi[:, i], plan[i][0], axis=1)[:, ::plan[i][1]] for i in others]
-        sizes = [a.shape[1] for a in axes]
-        no = int(np.prod(sizes)) if others else 1
-        mesh = np.meshgrid(*[np.arange(m) for m in sizes], indexing="ij") if others else []
-        cols = [None] * len(sh.free)
-        for i, a, m in zip(others, axes, mesh):
-            cols[i] = a[:, m.ravel()][:, :, None]
+        cols, no, last = other_columns(sh, lo, hi, plan)
         fl = np.linspace(0.02, 1.0, plan[last][0])
         shape = (n, no, len(fl))
         cols[last] = lo[:, last, None, None] + (hi[:, last, None, None] - lo[:, last, None, None]) * fl[None, None, :]
@@ -153,21 +160,16 @@ class BatchSearch:
         point never changes it); its first arrivals are then joined case by case."""
         sh = self.shape
         il = sh.free.index(f"len{len(sh.arcs) - 1}")
-        others = [i for i in range(len(sh.free)) if i != il]
-        groups = {}
+        groups = {}                                  # by the axes' plan (the last length's aside)
         for k, n in ns.items():
-            groups.setdefault(tuple(grid_plan(sh, n)[i] for i in others), []).append(k)
+            groups.setdefault(tuple(a for i, a in enumerate(grid_plan(sh, n)) if i != il), []).append(k)
         out = {}
-        for plan, ks in groups.items():
+        for key, ks in groups.items():
             ks = np.array(ks)
             m = max(ns[k] for k in ks)
-            axes = [np.linspace(lo[ks, i], hi[ks, i], n0, axis=1)[:, ::st] for i, (n0, st) in zip(others, plan)]
-            sizes = [a.shape[1] for a in axes]
-            no = int(np.prod(sizes)) if others else 1
-            mesh = np.meshgrid(*[np.arange(q) for q in sizes], indexing="ij") if others else []
-            cols = [None] * len(sh.free)
-            for i, a, g in zip(others, axes, mesh):
-                cols[i] = a[:, g.ravel()][:, :, None]
+            plan = list(key)
+            plan.insert(il, (m, 1))
+            cols, no, _il = other_columns(sh, lo[ks], hi[ks], plan)
             L = np.empty((len(ks), m))
             for b, k in enumerate(ks):
                 n = ns[k]
