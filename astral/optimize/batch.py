@@ -35,8 +35,9 @@ from .report import describe_columns, miss_of, numeric_end_states, on_bounds
 from .shape import box, seam_start
 
 # What the batch covers, measured against IPOPT on random cases (tests/test_batch.py):
-#  * radius targets: min_time, feasible, min_epsilon (within max_days; the batch certifies ~3/4 of
-#    the optima, the rest take the IPOPT path); max_radius (target none, within max_days);
+#  * radius targets: min_time, feasible, min_epsilon (within max_days; the batch certifies 173 of
+#    test_batch's 200 optima, 144 before newton's blocking inequalities; the rest take the IPOPT
+#    path); max_radius (target none, within max_days);
 #  * orbit targets of the semi-latus rectum p alone (one equality): min_time, feasible.
 # Not covered (the IPOPT path): orbit targets with two equalities -- (p, omega) with one free
 # angle is a square system whose isolated roots the batch and IPOPT pick differently from the

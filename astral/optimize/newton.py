@@ -265,6 +265,20 @@ def _iterate(F, X0, P, lbx, ubx, lbg, ubg, max_it=MAX_IT):
         act = eq | hi_act | lo_act
         side = np.where(hi_act, 1, np.where(lo_act, -1, 0))
         sol, good, delta = _solve_kkt(H, J, gf, g, lam[A], act, side, fixed, finite, lbg, ubg)
+        # an inequality outside the working set that the step would cross (its linearization
+        # beyond the bound at the full step) blocks it: it joins the working set on that bound
+        # and the step is solved again (without this a min_epsilon case whose max_days binds
+        # zigzagged across it, its target's multiplier flipping sign, until MAX_IT)
+        with np.errstate(invalid="ignore"):
+            lin = g + np.einsum("mij,mj->mi", J, sol[:, :nx])
+        up, down = ~eq & ~act & (lin > ubg + ACT_TOL), ~eq & ~act & (lin < lbg - ACT_TOL)
+        redo = np.nonzero(good & (up | down).any(1))[0]
+        if len(redo):
+            act[redo] |= (up | down)[redo]
+            side[redo] = np.where(up[redo], 1, np.where(down[redo], -1, side[redo]))
+            sol[redo], good[redo], delta[redo] = _solve_kkt(H[redo], J[redo], gf[redo], g[redo], lam[A][redo],
+                                                            act[redo], side[redo], fixed[redo], good[redo],
+                                                            lbg, ubg)
         for _pass in range(2):                   # an inequality whose multiplier has the wrong sign
             lm = sol[:, nx:]                     # leaves the working set, and the step is solved again
             out = (side > 0) & (lm < -1e-12) | (side < 0) & (lm > 1e-12)
