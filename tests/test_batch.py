@@ -72,8 +72,9 @@ N_RANDOM = 200     # random cases per target kind (issue 9's check: >= 200 of ea
 
 @pytest.mark.parametrize("make,n_opt_min,batch_share", [
     (radius_case, 150, 0.9), (max_radius_case, 190, 0.9), (orbit_case, 150, 0.9),
-    (min_epsilon_case, 190, 0.8)])          # min_epsilon: measured 173 of 200 certified by the batch
-                                            # (144 before newton's blocking inequalities)
+    (min_epsilon_case, 190, 0.88)])         # min_epsilon: measured 184 of 200 certified by the batch
+                                            # (173 before the least-violation start, 144 before
+                                            # newton's blocking inequalities)
 def test_batch_reaches_the_ipopt_optimum(make, n_opt_min, batch_share):
     """N_RANDOM random cases per covered target kind (radius, none: max_radius, orbit p; some out of
     reach): the same status; for the cases out of reach the same reason (the batch states no

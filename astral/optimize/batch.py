@@ -5,7 +5,8 @@ at once the initial-guess grid (`Optimizer.evaluate` on a (case, point) array), 
 rule of the IPOPT path: lowest objective among the points within 0.05 of the least violation),
 the objective scales (`refs_of`), a vectorized Newton-SQP (`newton.newton`) to a certified local
 optimum (constraints met to 1e-12, Newton step below 1e-11, multiplier signs right, KKT inertia
-of a minimum), the analytic end states, the numeric re-check of every optimum
+of a minimum; a case whose start's projection stalls starts once more from its grid point of
+least violation), the analytic end states, the numeric re-check of every optimum
 (`report.numeric_end_states`) and the row columns (`report.describe_columns`, `miss_of`).
 
 A case the batch does not cover or does not certify (no convergence, a wrong inertia, the
@@ -35,9 +36,9 @@ from .report import describe_columns, miss_of, numeric_end_states, on_bounds
 from .shape import box, seam_start
 
 # What the batch covers, measured against IPOPT on random cases (tests/test_batch.py):
-#  * radius targets: min_time, feasible, min_epsilon (within max_days; the batch certifies 173 of
-#    test_batch's 200 optima, 144 before newton's blocking inequalities; the rest take the IPOPT
-#    path); max_radius (target none, within max_days);
+#  * radius targets: min_time, feasible, min_epsilon (within max_days; the batch certifies 184 of
+#    test_batch's 200 optima, 173 before the least-violation start and 144 before newton's blocking
+#    inequalities; the rest take the IPOPT path); max_radius (target none, within max_days);
 #  * orbit targets of the semi-latus rectum p alone (one equality): min_time, feasible.
 # Not covered (the IPOPT path): orbit targets with two equalities -- (p, omega) with one free
 # angle is a square system whose isolated roots the batch and IPOPT pick differently from the
@@ -188,6 +189,32 @@ class BatchSearch:
                 out[int(k)] = (X, o, v, n)
         return out
 
+    def _least_violation_start(self, Xs, ok, its, stalled, X, viol, X0, P, lo, hi):
+        """A case whose start's projection stalled (a local minimum of the violation: the start
+        rule's lowest objective near the least violation can lie where the target is out of
+        reach -- min_epsilon's weakest eps) is started once more from its grid point of least
+        violation, kept where the Newton certifies it (in place: Xs, ok, its). Measured on
+        test_batch's 200 random min_epsilon cases: 26 of 27 cases left to IPOPT had stalled."""
+        idx = np.nonzero(stalled & ~ok)[0]
+        if not len(idx):
+            return
+        X1 = X[idx, np.argmin(viol[idx], axis=1)]
+        far = np.max(np.abs(X1 - X0[idx]), axis=1) > 1e-9
+        idx, X1 = idx[far], X1[far]
+        if not len(idx):
+            return
+        P1 = P[idx].copy()
+        pkeys = _param_keys(self.shape)
+        for k, v in refs_of(self.ends(X1, P1)).items():
+            P1[:, pkeys.index(k)] = v
+        Xm, _lam, okm, itsm, _st = newton(self.F, X1, P1, lo[idx], hi[idx], self.opt.lbg, self.opt.ubg)
+        _f, g = self.F.fg(Xm, P1)
+        good = okm & (max_violation(g, self.opt.lbg, self.opt.ubg) < FEAS_TOL)
+        Xs[idx[good]] = Xm[good]
+        its[idx] += itsm
+        ok[idx[good]] = True
+        P[idx[good]] = P1[good]
+
     def _later_arrivals(self, Xs, ok, its, X, obj, viol, X0, P, lo, hi):
         """Certified optima later than an arrival on the grid (arrivals.better_start; obj is the
         grid's time, t_ref 1): one more Newton start from it, kept where it converges earlier --
@@ -273,10 +300,11 @@ class BatchSearch:
         for k, v in refs.items():
             P[:, pkeys.index(k)] = v
         lbg, ubg = opt.lbg, opt.ubg
-        Xs, _lam, ok, its, _stalled = newton(self.F, X0, P, lo, hi, lbg, ubg)
+        Xs, _lam, ok, its, stalled = newton(self.F, X0, P, lo, hi, lbg, ubg)
         _f, g = self.F.fg(Xs, P)
         vf = max_violation(g, lbg, ubg)
         ok &= finite & (vf < FEAS_TOL)
+        self._least_violation_start(Xs, ok, its, stalled & finite, X, viol, X0, P, lo, hi)
         self._later_arrivals(Xs, ok, its, *arrivals.with_extra(X, obj, viol, extra), X0, P, lo, hi)
         self._across_seams(Xs, ok, its, P, lo, hi)
         if grids is not None:
