@@ -286,8 +286,8 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
         again on the full tables, one the coarse slow steps do not resolve with N_SEMI steps (the
         row's solve_ms: both solves). grid: the case's initial-guess grid (X, objective,
         violation, apsis extra, and None or the dense-length grid (X, objective, violation, its
-        number of lengths)) as self.grid gives them, already
-        evaluated (the batch's: BatchSearch.solve's grids), else evaluated here."""
+        number of lengths)) as self.grid gives them, already evaluated (the batch's:
+        BatchSearch.solve's grids), else evaluated here."""
         row = self._solve(scn, refine, case, grid)
         sh = tiers.retry(self.shape, row)
         if sh is None:
