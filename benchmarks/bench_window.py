@@ -171,6 +171,20 @@ class Dop853Shooting(HeyokaShooting):
         return t0, y[0] * math.cos(y[1]), y[0] * math.sin(y[1])
 
 
+def build_times(cache, scn):
+    """(model, IPOPT solver, the starts' linear screen) build seconds of scn's shape in cache."""
+    t = time.perf_counter()
+    opt = cache.for_scenario(scn)
+    t_model = time.perf_counter() - t
+    opt.solver                                   # the IPOPT solver (its derivatives), built on first use
+    t_solver = time.perf_counter() - t - t_model
+    screen = opt._pre()                          # the starts' linear screen (planet._solve_body), its own NLP
+    t = time.perf_counter()
+    if screen is not None:
+        screen.solver
+    return t_model, t_solver, time.perf_counter() - t
+
+
 def main(n_dates=19, n_dop=1):
     import yaml
     raw = yaml.safe_load(SCENARIO.read_text())
@@ -179,29 +193,9 @@ def main(n_dates=19, n_dop=1):
     cases = cases[::step][:n_dates]
     scns = [validate_mapping(c.scenario, str(SCENARIO)) for c in cases]
     solver = CaseSolver()
-    t = time.perf_counter()
-    opt = solver.cache.for_scenario(scns[0])
-    t_model = time.perf_counter() - t
-    opt.solver                                   # the IPOPT solver (its derivatives), built on first use
-    t_solver = time.perf_counter() - t - t_model
-    screen = opt._pre()                          # the starts' linear screen (planet._solve_body), its own NLP
-    t = time.perf_counter()
-    if screen is not None:
-        screen.solver
-    t_build = (t_model, t_solver, time.perf_counter() - t)
-    # the same shape built again in a fresh cache: its build without the process's one-time parts
-    # (the table lookups' SX functions, analytic.semi._symbolic, traced once per process)
-    again = OptimizerCache()
-    t = time.perf_counter()
-    opt2 = again.for_scenario(scns[0])
-    t_model2 = time.perf_counter() - t
-    opt2.solver
-    t_solver2 = time.perf_counter() - t - t_model2
-    screen2 = opt2._pre()
-    t = time.perf_counter()
-    if screen2 is not None:
-        screen2.solver
-    t_build = (t_build, (t_model2, t_solver2, time.perf_counter() - t))
+    # the build in this process, then the same shape built again in a fresh cache: its build
+    # without the process's one-time parts (the table lookups' SX functions, analytic.semi._symbolic)
+    t_build = (build_times(solver.cache, scns[0]), build_times(OptimizerCache(), scns[0]))
     alpha, eps = raw["model"]["alpha"], raw["model"]["epsilon"]
     base = HeyokaShooting(alpha, eps)
     rows = []

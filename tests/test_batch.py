@@ -237,7 +237,7 @@ def _far_radius_case(rng, i):
     d = radius_case(rng, 10 * i if i % 3 else 10 * i + 1)
     d["name"] = f"far{i}"
     d["optimize"]["objective"] = "min_time"
-    d["optimize"]["bounds"]["angle_deg"] = [-47.3, 61.9]     # uneven: linspace's roundings show
+    d["optimize"]["bounds"]["angle_deg"] = [-47.3, 61.9]     # a box not symmetric about 0
     return d
 
 

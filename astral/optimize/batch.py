@@ -31,7 +31,8 @@ from . import arrivals, claims
 from .batch_validity import domain_columns
 from .fdiff import FDFunctions, model_fg, model_scales
 from .newton import KKTFunctions, max_violation, newton
-from .options import FEAS_TOL, GRID_MAX
+from .grid import grid_plan, length_axis
+from .options import FEAS_TOL
 from .report import describe_columns, miss_of, numeric_end_states, on_bounds
 from .shape import box, seam_start
 
@@ -74,27 +75,12 @@ def baseline(scn):
     return not (op and op.refine)
 
 
-def grid_plan(sh, n_len=31):
-    """Per free variable, Optimizer.grid's axis as (points, stride): np.linspace over its bounds
-    with that many points, every stride-th kept (the thinning to GRID_MAX halves the largest
-    axis other than the last arc's length); the last arc's length 0.02 .. 1 of its bounds in
-    n_len points (stride 1)."""
-    last = f"len{len(sh.arcs) - 1}"
-    plan = [[n_len if key == last else {"eps": 9, "e0": 4, "f0": 5, "w0": 8}.get(key, 9), 1] for key in sh.free]
-    kept = lambda a: len(range(0, a[0], a[1]))
-    while np.prod([kept(a) for a in plan]) > GRID_MAX:
-        j = int(np.argmax([kept(a) if k != last else 0 for a, k in zip(plan, sh.free)]))
-        if kept(plan[j]) <= 3:
-            break
-        plan[j][1] *= 2
-    return [tuple(a) for a in plan]
-
-
 def other_columns(sh, lo, hi, plan):
     """The grid columns of the free variables other than the last arc's length, per case (rows
     of lo, hi) Optimizer.grid's axes -- np.linspace(lo, hi, points)[::stride] of `plan`'s (points,
-    stride) per free variable -- meshed -> (columns (None at the last arc's length; the others
-    (n, no, 1)), no, the last arc's length's index)."""
+    stride) per free variable (grid.grid_plan; the batch's shapes have no one-point axes) --
+    meshed -> (columns (None at the last arc's length; the others (n, no, 1)), no, the last
+    arc's length's index)."""
     last = sh.free.index(f"len{len(sh.arcs) - 1}")
     others = [i for i in range(len(sh.free)) if i != last]
     axes = [np.linspace(lo[:, i], hi[:, i], plan[i][0], axis=1)[:, ::plan[i][1]] for i in others]
@@ -139,9 +125,8 @@ class BatchSearch:
         plan = grid_plan(sh)
         n = len(P)
         cols, no, last = other_columns(sh, lo, hi, plan)
-        fl = np.linspace(0.02, 1.0, plan[last][0])
-        shape = (n, no, len(fl))
-        cols[last] = lo[:, last, None, None] + (hi[:, last, None, None] - lo[:, last, None, None]) * fl[None, None, :]
+        shape = (n, no, plan[last][0])
+        cols[last] = length_axis(lo[:, last, None, None], hi[:, last, None, None], plan[last][0])
         one = arrivals.covers(sh)
         res = self.opt.evaluate(cols, None, shape, pv=P.T[:, :, None, None], signed=one, ends=one, along=True)
         if one:                                   # the first arrivals join the grid
@@ -175,7 +160,7 @@ class BatchSearch:
             L = np.empty((len(ks), m))
             for b, k in enumerate(ks):
                 n = ns[k]
-                L[b, :n] = lo[k, il] + (hi[k, il] - lo[k, il]) * np.linspace(0.02, 1.0, n)
+                L[b, :n] = length_axis(lo[k, il], hi[k, il], n)
                 L[b, n:] = L[b, n - 1]
             cols[il] = L[:, None, :]
             res = self.opt.evaluate(cols, None, (len(ks), no, m), pv=P[ks].T[:, :, None, None], signed=True,
@@ -188,6 +173,17 @@ class BatchSearch:
                                         cb, rb, il, (), apsis=sh.target == "radius", extra=None)
                 out[int(k)] = (X, o, v, n)
         return out
+
+    def _newton_from(self, idx, X1, P, lo, hi):
+        """The Newton-SQP from X1 for the cases idx (rows of P, lo, hi), on X1's own objective
+        scales (refs_of, as for the first start) -> (X, converged mask, iterations, the cases'
+        parameters with those scales)."""
+        P1 = P[idx].copy()
+        pkeys = _param_keys(self.shape)
+        for k, v in refs_of(self.ends(X1, P1)).items():
+            P1[:, pkeys.index(k)] = v
+        Xm, _lam, okm, itsm, _stalled = newton(self.F, X1, P1, lo[idx], hi[idx], self.opt.lbg, self.opt.ubg)
+        return Xm, okm, itsm, P1
 
     def _least_violation_start(self, Xs, ok, its, stalled, X, viol, X0, P, lo, hi):
         """A case whose start's projection stalled (a local minimum of the violation: the start
@@ -203,11 +199,7 @@ class BatchSearch:
         idx, X1 = idx[far], X1[far]
         if not len(idx):
             return
-        P1 = P[idx].copy()
-        pkeys = _param_keys(self.shape)
-        for k, v in refs_of(self.ends(X1, P1)).items():
-            P1[:, pkeys.index(k)] = v
-        Xm, _lam, okm, itsm, _st = newton(self.F, X1, P1, lo[idx], hi[idx], self.opt.lbg, self.opt.ubg)
+        Xm, okm, itsm, P1 = self._newton_from(idx, X1, P, lo, hi)
         _f, g = self.F.fg(Xm, P1)
         good = okm & (max_violation(g, self.opt.lbg, self.opt.ubg) < FEAS_TOL)
         Xs[idx[good]] = Xm[good]
@@ -239,11 +231,7 @@ class BatchSearch:
         a 10 % different t_ref, the free audit's r151 did not certify the earlier arrival it
         reached: measured), the objectives compared at the first start's."""
         f0 = self.F.fg(Xs[idx], P[idx])[0]
-        P1 = P[idx].copy()
-        pkeys = _param_keys(self.shape)
-        for k, v in refs_of(self.ends(X1, P1)).items():
-            P1[:, pkeys.index(k)] = v
-        Xm, _lam, okm, itsm, _stalled = newton(self.F, X1, P1, lo[idx], hi[idx], self.opt.lbg, self.opt.ubg)
+        Xm, okm, itsm, _P1 = self._newton_from(idx, X1, P, lo, hi)
         f, g = self.F.fg(Xm, P[idx])
         vf = max_violation(g, self.opt.lbg, self.opt.ubg)
         failed = []
@@ -312,8 +300,7 @@ class BatchSearch:
             # the cases whose claims will want the dense lengths (their grid misses by more than
             # CLAIM_VMIN: claims.certify_unreachable's verdict, or Optimizer._solve's claim after
             # IPOPT's first start -- which from such a grid all but always fails), evaluated together
-            ns = {int(k): n for k in left if np.min(viol[k]) > claims.CLAIM_VMIN
-                  and (n := claims.dense_lengths(sh, vals[use[k]], bnds[use[k]]))}
+            ns = {int(k): n for k in left if (n := claims.dense_for(sh, vals[use[k]], bnds[use[k]], viol[k]))}
             dense = self.dense_grids([vals[i] for i in use], P_grid, lo, hi, ns) if ns else {}
             for k in left:
                 grids[use[k]] = (X[k], obj[k], viol[k], [(Xe[k], oe[k], ve[k]) for Xe, oe, ve in extra

@@ -72,6 +72,14 @@ def dense_lengths(sh, val, bounds):
     return n if n > N_LEN else 0
 
 
+def dense_for(sh, val, bounds, viol):
+    """The number of dense lengths a case's claims evaluate (dense_lengths) where its grid's
+    closest point misses by more than CLAIM_VMIN, else 0: certify_unreachable's verdict and
+    Optimizer._solve's claim after IPOPT's first start use them, and the batch evaluates them
+    for the cases it leaves (BatchSearch.dense_grids)."""
+    return dense_lengths(sh, val, bounds) if np.min(viol) > CLAIM_VMIN else 0
+
+
 def certifiable(sh):
     """Whether certify_unreachable applies to the Shape: a radius target or an orbit target of p
     alone, within max_days, one thrust arc, the angle and the arc's length the free variables,
@@ -114,7 +122,7 @@ def certify_unreachable(opt, val, bounds, X, viol, scn, near=False, dense=None):
         return Judged(False, note=what, in_box=in_box[:2], best=in_box[2])
     if reach_ext:
         return Judged(False, note=what, best=best)
-    n_dense = dense_lengths(sh, val, bounds) if not near and np.min(viol) > CLAIM_VMIN else 0
+    n_dense = 0 if near else dense_for(sh, val, bounds, viol)
     if n_dense:
         Xd, _od, vd = dense(n_dense) if dense is not None else opt.grid(val, bounds, n_len=n_dense)
         if np.isfinite(vd).any():

@@ -76,10 +76,9 @@ class FDFunctions:
     # a numpy call costs ~3.5 ms whatever its size plus ~6 us per point (module doc): when few
     # cases are left, newton evaluates all step lengths of a line search in one call, up to this
     # many (cases x step lengths); the results are those of trying them one at a time (the rows
-    # identical). 300
-    # against 64: test_batch's 200 random min_epsilon cases in 714 calls against 1520, 8.3-10.6 s
-    # of CPU against 10.7-14.7; its orbit and the radius benchmark's cases as before (1000: 481
-    # calls, 10.0-10.6 s)
+    # identical). 300 against 64: test_batch's 200 random min_epsilon cases in 714 calls against
+    # 1520, 8.3-10.6 s of CPU against 10.7-14.7; its orbit and the radius benchmark's cases as
+    # before (1000: 481 calls, 10.0-10.6 s)
     spec_points = 300
 
     def __init__(self, fg, scales, nx, ng, feasible=False, rel=FD_REL, rel_gj=FD_REL_GJ):

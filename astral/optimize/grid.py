@@ -10,6 +10,40 @@ from .model import constraints, endpoint, objective, planet_at, quantities
 from .options import GRID_MAX
 
 
+AXIS_POINTS = {"eps": 9, "e0": 4, "f0": 5, "w0": 8, "vinf": 4, "vang": 5}   # grid points of a free
+AXIS_DEFAULT = 9                                                             # variable's axis (else 9)
+
+
+def grid_plan(sh, n_len=31, dense_lengths=False):
+    """Per free variable, its grid axis as (points, stride): np.linspace over its bounds with that
+    many points, every stride-th kept; the last arc's length n_len points over 0.02 .. 1 of its
+    bounds (length_axis; one point, the fixed time's coast, when the shape's time is fixed and it
+    ends in a coast); a 3-D start's out-of-plane angles one point (planar starts). Past GRID_MAX
+    points the largest axis other than the last arc's length is halved (dense_lengths: the other
+    arcs' lengths count half), while it has more than 3 points. Optimizer.grid's and the
+    batch's axes (BatchSearch.grid: the same to the bit)."""
+    last = f"len{len(sh.arcs) - 1}"
+    timed = sh.fixed_time and sh.arcs[-1] == "coast"
+    plan = [[(1 if timed else n_len) if key == last else
+             1 if sh.frame3d and (key.startswith("gamma") or key == "vdec") else
+             AXIS_POINTS.get(key, AXIS_DEFAULT), 1] for key in sh.free]
+    kept = lambda a: len(range(0, a[0], a[1]))
+    while np.prod([kept(a) for a in plan]) > GRID_MAX:
+        w = [kept(a) * (0.5 if dense_lengths and k.startswith("len") else 1.0) if k != last and kept(a) > 3
+             else 0.0 for a, k in zip(plan, sh.free)]      # axes of 3 points or fewer stay whole
+        j = int(np.argmax(w))
+        if w[j] == 0.0:
+            break
+        plan[j][1] *= 2
+    return [tuple(a) for a in plan]
+
+
+def length_axis(lo, hi, n):
+    """The last arc's grid lengths: n points over 0.02 .. 1 of [lo, hi] (lo, hi broadcast: the
+    points on a new last axis)."""
+    return lo + (hi - lo) * np.linspace(0.02, 1.0, n)
+
+
 class GridGuess:
     """Optimizer methods: the grid over the box, its fixed-time rules, and the numpy evaluation."""
 
@@ -17,29 +51,21 @@ class GridGuess:
         """Vectorized grid over the free variables (numpy path of the same model, all points in
         one call; the last arc's length is the 'points' axis, so the slow solution is integrated
         once per combination of the other variables): (X (N, nx), objective (N,), violation (N,)).
-        Past GRID_MAX points the largest axis is halved, the last arc's length never;
-        dense_lengths: the other arcs' lengths count half (thinned after the angles and speeds);
-        extra: a list that gets a radius target's apsis arrivals (arrivals.join)."""
+        The axes: grid_plan's (past GRID_MAX points the largest axis is halved, the last arc's
+        length never; dense_lengths: the other arcs' lengths count half); extra: a list that gets
+        a radius target's apsis arrivals (arrivals.join)."""
         sh = self.shape
         last = f"len{len(sh.arcs) - 1}"
         timed = sh.fixed_time and sh.arcs[-1] == "coast"     # the last coast's length follows from the time
         axes = []
-        for key in sh.free:
+        for key, (points, stride) in zip(sh.free, grid_plan(sh, n_len, dense_lengths)):
             lo, hi = bounds[key]
             if key == last:
-                axes.append(np.zeros(1) if timed else lo + (hi - lo) * np.linspace(0.02, 1.0, n_len))
-            elif sh.frame3d and (key.startswith("gamma") or key == "vdec"):
+                axes.append(np.zeros(1) if timed else length_axis(lo, hi, n_len))
+            elif points == 1:
                 axes.append(np.array([min(max(0.0, lo), hi)]))       # 3-D: planar starts, IPOPT tilts
             else:
-                axes.append(np.linspace(lo, hi, {"eps": 9, "e0": 4, "f0": 5, "w0": 8, "vinf": 4,
-                                                 "vang": 5}.get(key, 9)))
-        while np.prod([len(a) for a in axes]) > GRID_MAX:
-            w = [len(a) * (0.5 if dense_lengths and k.startswith("len") else 1.0) if k != last and len(a) > 3
-                 else 0.0 for a, k in zip(axes, sh.free)]      # axes of 3 points or fewer stay whole
-            j = int(np.argmax(w))
-            if w[j] == 0.0:
-                break
-            axes[j] = axes[j][::2]
+                axes.append(np.linspace(lo, hi, points)[::stride])
         il = sh.free.index(last)
         others = [a for k, a in zip(sh.free, axes) if k != last]
         mesh = np.meshgrid(*others, indexing="ij") if others else []

@@ -352,7 +352,7 @@ class Optimizer(GridGuess, PlanetTargets, ThreeDTargets, Report, Refine):
             # joins the multistart's: more starts never end worse than one (a radius case measured:
             # one start failed, its rescue found 2511.6 days; with multistart 3 a second start
             # converged to 2529.2 days and no rescue ran)
-            n_dense = claims.dense_lengths(sh, val, bounds) if one[0] and np.min(viol) > claims.CLAIM_VMIN else 0
+            n_dense = claims.dense_for(sh, val, bounds, viol) if one[0] else 0
             if n_dense:                       # before a claim: the revolutions resolved (claims doc)
                 Xd, _od, vd = dense(n_dense)
                 if np.isfinite(vd).any() and np.min(vd) <= claims.CLAIM_VMIN:
